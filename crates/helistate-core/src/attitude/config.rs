@@ -1,0 +1,95 @@
+//! Configuration of the attitude filter.
+
+use crate::chi2;
+use crate::error::{Error, ErrorKind, Result, finite, positive};
+use crate::gyro::GyroNoise;
+use crate::integrator::Integrator;
+
+/// Everything the attitude filter needs to know, in SI units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttitudeConfig {
+    /// Gyro noise densities.
+    pub gyro: GyroNoise,
+    /// Standard deviation of each inclinometer reading (roll, pitch) [rad].
+    pub inclinometer_sigma: f64,
+    /// Standard deviation of the compass heading [rad].
+    pub compass_sigma: f64,
+    /// Probability mass inside the χ² innovation gate; `1.0` disables gating.
+    pub gate_probability: f64,
+    /// Initial gyro-bias estimate [rad/s] per axis.
+    pub initial_bias: [f64; 3],
+    /// Initial gyro-bias standard deviation [rad/s] per axis.
+    pub initial_bias_sigma: f64,
+    /// Quaternion integrator.
+    pub integrator: Integrator,
+}
+
+impl AttitudeConfig {
+    /// The seed's values: σr = 0.009 °/s/√Hz, σw = 0.005012 °/s²/√Hz, compass and
+    /// inclinometers 0.01 rad; initial bias 0 ± 1 °/s; gate at 99.99 %.
+    pub fn paper() -> Self {
+        let deg = core::f64::consts::PI / 180.0;
+        Self {
+            gyro: GyroNoise {
+                rate_noise_density: 0.009 * deg,
+                rate_random_walk_density: 0.005012 * deg,
+            },
+            inclinometer_sigma: 0.01,
+            compass_sigma: 0.01,
+            gate_probability: 0.9999,
+            initial_bias: [0.0; 3],
+            initial_bias_sigma: 1.0 * deg,
+            integrator: Integrator::FirstOrderCommutator,
+        }
+    }
+
+    /// Checks every field; the error names the first bad one.
+    pub fn validate(&self) -> Result<()> {
+        GyroNoise::new(
+            self.gyro.rate_noise_density,
+            self.gyro.rate_random_walk_density,
+        )?;
+        positive("inclinometer_sigma", self.inclinometer_sigma)?;
+        positive("compass_sigma", self.compass_sigma)?;
+        gate_probability("gate_probability", self.gate_probability)?;
+        for &b in &self.initial_bias {
+            finite("initial_bias", b)?;
+        }
+        positive("initial_bias_sigma", self.initial_bias_sigma)?;
+        Ok(())
+    }
+}
+
+impl Default for AttitudeConfig {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+/// Validates a gate probability: `0 < p <= 1` (1 disables the gate).
+pub fn gate_probability(field: &'static str, p: f64) -> Result<f64> {
+    finite(field, p)?;
+    if p > 0.0 && p <= 1.0 {
+        Ok(p)
+    } else {
+        Err(Error::new(
+            field,
+            ErrorKind::OutOfRange {
+                value: p,
+                allowed: "0 < p <= 1 (1 disables the gate)",
+            },
+        ))
+    }
+}
+
+/// χ² gate thresholds for 1, 2 and 3 degrees of freedom at probability `p`.
+pub fn gate_thresholds(p: f64) -> [f64; 3] {
+    if p >= 1.0 {
+        return [f64::INFINITY; 3];
+    }
+    [
+        chi2::quantile(p, 1.0),
+        chi2::quantile(p, 2.0),
+        chi2::quantile(p, 3.0),
+    ]
+}

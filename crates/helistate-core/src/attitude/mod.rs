@@ -1,0 +1,352 @@
+//! The attitude (gyro) error-state Kalman filter: nominal quaternion and gyro bias driven by
+//! three gyros, corrected by inclinometers (roll, pitch) and a compass (yaw).
+
+pub mod batch;
+pub mod config;
+pub mod nominal;
+
+pub use config::AttitudeConfig;
+pub use nominal::NominalAttitude;
+
+use crate::error::{Error, ErrorKind, Result, finite, finite3, time_after};
+use crate::gyro::{GyroNoise, error_transition};
+use crate::kalman::{self, UpdateOutcome, UpdateReport};
+use crate::rotation::{
+    Quat, euler_jacobian, euler_jacobian_inverse, exp_local, from_euler, skew, to_euler,
+    wrap_angle,
+};
+use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
+
+/// Accepted / rejected counts of one aiding sensor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SensorCounters {
+    /// Measurements that corrected the state.
+    pub accepted: u64,
+    /// Measurements rejected by the χ² gate.
+    pub rejected: u64,
+    /// Measurements not used (singular geometry, or before initialisation).
+    pub skipped: u64,
+}
+
+impl SensorCounters {
+    fn count(&mut self, outcome: UpdateOutcome) {
+        match outcome {
+            UpdateOutcome::Accepted => self.accepted += 1,
+            UpdateOutcome::RejectedByGate => self.rejected += 1,
+            UpdateOutcome::Singular | UpdateOutcome::NotInitialised => self.skipped += 1,
+        }
+    }
+}
+
+/// Which aiding sensor a measurement came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Aiding {
+    Inclinometer,
+    Compass,
+}
+
+/// Below this |cos(pitch)| the roll and yaw measurement models are singular (gimbal lock).
+const MIN_COS_PITCH: f64 = 1e-3;
+
+/// Error-state Kalman filter of attitude and gyro bias (DESIGN §3).
+#[derive(Debug, Clone)]
+pub struct AttitudeFilter {
+    config: AttitudeConfig,
+    gates: [f64; 3],
+    nominal: Option<NominalAttitude>,
+    /// Covariance of `[δθ, δb]` (true minus estimate, DESIGN §2).
+    p: Matrix6<f64>,
+    /// Gyro samples seen before initialisation: only the latest is kept.
+    last_gyro: Option<(f64, Vector3<f64>)>,
+    pending_tilt: Option<(f64, f64, f64)>,
+    pending_yaw: Option<(f64, f64)>,
+    last_aiding_t: [f64; 2],
+    /// Counters of the inclinometer updates.
+    pub inclinometer_counters: SensorCounters,
+    /// Counters of the compass updates.
+    pub compass_counters: SensorCounters,
+    last_report: UpdateReport,
+}
+
+impl AttitudeFilter {
+    /// A filter that initialises itself from its first inclinometer and compass readings.
+    pub fn new(config: AttitudeConfig) -> Result<Self> {
+        config.validate()?;
+        Ok(Self {
+            gates: config::gate_thresholds(config.gate_probability),
+            config,
+            nominal: None,
+            p: Matrix6::zeros(),
+            last_gyro: None,
+            pending_tilt: None,
+            pending_yaw: None,
+            last_aiding_t: [f64::NEG_INFINITY; 2],
+            inclinometer_counters: SensorCounters::default(),
+            compass_counters: SensorCounters::default(),
+            last_report: UpdateReport::default(),
+        })
+    }
+
+    /// A filter initialised at time `t0` with attitude `q0` and covariance `p0` of `[δθ, δb]`
+    /// (the bias estimate starts at `config.initial_bias`).
+    pub fn with_initial_state(
+        config: AttitudeConfig,
+        t0: f64,
+        q0: Quat,
+        p0: Matrix6<f64>,
+    ) -> Result<Self> {
+        let mut f = Self::new(config)?;
+        finite("t0", t0)?;
+        for &v in p0.iter() {
+            finite("p0", v)?;
+        }
+        let sym = 0.5 * (p0 + p0.transpose());
+        if (p0 - sym).norm() > 1e-9 * p0.norm() || sym.cholesky().is_none() {
+            return Err(Error::new("p0", ErrorKind::NotPositiveDefinite));
+        }
+        f.p = sym;
+        f.nominal = Some(NominalAttitude::new(
+            t0,
+            q0,
+            Vector3::from(config.initial_bias),
+            None,
+            config.integrator,
+        ));
+        Ok(f)
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &AttitudeConfig {
+        &self.config
+    }
+
+    /// Whether the filter has a state estimate yet.
+    pub fn is_initialised(&self) -> bool {
+        self.nominal.is_some()
+    }
+
+    /// The nominal state (estimate), once initialised.
+    pub fn nominal(&self) -> Option<&NominalAttitude> {
+        self.nominal.as_ref()
+    }
+
+    /// Estimated attitude, body → NED.
+    pub fn quaternion(&self) -> Option<Quat> {
+        self.nominal.map(|n| n.q)
+    }
+
+    /// Estimated 3-2-1 Euler angles `[roll, pitch, yaw]` [rad].
+    pub fn euler(&self) -> Option<[f64; 3]> {
+        self.nominal.map(|n| to_euler(&n.q))
+    }
+
+    /// Estimated gyro bias [rad/s].
+    pub fn gyro_bias(&self) -> Option<Vector3<f64>> {
+        self.nominal.map(|n| n.bias)
+    }
+
+    /// Covariance of `[δθ, δb]` (zero before initialisation).
+    pub fn covariance(&self) -> &Matrix6<f64> {
+        &self.p
+    }
+
+    /// Time of the state estimate [s].
+    pub fn time(&self) -> Option<f64> {
+        self.nominal.map(|n| n.t)
+    }
+
+    /// Report of the most recent measurement update.
+    pub fn last_report(&self) -> &UpdateReport {
+        &self.last_report
+    }
+
+    /// Propagates with a gyro sample `gyro` [rad/s] taken at time `t` [s].
+    ///
+    /// Nominal state by seed eqs. 8–9; covariance `P = Φ P Φᵀ + Q_d` (seed eq. 10) with the
+    /// closed-form `Φ`, `Q_d` of [`crate::gyro::error_transition`].
+    pub fn propagate(&mut self, t: f64, gyro: &[f64; 3]) -> Result<()> {
+        let Some(nominal) = self.nominal.as_mut() else {
+            finite("gyro.t", t)?;
+            finite3("gyro", gyro)?;
+            if let Some((t_prev, _)) = self.last_gyro {
+                time_after("gyro.t", t, t_prev)?;
+            }
+            self.last_gyro = Some((t, Vector3::from(*gyro)));
+            return Ok(());
+        };
+        let (omega, dt) = nominal.integrate_gyro(t, gyro)?;
+        propagate_covariance(&self.config.gyro, &mut self.p, &omega, dt);
+        Ok(())
+    }
+
+    /// Inclinometer update with roll and pitch [rad] measured at `t` (stacked, 2 dof).
+    pub fn update_inclinometers(&mut self, t: f64, roll: f64, pitch: f64) -> Result<UpdateReport> {
+        self.aiding_time(Aiding::Inclinometer, "inclinometer.t", t)?;
+        finite("inclinometer.roll", roll)?;
+        finite("inclinometer.pitch", pitch)?;
+        if self.nominal.is_none() {
+            self.pending_tilt = Some((t, roll, pitch));
+            return Ok(self.try_initialise(Aiding::Inclinometer, 2));
+        }
+        let s = self.config.inclinometer_sigma;
+        Ok(self.update_euler::<2>(Aiding::Inclinometer, t, [0, 1], [roll, pitch], [s, s]))
+    }
+
+    /// Roll-only inclinometer update [rad] (1 dof).
+    pub fn update_roll(&mut self, t: f64, roll: f64) -> Result<UpdateReport> {
+        self.single_tilt(t, 0, roll, "inclinometer.roll")
+    }
+
+    /// Pitch-only inclinometer update [rad] (1 dof).
+    pub fn update_pitch(&mut self, t: f64, pitch: f64) -> Result<UpdateReport> {
+        self.single_tilt(t, 1, pitch, "inclinometer.pitch")
+    }
+
+    fn single_tilt(
+        &mut self,
+        t: f64,
+        axis: usize,
+        z: f64,
+        field: &'static str,
+    ) -> Result<UpdateReport> {
+        self.aiding_time(Aiding::Inclinometer, "inclinometer.t", t)?;
+        finite(field, z)?;
+        if self.nominal.is_none() {
+            self.inclinometer_counters.count(UpdateOutcome::NotInitialised);
+            self.last_report = UpdateReport::unprocessed(UpdateOutcome::NotInitialised, 1);
+            return Ok(self.last_report);
+        }
+        let s = self.config.inclinometer_sigma;
+        Ok(self.update_euler::<1>(Aiding::Inclinometer, t, [axis], [z], [s]))
+    }
+
+    /// Compass update with heading `yaw` [rad] measured at `t` (1 dof).
+    pub fn update_compass(&mut self, t: f64, yaw: f64) -> Result<UpdateReport> {
+        self.aiding_time(Aiding::Compass, "compass.t", t)?;
+        finite("compass.yaw", yaw)?;
+        if self.nominal.is_none() {
+            self.pending_yaw = Some((t, yaw));
+            return Ok(self.try_initialise(Aiding::Compass, 1));
+        }
+        let s = self.config.compass_sigma;
+        Ok(self.update_euler::<1>(Aiding::Compass, t, [2], [yaw], [s]))
+    }
+
+    fn aiding_time(&mut self, sensor: Aiding, field: &'static str, t: f64) -> Result<()> {
+        let slot = &mut self.last_aiding_t[sensor as usize];
+        time_after(field, t, *slot)?;
+        *slot = t;
+        Ok(())
+    }
+
+    fn counters(&mut self, sensor: Aiding) -> &mut SensorCounters {
+        match sensor {
+            Aiding::Inclinometer => &mut self.inclinometer_counters,
+            Aiding::Compass => &mut self.compass_counters,
+        }
+    }
+
+    /// Initialises from the latest roll/pitch and yaw once both have arrived.
+    ///
+    /// `P0` of the attitude error is the sensors' noise mapped through the inverse Euler-rate
+    /// matrix, `P_θ = W⁻¹ diag(σ²) W⁻ᵀ`, so the initial error is exactly as uncertain as the
+    /// readings it came from.
+    fn try_initialise(&mut self, sensor: Aiding, dof: u8) -> UpdateReport {
+        self.counters(sensor).count(UpdateOutcome::NotInitialised);
+        self.last_report = UpdateReport::unprocessed(UpdateOutcome::NotInitialised, dof);
+        let (Some((t_tilt, roll, pitch)), Some((t_yaw, yaw))) = (self.pending_tilt, self.pending_yaw)
+        else {
+            return self.last_report;
+        };
+        let t0 = t_tilt.max(t_yaw);
+        let q0 = from_euler(roll, pitch, yaw);
+        let wi = euler_jacobian_inverse(roll, pitch);
+        let si = self.config.inclinometer_sigma;
+        let sc = self.config.compass_sigma;
+        let r = Matrix3::from_diagonal(&Vector3::new(si * si, si * si, sc * sc));
+        let sb = self.config.initial_bias_sigma;
+        let mut p = Matrix6::zeros();
+        p.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(wi * r * wi.transpose()));
+        p.fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&(Matrix3::identity() * (sb * sb)));
+        self.p = p;
+        // A gyro sample older than the readings seeds the held rate.
+        self.nominal = Some(NominalAttitude::new(
+            t0,
+            q0,
+            Vector3::from(self.config.initial_bias),
+            self.last_gyro,
+            self.config.integrator,
+        ));
+        self.last_report
+    }
+
+    /// Update with `M` of the Euler angles `[roll, pitch, yaw]` selected by `axes`.
+    ///
+    /// `h(q)` is the 3-2-1 Euler angle; its Jacobian with respect to the local error is the
+    /// Euler-rate matrix `W(φ, θ)` (see [`euler_jacobian`]), zero with respect to the bias.
+    fn update_euler<const M: usize>(
+        &mut self,
+        sensor: Aiding,
+        t: f64,
+        axes: [usize; M],
+        z: [f64; M],
+        sigma: [f64; M],
+    ) -> UpdateReport {
+        let Some(nominal) = self.nominal.as_mut() else {
+            return UpdateReport::unprocessed(UpdateOutcome::NotInitialised, M as u8);
+        };
+        // Meet the measurement at its own time; a late one is applied at the state time.
+        let (omega, dt) = nominal.extrapolate_to(t);
+        propagate_covariance(&self.config.gyro, &mut self.p, &omega, dt);
+
+        let euler = to_euler(&nominal.q);
+        let report = if libm::cos(euler[1]).abs() < MIN_COS_PITCH {
+            UpdateReport::unprocessed(UpdateOutcome::Singular, M as u8)
+        } else {
+            let w = euler_jacobian(euler[0], euler[1]);
+            let mut h = SMatrix::<f64, M, 6>::zeros();
+            let mut y = SVector::<f64, M>::zeros();
+            let mut r = SMatrix::<f64, M, M>::zeros();
+            for (i, &axis) in axes.iter().enumerate() {
+                for j in 0..3 {
+                    h[(i, j)] = w[(axis, j)];
+                }
+                y[i] = wrap_angle(z[i] - euler[axis]);
+                r[(i, i)] = sigma[i] * sigma[i];
+            }
+            let correction = kalman::update(&mut self.p, &h, &r, &y, self.gates[M - 1]);
+            if let Some(dx) = correction.dx {
+                inject(nominal, &mut self.p, &dx);
+            }
+            correction.report
+        };
+        self.counters(sensor).count(report.outcome);
+        self.last_report = report;
+        report
+    }
+}
+
+/// `P ← Φ P Φᵀ + Q_d` over `dt` at mean rate `omega` (seed eq. 10), kept exactly symmetric.
+fn propagate_covariance(gyro: &GyroNoise, p: &mut Matrix6<f64>, omega: &Vector3<f64>, dt: f64) {
+    if dt <= 0.0 {
+        return;
+    }
+    let (phi, qd) = error_transition(gyro, omega, dt);
+    let next = phi * *p * phi.transpose() + qd;
+    *p = 0.5 * (next + next.transpose());
+}
+
+/// Injects the error estimate into the nominal state and resets it (Solà 2017, eqs. 282–287):
+/// `q ← q ⊗ δq(δθ)`, `b ← b + δb`, `P ← G P Gᵀ` with `G = blkdiag(I − ½[δθ×], I)`.
+fn inject(nominal: &mut NominalAttitude, p: &mut Matrix6<f64>, dx: &Vector6<f64>) {
+    let dtheta = dx.fixed_rows::<3>(0).into_owned();
+    nominal.q = Quat::new_normalize(*(nominal.q * exp_local(&dtheta)).quaternion());
+    nominal.bias += dx.fixed_rows::<3>(3);
+    let mut g = Matrix6::identity();
+    g.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&(Matrix3::identity() - 0.5 * skew(&dtheta)));
+    let reset = g * *p * g.transpose();
+    *p = 0.5 * (reset + reset.transpose());
+}

@@ -1,0 +1,91 @@
+//! Nominal attitude propagated from gyro samples alone — the filter's nominal state and, run
+//! on its own, dead reckoning.
+
+use crate::error::{Result, finite, finite3, time_after};
+use crate::integrator::{Integrator, propagate};
+use crate::rotation::Quat;
+use nalgebra::Vector3;
+
+/// Quaternion and gyro bias integrated from gyro samples (seed eqs. 8–9).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NominalAttitude {
+    /// Time of the state [s].
+    pub t: f64,
+    /// Attitude, body → NED.
+    pub q: Quat,
+    /// Gyro bias estimate [rad/s].
+    pub bias: Vector3<f64>,
+    /// Last raw gyro sample and its time; the rate is held from it until the next one.
+    last_gyro: Option<(f64, Vector3<f64>)>,
+    integrator: Integrator,
+}
+
+impl NominalAttitude {
+    /// A nominal state at time `t`; `last_gyro` is the most recent raw sample, if any.
+    pub fn new(
+        t: f64,
+        q: Quat,
+        bias: Vector3<f64>,
+        last_gyro: Option<(f64, Vector3<f64>)>,
+        integrator: Integrator,
+    ) -> Self {
+        Self {
+            t,
+            q,
+            bias,
+            last_gyro,
+            integrator,
+        }
+    }
+
+    /// Last raw gyro sample (time, rate), if any.
+    pub fn last_gyro(&self) -> Option<(f64, Vector3<f64>)> {
+        self.last_gyro
+    }
+
+    /// Bias-corrected rate held since the last gyro sample (zero before any sample).
+    pub fn held_rate(&self) -> Vector3<f64> {
+        self.last_gyro
+            .map_or_else(Vector3::zeros, |(_, w)| w - self.bias)
+    }
+
+    /// Consumes a gyro sample taken at `t` and integrates up to it.
+    ///
+    /// Returns `(ω̄, Δt)`, the mean bias-corrected rate and the step, for the error-state
+    /// transition. Gyro times must not decrease; a sample older than the state time (the
+    /// state was moved ahead to meet an aiding sample) only updates the held rate.
+    pub fn integrate_gyro(&mut self, t: f64, gyro: &[f64; 3]) -> Result<(Vector3<f64>, f64)> {
+        finite("gyro.t", t)?;
+        finite3("gyro", gyro)?;
+        if let Some((t_prev, _)) = self.last_gyro {
+            time_after("gyro.t", t, t_prev)?;
+        }
+        let omega_end_raw = Vector3::from(*gyro);
+        let omega_start = self
+            .last_gyro
+            .map_or(omega_end_raw, |(_, w)| w)
+            - self.bias;
+        let omega_end = omega_end_raw - self.bias;
+        let dt = (t - self.t).max(0.0);
+        if dt > 0.0 {
+            self.q = propagate(&self.q, &omega_start, &omega_end, dt, self.integrator);
+            self.t = t;
+        }
+        self.last_gyro = Some((t, omega_end_raw));
+        Ok((0.5 * (omega_start + omega_end), dt))
+    }
+
+    /// Moves the state ahead to `t` with the held rate (zero-order hold of the last sample).
+    /// Returns `(ω, Δt)`; `Δt = 0` if `t` is not ahead of the state.
+    pub fn extrapolate_to(&mut self, t: f64) -> (Vector3<f64>, f64) {
+        let omega = self.held_rate();
+        let dt = t - self.t;
+        if dt > 0.0 {
+            self.q = propagate(&self.q, &omega, &omega, dt, self.integrator);
+            self.t = t;
+            (omega, dt)
+        } else {
+            (omega, 0.0)
+        }
+    }
+}

@@ -1,0 +1,181 @@
+//! Errors returned (never panicked) by the estimator core.
+//!
+//! Every error names the offending field, the sample index when the input came from a batch,
+//! and the range that would have been accepted, so that the Python layer can raise a
+//! `ValueError` a user can act on.
+
+use core::fmt;
+
+/// What was wrong with an input.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ErrorKind {
+    /// A value was NaN or infinite.
+    NotFinite {
+        /// The value found.
+        value: f64,
+    },
+    /// A value lay outside its allowed range.
+    OutOfRange {
+        /// The value found.
+        value: f64,
+        /// Human-readable allowed range, e.g. `"> 0"`.
+        allowed: &'static str,
+    },
+    /// A timestamp was earlier than the one before it in the same stream.
+    NonMonotonicTime {
+        /// The timestamp found.
+        t: f64,
+        /// The previous timestamp of the stream (or the filter's current time).
+        previous: f64,
+    },
+    /// Two arrays that must have the same number of samples did not.
+    LengthMismatch {
+        /// Length found.
+        found: usize,
+        /// Length required.
+        expected: usize,
+    },
+    /// A covariance matrix given by the caller was not symmetric positive definite.
+    NotPositiveDefinite,
+    /// A call needed an initialised filter.
+    NotInitialised,
+}
+
+/// An input error: which field, which sample, and what was wrong.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Error {
+    /// Name of the offending field (a config key or an input stream).
+    pub field: &'static str,
+    /// Sample index within a batch input, if the error came from one.
+    pub index: Option<usize>,
+    /// What was wrong.
+    pub kind: ErrorKind,
+}
+
+impl Error {
+    /// A new error for `field` without a sample index.
+    pub const fn new(field: &'static str, kind: ErrorKind) -> Self {
+        Self {
+            field,
+            index: None,
+            kind,
+        }
+    }
+
+    /// The same error, attributed to sample `index` of a batch input.
+    #[must_use]
+    pub const fn at(mut self, index: usize) -> Self {
+        self.index = Some(index);
+        self
+    }
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.index {
+            Some(i) => write!(f, "{}[{}]: ", self.field, i)?,
+            None => write!(f, "{}: ", self.field)?,
+        }
+        match self.kind {
+            ErrorKind::NotFinite { value } => write!(f, "value {value} is not finite"),
+            ErrorKind::OutOfRange { value, allowed } => {
+                write!(f, "value {value} is out of range (allowed: {allowed})")
+            }
+            ErrorKind::NonMonotonicTime { t, previous } => write!(
+                f,
+                "time {t} is before the previous time {previous}; timestamps must be non-decreasing"
+            ),
+            ErrorKind::LengthMismatch { found, expected } => write!(
+                f,
+                "has {found} samples but its timestamps have {expected}; they must match"
+            ),
+            ErrorKind::NotPositiveDefinite => {
+                write!(f, "matrix is not symmetric positive definite")
+            }
+            ErrorKind::NotInitialised => write!(
+                f,
+                "filter is not initialised (give q0 or feed inclinometer and compass first)"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for Error {}
+
+/// Result alias of the core.
+pub type Result<T> = core::result::Result<T, Error>;
+
+/// `Ok(v)` if `v` is finite, else a [`ErrorKind::NotFinite`] error for `field`.
+pub fn finite(field: &'static str, v: f64) -> Result<f64> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(Error::new(field, ErrorKind::NotFinite { value: v }))
+    }
+}
+
+/// Checks that every component of `v` is finite.
+pub fn finite3(field: &'static str, v: &[f64; 3]) -> Result<()> {
+    for &x in v {
+        finite(field, x)?;
+    }
+    Ok(())
+}
+
+/// `Ok(v)` if `v` is finite and strictly positive.
+pub fn positive(field: &'static str, v: f64) -> Result<f64> {
+    finite(field, v)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(Error::new(
+            field,
+            ErrorKind::OutOfRange {
+                value: v,
+                allowed: "> 0",
+            },
+        ))
+    }
+}
+
+/// `Ok(v)` if `v` is finite and non-negative.
+pub fn non_negative(field: &'static str, v: f64) -> Result<f64> {
+    finite(field, v)?;
+    if v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(Error::new(
+            field,
+            ErrorKind::OutOfRange {
+                value: v,
+                allowed: ">= 0",
+            },
+        ))
+    }
+}
+
+/// `Ok(p)` if `p` is a probability strictly between 0 and 1.
+pub fn probability(field: &'static str, p: f64) -> Result<f64> {
+    finite(field, p)?;
+    if p > 0.0 && p < 1.0 {
+        Ok(p)
+    } else {
+        Err(Error::new(
+            field,
+            ErrorKind::OutOfRange {
+                value: p,
+                allowed: "0 < p < 1",
+            },
+        ))
+    }
+}
+
+/// Checks that `t` is finite and not before `previous`.
+pub fn time_after(field: &'static str, t: f64, previous: f64) -> Result<f64> {
+    finite(field, t)?;
+    if t >= previous {
+        Ok(t)
+    } else {
+        Err(Error::new(field, ErrorKind::NonMonotonicTime { t, previous }))
+    }
+}

@@ -1,0 +1,52 @@
+//! Quaternion propagation over one gyro interval.
+//!
+//! Kinematics `q̇ = ½ q ⊗ [ω, 0]` (Hamilton, body rate) is `q̇ = ½ Ω(ω) q` with
+//! `Ω(ω) = [[−[ω×], ω], [−ωᵀ, 0]]` on `[q_xyz, q_w]` — the same matrix as Trawny &
+//! Roumeliotis' JPL form, so their first-order integrator (seed eq. 9, Trawny eq. 131) carries
+//! over unchanged:
+//!
+//! `q_k = (exp(½Ω(ω̄)Δt) + Δt²/48 (Ω(ω_k)Ω(ω_{k−1}) − Ω(ω_{k−1})Ω(ω_k))) q_{k−1}`.
+//!
+//! Since `Ω(a) q = q ⊗ [a, 0]`, the exponential is `q ⊗ δq(ω̄Δt)` and the commutator term is
+//! `q ⊗ [Δt²/24 · ω_{k−1} × ω_k, 0]`; both are right products, so one quaternion product
+//! does the step.
+
+use crate::rotation::{Quat, exp_local};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+/// Which integrator propagates the nominal quaternion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Integrator {
+    /// Seed eq. 9: exponential of the mean rate plus the commutator (coning) term.
+    #[default]
+    FirstOrderCommutator,
+    /// Exponential of the mean rate only (for comparison; it misses coning).
+    MeanRateExponential,
+}
+
+/// Propagates `q` over `dt` given bias-corrected rates at the interval's start and end.
+///
+/// The result is renormalised: the commutator term leaves the unit sphere by O(Δt⁴).
+pub fn propagate(
+    q: &Quat,
+    omega_start: &Vector3<f64>,
+    omega_end: &Vector3<f64>,
+    dt: f64,
+    integrator: Integrator,
+) -> Quat {
+    let mean = 0.5 * (omega_start + omega_end);
+    let dq = exp_local(&(mean * dt));
+    match integrator {
+        Integrator::MeanRateExponential => renormalised(q.quaternion() * dq.quaternion()),
+        Integrator::FirstOrderCommutator => {
+            let c = omega_start.cross(omega_end) * (dt * dt / 24.0);
+            let step = dq.quaternion() + Quaternion::from_imag(c);
+            renormalised(q.quaternion() * step)
+        }
+    }
+}
+
+#[inline]
+fn renormalised(q: Quaternion<f64>) -> Quat {
+    UnitQuaternion::new_normalize(q)
+}

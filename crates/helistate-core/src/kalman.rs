@@ -1,0 +1,112 @@
+//! The measurement update shared by both filters: gain, χ² gate, Joseph-form covariance.
+
+use nalgebra::{SMatrix, SVector};
+
+/// What happened to one measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum UpdateOutcome {
+    /// Passed the gate and corrected the state.
+    Accepted,
+    /// Innovation outside the χ² gate: counted, not used.
+    RejectedByGate,
+    /// Innovation covariance not positive definite, or the measurement model singular there
+    /// (e.g. roll/yaw at pitch ±90°): not used.
+    Singular,
+    /// Arrived before the filter was initialised (it may have been used to initialise it).
+    #[default]
+    NotInitialised,
+}
+
+impl UpdateOutcome {
+    /// Small integer code used in batch outputs: 1 accepted, 0 rejected by the gate,
+    /// 2 singular, 3 before initialisation.
+    pub const fn code(self) -> u8 {
+        match self {
+            Self::Accepted => 1,
+            Self::RejectedByGate => 0,
+            Self::Singular => 2,
+            Self::NotInitialised => 3,
+        }
+    }
+}
+
+/// Result of one (possibly stacked) measurement update, padded to 3 components.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct UpdateReport {
+    /// What happened.
+    pub outcome: UpdateOutcome,
+    /// Normalised innovation squared `yᵀ S⁻¹ y` (NaN when not computed).
+    pub nis: f64,
+    /// Measurement dimension `m` (components past `m` are zero).
+    pub dof: u8,
+    /// Innovation `y = z − h(x̂)`.
+    pub innovation: [f64; 3],
+    /// Square roots of the diagonal of the innovation covariance `S`.
+    pub innovation_sigma: [f64; 3],
+}
+
+impl UpdateReport {
+    /// A report for a measurement that was not processed by the filter.
+    pub const fn unprocessed(outcome: UpdateOutcome, dof: u8) -> Self {
+        Self {
+            outcome,
+            nis: f64::NAN,
+            dof,
+            innovation: [0.0; 3],
+            innovation_sigma: [0.0; 3],
+        }
+    }
+}
+
+/// Error-state correction and report of one update.
+pub struct Correction<const N: usize> {
+    /// `δx = K y` when accepted.
+    pub dx: Option<SVector<f64, N>>,
+    /// What happened and the innovation statistics.
+    pub report: UpdateReport,
+}
+
+/// Kalman update of covariance `p` with innovation `y`, model `h`, noise `r` and χ² gate
+/// threshold `gate` (`f64::INFINITY` disables it).
+///
+/// Gain `K = P Hᵀ S⁻¹` (seed eq. 11); covariance in Joseph form
+/// `P⁺ = (I − KH) P (I − KH)ᵀ + K R Kᵀ`, the numerically safe form of seed eq. 12
+/// (Bucy & Joseph 1968), which stays symmetric positive semidefinite for any gain.
+pub fn update<const N: usize, const M: usize>(
+    p: &mut SMatrix<f64, N, N>,
+    h: &SMatrix<f64, M, N>,
+    r: &SMatrix<f64, M, M>,
+    y: &SVector<f64, M>,
+    gate: f64,
+) -> Correction<N> {
+    let ph_t = *p * h.transpose();
+    let s = h * ph_t + r;
+    let mut report = UpdateReport::unprocessed(UpdateOutcome::Singular, M as u8);
+    for i in 0..M.min(3) {
+        report.innovation[i] = y[i];
+        report.innovation_sigma[i] = libm::sqrt(s[(i, i)].max(0.0));
+    }
+    let Some(chol) = s.cholesky() else {
+        return Correction { dx: None, report };
+    };
+    let s_inv_y = chol.solve(y);
+    let nis = y.dot(&s_inv_y);
+    report.nis = nis;
+    if !nis.is_finite() {
+        return Correction { dx: None, report };
+    }
+    if nis > gate {
+        report.outcome = UpdateOutcome::RejectedByGate;
+        return Correction { dx: None, report };
+    }
+    // K = P Hᵀ S⁻¹, computed as (S⁻¹ (P Hᵀ)ᵀ)ᵀ since S is symmetric.
+    let k: SMatrix<f64, N, M> = chol.solve(&ph_t.transpose()).transpose();
+    let ikh = SMatrix::<f64, N, N>::identity() - k * h;
+    let joseph = ikh * *p * ikh.transpose() + k * r * k.transpose();
+    *p = 0.5 * (joseph + joseph.transpose());
+    report.outcome = UpdateOutcome::Accepted;
+    Correction {
+        dx: Some(k * y),
+        report,
+    }
+}

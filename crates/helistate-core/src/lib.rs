@@ -1,0 +1,24 @@
+//! # helistate-core
+//!
+//! Model-free state estimation for unmanned helicopters (and any drone): two error-state
+//! (indirect) Kalman filters that never see a vehicle model.
+//!
+//! * [`attitude`]: unit quaternion and gyro bias from three gyros, corrected by a compass and
+//!   two inclinometers.
+//!
+//! `#![no_std]` and heap-free: every matrix is fixed-size (nalgebra), every function returns
+//! a [`Result`](error::Result) instead of panicking on bad input. Conventions (frames,
+//! quaternions, units, time) are those of the project's DESIGN.md §2.
+#![no_std]
+#![warn(missing_docs)]
+
+pub mod attitude;
+pub mod chi2;
+pub mod error;
+pub mod gyro;
+pub mod integrator;
+pub mod kalman;
+pub mod rotation;
+
+pub use attitude::{AttitudeConfig, AttitudeFilter};
+pub use error::{Error, ErrorKind, Result};

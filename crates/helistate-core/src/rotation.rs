@@ -1,0 +1,148 @@
+//! Rotation conventions of DESIGN §2, in one place.
+//!
+//! * Hamilton unit quaternion `q` rotating body vectors into NED: `v_ned = R(q) v_body`.
+//! * Storage and exchange scalar-last `[x, y, z, w]` (nalgebra's own storage order); reported
+//!   with `w >= 0`.
+//! * Euler angles aerospace 3-2-1: `R = Rz(yaw) Ry(pitch) Rx(roll)`.
+//! * Local (body-frame) error: `q_true = q_est ⊗ δq(δθ)`.
+
+use crate::error::{Error, ErrorKind, Result};
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+
+/// Unit quaternion, body → NED.
+pub type Quat = UnitQuaternion<f64>;
+
+/// Cross-product (skew-symmetric) matrix: `skew(a) b = a × b`.
+#[inline]
+pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
+}
+
+/// Builds a unit quaternion from scalar-last `[x, y, z, w]`, normalising it.
+///
+/// Rejects non-finite components and norms far from one (|‖q‖ − 1| > 1e-3), which signal a
+/// wrong storage order or units rather than round-off.
+pub fn quat_from_xyzw(field: &'static str, xyzw: [f64; 4]) -> Result<Quat> {
+    for &c in &xyzw {
+        crate::error::finite(field, c)?;
+    }
+    let q = Quaternion::new(xyzw[3], xyzw[0], xyzw[1], xyzw[2]);
+    let n = q.norm();
+    if (n - 1.0).abs() > 1e-3 {
+        return Err(Error::new(
+            field,
+            ErrorKind::OutOfRange {
+                value: n,
+                allowed: "quaternion norm within 1e-3 of 1",
+            },
+        ));
+    }
+    Ok(UnitQuaternion::new_normalize(q))
+}
+
+/// Scalar-last `[x, y, z, w]` with the sign fixed by `w >= 0` (DESIGN §2).
+#[inline]
+pub fn to_xyzw(q: &Quat) -> [f64; 4] {
+    let c = q.as_ref().coords; // nalgebra stores [i, j, k, w]
+    let s = if c.w < 0.0 { -1.0 } else { 1.0 };
+    [s * c.x, s * c.y, s * c.z, s * c.w]
+}
+
+/// Quaternion of the 3-2-1 Euler angles: `q = qz(yaw) ⊗ qy(pitch) ⊗ qx(roll)`.
+pub fn from_euler(roll: f64, pitch: f64, yaw: f64) -> Quat {
+    let (sr, cr) = libm::sincos(0.5 * roll);
+    let (sp, cp) = libm::sincos(0.5 * pitch);
+    let (sy, cy) = libm::sincos(0.5 * yaw);
+    // Product of the three elementary half-angle quaternions, expanded.
+    let w = cy * cp * cr + sy * sp * sr;
+    let x = cy * cp * sr - sy * sp * cr;
+    let y = cy * sp * cr + sy * cp * sr;
+    let z = sy * cp * cr - cy * sp * sr;
+    UnitQuaternion::new_unchecked(Quaternion::new(w, x, y, z))
+}
+
+/// 3-2-1 Euler angles `[roll, pitch, yaw]` of `q`; pitch in [−π/2, π/2], roll and yaw in
+/// (−π, π]. At pitch = ±90° roll and yaw are not separable and the split is arbitrary.
+pub fn to_euler(q: &Quat) -> [f64; 3] {
+    let r = q.to_rotation_matrix();
+    let m = r.matrix();
+    let roll = libm::atan2(m[(2, 1)], m[(2, 2)]);
+    let pitch = libm::asin((-m[(2, 0)]).clamp(-1.0, 1.0));
+    let yaw = libm::atan2(m[(1, 0)], m[(0, 0)]);
+    [roll, pitch, yaw]
+}
+
+/// Exact exponential map of a local rotation vector: `δq = [sin(|δθ|/2) δθ/|δθ|, cos(|δθ|/2)]`.
+pub fn exp_local(dtheta: &Vector3<f64>) -> Quat {
+    let angle = dtheta.norm();
+    let half = 0.5 * angle;
+    // sin(x/2)/x by series below 1e-4 rad, where the direct quotient loses digits.
+    let k = if angle < 1e-4 {
+        0.5 - angle * angle / 48.0
+    } else {
+        libm::sin(half) / angle
+    };
+    UnitQuaternion::new_unchecked(Quaternion::new(
+        libm::cos(half),
+        k * dtheta.x,
+        k * dtheta.y,
+        k * dtheta.z,
+    ))
+}
+
+/// Logarithm map: the rotation vector of `q` (angle in [0, π]).
+pub fn log_local(q: &Quat) -> Vector3<f64> {
+    let c = q.as_ref().coords;
+    let (v, w) = if c.w < 0.0 {
+        (-c.xyz(), -c.w)
+    } else {
+        (c.xyz(), c.w)
+    };
+    let s = v.norm();
+    if s < 1e-12 {
+        return 2.0 * v;
+    }
+    let angle = 2.0 * libm::atan2(s, w);
+    v * (angle / s)
+}
+
+/// Local attitude error `δθ` with `q_true = q_est ⊗ δq(δθ)` (DESIGN §2).
+pub fn attitude_error(q_true: &Quat, q_est: &Quat) -> Vector3<f64> {
+    log_local(&(q_est.inverse() * q_true))
+}
+
+/// Jacobian of `[roll, pitch, yaw]` with respect to a local (body) rotation `δθ`.
+///
+/// A body perturbation acts like a body rate times a short time, so this is the classical
+/// Euler-rate matrix `[φ̇ θ̇ ψ̇]ᵀ = W(φ, θ) ω` (e.g. Stevens & Lewis, eq. 1.4-4).
+pub fn euler_jacobian(roll: f64, pitch: f64) -> Matrix3<f64> {
+    let (sr, cr) = libm::sincos(roll);
+    let (sp, cp) = libm::sincos(pitch);
+    let tp = sp / cp;
+    Matrix3::new(
+        1.0,
+        sr * tp,
+        cr * tp,
+        0.0,
+        cr,
+        -sr,
+        0.0,
+        sr / cp,
+        cr / cp,
+    )
+}
+
+/// Inverse of [`euler_jacobian`]: maps small Euler-angle perturbations to `δθ`.
+pub fn euler_jacobian_inverse(roll: f64, pitch: f64) -> Matrix3<f64> {
+    let (sr, cr) = libm::sincos(roll);
+    let (sp, cp) = libm::sincos(pitch);
+    Matrix3::new(1.0, 0.0, -sp, 0.0, cr, sr * cp, 0.0, -sr, cr * cp)
+}
+
+/// Wraps an angle to (−π, π].
+#[inline]
+pub fn wrap_angle(a: f64) -> f64 {
+    use core::f64::consts::{PI, TAU};
+    let r = libm::remainder(a, TAU);
+    if r <= -PI { r + TAU } else { r }
+}
