@@ -87,7 +87,7 @@ mod tests {
 
     #[test]
     fn quantiles_match_tables() {
-        // Reference values: standard χ² tables (e.g. NIST/SEMATECH e-Handbook, Table 1.4.2.8).
+        // Reference values: scipy.stats.chi2.ppf (SciPy 1.17), which agree with printed tables.
         let cases = [
             (0.95, 1.0, 3.841_458_820_694_124),
             (0.99, 1.0, 6.634_896_601_021_214),
@@ -95,7 +95,7 @@ mod tests {
             (0.95, 3.0, 7.814_727_903_251_178),
             (0.95, 6.0, 12.591_587_243_743_977),
             (0.025, 6.0, 1.237_344_245_791_203_8),
-            (0.975, 300.0, 349.874_005_517_171),
+            (0.975, 300.0, 349.874_468_829_915_26),
         ];
         for (p, k, expected) in cases {
             let q = quantile(p, k);

@@ -1,1 +1,14 @@
-pub fn x(){}
+//! # helistate-sim
+//!
+//! The simulation testbed around the estimator: analytic trajectories, sensor models and
+//! synthetic recordings. It depends on `helistate-core`; the core never depends on it.
+#![warn(missing_docs)]
+
+pub mod kinematic;
+pub mod sensors;
+pub mod synthetic;
+
+use nalgebra::Vector3;
+
+/// Gravity in NED [m/s²] (DESIGN §2; standard gravity, ISO 80000-3).
+pub const GRAVITY_NED: Vector3<f64> = Vector3::new(0.0, 0.0, 9.806_65);

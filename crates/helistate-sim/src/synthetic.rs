@@ -1,0 +1,131 @@
+//! Synthetic sensor recordings along an analytic [`Manoeuvre`], with exact truth.
+
+use crate::kinematic::Manoeuvre;
+use crate::sensors::{Gyro, Noise};
+use nalgebra::Vector3;
+
+/// Rates and noise of a synthetic attitude recording (SI units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttitudeScenario {
+    /// Trajectory.
+    pub manoeuvre: Manoeuvre,
+    /// Length [s].
+    pub duration: f64,
+    /// Gyro rate [Hz].
+    pub gyro_rate: f64,
+    /// Inclinometer rate [Hz].
+    pub inclinometer_rate: f64,
+    /// Compass rate [Hz].
+    pub compass_rate: f64,
+    /// Gyro rate-noise density [rad/s/√Hz].
+    pub rate_noise_density: f64,
+    /// Gyro rate-random-walk density [rad/s²/√Hz].
+    pub rate_random_walk_density: f64,
+    /// Standard deviation of the initial gyro bias, drawn per axis [rad/s].
+    pub initial_bias_sigma: f64,
+    /// Inclinometer noise [rad].
+    pub inclinometer_sigma: f64,
+    /// Compass noise [rad].
+    pub compass_sigma: f64,
+}
+
+impl AttitudeScenario {
+    /// The seed's sensor values on the [`Manoeuvre::lively`] trajectory for 120 s: gyro
+    /// 100 Hz with σr = 0.009 °/s/√Hz and σw = 0.005012 °/s²/√Hz, inclinometers and compass
+    /// 10 Hz with σ = 0.01 rad, initial bias drawn with σ = 1 °/s.
+    pub fn paper() -> Self {
+        let d = std::f64::consts::PI / 180.0;
+        Self {
+            manoeuvre: Manoeuvre::lively(),
+            duration: 120.0,
+            gyro_rate: 100.0,
+            inclinometer_rate: 10.0,
+            compass_rate: 10.0,
+            rate_noise_density: 0.009 * d,
+            rate_random_walk_density: 0.005012 * d,
+            initial_bias_sigma: 1.0 * d,
+            inclinometer_sigma: 0.01,
+            compass_sigma: 0.01,
+        }
+    }
+}
+
+/// A synthetic recording with its truth.
+#[derive(Debug, Clone, Default)]
+pub struct AttitudeRecording {
+    /// Gyro timestamps [s].
+    pub gyro_t: Vec<f64>,
+    /// Gyro samples [rad/s].
+    pub gyro: Vec<[f64; 3]>,
+    /// Inclinometer timestamps [s].
+    pub inclinometer_t: Vec<f64>,
+    /// Inclinometer `[roll, pitch]` [rad].
+    pub inclinometer: Vec<[f64; 2]>,
+    /// Compass timestamps [s].
+    pub compass_t: Vec<f64>,
+    /// Compass heading [rad].
+    pub compass: Vec<f64>,
+    /// True attitude `[x, y, z, w]` at each gyro time.
+    pub truth_quaternion: Vec<[f64; 4]>,
+    /// True gyro bias at each gyro time [rad/s].
+    pub truth_bias: Vec<[f64; 3]>,
+}
+
+/// Sample times `k / rate` for `k = 0, 1, …` up to `duration`; computed by division so that
+/// streams at commensurate rates share exactly equal timestamps.
+pub fn sample_times(rate: f64, duration: f64) -> impl Iterator<Item = f64> {
+    (0_u64..)
+        .map(move |k| k as f64 / rate)
+        .take_while(move |&t| t <= duration + 1e-9)
+}
+
+/// `[x, y, z, w]` with `w >= 0`.
+pub fn xyzw(q: &nalgebra::UnitQuaternion<f64>) -> [f64; 4] {
+    let c = q.as_ref().coords;
+    let s = if c.w < 0.0 { -1.0 } else { 1.0 };
+    [s * c.x, s * c.y, s * c.z, s * c.w]
+}
+
+/// Generates the recording of `scenario` with noise seed `seed`.
+pub fn attitude_recording(scenario: &AttitudeScenario, seed: u64) -> AttitudeRecording {
+    let mut noise = Noise::new(seed);
+    let m = &scenario.manoeuvre;
+    let mut gyro = Gyro {
+        rate_noise_density: scenario.rate_noise_density,
+        rate_random_walk_density: scenario.rate_random_walk_density,
+        bias: Vector3::zeros(),
+    };
+    gyro.bias = noise.vector(scenario.initial_bias_sigma);
+    let mut rec = AttitudeRecording::default();
+    let mut t_prev = 0.0;
+    for t in sample_times(scenario.gyro_rate, scenario.duration) {
+        let w = gyro.sample(&mut noise, &m.body_rate(t), t - t_prev);
+        t_prev = t;
+        rec.gyro_t.push(t);
+        rec.gyro.push(w.into());
+        rec.truth_quaternion.push(xyzw(&m.quaternion(t)));
+        rec.truth_bias.push(gyro.bias.into());
+    }
+    for t in sample_times(scenario.inclinometer_rate, scenario.duration) {
+        let (roll, pitch, _) = m.quaternion(t).euler_angles();
+        rec.inclinometer_t.push(t);
+        rec.inclinometer.push([
+            wrap(roll + scenario.inclinometer_sigma * noise.normal()),
+            pitch + scenario.inclinometer_sigma * noise.normal(),
+        ]);
+    }
+    for t in sample_times(scenario.compass_rate, scenario.duration) {
+        let (_, _, yaw) = m.quaternion(t).euler_angles();
+        rec.compass_t.push(t);
+        rec.compass
+            .push(wrap(yaw + scenario.compass_sigma * noise.normal()));
+    }
+    rec
+}
+
+/// Wraps an angle to (−π, π].
+pub fn wrap(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let r = (a + PI).rem_euclid(TAU) - PI;
+    if r <= -PI { r + TAU } else { r }
+}
