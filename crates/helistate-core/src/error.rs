@@ -176,6 +176,9 @@ pub fn time_after(field: &'static str, t: f64, previous: f64) -> Result<f64> {
     if t >= previous {
         Ok(t)
     } else {
-        Err(Error::new(field, ErrorKind::NonMonotonicTime { t, previous }))
+        Err(Error::new(
+            field,
+            ErrorKind::NonMonotonicTime { t, previous },
+        ))
     }
 }

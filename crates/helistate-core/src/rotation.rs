@@ -119,17 +119,7 @@ pub fn euler_jacobian(roll: f64, pitch: f64) -> Matrix3<f64> {
     let (sr, cr) = libm::sincos(roll);
     let (sp, cp) = libm::sincos(pitch);
     let tp = sp / cp;
-    Matrix3::new(
-        1.0,
-        sr * tp,
-        cr * tp,
-        0.0,
-        cr,
-        -sr,
-        0.0,
-        sr / cp,
-        cr / cp,
-    )
+    Matrix3::new(1.0, sr * tp, cr * tp, 0.0, cr, -sr, 0.0, sr / cp, cr / cp)
 }
 
 /// Inverse of [`euler_jacobian`]: maps small Euler-angle perturbations to `δθ`.

@@ -12,7 +12,8 @@ type M12 = SMatrix<f64, 12, 12>;
 fn van_loan(noise: &GyroNoise, omega: &Vector3<f64>, dt: f64) -> (Matrix6<f64>, Matrix6<f64>) {
     let mut f = Matrix6::zeros();
     f.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-skew(omega)));
-    f.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-nalgebra::Matrix3::identity()));
+    f.fixed_view_mut::<3, 3>(0, 3)
+        .copy_from(&(-nalgebra::Matrix3::identity()));
     let mut gqg = Matrix6::zeros();
     for i in 0..3 {
         gqg[(i, i)] = noise.rate_noise_density.powi(2);
@@ -21,7 +22,8 @@ fn van_loan(noise: &GyroNoise, omega: &Vector3<f64>, dt: f64) -> (Matrix6<f64>, 
     let mut m = M12::zeros();
     m.fixed_view_mut::<6, 6>(0, 0).copy_from(&(-f * dt));
     m.fixed_view_mut::<6, 6>(0, 6).copy_from(&(gqg * dt));
-    m.fixed_view_mut::<6, 6>(6, 6).copy_from(&(f.transpose() * dt));
+    m.fixed_view_mut::<6, 6>(6, 6)
+        .copy_from(&(f.transpose() * dt));
     let e = m.exp();
     let phi = e.fixed_view::<6, 6>(6, 6).transpose();
     let qd = phi * e.fixed_view::<6, 6>(0, 6);
@@ -51,8 +53,18 @@ fn closed_form_matches_van_loan_from_tiny_to_large_rotation_per_step() {
         let omega = dir * w;
         let (phi, qd) = error_transition(&noise, &omega, dt);
         let (phi_vl, qd_vl) = van_loan(&noise, &omega, dt);
-        assert!(relative(&phi, &phi_vl) < 1e-11, "Φ at |ω|Δt={}: {}", w * dt, relative(&phi, &phi_vl));
-        assert!(relative(&qd, &qd_vl) < 1e-8, "Q_d at |ω|Δt={}: {}", w * dt, relative(&qd, &qd_vl));
+        assert!(
+            relative(&phi, &phi_vl) < 1e-11,
+            "Φ at |ω|Δt={}: {}",
+            w * dt,
+            relative(&phi, &phi_vl)
+        );
+        assert!(
+            relative(&qd, &qd_vl) < 1e-8,
+            "Q_d at |ω|Δt={}: {}",
+            w * dt,
+            relative(&qd, &qd_vl)
+        );
         // Q_d is a covariance: symmetric positive definite.
         assert!((qd - qd.transpose()).norm() <= 1e-15 * qd.norm());
         assert!(qd.cholesky().is_some());

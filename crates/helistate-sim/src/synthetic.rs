@@ -21,6 +21,8 @@ pub struct AttitudeScenario {
     pub rate_noise_density: f64,
     /// Gyro rate-random-walk density [rad/s²/√Hz].
     pub rate_random_walk_density: f64,
+    /// Mean of the initial gyro bias [rad/s].
+    pub initial_bias_mean: [f64; 3],
     /// Standard deviation of the initial gyro bias, drawn per axis [rad/s].
     pub initial_bias_sigma: f64,
     /// Inclinometer noise [rad].
@@ -43,6 +45,7 @@ impl AttitudeScenario {
             compass_rate: 10.0,
             rate_noise_density: 0.009 * d,
             rate_random_walk_density: 0.005012 * d,
+            initial_bias_mean: [0.0; 3],
             initial_bias_sigma: 1.0 * d,
             inclinometer_sigma: 0.01,
             compass_sigma: 0.01,
@@ -95,7 +98,8 @@ pub fn attitude_recording(scenario: &AttitudeScenario, seed: u64) -> AttitudeRec
         rate_random_walk_density: scenario.rate_random_walk_density,
         bias: Vector3::zeros(),
     };
-    gyro.bias = noise.vector(scenario.initial_bias_sigma);
+    gyro.bias =
+        Vector3::from(scenario.initial_bias_mean) + noise.vector(scenario.initial_bias_sigma);
     let mut rec = AttitudeRecording::default();
     let mut t_prev = 0.0;
     for t in sample_times(scenario.gyro_rate, scenario.duration) {

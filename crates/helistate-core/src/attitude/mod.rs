@@ -12,8 +12,7 @@ use crate::error::{Error, ErrorKind, Result, finite, finite3, time_after};
 use crate::gyro::{GyroNoise, error_transition};
 use crate::kalman::{self, UpdateOutcome, UpdateReport};
 use crate::rotation::{
-    Quat, euler_jacobian, euler_jacobian_inverse, exp_local, from_euler, skew, to_euler,
-    wrap_angle,
+    Quat, euler_jacobian, euler_jacobian_inverse, exp_local, from_euler, skew, to_euler, wrap_angle,
 };
 use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
 
@@ -212,7 +211,8 @@ impl AttitudeFilter {
         self.aiding_time(Aiding::Inclinometer, "inclinometer.t", t)?;
         finite(field, z)?;
         if self.nominal.is_none() {
-            self.inclinometer_counters.count(UpdateOutcome::NotInitialised);
+            self.inclinometer_counters
+                .count(UpdateOutcome::NotInitialised);
             self.last_report = UpdateReport::unprocessed(UpdateOutcome::NotInitialised, 1);
             return Ok(self.last_report);
         }
@@ -254,7 +254,8 @@ impl AttitudeFilter {
     fn try_initialise(&mut self, sensor: Aiding, dof: u8) -> UpdateReport {
         self.counters(sensor).count(UpdateOutcome::NotInitialised);
         self.last_report = UpdateReport::unprocessed(UpdateOutcome::NotInitialised, dof);
-        let (Some((t_tilt, roll, pitch)), Some((t_yaw, yaw))) = (self.pending_tilt, self.pending_yaw)
+        let (Some((t_tilt, roll, pitch)), Some((t_yaw, yaw))) =
+            (self.pending_tilt, self.pending_yaw)
         else {
             return self.last_report;
         };

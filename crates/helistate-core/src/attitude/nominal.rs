@@ -61,10 +61,7 @@ impl NominalAttitude {
             time_after("gyro.t", t, t_prev)?;
         }
         let omega_end_raw = Vector3::from(*gyro);
-        let omega_start = self
-            .last_gyro
-            .map_or(omega_end_raw, |(_, w)| w)
-            - self.bias;
+        let omega_start = self.last_gyro.map_or(omega_end_raw, |(_, w)| w) - self.bias;
         let omega_end = omega_end_raw - self.bias;
         let dt = (t - self.t).max(0.0);
         if dt > 0.0 {

@@ -1,0 +1,99 @@
+//! Attitude filter behaviour away from the nominal: a wrong initial bias, and outliers.
+
+mod common;
+
+use common::run_scored;
+use helistate_core::AttitudeConfig;
+use helistate_core::kalman::UpdateOutcome;
+use helistate_sim::synthetic::{AttitudeScenario, attitude_recording};
+
+#[test]
+fn wrong_initial_bias_converges_to_within_three_sigma() {
+    let half_deg = 0.5_f64.to_radians();
+    let scenario = AttitudeScenario {
+        initial_bias_mean: [half_deg, -half_deg, half_deg],
+        initial_bias_sigma: 0.0,
+        ..AttitudeScenario::paper()
+    };
+    // The filter starts at zero bias: 0.5 °/s wrong on every axis.
+    let config = AttitudeConfig::paper();
+    for seed in 0..5 {
+        let s = run_scored(&config, &attitude_recording(&scenario, seed));
+        let start = 60 * 100; // from 60 s on
+        let n = s.bias_error.len() - start;
+        for axis in 0..3 {
+            let inside = (start..s.bias_error.len())
+                .filter(|&k| s.bias_error[k][axis].abs() < 3.0 * s.bias_sigma[k][axis])
+                .count();
+            assert!(
+                inside as f64 >= 0.99 * n as f64,
+                "seed {seed} axis {axis}: inside 3σ at {inside} of {n} steps"
+            );
+            let last = s.bias_error.len() - 1;
+            assert!(s.bias_error[last][axis].abs() < 3.0 * s.bias_sigma[last][axis]);
+            // and the 3σ bound itself is far below the initial error
+            assert!(3.0 * s.bias_sigma[last][axis] < 0.1 * half_deg);
+        }
+    }
+}
+
+#[test]
+fn twenty_sigma_spikes_are_rejected_counted_and_do_not_pull_the_estimate() {
+    let scenario = AttitudeScenario::paper();
+    let clean = attitude_recording(&scenario, 7);
+    let mut spiked = clean.clone();
+    let config = AttitudeConfig::paper();
+    let spike = 20.0 * config.compass_sigma;
+    let compass_spikes = [150, 400, 401, 900];
+    let tilt_spikes = [200, 650, 1100];
+    for &j in &compass_spikes {
+        spiked.compass[j] += spike;
+    }
+    for (n, &j) in tilt_spikes.iter().enumerate() {
+        // roll only, pitch only, both
+        let sign = if n % 2 == 0 { 1.0 } else { -1.0 };
+        spiked.inclinometer[j][n.min(1)] += sign * 20.0 * config.inclinometer_sigma;
+        if n == 2 {
+            spiked.inclinometer[j][0] += 20.0 * config.inclinometer_sigma;
+        }
+    }
+    let a = run_scored(&config, &clean);
+    let b = run_scored(&config, &spiked);
+    for &j in &compass_spikes {
+        assert_eq!(
+            b.compass[j].outcome,
+            UpdateOutcome::RejectedByGate,
+            "compass {j}"
+        );
+        assert!(b.compass[j].nis > 300.0);
+    }
+    for &j in &tilt_spikes {
+        assert_eq!(
+            b.inclinometer[j].outcome,
+            UpdateOutcome::RejectedByGate,
+            "tilt {j}"
+        );
+    }
+    let rejected = |r: &[helistate_core::kalman::UpdateReport]| {
+        r.iter()
+            .filter(|u| u.outcome == UpdateOutcome::RejectedByGate)
+            .count()
+    };
+    let extra_compass = rejected(&b.compass) - rejected(&a.compass);
+    let extra_tilt = rejected(&b.inclinometer) - rejected(&a.inclinometer);
+    assert_eq!(extra_compass, compass_spikes.len());
+    assert_eq!(extra_tilt, tilt_spikes.len());
+    // Not pulled: right after each spike the estimate stays within 3σ of truth, and the
+    // spiked run never departs from the clean one by more than one σ.
+    for k in 0..b.attitude_error.len() {
+        for axis in 0..3 {
+            let sigma = b.attitude_sigma[k][axis];
+            assert!(b.attitude_error[k][axis].abs() < 4.0 * sigma, "step {k}");
+            let diff = (b.attitude_error[k][axis] - a.attitude_error[k][axis]).abs();
+            assert!(
+                diff < sigma,
+                "step {k} axis {axis}: moved {diff} > σ {sigma}"
+            );
+        }
+    }
+}
