@@ -1,0 +1,223 @@
+"""The attitude (gyro) filter from Python: a streaming class and a one-call batch run."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from helistate import _native
+from helistate._arrays import FloatArray, as_rows, as_triple, as_vector
+from helistate.config import EstimatorConfig
+
+#: Status codes of aiding samples in batch outputs.
+STATUS_REJECTED, STATUS_ACCEPTED, STATUS_SINGULAR, STATUS_NOT_INITIALISED = 0, 1, 2, 3
+
+
+class AttitudeFilter:
+    """Streaming error-state Kalman filter of attitude and gyro bias.
+
+    Initialises itself from its first inclinometer and compass readings unless ``q0``
+    (scalar-last ``[x, y, z, w]``, body → NED) is given; ``p0`` is then the 6×6 covariance of
+    ``[δθ, δb]`` (default: the aiding sensors' variances and ``initial_bias_sigma``²).
+    """
+
+    def __init__(
+        self,
+        config: EstimatorConfig | None = None,
+        *,
+        q0: ArrayLike | None = None,
+        p0: ArrayLike | None = None,
+        t0: float = 0.0,
+    ) -> None:
+        self.config = config or EstimatorConfig.paper()
+        q = None
+        if q0 is not None:
+            qa = np.asarray(q0, dtype=np.float64).reshape(-1)
+            if qa.shape != (4,):
+                raise ValueError(f"q0: expected 4 values [x, y, z, w], got shape {np.shape(q0)}")
+            q = (float(qa[0]), float(qa[1]), float(qa[2]), float(qa[3]))
+        p = None if p0 is None else as_rows("p0", p0, 6)
+        self._f = _native.AttitudeFilter(self.config.attitude_dict(), q, p, float(t0))
+
+    def propagate(self, t: float, gyro: ArrayLike) -> None:
+        """Propagates with a gyro sample [rad/s] taken at time ``t`` [s]."""
+        self._f.propagate(float(t), as_triple("gyro", gyro))
+
+    def update_inclinometers(self, t: float, roll: float, pitch: float) -> str:
+        """Roll and pitch [rad] at ``t``; returns "accepted", "rejected", "singular" or
+        "not_initialised"."""
+        return self._f.update_inclinometers(float(t), float(roll), float(pitch))
+
+    def update_roll(self, t: float, roll: float) -> str:
+        """Roll-only inclinometer reading [rad]."""
+        return self._f.update_roll(float(t), float(roll))
+
+    def update_pitch(self, t: float, pitch: float) -> str:
+        """Pitch-only inclinometer reading [rad]."""
+        return self._f.update_pitch(float(t), float(pitch))
+
+    def update_compass(self, t: float, yaw: float) -> str:
+        """Compass heading [rad] at ``t``."""
+        return self._f.update_compass(float(t), float(yaw))
+
+    @property
+    def initialised(self) -> bool:
+        """Whether there is an estimate yet."""
+        return self._f.initialised
+
+    @property
+    def time(self) -> float | None:
+        """Time of the estimate [s]."""
+        return self._f.time
+
+    @property
+    def quaternion(self) -> FloatArray | None:
+        """Estimated attitude ``[x, y, z, w]``, ``w >= 0``."""
+        return self._f.quaternion
+
+    @property
+    def euler(self) -> FloatArray | None:
+        """Estimated ``[roll, pitch, yaw]`` [rad] (3-2-1)."""
+        return self._f.euler
+
+    @property
+    def gyro_bias(self) -> FloatArray | None:
+        """Estimated gyro bias [rad/s]."""
+        return self._f.gyro_bias
+
+    @property
+    def covariance(self) -> FloatArray:
+        """6×6 covariance of ``[δθ, δb]`` (true minus estimate)."""
+        return self._f.covariance
+
+    @property
+    def last_nis(self) -> float:
+        """NIS of the most recent update (NaN if it was not computed)."""
+        return self._f.last_nis
+
+    @property
+    def last_outcome(self) -> str:
+        """Outcome of the most recent update."""
+        return self._f.last_outcome
+
+    @property
+    def last_accepted(self) -> bool:
+        """Whether the most recent update corrected the state."""
+        return self._f.last_outcome == "accepted"
+
+    @property
+    def last_innovation(self) -> FloatArray:
+        """Innovation of the most recent update."""
+        return self._f.last_innovation
+
+    @property
+    def counters(self) -> dict[str, dict[str, int]]:
+        """Accepted / rejected / skipped counts per aiding sensor."""
+        return self._f.counters
+
+
+@dataclass(frozen=True)
+class AidingResult:
+    """Per-sample outcome of one aiding sensor in a batch run."""
+
+    t: FloatArray
+    innovation: FloatArray
+    innovation_sigma: FloatArray
+    nis: FloatArray
+    status: NDArray[np.uint8]
+
+    @property
+    def accepted(self) -> NDArray[np.bool_]:
+        """True where the sample corrected the state."""
+        out: NDArray[np.bool_] = self.status == STATUS_ACCEPTED
+        return out
+
+    @property
+    def rejected(self) -> NDArray[np.bool_]:
+        """True where the χ² gate rejected the sample."""
+        out: NDArray[np.bool_] = self.status == STATUS_REJECTED
+        return out
+
+
+@dataclass(frozen=True)
+class AttitudeEstimate:
+    """Result of :func:`estimate_attitude`: one row per gyro sample from initialisation on."""
+
+    t: FloatArray
+    quaternion: FloatArray
+    euler: FloatArray
+    gyro_bias: FloatArray
+    attitude_sigma: FloatArray
+    gyro_bias_sigma: FloatArray
+    dead_reckoning_quaternion: FloatArray
+    dead_reckoning_euler: FloatArray
+    inclinometer: AidingResult
+    compass: AidingResult
+    first_index: int
+    covariance: FloatArray | None = None
+
+    @property
+    def attitude_3sigma(self) -> FloatArray:
+        """3σ bounds of the local attitude error ``δθ`` [rad]."""
+        return 3.0 * self.attitude_sigma
+
+    @property
+    def gyro_bias_3sigma(self) -> FloatArray:
+        """3σ bounds of the gyro-bias error [rad/s]."""
+        return 3.0 * self.gyro_bias_sigma
+
+
+def estimate_attitude(
+    gyro: tuple[ArrayLike, ArrayLike],
+    inclinometer: tuple[ArrayLike, ArrayLike],
+    compass: tuple[ArrayLike, ArrayLike],
+    config: EstimatorConfig | None = None,
+    *,
+    full_covariance: bool = False,
+) -> AttitudeEstimate:
+    """Runs the attitude filter and dead reckoning over a whole recording in one native call.
+
+    Each sensor is ``(t, values)``: gyro ``(n,)``, ``(n, 3)`` [rad/s]; inclinometer ``(m,)``,
+    ``(m, 2)`` roll and pitch [rad]; compass ``(k,)``, ``(k,)`` yaw [rad]. Rows start at the
+    first gyro sample after initialisation (``first_index`` into the gyro arrays).
+    """
+    cfg = config or EstimatorConfig.paper()
+    gt, gv = as_vector("gyro_t", gyro[0]), as_rows("gyro", gyro[1], 3)
+    it, iv = (
+        as_vector("inclinometer_t", inclinometer[0]),
+        as_rows("inclinometer", inclinometer[1], 2),
+    )
+    ct, cv = as_vector("compass_t", compass[0]), as_vector("compass", compass[1])
+    r: dict[str, Any] = _native.run_attitude(
+        gt, gv, it, iv, ct, cv, cfg.attitude_dict(), full_covariance
+    )
+    sigma = r["sigma"]
+    return AttitudeEstimate(
+        t=r["t"],
+        quaternion=r["quaternion"],
+        euler=r["euler"],
+        gyro_bias=r["gyro_bias"],
+        attitude_sigma=sigma[:, :3],
+        gyro_bias_sigma=sigma[:, 3:],
+        dead_reckoning_quaternion=r["dead_reckoning_quaternion"],
+        dead_reckoning_euler=r["dead_reckoning_euler"],
+        inclinometer=AidingResult(
+            it,
+            r["inclinometer_innovation"],
+            r["inclinometer_innovation_sigma"],
+            r["inclinometer_nis"],
+            r["inclinometer_status"],
+        ),
+        compass=AidingResult(
+            ct,
+            r["compass_innovation"],
+            r["compass_innovation_sigma"],
+            r["compass_nis"],
+            r["compass_status"],
+        ),
+        first_index=int(r["first_index"]),
+        covariance=r.get("covariance"),
+    )

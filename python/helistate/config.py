@@ -1,0 +1,125 @@
+"""Estimator configuration: every noise density, sensor noise, gate and initial uncertainty.
+
+All values are SI (rad, s); degrees appear only in the constructors' arguments named ``*_deg``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import tomllib
+
+from helistate import _native
+from helistate._io import atomic_text
+
+Integrator = Literal["commutator", "exponential"]
+
+_DEG = math.pi / 180.0
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Configuration of both filters. ``EstimatorConfig.paper()`` gives the seed's values.
+
+    Attitude filter:
+        gyro_rate_noise_density: σr, rate white noise [rad/s/√Hz].
+        gyro_rate_random_walk_density: σw, rate random walk [rad/s²/√Hz].
+        inclinometer_sigma: roll and pitch reading noise [rad].
+        compass_sigma: heading reading noise [rad].
+        gate_probability: probability inside the χ² innovation gate (1.0 disables it).
+        initial_bias: initial gyro-bias estimate [rad/s].
+        initial_bias_sigma: its standard deviation [rad/s].
+        integrator: "commutator" (seed eq. 9) or "exponential" (mean rate only).
+    """
+
+    gyro_rate_noise_density: float = 0.009 * _DEG
+    gyro_rate_random_walk_density: float = 0.005012 * _DEG
+    inclinometer_sigma: float = 0.01
+    compass_sigma: float = 0.01
+    gate_probability: float = 0.9999
+    initial_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    initial_bias_sigma: float = 1.0 * _DEG
+    integrator: Integrator = "commutator"
+    _attitude_keys: tuple[str, ...] = field(
+        default=(
+            "gyro_rate_noise_density",
+            "gyro_rate_random_walk_density",
+            "inclinometer_sigma",
+            "compass_sigma",
+            "gate_probability",
+            "initial_bias",
+            "initial_bias_sigma",
+            "integrator",
+        ),
+        init=False,
+        repr=False,
+        compare=False,
+    )
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "initial_bias", tuple(float(b) for b in self.initial_bias))
+        if len(self.initial_bias) != 3:
+            raise ValueError(f"initial_bias: expected 3 values, got {len(self.initial_bias)}")
+        _native.validate_attitude_config(self.attitude_dict())
+
+    @classmethod
+    def paper(cls) -> EstimatorConfig:
+        """The seed's values: σr = 0.009 °/s/√Hz, σw = 0.005012 °/s²/√Hz (read as a
+        density), compass and inclinometers σ = 0.01 rad."""
+        return cls()
+
+    def attitude_dict(self) -> dict[str, Any]:
+        """The attitude-filter keys, as the native module takes them."""
+        return {k: getattr(self, k) for k in self._attitude_keys}
+
+    def to_dict(self) -> dict[str, Any]:
+        """All fields as plain Python values."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> EstimatorConfig:
+        """From a dict of field values; unknown keys are an error that lists the allowed ones."""
+        allowed = {f.name for f in dataclasses.fields(cls) if f.init}
+        unknown = sorted(set(d) - allowed)
+        if unknown:
+            raise ValueError(
+                f"unknown estimator config key(s) {unknown} (allowed: {sorted(allowed)})"
+            )
+        values = dict(d)
+        if "initial_bias" in values:
+            values["initial_bias"] = tuple(values["initial_bias"])
+        return cls(**values)
+
+    @classmethod
+    def from_toml(cls, path: str | os.PathLike[str]) -> EstimatorConfig:
+        """Reads the ``[estimator]`` table of a TOML file (or the whole file if it has none)."""
+        with open(path, "rb") as f:
+            doc = tomllib.load(f)
+        table = doc.get("estimator", doc)
+        if not isinstance(table, dict):
+            raise ValueError(f"{path}: [estimator] must be a table")
+        return cls.from_dict(table)
+
+    def to_toml(self, path: str | os.PathLike[str]) -> None:
+        """Writes an ``[estimator]`` table that :meth:`from_toml` reads back exactly."""
+        lines = ["# helistate estimator configuration (SI units)", "[estimator]"]
+        for k, v in self.to_dict().items():
+            lines.append(f"{k} = {_toml_value(v)}")
+        with atomic_text(path) as f:
+            f.write("\n".join(lines) + "\n")
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float | int):
+        return repr(float(v))
+    if isinstance(v, tuple | list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
