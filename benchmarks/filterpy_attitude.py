@@ -1,0 +1,168 @@
+"""The same attitude error-state filter written the way a user would without helistate:
+FilterPy's ``KalmanFilter`` for the covariance algebra and NumPy for everything else, one
+Python iteration per sample. Used as the speed baseline of ``attitude.py`` and, in the tests,
+as an independent implementation to compare the Rust filter with."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+
+def skew(a: Array) -> Array:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def qmul(a: Array, b: Array) -> Array:
+    av, aw, bv, bw = a[:3], a[3], b[:3], b[3]
+    return np.concatenate([aw * bv + bw * av + np.cross(av, bv), [aw * bw - av @ bv]])
+
+
+def qexp(v: Array) -> Array:
+    n = float(np.linalg.norm(v))
+    if n < 1e-12:
+        return np.array([0.5 * v[0], 0.5 * v[1], 0.5 * v[2], 1.0])
+    return np.concatenate([math.sin(0.5 * n) / n * v, [math.cos(0.5 * n)]])
+
+
+def from_euler(r: float, p: float, y: float) -> Array:
+    cr, sr = math.cos(r / 2), math.sin(r / 2)
+    cp, sp = math.cos(p / 2), math.sin(p / 2)
+    cy, sy = math.cos(y / 2), math.sin(y / 2)
+    return np.array(
+        [
+            cy * cp * sr - sy * sp * cr,
+            cy * sp * cr + sy * cp * sr,
+            sy * cp * cr - cy * sp * sr,
+            cy * cp * cr + sy * sp * sr,
+        ]
+    )
+
+
+def to_euler(q: Array) -> Array:
+    x, y, z, w = q
+    return np.array(
+        [
+            math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
+            math.asin(max(-1.0, min(1.0, 2 * (w * y - x * z)))),
+            math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)),
+        ]
+    )
+
+
+def wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def transition(sr: float, sw: float, w: Array, dt: float) -> tuple[Array, Array]:
+    """Φ and Q_d of [δθ, δb] (Trawny & Roumeliotis 2005, eqs. 187, 198–201)."""
+    k = skew(w)
+    k2 = k @ k
+    n = float(np.linalg.norm(w))
+    x = n * dt
+    i3 = np.eye(3)
+    if x < 0.05:  # two terms of each series; the direct quotients cancel here
+        x2 = x * x
+        c1 = dt * (1 - x2 / 6)
+        c2 = dt**2 * (1 / 2 - x2 / 24)
+        c3 = dt**3 * (1 / 6 - x2 / 120)
+        c4 = dt**4 * (1 / 24 - x2 / 720)
+        c5 = dt**5 * (1 / 60 - x2 / 2520)
+    else:
+        c1 = math.sin(x) / n
+        c2 = (1 - math.cos(x)) / n**2
+        c3 = (x - math.sin(x)) / n**3
+        c4 = (x * x / 2 + math.cos(x) - 1) / n**4
+        c5 = (x**3 / 3 + 2 * math.sin(x) - 2 * x) / n**5
+    phi = np.eye(6)
+    phi[:3, :3] = i3 - c1 * k + c2 * k2
+    phi[:3, 3:] = -dt * i3 + c2 * k - c3 * k2
+    q = np.zeros((6, 6))
+    q[:3, :3] = (sr**2 * dt + sw**2 * dt**3 / 3) * i3 + sw**2 * c5 * k2
+    q12 = sw**2 * (-(dt**2) / 2 * i3 + c3 * k - c4 * k2)
+    q[:3, 3:] = q12
+    q[3:, :3] = q12.T
+    q[3:, 3:] = sw**2 * dt * i3
+    return phi, q
+
+
+def euler_jacobian(r: float, p: float) -> Array:
+    sr, cr, sp, cp = math.sin(r), math.cos(r), math.sin(p), math.cos(p)
+    return np.array(
+        [[1, sr * sp / cp, cr * sp / cp], [0, cr, -sr], [0, sr / cp, cr / cp]], dtype=float
+    )
+
+
+def run(
+    gyro_t: Array,
+    gyro: Array,
+    incl_t: Array,
+    incl: Array,
+    comp_t: Array,
+    comp: Array,
+    sr: float,
+    sw: float,
+    sigma_incl: float,
+    sigma_comp: float,
+    bias_sigma: float,
+    gate_1: float,
+    gate_2: float,
+) -> Array:
+    """Quaternions [x, y, z, w] at every gyro sample. Assumes aiding timestamps lie on the gyro
+    grid and the first inclinometer and compass samples are at the first gyro time."""
+    kf = KalmanFilter(dim_x=6, dim_z=1)
+    q = from_euler(incl[0, 0], incl[0, 1], comp[0])
+    wi = np.linalg.inv(euler_jacobian(incl[0, 0], incl[0, 1]))
+    kf.P = np.zeros((6, 6))
+    kf.P[:3, :3] = wi @ np.diag([sigma_incl**2, sigma_incl**2, sigma_comp**2]) @ wi.T
+    kf.P[3:, 3:] = bias_sigma**2 * np.eye(3)
+    b = np.zeros(3)
+    out = np.empty((len(gyro_t), 4))
+    i = c = 1
+    for k in range(len(gyro_t)):
+        if k > 0:
+            dt = gyro_t[k] - gyro_t[k - 1]
+            w0, w1 = gyro[k - 1] - b, gyro[k] - b
+            w_mean = 0.5 * (w0 + w1)
+            step = qexp(w_mean * dt) + np.concatenate([dt * dt / 24 * np.cross(w0, w1), [0.0]])
+            q = qmul(q, step)
+            q /= np.linalg.norm(q)
+            kf.F, kf.Q = transition(sr, sw, w_mean, dt)
+            kf.predict()
+        while i < len(incl_t) and incl_t[i] <= gyro_t[k]:
+            q, b = _update(kf, q, b, [0, 1], incl[i], sigma_incl, gate_2)
+            i += 1
+        while c < len(comp_t) and comp_t[c] <= gyro_t[k]:
+            q, b = _update(kf, q, b, [2], np.array([comp[c]]), sigma_comp, gate_1)
+            c += 1
+        out[k] = q if q[3] >= 0 else -q
+    return out
+
+
+def _update(
+    kf: KalmanFilter, q: Array, b: Array, axes: list[int], z: Array, sigma: float, gate: float
+) -> tuple[Array, Array]:
+    e = to_euler(q)
+    w = euler_jacobian(e[0], e[1])
+    h = np.zeros((len(axes), 6))
+    h[:, :3] = w[axes]
+    y = np.array([wrap(z[j] - e[a]) for j, a in enumerate(axes)])
+    r = sigma**2 * np.eye(len(axes))
+    s = h @ kf.P @ h.T + r
+    if float(y @ np.linalg.solve(s, y)) > gate:
+        return q, b
+    kf.dim_z = len(axes)
+    kf.x = np.zeros((6, 1))
+    kf.update(y.reshape(-1, 1), R=r, H=h)  # x = 0, so FilterPy's z − Hx is the innovation
+    dx = kf.x.ravel()
+    q = qmul(q, qexp(dx[:3]))
+    q /= np.linalg.norm(q)
+    g = np.eye(6)
+    g[:3, :3] -= 0.5 * skew(dx[:3])
+    kf.P = g @ kf.P @ g.T
+    return q, b + dx[3:]

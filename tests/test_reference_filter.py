@@ -1,0 +1,42 @@
+"""The Rust attitude filter against an independent Python implementation of the same
+equations on FilterPy (benchmarks/filterpy_attitude.py): they must agree to round-off."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import helistate
+from helistate import rotations
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import filterpy_attitude  # noqa: E402
+
+
+def test_rust_and_filterpy_filters_agree() -> None:
+    rec = helistate.synthetic_attitude(seed=11, duration=20.0)
+    cfg = helistate.EstimatorConfig.paper()
+    est = helistate.estimate_attitude(**rec.sensors, config=cfg)
+    gates = (
+        helistate._native.chi2_quantile(cfg.gate_probability, 1.0),
+        helistate._native.chi2_quantile(cfg.gate_probability, 2.0),
+    )
+    q_ref = filterpy_attitude.run(
+        rec.gyro_t,
+        rec.gyro,
+        rec.inclinometer_t,
+        rec.inclinometer,
+        rec.compass_t,
+        rec.compass,
+        cfg.gyro_rate_noise_density,
+        cfg.gyro_rate_random_walk_density,
+        cfg.inclinometer_sigma,
+        cfg.compass_sigma,
+        cfg.initial_bias_sigma,
+        *gates,
+    )
+    diff = np.linalg.norm(rotations.attitude_error(q_ref, est.quaternion), axis=1)
+    # Filter error is ~3e-3 rad; the two implementations differ only by round-off.
+    assert diff.max() < 1e-8, diff.max()
