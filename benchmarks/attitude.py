@@ -15,10 +15,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import filterpy_attitude  # noqa: E402
+import filterpy_attitude
 
-import helistate  # noqa: E402
-from helistate import rotations  # noqa: E402
+import helistate
+from helistate import rotations
 
 
 def best_of(n: int, f):  # type: ignore[no-untyped-def]

@@ -12,7 +12,7 @@ import helistate
 from helistate import rotations
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-import filterpy_attitude  # noqa: E402
+import filterpy_attitude
 
 
 def test_rust_and_filterpy_filters_agree() -> None:
