@@ -5,6 +5,8 @@
 //!
 //! * [`attitude`]: unit quaternion and gyro bias from three gyros, corrected by a compass and
 //!   two inclinometers.
+//! * [`position`]: position and velocity from three accelerometers rotated with the estimated
+//!   attitude, corrected by GPS.
 //!
 //! `#![no_std]` and heap-free: every matrix is fixed-size (nalgebra), every function returns
 //! a [`Result`](error::Result) instead of panicking on bad input. Conventions (frames,
@@ -12,13 +14,18 @@
 #![no_std]
 #![warn(missing_docs)]
 
+pub mod accel;
 pub mod attitude;
 pub mod chi2;
 pub mod error;
 pub mod gyro;
 pub mod integrator;
 pub mod kalman;
+pub mod navigator;
+pub mod position;
 pub mod rotation;
 
 pub use attitude::{AttitudeConfig, AttitudeFilter};
 pub use error::{Error, ErrorKind, Result};
+pub use navigator::{Navigator, NavigatorConfig};
+pub use position::{PositionConfig, PositionFilter};

@@ -1,9 +1,11 @@
 //! Attitude filter unit behaviour: initialisation, numerical health over 10⁷ steps, bad input.
 
-use helistate_core::attitude::batch::{self, AttitudeInputs, AttitudeSample, AttitudeSink};
 use helistate_core::kalman::{UpdateOutcome, UpdateReport};
+use helistate_core::navigator::batch::{
+    self, AttitudeState, NavigationInputs, NavigationSink, PositionState, Stream,
+};
 use helistate_core::rotation::{exp_local, from_euler, to_euler};
-use helistate_core::{AttitudeConfig, AttitudeFilter, ErrorKind};
+use helistate_core::{AttitudeConfig, AttitudeFilter, ErrorKind, NavigatorConfig};
 use nalgebra::{Matrix6, Vector3};
 
 fn health(f: &AttitudeFilter) {
@@ -173,42 +175,69 @@ fn gimbal_lock_skips_roll_and_yaw_updates() {
 }
 
 struct Null;
-impl AttitudeSink for Null {
-    fn estimate(&mut self, _: usize, _: &AttitudeSample<'_>) {}
-    fn inclinometer(&mut self, _: usize, _: &UpdateReport) {}
-    fn compass(&mut self, _: usize, _: &UpdateReport) {}
+impl NavigationSink<6> for Null {
+    fn estimate(
+        &mut self,
+        _: usize,
+        _: f64,
+        _: &AttitudeState<'_>,
+        _: Option<&PositionState<'_, 6>>,
+    ) {
+    }
+    fn aiding(&mut self, _: Stream, _: usize, _: &UpdateReport) {}
 }
 
 #[test]
 fn batch_validation_names_field_and_index_before_running() {
     let gyro_t = [0.0, 0.01, 0.02, 0.015];
     let gyro = [[0.0; 3]; 4];
-    let inputs = AttitudeInputs {
+    let config = NavigatorConfig::paper();
+    let inputs = NavigationInputs {
         gyro_t: &gyro_t,
         gyro: &gyro,
         inclinometer_t: &[0.0],
         inclinometer: &[[0.0, 0.0]],
         compass_t: &[0.0],
         compass: &[0.0],
+        ..NavigationInputs::default()
     };
-    let e = batch::run(&AttitudeConfig::paper(), &inputs, &mut Null).unwrap_err();
+    let e = batch::run(&config, &inputs, &mut Null).unwrap_err();
     assert_eq!((e.field, e.index), ("gyro_t", Some(3)));
     assert!(e.to_string().contains("gyro_t[3]"));
 
     let gyro_t = [0.0, 0.01];
     let gyro = [[0.0; 3], [0.0, f64::NAN, 0.0]];
-    let inputs = AttitudeInputs {
+    let inputs = NavigationInputs {
         gyro_t: &gyro_t,
         gyro: &gyro,
         ..inputs
     };
-    let e = batch::run(&AttitudeConfig::paper(), &inputs, &mut Null).unwrap_err();
+    let e = batch::run(&config, &inputs, &mut Null).unwrap_err();
     assert_eq!((e.field, e.index), ("gyro", Some(1)));
 
-    let inputs = AttitudeInputs {
+    let good_gyro = [[0.0; 3]; 2];
+    let inputs = NavigationInputs {
+        gyro: &good_gyro,
         compass_t: &[0.0, 1.0],
         ..inputs
     };
-    let e = batch::run(&AttitudeConfig::paper(), &inputs, &mut Null).unwrap_err();
-    assert_eq!(e.field, "gyro");
+    let e = batch::run(&config, &inputs, &mut Null).unwrap_err();
+    assert_eq!((e.field, e.index), ("compass", None));
+    assert!(matches!(
+        e.kind,
+        ErrorKind::LengthMismatch {
+            found: 1,
+            expected: 2
+        }
+    ));
+
+    let gps = [[0.0, f64::INFINITY, 0.0]];
+    let inputs = NavigationInputs {
+        compass_t: &[0.0],
+        gps_t: &[0.0],
+        gps: &gps,
+        ..inputs
+    };
+    let e = batch::run(&config, &inputs, &mut Null).unwrap_err();
+    assert_eq!((e.field, e.index), ("gps", Some(0)));
 }

@@ -1,8 +1,8 @@
 //! Conversions between Python objects and the core's types. Nothing here computes.
 
-use helistate_core::AttitudeConfig;
 use helistate_core::Error;
 use helistate_core::integrator::Integrator;
+use helistate_core::{AttitudeConfig, NavigatorConfig, PositionConfig};
 use numpy::ndarray::Array2;
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
@@ -74,13 +74,46 @@ pub const ATTITUDE_KEYS: [&str; 8] = [
     "integrator",
 ];
 
+/// Keys of the position part of an estimator configuration.
+pub const POSITION_KEYS: [&str; 11] = [
+    "accel_noise_density",
+    "estimate_accel_bias",
+    "accel_bias_random_walk_density",
+    "initial_accel_bias_sigma",
+    "gps_sigma",
+    "gps_vertical_sigma",
+    "gps_velocity_sigma",
+    "initial_velocity",
+    "initial_velocity_sigma",
+    "gate_probability",
+    "attitude_coupling_time",
+];
+
 /// Builds and validates an [`AttitudeConfig`] from a dict of SI values; missing keys keep the
 /// seed's values, unknown keys are an error that lists the allowed ones.
 pub fn attitude_config(d: Option<&Bound<'_, PyDict>>) -> PyResult<AttitudeConfig> {
-    let mut c = AttitudeConfig::paper();
+    let c = navigator_config(d, false)?;
+    Ok(c.attitude)
+}
+
+/// Builds and validates both filters' configuration from one flat dict (`gate_probability`
+/// applies to both). With `with_position = false` position keys are refused.
+pub fn navigator_config(
+    d: Option<&Bound<'_, PyDict>>,
+    with_position: bool,
+) -> PyResult<NavigatorConfig> {
+    let mut nav = NavigatorConfig::paper();
     if let Some(d) = d {
         for (k, v) in d.iter() {
             let key: String = k.extract()?;
+            // gate_probability is shared: set here, then also below for the attitude filter.
+            if with_position
+                && set_position(&mut nav.position, &key, &v)?
+                && key != "gate_probability"
+            {
+                continue;
+            }
+            let c = &mut nav.attitude;
             match key.as_str() {
                 "gyro_rate_noise_density" => c.gyro.rate_noise_density = float(&key, &v)?,
                 "gyro_rate_random_walk_density" => {
@@ -108,14 +141,48 @@ pub fn attitude_config(d: Option<&Bound<'_, PyDict>>) -> PyResult<AttitudeConfig
                     };
                 }
                 other => {
-                    return Err(PyValueError::new_err(format!(
-                        "unknown attitude config key {other:?} (allowed: {})",
+                    let allowed = if with_position {
+                        format!("{}, {}", ATTITUDE_KEYS.join(", "), POSITION_KEYS.join(", "))
+                    } else {
                         ATTITUDE_KEYS.join(", ")
+                    };
+                    return Err(PyValueError::new_err(format!(
+                        "unknown config key {other:?} (allowed: {allowed})"
                     )));
                 }
             }
         }
     }
-    c.validate().map_err(value_error)?;
-    Ok(c)
+    nav.attitude.validate().map_err(value_error)?;
+    if with_position {
+        nav.position.validate().map_err(value_error)?;
+    }
+    Ok(nav)
+}
+
+/// Sets one position key; `Ok(false)` if `key` is not a position key.
+fn set_position(c: &mut PositionConfig, key: &str, v: &Bound<'_, PyAny>) -> PyResult<bool> {
+    match key {
+        "accel_noise_density" => c.accel_noise_density = float(key, v)?,
+        "estimate_accel_bias" => {
+            c.estimate_accel_bias = v
+                .extract::<bool>()
+                .map_err(|_| PyValueError::new_err("estimate_accel_bias: expected a bool"))?;
+        }
+        "accel_bias_random_walk_density" => c.accel_bias_random_walk_density = float(key, v)?,
+        "initial_accel_bias_sigma" => c.initial_accel_bias_sigma = float(key, v)?,
+        "gps_sigma" => c.gps_sigma = float(key, v)?,
+        "gps_vertical_sigma" => c.gps_vertical_sigma = float(key, v)?,
+        "gps_velocity_sigma" => c.gps_velocity_sigma = float(key, v)?,
+        "initial_velocity" => {
+            c.initial_velocity = v.extract::<[f64; 3]>().map_err(|_| {
+                PyValueError::new_err("initial_velocity: expected three numbers [m/s]")
+            })?;
+        }
+        "initial_velocity_sigma" => c.initial_velocity_sigma = float(key, v)?,
+        "gate_probability" => c.gate_probability = float(key, v)?,
+        "attitude_coupling_time" => c.attitude_coupling_time = float(key, v)?,
+        _ => return Ok(false),
+    }
+    Ok(true)
 }

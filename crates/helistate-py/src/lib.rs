@@ -5,16 +5,18 @@
 
 mod attitude;
 mod convert;
+mod navigation;
+mod streaming;
 mod synthetic;
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-/// Validates the attitude part of an estimator configuration (raises ValueError).
+/// Validates a flat estimator configuration of both filters (raises ValueError).
 #[pyfunction]
 #[pyo3(signature = (config=None))]
-fn validate_attitude_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
-    convert::attitude_config(config).map(|_| ())
+fn validate_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
+    convert::navigator_config(config, true).map(|_| ())
 }
 
 /// χ² quantile (the core's, used for gates), for tests and reports.
@@ -32,9 +34,12 @@ fn chi2_quantile(p: f64, dof: f64) -> PyResult<f64> {
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<attitude::PyAttitudeFilter>()?;
-    m.add_function(wrap_pyfunction!(attitude::run_attitude, m)?)?;
-    m.add_function(wrap_pyfunction!(synthetic::synthetic_attitude, m)?)?;
-    m.add_function(wrap_pyfunction!(validate_attitude_config, m)?)?;
+    m.add_class::<streaming::PyNavigator>()?;
+    m.add_class::<streaming::PyPositionFilter>()?;
+    m.add_function(wrap_pyfunction!(streaming::quaternion_to_euler, m)?)?;
+    m.add_function(wrap_pyfunction!(navigation::run_navigation, m)?)?;
+    m.add_function(wrap_pyfunction!(synthetic::synthetic_recording, m)?)?;
+    m.add_function(wrap_pyfunction!(validate_config, m)?)?;
     m.add_function(wrap_pyfunction!(chi2_quantile, m)?)?;
     Ok(())
 }

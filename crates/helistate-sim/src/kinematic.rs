@@ -45,6 +45,7 @@ impl Manoeuvre {
     /// A lively default: roll ±30°, pitch ±20° (keeps clear of gimbal lock), yaw sweeping
     /// ±90°, and a few metres of motion on each axis with accelerations of a few m/s².
     pub fn lively() -> Self {
+        use std::f64::consts::FRAC_PI_2;
         let d = std::f64::consts::PI / 180.0;
         let s = |amplitude, frequency, phase, offset| Sine {
             amplitude,
@@ -58,10 +59,11 @@ impl Manoeuvre {
                 s(20.0 * d, 0.07, 1.1, 2.0 * d),
                 s(90.0 * d, 0.013, 0.0, 10.0 * d),
             ],
+            // Phase π/2: the vehicle starts at rest.
             position: [
-                s(40.0, 0.03, 0.0, 0.0),
-                s(25.0, 0.045, 0.5, 0.0),
-                s(5.0, 0.06, 0.2, -20.0),
+                s(40.0, 0.03, FRAC_PI_2, 0.0),
+                s(25.0, 0.045, FRAC_PI_2, 0.0),
+                s(5.0, 0.06, FRAC_PI_2, -20.0),
             ],
         }
     }

@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 
 /// Rates and noise of a synthetic attitude recording (SI units).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AttitudeScenario {
+pub struct SyntheticScenario {
     /// Trajectory.
     pub manoeuvre: Manoeuvre,
     /// Length [s].
@@ -29,12 +29,23 @@ pub struct AttitudeScenario {
     pub inclinometer_sigma: f64,
     /// Compass noise [rad].
     pub compass_sigma: f64,
+    /// Accelerometer white-noise density [m/s²/√Hz]; sampled with the gyro (one IMU).
+    pub accel_noise_density: f64,
+    /// Constant accelerometer bias, body [m/s²].
+    pub accel_bias: [f64; 3],
+    /// GPS position rate [Hz].
+    pub gps_rate: f64,
+    /// GPS horizontal position noise [m].
+    pub gps_sigma: f64,
+    /// GPS vertical position noise [m].
+    pub gps_vertical_sigma: f64,
 }
 
-impl AttitudeScenario {
-    /// The seed's sensor values on the [`Manoeuvre::lively`] trajectory for 120 s: gyro
-    /// 100 Hz with σr = 0.009 °/s/√Hz and σw = 0.005012 °/s²/√Hz, inclinometers and compass
-    /// 10 Hz with σ = 0.01 rad, initial bias drawn with σ = 1 °/s.
+impl SyntheticScenario {
+    /// The seed's sensor values on the [`Manoeuvre::lively`] trajectory for 120 s: gyro and
+    /// accelerometers 100 Hz with σr = 0.009 °/s/√Hz, σw = 0.005012 °/s²/√Hz and
+    /// σa = 0.05 m/s²/√Hz, inclinometers and compass 10 Hz with σ = 0.01 rad, GPS 5 Hz with
+    /// σ = 0.07 m; initial gyro bias drawn with σ = 1 °/s.
     pub fn paper() -> Self {
         let d = std::f64::consts::PI / 180.0;
         Self {
@@ -49,13 +60,18 @@ impl AttitudeScenario {
             initial_bias_sigma: 1.0 * d,
             inclinometer_sigma: 0.01,
             compass_sigma: 0.01,
+            accel_noise_density: 0.05,
+            accel_bias: [0.0; 3],
+            gps_rate: 5.0,
+            gps_sigma: 0.07,
+            gps_vertical_sigma: 0.07,
         }
     }
 }
 
 /// A synthetic recording with its truth.
 #[derive(Debug, Clone, Default)]
-pub struct AttitudeRecording {
+pub struct SyntheticRecording {
     /// Gyro timestamps [s].
     pub gyro_t: Vec<f64>,
     /// Gyro samples [rad/s].
@@ -72,6 +88,18 @@ pub struct AttitudeRecording {
     pub truth_quaternion: Vec<[f64; 4]>,
     /// True gyro bias at each gyro time [rad/s].
     pub truth_bias: Vec<[f64; 3]>,
+    /// Accelerometer timestamps [s] (the gyro's).
+    pub accel_t: Vec<f64>,
+    /// Specific force, body [m/s²].
+    pub accel: Vec<[f64; 3]>,
+    /// GPS timestamps [s].
+    pub gps_t: Vec<f64>,
+    /// GPS position, NED [m].
+    pub gps: Vec<[f64; 3]>,
+    /// True position at each gyro time, NED [m].
+    pub truth_position: Vec<[f64; 3]>,
+    /// True velocity at each gyro time, NED [m/s].
+    pub truth_velocity: Vec<[f64; 3]>,
 }
 
 /// Sample times `k / rate` for `k = 0, 1, …` up to `duration`; computed by division so that
@@ -90,8 +118,11 @@ pub fn xyzw(q: &nalgebra::UnitQuaternion<f64>) -> [f64; 4] {
 }
 
 /// Generates the recording of `scenario` with noise seed `seed`.
-pub fn attitude_recording(scenario: &AttitudeScenario, seed: u64) -> AttitudeRecording {
+pub fn synthetic_recording(scenario: &SyntheticScenario, seed: u64) -> SyntheticRecording {
     let mut noise = Noise::new(seed);
+    // Translational sensors draw from their own stream, so adding them (or changing their
+    // rates) leaves the attitude sensors' noise of a seed unchanged.
+    let mut translational = Noise::new(seed ^ 0x005E_ED0F_7A4A_5E45);
     let m = &scenario.manoeuvre;
     let mut gyro = Gyro {
         rate_noise_density: scenario.rate_noise_density,
@@ -100,15 +131,34 @@ pub fn attitude_recording(scenario: &AttitudeScenario, seed: u64) -> AttitudeRec
     };
     gyro.bias =
         Vector3::from(scenario.initial_bias_mean) + noise.vector(scenario.initial_bias_sigma);
-    let mut rec = AttitudeRecording::default();
+    let mut rec = SyntheticRecording::default();
     let mut t_prev = 0.0;
     for t in sample_times(scenario.gyro_rate, scenario.duration) {
-        let w = gyro.sample(&mut noise, &m.body_rate(t), t - t_prev);
+        let dt = t - t_prev;
+        let w = gyro.sample(&mut noise, &m.body_rate(t), dt);
         t_prev = t;
         rec.gyro_t.push(t);
         rec.gyro.push(w.into());
         rec.truth_quaternion.push(xyzw(&m.quaternion(t)));
         rec.truth_bias.push(gyro.bias.into());
+        let f = m.specific_force(t)
+            + Vector3::from(scenario.accel_bias)
+            + white(&mut translational, scenario.accel_noise_density, dt);
+        rec.accel_t.push(t);
+        rec.accel.push(f.into());
+        let (r, v, _) = m.translation(t);
+        rec.truth_position.push(r.into());
+        rec.truth_velocity.push(v.into());
+    }
+    for t in sample_times(scenario.gps_rate, scenario.duration) {
+        let (r, _, _) = m.translation(t);
+        let n = Vector3::new(
+            scenario.gps_sigma * translational.normal(),
+            scenario.gps_sigma * translational.normal(),
+            scenario.gps_vertical_sigma * translational.normal(),
+        );
+        rec.gps_t.push(t);
+        rec.gps.push((r + n).into());
     }
     for t in sample_times(scenario.inclinometer_rate, scenario.duration) {
         let (roll, pitch, _) = m.quaternion(t).euler_angles();
@@ -125,6 +175,15 @@ pub fn attitude_recording(scenario: &AttitudeScenario, seed: u64) -> AttitudeRec
             .push(wrap(yaw + scenario.compass_sigma * noise.normal()));
     }
     rec
+}
+
+/// Sampled white noise of density `density` over `dt` (zero for the first sample).
+fn white(noise: &mut Noise, density: f64, dt: f64) -> Vector3<f64> {
+    if dt > 0.0 {
+        noise.vector(density / dt.sqrt())
+    } else {
+        Vector3::zeros()
+    }
 }
 
 /// Wraps an angle to (−π, π].

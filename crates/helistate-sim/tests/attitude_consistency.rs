@@ -18,23 +18,23 @@
 mod common;
 
 use common::{average_chi2_interval, fraction_inside, mean_series, run_scored};
-use helistate_core::AttitudeConfig;
+use helistate_core::NavigatorConfig;
 use helistate_core::kalman::UpdateOutcome;
-use helistate_sim::synthetic::{AttitudeScenario, attitude_recording};
+use helistate_sim::synthetic::{SyntheticScenario, synthetic_recording};
 
 const RUNS: usize = 50;
 
 #[test]
 fn average_nees_and_nis_lie_in_their_95_percent_intervals() {
-    let scenario = AttitudeScenario::paper();
-    let config = AttitudeConfig::paper();
+    let scenario = SyntheticScenario::paper();
+    let config = NavigatorConfig::paper();
     let mut nees = Vec::new();
     let mut nis_incl = Vec::new();
     let mut nis_comp = Vec::new();
     let mut gated = 0;
     let mut aiding = 0;
     for seed in 0..RUNS as u64 {
-        let rec = attitude_recording(&scenario, seed);
+        let rec = synthetic_recording(&scenario, seed);
         let s = run_scored(&config, &rec);
         nees.push(s.nees);
         // The first inclinometer and compass samples initialise the filter and carry no NIS.

@@ -3,22 +3,22 @@
 mod common;
 
 use common::run_scored;
-use helistate_core::AttitudeConfig;
+use helistate_core::NavigatorConfig;
 use helistate_core::kalman::UpdateOutcome;
-use helistate_sim::synthetic::{AttitudeScenario, attitude_recording};
+use helistate_sim::synthetic::{SyntheticScenario, synthetic_recording};
 
 #[test]
 fn wrong_initial_bias_converges_to_within_three_sigma() {
     let half_deg = 0.5_f64.to_radians();
-    let scenario = AttitudeScenario {
+    let scenario = SyntheticScenario {
         initial_bias_mean: [half_deg, -half_deg, half_deg],
         initial_bias_sigma: 0.0,
-        ..AttitudeScenario::paper()
+        ..SyntheticScenario::paper()
     };
     // The filter starts at zero bias: 0.5 °/s wrong on every axis.
-    let config = AttitudeConfig::paper();
+    let config = NavigatorConfig::paper();
     for seed in 0..5 {
-        let s = run_scored(&config, &attitude_recording(&scenario, seed));
+        let s = run_scored(&config, &synthetic_recording(&scenario, seed));
         let start = 60 * 100; // from 60 s on
         let n = s.bias_error.len() - start;
         for axis in 0..3 {
@@ -39,11 +39,11 @@ fn wrong_initial_bias_converges_to_within_three_sigma() {
 
 #[test]
 fn twenty_sigma_spikes_are_rejected_counted_and_do_not_pull_the_estimate() {
-    let scenario = AttitudeScenario::paper();
-    let clean = attitude_recording(&scenario, 7);
+    let scenario = SyntheticScenario::paper();
+    let clean = synthetic_recording(&scenario, 7);
     let mut spiked = clean.clone();
-    let config = AttitudeConfig::paper();
-    let spike = 20.0 * config.compass_sigma;
+    let config = NavigatorConfig::paper();
+    let spike = 20.0 * config.attitude.compass_sigma;
     let compass_spikes = [150, 400, 401, 900];
     let tilt_spikes = [200, 650, 1100];
     for &j in &compass_spikes {
@@ -52,9 +52,9 @@ fn twenty_sigma_spikes_are_rejected_counted_and_do_not_pull_the_estimate() {
     for (n, &j) in tilt_spikes.iter().enumerate() {
         // roll only, pitch only, both
         let sign = if n % 2 == 0 { 1.0 } else { -1.0 };
-        spiked.inclinometer[j][n.min(1)] += sign * 20.0 * config.inclinometer_sigma;
+        spiked.inclinometer[j][n.min(1)] += sign * 20.0 * config.attitude.inclinometer_sigma;
         if n == 2 {
-            spiked.inclinometer[j][0] += 20.0 * config.inclinometer_sigma;
+            spiked.inclinometer[j][0] += 20.0 * config.attitude.inclinometer_sigma;
         }
     }
     let a = run_scored(&config, &clean);

@@ -1,7 +1,6 @@
 //! The attitude (gyro) error-state Kalman filter: nominal quaternion and gyro bias driven by
 //! three gyros, corrected by inclinometers (roll, pitch) and a compass (yaw).
 
-pub mod batch;
 pub mod config;
 pub mod nominal;
 
@@ -28,7 +27,8 @@ pub struct SensorCounters {
 }
 
 impl SensorCounters {
-    fn count(&mut self, outcome: UpdateOutcome) {
+    /// Counts one outcome.
+    pub fn count(&mut self, outcome: UpdateOutcome) {
         match outcome {
             UpdateOutcome::Accepted => self.accepted += 1,
             UpdateOutcome::RejectedByGate => self.rejected += 1,

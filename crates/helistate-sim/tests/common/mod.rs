@@ -2,11 +2,13 @@
 //! filter and score it against truth.
 #![allow(dead_code)]
 
-use helistate_core::attitude::batch::{self, AttitudeInputs, AttitudeSample, AttitudeSink};
 use helistate_core::kalman::UpdateReport;
+use helistate_core::navigator::batch::{
+    self, AttitudeState, NavigationInputs, NavigationSink, PositionState, Stream,
+};
 use helistate_core::rotation::{attitude_error, quat_from_xyzw};
-use helistate_core::{AttitudeConfig, chi2};
-use helistate_sim::synthetic::AttitudeRecording;
+use helistate_core::{NavigatorConfig, chi2};
+use helistate_sim::synthetic::SyntheticRecording;
 use nalgebra::{Vector3, Vector6};
 
 /// Per-gyro-step results of one run against truth.
@@ -20,15 +22,32 @@ pub struct Scored {
     pub dead_reckoning_error: Vec<f64>,
     pub inclinometer: Vec<UpdateReport>,
     pub compass: Vec<UpdateReport>,
+    pub gps: Vec<UpdateReport>,
+    /// Position/velocity NEES per step (6 dof), once the position filter runs.
+    pub position_nees: Vec<f64>,
+    pub position_error: Vec<Vector3<f64>>,
+    pub velocity_error: Vec<Vector3<f64>>,
+    pub position_sigma: Vec<Vector3<f64>>,
+    pub velocity_sigma: Vec<Vector3<f64>>,
+    pub dead_reckoning_position_error: Vec<Vector3<f64>>,
 }
 
 struct Scorer<'a> {
-    rec: &'a AttitudeRecording,
+    rec: &'a SyntheticRecording,
     out: Scored,
 }
 
-impl AttitudeSink for Scorer<'_> {
-    fn estimate(&mut self, k: usize, s: &AttitudeSample<'_>) {
+impl<const N: usize> NavigationSink<N> for Scorer<'_> {
+    fn estimate(
+        &mut self,
+        k: usize,
+        _t: f64,
+        s: &AttitudeState<'_>,
+        position: Option<&PositionState<'_, N>>,
+    ) {
+        if let Some(p) = position {
+            self.position(k, p);
+        }
         let q_true = quat_from_xyzw("truth", self.rec.truth_quaternion[k]).unwrap();
         let q_est = quat_from_xyzw("est", s.quaternion).unwrap();
         let q_dr = quat_from_xyzw("dr", s.dead_reckoning).unwrap();
@@ -50,34 +69,87 @@ impl AttitudeSink for Scorer<'_> {
             .dead_reckoning_error
             .push(attitude_error(&q_true, &q_dr).norm());
     }
-    fn inclinometer(&mut self, _j: usize, r: &UpdateReport) {
-        self.out.inclinometer.push(*r);
-    }
-    fn compass(&mut self, _j: usize, r: &UpdateReport) {
-        self.out.compass.push(*r);
+    fn aiding(&mut self, stream: Stream, _j: usize, r: &UpdateReport) {
+        match stream {
+            Stream::Inclinometer => self.out.inclinometer.push(*r),
+            Stream::Compass => self.out.compass.push(*r),
+            Stream::Gps => self.out.gps.push(*r),
+            _ => {}
+        }
     }
 }
 
-pub fn inputs(rec: &AttitudeRecording) -> AttitudeInputs<'_> {
-    AttitudeInputs {
+impl Scorer<'_> {
+    fn position<const N: usize>(&mut self, k: usize, p: &PositionState<'_, N>) {
+        let dr = Vector3::from(self.rec.truth_position[k]) - Vector3::from(p.position);
+        let du = Vector3::from(self.rec.truth_velocity[k]) - Vector3::from(p.velocity);
+        let e = Vector6::new(dr.x, dr.y, dr.z, du.x, du.y, du.z);
+        // NEES of [δr, δu] uses their marginal covariance, whatever else the state holds.
+        let marginal: nalgebra::Matrix6<f64> = p.covariance.fixed_view::<6, 6>(0, 0).into_owned();
+        let p_inv = marginal
+            .cholesky()
+            .expect("P must stay positive definite")
+            .inverse();
+        self.out.position_nees.push((e.transpose() * p_inv * e)[0]);
+        self.out.position_error.push(dr);
+        self.out.velocity_error.push(du);
+        let d = p.covariance.diagonal().map(f64::sqrt);
+        self.out.position_sigma.push(d.fixed_rows::<3>(0).into());
+        self.out.velocity_sigma.push(d.fixed_rows::<3>(3).into());
+        self.out.dead_reckoning_position_error.push(
+            Vector3::from(self.rec.truth_position[k]) - Vector3::from(p.dead_reckoning_position),
+        );
+    }
+}
+
+/// The recording's streams; `with_translation` adds the accelerometers and GPS.
+pub fn inputs(rec: &SyntheticRecording, with_translation: bool) -> NavigationInputs<'_> {
+    let mut i = NavigationInputs {
         gyro_t: &rec.gyro_t,
         gyro: &rec.gyro,
         inclinometer_t: &rec.inclinometer_t,
         inclinometer: &rec.inclinometer,
         compass_t: &rec.compass_t,
         compass: &rec.compass,
+        ..NavigationInputs::default()
+    };
+    if with_translation {
+        i.accel_t = &rec.accel_t;
+        i.accel = &rec.accel;
+        i.gps_t = &rec.gps_t;
+        i.gps = &rec.gps;
     }
+    i
 }
 
-/// Runs the batch filter and scores every gyro step (the recording's first samples
+/// Runs the attitude filter alone and scores every gyro step (the recording's first samples
 /// initialise the filter at t = 0, so every step has an estimate).
-pub fn run_scored(config: &AttitudeConfig, rec: &AttitudeRecording) -> Scored {
+pub fn run_scored(config: &NavigatorConfig, rec: &SyntheticRecording) -> Scored {
+    run_inputs(config, rec, &inputs(rec, false))
+}
+
+/// Runs both filters and scores every gyro step.
+pub fn run_navigation_scored(config: &NavigatorConfig, rec: &SyntheticRecording) -> Scored {
+    run_inputs(config, rec, &inputs(rec, true))
+}
+
+/// Runs `inputs` (streams of `rec`, possibly edited) and scores against `rec`'s truth.
+pub fn run_inputs(
+    config: &NavigatorConfig,
+    rec: &SyntheticRecording,
+    inputs: &NavigationInputs<'_>,
+) -> Scored {
     let mut scorer = Scorer {
         rec,
         out: Scored::default(),
     };
-    let summary = batch::run(config, &inputs(rec), &mut scorer).expect("valid recording");
-    assert_eq!(summary.first_estimate, 0);
+    let summary = match config.position.states() {
+        6 => batch::run::<6>(config, inputs, &mut scorer),
+        9 => batch::run::<9>(config, inputs, &mut scorer),
+        _ => batch::run::<12>(config, inputs, &mut scorer),
+    }
+    .expect("valid recording");
+    assert_eq!(summary.first_attitude, 0);
     scorer.out
 }
 

@@ -1,0 +1,294 @@
+//! A whole recording through the [`Navigator`], without heap: inputs are borrowed slices,
+//! outputs go to a caller's [`NavigationSink`].
+
+use super::{Navigator, NavigatorConfig};
+use crate::attitude::SensorCounters;
+use crate::error::{Error, ErrorKind, Result, finite, time_after};
+use crate::kalman::UpdateReport;
+use crate::rotation::to_xyzw;
+use nalgebra::{Matrix6, SMatrix};
+
+/// The sensor streams of a recording, each sorted by its own time; any may be empty.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NavigationInputs<'a> {
+    /// Gyro timestamps [s] and rates [rad/s], body.
+    pub gyro_t: &'a [f64],
+    /// Gyro rates.
+    pub gyro: &'a [[f64; 3]],
+    /// Accelerometer timestamps [s].
+    pub accel_t: &'a [f64],
+    /// Specific force [m/s²], body.
+    pub accel: &'a [[f64; 3]],
+    /// Inclinometer timestamps [s].
+    pub inclinometer_t: &'a [f64],
+    /// Roll and pitch [rad].
+    pub inclinometer: &'a [[f64; 2]],
+    /// Compass timestamps [s].
+    pub compass_t: &'a [f64],
+    /// Heading [rad].
+    pub compass: &'a [f64],
+    /// GPS position timestamps [s].
+    pub gps_t: &'a [f64],
+    /// GPS position, NED [m].
+    pub gps: &'a [[f64; 3]],
+    /// GPS velocity timestamps [s].
+    pub gps_velocity_t: &'a [f64],
+    /// GPS velocity, NED [m/s].
+    pub gps_velocity: &'a [[f64; 3]],
+}
+
+/// Which stream a sample came from; the order breaks ties between equal timestamps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Stream {
+    /// Gyro.
+    Gyro,
+    /// Accelerometer.
+    Accel,
+    /// Inclinometers.
+    Inclinometer,
+    /// Compass.
+    Compass,
+    /// GPS position.
+    Gps,
+    /// GPS velocity.
+    GpsVelocity,
+}
+
+const STREAMS: [Stream; 6] = [
+    Stream::Gyro,
+    Stream::Accel,
+    Stream::Inclinometer,
+    Stream::Compass,
+    Stream::Gps,
+    Stream::GpsVelocity,
+];
+
+impl NavigationInputs<'_> {
+    fn times(&self, s: Stream) -> &[f64] {
+        match s {
+            Stream::Gyro => self.gyro_t,
+            Stream::Accel => self.accel_t,
+            Stream::Inclinometer => self.inclinometer_t,
+            Stream::Compass => self.compass_t,
+            Stream::Gps => self.gps_t,
+            Stream::GpsVelocity => self.gps_velocity_t,
+        }
+    }
+
+    /// Validates every stream before anything runs, so that no output is half-written.
+    pub fn validate(&self) -> Result<()> {
+        validate_stream("gyro_t", "gyro", self.gyro_t, self.gyro)?;
+        validate_stream("accel_t", "accel", self.accel_t, self.accel)?;
+        validate_stream(
+            "inclinometer_t",
+            "inclinometer",
+            self.inclinometer_t,
+            self.inclinometer,
+        )?;
+        validate_stream(
+            "compass_t",
+            "compass",
+            self.compass_t,
+            self.compass.as_chunks::<1>().0,
+        )?;
+        validate_stream("gps_t", "gps", self.gps_t, self.gps)?;
+        validate_stream(
+            "gps_velocity_t",
+            "gps_velocity",
+            self.gps_velocity_t,
+            self.gps_velocity,
+        )
+    }
+}
+
+/// Checks one stream: equal lengths, finite and non-decreasing times, finite values.
+pub fn validate_stream<const D: usize>(
+    time_field: &'static str,
+    value_field: &'static str,
+    t: &[f64],
+    values: &[[f64; D]],
+) -> Result<()> {
+    if t.len() != values.len() {
+        return Err(Error::new(
+            value_field,
+            ErrorKind::LengthMismatch {
+                found: values.len(),
+                expected: t.len(),
+            },
+        ));
+    }
+    let mut previous = f64::NEG_INFINITY;
+    for (i, (&ti, v)) in t.iter().zip(values).enumerate() {
+        previous = time_after(time_field, ti, previous).map_err(|e| e.at(i))?;
+        for &x in v {
+            finite(value_field, x).map_err(|e| e.at(i))?;
+        }
+    }
+    Ok(())
+}
+
+/// Attitude part of the state after one gyro sample.
+#[derive(Debug, Clone, Copy)]
+pub struct AttitudeState<'a> {
+    /// Estimated attitude `[x, y, z, w]`, `w >= 0`.
+    pub quaternion: [f64; 4],
+    /// Estimated gyro bias [rad/s].
+    pub gyro_bias: [f64; 3],
+    /// Covariance of `[δθ, δb]`.
+    pub covariance: &'a Matrix6<f64>,
+    /// Dead-reckoning attitude `[x, y, z, w]`.
+    pub dead_reckoning: [f64; 4],
+}
+
+/// Position part of the state after one gyro sample.
+#[derive(Debug, Clone, Copy)]
+pub struct PositionState<'a, const N: usize> {
+    /// Position, NED [m].
+    pub position: [f64; 3],
+    /// Velocity, NED [m/s].
+    pub velocity: [f64; 3],
+    /// Accelerometer bias [m/s²] (zero without the bias state).
+    pub accel_bias: [f64; 3],
+    /// Covariance of `[δr, δu(, δb_a)]`.
+    pub covariance: &'a SMatrix<f64, N, N>,
+    /// Dead-reckoning position [m].
+    pub dead_reckoning_position: [f64; 3],
+    /// Dead-reckoning velocity [m/s].
+    pub dead_reckoning_velocity: [f64; 3],
+}
+
+/// Receives the outputs of [`run`].
+pub trait NavigationSink<const N: usize> {
+    /// State after gyro sample `k` at time `t`, once the attitude filter is initialised;
+    /// `position` once the position filter is too.
+    fn estimate(
+        &mut self,
+        k: usize,
+        t: f64,
+        attitude: &AttitudeState<'_>,
+        position: Option<&PositionState<'_, N>>,
+    );
+    /// Outcome of sample `j` of aiding stream `stream`.
+    fn aiding(&mut self, stream: Stream, j: usize, report: &UpdateReport);
+}
+
+/// Counters of a batch run.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct NavigationSummary {
+    /// First gyro index with an attitude estimate (`gyro.len()` if never).
+    pub first_attitude: usize,
+    /// First gyro index with a position estimate (`gyro.len()` if never).
+    pub first_position: usize,
+    /// Inclinometer counters.
+    pub inclinometer: SensorCounters,
+    /// Compass counters.
+    pub compass: SensorCounters,
+    /// GPS position counters.
+    pub gps: SensorCounters,
+    /// GPS velocity counters.
+    pub gps_velocity: SensorCounters,
+}
+
+/// Runs both filters and dead reckoning over a whole recording.
+///
+/// Samples are merged in time order (ties: gyro, accelerometer, inclinometers, compass, GPS,
+/// GPS velocity); an aiding sample stamped between IMU samples is met by extrapolating with
+/// the held rate and acceleration. One output row per gyro sample, after every sample up to
+/// its time has been applied.
+pub fn run<const N: usize>(
+    config: &NavigatorConfig,
+    inputs: &NavigationInputs<'_>,
+    sink: &mut impl NavigationSink<N>,
+) -> Result<NavigationSummary> {
+    inputs.validate()?;
+    let mut nav = Navigator::<N>::new(config)?;
+    let mut next = [0usize; 6];
+    let n_gyro = inputs.gyro_t.len();
+    let mut summary = NavigationSummary {
+        first_attitude: n_gyro,
+        first_position: n_gyro,
+        ..NavigationSummary::default()
+    };
+    let mut pending_row: Option<usize> = None;
+    loop {
+        // Head of the merge: earliest time, ties broken by stream order.
+        let head = STREAMS
+            .iter()
+            .filter_map(|&s| inputs.times(s).get(next[s as usize]).map(|&t| (t, s)))
+            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        if let Some(k) = pending_row {
+            let due = match head {
+                None => true,
+                Some((t, s)) => s == Stream::Gyro || t > inputs.gyro_t[k],
+            };
+            if due {
+                emit(&nav, k, inputs.gyro_t[k], sink, &mut summary);
+                pending_row = None;
+            }
+        }
+        let Some((t, stream)) = head else { break };
+        let j = next[stream as usize];
+        next[stream as usize] += 1;
+        let at = |e: Error| e.at(j);
+        let report = match stream {
+            Stream::Gyro => {
+                nav.gyro(t, &inputs.gyro[j]).map_err(at)?;
+                pending_row = Some(j);
+                None
+            }
+            Stream::Accel => {
+                nav.accel(t, &inputs.accel[j]).map_err(at)?;
+                None
+            }
+            Stream::Inclinometer => {
+                let [roll, pitch] = inputs.inclinometer[j];
+                Some(nav.inclinometers(t, roll, pitch).map_err(at)?)
+            }
+            Stream::Compass => Some(nav.compass(t, inputs.compass[j]).map_err(at)?),
+            Stream::Gps => Some(nav.gps(t, &inputs.gps[j]).map_err(at)?),
+            Stream::GpsVelocity => Some(nav.gps_velocity(t, &inputs.gps_velocity[j]).map_err(at)?),
+        };
+        if let Some(r) = report {
+            sink.aiding(stream, j, &r);
+        }
+    }
+    summary.inclinometer = nav.attitude().inclinometer_counters;
+    summary.compass = nav.attitude().compass_counters;
+    summary.gps = nav.position().gps_counters;
+    summary.gps_velocity = nav.position().gps_velocity_counters;
+    Ok(summary)
+}
+
+fn emit<const N: usize>(
+    nav: &Navigator<N>,
+    k: usize,
+    t: f64,
+    sink: &mut impl NavigationSink<N>,
+    summary: &mut NavigationSummary,
+) {
+    let (Some(att), Some(dra)) = (nav.attitude().nominal(), nav.dead_reckoning_attitude()) else {
+        return;
+    };
+    summary.first_attitude = summary.first_attitude.min(k);
+    let attitude = AttitudeState {
+        quaternion: to_xyzw(&att.q),
+        gyro_bias: att.bias.into(),
+        covariance: nav.attitude().covariance(),
+        dead_reckoning: to_xyzw(&dra.q),
+    };
+    let position = match (nav.position().nominal(), nav.dead_reckoning_position()) {
+        (Some(p), Some(dr)) => {
+            summary.first_position = summary.first_position.min(k);
+            Some(PositionState {
+                position: p.position.into(),
+                velocity: p.velocity.into(),
+                accel_bias: p.accel_bias.into(),
+                covariance: nav.position().covariance(),
+                dead_reckoning_position: dr.position.into(),
+                dead_reckoning_velocity: dr.velocity.into(),
+            })
+        }
+        _ => None,
+    };
+    sink.estimate(k, t, &attitude, position.as_ref());
+}

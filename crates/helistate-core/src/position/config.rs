@@ -1,0 +1,94 @@
+//! Configuration of the position/velocity filter.
+
+use crate::attitude::config::gate_probability;
+use crate::error::{Result, finite, non_negative, positive};
+
+/// Everything the position filter needs to know, in SI units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PositionConfig {
+    /// Accelerometer white-noise density `σ_a` [m/s²/√Hz].
+    pub accel_noise_density: f64,
+    /// Estimate a 3-axis accelerometer bias (9 states instead of 6).
+    pub estimate_accel_bias: bool,
+    /// Accelerometer bias random walk `σ_ba` [m/s³/√Hz] (used with `estimate_accel_bias`).
+    pub accel_bias_random_walk_density: f64,
+    /// Initial accelerometer-bias standard deviation [m/s²] (with `estimate_accel_bias`).
+    pub initial_accel_bias_sigma: f64,
+    /// GPS horizontal (north, east) position noise [m].
+    pub gps_sigma: f64,
+    /// GPS vertical (down) position noise [m].
+    pub gps_vertical_sigma: f64,
+    /// GPS velocity noise per axis [m/s].
+    pub gps_velocity_sigma: f64,
+    /// Initial velocity estimate, NED [m/s].
+    pub initial_velocity: [f64; 3],
+    /// Initial velocity standard deviation [m/s].
+    pub initial_velocity_sigma: f64,
+    /// Probability inside the χ² gate of GPS updates; `1.0` disables it.
+    pub gate_probability: f64,
+    /// Correlation time τ [s] of the attitude-induced acceleration error `δc ≈ −R̂[f×]δθ`.
+    /// When positive, three states model it as a Gauss–Markov process whose stationary
+    /// covariance is the attitude filter's `G P_θ Gᵀ`, so the position covariance accounts for
+    /// the attitude uncertainty (which dominates in GPS outages). `0` gives the seed's fully
+    /// decoupled filters.
+    pub attitude_coupling_time: f64,
+}
+
+impl PositionConfig {
+    /// The seed's values: σa = 0.05 m/s²/√Hz, GPS σ = 0.07 m on every axis; the vehicle
+    /// starts at rest ± 1 m/s; no accelerometer-bias state; gate at 99.99 %. Attitude
+    /// coupling on with τ = 10 s (not in the seed, whose filters are fully decoupled: set it
+    /// to 0 for that): without it the position filter is over-confident by the tilt error,
+    /// ANEES 6.2 instead of 6 and errors of 3.9σ after a 20 s GPS outage.
+    pub fn paper() -> Self {
+        Self {
+            accel_noise_density: 0.05,
+            estimate_accel_bias: false,
+            accel_bias_random_walk_density: 1e-3,
+            initial_accel_bias_sigma: 0.1,
+            gps_sigma: 0.07,
+            gps_vertical_sigma: 0.07,
+            gps_velocity_sigma: 0.1,
+            initial_velocity: [0.0; 3],
+            initial_velocity_sigma: 1.0,
+            gate_probability: 0.9999,
+            attitude_coupling_time: 10.0,
+        }
+    }
+
+    /// Checks every field; the error names the first bad one.
+    pub fn validate(&self) -> Result<()> {
+        non_negative("accel_noise_density", self.accel_noise_density)?;
+        non_negative(
+            "accel_bias_random_walk_density",
+            self.accel_bias_random_walk_density,
+        )?;
+        positive("initial_accel_bias_sigma", self.initial_accel_bias_sigma)?;
+        positive("gps_sigma", self.gps_sigma)?;
+        positive("gps_vertical_sigma", self.gps_vertical_sigma)?;
+        positive("gps_velocity_sigma", self.gps_velocity_sigma)?;
+        for &v in &self.initial_velocity {
+            finite("initial_velocity", v)?;
+        }
+        positive("initial_velocity_sigma", self.initial_velocity_sigma)?;
+        gate_probability("gate_probability", self.gate_probability)?;
+        non_negative("attitude_coupling_time", self.attitude_coupling_time)?;
+        Ok(())
+    }
+
+    /// Where the optional blocks sit in the error state.
+    pub fn layout(&self) -> crate::accel::Layout {
+        crate::accel::Layout::new(self.estimate_accel_bias, self.attitude_coupling_time > 0.0)
+    }
+
+    /// Number of error states: 6, +3 with the accelerometer bias, +3 with attitude coupling.
+    pub fn states(&self) -> usize {
+        self.layout().states()
+    }
+}
+
+impl Default for PositionConfig {
+    fn default() -> Self {
+        Self::paper()
+    }
+}

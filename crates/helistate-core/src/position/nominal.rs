@@ -1,0 +1,101 @@
+//! Nominal position and velocity integrated from accelerometer samples — the position
+//! filter's nominal state and, run on its own with dead-reckoning attitude, dead reckoning.
+
+use crate::error::{Result, finite, finite3, time_after};
+use crate::rotation::Quat;
+use nalgebra::Vector3;
+
+/// Gravity in NED [m/s²] (DESIGN §2: standard gravity, flat non-rotating earth).
+pub const GRAVITY_NED: Vector3<f64> = Vector3::new(0.0, 0.0, 9.806_65);
+
+/// Position, velocity (NED) and accelerometer bias integrated from specific force.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NominalPosition {
+    /// Time of the state [s].
+    pub t: f64,
+    /// Position, NED [m].
+    pub position: Vector3<f64>,
+    /// Velocity, NED [m/s].
+    pub velocity: Vector3<f64>,
+    /// Accelerometer bias estimate, body [m/s²].
+    pub accel_bias: Vector3<f64>,
+    /// Estimated attitude-induced acceleration error, NED [m/s²] (attitude-coupling option);
+    /// decays with the coupling time `tau` like the Gauss–Markov process it estimates.
+    pub accel_correction: Vector3<f64>,
+    /// Correlation time of `accel_correction` [s] (0: no correction).
+    pub tau: f64,
+    /// Time of the last accelerometer sample and its kinematic acceleration in NED.
+    last: Option<(f64, Vector3<f64>)>,
+}
+
+impl NominalPosition {
+    /// A state at time `t`; `held` is the last accelerometer sample (time, NED acceleration).
+    pub fn new(
+        t: f64,
+        position: Vector3<f64>,
+        velocity: Vector3<f64>,
+        held: Option<(f64, Vector3<f64>)>,
+    ) -> Self {
+        Self {
+            t,
+            position,
+            velocity,
+            accel_bias: Vector3::zeros(),
+            accel_correction: Vector3::zeros(),
+            tau: 0.0,
+            last: held,
+        }
+    }
+
+    /// Kinematic acceleration `a = R(q)(f − b_a) + g` (seed eq. 1 with the attitude estimate).
+    pub fn acceleration(&self, specific_force: &Vector3<f64>, q: &Quat) -> Vector3<f64> {
+        q * (specific_force - self.accel_bias) + GRAVITY_NED
+    }
+
+    /// Consumes an accelerometer sample (body specific force [m/s²]) at `t`, rotated with `q`,
+    /// and integrates to it (trapezoidal in acceleration, exact for piecewise-linear `a`).
+    /// Returns `Δt`.
+    pub fn integrate_accel(&mut self, t: f64, accel: &[f64; 3], q: &Quat) -> Result<f64> {
+        finite("accel.t", t)?;
+        finite3("accel", accel)?;
+        if let Some((t_prev, _)) = self.last {
+            time_after("accel.t", t, t_prev)?;
+        }
+        let a_end = self.acceleration(&Vector3::from(*accel), q);
+        let a_start = self.last.map_or(a_end, |(_, a)| a);
+        let dt = (t - self.t).max(0.0);
+        self.step(&a_start, &a_end, dt);
+        self.last = Some((t, a_end));
+        Ok(dt)
+    }
+
+    /// Moves the state ahead to `t` holding the last acceleration; returns `Δt` (0 if `t` is
+    /// not ahead).
+    pub fn extrapolate_to(&mut self, t: f64) -> f64 {
+        let a = self.last.map_or(Vector3::zeros(), |(_, a)| a);
+        let dt = t - self.t;
+        if dt > 0.0 {
+            self.step(&a, &a, dt);
+            dt
+        } else {
+            0.0
+        }
+    }
+
+    fn step(&mut self, a_start: &Vector3<f64>, a_end: &Vector3<f64>, dt: f64) {
+        if dt <= 0.0 {
+            return;
+        }
+        let (a_start, a_end) = if self.tau > 0.0 {
+            let c0 = self.accel_correction;
+            self.accel_correction *= libm::exp(-dt / self.tau);
+            (a_start + c0, a_end + self.accel_correction)
+        } else {
+            (*a_start, *a_end)
+        };
+        // r(t+Δt) = r + uΔt + (2a₀ + a₁)Δt²/6, u(t+Δt) = u + (a₀ + a₁)Δt/2 for linear a(t).
+        self.position += self.velocity * dt + (2.0 * a_start + a_end) * (dt * dt / 6.0);
+        self.velocity += (a_start + a_end) * (0.5 * dt);
+        self.t += dt;
+    }
+}

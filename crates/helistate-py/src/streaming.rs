@@ -1,0 +1,320 @@
+//! Streaming (one sample per call) Navigator and PositionFilter classes.
+
+use crate::attitude::outcome_name;
+use crate::convert::{matrix, navigator_config, value_error};
+use helistate_core::attitude::SensorCounters;
+use helistate_core::navigator::Navigator;
+use helistate_core::position::{NominalPosition, PositionFilter};
+use helistate_core::rotation::{Quat, quat_from_xyzw, to_euler, to_xyzw};
+use nalgebra::{DMatrix, Matrix3};
+use numpy::{PyArray1, PyArray2, PyReadonlyArray2, ToPyArray};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+fn counters_dict<'py>(
+    py: Python<'py>,
+    items: &[(&str, SensorCounters)],
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, c) in items {
+        let e = PyDict::new(py);
+        e.set_item("accepted", c.accepted)?;
+        e.set_item("rejected", c.rejected)?;
+        e.set_item("skipped", c.skipped)?;
+        d.set_item(*name, e)?;
+    }
+    Ok(d)
+}
+
+fn square<'py>(py: Python<'py>, m: DMatrix<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let n = m.nrows();
+    // Row-major copy of a (symmetric) covariance.
+    matrix(py, m.transpose().as_slice().to_vec(), n)
+}
+
+fn vec3<'py>(py: Python<'py>, v: nalgebra::Vector3<f64>) -> Bound<'py, PyArray1<f64>> {
+    v.as_slice().to_pyarray(py)
+}
+
+// One variant per state count; the pyclass lives on the heap anyway, so size is no concern.
+#[allow(clippy::large_enum_variant)]
+enum AnyNavigator {
+    S6(Navigator<6>),
+    S9(Navigator<9>),
+    S12(Navigator<12>),
+}
+
+macro_rules! with_nav {
+    ($inner:expr, $n:ident => $body:expr) => {
+        match $inner {
+            AnyNavigator::S6($n) => $body,
+            AnyNavigator::S9($n) => $body,
+            AnyNavigator::S12($n) => $body,
+        }
+    };
+}
+
+/// Both filters and dead reckoning, fed one sample at a time in time order.
+#[pyclass(module = "helistate._native", name = "Navigator")]
+pub struct PyNavigator {
+    inner: AnyNavigator,
+}
+
+#[pymethods]
+impl PyNavigator {
+    #[new]
+    #[pyo3(signature = (config=None))]
+    fn new(config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let cfg = navigator_config(config, true)?;
+        let inner = match cfg.position.states() {
+            6 => AnyNavigator::S6(Navigator::new(&cfg).map_err(value_error)?),
+            9 => AnyNavigator::S9(Navigator::new(&cfg).map_err(value_error)?),
+            _ => AnyNavigator::S12(Navigator::new(&cfg).map_err(value_error)?),
+        };
+        Ok(Self { inner })
+    }
+
+    /// Gyro sample [rad/s] at t [s].
+    fn gyro(&mut self, t: f64, gyro: [f64; 3]) -> PyResult<()> {
+        with_nav!(&mut self.inner, n => n.gyro(t, &gyro)).map_err(value_error)
+    }
+
+    /// Accelerometer sample (body specific force [m/s²]) at t.
+    fn accel(&mut self, t: f64, accel: [f64; 3]) -> PyResult<()> {
+        with_nav!(&mut self.inner, n => n.accel(t, &accel)).map_err(value_error)
+    }
+
+    /// Inclinometer roll and pitch [rad]; returns the outcome name.
+    fn update_inclinometers(&mut self, t: f64, roll: f64, pitch: f64) -> PyResult<&'static str> {
+        let r = with_nav!(&mut self.inner, n => n.inclinometers(t, roll, pitch))
+            .map_err(value_error)?;
+        Ok(outcome_name(r.outcome))
+    }
+
+    /// Compass heading [rad]; returns the outcome name.
+    fn update_compass(&mut self, t: f64, yaw: f64) -> PyResult<&'static str> {
+        let r = with_nav!(&mut self.inner, n => n.compass(t, yaw)).map_err(value_error)?;
+        Ok(outcome_name(r.outcome))
+    }
+
+    /// GPS position, NED [m]; returns the outcome name.
+    fn update_gps(&mut self, t: f64, ned: [f64; 3]) -> PyResult<&'static str> {
+        let r = with_nav!(&mut self.inner, n => n.gps(t, &ned)).map_err(value_error)?;
+        Ok(outcome_name(r.outcome))
+    }
+
+    /// GPS velocity, NED [m/s]; returns the outcome name.
+    fn update_gps_velocity(&mut self, t: f64, velocity: [f64; 3]) -> PyResult<&'static str> {
+        let r =
+            with_nav!(&mut self.inner, n => n.gps_velocity(t, &velocity)).map_err(value_error)?;
+        Ok(outcome_name(r.outcome))
+    }
+
+    #[getter]
+    fn quaternion<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        with_nav!(&self.inner, n => n.attitude().quaternion()).map(|q| to_xyzw(&q).to_pyarray(py))
+    }
+
+    #[getter]
+    fn euler<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        with_nav!(&self.inner, n => n.attitude().euler()).map(|e| e.to_pyarray(py))
+    }
+
+    #[getter]
+    fn gyro_bias<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        with_nav!(&self.inner, n => n.attitude().gyro_bias()).map(|b| vec3(py, b))
+    }
+
+    #[getter]
+    fn attitude_covariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let p = with_nav!(&self.inner, n => DMatrix::from_column_slice(6, 6, n.attitude().covariance().as_slice()));
+        square(py, p)
+    }
+
+    #[getter]
+    fn position<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        with_nav!(&self.inner, n => n.position().nominal().map(|p| p.position)).map(|v| vec3(py, v))
+    }
+
+    #[getter]
+    fn velocity<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        with_nav!(&self.inner, n => n.position().nominal().map(|p| p.velocity)).map(|v| vec3(py, v))
+    }
+
+    #[getter]
+    fn accel_bias<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        with_nav!(&self.inner, n => n.position().nominal().map(|p| p.accel_bias))
+            .map(|v| vec3(py, v))
+    }
+
+    #[getter]
+    fn position_covariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let p = with_nav!(&self.inner, n => {
+            let c = n.position().covariance();
+            DMatrix::from_column_slice(c.nrows(), c.ncols(), c.as_slice())
+        });
+        square(py, p)
+    }
+
+    #[getter]
+    fn dead_reckoning_quaternion<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        with_nav!(&self.inner, n => n.dead_reckoning_attitude().map(|d| d.q))
+            .map(|q| to_xyzw(&q).to_pyarray(py))
+    }
+
+    #[getter]
+    fn dead_reckoning_position<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        with_nav!(&self.inner, n => n.dead_reckoning_position().map(|d| d.position))
+            .map(|v| vec3(py, v))
+    }
+
+    /// Accepted/rejected/skipped counts per aiding sensor.
+    #[getter]
+    fn counters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let items = with_nav!(&self.inner, n => [
+            ("inclinometer", n.attitude().inclinometer_counters),
+            ("compass", n.attitude().compass_counters),
+            ("gps", n.position().gps_counters),
+            ("gps_velocity", n.position().gps_velocity_counters),
+        ]);
+        counters_dict(py, &items)
+    }
+}
+
+#[allow(clippy::large_enum_variant)]
+enum AnyPosition {
+    S6(PositionFilter<6>),
+    S9(PositionFilter<9>),
+    S12(PositionFilter<12>),
+}
+
+macro_rules! with_pos {
+    ($inner:expr, $n:ident => $body:expr) => {
+        match $inner {
+            AnyPosition::S6($n) => $body,
+            AnyPosition::S9($n) => $body,
+            AnyPosition::S12($n) => $body,
+        }
+    };
+}
+
+fn attitude(field: &'static str, q: [f64; 4]) -> PyResult<Quat> {
+    quat_from_xyzw(field, q).map_err(value_error)
+}
+
+/// Streaming position/velocity filter driven by accelerometers and an external attitude.
+#[pyclass(module = "helistate._native", name = "PositionFilter")]
+pub struct PyPositionFilter {
+    inner: AnyPosition,
+}
+
+#[pymethods]
+impl PyPositionFilter {
+    #[new]
+    #[pyo3(signature = (config=None))]
+    fn new(config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let cfg = navigator_config(config, true)?.position;
+        let inner = match cfg.states() {
+            6 => AnyPosition::S6(PositionFilter::new(cfg).map_err(value_error)?),
+            9 => AnyPosition::S9(PositionFilter::new(cfg).map_err(value_error)?),
+            _ => AnyPosition::S12(PositionFilter::new(cfg).map_err(value_error)?),
+        };
+        Ok(Self { inner })
+    }
+
+    /// Accelerometer sample at t, rotated with the attitude `quaternion` [x, y, z, w] whose
+    /// 3×3 attitude-error covariance is `attitude_covariance` (zero if omitted).
+    #[pyo3(signature = (t, accel, quaternion, attitude_covariance=None))]
+    fn propagate(
+        &mut self,
+        t: f64,
+        accel: [f64; 3],
+        quaternion: [f64; 4],
+        attitude_covariance: Option<PyReadonlyArray2<'_, f64>>,
+    ) -> PyResult<()> {
+        let q = attitude("quaternion", quaternion)?;
+        let p = match attitude_covariance {
+            None => Matrix3::zeros(),
+            Some(a) => {
+                let r = crate::convert::rows::<3>("attitude_covariance", &a)?;
+                if r.len() != 3 {
+                    return Err(PyValueError::new_err(
+                        "attitude_covariance: expected shape (3, 3)",
+                    ));
+                }
+                Matrix3::from_fn(|i, j| r[i][j])
+            }
+        };
+        with_pos!(&mut self.inner, f => f.propagate(t, &accel, &q, &p)).map_err(value_error)
+    }
+
+    /// GPS position, NED [m], with the current attitude; returns the outcome name.
+    fn update_gps(
+        &mut self,
+        t: f64,
+        ned: [f64; 3],
+        quaternion: [f64; 4],
+    ) -> PyResult<&'static str> {
+        let q = attitude("quaternion", quaternion)?;
+        let r = with_pos!(&mut self.inner, f => f.update_gps(t, &ned, &q)).map_err(value_error)?;
+        Ok(outcome_name(r.outcome))
+    }
+
+    /// GPS velocity, NED [m/s]; returns the outcome name.
+    fn update_gps_velocity(
+        &mut self,
+        t: f64,
+        velocity: [f64; 3],
+        quaternion: [f64; 4],
+    ) -> PyResult<&'static str> {
+        let q = attitude("quaternion", quaternion)?;
+        let r = with_pos!(&mut self.inner, f => f.update_gps_velocity(t, &velocity, &q))
+            .map_err(value_error)?;
+        Ok(outcome_name(r.outcome))
+    }
+
+    #[getter]
+    fn initialised(&self) -> bool {
+        with_pos!(&self.inner, f => f.is_initialised())
+    }
+
+    #[getter]
+    fn position<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        with_pos!(&self.inner, f => f.nominal().map(|p: &NominalPosition| p.position))
+            .map(|v| vec3(py, v))
+    }
+
+    #[getter]
+    fn velocity<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        with_pos!(&self.inner, f => f.nominal().map(|p: &NominalPosition| p.velocity))
+            .map(|v| vec3(py, v))
+    }
+
+    #[getter]
+    fn covariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let p = with_pos!(&self.inner, f => {
+            let c = f.covariance();
+            DMatrix::from_column_slice(c.nrows(), c.ncols(), c.as_slice())
+        });
+        square(py, p)
+    }
+
+    #[getter]
+    fn last_nis(&self) -> f64 {
+        with_pos!(&self.inner, f => f.last_report().nis)
+    }
+
+    /// Accepted/rejected/skipped counts of GPS position and velocity.
+    #[getter]
+    fn counters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let items = with_pos!(&self.inner, f => [("gps", f.gps_counters), ("gps_velocity", f.gps_velocity_counters)]);
+        counters_dict(py, &items)
+    }
+}
+
+/// Euler angles of a quaternion [x, y, z, w] (3-2-1, rad), for convenience in scripts.
+#[pyfunction]
+pub fn quaternion_to_euler(quaternion: [f64; 4]) -> PyResult<[f64; 3]> {
+    Ok(to_euler(&attitude("quaternion", quaternion)?))
+}
