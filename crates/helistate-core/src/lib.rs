@@ -24,6 +24,7 @@ pub mod kalman;
 pub mod navigator;
 pub mod position;
 pub mod rotation;
+pub mod steady_state;
 
 pub use attitude::{AttitudeConfig, AttitudeFilter};
 pub use error::{Error, ErrorKind, Result};

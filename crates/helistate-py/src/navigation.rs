@@ -247,8 +247,7 @@ pub fn run_navigation<'py>(
     let summary = py
         .detach(|| match states {
             6 => batch::run::<6>(&cfg, &inputs, &mut out),
-            9 => batch::run::<9>(&cfg, &inputs, &mut out),
-            _ => batch::run::<12>(&cfg, &inputs, &mut out),
+            _ => batch::run::<9>(&cfg, &inputs, &mut out),
         })
         .map_err(value_error)?;
 

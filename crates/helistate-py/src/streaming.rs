@@ -37,12 +37,12 @@ fn vec3<'py>(py: Python<'py>, v: nalgebra::Vector3<f64>) -> Bound<'py, PyArray1<
     v.as_slice().to_pyarray(py)
 }
 
-// One variant per state count; the pyclass lives on the heap anyway, so size is no concern.
+// One variant per state count (6, or 9 with the bias or the coupling block); the pyclass
+// lives on the heap anyway, so the size difference costs nothing.
 #[allow(clippy::large_enum_variant)]
 enum AnyNavigator {
     S6(Navigator<6>),
     S9(Navigator<9>),
-    S12(Navigator<12>),
 }
 
 macro_rules! with_nav {
@@ -50,7 +50,6 @@ macro_rules! with_nav {
         match $inner {
             AnyNavigator::S6($n) => $body,
             AnyNavigator::S9($n) => $body,
-            AnyNavigator::S12($n) => $body,
         }
     };
 }
@@ -69,8 +68,7 @@ impl PyNavigator {
         let cfg = navigator_config(config, true)?;
         let inner = match cfg.position.states() {
             6 => AnyNavigator::S6(Navigator::new(&cfg).map_err(value_error)?),
-            9 => AnyNavigator::S9(Navigator::new(&cfg).map_err(value_error)?),
-            _ => AnyNavigator::S12(Navigator::new(&cfg).map_err(value_error)?),
+            _ => AnyNavigator::S9(Navigator::new(&cfg).map_err(value_error)?),
         };
         Ok(Self { inner })
     }
@@ -186,7 +184,6 @@ impl PyNavigator {
 enum AnyPosition {
     S6(PositionFilter<6>),
     S9(PositionFilter<9>),
-    S12(PositionFilter<12>),
 }
 
 macro_rules! with_pos {
@@ -194,7 +191,6 @@ macro_rules! with_pos {
         match $inner {
             AnyPosition::S6($n) => $body,
             AnyPosition::S9($n) => $body,
-            AnyPosition::S12($n) => $body,
         }
     };
 }
@@ -217,8 +213,7 @@ impl PyPositionFilter {
         let cfg = navigator_config(config, true)?.position;
         let inner = match cfg.states() {
             6 => AnyPosition::S6(PositionFilter::new(cfg).map_err(value_error)?),
-            9 => AnyPosition::S9(PositionFilter::new(cfg).map_err(value_error)?),
-            _ => AnyPosition::S12(PositionFilter::new(cfg).map_err(value_error)?),
+            _ => AnyPosition::S9(PositionFilter::new(cfg).map_err(value_error)?),
         };
         Ok(Self { inner })
     }

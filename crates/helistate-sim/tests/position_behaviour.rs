@@ -111,3 +111,32 @@ fn fifty_metre_gps_jumps_are_rejected_and_counted() {
         assert!(d < s.position_sigma[k].norm(), "step {k}: moved {d}");
     }
 }
+
+#[test]
+fn accelerometer_bias_state_recovers_a_constant_bias() {
+    let bias = [0.08, -0.05, 0.1];
+    let scenario = SyntheticScenario {
+        accel_bias: bias,
+        ..SyntheticScenario::paper()
+    };
+    {
+        let coupling = 0.0; // the bias state runs without attitude coupling
+        let mut config = NavigatorConfig::paper();
+        config.position.estimate_accel_bias = true;
+        config.position.attitude_coupling_time = coupling;
+        let rec = synthetic_recording(&scenario, 21);
+        let s = run_navigation_scored(&config, &rec);
+        let last = s.accel_bias.len() - 1;
+        for a in 0..3 {
+            let err = bias[a] - s.accel_bias[last][a];
+            assert!(
+                err.abs() < 3.0 * s.accel_bias_sigma[last][a] && err.abs() < 0.02,
+                "τ = {coupling}, axis {a}: error {err}, σ {}",
+                s.accel_bias_sigma[last][a]
+            );
+        }
+        // and position stays good despite the 0.1 m/s² bias
+        let tail = &s.position_error[60 * 100..];
+        assert!(rms(tail) < 0.1, "τ = {coupling}: RMS {}", rms(tail));
+    }
+}

@@ -1,7 +1,7 @@
 //! Configuration of the position/velocity filter.
 
 use crate::attitude::config::gate_probability;
-use crate::error::{Result, finite, non_negative, positive};
+use crate::error::{Error, ErrorKind, Result, finite, non_negative, positive};
 
 /// Everything the position filter needs to know, in SI units.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -73,6 +73,17 @@ impl PositionConfig {
         positive("initial_velocity_sigma", self.initial_velocity_sigma)?;
         gate_probability("gate_probability", self.gate_probability)?;
         non_negative("attitude_coupling_time", self.attitude_coupling_time)?;
+        if self.estimate_accel_bias && self.attitude_coupling_time > 0.0 {
+            // Measured: with a real bias present the 12-state combination is inconsistent
+            // (bias errors of 3σ), so it is refused rather than shipped.
+            return Err(Error::new(
+                "attitude_coupling_time",
+                ErrorKind::OutOfRange {
+                    value: self.attitude_coupling_time,
+                    allowed: "0 when estimate_accel_bias is set (the two cannot be combined yet)",
+                },
+            ));
+        }
         Ok(())
     }
 

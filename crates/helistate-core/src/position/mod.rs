@@ -2,8 +2,9 @@
 //! velocity integrated from specific force rotated with the *estimated* attitude, corrected by
 //! GPS position (and optionally velocity) at its own rate.
 //!
-//! `N = 6` states `[δr, δu]` (seed eqs. 1–5, per axis), +3 with an accelerometer bias, +3
-//! with the attitude-coupling process of [`PositionConfig::attitude_coupling_time`].
+//! `N = 6` states `[δr, δu]` (seed eqs. 1–5, per axis), or `N = 9` with either an
+//! accelerometer bias or the attitude-coupling process of
+//! [`PositionConfig::attitude_coupling_time`].
 
 pub mod config;
 pub mod nominal;
@@ -19,7 +20,7 @@ use crate::kalman::{self, UpdateOutcome, UpdateReport};
 use crate::rotation::{Quat, skew};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
-/// Position filter with `N` error states (6, 9 or 12; see the module docs).
+/// Position filter with `N` error states (6 or 9; see the module docs).
 #[derive(Debug, Clone)]
 pub struct PositionFilter<const N: usize> {
     config: PositionConfig,
@@ -40,10 +41,7 @@ pub struct PositionFilter<const N: usize> {
 }
 
 impl<const N: usize> PositionFilter<N> {
-    const VALID_N: () = assert!(
-        N == 6 || N == 9 || N == 12,
-        "PositionFilter has 6, 9 or 12 states"
-    );
+    const VALID_N: () = assert!(N == 6 || N == 9, "PositionFilter has 6 or 9 states");
 
     /// A filter that initialises itself from its first GPS position fix.
     pub fn new(config: PositionConfig) -> Result<Self> {

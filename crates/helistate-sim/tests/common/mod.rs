@@ -30,6 +30,9 @@ pub struct Scored {
     pub position_sigma: Vec<Vector3<f64>>,
     pub velocity_sigma: Vec<Vector3<f64>>,
     pub dead_reckoning_position_error: Vec<Vector3<f64>>,
+    /// Accelerometer-bias estimate and σ (zero σ without the bias state).
+    pub accel_bias: Vec<Vector3<f64>>,
+    pub accel_bias_sigma: Vec<Vector3<f64>>,
 }
 
 struct Scorer<'a> {
@@ -96,6 +99,12 @@ impl Scorer<'_> {
         let d = p.covariance.diagonal().map(f64::sqrt);
         self.out.position_sigma.push(d.fixed_rows::<3>(0).into());
         self.out.velocity_sigma.push(d.fixed_rows::<3>(3).into());
+        self.out.accel_bias.push(Vector3::from(p.accel_bias));
+        self.out.accel_bias_sigma.push(if N >= 9 {
+            Vector3::new(d[6], d[7], d[8])
+        } else {
+            Vector3::zeros()
+        });
         self.out.dead_reckoning_position_error.push(
             Vector3::from(self.rec.truth_position[k]) - Vector3::from(p.dead_reckoning_position),
         );
@@ -145,8 +154,7 @@ pub fn run_inputs(
     };
     let summary = match config.position.states() {
         6 => batch::run::<6>(config, inputs, &mut scorer),
-        9 => batch::run::<9>(config, inputs, &mut scorer),
-        _ => batch::run::<12>(config, inputs, &mut scorer),
+        _ => batch::run::<9>(config, inputs, &mut scorer),
     }
     .expect("valid recording");
     assert_eq!(summary.first_attitude, 0);
