@@ -119,24 +119,25 @@ fn accelerometer_bias_state_recovers_a_constant_bias() {
         accel_bias: bias,
         ..SyntheticScenario::paper()
     };
-    {
-        let coupling = 0.0; // the bias state runs without attitude coupling
-        let mut config = NavigatorConfig::paper();
-        config.position.estimate_accel_bias = true;
-        config.position.attitude_coupling_time = coupling;
-        let rec = synthetic_recording(&scenario, 21);
-        let s = run_navigation_scored(&config, &rec);
-        let last = s.accel_bias.len() - 1;
-        for a in 0..3 {
-            let err = bias[a] - s.accel_bias[last][a];
-            assert!(
-                err.abs() < 3.0 * s.accel_bias_sigma[last][a] && err.abs() < 0.02,
-                "τ = {coupling}, axis {a}: error {err}, σ {}",
-                s.accel_bias_sigma[last][a]
-            );
-        }
-        // and position stays good despite the 0.1 m/s² bias
-        let tail = &s.position_error[60 * 100..];
-        assert!(rms(tail) < 0.1, "τ = {coupling}: RMS {}", rms(tail));
+    let mut config = NavigatorConfig::paper();
+    config.position.estimate_accel_bias = true;
+    config.position.attitude_coupling_time = 0.0; // the bias state runs without coupling
+    let rec = synthetic_recording(&scenario, 21);
+    let s = run_navigation_scored(&config, &rec);
+    let last = s.accel_bias.len() - 1;
+    for (a, b) in bias.iter().enumerate() {
+        let err = b - s.accel_bias[last][a];
+        let sigma = s.accel_bias_sigma[last][a];
+        assert!(
+            err.abs() < 3.0 * sigma && err.abs() < 0.02,
+            "axis {a}: error {err}, σ {sigma}"
+        );
     }
+    // and position stays good despite the 0.1 m/s² bias
+    let tail = &s.position_error[60 * 100..];
+    assert!(rms(tail) < 0.1, "RMS {}", rms(tail));
+    // The combination with attitude coupling is refused with a clear error.
+    config.position.attitude_coupling_time = 10.0;
+    let e = helistate_core::Navigator::<9>::new(&config).unwrap_err();
+    assert_eq!(e.field, "attitude_coupling_time");
 }
