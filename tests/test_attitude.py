@@ -9,7 +9,7 @@ import pytest
 
 import helistate
 from helistate import EstimatorConfig, rotations
-from helistate.attitude import STATUS_ACCEPTED, STATUS_NOT_INITIALISED
+from helistate.estimate import STATUS_ACCEPTED, STATUS_NOT_INITIALISED
 
 
 def rms(x: np.ndarray) -> float:

@@ -6,17 +6,40 @@ stored scalar-last ``[x, y, z, w]`` (body → NED), 3-2-1 Euler angles.
 """
 
 from helistate._native import __version__
-from helistate.attitude import AidingResult, AttitudeEstimate, AttitudeFilter, estimate_attitude
+from helistate.attitude import AttitudeEstimate, AttitudeFilter, estimate_attitude
 from helistate.config import EstimatorConfig
-from helistate.synthetic import SyntheticAttitude, synthetic_attitude
+from helistate.estimate import AidingResult, Estimate, estimate
+from helistate.navigator import Navigator, PositionFilter
+from helistate.sensorlog import SensorLog
+from helistate.steady_state import (
+    DiscreteSteadyState,
+    continuous_position_covariance,
+    discrete_position_steady_state,
+)
+from helistate.synthetic import (
+    SyntheticAttitude,
+    SyntheticRecording,
+    synthetic_attitude,
+    synthetic_recording,
+)
 
 __all__ = [
     "AidingResult",
     "AttitudeEstimate",
     "AttitudeFilter",
+    "DiscreteSteadyState",
+    "Estimate",
     "EstimatorConfig",
+    "Navigator",
+    "PositionFilter",
+    "SensorLog",
     "SyntheticAttitude",
+    "SyntheticRecording",
     "__version__",
+    "continuous_position_covariance",
+    "discrete_position_steady_state",
+    "estimate",
     "estimate_attitude",
     "synthetic_attitude",
+    "synthetic_recording",
 ]

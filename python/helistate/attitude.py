@@ -3,17 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from helistate import _native
-from helistate._arrays import FloatArray, as_rows, as_triple, as_vector
+from helistate._arrays import FloatArray, as_rows, as_triple
 from helistate.config import EstimatorConfig
-
-#: Status codes of aiding samples in batch outputs.
-STATUS_REJECTED, STATUS_ACCEPTED, STATUS_SINGULAR, STATUS_NOT_INITIALISED = 0, 1, 2, 3
+from helistate.estimate import AidingResult, aiding_results, run_native
+from helistate.sensorlog import SensorLog
 
 
 class AttitudeFilter:
@@ -40,7 +38,7 @@ class AttitudeFilter:
                 raise ValueError(f"q0: expected 4 values [x, y, z, w], got shape {np.shape(q0)}")
             q = (float(qa[0]), float(qa[1]), float(qa[2]), float(qa[3]))
         p = None if p0 is None else as_rows("p0", p0, 6)
-        self._f = _native.AttitudeFilter(self.config.attitude_dict(), q, p, float(t0))
+        self._f = _native.AttitudeFilter(self.config.to_native(), q, p, float(t0))
 
     def propagate(self, t: float, gyro: ArrayLike) -> None:
         """Propagates with a gyro sample [rad/s] taken at time ``t`` [s]."""
@@ -120,29 +118,6 @@ class AttitudeFilter:
 
 
 @dataclass(frozen=True)
-class AidingResult:
-    """Per-sample outcome of one aiding sensor in a batch run."""
-
-    t: FloatArray
-    innovation: FloatArray
-    innovation_sigma: FloatArray
-    nis: FloatArray
-    status: NDArray[np.uint8]
-
-    @property
-    def accepted(self) -> NDArray[np.bool_]:
-        """True where the sample corrected the state."""
-        out: NDArray[np.bool_] = self.status == STATUS_ACCEPTED
-        return out
-
-    @property
-    def rejected(self) -> NDArray[np.bool_]:
-        """True where the χ² gate rejected the sample."""
-        out: NDArray[np.bool_] = self.status == STATUS_REJECTED
-        return out
-
-
-@dataclass(frozen=True)
 class AttitudeEstimate:
     """Result of :func:`estimate_attitude`: one row per gyro sample from initialisation on."""
 
@@ -185,16 +160,10 @@ def estimate_attitude(
     first gyro sample after initialisation (``first_index`` into the gyro arrays).
     """
     cfg = config or EstimatorConfig.paper()
-    gt, gv = as_vector("gyro_t", gyro[0]), as_rows("gyro", gyro[1], 3)
-    it, iv = (
-        as_vector("inclinometer_t", inclinometer[0]),
-        as_rows("inclinometer", inclinometer[1], 2),
-    )
-    ct, cv = as_vector("compass_t", compass[0]), as_vector("compass", compass[1])
-    r: dict[str, Any] = _native.run_attitude(
-        gt, gv, it, iv, ct, cv, cfg.attitude_dict(), full_covariance
-    )
-    sigma = r["sigma"]
+    log = SensorLog(gyro=gyro, inclinometer=inclinometer, compass=compass)
+    r = run_native(log, cfg, full_covariance)
+    aiding = aiding_results(log, r)
+    sigma = r["attitude_sigma"]
     return AttitudeEstimate(
         t=r["t"],
         quaternion=r["quaternion"],
@@ -204,20 +173,8 @@ def estimate_attitude(
         gyro_bias_sigma=sigma[:, 3:],
         dead_reckoning_quaternion=r["dead_reckoning_quaternion"],
         dead_reckoning_euler=r["dead_reckoning_euler"],
-        inclinometer=AidingResult(
-            it,
-            r["inclinometer_innovation"],
-            r["inclinometer_innovation_sigma"],
-            r["inclinometer_nis"],
-            r["inclinometer_status"],
-        ),
-        compass=AidingResult(
-            ct,
-            r["compass_innovation"],
-            r["compass_innovation_sigma"],
-            r["compass_nis"],
-            r["compass_status"],
-        ),
+        inclinometer=aiding["inclinometer"],
+        compass=aiding["compass"],
         first_index=int(r["first_index"]),
-        covariance=r.get("covariance"),
+        covariance=r.get("attitude_covariance"),
     )

@@ -8,7 +8,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import tomllib
@@ -34,6 +34,20 @@ class EstimatorConfig:
         initial_bias: initial gyro-bias estimate [rad/s].
         initial_bias_sigma: its standard deviation [rad/s].
         integrator: "commutator" (seed eq. 9) or "exponential" (mean rate only).
+
+    Position filter:
+        accel_noise_density: σa, accelerometer white noise [m/s²/√Hz].
+        gps_sigma, gps_vertical_sigma: GPS position noise, horizontal and down [m].
+        gps_velocity_sigma: GPS velocity noise [m/s].
+        initial_velocity, initial_velocity_sigma: prior on NED velocity [m/s].
+        estimate_accel_bias: add a 3-axis accelerometer-bias state (9 states).
+        accel_bias_random_walk_density: its random walk [m/s³/√Hz].
+        initial_accel_bias_sigma: its initial standard deviation [m/s²].
+        attitude_coupling_time: τ [s] of the Gauss–Markov model that carries the attitude
+            filter's uncertainty into the position filter (9 states); 0 gives the seed's fully
+            decoupled filters. Cannot be combined with ``estimate_accel_bias``.
+
+    ``gate_probability`` applies to every aiding sensor.
     """
 
     gyro_rate_noise_density: float = 0.009 * _DEG
@@ -44,54 +58,54 @@ class EstimatorConfig:
     initial_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
     initial_bias_sigma: float = 1.0 * _DEG
     integrator: Integrator = "commutator"
-    _attitude_keys: tuple[str, ...] = field(
-        default=(
-            "gyro_rate_noise_density",
-            "gyro_rate_random_walk_density",
-            "inclinometer_sigma",
-            "compass_sigma",
-            "gate_probability",
-            "initial_bias",
-            "initial_bias_sigma",
-            "integrator",
-        ),
-        init=False,
-        repr=False,
-        compare=False,
-    )
+    accel_noise_density: float = 0.05
+    gps_sigma: float = 0.07
+    gps_vertical_sigma: float = 0.07
+    gps_velocity_sigma: float = 0.1
+    initial_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    initial_velocity_sigma: float = 1.0
+    estimate_accel_bias: bool = False
+    accel_bias_random_walk_density: float = 1e-3
+    initial_accel_bias_sigma: float = 0.1
+    attitude_coupling_time: float = 10.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "initial_bias", tuple(float(b) for b in self.initial_bias))
-        if len(self.initial_bias) != 3:
-            raise ValueError(f"initial_bias: expected 3 values, got {len(self.initial_bias)}")
-        _native.validate_attitude_config(self.attitude_dict())
+        for name in ("initial_bias", "initial_velocity"):
+            v = tuple(float(b) for b in getattr(self, name))
+            if len(v) != 3:
+                raise ValueError(f"{name}: expected 3 values, got {len(v)}")
+            object.__setattr__(self, name, v)
+        _native.validate_config(self.to_native())
 
     @classmethod
     def paper(cls) -> EstimatorConfig:
         """The seed's values: σr = 0.009 °/s/√Hz, σw = 0.005012 °/s²/√Hz (read as a
-        density), compass and inclinometers σ = 0.01 rad."""
+        density), compass and inclinometers σ = 0.01 rad, σa = 0.05 m/s²/√Hz, GPS σ = 0.07 m.
+        Attitude coupling (τ = 10 s) is on: it is not in the seed, whose filters are fully
+        decoupled (``attitude_coupling_time=0``), and makes the position covariance honest."""
         return cls()
 
-    def attitude_dict(self) -> dict[str, Any]:
-        """The attitude-filter keys, as the native module takes them."""
-        return {k: getattr(self, k) for k in self._attitude_keys}
+    def to_native(self) -> dict[str, Any]:
+        """All keys, as the native module takes them."""
+        return self.to_dict()
 
     def to_dict(self) -> dict[str, Any]:
         """All fields as plain Python values."""
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> EstimatorConfig:
         """From a dict of field values; unknown keys are an error that lists the allowed ones."""
-        allowed = {f.name for f in dataclasses.fields(cls) if f.init}
+        allowed = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(d) - allowed)
         if unknown:
             raise ValueError(
                 f"unknown estimator config key(s) {unknown} (allowed: {sorted(allowed)})"
             )
         values = dict(d)
-        if "initial_bias" in values:
-            values["initial_bias"] = tuple(values["initial_bias"])
+        for name in ("initial_bias", "initial_velocity"):
+            if name in values:
+                values[name] = tuple(values[name])
         return cls(**values)
 
     @classmethod

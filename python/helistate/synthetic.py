@@ -7,36 +7,64 @@ from typing import Any
 
 from helistate import _native
 from helistate._arrays import FloatArray
+from helistate.sensorlog import SensorLog
 
 
 @dataclass(frozen=True)
-class SyntheticAttitude:
-    """A synthetic gyro/inclinometer/compass recording and its truth (SI units)."""
+class SyntheticRecording:
+    """Every sensor of a synthetic flight and its truth (SI units, NED, body FRD)."""
 
     gyro_t: FloatArray
     gyro: FloatArray
+    accel_t: FloatArray
+    accel: FloatArray
     inclinometer_t: FloatArray
     inclinometer: FloatArray
     compass_t: FloatArray
     compass: FloatArray
+    gps_t: FloatArray
+    gps: FloatArray
     truth_quaternion: FloatArray
     truth_gyro_bias: FloatArray
+    truth_position: FloatArray
+    truth_velocity: FloatArray
 
     @property
     def sensors(self) -> dict[str, tuple[FloatArray, FloatArray]]:
-        """Streams as ``(t, values)`` pairs, the form :func:`estimate_attitude` takes."""
+        """The attitude sensors as ``(t, values)`` pairs, the form of
+        :func:`helistate.estimate_attitude`."""
         return {
             "gyro": (self.gyro_t, self.gyro),
             "inclinometer": (self.inclinometer_t, self.inclinometer),
             "compass": (self.compass_t, self.compass),
         }
 
+    def sensor_log(self) -> SensorLog:
+        """Every sensor as a :class:`SensorLog`, the form of :func:`helistate.estimate`."""
+        return SensorLog(
+            gyro=(self.gyro_t, self.gyro),
+            accel=(self.accel_t, self.accel),
+            inclinometer=(self.inclinometer_t, self.inclinometer),
+            compass=(self.compass_t, self.compass),
+            gps=(self.gps_t, self.gps),
+        )
 
-def synthetic_attitude(seed: int = 0, **overrides: Any) -> SyntheticAttitude:
-    """The seed's sensors (gyro 100 Hz, inclinometers and compass 10 Hz) along a 120 s
-    manoeuvre with roll ±30°, pitch ±20°, yaw ±90°. Keyword overrides (SI): ``duration``,
-    ``gyro_rate``, ``inclinometer_rate``, ``compass_rate``, ``rate_noise_density``,
-    ``rate_random_walk_density``, ``inclinometer_sigma``, ``compass_sigma``,
-    ``initial_bias`` (3 values), ``initial_bias_sigma``."""
-    d = _native.synthetic_attitude(seed, **overrides)
-    return SyntheticAttitude(**d)
+
+#: Older name, kept for the attitude-only demos.
+SyntheticAttitude = SyntheticRecording
+
+
+def synthetic_recording(seed: int = 0, **overrides: Any) -> SyntheticRecording:
+    """The seed's sensors (gyro and accelerometers 100 Hz, inclinometers and compass 10 Hz,
+    GPS 5 Hz) along a 120 s manoeuvre with roll ±30°, pitch ±20°, yaw ±90° and tens of metres of
+    motion, starting at rest. Keyword overrides (SI): ``duration``, ``gyro_rate``,
+    ``inclinometer_rate``, ``compass_rate``, ``gps_rate``, ``rate_noise_density``,
+    ``rate_random_walk_density``, ``initial_bias`` (3), ``initial_bias_sigma``,
+    ``inclinometer_sigma``, ``compass_sigma``, ``accel_noise_density``, ``accel_bias`` (3),
+    ``gps_sigma``, ``gps_vertical_sigma``."""
+    return SyntheticRecording(**_native.synthetic_recording(seed, **overrides))
+
+
+def synthetic_attitude(seed: int = 0, **overrides: Any) -> SyntheticRecording:
+    """Alias of :func:`synthetic_recording` (the attitude streams are in ``.sensors``)."""
+    return synthetic_recording(seed, **overrides)

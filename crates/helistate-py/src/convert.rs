@@ -89,28 +89,22 @@ pub const POSITION_KEYS: [&str; 11] = [
     "attitude_coupling_time",
 ];
 
-/// Builds and validates an [`AttitudeConfig`] from a dict of SI values; missing keys keep the
-/// seed's values, unknown keys are an error that lists the allowed ones.
+/// The attitude part of a full estimator configuration dict (position keys are accepted and
+/// validated, so one dict serves every class).
 pub fn attitude_config(d: Option<&Bound<'_, PyDict>>) -> PyResult<AttitudeConfig> {
-    let c = navigator_config(d, false)?;
-    Ok(c.attitude)
+    Ok(navigator_config(d)?.attitude)
 }
 
-/// Builds and validates both filters' configuration from one flat dict (`gate_probability`
-/// applies to both). With `with_position = false` position keys are refused.
-pub fn navigator_config(
-    d: Option<&Bound<'_, PyDict>>,
-    with_position: bool,
-) -> PyResult<NavigatorConfig> {
+/// Builds and validates both filters' configuration from one flat dict of SI values
+/// (`gate_probability` applies to both); missing keys keep the seed's values, unknown keys are
+/// an error that lists the allowed ones.
+pub fn navigator_config(d: Option<&Bound<'_, PyDict>>) -> PyResult<NavigatorConfig> {
     let mut nav = NavigatorConfig::paper();
     if let Some(d) = d {
         for (k, v) in d.iter() {
             let key: String = k.extract()?;
             // gate_probability is shared: set here, then also below for the attitude filter.
-            if with_position
-                && set_position(&mut nav.position, &key, &v)?
-                && key != "gate_probability"
-            {
+            if set_position(&mut nav.position, &key, &v)? && key != "gate_probability" {
                 continue;
             }
             let c = &mut nav.attitude;
@@ -141,11 +135,8 @@ pub fn navigator_config(
                     };
                 }
                 other => {
-                    let allowed = if with_position {
-                        format!("{}, {}", ATTITUDE_KEYS.join(", "), POSITION_KEYS.join(", "))
-                    } else {
-                        ATTITUDE_KEYS.join(", ")
-                    };
+                    let allowed =
+                        format!("{}, {}", ATTITUDE_KEYS.join(", "), POSITION_KEYS.join(", "));
                     return Err(PyValueError::new_err(format!(
                         "unknown config key {other:?} (allowed: {allowed})"
                     )));
@@ -153,10 +144,7 @@ pub fn navigator_config(
             }
         }
     }
-    nav.attitude.validate().map_err(value_error)?;
-    if with_position {
-        nav.position.validate().map_err(value_error)?;
-    }
+    nav.validate().map_err(value_error)?;
     Ok(nav)
 }
 

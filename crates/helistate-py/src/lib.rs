@@ -16,7 +16,7 @@ use pyo3::types::PyDict;
 #[pyfunction]
 #[pyo3(signature = (config=None))]
 fn validate_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
-    convert::navigator_config(config, true).map(|_| ())
+    convert::navigator_config(config).map(|_| ())
 }
 
 /// χ² quantile (the core's, used for gates), for tests and reports.
@@ -30,6 +30,44 @@ fn chi2_quantile(p: f64, dof: f64) -> PyResult<f64> {
     Ok(helistate_core::chi2::quantile(p, dof))
 }
 
+/// Seed eq. 6: steady-state covariance of one axis of the continuous position filter for
+/// process-noise density `q` [m²/s⁴/Hz] and measurement-noise density `r` [m²·s].
+#[pyfunction]
+fn continuous_position_covariance<'py>(
+    py: Python<'py>,
+    q: f64,
+    r: f64,
+) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    let p = helistate_core::steady_state::continuous_position_covariance(q, r)
+        .map_err(convert::value_error)?;
+    convert::matrix(py, vec![p[(0, 0)], p[(0, 1)], p[(1, 0)], p[(1, 1)]], 2)
+}
+
+/// Steady state of one axis of the discrete position filter at a GPS period.
+#[pyfunction]
+fn discrete_position_steady_state<'py>(
+    py: Python<'py>,
+    accel_noise_density: f64,
+    gps_sigma: f64,
+    gps_period: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let s = helistate_core::steady_state::discrete_position_steady_state(
+        accel_noise_density,
+        gps_sigma,
+        gps_period,
+    )
+    .map_err(convert::value_error)?;
+    let m = |p: nalgebra::Matrix2<f64>| {
+        convert::matrix(py, vec![p[(0, 0)], p[(0, 1)], p[(1, 0)], p[(1, 1)]], 2)
+    };
+    let d = PyDict::new(py);
+    d.set_item("prior", m(s.prior)?)?;
+    d.set_item("posterior", m(s.posterior)?)?;
+    d.set_item("gain", convert::array(py, vec![s.gain[0], s.gain[1]]))?;
+    d.set_item("iterations", s.iterations)?;
+    Ok(d)
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
@@ -41,5 +79,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(synthetic::synthetic_recording, m)?)?;
     m.add_function(wrap_pyfunction!(validate_config, m)?)?;
     m.add_function(wrap_pyfunction!(chi2_quantile, m)?)?;
+    m.add_function(wrap_pyfunction!(continuous_position_covariance, m)?)?;
+    m.add_function(wrap_pyfunction!(discrete_position_steady_state, m)?)?;
     Ok(())
 }

@@ -227,7 +227,7 @@ pub fn run_navigation<'py>(
     config: Option<&Bound<'py, PyDict>>,
     full_covariance: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let cfg = navigator_config(config, true)?;
+    let cfg = navigator_config(config)?;
     let inputs = NavigationInputs {
         gyro_t: vector("gyro_t", &gyro_t)?,
         gyro: rows::<3>("gyro", &gyro)?,

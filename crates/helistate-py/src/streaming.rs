@@ -65,7 +65,7 @@ impl PyNavigator {
     #[new]
     #[pyo3(signature = (config=None))]
     fn new(config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let cfg = navigator_config(config, true)?;
+        let cfg = navigator_config(config)?;
         let inner = match cfg.position.states() {
             6 => AnyNavigator::S6(Navigator::new(&cfg).map_err(value_error)?),
             _ => AnyNavigator::S9(Navigator::new(&cfg).map_err(value_error)?),
@@ -210,7 +210,7 @@ impl PyPositionFilter {
     #[new]
     #[pyo3(signature = (config=None))]
     fn new(config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let cfg = navigator_config(config, true)?.position;
+        let cfg = navigator_config(config)?.position;
         let inner = match cfg.states() {
             6 => AnyPosition::S6(PositionFilter::new(cfg).map_err(value_error)?),
             _ => AnyPosition::S9(PositionFilter::new(cfg).map_err(value_error)?),

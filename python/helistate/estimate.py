@@ -1,0 +1,170 @@
+"""``estimate()``: both filters and dead reckoning over a whole ``SensorLog`` in one native call."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from helistate import _native
+from helistate._arrays import FloatArray
+from helistate.config import EstimatorConfig
+from helistate.sensorlog import SensorLog
+
+#: Status codes of aiding samples in batch outputs.
+STATUS_REJECTED, STATUS_ACCEPTED, STATUS_SINGULAR, STATUS_NOT_INITIALISED = 0, 1, 2, 3
+
+
+@dataclass(frozen=True)
+class AidingResult:
+    """Per-sample outcome of one aiding sensor: innovation, its σ, NIS and status."""
+
+    t: FloatArray
+    innovation: FloatArray
+    innovation_sigma: FloatArray
+    nis: FloatArray
+    status: NDArray[np.uint8]
+
+    @property
+    def accepted(self) -> NDArray[np.bool_]:
+        """True where the sample corrected the state."""
+        out: NDArray[np.bool_] = self.status == STATUS_ACCEPTED
+        return out
+
+    @property
+    def rejected(self) -> NDArray[np.bool_]:
+        """True where the χ² gate rejected the sample."""
+        out: NDArray[np.bool_] = self.status == STATUS_REJECTED
+        return out
+
+
+def run_native(
+    sensors: SensorLog, config: EstimatorConfig, full_covariance: bool
+) -> dict[str, Any]:
+    """The raw native call: every stream of ``sensors`` in, a dict of arrays out."""
+    s = sensors
+    r: dict[str, Any] = _native.run_navigation(
+        *s.gyro,
+        *s.accel,
+        *s.inclinometer,
+        *s.compass,
+        *s.gps,
+        *s.gps_velocity,
+        config.to_native(),
+        full_covariance,
+    )
+    return r
+
+
+def aiding_results(sensors: SensorLog, r: dict[str, Any]) -> dict[str, AidingResult]:
+    """Per-stream aiding outcomes from a native result."""
+    out = {}
+    for name in ("inclinometer", "compass", "gps", "gps_velocity"):
+        d = r[name]
+        t = getattr(sensors, name)[0]
+        out[name] = AidingResult(t, d["innovation"], d["innovation_sigma"], d["nis"], d["status"])
+    return out
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Result of :func:`estimate`: one row per gyro sample, from the first one at which both
+    filters are initialised (attitude only if the log has no GPS).
+
+    Covariance-derived fields are 1σ; the ``*_3sigma`` properties give the usual bounds.
+    ``position_sigma`` and ``velocity_sigma`` are per NED axis.
+    """
+
+    t: FloatArray
+    quaternion: FloatArray
+    euler: FloatArray
+    gyro_bias: FloatArray
+    attitude_sigma: FloatArray
+    gyro_bias_sigma: FloatArray
+    dead_reckoning_quaternion: FloatArray
+    dead_reckoning_euler: FloatArray
+    position: FloatArray | None
+    velocity: FloatArray | None
+    position_sigma: FloatArray | None
+    velocity_sigma: FloatArray | None
+    accel_bias: FloatArray | None
+    dead_reckoning_position: FloatArray | None
+    dead_reckoning_velocity: FloatArray | None
+    inclinometer: AidingResult
+    compass: AidingResult
+    gps: AidingResult
+    gps_velocity: AidingResult
+    first_index: int
+    attitude_covariance: FloatArray | None = None
+    position_covariance: FloatArray | None = None
+
+    @property
+    def attitude_3sigma(self) -> FloatArray:
+        """3σ bounds of the local attitude error [rad]."""
+        return 3.0 * self.attitude_sigma
+
+    @property
+    def position_3sigma(self) -> FloatArray | None:
+        """3σ bounds of the NED position error [m]."""
+        return None if self.position_sigma is None else 3.0 * self.position_sigma
+
+    @property
+    def velocity_3sigma(self) -> FloatArray | None:
+        """3σ bounds of the NED velocity error [m/s]."""
+        return None if self.velocity_sigma is None else 3.0 * self.velocity_sigma
+
+    @property
+    def nis(self) -> dict[str, FloatArray]:
+        """NIS of every aiding sensor, by name."""
+        return {
+            "inclinometer": self.inclinometer.nis,
+            "compass": self.compass.nis,
+            "gps": self.gps.nis,
+            "gps_velocity": self.gps_velocity.nis,
+        }
+
+
+def estimate(
+    sensors: SensorLog, config: EstimatorConfig | None = None, *, full_covariance: bool = False
+) -> Estimate:
+    """Runs both filters and dead reckoning over ``sensors`` in one native call."""
+    if not isinstance(sensors, SensorLog):
+        raise TypeError(f"sensors: expected a SensorLog, got {type(sensors).__name__}")
+    cfg = config or EstimatorConfig.paper()
+    r = run_native(sensors, cfg, full_covariance)
+    aiding = aiding_results(sensors, r)
+    first_row = r["position_first_row"]
+    has_position = "position" in r and first_row is not None
+    s = slice(first_row if has_position else 0, None)
+    att_sigma = r["attitude_sigma"][s]
+
+    def pos(key: str) -> FloatArray | None:
+        return r[key][s] if has_position else None
+
+    psig = pos("position_sigma")
+    return Estimate(
+        t=r["t"][s],
+        quaternion=r["quaternion"][s],
+        euler=r["euler"][s],
+        gyro_bias=r["gyro_bias"][s],
+        attitude_sigma=att_sigma[:, :3],
+        gyro_bias_sigma=att_sigma[:, 3:],
+        dead_reckoning_quaternion=r["dead_reckoning_quaternion"][s],
+        dead_reckoning_euler=r["dead_reckoning_euler"][s],
+        position=pos("position"),
+        velocity=pos("velocity"),
+        position_sigma=None if psig is None else psig[:, :3],
+        velocity_sigma=None if psig is None else psig[:, 3:6],
+        accel_bias=pos("accel_bias") if cfg.estimate_accel_bias else None,
+        dead_reckoning_position=pos("dead_reckoning_position"),
+        dead_reckoning_velocity=pos("dead_reckoning_velocity"),
+        inclinometer=aiding["inclinometer"],
+        compass=aiding["compass"],
+        gps=aiding["gps"],
+        gps_velocity=aiding["gps_velocity"],
+        first_index=int(r["first_index"]) + (first_row if has_position else 0),
+        attitude_covariance=r["attitude_covariance"][s] if full_covariance else None,
+        position_covariance=pos("position_covariance") if full_covariance else None,
+    )

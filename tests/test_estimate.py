@@ -1,0 +1,144 @@
+"""helistate.estimate: both filters and dead reckoning from a SensorLog."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import helistate
+from helistate import EstimatorConfig, SensorLog, rotations
+
+
+def rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.sum(x * x, axis=-1))))
+
+
+@pytest.fixture(scope="module")
+def rec() -> helistate.SyntheticRecording:
+    return helistate.synthetic_recording(seed=8)
+
+
+def test_estimate_shapes_and_accuracy(rec: helistate.SyntheticRecording) -> None:
+    est = helistate.estimate(rec.sensor_log())
+    n = len(est.t)
+    assert est.first_index == 0 and n == len(rec.gyro_t)
+    assert est.position is not None and est.velocity is not None
+    assert est.position.shape == est.velocity.shape == (n, 3)
+    assert est.position_sigma is not None and est.position_3sigma is not None
+    assert est.accel_bias is None  # no bias state in the default configuration
+    assert est.dead_reckoning_position is not None
+    k = slice(6000, None)  # after 60 s
+    err = rec.truth_position - est.position
+    dr_err = rec.truth_position - est.dead_reckoning_position
+    assert 10 * rms(err[k]) < rms(dr_err[k])
+    assert np.mean(np.abs(err) < est.position_3sigma) > 0.99
+    att = rotations.attitude_error(rec.truth_quaternion, est.quaternion)
+    assert np.mean(np.abs(att) < est.attitude_3sigma) > 0.99
+    gps_nis = est.gps.nis[1:]
+    assert abs(np.mean(gps_nis) - 3.0) < 0.3  # 3 dof, 600 samples: σ(mean) ≈ 0.1
+    assert set(est.nis) == {"inclinometer", "compass", "gps", "gps_velocity"}
+
+
+def test_decoupled_and_bias_variants_run(rec: helistate.SyntheticRecording) -> None:
+    log = rec.sensor_log()
+    a = helistate.estimate(log, EstimatorConfig(attitude_coupling_time=0.0))
+    b = helistate.estimate(
+        log, EstimatorConfig(attitude_coupling_time=0.0, estimate_accel_bias=True)
+    )
+    assert a.accel_bias is None and b.accel_bias is not None
+    assert b.accel_bias.shape == (len(b.t), 3)
+    for e in (a, b):
+        assert e.position is not None
+        assert rms(rec.truth_position - e.position) < 0.2
+    with pytest.raises(ValueError, match="attitude_coupling_time"):
+        EstimatorConfig(estimate_accel_bias=True)
+
+
+def test_full_covariance(rec: helistate.SyntheticRecording) -> None:
+    log = helistate.synthetic_recording(seed=1, duration=5.0).sensor_log()
+    e = helistate.estimate(log, full_covariance=True)
+    assert e.position_covariance is not None and e.attitude_covariance is not None
+    assert e.position_covariance.shape == (len(e.t), 9, 9)
+    assert e.position_sigma is not None
+    assert np.allclose(
+        np.sqrt(np.einsum("kii->ki", e.position_covariance))[:, :3], e.position_sigma
+    )
+
+
+def test_rows_start_when_both_filters_run() -> None:
+    rec = helistate.synthetic_recording(seed=3, duration=5.0)
+    late_gps = (rec.gps_t[5:], rec.gps[5:])  # first fix at 1 s
+    log = SensorLog(
+        gyro=(rec.gyro_t, rec.gyro),
+        accel=(rec.accel_t, rec.accel),
+        inclinometer=(rec.inclinometer_t, rec.inclinometer),
+        compass=(rec.compass_t, rec.compass),
+        gps=late_gps,
+    )
+    e = helistate.estimate(log)
+    assert e.t[0] == pytest.approx(1.0) and e.first_index == 100
+    assert e.position is not None and np.all(np.isfinite(e.position))
+    # Without GPS there is no position at all (attitude only), rather than NaN rows.
+    e2 = helistate.estimate(
+        SensorLog(
+            gyro=log.gyro, accel=log.accel, inclinometer=log.inclinometer, compass=log.compass
+        )
+    )
+    assert e2.position is None and len(e2.t) == len(rec.gyro_t)
+
+
+def test_streaming_navigator_reproduces_the_batch() -> None:
+    rec = helistate.synthetic_recording(seed=4, duration=4.0)
+    batch = helistate.estimate(rec.sensor_log())
+    nav = helistate.Navigator()
+    i = c = g = 0
+    pos = []
+    for k, t in enumerate(rec.gyro_t):
+        nav.gyro(t, rec.gyro[k])
+        nav.accel(t, rec.accel[k])
+        while i < len(rec.inclinometer_t) and rec.inclinometer_t[i] <= t:
+            nav.update_inclinometers(rec.inclinometer_t[i], *rec.inclinometer[i])
+            i += 1
+        while c < len(rec.compass_t) and rec.compass_t[c] <= t:
+            nav.update_compass(rec.compass_t[c], rec.compass[c])
+            c += 1
+        while g < len(rec.gps_t) and rec.gps_t[g] <= t:
+            nav.update_gps(rec.gps_t[g], rec.gps[g])
+            g += 1
+        if nav.position is not None:
+            pos.append(nav.position)
+    assert batch.position is not None
+    assert np.array_equal(np.array(pos), batch.position)
+    assert nav.position_covariance.shape == (9, 9)
+    assert nav.counters["gps"]["accepted"] == len(rec.gps_t) - 1
+
+
+def test_position_filter_alone() -> None:
+    f = helistate.PositionFilter(EstimatorConfig(attitude_coupling_time=0.0))
+    level = [0.0, 0.0, 0.0, 1.0]
+    assert f.update_gps(0.0, [1.0, 2.0, -3.0], level) == "not_initialised"
+    assert f.initialised and f.position is not None
+    for k in range(1, 101):
+        f.propagate(k * 0.01, [0.0, 0.0, -9.80665], level)
+    assert f.update_gps(1.0, [1.0, 2.0, -3.0], level) == "accepted"
+    assert f.update_gps(1.2, [60.0, 2.0, -3.0], level) == "rejected"
+    assert f.counters["gps"]["rejected"] == 1
+    assert np.allclose(f.position, [1.0, 2.0, -3.0], atol=0.1)
+    assert f.covariance.shape == (6, 6)
+
+
+def test_estimate_bad_input() -> None:
+    with pytest.raises(TypeError, match="SensorLog"):
+        helistate.estimate({"gyro": None})  # type: ignore[arg-type]
+    t = np.arange(3) * 0.1
+    with pytest.raises(ValueError, match=r"gps\[1\]"):
+        SensorLog(gps=(t, np.array([[0, 0, 0], [0, np.nan, 0], [0, 0, 0]])))
+    nav = helistate.Navigator()
+    with pytest.raises(ValueError, match="accel"):
+        nav.accel(0.0, [0.0, np.inf, 0.0])
+    with pytest.raises(ValueError, match="gps"):
+        nav.update_gps(0.0, [0.0, 0.0])
+    with pytest.raises(ValueError, match="unknown estimator config key"):
+        EstimatorConfig.from_dict({"gps_noise": 1.0})
+    with pytest.raises(ValueError, match="accel_noise_density"):
+        EstimatorConfig(accel_noise_density=-1.0)
