@@ -15,7 +15,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import filterpy_attitude
+import filterpy_reference
 
 import helistate
 from helistate import rotations
@@ -45,7 +45,7 @@ def main() -> None:
     )
     t_py, q_py = best_of(
         1,
-        lambda: filterpy_attitude.run(
+        lambda: filterpy_reference.run(
             rec.gyro_t,
             rec.gyro,
             rec.inclinometer_t,

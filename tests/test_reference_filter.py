@@ -1,5 +1,5 @@
 """The Rust attitude filter against an independent Python implementation of the same
-equations on FilterPy (benchmarks/filterpy_attitude.py): they must agree to round-off."""
+equations on FilterPy (benchmarks/filterpy_reference.py): they must agree to round-off."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import helistate
 from helistate import rotations
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-import filterpy_attitude
+import filterpy_reference
 
 
 def test_rust_and_filterpy_filters_agree() -> None:
@@ -23,7 +23,7 @@ def test_rust_and_filterpy_filters_agree() -> None:
         helistate._native.chi2_quantile(cfg.gate_probability, 1.0),
         helistate._native.chi2_quantile(cfg.gate_probability, 2.0),
     )
-    q_ref = filterpy_attitude.run(
+    q_ref = filterpy_reference.run(
         rec.gyro_t,
         rec.gyro,
         rec.inclinometer_t,
@@ -40,3 +40,17 @@ def test_rust_and_filterpy_filters_agree() -> None:
     diff = np.linalg.norm(rotations.attitude_error(q_ref, est.quaternion), axis=1)
     # Filter error is ~3e-3 rad; the two implementations differ only by round-off.
     assert diff.max() < 1e-8, diff.max()
+
+
+def test_rust_and_filterpy_navigation_agree() -> None:
+    rec = helistate.synthetic_recording(seed=12, duration=10.0)
+    cfg = helistate.EstimatorConfig(attitude_coupling_time=0.0)  # the seed's decoupled model
+    est = helistate.estimate(rec.sensor_log(), cfg)
+    gates = tuple(
+        helistate._native.chi2_quantile(cfg.gate_probability, k) for k in (1.0, 2.0, 3.0)
+    )
+    q_ref, r_ref = filterpy_reference.run_navigation(rec, cfg, gates)  # type: ignore[arg-type]
+    assert est.position is not None
+    assert np.abs(r_ref - est.position).max() < 1e-8
+    diff = np.linalg.norm(rotations.attitude_error(q_ref, est.quaternion), axis=1)
+    assert diff.max() < 1e-8

@@ -129,3 +129,139 @@ pub fn error_transition<const N: usize>(
     }
     (phi, q)
 }
+
+/// `P ← Φ P Φᵀ + Q_d` for layouts without the bias block, where `Φ = Φ_m ⊗ I₃` and
+/// `Q_d = A ⊗ σ_a² I + B ⊗ W` (`m` = 2 or 3 blocks): the same result as the dense product
+/// with [`error_transition`], in about a third of the operations (this runs at the IMU rate).
+pub fn propagate_kronecker<const N: usize>(
+    layout: &Layout,
+    driving: &Driving,
+    p: &mut SMatrix<f64, N, N>,
+    dt: f64,
+) {
+    debug_assert!(layout.bias.is_none());
+    let m = N / 3;
+    let (dt2, dt3) = (dt * dt, dt * dt * dt);
+    // Φ_m and the scalar noise patterns A (accelerometer) and B (coupling process).
+    let mut phi = [[0.0; 3]; 3];
+    let mut a = [[0.0; 3]; 3];
+    let mut b = [[0.0; 3]; 3];
+    phi[0][0] = 1.0;
+    phi[0][1] = dt;
+    phi[1][1] = 1.0;
+    a[0][0] = dt3 / 3.0;
+    a[0][1] = dt2 / 2.0;
+    a[1][0] = dt2 / 2.0;
+    a[1][1] = dt;
+    let mut w = Matrix3::zeros();
+    if let (Some(_), Some((tau, sigma))) = (layout.coupling, driving.coupling) {
+        let x = dt / tau;
+        let phi_uc = -tau * libm::expm1(-x);
+        phi[0][2] = if x < 1e-3 {
+            0.5 * dt2 * (1.0 - x / 3.0 + x * x / 12.0)
+        } else {
+            tau * (dt - phi_uc)
+        };
+        phi[1][2] = phi_uc;
+        phi[2][2] = libm::exp(-x);
+        b = [
+            [dt3 * dt2 / 20.0, dt2 * dt2 / 8.0, dt3 / 6.0],
+            [dt2 * dt2 / 8.0, dt3 / 3.0, dt2 / 2.0],
+            [dt3 / 6.0, dt2 / 2.0, dt],
+        ];
+        w = sigma * (2.0 / tau);
+    }
+    let s_a = driving.accel_psd[(0, 0)];
+    // T = (Φ_m ⊗ I) P, then P' = T (Φ_m ⊗ I)ᵀ; Φ_m is upper triangular.
+    let mut t = SMatrix::<f64, N, N>::zeros();
+    for i in 0..m {
+        for k in i..m {
+            let f = phi[i][k];
+            if f == 0.0 {
+                continue;
+            }
+            for r in 0..3 {
+                for col in 0..N {
+                    t[(3 * i + r, col)] += f * p[(3 * k + r, col)];
+                }
+            }
+        }
+    }
+    let mut next = SMatrix::<f64, N, N>::zeros();
+    for j in 0..m {
+        for l in j..m {
+            let f = phi[j][l];
+            if f == 0.0 {
+                continue;
+            }
+            for c in 0..3 {
+                for row in 0..N {
+                    next[(row, 3 * j + c)] += f * t[(row, 3 * l + c)];
+                }
+            }
+        }
+    }
+    for i in 0..m {
+        for j in 0..m {
+            for r in 0..3 {
+                next[(3 * i + r, 3 * j + r)] += a[i][j] * s_a;
+                for c in 0..3 {
+                    next[(3 * i + r, 3 * j + c)] += b[i][j] * w[(r, c)];
+                }
+            }
+        }
+    }
+    *p = 0.5 * (next + next.transpose());
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spd<const N: usize>(seed: u64) -> SMatrix<f64, N, N> {
+        // Deterministic pseudo-random SPD matrix (LCG), no dev-dependency needed.
+        let mut x = seed;
+        let a = SMatrix::<f64, N, N>::from_fn(|_, _| {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        });
+        a * a.transpose() + SMatrix::<f64, N, N>::identity() * 0.1
+    }
+
+    fn check<const N: usize>(layout: Layout, driving: Driving) {
+        let r = Matrix3::new(0.36, 0.48, -0.8, -0.8, 0.6, 0.0, 0.48, 0.64, 0.6);
+        for &dt in &[0.004, 0.01, 0.2] {
+            let p0 = spd::<N>(7);
+            let (phi, q) = error_transition::<N>(&layout, &driving, &r, dt);
+            let dense = phi * p0 * phi.transpose() + q;
+            let mut fast = p0;
+            propagate_kronecker(&layout, &driving, &mut fast, dt);
+            assert!((fast - dense).norm() < 1e-13 * dense.norm(), "dt {dt}");
+        }
+    }
+
+    #[test]
+    fn kronecker_propagation_equals_the_dense_product() {
+        let w = Matrix3::new(2e-4, 1e-5, 0.0, 1e-5, 3e-4, -2e-5, 0.0, -2e-5, 1e-6);
+        let base = Driving {
+            accel_psd: Matrix3::identity() * 0.0025,
+            bias_psd: 0.0,
+            coupling: None,
+        };
+        check::<6>(Layout::new(false, false), base);
+        let coupled = Driving {
+            coupling: Some((10.0, w)),
+            ..base
+        };
+        check::<9>(Layout::new(false, true), coupled);
+        check::<9>(
+            Layout::new(false, true),
+            Driving {
+                coupling: Some((1e-3, w)),
+                ..base
+            },
+        );
+    }
+}

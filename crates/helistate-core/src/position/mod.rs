@@ -12,7 +12,7 @@ pub mod nominal;
 pub use config::PositionConfig;
 pub use nominal::{GRAVITY_NED, NominalPosition};
 
-use crate::accel::{Driving, Layout, error_transition};
+use crate::accel::{Driving, Layout, error_transition, propagate_kronecker};
 use crate::attitude::SensorCounters;
 use crate::attitude::config::gate_thresholds;
 use crate::error::{Error, ErrorKind, Result, finite, finite3, time_after};
@@ -250,6 +250,10 @@ fn propagate_covariance<const N: usize>(
     dt: f64,
 ) {
     if dt <= 0.0 {
+        return;
+    }
+    if layout.bias.is_none() {
+        propagate_kronecker(layout, driving, p, dt);
         return;
     }
     let (phi, q) = error_transition::<N>(layout, driving, r, dt);

@@ -1,7 +1,8 @@
-"""The same attitude error-state filter written the way a user would without helistate:
+"""The same two error-state filters written the way a user would without helistate:
 FilterPy's ``KalmanFilter`` for the covariance algebra and NumPy for everything else, one
-Python iteration per sample. Used as the speed baseline of ``attitude.py`` and, in the tests,
-as an independent implementation to compare the Rust filter with."""
+Python iteration per sample. Used as the speed baseline of the benchmarks and, in the tests,
+as an independent implementation to compare the Rust filters with. The position filter here
+is the seed's decoupled one (``attitude_coupling_time = 0``)."""
 
 from __future__ import annotations
 
@@ -98,6 +99,103 @@ def euler_jacobian(r: float, p: float) -> Array:
     )
 
 
+class PositionReference:
+    """Seed eqs. 1–5 on three axes: nominal r, u from R(q) f + g, FilterPy for [δr, δu]."""
+
+    def __init__(self, sa: float, gps_sigma: float, v0_sigma: float, gate_3: float) -> None:
+        self.kf = KalmanFilter(dim_x=6, dim_z=3)
+        self.sa, self.sigma, self.v0_sigma, self.gate = sa, gps_sigma, v0_sigma, gate_3
+        self.r: Array | None = None
+        self.u = np.zeros(3)
+        self.a_prev: Array | None = None
+        self.t_prev = 0.0
+        self.kf.H = np.hstack([np.eye(3), np.zeros((3, 3))])
+        self.kf.R = gps_sigma**2 * np.eye(3)
+
+    def accel(self, t: float, f: Array, q: Array) -> None:
+        a = _rotate(q, f) + np.array([0.0, 0.0, 9.80665])
+        if self.r is not None:
+            a0 = a if self.a_prev is None else self.a_prev
+            dt = t - self.t_prev
+            self.r = self.r + self.u * dt + (2 * a0 + a) * dt * dt / 6
+            self.u = self.u + (a0 + a) * dt / 2
+            i3 = np.eye(3)
+            self.kf.F = np.block([[i3, dt * i3], [0 * i3, i3]])
+            s2 = self.sa**2
+            self.kf.Q = s2 * np.block([[dt**3 / 3 * i3, dt**2 / 2 * i3], [dt**2 / 2 * i3, dt * i3]])
+            self.kf.predict()
+        self.a_prev, self.t_prev = a, t
+
+    def gps(self, t: float, z: Array) -> None:
+        if self.r is None:
+            self.r = z.copy()
+            self.kf.P = np.diag([self.sigma**2] * 3 + [self.v0_sigma**2] * 3)
+            self.t_prev = t
+            return
+        y = z - self.r
+        s = self.kf.P[:3, :3] + self.kf.R
+        if float(y @ np.linalg.solve(s, y)) > self.gate:
+            return
+        self.kf.x = np.zeros((6, 1))
+        self.kf.update(y.reshape(-1, 1))
+        dx = self.kf.x.ravel()
+        self.r = self.r + dx[:3]
+        self.u = self.u + dx[3:]
+
+
+def _rotate(q: Array, v: Array) -> Array:
+    qv, w = q[:3], q[3]
+    t = 2.0 * np.cross(qv, v)
+    return v + w * t + np.cross(qv, t)
+
+
+def run_navigation(
+    rec: object, cfg: object, gates: tuple[float, float, float]
+) -> tuple[Array, Array]:
+    """Both filters over a synthetic recording (aiding on the IMU grid); returns quaternions
+    and positions at every gyro sample (positions NaN before the first fix)."""
+    pos = PositionReference(
+        cfg.accel_noise_density,
+        cfg.gps_sigma,
+        cfg.initial_velocity_sigma,
+        gates[2],  # type: ignore[attr-defined]
+    )
+    out = np.full((len(rec.gyro_t), 3), np.nan)  # type: ignore[attr-defined]
+    g = 0
+
+    def step(k: int, t: float, q: Array, phase: str) -> None:
+        nonlocal g
+        if phase == "imu":
+            # helistate drops IMU samples older than the attitude filter's initialisation:
+            # at t = 0 the IMU sample precedes the first inclinometer and compass samples.
+            if k > 0:
+                pos.accel(t, rec.accel[k], q)  # type: ignore[attr-defined]
+            return
+        while g < len(rec.gps_t) and rec.gps_t[g] <= t:  # type: ignore[attr-defined]
+            pos.gps(rec.gps_t[g], rec.gps[g])  # type: ignore[attr-defined]
+            g += 1
+        if pos.r is not None:
+            out[k] = pos.r
+
+    q = run(
+        rec.gyro_t,
+        rec.gyro,
+        rec.inclinometer_t,
+        rec.inclinometer,
+        rec.compass_t,
+        rec.compass,  # type: ignore[attr-defined]
+        cfg.gyro_rate_noise_density,
+        cfg.gyro_rate_random_walk_density,  # type: ignore[attr-defined]
+        cfg.inclinometer_sigma,
+        cfg.compass_sigma,
+        cfg.initial_bias_sigma,  # type: ignore[attr-defined]
+        gates[0],
+        gates[1],
+        step,
+    )
+    return q, out
+
+
 def run(
     gyro_t: Array,
     gyro: Array,
@@ -112,6 +210,7 @@ def run(
     bias_sigma: float,
     gate_1: float,
     gate_2: float,
+    on_step: object = None,
 ) -> Array:
     """Quaternions [x, y, z, w] at every gyro sample. Assumes aiding timestamps lie on the gyro
     grid and the first inclinometer and compass samples are at the first gyro time."""
@@ -134,6 +233,8 @@ def run(
             q /= np.linalg.norm(q)
             kf.F, kf.Q = transition(sr, sw, w_mean, dt)
             kf.predict()
+        if on_step is not None:
+            on_step(k, gyro_t[k], q, "imu")  # type: ignore[operator]
         while i < len(incl_t) and incl_t[i] <= gyro_t[k]:
             q, b = _update(kf, q, b, [0, 1], incl[i], sigma_incl, gate_2)
             i += 1
@@ -141,6 +242,8 @@ def run(
             q, b = _update(kf, q, b, [2], np.array([comp[c]]), sigma_comp, gate_1)
             c += 1
         out[k] = q if q[3] >= 0 else -q
+        if on_step is not None:
+            on_step(k, gyro_t[k], q, "aiding")  # type: ignore[operator]
     return out
 
 

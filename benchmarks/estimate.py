@@ -1,0 +1,134 @@
+"""Throughput and memory of ``helistate.estimate`` on 10⁶ IMU samples (plus the seed's aiding
+rates), beside the FilterPy + NumPy equivalent of both filters in the same run.
+
+Run: .venv/bin/python benchmarks/estimate.py [--samples 1000000]
+Targets (issue: position filter): ≥ 2·10⁶ IMU samples/s; ≥ 100× FilterPy; peak memory of the
+call ≤ inputs + outputs + 10 %.
+
+FilterPy is timed on the first 2 000 samples only (it would take minutes on 10⁶); its rate
+per sample is what is compared. Memory is measured in a fresh process, as the growth of the
+peak resident set over the call, against the bytes of the returned arrays.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import filterpy_reference
+
+import helistate
+
+
+def rss_mib() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * resource.getpagesize() / 2**20
+
+
+def peak_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def memory_child(path: str) -> None:
+    """Loads the log, then runs one estimate; prints the peak growth and the output size."""
+    log = helistate.SensorLog.from_csv(path) if path.endswith(".csv") else None
+    if log is None:
+        d = np.load(path)
+        log = helistate.SensorLog(
+            gyro=(d["gyro_t"], d["gyro"]),
+            accel=(d["accel_t"], d["accel"]),
+            inclinometer=(d["inclinometer_t"], d["inclinometer"]),
+            compass=(d["compass_t"], d["compass"]),
+            gps=(d["gps_t"], d["gps"]),
+        )
+        del d
+    before = max(rss_mib(), peak_mib())
+    est = helistate.estimate(log)
+    after = peak_mib()
+    out_bytes = sum(v.nbytes for v in vars(est).values() if isinstance(v, np.ndarray)) + sum(
+        a.nbytes
+        for r in (est.inclinometer, est.compass, est.gps, est.gps_velocity)
+        for a in vars(r).values()
+        if isinstance(a, np.ndarray)
+    )
+    print(json.dumps({"growth_mib": after - before, "outputs_mib": out_bytes / 2**20}))
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--samples", type=int, default=1_000_000)
+    p.add_argument("--memory-child", help=argparse.SUPPRESS)
+    args = p.parse_args()
+    if args.memory_child:
+        memory_child(args.memory_child)
+        return
+
+    n = args.samples
+    rec = helistate.synthetic_recording(seed=0, duration=(n - 1) / 100.0)
+    log = rec.sensor_log()
+    inputs_mib = sum(a.nbytes for _, s in log.streams() for a in s) / 2**20
+    print(f"{len(rec.gyro_t)} IMU samples, {len(rec.gps_t)} GPS, inputs {inputs_mib:.1f} MiB")
+
+    for name, cfg in [
+        ("default (9 states, attitude coupling)", helistate.EstimatorConfig.paper()),
+        ("seed's decoupled (6 states)", helistate.EstimatorConfig(attitude_coupling_time=0.0)),
+    ]:
+        helistate.estimate(log, cfg)  # warm-up
+        t0 = time.perf_counter()
+        helistate.estimate(log, cfg)
+        dt = time.perf_counter() - t0
+        print(f"helistate.estimate, {name}: {dt:.3f} s, {n / dt / 1e6:.2f} M IMU samples/s")
+        rate = n / dt
+
+    m = 2000
+    small = helistate.synthetic_recording(seed=0, duration=(m - 1) / 100.0)
+    cfg = helistate.EstimatorConfig(attitude_coupling_time=0.0)
+    gates = tuple(helistate._native.chi2_quantile(cfg.gate_probability, k) for k in (1.0, 2.0, 3.0))
+    t0 = time.perf_counter()
+    filterpy_reference.run_navigation(small, cfg, gates)
+    t_py = time.perf_counter() - t0
+    py_rate = m / t_py
+    print(f"FilterPy + NumPy, both filters: {py_rate:.0f} IMU samples/s")
+    print(f"speed-up (decoupled vs FilterPy, same model): {rate / py_rate:.0f}x")
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = str(Path(tmp) / "log.npz")
+        np.savez(
+            path,
+            gyro_t=rec.gyro_t,
+            gyro=rec.gyro,
+            accel_t=rec.accel_t,
+            accel=rec.accel,
+            inclinometer_t=rec.inclinometer_t,
+            inclinometer=rec.inclinometer,
+            compass_t=rec.compass_t,
+            compass=rec.compass,
+            gps_t=rec.gps_t,
+            gps=rec.gps,
+        )
+        out = subprocess.run(
+            [sys.executable, __file__, "--memory-child", path],
+            check=True,
+            capture_output=True,
+            text=True,
+        )
+        mem = json.loads(out.stdout)
+    ratio = mem["growth_mib"] / mem["outputs_mib"]
+    print(
+        f"peak memory growth of the call: {mem['growth_mib']:.1f} MiB for "
+        f"{mem['outputs_mib']:.1f} MiB of outputs (ratio {ratio:.3f}; target <= 1.10)"
+    )
+
+
+if __name__ == "__main__":
+    main()
