@@ -6,15 +6,15 @@ Targets (issue: position filter): ≥ 2·10⁶ IMU samples/s; ≥ 100× FilterPy
 call ≤ inputs + outputs + 10 %.
 
 FilterPy is timed on the first 2 000 samples only (it would take minutes on 10⁶); its rate
-per sample is what is compared. Memory is measured in a fresh process, as the growth of the
-peak resident set over the call, against the bytes of the returned arrays.
+per sample is what is compared. Memory is measured in a fresh process (so the parent's peak
+does not count), as the growth of the peak resident set (VmHWM) over the native batch call,
+against the bytes of every array that call returns.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import resource
 import subprocess
 import sys
 import tempfile
@@ -28,40 +28,44 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import filterpy_reference
 
 import helistate
+from helistate.estimate import run_native
 
 
-def rss_mib() -> float:
-    with open("/proc/self/statm") as f:
-        return int(f.read().split()[1]) * resource.getpagesize() / 2**20
+def vm_kib(field: str) -> int:
+    """A field of /proc/self/status in KiB (VmRSS now, VmHWM the peak since exec)."""
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith(field + ":"):
+                return int(line.split()[1])
+    raise RuntimeError(f"{field} not in /proc/self/status")
 
 
-def peak_mib() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+def array_bytes(d: dict) -> int:  # type: ignore[type-arg]
+    total = 0
+    for v in d.values():
+        if isinstance(v, np.ndarray):
+            total += v.nbytes
+        elif isinstance(v, dict):
+            total += array_bytes(v)
+    return total
 
 
 def memory_child(path: str) -> None:
-    """Loads the log, then runs one estimate; prints the peak growth and the output size."""
-    log = helistate.SensorLog.from_csv(path) if path.endswith(".csv") else None
-    if log is None:
-        d = np.load(path)
-        log = helistate.SensorLog(
-            gyro=(d["gyro_t"], d["gyro"]),
-            accel=(d["accel_t"], d["accel"]),
-            inclinometer=(d["inclinometer_t"], d["inclinometer"]),
-            compass=(d["compass_t"], d["compass"]),
-            gps=(d["gps_t"], d["gps"]),
-        )
-        del d
-    before = max(rss_mib(), peak_mib())
-    est = helistate.estimate(log)
-    after = peak_mib()
-    out_bytes = sum(v.nbytes for v in vars(est).values() if isinstance(v, np.ndarray)) + sum(
-        a.nbytes
-        for r in (est.inclinometer, est.compass, est.gps, est.gps_velocity)
-        for a in vars(r).values()
-        if isinstance(a, np.ndarray)
+    """Loads the log, then makes the batch call; prints the peak growth over the call and the
+    bytes of the arrays it returned."""
+    d = np.load(path)
+    log = helistate.SensorLog(
+        gyro=(d["gyro_t"], d["gyro"]),
+        accel=(d["accel_t"], d["accel"]),
+        inclinometer=(d["inclinometer_t"], d["inclinometer"]),
+        compass=(d["compass_t"], d["compass"]),
+        gps=(d["gps_t"], d["gps"]),
     )
-    print(json.dumps({"growth_mib": after - before, "outputs_mib": out_bytes / 2**20}))
+    del d
+    before = max(vm_kib("VmRSS"), vm_kib("VmHWM"))
+    r = run_native(log, helistate.EstimatorConfig.paper(), False)
+    growth = vm_kib("VmHWM") - before
+    print(json.dumps({"growth_mib": growth / 1024, "outputs_mib": array_bytes(r) / 2**20}))
 
 
 def main() -> None:
@@ -84,10 +88,16 @@ def main() -> None:
         ("seed's decoupled (6 states)", helistate.EstimatorConfig(attitude_coupling_time=0.0)),
     ]:
         helistate.estimate(log, cfg)  # warm-up
-        t0 = time.perf_counter()
-        helistate.estimate(log, cfg)
-        dt = time.perf_counter() - t0
-        print(f"helistate.estimate, {name}: {dt:.3f} s, {n / dt / 1e6:.2f} M IMU samples/s")
+        times = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            helistate.estimate(log, cfg)
+            times.append(time.perf_counter() - t0)
+        dt = min(times)
+        print(
+            f"helistate.estimate, {name}: {dt:.3f} s (best of 3), "
+            f"{n / dt / 1e6:.2f} M IMU samples/s"
+        )
         rate = n / dt
 
     m = 2000

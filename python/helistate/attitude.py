@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from helistate import _native
+from helistate import _native, rotations
 from helistate._arrays import FloatArray, as_rows, as_triple
 from helistate.config import EstimatorConfig
 from helistate.estimate import AidingResult, aiding_results, run_native
@@ -123,16 +124,25 @@ class AttitudeEstimate:
 
     t: FloatArray
     quaternion: FloatArray
-    euler: FloatArray
     gyro_bias: FloatArray
     attitude_sigma: FloatArray
     gyro_bias_sigma: FloatArray
     dead_reckoning_quaternion: FloatArray
-    dead_reckoning_euler: FloatArray
     inclinometer: AidingResult
     compass: AidingResult
     first_index: int
     covariance: FloatArray | None = None
+
+    @cached_property
+    def euler(self) -> FloatArray:
+        """3-2-1 Euler angles ``[roll, pitch, yaw]`` [rad] of ``quaternion`` (computed on first
+        use)."""
+        return rotations.to_euler(self.quaternion)
+
+    @cached_property
+    def dead_reckoning_euler(self) -> FloatArray:
+        """Euler angles of ``dead_reckoning_quaternion`` [rad]."""
+        return rotations.to_euler(self.dead_reckoning_quaternion)
 
     @property
     def attitude_3sigma(self) -> FloatArray:
@@ -167,12 +177,10 @@ def estimate_attitude(
     return AttitudeEstimate(
         t=r["t"],
         quaternion=r["quaternion"],
-        euler=r["euler"],
         gyro_bias=r["gyro_bias"],
         attitude_sigma=sigma[:, :3],
         gyro_bias_sigma=sigma[:, 3:],
         dead_reckoning_quaternion=r["dead_reckoning_quaternion"],
-        dead_reckoning_euler=r["dead_reckoning_euler"],
         inclinometer=aiding["inclinometer"],
         compass=aiding["compass"],
         first_index=int(r["first_index"]),

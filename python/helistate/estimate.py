@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from helistate import _native
+from helistate import _native, rotations
 from helistate._arrays import FloatArray
 from helistate.config import EstimatorConfig
 from helistate.sensorlog import SensorLog
@@ -79,12 +80,10 @@ class Estimate:
 
     t: FloatArray
     quaternion: FloatArray
-    euler: FloatArray
     gyro_bias: FloatArray
     attitude_sigma: FloatArray
     gyro_bias_sigma: FloatArray
     dead_reckoning_quaternion: FloatArray
-    dead_reckoning_euler: FloatArray
     position: FloatArray | None
     velocity: FloatArray | None
     position_sigma: FloatArray | None
@@ -99,6 +98,17 @@ class Estimate:
     first_index: int
     attitude_covariance: FloatArray | None = None
     position_covariance: FloatArray | None = None
+
+    @cached_property
+    def euler(self) -> FloatArray:
+        """3-2-1 Euler angles ``[roll, pitch, yaw]`` [rad] of ``quaternion`` (computed on first
+        use)."""
+        return rotations.to_euler(self.quaternion)
+
+    @cached_property
+    def dead_reckoning_euler(self) -> FloatArray:
+        """Euler angles of ``dead_reckoning_quaternion`` [rad]."""
+        return rotations.to_euler(self.dead_reckoning_quaternion)
 
     @property
     def attitude_3sigma(self) -> FloatArray:
@@ -147,12 +157,10 @@ def estimate(
     return Estimate(
         t=r["t"][s],
         quaternion=r["quaternion"][s],
-        euler=r["euler"][s],
         gyro_bias=r["gyro_bias"][s],
         attitude_sigma=att_sigma[:, :3],
         gyro_bias_sigma=att_sigma[:, 3:],
         dead_reckoning_quaternion=r["dead_reckoning_quaternion"][s],
-        dead_reckoning_euler=r["dead_reckoning_euler"][s],
         position=pos("position"),
         velocity=pos("velocity"),
         position_sigma=None if psig is None else psig[:, :3],

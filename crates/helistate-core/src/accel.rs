@@ -81,6 +81,43 @@ fn add_driven_block<const N: usize>(
     add_block(q, off, off, &(w * dt));
 }
 
+/// The Gauss–Markov transition terms of the coupling block over `dt`:
+/// `decay = e^{−Δt/τ}`, `φ_uc = τ(1 − e^{−Δt/τ})`, `φ_rc = τ(Δt − φ_uc)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CouplingFactors {
+    /// Step [s].
+    pub dt: f64,
+    /// Correlation time [s].
+    pub tau: f64,
+    /// `e^{−Δt/τ}`.
+    pub decay: f64,
+    /// Velocity response to the coupling state.
+    pub phi_uc: f64,
+    /// Position response to the coupling state.
+    pub phi_rc: f64,
+}
+
+impl CouplingFactors {
+    /// Factors for step `dt` and correlation time `tau`.
+    pub fn new(dt: f64, tau: f64) -> Self {
+        let x = dt / tau;
+        let phi_uc = -tau * libm::expm1(-x);
+        // τ(Δt − φ_uc) cancels for small Δt/τ; its series is Δt²/2 (1 − x/3 + x²/12).
+        let phi_rc = if x < 1e-3 {
+            0.5 * dt * dt * (1.0 - x / 3.0 + x * x / 12.0)
+        } else {
+            tau * (dt - phi_uc)
+        };
+        Self {
+            dt,
+            tau,
+            decay: libm::exp(-x),
+            phi_uc,
+            phi_rc,
+        }
+    }
+}
+
 /// Φ and Q_d of the error state over `dt` with the body→NED rotation `r` held over the step.
 ///
 /// `Φ`: `[[I, IΔt, −RΔt²/2, φ_rc I], [0, I, −RΔt, φ_uc I], [0, 0, I, 0], [0, 0, 0, e^{−Δt/τ} I]]`
@@ -113,15 +150,8 @@ pub fn error_transition<const N: usize>(
         add_driven_block(&mut q, b, &(-r), &(i3 * driving.bias_psd), dt);
     }
     if let (Some(c), Some((tau, sigma))) = (layout.coupling, driving.coupling) {
-        let x = dt / tau;
-        let decay = libm::exp(-x);
-        let phi_uc = -tau * libm::expm1(-x);
-        // τ(Δt − φ_uc) cancels for small Δt/τ; its series is Δt²/2 (1 − x/3 + x²/12).
-        let phi_rc = if x < 1e-3 {
-            0.5 * dt2 * (1.0 - x / 3.0 + x * x / 12.0)
-        } else {
-            tau * (dt - phi_uc)
-        };
+        let f = CouplingFactors::new(dt, tau);
+        let (phi_rc, phi_uc, decay) = (f.phi_rc, f.phi_uc, f.decay);
         phi.fixed_view_mut::<3, 3>(0, c).copy_from(&(i3 * phi_rc));
         phi.fixed_view_mut::<3, 3>(3, c).copy_from(&(i3 * phi_uc));
         phi.fixed_view_mut::<3, 3>(c, c).copy_from(&(i3 * decay));
@@ -138,6 +168,7 @@ pub fn propagate_kronecker<const N: usize>(
     driving: &Driving,
     p: &mut SMatrix<f64, N, N>,
     dt: f64,
+    cache: &mut Option<CouplingFactors>,
 ) {
     debug_assert!(layout.bias.is_none());
     let m = N / 3;
@@ -155,15 +186,14 @@ pub fn propagate_kronecker<const N: usize>(
     a[1][1] = dt;
     let mut w = Matrix3::zeros();
     if let (Some(_), Some((tau, sigma))) = (layout.coupling, driving.coupling) {
-        let x = dt / tau;
-        let phi_uc = -tau * libm::expm1(-x);
-        phi[0][2] = if x < 1e-3 {
-            0.5 * dt2 * (1.0 - x / 3.0 + x * x / 12.0)
-        } else {
-            tau * (dt - phi_uc)
+        let f = match cache {
+            Some(f) if f.dt == dt && f.tau == tau => *f,
+            _ => CouplingFactors::new(dt, tau),
         };
-        phi[1][2] = phi_uc;
-        phi[2][2] = libm::exp(-x);
+        *cache = Some(f);
+        phi[0][2] = f.phi_rc;
+        phi[1][2] = f.phi_uc;
+        phi[2][2] = f.decay;
         b = [
             [dt3 * dt2 / 20.0, dt2 * dt2 / 8.0, dt3 / 6.0],
             [dt2 * dt2 / 8.0, dt3 / 3.0, dt2 / 2.0],
@@ -172,46 +202,45 @@ pub fn propagate_kronecker<const N: usize>(
         w = sigma * (2.0 / tau);
     }
     let s_a = driving.accel_psd[(0, 0)];
-    // T = (Φ_m ⊗ I) P, then P' = T (Φ_m ⊗ I)ᵀ; Φ_m is upper triangular.
-    let mut t = SMatrix::<f64, N, N>::zeros();
-    for i in 0..m {
-        for k in i..m {
-            let f = phi[i][k];
-            if f == 0.0 {
-                continue;
-            }
-            for r in 0..3 {
-                for col in 0..N {
-                    t[(3 * i + r, col)] += f * p[(3 * k + r, col)];
-                }
-            }
+    // Work on the m×m grid of 3×3 blocks: T = (Φ_m ⊗ I) P, then P' = T (Φ_m ⊗ I)ᵀ + Q_d, with
+    // Φ_m upper triangular. Only the upper block triangle is formed; P' is symmetric.
+    let mut blk = [[Matrix3::zeros(); 3]; 3];
+    for (i, row) in blk.iter_mut().enumerate().take(m) {
+        for (j, b) in row.iter_mut().enumerate().take(m) {
+            *b = p.fixed_view::<3, 3>(3 * i, 3 * j).into_owned();
         }
     }
-    let mut next = SMatrix::<f64, N, N>::zeros();
-    for j in 0..m {
-        for l in j..m {
-            let f = phi[j][l];
-            if f == 0.0 {
-                continue;
-            }
-            for c in 0..3 {
-                for row in 0..N {
-                    next[(row, 3 * j + c)] += f * t[(row, 3 * l + c)];
-                }
-            }
-        }
-    }
+    let mut t = [[Matrix3::zeros(); 3]; 3];
     for i in 0..m {
         for j in 0..m {
-            for r in 0..3 {
-                next[(3 * i + r, 3 * j + r)] += a[i][j] * s_a;
-                for c in 0..3 {
-                    next[(3 * i + r, 3 * j + c)] += b[i][j] * w[(r, c)];
+            let mut acc = blk[i][j] * phi[i][i];
+            for k in (i + 1)..m {
+                if phi[i][k] != 0.0 {
+                    acc += blk[k][j] * phi[i][k];
                 }
+            }
+            t[i][j] = acc;
+        }
+    }
+    for i in 0..m {
+        for j in i..m {
+            let mut acc = t[i][j] * phi[j][j];
+            for l in (j + 1)..m {
+                if phi[j][l] != 0.0 {
+                    acc += t[i][l] * phi[j][l];
+                }
+            }
+            if j == i {
+                acc = 0.5 * (acc + acc.transpose());
+            }
+            acc += Matrix3::identity() * (a[i][j] * s_a) + w * b[i][j];
+            p.fixed_view_mut::<3, 3>(3 * i, 3 * j).copy_from(&acc);
+            if j != i {
+                p.fixed_view_mut::<3, 3>(3 * j, 3 * i)
+                    .copy_from(&acc.transpose());
             }
         }
     }
-    *p = 0.5 * (next + next.transpose());
 }
 
 #[cfg(test)]
@@ -237,7 +266,7 @@ mod tests {
             let (phi, q) = error_transition::<N>(&layout, &driving, &r, dt);
             let dense = phi * p0 * phi.transpose() + q;
             let mut fast = p0;
-            propagate_kronecker(&layout, &driving, &mut fast, dt);
+            propagate_kronecker(&layout, &driving, &mut fast, dt, &mut None);
             assert!((fast - dense).norm() < 1e-13 * dense.norm(), "dt {dt}");
         }
     }

@@ -37,20 +37,36 @@ impl GyroNoise {
 /// `Σ_{k≥0} (−1)^k x^{2k} / (2k + first)!` — the well-conditioned form of the trigonometric
 /// quotients below; used when `x` is small enough that the direct form cancels.
 fn alternating_series(x: f64, first: u32) -> f64 {
+    // Coefficients (−1)^k/(2k + first)! for first = 1…5, k = 0…6, as constants: no divisions
+    // on the gyro-rate path.
+    const fn coefficients(first: u64) -> [f64; 7] {
+        let mut c = [0.0; 7];
+        let mut fact = 1.0;
+        let mut i = 2;
+        while i <= first {
+            fact *= i as f64;
+            i += 1;
+        }
+        let mut k = 0;
+        let mut n = first;
+        while k < 7 {
+            c[k] = if k % 2 == 0 { 1.0 / fact } else { -1.0 / fact };
+            fact *= ((n + 1) * (n + 2)) as f64;
+            n += 2;
+            k += 1;
+        }
+        c
+    }
+    const TABLE: [[f64; 7]; 5] = [
+        coefficients(1),
+        coefficients(2),
+        coefficients(3),
+        coefficients(4),
+        coefficients(5),
+    ];
+    let c = &TABLE[(first as usize).clamp(1, 5) - 1];
     let x2 = x * x;
-    let mut fact = 1.0;
-    for i in 2..=first {
-        fact *= f64::from(i);
-    }
-    let mut term = 1.0 / fact;
-    let mut sum = term;
-    let mut n = first;
-    for _ in 0..6 {
-        term *= -x2 / (f64::from(n + 1) * f64::from(n + 2));
-        n += 2;
-        sum += term;
-    }
-    sum
+    c.iter().rev().fold(0.0, |acc, &ci| acc * x2 + ci)
 }
 
 /// Threshold on `x = |ω|Δt` under which the series replace the direct quotients. At 0.5 the
@@ -93,50 +109,94 @@ fn c5(x: f64) -> f64 {
     }
 }
 
-/// State transition `Φ` and discrete process noise `Q_d` of the error state `[δθ, δb]` over
-/// `dt` at constant bias-corrected rate `omega`.
+/// The 3×3 blocks of `Φ = [[Θ, Ψ], [0, I]]` and `Q_d = [[Q11, Q12], [Q12ᵀ, Q22]]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TransitionBlocks {
+    /// `Θ = exp(−[ω̂×]Δt)`.
+    pub theta: Matrix3<f64>,
+    /// `Ψ = −∫₀^Δt exp(−[ω̂×]s) ds`.
+    pub psi: Matrix3<f64>,
+    /// Attitude block of `Q_d`.
+    pub q11: Matrix3<f64>,
+    /// Attitude–bias block of `Q_d`.
+    pub q12: Matrix3<f64>,
+    /// Bias block of `Q_d` (a multiple of the identity).
+    pub q22: f64,
+}
+
+/// Blocks of the state transition and discrete process noise of `[δθ, δb]` over `dt` at
+/// constant bias-corrected rate `omega`.
 ///
 /// With `K = [ω̂×]`, `x = |ω̂|Δt`:
-/// * `Θ = exp(−KΔt) = I − Δt sinc-like terms`, `Ψ = −∫₀^Δt exp(−Ks) ds
-///   = −ΔtI + Δt² c2(x) K − Δt³ c3(x) K²` (Trawny eq. 187);
+/// * `Θ = I − Δt (sin x / x) K + Δt² c2(x) K²`, `Ψ = −ΔtI + Δt² c2(x) K − Δt³ c3(x) K²`
+///   (Trawny eqs. 186–187);
 /// * `Q11 = σr²Δt I + σw² (Δt³/3 I + Δt⁵ c5(x) K²)`,
 ///   `Q12 = σw² (−Δt²/2 I + Δt³ c3(x) K − Δt⁴ c4(x) K²)`, `Q22 = σw² Δt I` (Trawny eqs. 198–201).
-pub fn error_transition(
-    noise: &GyroNoise,
-    omega: &Vector3<f64>,
-    dt: f64,
-) -> (Matrix6<f64>, Matrix6<f64>) {
+pub fn transition_blocks(noise: &GyroNoise, omega: &Vector3<f64>, dt: f64) -> TransitionBlocks {
     let k = skew(omega);
     let k2 = k * k;
     let x = omega.norm() * dt;
     let i3 = Matrix3::identity();
     let dt2 = dt * dt;
     let dt3 = dt2 * dt;
-    // Θ = I − sin(x)/|ω| K + (1 − cos x)/|ω|² K², written with Δt factors so it is exact at ω = 0.
-    let sin_over = if x < 1e-4 {
-        dt * (1.0 - x * x / 6.0)
-    } else {
-        dt * libm::sin(x) / x
-    };
-    let theta = i3 - k * sin_over + k2 * (dt2 * c2(x));
-    let psi = -i3 * dt + k * (dt2 * c2(x)) - k2 * (dt3 * c3(x));
-
-    let mut phi = Matrix6::identity();
-    phi.fixed_view_mut::<3, 3>(0, 0).copy_from(&theta);
-    phi.fixed_view_mut::<3, 3>(0, 3).copy_from(&psi);
-
+    // sin(x)/x, by its series where the others use theirs.
+    let sin_over = dt
+        * if x < SERIES_BELOW {
+            alternating_series(x, 1)
+        } else {
+            libm::sin(x) / x
+        };
+    let (f2, f3) = (c2(x), c3(x));
     let sr2 = noise.rate_noise_density * noise.rate_noise_density;
     let sw2 = noise.rate_random_walk_density * noise.rate_random_walk_density;
-    let q11 = i3 * (sr2 * dt + sw2 * dt3 / 3.0) + k2 * (sw2 * dt3 * dt2 * c5(x));
-    let q12 = (-i3 * (0.5 * dt2) + k * (dt3 * c3(x)) - k2 * (dt2 * dt2 * c4(x))) * sw2;
-    let q22 = i3 * (sw2 * dt);
+    TransitionBlocks {
+        theta: i3 - k * sin_over + k2 * (dt2 * f2),
+        psi: -i3 * dt + k * (dt2 * f2) - k2 * (dt3 * f3),
+        q11: i3 * (sr2 * dt + sw2 * dt3 / 3.0) + k2 * (sw2 * dt3 * dt2 * c5(x)),
+        q12: (-i3 * (0.5 * dt2) + k * (dt3 * f3) - k2 * (dt2 * dt2 * c4(x))) * sw2,
+        q22: sw2 * dt,
+    }
+}
 
+/// State transition `Φ` and discrete process noise `Q_d` of the error state `[δθ, δb]` over
+/// `dt` at constant bias-corrected rate `omega`, assembled from [`transition_blocks`].
+pub fn error_transition(
+    noise: &GyroNoise,
+    omega: &Vector3<f64>,
+    dt: f64,
+) -> (Matrix6<f64>, Matrix6<f64>) {
+    let b = transition_blocks(noise, omega, dt);
+    let mut phi = Matrix6::identity();
+    phi.fixed_view_mut::<3, 3>(0, 0).copy_from(&b.theta);
+    phi.fixed_view_mut::<3, 3>(0, 3).copy_from(&b.psi);
     let mut qd = Matrix6::zeros();
-    qd.fixed_view_mut::<3, 3>(0, 0).copy_from(&q11);
-    qd.fixed_view_mut::<3, 3>(0, 3).copy_from(&q12);
-    qd.fixed_view_mut::<3, 3>(3, 0).copy_from(&q12.transpose());
-    qd.fixed_view_mut::<3, 3>(3, 3).copy_from(&q22);
+    qd.fixed_view_mut::<3, 3>(0, 0).copy_from(&b.q11);
+    qd.fixed_view_mut::<3, 3>(0, 3).copy_from(&b.q12);
+    qd.fixed_view_mut::<3, 3>(3, 0)
+        .copy_from(&b.q12.transpose());
+    qd.fixed_view_mut::<3, 3>(3, 3)
+        .copy_from(&(Matrix3::identity() * b.q22));
     (phi, qd)
+}
+
+/// `P ← Φ P Φᵀ + Q_d` (seed eq. 10) by blocks: with `P = [[A, B], [Bᵀ, C]]`,
+/// `Y = ΘB + ΨC`, `A' = (ΘA + ΨBᵀ)Θᵀ + YΨᵀ + Q11`, `B' = Y + Q12`, `C' = C + Q22` — six 3×3
+/// products instead of two 6×6 ones (this runs at the gyro rate).
+pub fn propagate_covariance(p: &mut Matrix6<f64>, blocks: &TransitionBlocks) {
+    let a = p.fixed_view::<3, 3>(0, 0).into_owned();
+    let b = p.fixed_view::<3, 3>(0, 3).into_owned();
+    let c = p.fixed_view::<3, 3>(3, 3).into_owned();
+    let (theta, psi) = (&blocks.theta, &blocks.psi);
+    let x = theta * a + psi * b.transpose();
+    let y = theta * b + psi * c;
+    let a_new = x * theta.transpose() + y * psi.transpose() + blocks.q11;
+    let a_sym = 0.5 * (a_new + a_new.transpose());
+    let b_new = y + blocks.q12;
+    let c_new = c + Matrix3::identity() * blocks.q22;
+    p.fixed_view_mut::<3, 3>(0, 0).copy_from(&a_sym);
+    p.fixed_view_mut::<3, 3>(0, 3).copy_from(&b_new);
+    p.fixed_view_mut::<3, 3>(3, 0).copy_from(&b_new.transpose());
+    p.fixed_view_mut::<3, 3>(3, 3).copy_from(&c_new);
 }
 
 #[cfg(test)]
@@ -157,6 +217,23 @@ mod tests {
         }
         assert!((c2(0.0) - 0.5).abs() < 1e-16);
         assert!((c5(0.0) - 1.0 / 60.0).abs() < 1e-16);
+    }
+
+    #[test]
+    fn block_propagation_equals_the_dense_product() {
+        let noise = GyroNoise::new(1.5e-3, 4e-4).unwrap();
+        let l = Matrix6::from_fn(|i, j| {
+            ((i * 7 + j * 3) % 5) as f64 * 0.1 + if i == j { 1.0 } else { 0.0 }
+        });
+        let p0 = l * l.transpose();
+        for &(w, dt) in &[(0.0, 0.01), (0.7, 0.01), (5.0, 0.3)] {
+            let omega = Vector3::new(0.3, -0.8, 0.52) * w;
+            let (phi, qd) = error_transition(&noise, &omega, dt);
+            let dense = phi * p0 * phi.transpose() + qd;
+            let mut fast = p0;
+            propagate_covariance(&mut fast, &transition_blocks(&noise, &omega, dt));
+            assert!((fast - dense).norm() < 1e-13 * dense.norm());
+        }
     }
 
     #[test]

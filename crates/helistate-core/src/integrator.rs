@@ -46,7 +46,15 @@ pub fn propagate(
     }
 }
 
+/// Back onto the unit sphere. A step leaves `|q|² = 1 + ε` with ε ~ 1e-16…1e-10, so the
+/// first-order Newton step `q (3 − |q|²)/2` restores `|q|` to O(ε²) without a square root or
+/// a division (this runs twice per gyro sample); larger ε falls back to exact normalisation.
 #[inline]
 fn renormalised(q: Quaternion<f64>) -> Quat {
-    UnitQuaternion::new_normalize(q)
+    let n2 = q.norm_squared();
+    if (n2 - 1.0).abs() < 1e-6 {
+        UnitQuaternion::new_unchecked(q * (1.5 - 0.5 * n2))
+    } else {
+        UnitQuaternion::new_normalize(q)
+    }
 }

@@ -74,20 +74,38 @@ pub fn to_euler(q: &Quat) -> [f64; 3] {
 
 /// Exact exponential map of a local rotation vector: `δq = [sin(|δθ|/2) δθ/|δθ|, cos(|δθ|/2)]`.
 pub fn exp_local(dtheta: &Vector3<f64>) -> Quat {
-    let angle = dtheta.norm();
-    let half = 0.5 * angle;
-    // sin(x/2)/x by series below 1e-4 rad, where the direct quotient loses digits.
-    let k = if angle < 1e-4 {
-        0.5 - angle * angle / 48.0
+    let a2 = dtheta.norm_squared();
+    // Below 0.5 rad (every gyro step short of 50 rad/s at 100 Hz) the Taylor series of
+    // cos(θ/2) and sin(θ/2)/θ to (θ/2)¹² are exact to round-off and much cheaper than libm.
+    let (w, k) = if a2 < 0.25 {
+        let h2 = 0.25 * a2; // (θ/2)²
+        // Horner in h² with the coefficients (−1)ⁿ/(2n)! and (−1)ⁿ/(2n+1)!: no divisions.
+        const COS: [f64; 7] = [
+            1.0,
+            -1.0 / 2.0,
+            1.0 / 24.0,
+            -1.0 / 720.0,
+            1.0 / 40_320.0,
+            -1.0 / 3_628_800.0,
+            1.0 / 479_001_600.0,
+        ];
+        const SINC: [f64; 7] = [
+            1.0,
+            -1.0 / 6.0,
+            1.0 / 120.0,
+            -1.0 / 5_040.0,
+            1.0 / 362_880.0,
+            -1.0 / 39_916_800.0,
+            1.0 / 6_227_020_800.0,
+        ];
+        let horner = |c: &[f64; 7]| c.iter().rev().fold(0.0, |acc, &ci| acc * h2 + ci);
+        (horner(&COS), 0.5 * horner(&SINC))
     } else {
-        libm::sin(half) / angle
+        let angle = libm::sqrt(a2);
+        let (s, c) = libm::sincos(0.5 * angle);
+        (c, s / angle)
     };
-    UnitQuaternion::new_unchecked(Quaternion::new(
-        libm::cos(half),
-        k * dtheta.x,
-        k * dtheta.y,
-        k * dtheta.z,
-    ))
+    UnitQuaternion::new_unchecked(Quaternion::new(w, k * dtheta.x, k * dtheta.y, k * dtheta.z))
 }
 
 /// Logarithm map: the rotation vector of `q` (angle in [0, π]).

@@ -5,7 +5,6 @@ use helistate_core::kalman::{UpdateOutcome, UpdateReport};
 use helistate_core::navigator::batch::{
     self, AttitudeState, NavigationInputs, NavigationSink, PositionState, Stream,
 };
-use helistate_core::rotation::{quat_from_xyzw, to_euler};
 use numpy::{PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -61,12 +60,10 @@ struct Buffers {
     first_position_row: Option<usize>,
     t: Vec<f64>,
     quaternion: Vec<f64>,
-    euler: Vec<f64>,
     gyro_bias: Vec<f64>,
     attitude_sigma: Vec<f64>,
     attitude_covariance: Vec<f64>,
     dr_quaternion: Vec<f64>,
-    dr_euler: Vec<f64>,
     position: Vec<f64>,
     velocity: Vec<f64>,
     accel_bias: Vec<f64>,
@@ -75,11 +72,6 @@ struct Buffers {
     dr_position: Vec<f64>,
     dr_velocity: Vec<f64>,
     aiding: [AidingBuffers; 4],
-}
-
-fn euler_of(xyzw: &[f64; 4]) -> [f64; 3] {
-    // The quaternion comes straight from the filter: always unit norm.
-    quat_from_xyzw("q", *xyzw).map_or([f64::NAN; 3], |q| to_euler(&q))
 }
 
 impl Buffers {
@@ -95,12 +87,10 @@ impl Buffers {
             first_position_row: None,
             t: cap(1),
             quaternion: cap(4),
-            euler: cap(3),
             gyro_bias: cap(3),
             attitude_sigma: cap(6),
             attitude_covariance: if full_covariance { cap(36) } else { Vec::new() },
             dr_quaternion: cap(4),
-            dr_euler: cap(3),
             position: pcap(3),
             velocity: pcap(3),
             accel_bias: pcap(3),
@@ -132,7 +122,6 @@ impl<const N: usize> NavigationSink<N> for Buffers {
     ) {
         self.t.push(t);
         self.quaternion.extend_from_slice(&a.quaternion);
-        self.euler.extend_from_slice(&euler_of(&a.quaternion));
         self.gyro_bias.extend_from_slice(&a.gyro_bias);
         self.attitude_sigma
             .extend(a.covariance.diagonal().iter().map(|v| v.max(0.0).sqrt()));
@@ -142,8 +131,6 @@ impl<const N: usize> NavigationSink<N> for Buffers {
                 .extend_from_slice(a.covariance.as_slice());
         }
         self.dr_quaternion.extend_from_slice(&a.dead_reckoning);
-        self.dr_euler
-            .extend_from_slice(&euler_of(&a.dead_reckoning));
         // Rows before the position filter starts are trimmed away by the caller.
         let nan3 = [f64::NAN; 3];
         match p {
@@ -257,7 +244,6 @@ pub fn run_navigation<'py>(
     d.set_item("position_states", states)?;
     d.set_item("t", array(py, out.t))?;
     d.set_item("quaternion", matrix(py, out.quaternion, 4)?)?;
-    d.set_item("euler", matrix(py, out.euler, 3)?)?;
     d.set_item("gyro_bias", matrix(py, out.gyro_bias, 3)?)?;
     d.set_item("attitude_sigma", matrix(py, out.attitude_sigma, 6)?)?;
     if full_covariance {
@@ -267,7 +253,6 @@ pub fn run_navigation<'py>(
         "dead_reckoning_quaternion",
         matrix(py, out.dr_quaternion, 4)?,
     )?;
-    d.set_item("dead_reckoning_euler", matrix(py, out.dr_euler, 3)?)?;
     if !inputs.gps_t.is_empty() {
         d.set_item("position", matrix(py, out.position, 3)?)?;
         d.set_item("velocity", matrix(py, out.velocity, 3)?)?;

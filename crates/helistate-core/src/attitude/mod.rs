@@ -8,7 +8,7 @@ pub use config::AttitudeConfig;
 pub use nominal::NominalAttitude;
 
 use crate::error::{Error, ErrorKind, Result, finite, finite3, time_after};
-use crate::gyro::{GyroNoise, error_transition};
+use crate::gyro::{GyroNoise, transition_blocks};
 use crate::kalman::{self, UpdateOutcome, UpdateReport};
 use crate::rotation::{
     Quat, euler_jacobian, euler_jacobian_inverse, exp_local, from_euler, skew, to_euler, wrap_angle,
@@ -331,12 +331,9 @@ impl AttitudeFilter {
 
 /// `P ← Φ P Φᵀ + Q_d` over `dt` at mean rate `omega` (seed eq. 10), kept exactly symmetric.
 fn propagate_covariance(gyro: &GyroNoise, p: &mut Matrix6<f64>, omega: &Vector3<f64>, dt: f64) {
-    if dt <= 0.0 {
-        return;
+    if dt > 0.0 {
+        crate::gyro::propagate_covariance(p, &transition_blocks(gyro, omega, dt));
     }
-    let (phi, qd) = error_transition(gyro, omega, dt);
-    let next = phi * *p * phi.transpose() + qd;
-    *p = 0.5 * (next + next.transpose());
 }
 
 /// Injects the error estimate into the nominal state and resets it (Solà 2017, eqs. 282–287):

@@ -210,12 +210,21 @@ pub fn run<const N: usize>(
         ..NavigationSummary::default()
     };
     let mut pending_row: Option<usize> = None;
+    // Time of each stream's next sample (+∞ once exhausted); validated finite above.
+    let mut heads = [f64::INFINITY; 6];
+    for s in STREAMS {
+        heads[s as usize] = inputs.times(s).first().copied().unwrap_or(f64::INFINITY);
+    }
     loop {
-        // Head of the merge: earliest time, ties broken by stream order.
-        let head = STREAMS
-            .iter()
-            .filter_map(|&s| inputs.times(s).get(next[s as usize]).map(|&t| (t, s)))
-            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        // Head of the merge: earliest time, ties broken by stream order (strict < keeps the
+        // first stream among equal times).
+        let mut best = 0;
+        for i in 1..6 {
+            if heads[i] < heads[best] {
+                best = i;
+            }
+        }
+        let head = (heads[best] < f64::INFINITY).then(|| (heads[best], STREAMS[best]));
         if let Some(k) = pending_row {
             let due = match head {
                 None => true,
@@ -229,6 +238,11 @@ pub fn run<const N: usize>(
         let Some((t, stream)) = head else { break };
         let j = next[stream as usize];
         next[stream as usize] += 1;
+        heads[stream as usize] = inputs
+            .times(stream)
+            .get(j + 1)
+            .copied()
+            .unwrap_or(f64::INFINITY);
         let at = |e: Error| e.at(j);
         let report = match stream {
             Stream::Gyro => {

@@ -12,7 +12,7 @@ pub mod nominal;
 pub use config::PositionConfig;
 pub use nominal::{GRAVITY_NED, NominalPosition};
 
-use crate::accel::{Driving, Layout, error_transition, propagate_kronecker};
+use crate::accel::{CouplingFactors, Driving, Layout, error_transition, propagate_kronecker};
 use crate::attitude::SensorCounters;
 use crate::attitude::config::gate_thresholds;
 use crate::error::{Error, ErrorKind, Result, finite, finite3, time_after};
@@ -33,6 +33,8 @@ pub struct PositionFilter<const N: usize> {
     layout: Layout,
     /// Noise of the latest step, held over extrapolations.
     driving: Driving,
+    /// Coupling-block transition factors of the last step length (IMU steps repeat).
+    factors: Option<CouplingFactors>,
     /// Counters of the GPS position updates.
     pub gps_counters: SensorCounters,
     /// Counters of the GPS velocity updates.
@@ -64,6 +66,7 @@ impl<const N: usize> PositionFilter<N> {
             pending_accel: None,
             last_gps_t: [f64::NEG_INFINITY; 2],
             layout: config.layout(),
+            factors: None,
             driving: Driving {
                 accel_psd: Matrix3::identity()
                     * (config.accel_noise_density * config.accel_noise_density),
@@ -127,7 +130,14 @@ impl<const N: usize> PositionFilter<N> {
         let dt = nominal.integrate_accel(t, accel, q)?;
         let r = *q.to_rotation_matrix().matrix();
         self.driving.coupling = coupling(&self.config, &r, accel, nominal, attitude_covariance);
-        propagate_covariance(&self.layout, &self.driving, &mut self.p, &r, dt);
+        propagate_covariance(
+            &self.layout,
+            &self.driving,
+            &mut self.factors,
+            &mut self.p,
+            &r,
+            dt,
+        );
         Ok(())
     }
 
@@ -146,7 +156,14 @@ impl<const N: usize> PositionFilter<N> {
         };
         let dt = nominal.extrapolate_to(t);
         let r = *q.to_rotation_matrix().matrix();
-        propagate_covariance(&self.layout, &self.driving, &mut self.p, &r, dt);
+        propagate_covariance(
+            &self.layout,
+            &self.driving,
+            &mut self.factors,
+            &mut self.p,
+            &r,
+            dt,
+        );
         let y = z - nominal.position;
         let (sh, sv) = (self.config.gps_sigma, self.config.gps_vertical_sigma);
         let noise = Matrix3::from_diagonal(&Vector3::new(sh * sh, sh * sh, sv * sv));
@@ -173,7 +190,14 @@ impl<const N: usize> PositionFilter<N> {
         };
         let dt = nominal.extrapolate_to(t);
         let r = *q.to_rotation_matrix().matrix();
-        propagate_covariance(&self.layout, &self.driving, &mut self.p, &r, dt);
+        propagate_covariance(
+            &self.layout,
+            &self.driving,
+            &mut self.factors,
+            &mut self.p,
+            &r,
+            dt,
+        );
         let v = Vector3::from(*velocity);
         let y = v - nominal.velocity;
         let s = self.config.gps_velocity_sigma;
@@ -245,6 +269,7 @@ fn coupling(
 fn propagate_covariance<const N: usize>(
     layout: &Layout,
     driving: &Driving,
+    factors: &mut Option<CouplingFactors>,
     p: &mut SMatrix<f64, N, N>,
     r: &Matrix3<f64>,
     dt: f64,
@@ -253,7 +278,7 @@ fn propagate_covariance<const N: usize>(
         return;
     }
     if layout.bias.is_none() {
-        propagate_kronecker(layout, driving, p, dt);
+        propagate_kronecker(layout, driving, p, dt, factors);
         return;
     }
     let (phi, q) = error_transition::<N>(layout, driving, r, dt);
