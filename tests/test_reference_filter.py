@@ -46,9 +46,7 @@ def test_rust_and_filterpy_navigation_agree() -> None:
     rec = helistate.synthetic_recording(seed=12, duration=10.0)
     cfg = helistate.EstimatorConfig(attitude_coupling_time=0.0)  # the seed's decoupled model
     est = helistate.estimate(rec.sensor_log(), cfg)
-    gates = tuple(
-        helistate._native.chi2_quantile(cfg.gate_probability, k) for k in (1.0, 2.0, 3.0)
-    )
+    gates = tuple(helistate._native.chi2_quantile(cfg.gate_probability, k) for k in (1.0, 2.0, 3.0))
     q_ref, r_ref = filterpy_reference.run_navigation(rec, cfg, gates)  # type: ignore[arg-type]
     assert est.position is not None
     assert np.abs(r_ref - est.position).max() < 1e-8

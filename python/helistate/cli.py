@@ -13,28 +13,38 @@ from helistate._io import atomic_text
 
 
 def _paper(args: argparse.Namespace) -> int:
-    from helistate.experiments import run_attitude_experiment
-    from helistate.plots import quaternion_figure
+    from helistate.experiments import run_estimation_experiment
+    from helistate.plots import position_velocity_figure, quaternion_figure
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    print(f"[1/2] attitude filter, seed {args.seed}, {args.duration:g} s ...", flush=True)
-    x = run_attitude_experiment(seed=args.seed, duration=args.duration)
-    print("[2/2] figures ...", flush=True)
-    fig = out / "fig2_quaternion.png"
-    quaternion_figure(x, fig)
-    metrics = {"version": __version__, "estimation": {"attitude": x.metrics}}
+    print(
+        f"[1/3] both filters on a synthetic flight, seed {args.seed}, {args.duration:g} s ...",
+        flush=True,
+    )
+    x = run_estimation_experiment(seed=args.seed, duration=args.duration)
+    print("[2/3] figures ...", flush=True)
+    written = [out / "fig2_quaternion.png", out / "fig3_position_velocity.png"]
+    quaternion_figure(x, written[0])
+    position_velocity_figure(x, written[1])
+    print("[3/3] metrics ...", flush=True)
+    metrics = {"version": __version__, **x.metrics}
     path = out / "metrics.json"
     with atomic_text(path) as f:
         json.dump(metrics, f, indent=2, sort_keys=True)
-    rms = x.metrics["attitude_rms_deg"]
-    print(
-        "attitude RMS error [deg]: "
-        f"filter {rms['filter']:.3f}, dead reckoning {rms['dead_reckoning']:.3f}, "
-        f"raw sensors {rms['sensors']:.3f}"
-    )
-    print(f"wrote {fig}")
-    print(f"wrote {path}")
+    written.append(path)
+    e = x.metrics["estimation"]
+    for key, unit in [
+        ("attitude_rms_deg", "deg"),
+        ("position_rms_m", "m"),
+        ("velocity_rms_mps", "m/s"),
+    ]:
+        print(
+            f"{key:>18}: filter {e['filter'][key]:9.4f}  dead reckoning "
+            f"{e['dead_reckoning'][key]:12.4f}  raw sensors {e['sensors'][key]:8.4f}  [{unit}]"
+        )
+    for p in written:
+        print(f"wrote {p}")
     return 0
 
 

@@ -1,5 +1,6 @@
-"""Experiments that reproduce the seed's results. For now: the attitude-filter experiment
-(filter vs dead reckoning vs raw sensors on a synthetic manoeuvre with exact truth)."""
+"""Experiments that reproduce the seed's results. For now the open-loop estimation experiment:
+both filters vs dead reckoning vs raw sensors on a synthetic flight with exact truth. (The
+closed-loop helicopter experiments arrive with the simulator.)"""
 
 from __future__ import annotations
 
@@ -10,23 +11,25 @@ import numpy as np
 
 from helistate import rotations
 from helistate._arrays import FloatArray
-from helistate.attitude import AttitudeEstimate, estimate_attitude
 from helistate.config import EstimatorConfig
-from helistate.synthetic import SyntheticAttitude, synthetic_attitude
+from helistate.estimate import Estimate, estimate
+from helistate.synthetic import SyntheticRecording, synthetic_recording
 
 
 @dataclass(frozen=True)
-class AttitudeExperiment:
-    """One run of the attitude experiment and its scores."""
+class EstimationExperiment:
+    """One run of the estimation experiment, its raw-sensor baselines and its scores."""
 
-    recording: SyntheticAttitude
-    estimate: AttitudeEstimate
+    recording: SyntheticRecording
+    estimate: Estimate
     sensor_t: FloatArray
     sensor_quaternion: FloatArray
+    gps_velocity_t: FloatArray
+    gps_velocity: FloatArray
     metrics: dict[str, Any]
 
 
-def sensor_attitude(rec: SyntheticAttitude) -> tuple[FloatArray, FloatArray]:
+def sensor_attitude(rec: SyntheticRecording) -> tuple[FloatArray, FloatArray]:
     """Attitude read straight off the inclinometers and the compass (compass held to each
     inclinometer time): what a controller without a filter would see."""
     j = np.clip(np.searchsorted(rec.compass_t, rec.inclinometer_t, side="right") - 1, 0, None)
@@ -34,46 +37,76 @@ def sensor_attitude(rec: SyntheticAttitude) -> tuple[FloatArray, FloatArray]:
     return rec.inclinometer_t, rotations.from_euler(euler)
 
 
-def _rms_deg(err: FloatArray) -> float:
-    return float(np.degrees(np.sqrt(np.mean(np.sum(err * err, axis=-1)))))
+def gps_difference_velocity(rec: SyntheticRecording) -> tuple[FloatArray, FloatArray]:
+    """Velocity from successive GPS fixes, stamped at the later fix."""
+    return rec.gps_t[1:], np.diff(rec.gps, axis=0) / np.diff(rec.gps_t)[:, None]
 
 
-def run_attitude_experiment(
+def _rms(err: FloatArray) -> float:
+    return float(np.sqrt(np.mean(np.sum(err * err, axis=-1))))
+
+
+def _nees(err: FloatArray, cov: FloatArray) -> FloatArray:
+    out: FloatArray = np.einsum("ki,ki->k", err, np.linalg.solve(cov, err[..., None])[..., 0])
+    return out
+
+
+def run_estimation_experiment(
     seed: int = 0, duration: float = 120.0, config: EstimatorConfig | None = None
-) -> AttitudeExperiment:
-    """Runs the filter on a seeded synthetic recording and scores it against truth."""
-    rec = synthetic_attitude(seed=seed, duration=duration)
-    est = estimate_attitude(
-        (rec.gyro_t, rec.gyro),
-        (rec.inclinometer_t, rec.inclinometer),
-        (rec.compass_t, rec.compass),
-        config,
-    )
-    truth = rec.truth_quaternion[est.first_index :]
-    err = rotations.attitude_error(truth, est.quaternion)
-    dr = rotations.attitude_error(truth, est.dead_reckoning_quaternion)
+) -> EstimationExperiment:
+    """Runs both filters on a seeded synthetic flight and scores them against truth."""
+    rec = synthetic_recording(seed=seed, duration=duration)
+    est = estimate(rec.sensor_log(), config, full_covariance=True)
+    assert est.position is not None and est.velocity is not None
+    assert est.dead_reckoning_position is not None and est.dead_reckoning_velocity is not None
+    assert est.attitude_covariance is not None and est.position_covariance is not None
+    k0 = est.first_index
+    truth_q = rec.truth_quaternion[k0:]
+    truth_r, truth_u = rec.truth_position[k0:], rec.truth_velocity[k0:]
+    att = rotations.attitude_error(truth_q, est.quaternion)
+    att_dr = rotations.attitude_error(truth_q, est.dead_reckoning_quaternion)
     st, sq = sensor_attitude(rec)
-    k = np.searchsorted(rec.gyro_t, st)
-    serr = rotations.attitude_error(rec.truth_quaternion[k], sq)
-    cov_inv_err = err / est.attitude_sigma
-    bias_err = rec.truth_gyro_bias[est.first_index :] - est.gyro_bias
-    metrics = {
+    att_s = rotations.attitude_error(rec.truth_quaternion[np.searchsorted(rec.gyro_t, st)], sq)
+    kg = np.searchsorted(rec.gyro_t, rec.gps_t)
+    vt, vg = gps_difference_velocity(rec)
+    kv = np.searchsorted(rec.gyro_t, vt)
+    e_att = np.hstack([att, rec.truth_gyro_bias[k0:] - est.gyro_bias])
+    e_pos = np.hstack([truth_r - est.position, truth_u - est.velocity])
+    deg = float(np.degrees(1.0))
+    metrics: dict[str, Any] = {
         "seed": seed,
         "duration_s": duration,
-        "attitude_rms_deg": {
-            "filter": _rms_deg(err),
-            "dead_reckoning": _rms_deg(dr),
-            "sensors": _rms_deg(serr),
+        "estimation": {
+            "filter": {
+                "attitude_rms_deg": _rms(att) * deg,
+                "position_rms_m": _rms(truth_r - est.position),
+                "velocity_rms_mps": _rms(truth_u - est.velocity),
+            },
+            "dead_reckoning": {
+                "attitude_rms_deg": _rms(att_dr) * deg,
+                "position_rms_m": _rms(truth_r - est.dead_reckoning_position),
+                "velocity_rms_mps": _rms(truth_u - est.dead_reckoning_velocity),
+            },
+            "sensors": {
+                "attitude_rms_deg": _rms(att_s) * deg,
+                "position_rms_m": _rms(rec.truth_position[kg] - rec.gps),
+                "velocity_rms_mps": _rms(rec.truth_velocity[kv] - vg),
+            },
         },
-        "gyro_bias_rms_deg_s": float(np.degrees(np.sqrt(np.mean(bias_err**2)))),
-        "attitude_inside_3sigma": float(np.mean(np.abs(cov_inv_err) < 3.0)),
-        "nis_mean": {
-            "inclinometer_2dof": float(np.nanmean(est.inclinometer.nis)),
-            "compass_1dof": float(np.nanmean(est.compass.nis)),
-        },
-        "gated": {
-            "inclinometer": int(np.sum(est.inclinometer.rejected)),
-            "compass": int(np.sum(est.compass.rejected)),
+        "consistency": {
+            "attitude_nees_mean_6dof": float(np.mean(_nees(e_att, est.attitude_covariance))),
+            "position_nees_mean_6dof": float(
+                np.mean(_nees(e_pos, est.position_covariance[:, :6, :6]))
+            ),
+            "nis_mean": {
+                "inclinometer_2dof": float(np.nanmean(est.inclinometer.nis)),
+                "compass_1dof": float(np.nanmean(est.compass.nis)),
+                "gps_3dof": float(np.nanmean(est.gps.nis)),
+            },
+            "gated": {
+                name: int(np.sum(getattr(est, name).rejected))
+                for name in ("inclinometer", "compass", "gps")
+            },
         },
     }
-    return AttitudeExperiment(rec, est, st, sq, metrics)
+    return EstimationExperiment(rec, est, st, sq, vt, vg, metrics)

@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 
 from helistate import rotations
 from helistate._io import atomic_binary
-from helistate.experiments import AttitudeExperiment
+from helistate.experiments import EstimationExperiment
 
 
 def _save(fig: Figure, path: str | os.PathLike[str]) -> None:
@@ -22,21 +22,15 @@ def _save(fig: Figure, path: str | os.PathLike[str]) -> None:
     plt.close(fig)
 
 
-def quaternion_figure(x: AttitudeExperiment, path: str | os.PathLike[str]) -> None:
+def quaternion_figure(x: EstimationExperiment, path: str | os.PathLike[str]) -> None:
     """The seed's Fig. 2: true, filtered, measured and dead-reckoning q4 (= w), and errors."""
     rec, est = x.recording, x.estimate
     t = est.t
     truth = rotations.canonical(rec.truth_quaternion[est.first_index :])
     fig, (a, b) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
     a.plot(t, truth[:, 3], "k", lw=2.0, label="true")
-    a.plot(
-        x.sensor_t,
-        rotations.canonical(x.sensor_quaternion)[:, 3],
-        ".",
-        ms=2,
-        color="0.6",
-        label="measured (inclinometers + compass)",
-    )
+    measured = rotations.canonical(x.sensor_quaternion)[:, 3]
+    a.plot(x.sensor_t, measured, ".", ms=2, color="0.6", label="measured (inclinometers + compass)")
     a.plot(t, est.dead_reckoning_quaternion[:, 3], "C3", lw=1.0, label="dead reckoning")
     a.plot(t, est.quaternion[:, 3], "C0--", lw=1.2, label="Kalman filter")
     a.set_ylabel("q4 = w")
@@ -46,19 +40,74 @@ def quaternion_figure(x: AttitudeExperiment, path: str | os.PathLike[str]) -> No
     dr = np.degrees(
         np.linalg.norm(rotations.attitude_error(truth, est.dead_reckoning_quaternion), axis=1)
     )
+    bound = 3 * np.degrees(np.linalg.norm(est.attitude_sigma, axis=1))
     b.semilogy(t, dr, "C3", lw=1.0, label="dead reckoning")
     b.semilogy(t, err, "C0", lw=1.0, label="Kalman filter")
-    b.semilogy(
-        t,
-        3 * np.degrees(np.linalg.norm(est.attitude_sigma, axis=1)),
-        "C0:",
-        lw=1.0,
-        label="filter 3σ",
-    )
+    b.semilogy(t, bound, "C0:", lw=1.0, label="filter 3σ")
     b.set_ylabel("attitude error [deg]")
     b.set_xlabel("time [s]")
     b.legend(loc="best", fontsize=8)
     b.grid(alpha=0.3, which="both")
     fig.suptitle("Attitude: filter vs dead reckoning vs raw sensors")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def position_velocity_figure(x: EstimationExperiment, path: str | os.PathLike[str]) -> None:
+    """The seed's Fig. 3: position and velocity error, filter vs dead reckoning (and GPS)."""
+    rec, est = x.recording, x.estimate
+    assert est.position is not None and est.velocity is not None
+    assert est.dead_reckoning_position is not None and est.dead_reckoning_velocity is not None
+    assert est.position_sigma is not None and est.velocity_sigma is not None
+    k0, t = est.first_index, est.t
+    fig, (a, b) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
+    for ax, truth, f, dr, sigma, unit, label in [
+        (
+            a,
+            rec.truth_position[k0:],
+            est.position,
+            est.dead_reckoning_position,
+            est.position_sigma,
+            "m",
+            "position",
+        ),
+        (
+            b,
+            rec.truth_velocity[k0:],
+            est.velocity,
+            est.dead_reckoning_velocity,
+            est.velocity_sigma,
+            "m/s",
+            "velocity",
+        ),
+    ]:
+        ax.semilogy(t, np.linalg.norm(truth - dr, axis=1), "C3", lw=1.0, label="dead reckoning")
+        ax.semilogy(t, np.linalg.norm(truth - f, axis=1), "C0", lw=1.0, label="Kalman filter")
+        ax.semilogy(t, 3 * np.linalg.norm(sigma, axis=1), "C0:", lw=1.0, label="filter 3σ")
+        ax.set_ylabel(f"{label} error [{unit}]")
+        ax.set_ylim(bottom=1e-3)  # the run starts exactly at rest: keep the axis readable
+        ax.grid(alpha=0.3, which="both")
+    kg = np.searchsorted(rec.gyro_t, rec.gps_t)
+    a.semilogy(
+        rec.gps_t,
+        np.linalg.norm(rec.truth_position[kg] - rec.gps, axis=1),
+        ".",
+        ms=2,
+        color="0.6",
+        label="GPS",
+    )
+    kv = np.searchsorted(rec.gyro_t, x.gps_velocity_t)
+    b.semilogy(
+        x.gps_velocity_t,
+        np.linalg.norm(rec.truth_velocity[kv] - x.gps_velocity, axis=1),
+        ".",
+        ms=2,
+        color="0.6",
+        label="GPS differences",
+    )
+    a.legend(loc="best", fontsize=8)
+    b.legend(loc="best", fontsize=8)
+    b.set_xlabel("time [s]")
+    fig.suptitle("Position and velocity: filter vs dead reckoning")
     fig.tight_layout()
     _save(fig, path)
