@@ -142,3 +142,30 @@ def test_estimate_bad_input() -> None:
         EstimatorConfig.from_dict({"gps_noise": 1.0})
     with pytest.raises(ValueError, match="accel_noise_density"):
         EstimatorConfig(accel_noise_density=-1.0)
+
+
+def test_gps_velocity_aiding_tightens_velocity() -> None:
+    rec = helistate.synthetic_recording(seed=6, duration=30.0)
+    rng = np.random.default_rng(0)
+    k = np.searchsorted(rec.gyro_t, rec.gps_t)
+    vel = rec.truth_velocity[k] + rng.normal(0.0, 0.02, (len(k), 3))
+    base = rec.sensor_log()
+    with_vel = SensorLog(
+        gyro=base.gyro,
+        accel=base.accel,
+        inclinometer=base.inclinometer,
+        compass=base.compass,
+        gps=base.gps,
+        gps_velocity=(rec.gps_t, vel),
+    )
+    cfg = EstimatorConfig(gps_velocity_sigma=0.02)
+    a = helistate.estimate(base, cfg)
+    b = helistate.estimate(with_vel, cfg)
+    assert a.velocity is not None and b.velocity is not None
+    assert b.velocity_sigma is not None and a.velocity_sigma is not None
+    assert np.mean(b.gps_velocity.accepted[1:]) > 0.99
+    assert np.mean(b.velocity_sigma[500:]) < 0.5 * np.mean(a.velocity_sigma[500:])
+    err_a = rms(rec.truth_velocity[a.first_index :] - a.velocity)
+    err_b = rms(rec.truth_velocity[b.first_index :] - b.velocity)
+    assert err_b < 0.6 * err_a
+    assert abs(np.nanmean(b.gps_velocity.nis[1:]) - 3.0) < 0.5
