@@ -87,10 +87,10 @@ def test_full_covariance_is_optional_and_consistent_with_sigma(
     recording: helistate.SyntheticAttitude,
 ) -> None:
     est = helistate.estimate_attitude(**recording.sensors, full_covariance=True)
-    assert est.covariance is not None
-    diag = np.sqrt(np.einsum("kii->ki", est.covariance))
+    assert est.attitude_covariance is not None
+    diag = np.sqrt(np.einsum("kii->ki", est.attitude_covariance))
     assert np.allclose(diag[:, :3], est.attitude_sigma)
-    assert np.allclose(est.covariance, np.transpose(est.covariance, (0, 2, 1)))
+    assert np.allclose(est.attitude_covariance, np.transpose(est.attitude_covariance, (0, 2, 1)))
 
 
 def test_lists_and_float32_are_accepted() -> None:
@@ -111,7 +111,7 @@ class TestBadInput:
         self.incl = (rec.inclinometer_t.copy(), rec.inclinometer.copy())
         self.comp = (rec.compass_t.copy(), rec.compass.copy())
 
-    def run(self) -> helistate.AttitudeEstimate:
+    def run(self) -> helistate.Estimate:
         return helistate.estimate_attitude(self.gyro, self.incl, self.comp)
 
     def test_nan_names_field_and_index(self) -> None:

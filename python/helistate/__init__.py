@@ -6,7 +6,7 @@ stored scalar-last ``[x, y, z, w]`` (body → NED), 3-2-1 Euler angles.
 """
 
 from helistate._native import __version__
-from helistate.attitude import AttitudeEstimate, AttitudeFilter, estimate_attitude
+from helistate.attitude import AttitudeFilter, estimate_attitude
 from helistate.config import EstimatorConfig
 from helistate.estimate import AidingResult, Estimate, estimate
 from helistate.navigator import Navigator, PositionFilter
@@ -25,7 +25,6 @@ from helistate.synthetic import (
 
 __all__ = [
     "AidingResult",
-    "AttitudeEstimate",
     "AttitudeFilter",
     "DiscreteSteadyState",
     "Estimate",

@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from functools import cached_property
-
 import numpy as np
 from numpy.typing import ArrayLike
 
-from helistate import _native, rotations
+from helistate import _native
 from helistate._arrays import FloatArray, as_rows, as_triple
 from helistate.config import EstimatorConfig
-from helistate.estimate import AidingResult, aiding_results, run_native
+from helistate.estimate import Estimate, estimate
 from helistate.sensorlog import SensorLog
 
 
@@ -118,43 +115,6 @@ class AttitudeFilter:
         return self._f.counters
 
 
-@dataclass(frozen=True)
-class AttitudeEstimate:
-    """Result of :func:`estimate_attitude`: one row per gyro sample from initialisation on."""
-
-    t: FloatArray
-    quaternion: FloatArray
-    gyro_bias: FloatArray
-    attitude_sigma: FloatArray
-    gyro_bias_sigma: FloatArray
-    dead_reckoning_quaternion: FloatArray
-    inclinometer: AidingResult
-    compass: AidingResult
-    first_index: int
-    covariance: FloatArray | None = None
-
-    @cached_property
-    def euler(self) -> FloatArray:
-        """3-2-1 Euler angles ``[roll, pitch, yaw]`` [rad] of ``quaternion`` (computed on first
-        use)."""
-        return rotations.to_euler(self.quaternion)
-
-    @cached_property
-    def dead_reckoning_euler(self) -> FloatArray:
-        """Euler angles of ``dead_reckoning_quaternion`` [rad]."""
-        return rotations.to_euler(self.dead_reckoning_quaternion)
-
-    @property
-    def attitude_3sigma(self) -> FloatArray:
-        """3σ bounds of the local attitude error ``δθ`` [rad]."""
-        return 3.0 * self.attitude_sigma
-
-    @property
-    def gyro_bias_3sigma(self) -> FloatArray:
-        """3σ bounds of the gyro-bias error [rad/s]."""
-        return 3.0 * self.gyro_bias_sigma
-
-
 def estimate_attitude(
     gyro: tuple[ArrayLike, ArrayLike],
     inclinometer: tuple[ArrayLike, ArrayLike],
@@ -162,27 +122,10 @@ def estimate_attitude(
     config: EstimatorConfig | None = None,
     *,
     full_covariance: bool = False,
-) -> AttitudeEstimate:
-    """Runs the attitude filter and dead reckoning over a whole recording in one native call.
-
-    Each sensor is ``(t, values)``: gyro ``(n,)``, ``(n, 3)`` [rad/s]; inclinometer ``(m,)``,
-    ``(m, 2)`` roll and pitch [rad]; compass ``(k,)``, ``(k,)`` yaw [rad]. Rows start at the
-    first gyro sample after initialisation (``first_index`` into the gyro arrays).
-    """
-    cfg = config or EstimatorConfig.paper()
+) -> Estimate:
+    """The attitude filter and dead reckoning over gyro, inclinometer and compass streams, each
+    ``(t, values)``: gyro ``(n,)``, ``(n, 3)`` [rad/s]; inclinometer ``(m,)``, ``(m, 2)`` roll
+    and pitch [rad]; compass ``(k,)``, ``(k,)`` yaw [rad]. The result is an :class:`Estimate`
+    without position; rows start at the first gyro sample after initialisation."""
     log = SensorLog(gyro=gyro, inclinometer=inclinometer, compass=compass)
-    r = run_native(log, cfg, full_covariance)
-    aiding = aiding_results(log, r)
-    sigma = r["attitude_sigma"]
-    return AttitudeEstimate(
-        t=r["t"],
-        quaternion=r["quaternion"],
-        gyro_bias=r["gyro_bias"],
-        attitude_sigma=sigma[:, :3],
-        gyro_bias_sigma=sigma[:, 3:],
-        dead_reckoning_quaternion=r["dead_reckoning_quaternion"],
-        inclinometer=aiding["inclinometer"],
-        compass=aiding["compass"],
-        first_index=int(r["first_index"]),
-        covariance=r.get("attitude_covariance"),
-    )
+    return estimate(log, config, full_covariance=full_covariance)

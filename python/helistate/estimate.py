@@ -116,6 +116,11 @@ class Estimate:
         return 3.0 * self.attitude_sigma
 
     @property
+    def gyro_bias_3sigma(self) -> FloatArray:
+        """3σ bounds of the gyro-bias error [rad/s]."""
+        return 3.0 * self.gyro_bias_sigma
+
+    @property
     def position_3sigma(self) -> FloatArray | None:
         """3σ bounds of the NED position error [m]."""
         return None if self.position_sigma is None else 3.0 * self.position_sigma

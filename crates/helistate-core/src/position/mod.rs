@@ -20,6 +20,13 @@ use crate::kalman::{self, UpdateOutcome, UpdateReport};
 use crate::rotation::{Quat, skew};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
+/// Which block a direct GPS measurement observes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Direct {
+    Position,
+    Velocity,
+}
+
 /// Position filter with `N` error states (6 or 9; see the module docs).
 #[derive(Debug, Clone)]
 pub struct PositionFilter<const N: usize> {
@@ -141,35 +148,10 @@ impl<const N: usize> PositionFilter<N> {
         Ok(())
     }
 
-    /// GPS position update, NED [m] at `t` (3 dof). `q` is the current attitude estimate, used
-    /// only if the state must be extrapolated to `t`.
+    /// GPS position update, NED [m] at `t` (3 dof); the first one initialises the filter.
+    /// `q` is the current attitude estimate, used if the state must be extrapolated to `t`.
     pub fn update_gps(&mut self, t: f64, ned: &[f64; 3], q: &Quat) -> Result<UpdateReport> {
-        time_after("gps.t", t, self.last_gps_t[0])?;
-        finite3("gps", ned)?;
-        self.last_gps_t[0] = t;
-        let z = Vector3::from(*ned);
-        let Some(nominal) = self.nominal.as_mut() else {
-            self.initialise(t, z);
-            self.gps_counters.count(UpdateOutcome::NotInitialised);
-            self.last_report = UpdateReport::unprocessed(UpdateOutcome::NotInitialised, 3);
-            return Ok(self.last_report);
-        };
-        let dt = nominal.extrapolate_to(t);
-        let r = *q.to_rotation_matrix().matrix();
-        propagate_covariance(
-            &self.layout,
-            &self.driving,
-            &mut self.factors,
-            &mut self.p,
-            &r,
-            dt,
-        );
-        let y = z - nominal.position;
-        let (sh, sv) = (self.config.gps_sigma, self.config.gps_vertical_sigma);
-        let noise = Matrix3::from_diagonal(&Vector3::new(sh * sh, sh * sh, sv * sv));
-        let report = self.update_block(0, &y, &noise);
-        self.gps_counters.count(report.outcome);
-        Ok(report)
+        self.update_direct(Direct::Position, t, ned, q)
     }
 
     /// GPS velocity update, NED [m/s] at `t` (3 dof); ignored before initialisation.
@@ -179,31 +161,67 @@ impl<const N: usize> PositionFilter<N> {
         velocity: &[f64; 3],
         q: &Quat,
     ) -> Result<UpdateReport> {
-        time_after("gps_velocity.t", t, self.last_gps_t[1])?;
-        finite3("gps_velocity", velocity)?;
-        self.last_gps_t[1] = t;
-        let Some(nominal) = self.nominal.as_mut() else {
-            self.gps_velocity_counters
-                .count(UpdateOutcome::NotInitialised);
-            self.last_report = UpdateReport::unprocessed(UpdateOutcome::NotInitialised, 3);
-            return Ok(self.last_report);
+        self.update_direct(Direct::Velocity, t, velocity, q)
+    }
+
+    /// A direct measurement of the position or velocity block: `H = [0 … I … 0]`.
+    fn update_direct(
+        &mut self,
+        kind: Direct,
+        t: f64,
+        value: &[f64; 3],
+        q: &Quat,
+    ) -> Result<UpdateReport> {
+        let (time_field, field, slot, offset) = match kind {
+            Direct::Position => ("gps.t", "gps", 0, 0),
+            Direct::Velocity => ("gps_velocity.t", "gps_velocity", 1, 3),
         };
-        let dt = nominal.extrapolate_to(t);
-        let r = *q.to_rotation_matrix().matrix();
-        propagate_covariance(
-            &self.layout,
-            &self.driving,
-            &mut self.factors,
-            &mut self.p,
-            &r,
-            dt,
-        );
-        let v = Vector3::from(*velocity);
-        let y = v - nominal.velocity;
-        let s = self.config.gps_velocity_sigma;
-        let report = self.update_block(3, &y, &(Matrix3::identity() * (s * s)));
-        self.gps_velocity_counters.count(report.outcome);
+        time_after(time_field, t, self.last_gps_t[slot])?;
+        finite3(field, value)?;
+        self.last_gps_t[slot] = t;
+        let z = Vector3::from(*value);
+        let y = match self.nominal.as_mut() {
+            None => {
+                if kind == Direct::Position {
+                    self.initialise(t, z);
+                }
+                self.last_report = UpdateReport::unprocessed(UpdateOutcome::NotInitialised, 3);
+                self.counters(kind).count(UpdateOutcome::NotInitialised);
+                return Ok(self.last_report);
+            }
+            Some(nominal) => {
+                // Meet the measurement at its own time, holding the last acceleration.
+                let dt = nominal.extrapolate_to(t);
+                let r = *q.to_rotation_matrix().matrix();
+                let (l, d) = (&self.layout, &self.driving);
+                propagate_covariance(l, d, &mut self.factors, &mut self.p, &r, dt);
+                match kind {
+                    Direct::Position => z - nominal.position,
+                    Direct::Velocity => z - nominal.velocity,
+                }
+            }
+        };
+        let c = &self.config;
+        let noise = match kind {
+            Direct::Position => {
+                let (h, v) = (
+                    c.gps_sigma * c.gps_sigma,
+                    c.gps_vertical_sigma * c.gps_vertical_sigma,
+                );
+                Matrix3::from_diagonal(&Vector3::new(h, h, v))
+            }
+            Direct::Velocity => Matrix3::identity() * (c.gps_velocity_sigma * c.gps_velocity_sigma),
+        };
+        let report = self.update_block(offset, &y, &noise);
+        self.counters(kind).count(report.outcome);
         Ok(report)
+    }
+
+    fn counters(&mut self, kind: Direct) -> &mut SensorCounters {
+        match kind {
+            Direct::Position => &mut self.gps_counters,
+            Direct::Velocity => &mut self.gps_velocity_counters,
+        }
     }
 
     /// Update with a direct measurement of the 3-vector block starting at state `offset`.
