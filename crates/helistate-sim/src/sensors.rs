@@ -24,6 +24,11 @@ impl Noise {
         self.rng.sample(StandardNormal)
     }
 
+    /// One draw uniform in [0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        self.rng.random::<f64>()
+    }
+
     /// Three independent draws with standard deviation `sigma`.
     pub fn vector(&mut self, sigma: f64) -> Vector3<f64> {
         Vector3::new(self.normal(), self.normal(), self.normal()) * sigma

@@ -13,6 +13,9 @@ pub struct SyntheticScenario {
     pub duration: f64,
     /// Gyro rate [Hz].
     pub gyro_rate: f64,
+    /// IMU timestamp jitter as a fraction of the period (uniform in ±jitter, < 0.5): makes Δt
+    /// irregular and puts aiding samples between IMU samples. Noise follows each actual Δt.
+    pub imu_jitter: f64,
     /// Inclinometer rate [Hz].
     pub inclinometer_rate: f64,
     /// Compass rate [Hz].
@@ -52,6 +55,7 @@ impl SyntheticScenario {
             manoeuvre: Manoeuvre::lively(),
             duration: 120.0,
             gyro_rate: 100.0,
+            imu_jitter: 0.0,
             inclinometer_rate: 10.0,
             compass_rate: 10.0,
             rate_noise_density: 0.009 * d,
@@ -133,7 +137,14 @@ pub fn synthetic_recording(scenario: &SyntheticScenario, seed: u64) -> Synthetic
         Vector3::from(scenario.initial_bias_mean) + noise.vector(scenario.initial_bias_sigma);
     let mut rec = SyntheticRecording::default();
     let mut t_prev = 0.0;
-    for t in sample_times(scenario.gyro_rate, scenario.duration) {
+    let period = 1.0 / scenario.gyro_rate;
+    for (k, nominal_t) in sample_times(scenario.gyro_rate, scenario.duration).enumerate() {
+        let t = if k == 0 || scenario.imu_jitter == 0.0 {
+            nominal_t
+        } else {
+            let u: f64 = translational.uniform() * 2.0 - 1.0;
+            nominal_t + u * scenario.imu_jitter * period
+        };
         let dt = t - t_prev;
         let w = gyro.sample(&mut noise, &m.body_rate(t), dt);
         t_prev = t;

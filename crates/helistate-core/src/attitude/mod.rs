@@ -154,6 +154,15 @@ impl AttitudeFilter {
         self.nominal.map(|n| n.t)
     }
 
+    /// Announces the next gyro sample so that aiding samples stamped before it are met by
+    /// interpolating the rate (batch runs, which know the future); no effect before
+    /// initialisation.
+    pub fn set_next_gyro(&mut self, t: f64, gyro: &[f64; 3]) {
+        if let Some(n) = self.nominal.as_mut() {
+            n.set_next_gyro(t, gyro);
+        }
+    }
+
     /// Report of the most recent measurement update.
     pub fn last_report(&self) -> &UpdateReport {
         &self.last_report

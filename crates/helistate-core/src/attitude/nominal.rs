@@ -17,6 +17,9 @@ pub struct NominalAttitude {
     pub bias: Vector3<f64>,
     /// Last raw gyro sample and its time; the rate is held from it until the next one.
     last_gyro: Option<(f64, Vector3<f64>)>,
+    /// The next raw gyro sample, when the caller knows it (batch runs): lets
+    /// [`Self::extrapolate_to`] interpolate instead of holding the rate.
+    next_gyro: Option<(f64, Vector3<f64>)>,
     integrator: Integrator,
 }
 
@@ -34,8 +37,15 @@ impl NominalAttitude {
             q,
             bias,
             last_gyro,
+            next_gyro: None,
             integrator,
         }
+    }
+
+    /// Announces the next gyro sample (time, raw rate), so that aiding samples stamped before
+    /// it are met by linear interpolation of the rate rather than a zero-order hold.
+    pub fn set_next_gyro(&mut self, t: f64, gyro: &[f64; 3]) {
+        self.next_gyro = Some((t, Vector3::from(*gyro)));
     }
 
     /// Last raw gyro sample (time, rate), if any.
@@ -69,20 +79,30 @@ impl NominalAttitude {
             self.t = t;
         }
         self.last_gyro = Some((t, omega_end_raw));
+        self.next_gyro = None;
         Ok((0.5 * (omega_start + omega_end), dt))
     }
 
-    /// Moves the state ahead to `t` with the held rate (zero-order hold of the last sample).
-    /// Returns `(ω, Δt)`; `Δt = 0` if `t` is not ahead of the state.
+    /// Moves the state ahead to `t`: with the rate interpolated towards the announced next
+    /// sample if there is one (the interpolated rate then stands in as the last sample, so
+    /// the next step starts from it), else with the last rate held. Returns the mean
+    /// bias-corrected rate and `Δt` (0 if `t` is not ahead of the state).
     pub fn extrapolate_to(&mut self, t: f64) -> (Vector3<f64>, f64) {
-        let omega = self.held_rate();
         let dt = t - self.t;
-        if dt > 0.0 {
-            self.q = propagate(&self.q, &omega, &omega, dt, self.integrator);
-            self.t = t;
-            (omega, dt)
-        } else {
-            (omega, 0.0)
+        let start = self.held_rate();
+        if dt <= 0.0 {
+            return (start, 0.0);
         }
+        let end = match (self.last_gyro, self.next_gyro) {
+            (Some((t0, w0)), Some((t1, w1))) if t1 > t0 && t <= t1 => {
+                let raw = w0 + (w1 - w0) * ((t - t0) / (t1 - t0));
+                self.last_gyro = Some((t, raw));
+                raw - self.bias
+            }
+            _ => start,
+        };
+        self.q = propagate(&self.q, &start, &end, dt, self.integrator);
+        self.t = t;
+        (0.5 * (start + end), dt)
     }
 }

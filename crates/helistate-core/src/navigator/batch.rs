@@ -236,6 +236,14 @@ pub fn run<const N: usize>(
             }
         }
         let Some((t, stream)) = head else { break };
+        // An aiding sample before the next gyro sample: let the attitude filter interpolate.
+        if stream != Stream::Gyro
+            && stream != Stream::Accel
+            && let Some((&tg, g)) = inputs.gyro_t.get(next[0]).zip(inputs.gyro.get(next[0]))
+            && tg > t
+        {
+            nav.set_next_gyro(tg, g);
+        }
         let j = next[stream as usize];
         next[stream as usize] += 1;
         heads[stream as usize] = inputs

@@ -75,6 +75,12 @@ impl<const N: usize> Navigator<N> {
         self.dead_reckoning_position.as_ref()
     }
 
+    /// Announces the next gyro sample (batch runs): aiding samples before it are met by
+    /// interpolating the rate instead of holding it.
+    pub fn set_next_gyro(&mut self, t: f64, gyro: &[f64; 3]) {
+        self.attitude.set_next_gyro(t, gyro);
+    }
+
     /// A gyro sample [rad/s] at `t`.
     pub fn gyro(&mut self, t: f64, gyro: &[f64; 3]) -> Result<()> {
         self.attitude.propagate(t, gyro)?;
