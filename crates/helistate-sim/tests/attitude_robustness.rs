@@ -101,8 +101,8 @@ fn twenty_sigma_spikes_are_rejected_counted_and_do_not_pull_the_estimate() {
 /// Irregular Δt: IMU timestamps jittered by ±40 % of the 10 ms period, so steps range from
 /// 2 to 18 ms and most aiding samples fall between gyro samples (met by interpolating the rate
 /// towards the next sample). The filter must stay consistent: over 20 seeds the time-averaged
-/// NEES within 5 % of 6, and errors inside 3σ at ≥ 99 % of steps. Measured: 6.23 (6.36 with
-/// a zero-order hold instead of the interpolation) and 99.8 %; the remaining excess is the
+/// NEES within 5 % of 6, and errors inside 3σ at ≥ 99 % of steps. Measured: 6.23 and 99.8 %;
+/// the remaining excess is the
 /// generator's own: each sample's noise follows the interval before it, while the trapezoid
 /// spreads it over the intervals on both sides, which for uneven intervals adds variance.
 #[test]
