@@ -48,6 +48,45 @@ def _paper(args: argparse.Namespace) -> int:
     return 0
 
 
+def _replay(args: argparse.Namespace) -> int:
+    from helistate.config import EstimatorConfig
+    from helistate.io import PseudoConfig, read_log
+    from helistate.plots import replay_attitude_figure, replay_position_figure
+    from helistate.replay import replay
+    from helistate.report import write_report
+
+    out = Path(args.out)
+    print(f"[1/3] reading {args.log} ...", flush=True)
+    log = read_log(args.log)
+    cfg = EstimatorConfig.from_toml(args.config) if args.config else EstimatorConfig.replay()
+    print(f"[2/3] estimating ({len(log.imu_t)} IMU samples, {log.duration:.1f} s) ...", flush=True)
+    r = replay(log, cfg, PseudoConfig(declination_deg=args.declination), settle=args.settle)
+    print("[3/3] figures and report ...", flush=True)
+    out.mkdir(parents=True, exist_ok=True)
+    figures = [out / "replay_attitude.png"]
+    replay_attitude_figure(r, figures[0])
+    if r.estimate.position is not None:
+        figures.append(out / "replay_position.png")
+        replay_position_figure(r, figures[-1])
+    path = out / "replay.json"
+    with atomic_text(path) as f:
+        json.dump(r.metrics, f, indent=2, sort_keys=True)
+    report = out / "report.html"
+    write_report(
+        report,
+        f"Replay of {Path(args.log).name}",
+        r.metrics,
+        [str(f) for f in figures],
+        f"helistate replay {args.log} --out {args.out}",
+    )
+    if "vs_autopilot" in r.metrics:
+        a = r.metrics["vs_autopilot"]["attitude_deg"]
+        print("vs autopilot, RMS [deg]: " + ", ".join(f"{k} {v['rms']:.2f}" for k, v in a.items()))
+    for p in [*figures, path, report]:
+        print(f"wrote {p}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``helistate`` command."""
     p = argparse.ArgumentParser(prog="helistate", description=__doc__)
@@ -58,6 +97,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     paper.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     paper.add_argument("--duration", type=float, default=120.0, help="length [s] (default 120)")
     paper.set_defaults(func=_paper)
+    rp = sub.add_parser("replay", help="run the filters on a real flight log and compare")
+    rp.add_argument("log", help="flight log (.ulg, .px4log)")
+    rp.add_argument("--out", default="out/replay", help="output folder (default out/replay)")
+    rp.add_argument("--config", help="estimator config TOML (default: EstimatorConfig.replay())")
+    rp.add_argument("--declination", type=float, default=0.0, help="magnetic declination [deg]")
+    rp.add_argument("--settle", type=float, default=2.0, help="settling time excluded [s]")
+    rp.set_defaults(func=_replay)
     args = p.parse_args(argv)
     try:
         return int(args.func(args))

@@ -85,6 +85,25 @@ class EstimatorConfig:
         decoupled (``attitude_coupling_time=0``), and makes the position covariance honest."""
         return cls()
 
+    @classmethod
+    def replay(cls) -> EstimatorConfig:
+        """Values for real MEMS logs replayed with accelerometer/magnetometer pseudo-
+        measurements: gyro σr = 0.003 rad/s/√Hz and σw = 1e-4 rad/s²/√Hz (vibration-inflated
+        MEMS class), accelerometer σa = 0.5 m/s²/√Hz, accelerometer-derived roll/pitch
+        σ = 0.03 rad, magnetometer heading σ = 0.1 rad (uncalibrated hard iron and
+        declination), GPS σ = 0.5 m horizontal and 1 m vertical, initial gyro bias ± 3 °/s."""
+        return cls(
+            gyro_rate_noise_density=0.003,
+            gyro_rate_random_walk_density=1e-4,
+            inclinometer_sigma=0.03,
+            compass_sigma=0.1,
+            initial_bias_sigma=3.0 * _DEG,
+            accel_noise_density=0.5,
+            gps_sigma=0.5,
+            gps_vertical_sigma=1.0,
+            gps_velocity_sigma=0.2,
+        )
+
     def to_native(self) -> dict[str, Any]:
         """All keys, as the native module takes them."""
         return self.to_dict()

@@ -14,6 +14,7 @@ from matplotlib.figure import Figure
 from helistate import rotations
 from helistate._io import atomic_binary
 from helistate.experiments import EstimationExperiment
+from helistate.replay import ReplayResult
 
 
 def _save(fig: Figure, path: str | os.PathLike[str]) -> None:
@@ -109,5 +110,53 @@ def position_velocity_figure(x: EstimationExperiment, path: str | os.PathLike[st
     b.legend(loc="best", fontsize=8)
     b.set_xlabel("time [s]")
     fig.suptitle("Position and velocity: filter vs dead reckoning")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def replay_attitude_figure(r: ReplayResult, path: str | os.PathLike[str]) -> None:
+    """Roll, pitch and yaw: ours beside the autopilot's (and the truth, if logged)."""
+    est = r.attitude
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    ours = np.degrees(est.euler)
+    refs = [(n, ref) for n, ref in (("autopilot", r.log.autopilot), ("truth", r.log.truth)) if ref]
+    for i, (ax, name) in enumerate(zip(axes, ("roll", "pitch", "yaw"), strict=True)):
+        for (label, ref), style in zip(refs, ("C3", "k:"), strict=False):
+            ax.plot(
+                ref.attitude_t,
+                np.degrees(rotations.to_euler(ref.quaternion)[:, i]),
+                style,
+                lw=1.0,
+                label=label,
+            )
+        ax.plot(est.t, ours[:, i], "C0", lw=1.0, label="helistate")
+        ax.set_ylabel(f"{name} [deg]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(f"Replay: {os.path.basename(r.log.source)}")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def replay_position_figure(r: ReplayResult, path: str | os.PathLike[str]) -> None:
+    """NED position: ours, GPS and the autopilot's (origins aligned at our first sample)."""
+    est = r.estimate
+    assert est.position is not None
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    ref = r.log.autopilot
+    offset = None
+    if ref is not None and ref.position is not None and ref.position_t is not None:
+        p0 = np.array([np.interp(est.t[0], ref.position_t, ref.position[:, i]) for i in range(3)])
+        offset = est.position[0] - p0
+    for i, (ax, name) in enumerate(zip(axes, ("north", "east", "down"), strict=True)):
+        ax.plot(r.log.gps_t, r.log.gps[:, i], ".", ms=3, color="0.6", label="GPS")
+        if offset is not None and ref is not None and ref.position is not None:
+            ax.plot(ref.position_t, ref.position[:, i] + offset[i], "C3", lw=1.0, label="autopilot")
+        ax.plot(est.t, est.position[:, i], "C0", lw=1.0, label="helistate")
+        ax.set_ylabel(f"{name} [m]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("time [s]")
     fig.tight_layout()
     _save(fig, path)

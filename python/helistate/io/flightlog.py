@@ -1,0 +1,41 @@
+"""A real recording as read from a log: raw sensors in DESIGN §2 frames and units, plus the
+autopilot's own estimate (and ground truth, for simulator logs) to compare against."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from helistate._arrays import FloatArray
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Another estimator's (or the simulator's) attitude and position."""
+
+    attitude_t: FloatArray
+    quaternion: FloatArray  # [x, y, z, w], body → NED
+    position_t: FloatArray | None = None
+    position: FloatArray | None = None  # NED [m], about that estimator's own origin
+
+
+@dataclass(frozen=True)
+class FlightLog:
+    """Sensors of one log. IMU in body FRD (gyro rad/s, specific force m/s²); magnetometer in
+    body FRD, any unit (only its direction is used); GPS as NED about the first fix."""
+
+    source: str
+    imu_t: FloatArray
+    gyro: FloatArray
+    accel: FloatArray
+    mag_t: FloatArray
+    mag: FloatArray
+    gps_t: FloatArray
+    gps: FloatArray
+    gps_velocity: FloatArray | None
+    autopilot: Reference | None
+    truth: Reference | None = None
+
+    @property
+    def duration(self) -> float:
+        """Length of the IMU record [s]."""
+        return float(self.imu_t[-1] - self.imu_t[0]) if len(self.imu_t) else 0.0

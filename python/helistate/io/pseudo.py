@@ -1,0 +1,109 @@
+"""Pseudo-measurements: the seed's inclinometers and compass derived from a real IMU and
+magnetometer.
+
+* Roll and pitch from the gravity direction: averaged over a window, the specific force of a
+  vehicle that is not accelerating is ``f = Rᵀ(−g) = g [sin θ, −sin φ cos θ, −cos φ cos θ]``,
+  so ``φ = atan2(−f_y, −f_z)`` and ``θ = atan2(f_x, √(f_y² + f_z²))``. Windows whose mean
+  specific force departs from g by more than ``accel_gate`` (manoeuvres, vibration bursts) give
+  no sample.
+* Heading from the magnetometer, tilt-compensated with the same window's roll and pitch:
+  ``m_level = R_y(θ) R_x(φ) m_body``, ``ψ = atan2(−m_level,y, m_level,x) + declination``.
+Averaging over a window (default 0.1 s, i.e. 10 Hz, the seed's rate) also filters vibration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from helistate._arrays import FloatArray
+from helistate.io.flightlog import FlightLog
+from helistate.rotations import wrap
+from helistate.sensorlog import SensorLog
+
+G = 9.80665
+
+
+@dataclass(frozen=True)
+class PseudoConfig:
+    """How inclinometer and compass samples are derived from IMU and magnetometer."""
+
+    rate_hz: float = 10.0
+    accel_gate: float = 0.5  # m/s² allowed between |mean specific force| and g
+    declination_deg: float = 0.0
+    use_gps_velocity: bool = False
+
+    def __post_init__(self) -> None:
+        if not (self.rate_hz > 0 and np.isfinite(self.rate_hz)):
+            raise ValueError(f"rate_hz: value {self.rate_hz} is out of range (allowed: > 0)")
+        if not (self.accel_gate > 0 and np.isfinite(self.accel_gate)):
+            raise ValueError(f"accel_gate: value {self.accel_gate} is out of range (allowed: > 0)")
+        if not np.isfinite(self.declination_deg):
+            raise ValueError("declination_deg: must be finite")
+
+
+def _window_means(
+    t: FloatArray, x: FloatArray, t0: float, rate: float
+) -> tuple[NDArray[np.int64], FloatArray, FloatArray]:
+    """Per-window index (of each window present), mean time and mean values."""
+    idx = np.floor((t - t0) * rate).astype(np.int64)
+    present, inverse, counts = np.unique(idx, return_inverse=True, return_counts=True)
+    mean_t = np.bincount(inverse, weights=t) / counts
+    mean_x = np.column_stack(
+        [np.bincount(inverse, weights=x[:, i]) / counts for i in range(x.shape[1])]
+    )
+    return present, mean_t, mean_x
+
+
+def tilt_from_specific_force(f: FloatArray) -> FloatArray:
+    """``[roll, pitch]`` of the gravity direction in mean specific force ``f`` (rows)."""
+    roll = np.arctan2(-f[:, 1], -f[:, 2])
+    pitch = np.arctan2(f[:, 0], np.hypot(f[:, 1], f[:, 2]))
+    out: FloatArray = np.column_stack([roll, pitch])
+    return out
+
+
+def heading_from_magnetometer(m: FloatArray, tilt: FloatArray, declination: float) -> FloatArray:
+    """Tilt-compensated heading [rad] of body magnetometer rows ``m``."""
+    sr, cr = np.sin(tilt[:, 0]), np.cos(tilt[:, 0])
+    sp, cp = np.sin(tilt[:, 1]), np.cos(tilt[:, 1])
+    # m_level = Ry(θ) Rx(φ) m
+    my = cr * m[:, 1] - sr * m[:, 2]
+    mz = sr * m[:, 1] + cr * m[:, 2]
+    mx = cp * m[:, 0] + sp * mz
+    return wrap(np.arctan2(-my, mx) + declination)
+
+
+def pseudo_measurements(log: FlightLog, config: PseudoConfig | None = None) -> SensorLog:
+    """A :class:`SensorLog` with the log's IMU and GPS, and inclinometer and compass samples
+    derived as the module docstring says."""
+    c = config or PseudoConfig()
+    if len(log.imu_t) == 0:
+        raise ValueError(f"{log.source}: no IMU samples")
+    t0 = float(log.imu_t[0])
+    win, wt, f = _window_means(log.imu_t, log.accel, t0, c.rate_hz)
+    ok = np.abs(np.linalg.norm(f, axis=1) - G) < c.accel_gate
+    tilt = tilt_from_specific_force(f)
+    incl_t, incl = wt[ok], tilt[ok]
+    compass_t, compass = np.zeros(0), np.zeros(0)
+    if len(log.mag_t):
+        mwin, mt, m = _window_means(log.mag_t, log.mag, t0, c.rate_hz)
+        common, ia, im = np.intersect1d(win[ok], mwin, return_indices=True)
+        if len(common):
+            yaw = heading_from_magnetometer(m[im], incl[ia], np.radians(c.declination_deg))
+            compass_t, compass = np.maximum(incl_t[ia], mt[im]), yaw
+            order = np.argsort(compass_t, kind="stable")
+            compass_t, compass = compass_t[order], compass[order]
+    gps_vel = None
+    if c.use_gps_velocity and log.gps_velocity is not None:
+        gps_vel = (log.gps_t, log.gps_velocity)
+    return SensorLog(
+        gyro=(log.imu_t, log.gyro),
+        accel=(log.imu_t, log.accel),
+        inclinometer=(incl_t, incl),
+        compass=(compass_t, compass),
+        gps=(log.gps_t, log.gps) if len(log.gps_t) else None,
+        gps_velocity=gps_vel,
+    )

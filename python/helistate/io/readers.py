@@ -1,0 +1,229 @@
+"""Log readers: PX4 ULog (``pyulog``) and PX4's older sdlog2 ``.px4log`` (``pymavlink``).
+
+Frames: PX4 logs sensors in body FRD and estimates in NED with Hamilton quaternions
+``[w, x, y, z]`` body → NED — the conventions of DESIGN §2 — so only the quaternion storage
+order changes (to scalar-last) and GPS goes from geodetic to local NED about the first fix.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from helistate._arrays import FloatArray
+from helistate.io.flightlog import FlightLog, Reference
+from helistate.io.geodesy import geodetic_to_ned
+
+_US = 1e-6
+
+
+class LogError(ValueError):
+    """A log that cannot be used: unreadable, truncated, or missing a needed topic."""
+
+
+def _wxyz_to_xyzw(q: FloatArray) -> FloatArray:
+    out: FloatArray = np.ascontiguousarray(q[:, [1, 2, 3, 0]])
+    return out
+
+
+def _sorted(t: FloatArray, *arrays: FloatArray) -> tuple[FloatArray, ...]:
+    """Stable sort by time and drop exact duplicate timestamps (logs repeat samples)."""
+    order = np.argsort(t, kind="stable")
+    t = t[order]
+    keep = np.concatenate([[True], np.diff(t) > 0]) if len(t) else np.zeros(0, bool)
+    return (t[keep], *(a[order][keep] for a in arrays))
+
+
+# ---------------------------------------------------------------- ULog
+
+
+def _ulog_ends_cleanly(path: str | os.PathLike[str]) -> bool:
+    """Walks the ULog message framing (16-byte header, then ``uint16 size, uint8 type``
+    headers): a file cut inside a message does not end on a message boundary."""
+    data = Path(path).read_bytes()
+    if len(data) < 16 or data[:7] != b"ULog\x01\x12\x35":
+        return False
+    pos = 16
+    while pos + 3 <= len(data):
+        (size,) = struct.unpack_from("<H", data, pos)
+        pos += 3 + size
+    return pos == len(data)
+
+
+def read_ulog(path: str | os.PathLike[str]) -> FlightLog:
+    """Reads ``sensor_combined`` (IMU), ``vehicle_magnetometer`` (or the magnetometer fields of
+    ``sensor_combined``), ``vehicle_gps_position``/``sensor_gps`` (3-D fixes only), EKF2's
+    ``vehicle_attitude``/``vehicle_local_position`` and, in SITL logs, the ground truth."""
+    from pyulog import ULog
+
+    if not _ulog_ends_cleanly(path):
+        raise LogError(f"{path}: not a complete ULog file (bad header or truncated message)")
+    try:
+        ulog = ULog(str(path))
+    except Exception as e:  # pyulog raises bare exceptions on corrupt input
+        raise LogError(f"{path}: cannot parse as ULog ({type(e).__name__}: {e})") from None
+    topics: dict[str, dict[str, Any]] = {}
+    for d in ulog.data_list:
+        if d.multi_id == 0:
+            topics.setdefault(d.name, d.data)
+    if "sensor_combined" not in topics:
+        raise LogError(f"{path}: needs topic sensor_combined (IMU); found {sorted(topics)}")
+    sc = topics["sensor_combined"]
+    t = sc["timestamp"] * _US
+    gyro = np.column_stack([sc[f"gyro_rad[{i}]"] for i in range(3)])
+    accel = np.column_stack([sc[f"accelerometer_m_s2[{i}]"] for i in range(3)])
+    t, gyro, accel = _sorted(t, gyro, accel)
+
+    if "vehicle_magnetometer" in topics:
+        vm = topics["vehicle_magnetometer"]
+        mag_t = vm["timestamp"] * _US
+        mag = np.column_stack([vm[f"magnetometer_ga[{i}]"] for i in range(3)])
+    elif "magnetometer_ga[0]" in sc:
+        mag_t = sc["timestamp"] * _US
+        mag = np.column_stack([sc[f"magnetometer_ga[{i}]"] for i in range(3)])
+    else:
+        raise LogError(
+            f"{path}: needs a magnetometer (vehicle_magnetometer or sensor_combined."
+            f"magnetometer_ga); found {sorted(topics)}"
+        )
+    mag_t, mag = _sorted(mag_t, mag)
+
+    gps_t, gps, gps_vel = np.zeros(0), np.zeros((0, 3)), None
+    g = topics.get("vehicle_gps_position") or topics.get("sensor_gps")
+    if g is not None:
+        ok = g["fix_type"] >= 3
+        if np.any(ok):
+            if "latitude_deg" in g:  # PX4 ≥ 1.14: degrees and metres as float64
+                lat, lon = g["latitude_deg"][ok], g["longitude_deg"][ok]
+                alt = g["altitude_msl_m"][ok]
+            else:  # older: 1e-7 degrees and millimetres as integers
+                lat, lon = g["lat"][ok] * 1e-7, g["lon"][ok] * 1e-7
+                alt = g["alt"][ok] * 1e-3
+            ned = geodetic_to_ned(lat, lon, alt, (float(lat[0]), float(lon[0]), float(alt[0])))
+            gps_t = g["timestamp"][ok] * _US
+            vel = np.column_stack([g["vel_n_m_s"][ok], g["vel_e_m_s"][ok], g["vel_d_m_s"][ok]])
+            gps_t, gps, vel = _sorted(gps_t, ned, vel)
+            valid = g.get("vel_ned_valid")
+            gps_vel = vel if valid is None or bool(np.all(valid[ok])) else None
+
+    def reference(att: str, pos: str) -> Reference | None:
+        if att not in topics:
+            return None
+        a = topics[att]
+        q = _wxyz_to_xyzw(np.column_stack([a[f"q[{i}]"] for i in range(4)]))
+        at, q = _sorted(a["timestamp"] * _US, q)
+        if pos in topics:
+            p = topics[pos]
+            pt, pn = _sorted(p["timestamp"] * _US, np.column_stack([p["x"], p["y"], p["z"]]))
+            return Reference(at, q, pt, pn)
+        return Reference(at, q)
+
+    return FlightLog(
+        source=str(path),
+        imu_t=t,
+        gyro=gyro,
+        accel=accel,
+        mag_t=mag_t,
+        mag=mag,
+        gps_t=gps_t,
+        gps=gps,
+        gps_velocity=gps_vel,
+        autopilot=reference("vehicle_attitude", "vehicle_local_position"),
+        truth=reference("vehicle_attitude_groundtruth", "vehicle_local_position_groundtruth"),
+    )
+
+
+# ---------------------------------------------------------------- sdlog2 (.px4log)
+
+
+def read_px4log(path: str | os.PathLike[str]) -> FlightLog:
+    """Reads ``IMU`` (accelerometer, gyro, magnetometer), ``GPS`` (3-D fixes), and the onboard
+    ``ATT``/``LPOS``. Time comes from the latest ``TIME.StartTime`` [µs] before each message,
+    as sdlog2 stamps message groups rather than messages."""
+    from pymavlink import mavutil
+
+    try:
+        m = mavutil.mavlink_connection(str(path))
+    except Exception as e:
+        raise LogError(f"{path}: cannot open as a px4log ({type(e).__name__}: {e})") from None
+    rows: dict[str, list[tuple[float, tuple[float, ...]]]] = {
+        k: [] for k in ("IMU", "GPS", "ATT", "LPOS")
+    }
+    fields = {
+        "IMU": ("GyroX", "GyroY", "GyroZ", "AccX", "AccY", "AccZ", "MagX", "MagY", "MagZ"),
+        "GPS": ("Fix", "Lat", "Lon", "Alt", "VelN", "VelE", "VelD"),
+        "ATT": ("qx", "qy", "qz", "qw"),
+        "LPOS": ("X", "Y", "Z"),
+    }
+    now: float | None = None
+    seen: set[str] = set()
+    try:
+        while (msg := m.recv_match()) is not None:
+            kind = msg.get_type()
+            seen.add(kind)
+            if kind == "TIME":
+                now = msg.StartTime * _US
+            elif kind in rows and now is not None:
+                rows[kind].append((now, tuple(getattr(msg, f) for f in fields[kind])))
+    except Exception as e:
+        raise LogError(f"{path}: corrupt px4log ({type(e).__name__}: {e})") from None
+    if getattr(m, "remaining", 0):
+        raise LogError(f"{path}: truncated px4log ({m.remaining} trailing bytes of a message)")
+    if not rows["IMU"]:
+        raise LogError(f"{path}: needs IMU and TIME messages; found {sorted(seen)}")
+
+    def table(kind: str) -> tuple[FloatArray, FloatArray]:
+        if not rows[kind]:
+            return np.zeros(0), np.zeros((0, len(fields[kind])))
+        t = np.array([r[0] for r in rows[kind]])
+        v = np.array([r[1] for r in rows[kind]], dtype=np.float64)
+        s = _sorted(t, v)
+        return s[0], s[1]
+
+    t, imu = table("IMU")
+    gt, g = table("GPS")
+    fix = g[:, 0] >= 3 if len(g) else np.zeros(0, bool)
+    gps_t, gps, gps_vel = np.zeros(0), np.zeros((0, 3)), None
+    if np.any(fix):
+        g, gt = g[fix], gt[fix]
+        gps = geodetic_to_ned(g[:, 1], g[:, 2], g[:, 3], (g[0, 1], g[0, 2], g[0, 3]))
+        gps_t, gps_vel = gt, g[:, 4:7]
+    at, att = table("ATT")
+    pt, pos = table("LPOS")
+    autopilot = (
+        Reference(at, att, pt if len(pt) else None, pos if len(pt) else None) if len(at) else None
+    )
+    return FlightLog(
+        source=str(path),
+        imu_t=t,
+        gyro=imu[:, 0:3],
+        accel=imu[:, 3:6],
+        mag_t=t,
+        mag=imu[:, 6:9],
+        gps_t=gps_t,
+        gps=gps,
+        gps_velocity=gps_vel,
+        autopilot=autopilot,
+    )
+
+
+_READERS: dict[str, Callable[[str | os.PathLike[str]], FlightLog]] = {
+    ".ulg": read_ulog,
+    ".px4log": read_px4log,
+}
+
+
+def read_log(path: str | os.PathLike[str]) -> FlightLog:
+    """Reads a log by its extension (.ulg, .px4log)."""
+    p = Path(path)
+    if not p.exists():
+        raise LogError(f"{path}: no such file")
+    reader = _READERS.get(p.suffix.lower())
+    if reader is None:
+        raise LogError(f"{path}: unknown log type {p.suffix!r} (readable: {sorted(_READERS)})")
+    return reader(p)

@@ -1,0 +1,153 @@
+"""Replay of a real flight log through both filters, compared with the autopilot's own
+estimate (and with ground truth where a simulator logged it)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from helistate import rotations
+from helistate._arrays import FloatArray
+from helistate.config import EstimatorConfig
+from helistate.estimate import Estimate, estimate
+from helistate.io.flightlog import FlightLog, Reference
+from helistate.io.pseudo import PseudoConfig, pseudo_measurements
+from helistate.sensorlog import SensorLog
+
+
+def interpolate_quaternions(t_ref: FloatArray, q_ref: FloatArray, t: FloatArray) -> FloatArray:
+    """Reference quaternions at times ``t``: normalised linear interpolation between the
+    neighbouring samples (signs aligned first), exact enough at logging rates."""
+    q = q_ref.copy()
+    flip = np.concatenate([[False], np.sum(q[1:] * q[:-1], axis=1) < 0])
+    q[np.cumsum(flip) % 2 == 1] *= -1.0
+    out = np.column_stack([np.interp(t, t_ref, q[:, i]) for i in range(4)])
+    result: FloatArray = out / np.linalg.norm(out, axis=1, keepdims=True)
+    return result
+
+
+def _stats(x: FloatArray) -> dict[str, float]:
+    return {"rms": float(np.sqrt(np.mean(x * x))), "max": float(np.max(np.abs(x)))}
+
+
+def attitude_difference(
+    t: FloatArray, q: FloatArray, ref: Reference, since: float
+) -> dict[str, dict[str, float]]:
+    """Roll, pitch and yaw difference [deg] (ours minus reference), RMS and max, over the
+    common time span from ``since`` on."""
+    m = (t >= max(since, ref.attitude_t[0])) & (t <= ref.attitude_t[-1])
+    if not np.any(m):
+        raise ValueError("no common time span with the reference attitude")
+    qr = interpolate_quaternions(ref.attitude_t, ref.quaternion, t[m])
+    d = np.degrees(rotations.wrap(rotations.to_euler(q[m]) - rotations.to_euler(qr)))
+    return {axis: _stats(d[:, i]) for i, axis in enumerate(("roll", "pitch", "yaw"))}
+
+
+def position_difference(
+    t: FloatArray, p: FloatArray, ref: Reference, since: float
+) -> dict[str, float] | None:
+    """Horizontal and vertical position difference [m], RMS and max, after aligning the two
+    origins at the first common sample (the estimators choose their NED origins differently)."""
+    if ref.position is None or ref.position_t is None:
+        return None
+    m = (t >= max(since, ref.position_t[0])) & (t <= ref.position_t[-1])
+    if not np.any(m):
+        return None
+    pr = np.column_stack([np.interp(t[m], ref.position_t, ref.position[:, i]) for i in range(3)])
+    d = p[m] - pr
+    d -= d[0]
+    h = np.linalg.norm(d[:, :2], axis=1)
+    return {
+        "horizontal_rms_m": float(np.sqrt(np.mean(h * h))),
+        "horizontal_max_m": float(h.max()),
+        "vertical_rms_m": float(np.sqrt(np.mean(d[:, 2] ** 2))),
+        "vertical_max_m": float(np.abs(d[:, 2]).max()),
+    }
+
+
+def nis_statistics(est: Estimate) -> dict[str, dict[str, float]]:
+    """Per aiding sensor: samples, fraction accepted, fraction rejected, mean NIS and its dof."""
+    out = {}
+    for name, dof in (("inclinometer", 2), ("compass", 1), ("gps", 3), ("gps_velocity", 3)):
+        r = getattr(est, name)
+        n = len(r.status)
+        if n == 0:
+            continue
+        nis = r.nis[np.isfinite(r.nis)]
+        out[name] = {
+            "samples": n,
+            "accepted_fraction": float(np.mean(r.accepted)),
+            "rejected_fraction": float(np.mean(r.rejected)),
+            "nis_mean": float(np.mean(nis)) if len(nis) else float("nan"),
+            "dof": dof,
+        }
+    return out
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    """What a replay produced and how it compares."""
+
+    log: FlightLog
+    sensors: SensorLog
+    estimate: Estimate
+    attitude: Estimate
+    metrics: dict[str, Any] = field(default_factory=dict)
+
+
+def replay(
+    log: FlightLog,
+    config: EstimatorConfig | None = None,
+    pseudo: PseudoConfig | None = None,
+    settle: float = 2.0,
+) -> ReplayResult:
+    """Runs :func:`helistate.estimate` on the log's sensors (inclinometer and compass derived
+    by :func:`pseudo_measurements`) and compares with the autopilot's estimate after
+    ``settle`` seconds, and with ground truth if the log has it."""
+    cfg = config or EstimatorConfig.replay()
+    sensors = pseudo_measurements(log, pseudo)
+    if len(sensors.inclinometer[0]) == 0 or len(sensors.compass[0]) == 0:
+        raise ValueError(
+            f"{log.source}: no usable inclinometer/compass pseudo-measurements "
+            "(the specific force never came within accel_gate of g)"
+        )
+    est = estimate(sensors, cfg)
+    # Attitude over the whole log: the attitude filter never sees GPS, so running it without
+    # the position streams gives the same attitude, from its own (earlier) start.
+    att = estimate(
+        SensorLog(gyro=sensors.gyro, inclinometer=sensors.inclinometer, compass=sensors.compass),
+        cfg,
+    )
+    since = float(att.t[0]) + settle
+    metrics: dict[str, Any] = {
+        "source": log.source,
+        "duration_s": log.duration,
+        "settle_s": settle,
+        "imu_samples": len(log.imu_t),
+        "nis": nis_statistics(est if est.position is not None else att),
+        "has_position": est.position is not None,
+    }
+    for name, ref in (("autopilot", log.autopilot), ("truth", log.truth)):
+        if ref is None:
+            continue
+        block: dict[str, Any] = {
+            "attitude_deg": attitude_difference(att.t, att.quaternion, ref, since)
+        }
+        if est.position is not None:
+            block["position"] = position_difference(
+                est.t, est.position, ref, float(est.t[0]) + settle
+            )
+        metrics[f"vs_{name}"] = block
+    if log.truth is not None and log.autopilot is not None:
+        # The autopilot scored against the same truth, on its own time base.
+        a = log.autopilot
+        metrics["autopilot_vs_truth"] = {
+            "attitude_deg": attitude_difference(a.attitude_t, a.quaternion, log.truth, since)
+        }
+        if a.position is not None and a.position_t is not None:
+            metrics["autopilot_vs_truth"]["position"] = position_difference(
+                a.position_t, a.position, log.truth, since
+            )
+    return ReplayResult(log, sensors, est, att, metrics)

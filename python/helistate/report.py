@@ -1,0 +1,57 @@
+"""Small self-contained HTML reports: a metrics table, figures, and how to reproduce."""
+
+from __future__ import annotations
+
+import html
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from helistate import __version__
+from helistate._io import atomic_text
+
+
+def _rows(d: dict[str, Any], prefix: str = "") -> list[tuple[str, str]]:
+    out: list[tuple[str, str]] = []
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out += _rows(v, key + ".")
+        elif isinstance(v, float):
+            out.append((key, f"{v:.6g}"))
+        else:
+            out.append((key, str(v)))
+    return out
+
+
+def write_report(
+    path: str | os.PathLike[str],
+    title: str,
+    metrics: dict[str, Any],
+    figures: list[str],
+    command: str,
+) -> None:
+    """An HTML page with ``figures`` (file names beside it), the flattened ``metrics`` and the
+    command that reproduces it."""
+    table = "\n".join(
+        f"<tr><td>{html.escape(k)}</td><td>{html.escape(v)}</td></tr>" for k, v in _rows(metrics)
+    )
+    imgs = "\n".join(
+        f'<figure><img src="{html.escape(Path(f).name)}" alt="{html.escape(f)}"></figure>'
+        for f in figures
+    )
+    page = f"""<!doctype html>
+<html><head><meta charset="utf-8"><title>{html.escape(title)}</title>
+<style>body{{font-family:sans-serif;max-width:1000px;margin:2em auto}}
+td{{padding:2px 10px;border-bottom:1px solid #ddd;font-family:monospace}}
+img{{max-width:100%}}</style></head><body>
+<h1>{html.escape(title)}</h1>
+<p>helistate {html.escape(__version__)}. Reproduce with <code>{html.escape(command)}</code>.</p>
+{imgs}
+<h2>Metrics</h2><table>{table}</table>
+<h2>Raw</h2><pre>{html.escape(json.dumps(metrics, indent=2, sort_keys=True))}</pre>
+</body></html>
+"""
+    with atomic_text(path) as f:
+        f.write(page)
