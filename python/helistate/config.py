@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -137,9 +138,12 @@ class EstimatorConfig:
             raise ValueError(f"{path}: [estimator] must be a table")
         return cls.from_dict(table)
 
-    def to_toml(self, path: str | os.PathLike[str]) -> None:
-        """Writes an ``[estimator]`` table that :meth:`from_toml` reads back exactly."""
-        lines = ["# helistate estimator configuration (SI units)", "[estimator]"]
+    def to_toml(self, path: str | os.PathLike[str], comments: Sequence[str] = ()) -> None:
+        """Writes an ``[estimator]`` table that :meth:`from_toml` reads back exactly, after
+        ``comments`` as ``#`` lines."""
+        lines = ["# helistate estimator configuration (SI units)"]
+        lines += [f"# {c}" for c in comments]
+        lines.append("[estimator]")
         for k, v in self.to_dict().items():
             lines.append(f"{k} = {_toml_value(v)}")
         with atomic_text(path) as f:

@@ -12,7 +12,9 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from helistate import rotations
+from helistate._arrays import FloatArray
 from helistate._io import atomic_binary
+from helistate.allan import NoiseFit
 from helistate.experiments import EstimationExperiment
 from helistate.replay import ReplayResult
 
@@ -158,5 +160,27 @@ def replay_position_figure(r: ReplayResult, path: str | os.PathLike[str]) -> Non
         ax.grid(alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def allan_figure(
+    curves: dict[str, tuple[FloatArray, FloatArray, NoiseFit]],
+    unit: dict[str, str],
+    path: str | os.PathLike[str],
+) -> None:
+    """Log-log Allan deviation per axis with the fitted three-term model (dashed)."""
+    groups = sorted({k.split("_")[0] for k in curves})
+    fig, axes = plt.subplots(1, len(groups), figsize=(6 * len(groups), 4.5), squeeze=False)
+    for ax, g in zip(axes[0], groups, strict=True):
+        for i, (name, (taus, adev, fit)) in enumerate(
+            (k, v) for k, v in curves.items() if k.startswith(g)
+        ):
+            ax.loglog(taus, adev, f"C{i}", lw=1.2, label=name)
+            ax.loglog(taus, fit.model(taus), f"C{i}--", lw=0.8)
+        ax.set_xlabel("τ [s]")
+        ax.set_ylabel(f"Allan deviation [{unit[g]}]")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8, title="dashed: fit N/√τ, B, K√(τ/3)", title_fontsize=7)
     fig.tight_layout()
     _save(fig, path)

@@ -136,8 +136,10 @@ def replay(
             "attitude_deg": attitude_difference(att.t, att.quaternion, ref, since)
         }
         if est.position is not None:
+            # Position from the first fix on, after at most half its span (GPS may come late).
+            span = float(est.t[-1] - est.t[0])
             block["position"] = position_difference(
-                est.t, est.position, ref, float(est.t[0]) + settle
+                est.t, est.position, ref, float(est.t[0]) + min(settle, 0.5 * span)
             )
         metrics[f"vs_{name}"] = block
     if log.truth is not None and log.autopilot is not None:
@@ -147,7 +149,9 @@ def replay(
             "attitude_deg": attitude_difference(a.attitude_t, a.quaternion, log.truth, since)
         }
         if a.position is not None and a.position_t is not None:
+            t0 = float(est.t[0]) if est.position is not None else since
+            span = float(est.t[-1] - est.t[0]) if est.position is not None else 0.0
             metrics["autopilot_vs_truth"]["position"] = position_difference(
-                a.position_t, a.position, log.truth, since
+                a.position_t, a.position, log.truth, t0 + min(settle, 0.5 * span)
             )
     return ReplayResult(log, sensors, est, att, metrics)

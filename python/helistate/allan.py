@@ -1,0 +1,149 @@
+"""Sensor characterisation: overlapping Allan deviation and the IEEE 952 noise terms.
+
+For rate samples ``ω_k`` at interval ``τ₀`` with integrated angle ``θ_k``, the overlapping
+Allan variance at ``τ = mτ₀`` is (IEEE Std 952-1997, Annex C; Riley, NIST SP 1065, eq. 14)
+``σ²(τ) = Σ_k (θ_{k+2m} − 2θ_{k+m} + θ_k)² / (2τ² (N − 2m))``. A sum of independent noises
+adds in variance; we fit ``σ²(τ) = N²/τ + (2 ln 2/π) B² + K² τ/3`` — angle/velocity random walk
+``N`` (the filter's white-noise density σr or σa), bias instability ``B`` and rate/acceleration
+random walk ``K`` (σw) — by non-negative weighted least squares on relative residuals, each τ
+weighted by its number of independent clusters ``T/τ``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from helistate._arrays import FloatArray
+
+BIAS_INSTABILITY_FACTOR = 2.0 * math.log(2.0) / math.pi  # σ² of flicker noise, IEEE 952 C.1.3
+
+
+def resample_uniform(t: FloatArray, x: FloatArray) -> tuple[float, FloatArray]:
+    """Samples on a uniform grid at the mean rate (linear interpolation), for records whose
+    timestamps jitter; the mean, not the median, because jittery loggers stamp in bursts.
+    Returns ``(rate_hz, samples)``."""
+    if len(t) < 2:
+        raise ValueError("t: need at least two samples")
+    dt = float(t[-1] - t[0]) / (len(t) - 1)
+    if not dt > 0:
+        raise ValueError("t: timestamps must increase")
+    grid = np.arange(t[0], t[-1], dt)
+    out = np.column_stack([np.interp(grid, t, x[:, i]) for i in range(x.shape[1])])
+    return 1.0 / dt, out
+
+
+def overlapping_adev(
+    x: FloatArray, rate: float, points_per_decade: int = 8
+) -> tuple[FloatArray, FloatArray]:
+    """Overlapping Allan deviation of rate samples ``x`` (1-D) at ``rate`` Hz, at cluster
+    sizes log-spaced up to a quarter of the record. Returns ``(taus, adev)``."""
+    n = len(x)
+    if n < 16:
+        raise ValueError(f"x: {n} samples are too few for an Allan deviation (need >= 16)")
+    theta = np.concatenate([[0.0], np.cumsum(x)]) / rate
+    m_max = n // 4
+    ms = np.unique(
+        np.logspace(0, math.log10(m_max), int(points_per_decade * math.log10(m_max)) + 1).astype(
+            int
+        )
+    )
+    taus, avar = [], []
+    for m in ms:
+        d = theta[2 * m :] - 2.0 * theta[m:-m] + theta[: -2 * m]
+        tau = m / rate
+        taus.append(tau)
+        avar.append(float(np.mean(d * d)) / (2.0 * tau * tau))
+    return np.array(taus), np.sqrt(np.array(avar))
+
+
+@dataclass(frozen=True)
+class NoiseFit:
+    """Fitted noise terms of one axis, in SI units, with what the record can support."""
+
+    white: float  # N: rad/s/√Hz (gyro) or m/s²/√Hz (accelerometer)
+    bias_instability: float  # B: rad/s or m/s²
+    random_walk: float  # K: rad/s²/√Hz or m/s³/√Hz
+    identifiable: dict[str, bool]
+    relative_uncertainty: dict[str, float]
+
+    def model(self, taus: FloatArray) -> FloatArray:
+        """The fitted Allan deviation at ``taus``."""
+        var = (
+            self.white**2 / taus
+            + BIAS_INSTABILITY_FACTOR * self.bias_instability**2
+            + self.random_walk**2 * taus / 3.0
+        )
+        out: FloatArray = np.sqrt(var)
+        return out
+
+
+def fit_noise(
+    taus: FloatArray, adev: FloatArray, duration: float, min_tau: float = 0.0
+) -> NoiseFit:
+    """Non-negative weighted least squares of the three-term model (module docstring).
+
+    Cluster times below ``min_tau`` are left out: the sensor's own anti-alias filter correlates
+    neighbouring samples and flattens the curve there (the CLI uses ten sample intervals).
+    Weights are capped at 1000 clusters so the shortest τ do not decide the fit alone.
+
+    A term is identifiable when it carries at least half of the fitted variance at some τ that
+    still has ten or more independent clusters (``T/τ >= 10``); its relative uncertainty is
+    that of the Allan deviation there, ``1/√(2(T/τ − 1))`` (Lesage & Audoin 1973).
+    """
+    keep = taus >= min_tau
+    if np.count_nonzero(keep) < 3:
+        raise ValueError(f"fit_noise: fewer than 3 cluster times at or above {min_tau} s")
+    taus, adev = taus[keep], adev[keep]
+    avar = adev**2
+    clusters = duration / taus
+    w = np.sqrt(np.clip(clusters - 1.0, 1.0, 1000.0))
+    basis = np.column_stack([1.0 / taus, np.full_like(taus, BIAS_INSTABILITY_FACTOR), taus / 3.0])
+    a = basis * (w / avar)[:, None]
+    b = w  # relative residual (model − data)/data, weighted
+    best: tuple[float, FloatArray] | None = None
+    for active in itertools.product([False, True], repeat=3):
+        cols = [i for i in range(3) if active[i]]
+        if not cols:
+            continue
+        coef, *_ = np.linalg.lstsq(a[:, cols], b, rcond=None)
+        if np.any(coef < 0):
+            continue
+        full = np.zeros(3)
+        full[cols] = coef
+        res = float(np.sum((a @ full - b) ** 2))
+        if best is None or res < best[0]:
+            best = (res, full)
+    if best is None:
+        raise ValueError("fit_noise: no non-negative fit")
+    n2, b2, k2 = best[1]
+    parts = np.column_stack([basis[:, 0] * n2, basis[:, 1] * b2, basis[:, 2] * k2])
+    total = parts.sum(axis=1)
+    names = ("white", "bias_instability", "random_walk")
+    identifiable, uncertainty = {}, {}
+    for i, name in enumerate(names):
+        ok = (parts[:, i] >= 0.5 * total) & (clusters >= 10.0) & (parts[:, i] > 0)
+        identifiable[name] = bool(np.any(ok))
+        uncertainty[name] = (
+            float(np.min(1.0 / np.sqrt(2.0 * (clusters[ok] - 1.0)))) if np.any(ok) else math.inf
+        )
+    return NoiseFit(math.sqrt(n2), math.sqrt(b2), math.sqrt(k2), identifiable, uncertainty)
+
+
+def read_static_csv(path: str) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """A static IMU CSV with columns ``t_s, gyro_{x,y,z}_dps, acc_{x,y,z}_g`` (e.g. the
+    sensorfusion MPU6050 set, axes x forward, y left, z up): returns ``t`` [s], gyro [rad/s]
+    and specific force [m/s²], rotated from FLU to the body FRD frame (y and z negated)."""
+    data = np.genfromtxt(path, delimiter=",", names=True)
+    need = ["t_s", *(f"gyro_{a}_dps" for a in "xyz"), *(f"acc_{a}_g" for a in "xyz")]
+    names = data.dtype.names or ()
+    missing = [c for c in need if c not in names]
+    if missing:
+        raise ValueError(f"{path}: missing columns {missing} (found {list(names)})")
+    flu_to_frd = np.array([1.0, -1.0, -1.0])
+    gyro = np.column_stack([data[f"gyro_{a}_dps"] for a in "xyz"]) * np.radians(1.0) * flu_to_frd
+    acc = np.column_stack([data[f"acc_{a}_g"] for a in "xyz"]) * 9.80665 * flu_to_frd
+    return np.asarray(data["t_s"], dtype=np.float64), gyro, acc
