@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 
 import helistate
+from helistate import rotations
 from helistate.allan import fit_noise, overlapping_adev, read_static_csv, resample_uniform
 from helistate.cli import main
 from helistate.io import read_log
@@ -168,3 +169,30 @@ def test_allan_on_the_static_mpu6050_record(
     summary = json.loads((out / "allan.json").read_text())
     assert not summary["axes"]["gyro_x"]["identifiable"]["random_walk"]
     shutil.rmtree(out)
+
+
+def test_dataflash_reader_round_trip_and_replay(tmp_path: Path) -> None:
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from dataflash import write_synthetic
+
+    rec = helistate.synthetic_recording(seed=5, duration=20.0)
+    path = tmp_path / "flight.bin"
+    write_synthetic(path, rec)
+    log = read_log(path)
+    assert len(log.imu_t) == len(rec.gyro_t) and len(log.gps_t) == len(rec.gps_t)
+    assert np.allclose(log.gyro, rec.gyro, atol=1e-6)  # float32 in the log
+    # GPS back in NED about the first fix, to the precision of 1e-7° (1 cm) and a sphere model.
+    assert np.allclose(log.gps - log.gps[0], rec.gps - rec.gps[0], atol=0.3)
+    assert log.autopilot is not None  # ATT (degrees) back to quaternions
+    d = rotations.attitude_error(rec.truth_quaternion, log.autopilot.quaternion)
+    assert np.abs(d).max() < 1e-5
+    # The reader feeds a replay end to end. (Accuracy is not asserted: this synthetic flight
+    # accelerates at a few m/s², which accelerometer-derived tilt cannot tell from gravity.)
+    r = replay(log)
+    assert "vs_autopilot" in r.metrics and np.all(np.isfinite(r.estimate.quaternion))
+    with pytest.raises(LogError, match="truncated DataFlash"):
+        read_log(
+            truncated(path, tmp_path / "cut", 0.5) if (tmp_path / "cut").mkdir() is None else path
+        )

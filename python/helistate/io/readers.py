@@ -212,14 +212,93 @@ def read_px4log(path: str | os.PathLike[str]) -> FlightLog:
     )
 
 
+# ---------------------------------------------------------------- ArduPilot DataFlash (.bin)
+
+
+def _euler_deg_to_xyzw(roll: FloatArray, pitch: FloatArray, yaw: FloatArray) -> FloatArray:
+    from helistate.rotations import from_euler
+
+    return from_euler(np.radians(np.column_stack([roll, pitch, yaw])))
+
+
+def read_dataflash(path: str | os.PathLike[str]) -> FlightLog:
+    """Reads ArduPilot ``IMU`` (instance 0), ``MAG`` (instance 0), ``GPS`` (3-D fixes), the
+    onboard ``ATT`` (roll, pitch, yaw in degrees) and EKF3's ``XKF1`` (core 0: PN, PE, PD).
+    Times from each message's ``TimeUS``. ArduPilot's body frame is FRD and its navigation
+    frame NED, as DESIGN §2."""
+    from pymavlink import mavutil
+
+    try:
+        m = mavutil.mavlink_connection(str(path))
+    except Exception as e:
+        raise LogError(f"{path}: cannot open as DataFlash ({type(e).__name__}: {e})") from None
+    wanted = {
+        "IMU": ("GyrX", "GyrY", "GyrZ", "AccX", "AccY", "AccZ"),
+        "MAG": ("MagX", "MagY", "MagZ"),
+        "GPS": ("Status", "Lat", "Lng", "Alt"),
+        "ATT": ("Roll", "Pitch", "Yaw"),
+        "XKF1": ("PN", "PE", "PD"),
+    }
+    rows: dict[str, list[tuple[float, ...]]] = {k: [] for k in wanted}
+    seen: set[str] = set()
+    try:
+        while (msg := m.recv_match()) is not None:
+            kind = msg.get_type()
+            seen.add(kind)
+            if kind not in wanted:
+                continue
+            instance = getattr(msg, "I", getattr(msg, "C", 0))
+            if instance != 0:
+                continue
+            rows[kind].append((msg.TimeUS * _US, *(getattr(msg, f) for f in wanted[kind])))
+    except Exception as e:
+        raise LogError(f"{path}: corrupt DataFlash log ({type(e).__name__}: {e})") from None
+    if getattr(m, "remaining", 0):
+        raise LogError(f"{path}: truncated DataFlash log ({m.remaining} trailing bytes)")
+    missing = [k for k in ("IMU", "MAG") if not rows[k]]
+    if missing:
+        raise LogError(f"{path}: needs messages {missing}; found {sorted(seen)}")
+
+    def table(kind: str) -> FloatArray:
+        a = np.array(rows[kind], dtype=np.float64).reshape(-1, 1 + len(wanted[kind]))
+        return a[np.argsort(a[:, 0], kind="stable")]
+
+    imu, mag, gps, att, pos = (table(k) for k in ("IMU", "MAG", "GPS", "ATT", "XKF1"))
+    imu_t, imu_v = _sorted(imu[:, 0], imu[:, 1:])
+    mag_t, mag_v = _sorted(mag[:, 0], mag[:, 1:])
+    gps = gps[gps[:, 1] >= 3]
+    gps_t, gps_ned = np.zeros(0), np.zeros((0, 3))
+    if len(gps):
+        ned = geodetic_to_ned(gps[:, 2], gps[:, 3], gps[:, 4], (gps[0, 2], gps[0, 3], gps[0, 4]))
+        gps_t, gps_ned = _sorted(gps[:, 0], ned)
+    autopilot = None
+    if len(att):
+        at, q = _sorted(att[:, 0], _euler_deg_to_xyzw(att[:, 1], att[:, 2], att[:, 3]))
+        pt, pn = _sorted(pos[:, 0], pos[:, 1:]) if len(pos) else (None, None)
+        autopilot = Reference(at, q, pt, pn)
+    return FlightLog(
+        source=str(path),
+        imu_t=imu_t,
+        gyro=imu_v[:, 0:3],
+        accel=imu_v[:, 3:6],
+        mag_t=mag_t,
+        mag=mag_v,
+        gps_t=gps_t,
+        gps=gps_ned,
+        gps_velocity=None,
+        autopilot=autopilot,
+    )
+
+
 _READERS: dict[str, Callable[[str | os.PathLike[str]], FlightLog]] = {
     ".ulg": read_ulog,
     ".px4log": read_px4log,
+    ".bin": read_dataflash,
 }
 
 
 def read_log(path: str | os.PathLike[str]) -> FlightLog:
-    """Reads a log by its extension (.ulg, .px4log)."""
+    """Reads a log by its extension (.ulg, .px4log, .bin)."""
     p = Path(path)
     if not p.exists():
         raise LogError(f"{path}: no such file")

@@ -1,0 +1,84 @@
+"""A minimal ArduPilot DataFlash writer, test-only: FMT self-description, then messages in the
+documented binary layout (0xA3 0x95, type id, packed fields), enough to exercise the reader."""
+
+from __future__ import annotations
+
+import struct
+from pathlib import Path
+
+import numpy as np
+
+_STRUCT = {
+    "Q": "Q",
+    "B": "B",
+    "H": "H",
+    "I": "I",
+    "f": "f",
+    "L": "i",
+    "n": "4s",
+    "N": "16s",
+    "Z": "64s",
+}
+
+
+class Writer:
+    def __init__(self) -> None:
+        self.buf = bytearray()
+        self.types: dict[str, tuple[int, str]] = {}
+        self.define("FMT", "BBnNZ", "Type,Length,Name,Format,Columns", type_id=128)
+
+    def define(self, name: str, fmt: str, columns: str, type_id: int | None = None) -> None:
+        tid = type_id if type_id is not None else 129 + len(self.types)
+        length = 3 + struct.calcsize("<" + "".join(_STRUCT[c] for c in fmt))
+        self.types[name] = (tid, fmt)
+        self.buf += (
+            b"\xa3\x95"
+            + bytes([128])
+            + struct.pack("<BB4s16s64s", tid, length, name.encode(), fmt.encode(), columns.encode())
+        )
+
+    def write(self, name: str, *values: float) -> None:
+        tid, fmt = self.types[name]
+        packed = [round(v * 1e7) if c == "L" else v for c, v in zip(fmt, values, strict=True)]
+        self.buf += (
+            b"\xa3\x95"
+            + bytes([tid])
+            + struct.pack("<" + "".join(_STRUCT[c] for c in fmt), *packed)
+        )
+
+    def save(self, path: Path) -> None:
+        path.write_bytes(bytes(self.buf))
+
+
+def write_synthetic(path: Path, rec: object, lat0: float = 47.4, lon0: float = 8.5) -> None:
+    """A DataFlash log of a synthetic recording: IMU, MAG (a field with dip), GPS, ATT."""
+    from helistate import rotations
+
+    w = Writer()
+    w.define("IMU", "QBffffff", "TimeUS,I,GyrX,GyrY,GyrZ,AccX,AccY,AccZ")
+    w.define("MAG", "QBfff", "TimeUS,I,MagX,MagY,MagZ")
+    w.define("GPS", "QBBIHBfLLf", "TimeUS,I,Status,GMS,GWk,NSats,HDop,Lat,Lng,Alt")
+    w.define("ATT", "Qfff", "TimeUS,Roll,Pitch,Yaw")
+    field_ned = np.array([0.21, 0.0, 0.43])  # gauss, declination 0
+    q = rec.truth_quaternion  # type: ignore[attr-defined]
+    euler = np.degrees(rotations.to_euler(q))
+    for k, t in enumerate(rec.gyro_t):  # type: ignore[attr-defined]
+        us = round(t * 1e6) + 1_000_000
+        w.write("IMU", us, 0, *rec.gyro[k], *rec.accel[k])  # type: ignore[attr-defined]
+        x, y, z, s = q[k]
+        r = np.array(
+            [
+                [1 - 2 * (y * y + z * z), 2 * (x * y - s * z), 2 * (x * z + s * y)],
+                [2 * (x * y + s * z), 1 - 2 * (x * x + z * z), 2 * (y * z - s * x)],
+                [2 * (x * z - s * y), 2 * (y * z + s * x), 1 - 2 * (x * x + y * y)],
+            ]
+        )
+        w.write("MAG", us, 0, *(r.T @ field_ned))
+        w.write("ATT", us, *euler[k])
+    for j, t in enumerate(rec.gps_t):  # type: ignore[attr-defined]
+        n, e, d = rec.gps[j]  # type: ignore[attr-defined]
+        lat = lat0 + np.degrees(n / 6_371_000.0)
+        lon = lon0 + np.degrees(e / (6_371_000.0 * np.cos(np.radians(lat0))))
+        us = round(t * 1e6) + 1_000_000
+        w.write("GPS", us, 0, 3, 200_000_000 + us // 1000, 2300, 12, 0.8, lat, lon, 400.0 - d)
+    w.save(path)
