@@ -192,7 +192,7 @@ def test_dataflash_reader_round_trip_and_replay(tmp_path: Path) -> None:
     # accelerates at a few m/s², which accelerometer-derived tilt cannot tell from gravity.)
     r = replay(log)
     assert "vs_autopilot" in r.metrics and np.all(np.isfinite(r.estimate.quaternion))
+    cut = tmp_path / "cut.bin"
+    cut.write_bytes(path.read_bytes()[:-5])  # every message is longer than 5 bytes
     with pytest.raises(LogError, match="truncated DataFlash"):
-        read_log(
-            truncated(path, tmp_path / "cut", 0.5) if (tmp_path / "cut").mkdir() is None else path
-        )
+        read_log(cut)
