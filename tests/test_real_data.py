@@ -196,3 +196,11 @@ def test_dataflash_reader_round_trip_and_replay(tmp_path: Path) -> None:
     cut.write_bytes(path.read_bytes()[:-5])  # every message is longer than 5 bytes
     with pytest.raises(LogError, match="truncated DataFlash"):
         read_log(cut)
+
+
+def test_sensorlog_from_logs() -> None:
+    a = helistate.SensorLog.from_ulog(DATA / "pyulog/sample_log_small.ulg")
+    b = helistate.SensorLog.from_log(DATA / "pyulog/sample_log_small.ulg")
+    assert a == b and len(a.gyro[0]) == 1298 and len(a.inclinometer[0]) > 50
+    e = helistate.estimate(a, helistate.EstimatorConfig.replay())
+    assert e.position is not None

@@ -9,7 +9,9 @@ from helistate._native import __version__
 from helistate.attitude import AttitudeFilter, estimate_attitude
 from helistate.config import EstimatorConfig
 from helistate.estimate import AidingResult, Estimate, estimate
+from helistate.io import read_log
 from helistate.navigator import Navigator, PositionFilter
+from helistate.replay import ReplayResult, replay
 from helistate.sensorlog import SensorLog
 from helistate.steady_state import (
     DiscreteSteadyState,
@@ -31,6 +33,7 @@ __all__ = [
     "EstimatorConfig",
     "Navigator",
     "PositionFilter",
+    "ReplayResult",
     "SensorLog",
     "SyntheticAttitude",
     "SyntheticRecording",
@@ -39,6 +42,8 @@ __all__ = [
     "discrete_position_steady_state",
     "estimate",
     "estimate_attitude",
+    "read_log",
+    "replay",
     "synthetic_attitude",
     "synthetic_recording",
 ]
