@@ -9,6 +9,7 @@ from helistate._native import __version__
 from helistate.attitude import AttitudeFilter, estimate_attitude
 from helistate.config import EstimatorConfig
 from helistate.estimate import AidingResult, Estimate, estimate
+from helistate.helicopter import Helicopter
 from helistate.io import read_log
 from helistate.navigator import Navigator, PositionFilter
 from helistate.replay import ReplayResult, replay
@@ -31,6 +32,7 @@ __all__ = [
     "DiscreteSteadyState",
     "Estimate",
     "EstimatorConfig",
+    "Helicopter",
     "Navigator",
     "PositionFilter",
     "ReplayResult",

@@ -8,6 +8,7 @@ from numpy.typing import NDArray
 
 __all__ = [
     "AttitudeFilter",
+    "Helicopter",
     "Navigator",
     "PositionFilter",
     "__version__",
@@ -113,6 +114,19 @@ class PositionFilter:
     def last_nis(self) -> float: ...
     @property
     def counters(self) -> dict[str, dict[str, int]]: ...
+
+@final
+class Helicopter:
+    def __new__(cls, name: str | None = None, toml: str | None = None) -> Helicopter: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def mass(self) -> float: ...
+    def trim(
+        self, airspeed: float = 0.0, climb_rate: float = 0.0, sideslip: float = 0.0
+    ) -> dict[str, Any]: ...
+    def linearize(self, trim: dict[str, Any]) -> tuple[_F, _F]: ...
+    def simulate(self, trim: dict[str, Any], controls: _F, dt: float) -> _F: ...
 
 def run_navigation(
     gyro_t: _F,

@@ -5,6 +5,7 @@
 
 mod attitude;
 mod convert;
+mod helicopter;
 mod navigation;
 mod streaming;
 mod synthetic;
@@ -73,6 +74,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<attitude::PyAttitudeFilter>()?;
     m.add_class::<streaming::PyNavigator>()?;
+    m.add_class::<helicopter::PyHelicopter>()?;
     m.add_class::<streaming::PyPositionFilter>()?;
     m.add_function(wrap_pyfunction!(streaming::quaternion_to_euler, m)?)?;
     m.add_function(wrap_pyfunction!(navigation::run_navigation, m)?)?;
