@@ -39,27 +39,7 @@ def main() -> None:
     n = len(rec.gyro_t)
 
     t_rust, est = best_of(5, lambda: helistate.estimate_attitude(**rec.sensors, config=cfg))
-    gates = (
-        helistate._native.chi2_quantile(cfg.gate_probability, 1.0),
-        helistate._native.chi2_quantile(cfg.gate_probability, 2.0),
-    )
-    t_py, q_py = best_of(
-        1,
-        lambda: filterpy_reference.run(
-            rec.gyro_t,
-            rec.gyro,
-            rec.inclinometer_t,
-            rec.inclinometer,
-            rec.compass_t,
-            rec.compass,
-            cfg.gyro_rate_noise_density,
-            cfg.gyro_rate_random_walk_density,
-            cfg.inclinometer_sigma,
-            cfg.compass_sigma,
-            cfg.initial_bias_sigma,
-            *gates,
-        ),
-    )
+    t_py, q_py = best_of(1, lambda: filterpy_reference.run_attitude(rec, cfg))
 
     def rms_deg(q: np.ndarray) -> float:
         e = rotations.attitude_error(rec.truth_quaternion, q)

@@ -103,9 +103,8 @@ def main() -> None:
     m = 2000
     small = helistate.synthetic_recording(seed=0, duration=(m - 1) / 100.0)
     cfg = helistate.EstimatorConfig(attitude_coupling_time=0.0)
-    gates = tuple(helistate._native.chi2_quantile(cfg.gate_probability, k) for k in (1.0, 2.0, 3.0))
     t0 = time.perf_counter()
-    filterpy_reference.run_navigation(small, cfg, gates)
+    filterpy_reference.run_navigation(small, cfg, filterpy_reference.gates(cfg))
     t_py = time.perf_counter() - t0
     py_rate = m / t_py
     print(f"FilterPy + NumPy, both filters: {py_rate:.0f} IMU samples/s")

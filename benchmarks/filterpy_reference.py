@@ -149,6 +149,36 @@ def _rotate(q: Array, v: Array) -> Array:
     return v + w * t + np.cross(qv, t)
 
 
+def gates(cfg: object) -> tuple[float, float, float]:
+    """χ² gate thresholds for 1, 2 and 3 dof at the configuration's probability (helistate's
+    own quantile function, so both implementations gate identically)."""
+    import helistate
+
+    p = cfg.gate_probability  # type: ignore[attr-defined]
+    q = helistate._native.chi2_quantile
+    return (q(p, 1.0), q(p, 2.0), q(p, 3.0))
+
+
+def run_attitude(rec: object, cfg: object) -> Array:
+    """The attitude filter over a synthetic recording, with ``cfg``'s noise values."""
+    g = gates(cfg)
+    return run(
+        rec.gyro_t,
+        rec.gyro,
+        rec.inclinometer_t,
+        rec.inclinometer,  # type: ignore[attr-defined]
+        rec.compass_t,
+        rec.compass,  # type: ignore[attr-defined]
+        cfg.gyro_rate_noise_density,
+        cfg.gyro_rate_random_walk_density,  # type: ignore[attr-defined]
+        cfg.inclinometer_sigma,
+        cfg.compass_sigma,
+        cfg.initial_bias_sigma,  # type: ignore[attr-defined]
+        g[0],
+        g[1],
+    )
+
+
 def run_navigation(
     rec: object, cfg: object, gates: tuple[float, float, float]
 ) -> tuple[Array, Array]:

@@ -19,24 +19,7 @@ def test_rust_and_filterpy_filters_agree() -> None:
     rec = helistate.synthetic_attitude(seed=11, duration=20.0)
     cfg = helistate.EstimatorConfig.paper()
     est = helistate.estimate_attitude(**rec.sensors, config=cfg)
-    gates = (
-        helistate._native.chi2_quantile(cfg.gate_probability, 1.0),
-        helistate._native.chi2_quantile(cfg.gate_probability, 2.0),
-    )
-    q_ref = filterpy_reference.run(
-        rec.gyro_t,
-        rec.gyro,
-        rec.inclinometer_t,
-        rec.inclinometer,
-        rec.compass_t,
-        rec.compass,
-        cfg.gyro_rate_noise_density,
-        cfg.gyro_rate_random_walk_density,
-        cfg.inclinometer_sigma,
-        cfg.compass_sigma,
-        cfg.initial_bias_sigma,
-        *gates,
-    )
+    q_ref = filterpy_reference.run_attitude(rec, cfg)
     diff = np.linalg.norm(rotations.attitude_error(q_ref, est.quaternion), axis=1)
     # Filter error is ~3e-3 rad; the two implementations differ only by round-off.
     assert diff.max() < 1e-8, diff.max()
@@ -46,8 +29,7 @@ def test_rust_and_filterpy_navigation_agree() -> None:
     rec = helistate.synthetic_recording(seed=12, duration=10.0)
     cfg = helistate.EstimatorConfig(attitude_coupling_time=0.0)  # the seed's decoupled model
     est = helistate.estimate(rec.sensor_log(), cfg)
-    gates = tuple(helistate._native.chi2_quantile(cfg.gate_probability, k) for k in (1.0, 2.0, 3.0))
-    q_ref, r_ref = filterpy_reference.run_navigation(rec, cfg, gates)  # type: ignore[arg-type]
+    q_ref, r_ref = filterpy_reference.run_navigation(rec, cfg, filterpy_reference.gates(cfg))
     assert est.position is not None
     assert np.abs(r_ref - est.position).max() < 1e-8
     diff = np.linalg.norm(rotations.attitude_error(q_ref, est.quaternion), axis=1)
