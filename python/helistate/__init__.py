@@ -8,6 +8,7 @@ stored scalar-last ``[x, y, z, w]`` (body → NED), 3-2-1 Euler angles.
 from helistate._native import __version__
 from helistate.attitude import AttitudeFilter, estimate_attitude
 from helistate.config import EstimatorConfig
+from helistate.control import CareSolution, care
 from helistate.estimate import AidingResult, Estimate, estimate
 from helistate.helicopter import Helicopter
 from helistate.io import read_log
@@ -29,6 +30,7 @@ from helistate.synthetic import (
 __all__ = [
     "AidingResult",
     "AttitudeFilter",
+    "CareSolution",
     "DiscreteSteadyState",
     "Estimate",
     "EstimatorConfig",
@@ -40,6 +42,7 @@ __all__ = [
     "SyntheticAttitude",
     "SyntheticRecording",
     "__version__",
+    "care",
     "continuous_position_covariance",
     "discrete_position_steady_state",
     "estimate",

@@ -69,6 +69,44 @@ fn discrete_position_steady_state<'py>(
     Ok(d)
 }
 
+fn dmatrix(field: &str, a: &numpy::PyReadonlyArray2<'_, f64>) -> PyResult<nalgebra::DMatrix<f64>> {
+    use numpy::PyUntypedArrayMethods;
+    let shape = a.shape();
+    let data = a.as_slice().map_err(|_| {
+        pyo3::exceptions::PyValueError::new_err(format!("{field}: must be C-contiguous float64"))
+    })?;
+    Ok(nalgebra::DMatrix::from_row_slice(shape[0], shape[1], data))
+}
+
+/// Solves `AᵀX + XA − X B R⁻¹ Bᵀ X + Q = 0` (pure Rust: sign function + Newton–Kleinman);
+/// returns a dict with `x`, `k = R⁻¹BᵀX` and `relative_residual`.
+#[pyfunction]
+fn care<'py>(
+    py: Python<'py>,
+    a: numpy::PyReadonlyArray2<'py, f64>,
+    b: numpy::PyReadonlyArray2<'py, f64>,
+    q: numpy::PyReadonlyArray2<'py, f64>,
+    r: numpy::PyReadonlyArray2<'py, f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (a, b, q, r) = (
+        dmatrix("A", &a)?,
+        dmatrix("B", &b)?,
+        dmatrix("Q", &q)?,
+        dmatrix("R", &r)?,
+    );
+    let s = py
+        .detach(|| helistate_sim::care::care(&a, &b, &q, &r))
+        .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))?;
+    let to_py = |m: &nalgebra::DMatrix<f64>| {
+        convert::matrix(py, m.transpose().as_slice().to_vec(), m.ncols())
+    };
+    let d = PyDict::new(py);
+    d.set_item("x", to_py(&s.x)?)?;
+    d.set_item("k", to_py(&s.k)?)?;
+    d.set_item("relative_residual", s.relative_residual)?;
+    Ok(d)
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
@@ -81,6 +119,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(synthetic::synthetic_recording, m)?)?;
     m.add_function(wrap_pyfunction!(validate_config, m)?)?;
     m.add_function(wrap_pyfunction!(chi2_quantile, m)?)?;
+    m.add_function(wrap_pyfunction!(care, m)?)?;
     m.add_function(wrap_pyfunction!(continuous_position_covariance, m)?)?;
     m.add_function(wrap_pyfunction!(discrete_position_steady_state, m)?)?;
     Ok(())

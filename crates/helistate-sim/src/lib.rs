@@ -4,6 +4,7 @@
 //! synthetic recordings. It depends on `helistate-core`; the core never depends on it.
 #![warn(missing_docs)]
 
+pub mod care;
 pub mod heli;
 pub mod kinematic;
 pub mod sensors;

@@ -1,0 +1,321 @@
+//! Continuous algebraic Riccati equation `AᵀX + XA − X B R⁻¹ Bᵀ X + Q = 0` in pure Rust.
+//!
+//! Cold start: the matrix sign function of the Hamiltonian `H = [[A, −G], [−Q, −Aᵀ]]`
+//! (`G = B R⁻¹ Bᵀ`) by Newton's iteration with determinant scaling (Byers 1987, "Solving the
+//! algebraic Riccati equation with the matrix sign function"), then
+//! `[W12; W22 + I] X = −[W11 + I; W21]` by least squares. Warm start (and refinement of the
+//! cold solution): Newton–Kleinman (Kleinman 1968), each step a Lyapunov equation
+//! `(A − GX)ᵀX' + X'(A − GX) + Q + XGX = 0` solved by the sign function too (Roberts 1971).
+//! Every solution is checked: residual, symmetry, positive semidefiniteness, and a stable
+//! closed loop `A − GX`.
+
+use nalgebra::DMatrix;
+use std::fmt;
+
+/// Why a Riccati solve failed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CareError {
+    /// Shapes do not fit: `A` n×n, `B` n×m, `Q` n×n, `R` m×m.
+    Shape(String),
+    /// `R` is not symmetric positive definite.
+    RNotPositiveDefinite,
+    /// The Hamiltonian has eigenvalues on (or numerically at) the imaginary axis: the pair is
+    /// not stabilisable (or `(Q, A)` not detectable).
+    NotStabilisable,
+    /// The sign iteration did not converge.
+    NoConvergence(usize),
+    /// The result failed a check: relative residual, or an unstable closed loop.
+    Check(String),
+}
+
+impl fmt::Display for CareError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Shape(s) => write!(f, "care: {s}"),
+            Self::RNotPositiveDefinite => write!(f, "care: R must be symmetric positive definite"),
+            Self::NotStabilisable => write!(
+                f,
+                "care: Hamiltonian eigenvalues on the imaginary axis: (A, B) not stabilisable or (Q, A) not detectable"
+            ),
+            Self::NoConvergence(k) => {
+                write!(f, "care: sign iteration did not converge in {k} steps")
+            }
+            Self::Check(s) => write!(f, "care: solution rejected: {s}"),
+        }
+    }
+}
+
+impl std::error::Error for CareError {}
+
+/// A checked solution.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CareSolution {
+    /// The stabilising solution `X` (symmetric).
+    pub x: DMatrix<f64>,
+    /// The gain `K = R⁻¹ Bᵀ X`.
+    pub k: DMatrix<f64>,
+    /// `‖AᵀX + XA − XGX + Q‖_F / max(‖Q‖_F, ‖XGX‖_F)`.
+    pub relative_residual: f64,
+}
+
+const MAX_ITER: usize = 100;
+
+/// Newton sign iteration with determinant scaling on a square matrix; returns `sign(z)`.
+fn sign(mut z: DMatrix<f64>) -> Result<DMatrix<f64>, CareError> {
+    let n = z.nrows() as f64;
+    for k in 0..MAX_ITER {
+        let lu = z.clone().lu();
+        let det = lu.determinant();
+        let Some(inv) = lu.try_inverse() else {
+            return Err(CareError::NotStabilisable);
+        };
+        if !det.is_finite() || det == 0.0 {
+            return Err(CareError::NotStabilisable);
+        }
+        let c = det.abs().powf(-1.0 / n);
+        let next = (&z * c + inv / c) * 0.5;
+        let change = (&next - &z).norm() / next.norm();
+        z = next;
+        if change < 1e-14 || (k > 5 && change < 1e-12) {
+            return Ok(z);
+        }
+    }
+    Err(CareError::NoConvergence(MAX_ITER))
+}
+
+/// Solves the Lyapunov equation `FᵀY + YF + C = 0` for stable `F` by the sign function of
+/// `[[Fᵀ, C], [0, −F]]`, whose limit is `[[−I, 2Y], [0, I]]`; the block structure lets each
+/// step invert only `E = Fᵀ`: `E ← ½(E/c + cE⁻¹)`, `D ← ½(D/c + cE⁻¹DE⁻ᵀ)`.
+pub fn lyapunov(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, CareError> {
+    let n = f.nrows() as f64;
+    let mut e = f.transpose();
+    let mut d = c.clone();
+    for _ in 0..MAX_ITER {
+        let lu = e.clone().lu();
+        let det = lu.determinant();
+        let Some(inv) = lu.try_inverse() else {
+            return Err(CareError::Check(
+                "closed loop singular in Lyapunov solve".into(),
+            ));
+        };
+        let s = det.abs().powf(-1.0 / n);
+        let e_next = (&e * s + &inv / s) * 0.5;
+        let d_next = (&d * s + &inv * &d * inv.transpose() / s) * 0.5;
+        let change = (&e_next - &e).norm() / e_next.norm();
+        e = e_next;
+        d = d_next;
+        if change < 1e-14 {
+            let y = &d * 0.5;
+            return Ok((&y + y.transpose()) * 0.5);
+        }
+    }
+    Err(CareError::NoConvergence(MAX_ITER))
+}
+
+/// `FᵀY + YF + C = 0` by one LU solve of its Kronecker form `(I ⊗ Fᵀ + Fᵀ ⊗ I) vec Y = −vec C`:
+/// O(n⁶) but exact to the conditioning of the equation, for refining cold solutions.
+pub fn lyapunov_direct(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, CareError> {
+    let n = f.nrows();
+    let mut m = DMatrix::zeros(n * n, n * n);
+    // vec is column-major: (FᵀY)_{ij} = Σ_k F_{ki} Y_{kj}, (YF)_{ij} = Σ_k Y_{ik} F_{kj}.
+    for j in 0..n {
+        for i in 0..n {
+            let row = i + n * j;
+            for k in 0..n {
+                m[(row, k + n * j)] += f[(k, i)];
+                m[(row, i + n * k)] += f[(k, j)];
+            }
+        }
+    }
+    let rhs = DMatrix::from_column_slice(n * n, 1, (-c).as_slice());
+    let y = m
+        .lu()
+        .solve(&rhs)
+        .ok_or_else(|| CareError::Check("singular Lyapunov operator".into()))?;
+    let y = DMatrix::from_column_slice(n, n, y.as_slice());
+    Ok((&y + y.transpose()) * 0.5)
+}
+
+fn check_shapes(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<(), CareError> {
+    let n = a.nrows();
+    let m = b.ncols();
+    if a.ncols() != n || b.nrows() != n || q.shape() != (n, n) || r.shape() != (m, m) || n == 0 {
+        return Err(CareError::Shape(format!(
+            "need A n×n, B n×m, Q n×n, R m×m; got A {:?}, B {:?}, Q {:?}, R {:?}",
+            a.shape(),
+            b.shape(),
+            q.shape(),
+            r.shape()
+        )));
+    }
+    if a.iter()
+        .chain(b.iter())
+        .chain(q.iter())
+        .chain(r.iter())
+        .any(|v| !v.is_finite())
+    {
+        return Err(CareError::Shape("entries must be finite".into()));
+    }
+    Ok(())
+}
+
+struct Problem {
+    a: DMatrix<f64>,
+    q: DMatrix<f64>,
+    g: DMatrix<f64>,
+    rinv_bt: DMatrix<f64>,
+    q_norm: f64,
+}
+
+impl Problem {
+    fn new(
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        q: &DMatrix<f64>,
+        r: &DMatrix<f64>,
+    ) -> Result<Self, CareError> {
+        check_shapes(a, b, q, r)?;
+        let r_sym = (r + r.transpose()) * 0.5;
+        let chol = r_sym.cholesky().ok_or(CareError::RNotPositiveDefinite)?;
+        let rinv_bt = chol.solve(&b.transpose());
+        let g = b * &rinv_bt;
+        let q_sym = (q + q.transpose()) * 0.5;
+        Ok(Self {
+            a: a.clone(),
+            q_norm: q_sym.norm(),
+            q: q_sym,
+            g: (&g + g.transpose()) * 0.5,
+            rinv_bt,
+        })
+    }
+
+    fn residual(&self, x: &DMatrix<f64>) -> f64 {
+        let xgx = x * &self.g * x;
+        let res = self.a.transpose() * x + x * &self.a - &xgx + &self.q;
+        res.norm() / self.q_norm.max(xgx.norm()).max(f64::MIN_POSITIVE)
+    }
+
+    fn closed_loop(&self, x: &DMatrix<f64>) -> DMatrix<f64> {
+        &self.a - &self.g * x
+    }
+
+    /// One Newton–Kleinman step from a stabilising `x`; `exact` solves the Lyapunov equation
+    /// directly rather than by the (faster) sign iteration.
+    fn kleinman(&self, x: &DMatrix<f64>, exact: bool) -> Result<DMatrix<f64>, CareError> {
+        let f = self.closed_loop(x);
+        let c = &self.q + x * &self.g * x;
+        if exact {
+            lyapunov_direct(&f, &c)
+        } else {
+            lyapunov(&f, &c)
+        }
+    }
+
+    fn finish(&self, x: DMatrix<f64>) -> Result<CareSolution, CareError> {
+        let x = (&x + x.transpose()) * 0.5;
+        let relative_residual = self.residual(&x);
+        if relative_residual.is_nan() || relative_residual >= 1e-8 {
+            return Err(CareError::Check(format!(
+                "relative residual {relative_residual:.2e} ≥ 1e-8"
+            )));
+        }
+        let eig = x.clone().symmetric_eigenvalues();
+        let scale = x.norm().max(1.0);
+        if eig.iter().any(|&l| l < -1e-9 * scale) {
+            return Err(CareError::Check("X is not positive semidefinite".into()));
+        }
+        let cl = self.closed_loop(&x).complex_eigenvalues();
+        if cl.iter().any(|l| l.re >= 0.0) {
+            return Err(CareError::Check("closed loop A − GX not stable".into()));
+        }
+        Ok(CareSolution {
+            k: &self.rinv_bt * &x,
+            x,
+            relative_residual,
+        })
+    }
+}
+
+/// Solves the CARE from scratch (sign function, then up to six Newton–Kleinman refinements
+/// while they reduce the residual).
+pub fn care(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<CareSolution, CareError> {
+    let p = Problem::new(a, b, q, r)?;
+    let n = a.nrows();
+    let mut h = DMatrix::zeros(2 * n, 2 * n);
+    h.view_mut((0, 0), (n, n)).copy_from(&p.a);
+    h.view_mut((0, n), (n, n)).copy_from(&(-&p.g));
+    h.view_mut((n, 0), (n, n)).copy_from(&(-&p.q));
+    h.view_mut((n, n), (n, n)).copy_from(&(-p.a.transpose()));
+    let w = sign(h)?;
+    let eye = DMatrix::<f64>::identity(n, n);
+    let mut lhs = DMatrix::zeros(2 * n, n);
+    lhs.view_mut((0, 0), (n, n))
+        .copy_from(&w.view((0, n), (n, n)));
+    lhs.view_mut((n, 0), (n, n))
+        .copy_from(&(w.view((n, n), (n, n)) + &eye));
+    let mut rhs = DMatrix::zeros(2 * n, n);
+    rhs.view_mut((0, 0), (n, n))
+        .copy_from(&(-(w.view((0, 0), (n, n)) + &eye)));
+    rhs.view_mut((n, 0), (n, n))
+        .copy_from(&(-w.view((n, 0), (n, n))));
+    let svd = lhs.svd(true, true);
+    if svd.singular_values.min() < 1e-12 * svd.singular_values.max() {
+        return Err(CareError::NotStabilisable);
+    }
+    let mut x = svd
+        .solve(&rhs, 1e-14)
+        .map_err(|e| CareError::Check(format!("least squares failed: {e}")))?;
+    x = (&x + x.transpose()) * 0.5;
+    // Refine: the sign function loses digits on ill-conditioned problems.
+    for _ in 0..6 {
+        if p.residual(&x) < 1e-13 {
+            break;
+        }
+        match p.kleinman(&x, true) {
+            Ok(next) if p.residual(&next) < p.residual(&x) => x = next,
+            _ => break,
+        }
+    }
+    p.finish(x)
+}
+
+/// Solves the CARE warm-started from `previous` (a stabilising solution of a nearby problem,
+/// e.g. the last control frame): Newton–Kleinman steps until the residual stops improving;
+/// falls back to [`care`] if `previous` does not stabilise this problem.
+pub fn care_warm(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    previous: &DMatrix<f64>,
+) -> Result<CareSolution, CareError> {
+    let p = Problem::new(a, b, q, r)?;
+    if previous.shape() != a.shape()
+        || p.closed_loop(previous)
+            .complex_eigenvalues()
+            .iter()
+            .any(|l| l.re >= 0.0)
+    {
+        return care(a, b, q, r);
+    }
+    let mut x = previous.clone();
+    for _ in 0..6 {
+        let next = p.kleinman(&x, false)?;
+        let done = p.residual(&next) < 1e-12;
+        x = next;
+        if done {
+            break;
+        }
+    }
+    p.finish(x).or_else(|_| care(a, b, q, r))
+}

@@ -1,0 +1,83 @@
+//! The pure-Rust CARE solver against the published examples of the reference file; random
+//! systems are compared with SciPy in tests/test_care.py.
+
+use helistate_sim::care::{CareError, care, care_warm};
+use nalgebra::DMatrix;
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol
+}
+
+#[test]
+fn published_example_one() {
+    // A = [[−3, 2], [1, 1]], B = [0; 1], Q = CᵀC with C = [1, −1], R = 3.
+    let a = DMatrix::from_row_slice(2, 2, &[-3.0, 2.0, 1.0, 1.0]);
+    let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
+    let c = DMatrix::from_row_slice(1, 2, &[1.0, -1.0]);
+    let q = c.transpose() * &c;
+    let r = DMatrix::from_element(1, 1, 3.0);
+    let s = care(&a, &b, &q, &r).unwrap();
+    let x = [[0.5895, 1.8216], [1.8216, 8.8188]];
+    for (i, row) in x.iter().enumerate() {
+        for (j, &v) in row.iter().enumerate() {
+            assert!(close(s.x[(i, j)], v, 1e-4), "X = {}", s.x);
+        }
+    }
+    assert!(close(s.k[(0, 0)], 0.6072, 1e-4) && close(s.k[(0, 1)], 2.9396, 1e-4));
+    let mut eig: Vec<f64> = (&a - &b * &s.k)
+        .complex_eigenvalues()
+        .iter()
+        .map(|l| l.re)
+        .collect();
+    eig.sort_by(f64::total_cmp);
+    assert!(
+        close(eig[0], -3.5026, 1e-4) && close(eig[1], -1.4370, 1e-4),
+        "{eig:?}"
+    );
+    assert!(s.relative_residual < 1e-12);
+}
+
+#[test]
+fn published_example_two() {
+    // A = [[−15, 1], [0.5, 5]], B = [0; 5], Q = qᵀq with q = [5, −0.5], R = 1.5.
+    let a = DMatrix::from_row_slice(2, 2, &[-15.0, 1.0, 0.5, 5.0]);
+    let b = DMatrix::from_row_slice(2, 1, &[0.0, 5.0]);
+    let qv = DMatrix::from_row_slice(1, 2, &[5.0, -0.5]);
+    let q = qv.transpose() * &qv;
+    let r = DMatrix::from_element(1, 1, 1.5);
+    let s = care(&a, &b, &q, &r).unwrap();
+    let x = [[0.82854, -0.06766], [-0.06766, 0.61126]];
+    for (i, row) in x.iter().enumerate() {
+        for (j, &v) in row.iter().enumerate() {
+            assert!(close(s.x[(i, j)], v, 1e-5), "X = {}", s.x);
+        }
+    }
+    assert!(close(s.k[(0, 0)], -0.22552, 1e-5) && close(s.k[(0, 1)], 2.03752, 1e-5));
+    // Warm start from a perturbed solution converges to the same X.
+    let w = care_warm(&a, &b, &q, &r, &(&s.x * 1.05)).unwrap();
+    assert!((&w.x - &s.x).norm() < 1e-10);
+}
+
+#[test]
+fn a_non_stabilisable_pair_is_a_clear_error() {
+    // The unstable mode (eigenvalue +1) is not reachable from B.
+    let a = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -1.0]);
+    let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
+    let q = DMatrix::identity(2, 2);
+    let r = DMatrix::identity(1, 1);
+    let e = care(&a, &b, &q, &r).unwrap_err();
+    assert!(
+        matches!(e, CareError::NotStabilisable | CareError::Check(_)),
+        "{e:?}"
+    );
+    assert!(e.to_string().starts_with("care:"));
+    let bad_r = DMatrix::from_element(1, 1, -1.0);
+    assert_eq!(
+        care(&a, &b, &q, &bad_r).unwrap_err(),
+        CareError::RNotPositiveDefinite
+    );
+    assert!(matches!(
+        care(&a, &b, &DMatrix::identity(3, 3), &r),
+        Err(CareError::Shape(_))
+    ));
+}

@@ -1,0 +1,58 @@
+"""helistate.care against SciPy's solve_continuous_are (test-only oracle) on random systems."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.linalg import solve_continuous_are
+
+import helistate
+
+
+def residual(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, x: np.ndarray) -> float:
+    xgx = x @ b @ np.linalg.solve(r, b.T) @ x
+    res = a.T @ x + x @ a - xgx + q
+    return float(np.linalg.norm(res) / max(np.linalg.norm(q), np.linalg.norm(xgx)))
+
+
+def test_two_hundred_random_stabilisable_systems() -> None:
+    """Sizes 2–16 with 1–4 inputs. Every solution must have relative residual < 1e-8 (SciPy's
+    own exceeds that on one of these, 5.8e-7 at cond(X) = 4e9) and agree with SciPy's to
+    within what the two residuals and the conditioning allow."""
+    rng = np.random.default_rng(2026)
+    worst = 0.0
+    for k in range(200):
+        n = 2 + k % 15  # sizes 2–16
+        m = 1 + k % 4
+        a = rng.normal(size=(n, n))
+        b = rng.normal(size=(n, m))  # generic: controllable, hence stabilisable
+        c = rng.normal(size=(n, n))
+        q = c.T @ c + 1e-3 * np.eye(n)
+        r = np.diag(rng.uniform(0.1, 10.0, m))
+        ours = helistate.care(a, b, q, r)
+        ref = solve_continuous_are(a, b, q, r)
+        assert ours.relative_residual < 1e-8
+        assert residual(a, b, q, r, ours.x) < 1e-8
+        rel = np.linalg.norm(ours.x - ref) / np.linalg.norm(ref)
+        worst = max(worst, rel)
+        # Two solutions with residuals ε₁, ε₂ may differ by about cond(X)·max(ε); random
+        # single-input systems reach cond(X) ~ 1e9, so the bound scales with it.
+        bound = max(
+            1e-6,
+            100.0 * np.linalg.cond(ref) * max(ours.relative_residual, residual(a, b, q, r, ref)),
+        )
+        assert rel < bound, (k, n, m, rel, bound)
+        assert np.allclose(ours.k, np.linalg.solve(r, b.T @ ours.x))
+        assert np.all(np.linalg.eigvals(a - b @ ours.k).real < 0)
+    print(f"worst relative difference from SciPy: {worst:.2e}")
+
+
+def test_errors() -> None:
+    a = np.diag([1.0, -1.0])
+    b = np.array([[0.0], [1.0]])
+    with pytest.raises(ValueError, match="care:"):
+        helistate.care(a, b, np.eye(2), np.eye(1))
+    with pytest.raises(ValueError, match="R must be"):
+        helistate.care(np.eye(2) * -1, b, np.eye(2), -np.eye(1))
+    with pytest.raises(ValueError, match="Q"):
+        helistate.care(a, b, np.eye(3), np.eye(1))
