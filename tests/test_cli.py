@@ -21,7 +21,12 @@ def test_paper_writes_figures_and_metrics(
 ) -> None:
     m = run(tmp_path / "a")
     printed = capsys.readouterr().out
-    for name in ("fig2_quaternion.png", "fig3_position_velocity.png", "metrics.json"):
+    for name in (
+        "fig2_quaternion.png",
+        "fig3_position_velocity.png",
+        "metrics.json",
+        "report.html",
+    ):
         f = tmp_path / "a" / name
         assert f.stat().st_size > 500
         assert f"wrote {f}" in printed

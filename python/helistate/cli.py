@@ -32,7 +32,17 @@ def _paper(args: argparse.Namespace) -> int:
     path = out / "metrics.json"
     with atomic_text(path) as f:
         json.dump(metrics, f, indent=2, sort_keys=True)
-    written.append(path)
+    from helistate.report import write_report
+
+    report = out / "report.html"
+    write_report(
+        report,
+        "helistate: the seed's estimation experiment (closed-loop figures pending)",
+        metrics,
+        [str(p) for p in written],
+        f"helistate paper --out {args.out} --seed {args.seed} --duration {args.duration:g}",
+    )
+    written += [path, report]
     e = x.metrics["estimation"]
     for key, unit in [
         ("attitude_rms_deg", "deg"),
