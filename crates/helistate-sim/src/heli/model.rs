@@ -201,7 +201,8 @@ impl Helicopter {
         };
         for _ in 0..4 {
             let wr = v_s.z + a1s * v_s.x - b1s * v_s.y;
-            sol = self.main.solve(in_plane2, wr, theta0, twist);
+            let guess = (sol.iterations > 0).then_some(sol.induced);
+            sol = self.main.solve_from(in_plane2, wr, theta0, twist, guess);
             let lambda = (wr - sol.induced) / tip;
             let (c, a1, b1) = flapping(gamma, mr.omega, mu, lambda, theta0, twist, p_w, q_w);
             a0 = c;

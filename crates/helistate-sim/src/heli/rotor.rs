@@ -37,6 +37,18 @@ impl RotorDisc {
     /// the disc `wr` (positive from below, i.e. the rotor moving towards its wake) and blade
     /// pitch `theta0`, twist `twist`.
     pub fn solve(&self, in_plane2: f64, wr: f64, theta0: f64, twist: f64) -> RotorSolution {
+        self.solve_from(in_plane2, wr, theta0, twist, None)
+    }
+
+    /// [`Self::solve`] starting Newton's method from `guess` (e.g. the previous pass).
+    pub fn solve_from(
+        &self,
+        in_plane2: f64,
+        wr: f64,
+        theta0: f64,
+        twist: f64,
+        guess: Option<f64>,
+    ) -> RotorSolution {
         let tip = self.omega * self.radius;
         let mu2 = in_plane2 / (tip * tip);
         let wb = wr + tip * (2.0 / 3.0 * theta0 * (1.0 + 1.5 * mu2) + 0.5 * twist * (1.0 + mu2));
@@ -49,13 +61,21 @@ impl RotorDisc {
             // vi² + v̂²/2 = √((v̂²/2)² + (T/2ρA)²)  ⇔  vi⁴ + vi² v̂² − (T/2ρA)² = 0 for vi ≥ 0.
             vi * vi * (vi * vi + vhat2) - (t / k) * (t / k)
         };
-        let mut vi = (thrust(0.0).abs() / k).sqrt().max(1e-3 * tip);
+        // d/dvi of the residual, with T' = −K and (v̂²)' = −2 w_r.
+        let slope = |vi: f64| {
+            let vhat2 = in_plane2 + wr * (wr - 2.0 * vi);
+            2.0 * vi * (vi * vi + vhat2)
+                + 2.0 * vi * vi * (vi - wr)
+                + 2.0 * self.thrust_gain * thrust(vi) / (k * k)
+        };
+        let mut vi = guess
+            .filter(|g| *g > 0.0)
+            .unwrap_or_else(|| (thrust(0.0).abs() / k).sqrt().max(1e-3 * tip));
         let mut iterations = 0;
         for it in 1..=60 {
             iterations = it;
-            let h = 1e-7 * (1.0 + vi.abs());
             let f = residual(vi);
-            let df = (residual(vi + h) - residual(vi - h)) / (2.0 * h);
+            let df = slope(vi);
             if df == 0.0 || !df.is_finite() {
                 break;
             }
