@@ -104,7 +104,8 @@ pub fn lyapunov(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, Care
         let change = (&e_next - &e).norm() / e_next.norm();
         e = e_next;
         d = d_next;
-        if change < 1e-14 {
+        // Quadratic convergence: a change of 1e-9 means the next one would be ~1e-18.
+        if change < 1e-9 {
             let y = &d * 0.5;
             return Ok((&y + y.transpose()) * 0.5);
         }
@@ -224,14 +225,22 @@ impl Problem {
                 "relative residual {relative_residual:.2e} ≥ 1e-8"
             )));
         }
-        let eig = x.clone().symmetric_eigenvalues();
+        let n = x.nrows();
         let scale = x.norm().max(1.0);
-        if eig.iter().any(|&l| l < -1e-9 * scale) {
+        let shifted = &x + DMatrix::<f64>::identity(n, n) * (1e-9 * scale);
+        if shifted.cholesky().is_none() {
             return Err(CareError::Check("X is not positive semidefinite".into()));
         }
-        let cl = self.closed_loop(&x).complex_eigenvalues();
-        if cl.iter().any(|l| l.re >= 0.0) {
-            return Err(CareError::Check("closed loop A − GX not stable".into()));
+        // Stability certificate (Lyapunov): with X > 0 and Q + XGX > 0, the CARE itself says
+        // (A − GX)ᵀX + X(A − GX) = −(Q + XGX) < 0, so A − GX is stable. Otherwise look at the
+        // eigenvalues (slower, but only for semidefinite X).
+        let certified =
+            x.clone().cholesky().is_some() && (&self.q + &x * &self.g * &x).cholesky().is_some();
+        if !certified {
+            let cl = self.closed_loop(&x).complex_eigenvalues();
+            if cl.iter().any(|l| l.re >= 0.0) {
+                return Err(CareError::Check("closed loop A − GX not stable".into()));
+            }
         }
         Ok(CareSolution {
             k: &self.rinv_bt * &x,
@@ -300,18 +309,17 @@ pub fn care_warm(
     previous: &DMatrix<f64>,
 ) -> Result<CareSolution, CareError> {
     let p = Problem::new(a, b, q, r)?;
-    if previous.shape() != a.shape()
-        || p.closed_loop(previous)
-            .complex_eigenvalues()
-            .iter()
-            .any(|l| l.re >= 0.0)
-    {
+    if previous.shape() != a.shape() {
         return care(a, b, q, r);
     }
+    // A start that does not stabilise this problem shows up as a failed Lyapunov solve or a
+    // rejected result; both fall back to the cold solve.
     let mut x = previous.clone();
     for _ in 0..6 {
-        let next = p.kleinman(&x, false)?;
-        let done = p.residual(&next) < 1e-12;
+        let Ok(next) = p.kleinman(&x, false) else {
+            return care(a, b, q, r);
+        };
+        let done = p.residual(&next) < 1e-10;
         x = next;
         if done {
             break;
