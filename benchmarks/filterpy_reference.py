@@ -7,6 +7,7 @@ is the seed's decoupled one (``attitude_coupling_time = 0``)."""
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
@@ -154,43 +155,32 @@ def gates(cfg: object) -> tuple[float, float, float]:
     own quantile function, so both implementations gate identically)."""
     import helistate
 
-    p = cfg.gate_probability  # type: ignore[attr-defined]
+    p = cfg.gate_probability
     q = helistate._native.chi2_quantile
     return (q(p, 1.0), q(p, 2.0), q(p, 3.0))
 
 
-def run_attitude(rec: object, cfg: object) -> Array:
+def run_attitude(rec: Any, cfg: Any, on_step: object = None) -> Array:
     """The attitude filter over a synthetic recording, with ``cfg``'s noise values."""
     g = gates(cfg)
     return run(
-        rec.gyro_t,
-        rec.gyro,
-        rec.inclinometer_t,
-        rec.inclinometer,  # type: ignore[attr-defined]
-        rec.compass_t,
-        rec.compass,  # type: ignore[attr-defined]
-        cfg.gyro_rate_noise_density,
-        cfg.gyro_rate_random_walk_density,  # type: ignore[attr-defined]
-        cfg.inclinometer_sigma,
-        cfg.compass_sigma,
-        cfg.initial_bias_sigma,  # type: ignore[attr-defined]
-        g[0],
-        g[1],
-    )
+        rec.gyro_t, rec.gyro, rec.inclinometer_t, rec.inclinometer, rec.compass_t, rec.compass,
+        cfg.gyro_rate_noise_density, cfg.gyro_rate_random_walk_density,
+        cfg.inclinometer_sigma, cfg.compass_sigma, cfg.initial_bias_sigma,
+        g[0], g[1], on_step,
+    )  # fmt: skip
 
 
-def run_navigation(
-    rec: object, cfg: object, gates: tuple[float, float, float]
-) -> tuple[Array, Array]:
+def run_navigation(rec: Any, cfg: Any, gates: tuple[float, float, float]) -> tuple[Array, Array]:
     """Both filters over a synthetic recording (aiding on the IMU grid); returns quaternions
     and positions at every gyro sample (positions NaN before the first fix)."""
     pos = PositionReference(
         cfg.accel_noise_density,
         cfg.gps_sigma,
         cfg.initial_velocity_sigma,
-        gates[2],  # type: ignore[attr-defined]
+        gates[2],
     )
-    out = np.full((len(rec.gyro_t), 3), np.nan)  # type: ignore[attr-defined]
+    out = np.full((len(rec.gyro_t), 3), np.nan)
     g = 0
 
     def step(k: int, t: float, q: Array, phase: str) -> None:
@@ -199,30 +189,15 @@ def run_navigation(
             # helistate drops IMU samples older than the attitude filter's initialisation:
             # at t = 0 the IMU sample precedes the first inclinometer and compass samples.
             if k > 0:
-                pos.accel(t, rec.accel[k], q)  # type: ignore[attr-defined]
+                pos.accel(t, rec.accel[k], q)
             return
-        while g < len(rec.gps_t) and rec.gps_t[g] <= t:  # type: ignore[attr-defined]
-            pos.gps(rec.gps_t[g], rec.gps[g])  # type: ignore[attr-defined]
+        while g < len(rec.gps_t) and rec.gps_t[g] <= t:
+            pos.gps(rec.gps_t[g], rec.gps[g])
             g += 1
         if pos.r is not None:
             out[k] = pos.r
 
-    q = run(
-        rec.gyro_t,
-        rec.gyro,
-        rec.inclinometer_t,
-        rec.inclinometer,
-        rec.compass_t,
-        rec.compass,  # type: ignore[attr-defined]
-        cfg.gyro_rate_noise_density,
-        cfg.gyro_rate_random_walk_density,  # type: ignore[attr-defined]
-        cfg.inclinometer_sigma,
-        cfg.compass_sigma,
-        cfg.initial_bias_sigma,  # type: ignore[attr-defined]
-        gates[0],
-        gates[1],
-        step,
-    )
+    q = run_attitude(rec, cfg, step)
     return q, out
 
 
