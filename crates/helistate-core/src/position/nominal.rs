@@ -24,6 +24,8 @@ pub struct NominalPosition {
     pub accel_correction: Vector3<f64>,
     /// Correlation time of `accel_correction` [s] (0: no correction).
     pub tau: f64,
+    /// `(Δt, e^{−Δt/τ})` of the last step: IMU steps repeat, so the exponential rarely does.
+    decay: (f64, f64),
     /// Time of the last accelerometer sample and its kinematic acceleration in NED.
     last: Option<(f64, Vector3<f64>)>,
 }
@@ -43,6 +45,7 @@ impl NominalPosition {
             accel_bias: Vector3::zeros(),
             accel_correction: Vector3::zeros(),
             tau: 0.0,
+            decay: (f64::NAN, 1.0),
             last: held,
         }
     }
@@ -86,9 +89,13 @@ impl NominalPosition {
         if dt <= 0.0 {
             return;
         }
-        let (a_start, a_end) = if self.tau > 0.0 {
+        // The correction decays as the process it estimates; dead reckoning never has one.
+        let (a_start, a_end) = if self.tau > 0.0 && self.accel_correction != Vector3::zeros() {
+            if self.decay.0 != dt {
+                self.decay = (dt, libm::exp(-dt / self.tau));
+            }
             let c0 = self.accel_correction;
-            self.accel_correction *= libm::exp(-dt / self.tau);
+            self.accel_correction *= self.decay.1;
             (a_start + c0, a_end + self.accel_correction)
         } else {
             (*a_start, *a_end)
