@@ -81,3 +81,27 @@ fn a_non_stabilisable_pair_is_a_clear_error() {
         Err(CareError::Shape(_))
     ));
 }
+
+#[test]
+fn sign_and_direct_lyapunov_solvers_agree() {
+    use helistate_sim::care::{lyapunov, lyapunov_direct};
+    // A stable matrix with a complex eigenvalue pair and real ones.
+    let f = DMatrix::from_row_slice(
+        4,
+        4,
+        &[
+            -1.0, 3.0, 0.2, 0.0, -3.0, -1.0, 0.0, 0.5, 0.1, 0.0, -2.0, 0.0, 0.0, -0.4, 1.0, -0.5,
+        ],
+    );
+    let c = DMatrix::from_row_slice(
+        4,
+        4,
+        &[
+            2.0, 0.1, 0.0, 0.3, 0.1, 1.0, 0.2, 0.0, 0.0, 0.2, 3.0, 0.1, 0.3, 0.0, 0.1, 1.5,
+        ],
+    );
+    let y = lyapunov_direct(&f, &c).unwrap();
+    assert!((f.transpose() * &y + &y * &f + &c).norm() < 1e-12 * c.norm());
+    let s = lyapunov(&f, &c).unwrap();
+    assert!((&s - &y).norm() < 1e-10 * y.norm());
+}
