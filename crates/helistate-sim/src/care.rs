@@ -113,6 +113,103 @@ pub fn lyapunov(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, Care
     Err(CareError::NoConvergence(MAX_ITER))
 }
 
+/// Gaussian elimination with partial pivoting on a k×k system (k ≤ 4) held on the stack.
+fn solve_small(mut m: [[f64; 4]; 4], mut b: [f64; 4], k: usize) -> Option<[f64; 4]> {
+    for col in 0..k {
+        let piv = (col..k).max_by(|&i, &j| m[i][col].abs().total_cmp(&m[j][col].abs()))?;
+        if m[piv][col] == 0.0 {
+            return None;
+        }
+        m.swap(col, piv);
+        b.swap(col, piv);
+        for row in (col + 1)..k {
+            let f = m[row][col] / m[col][col];
+            for c in col..k {
+                m[row][c] -= f * m[col][c];
+            }
+            b[row] -= f * b[col];
+        }
+    }
+    let mut x = [0.0; 4];
+    for row in (0..k).rev() {
+        let mut acc = b[row];
+        for c in (row + 1)..k {
+            acc -= m[row][c] * x[c];
+        }
+        x[row] = acc / m[row][row];
+    }
+    Some(x)
+}
+
+/// `FᵀY + YF + C = 0` by Bartels–Stewart (1972): real Schur form `F = U T Uᵀ`, then
+/// `TᵀZ + ZT = −UᵀCU` solved column block by column block of `Z`, each by forward
+/// substitution on the lower quasi-triangular `Tᵀ` (1×1 and 2×2 diagonal blocks), and
+/// `Y = U Z Uᵀ`: O(n³) after the Schur decomposition.
+pub fn lyapunov_schur(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, CareError> {
+    let n = f.nrows();
+    let (u, t) = nalgebra::Schur::try_new(f.clone(), 1e-15, 1000)
+        .ok_or_else(|| CareError::Check("Schur decomposition did not converge".into()))?
+        .unpack();
+    let d = -(u.transpose() * c * &u);
+    // Row/column block starts: a 2×2 block where T has a subdiagonal entry.
+    let mut blocks = Vec::with_capacity(n);
+    let mut i = 0;
+    while i < n {
+        let two =
+            i + 1 < n && t[(i + 1, i)].abs() > 1e-14 * (t[(i, i)].abs() + t[(i + 1, i + 1)].abs());
+        blocks.push((i, if two { 2 } else { 1 }));
+        i += if two { 2 } else { 1 };
+    }
+    let singular = || CareError::Check("singular Lyapunov operator".into());
+    let mut z = DMatrix::<f64>::zeros(n, n);
+    for &(j, s) in &blocks {
+        // R_J = D_J − Σ_{k<j} Z_k T_kJ.
+        let mut r = d.columns(j, s).into_owned();
+        if j > 0 {
+            r -= z.columns(0, j) * t.view((0, j), (j, s));
+        }
+        // Column-block coefficients of Z_J T_JJ: column a of Z_J T_JJ = Σ_b Z_{J,b} T_{j+b, j+a}.
+        for &(i, p) in &blocks {
+            // Unknowns: Z[i..i+p, j..j+s]; equation rows i..i+p of TᵀZ_J + Z_J T_JJ = R_J.
+            let k = p * s;
+            let mut m = [[0.0; 4]; 4];
+            let mut rhs = [0.0; 4];
+            for a in 0..s {
+                for rr in 0..p {
+                    let row = a * p + rr;
+                    // Known part: Σ_{q < i} (Tᵀ)[i+rr, q] Z[q, j+a] = Σ_{q<i} T[q, i+rr] Z[q, j+a].
+                    let mut acc = r[(i + rr, a)];
+                    for q in 0..i {
+                        acc -= t[(q, i + rr)] * z[(q, j + a)];
+                    }
+                    rhs[row] = acc;
+                    for b in 0..s {
+                        for cc in 0..p {
+                            let col = b * p + cc;
+                            let mut v = 0.0;
+                            if a == b {
+                                v += t[(i + cc, i + rr)]; // (Tᵀ)[i+rr, i+cc]
+                            }
+                            if rr == cc {
+                                v += t[(j + b, j + a)];
+                            }
+                            m[row][col] = v;
+                        }
+                    }
+                }
+            }
+            let x = solve_small(m, rhs, k).ok_or_else(singular)?;
+            for a in 0..s {
+                for rr in 0..p {
+                    z[(i + rr, j + a)] = x[a * p + rr];
+                }
+            }
+        }
+    }
+    let y = &u * z * u.transpose();
+    Ok((&y + y.transpose()) * 0.5)
+}
+
 /// `FᵀY + YF + C = 0` by one LU solve of its Kronecker form `(I ⊗ Fᵀ + Fᵀ ⊗ I) vec Y = −vec C`:
 /// O(n⁶) but exact to the conditioning of the equation, for refining cold solutions.
 pub fn lyapunov_direct(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, CareError> {
@@ -213,7 +310,7 @@ impl Problem {
         if exact {
             lyapunov_direct(&f, &c)
         } else {
-            lyapunov(&f, &c)
+            lyapunov_schur(&f, &c)
         }
     }
 

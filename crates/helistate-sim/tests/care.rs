@@ -84,7 +84,7 @@ fn a_non_stabilisable_pair_is_a_clear_error() {
 
 #[test]
 fn sign_and_direct_lyapunov_solvers_agree() {
-    use helistate_sim::care::{lyapunov, lyapunov_direct};
+    use helistate_sim::care::{lyapunov, lyapunov_direct, lyapunov_schur};
     // A stable matrix with a complex eigenvalue pair and real ones.
     let f = DMatrix::from_row_slice(
         4,
@@ -102,6 +102,30 @@ fn sign_and_direct_lyapunov_solvers_agree() {
     );
     let y = lyapunov_direct(&f, &c).unwrap();
     assert!((f.transpose() * &y + &y * &f + &c).norm() < 1e-12 * c.norm());
-    let s = lyapunov(&f, &c).unwrap();
-    assert!((&s - &y).norm() < 1e-10 * y.norm());
+    for other in [lyapunov(&f, &c).unwrap(), lyapunov_schur(&f, &c).unwrap()] {
+        assert!((&other - &y).norm() < 1e-10 * y.norm(), "{other} vs {y}");
+    }
+    // And on larger random stable matrices (shifted left of their spectral abscissa).
+    let mut x = 12345u64;
+    let mut rnd = || {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    for n in [3usize, 7, 14] {
+        let mut f = DMatrix::from_fn(n, n, |_, _| rnd() * 4.0);
+        let shift = f
+            .complex_eigenvalues()
+            .iter()
+            .map(|l| l.re)
+            .fold(f64::MIN, f64::max)
+            + 0.5;
+        f -= DMatrix::identity(n, n) * shift;
+        let g = DMatrix::from_fn(n, n, |_, _| rnd());
+        let c = &g * g.transpose();
+        let y = lyapunov_direct(&f, &c).unwrap();
+        let s = lyapunov_schur(&f, &c).unwrap();
+        assert!((&s - &y).norm() < 1e-9 * y.norm(), "n = {n}");
+    }
 }
