@@ -122,10 +122,11 @@ fn solve_small(mut m: [[f64; 4]; 4], mut b: [f64; 4], k: usize) -> Option<[f64; 
         }
         m.swap(col, piv);
         b.swap(col, piv);
+        let pivot_row = m[col];
         for row in (col + 1)..k {
-            let f = m[row][col] / m[col][col];
-            for c in col..k {
-                m[row][c] -= f * m[col][c];
+            let f = m[row][col] / pivot_row[col];
+            for (v, p) in m[row][col..k].iter_mut().zip(&pivot_row[col..k]) {
+                *v -= f * p;
             }
             b[row] -= f * b[col];
         }
