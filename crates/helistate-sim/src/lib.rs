@@ -7,6 +7,7 @@
 pub mod care;
 pub mod heli;
 pub mod kinematic;
+pub mod sdre;
 pub mod sensors;
 pub mod synthetic;
 

@@ -1,0 +1,216 @@
+//! State-dependent Riccati equation (SDRE) control of the helicopter, first version: the
+//! frozen Jacobian of the nonlinear model at the current state (Çimen's "option 3"; see
+//! ../shared/reference/helicopters.md §6) with integrators of the θ, φ, ψ, h tracking errors,
+//! the CARE solved every control frame (warm-started from the previous one), trim feedforward
+//! and actuator saturation. Weights by Bryson's rule.
+//!
+//! State `x = [u v w p q r φ θ ψ h | ∫eθ ∫eφ ∫eψ ∫eh]` (n = 14), controls `[θ0 θ1s θ1c θ0T]`.
+
+use crate::care::{CareSolution, care, care_warm};
+use crate::heli::{Controls, Helicopter, State, Trim};
+use nalgebra::{DMatrix, DVector, UnitQuaternion, Vector3};
+
+/// Commanded attitude and height.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Command {
+    /// Roll [rad].
+    pub phi: f64,
+    /// Pitch [rad].
+    pub theta: f64,
+    /// Yaw [rad].
+    pub psi: f64,
+    /// Height above the origin [m] (−z).
+    pub height: f64,
+}
+
+/// The controller and its memory (integrators, last Riccati solution).
+#[derive(Debug, Clone)]
+pub struct Sdre {
+    feedforward: Controls,
+    q: DMatrix<f64>,
+    r: DMatrix<f64>,
+    integrators: [f64; 4],
+    last: Option<CareSolution>,
+    /// Frames whose Riccati solve failed and reused the last good gain.
+    pub fallbacks: u32,
+}
+
+fn euler(q: &UnitQuaternion<f64>) -> (f64, f64, f64) {
+    q.euler_angles()
+}
+
+/// Bryson's rule `1/max²` on each state and control.
+fn bryson(maxima: &[f64]) -> DMatrix<f64> {
+    DMatrix::from_diagonal(&DVector::from_iterator(
+        maxima.len(),
+        maxima.iter().map(|m| 1.0 / (m * m)),
+    ))
+}
+
+impl Sdre {
+    /// A controller with the trim controls as feedforward. Bryson maxima: velocities 5 m/s,
+    /// rates 30 °/s, attitudes 5°, height 2 m, integrated errors 2° s (attitude) and 1 m s;
+    /// collective 5°, cyclic 4°, tail-rotor collective 8°.
+    pub fn new(trim: &Trim) -> Self {
+        let d = std::f64::consts::PI / 180.0;
+        let q = bryson(&[
+            5.0,
+            5.0,
+            5.0,
+            30.0 * d,
+            30.0 * d,
+            30.0 * d,
+            5.0 * d,
+            5.0 * d,
+            5.0 * d,
+            2.0,
+            2.0 * d,
+            2.0 * d,
+            2.0 * d,
+            1.0,
+        ]);
+        let r = bryson(&[5.0 * d, 4.0 * d, 4.0 * d, 8.0 * d]);
+        Self {
+            feedforward: trim.controls,
+            q,
+            r,
+            integrators: [0.0; 4],
+            last: None,
+            fallbacks: 0,
+        }
+    }
+
+    fn state_vector(s: &State, cmd: &Command, integrators: &[f64; 4]) -> DVector<f64> {
+        let (phi, theta, psi) = euler(&s.attitude);
+        let wrap = |a: f64| {
+            (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+        };
+        DVector::from_column_slice(&[
+            s.velocity.x,
+            s.velocity.y,
+            s.velocity.z,
+            s.rates.x,
+            s.rates.y,
+            s.rates.z,
+            phi - cmd.phi,
+            theta - cmd.theta,
+            wrap(psi - cmd.psi),
+            -s.position.z - cmd.height,
+            integrators[0],
+            integrators[1],
+            integrators[2],
+            integrators[3],
+        ])
+    }
+
+    /// Linearisation of `[u v w p q r φ θ ψ h]` dynamics at `s`, `u` by central differences,
+    /// augmented with the integrators of `[θ φ ψ h]` errors.
+    fn jacobians(h: &Helicopter, s: &State, u: &Controls) -> (DMatrix<f64>, DMatrix<f64>) {
+        let f = |v: &[f64; 10], u: &Controls| -> [f64; 10] {
+            let st = State {
+                position: Vector3::new(0.0, 0.0, -v[9]),
+                velocity: Vector3::new(v[0], v[1], v[2]),
+                attitude: UnitQuaternion::from_euler_angles(v[6], v[7], v[8]),
+                rates: Vector3::new(v[3], v[4], v[5]),
+            };
+            let (d, _) = h.derivative(&st, u);
+            let (sp, cp) = v[6].sin_cos();
+            let (st_, ct) = v[7].sin_cos();
+            let (p, q, r) = (v[3], v[4], v[5]);
+            let hdot = -d.position.z;
+            [
+                d.velocity.x,
+                d.velocity.y,
+                d.velocity.z,
+                d.rates.x,
+                d.rates.y,
+                d.rates.z,
+                p + (q * sp + r * cp) * st_ / ct,
+                q * cp - r * sp,
+                (q * sp + r * cp) / ct,
+                hdot,
+            ]
+        };
+        let (phi, theta, psi) = euler(&s.attitude);
+        let x0 = [
+            s.velocity.x,
+            s.velocity.y,
+            s.velocity.z,
+            s.rates.x,
+            s.rates.y,
+            s.rates.z,
+            phi,
+            theta,
+            psi,
+            -s.position.z,
+        ];
+        let mut a = DMatrix::zeros(14, 14);
+        let mut b = DMatrix::zeros(14, 4);
+        for k in 0..10 {
+            let hk = 1e-5 * (1.0 + x0[k].abs());
+            let (mut xp, mut xm) = (x0, x0);
+            xp[k] += hk;
+            xm[k] -= hk;
+            let (fp, fm) = (f(&xp, u), f(&xm, u));
+            for i in 0..10 {
+                a[(i, k)] = (fp[i] - fm[i]) / (2.0 * hk);
+            }
+        }
+        for k in 0..4 {
+            let (mut up, mut um) = (*u, *u);
+            up[k] += 1e-5;
+            um[k] -= 1e-5;
+            let (fp, fm) = (f(&x0, &up), f(&x0, &um));
+            for i in 0..10 {
+                b[(i, k)] = (fp[i] - fm[i]) / 2e-5;
+            }
+        }
+        // ∫e̊ = [θ φ ψ h] errors.
+        a[(10, 7)] = 1.0;
+        a[(11, 6)] = 1.0;
+        a[(12, 8)] = 1.0;
+        a[(13, 9)] = 1.0;
+        (a, b)
+    }
+
+    /// Controls for this frame at state `s` (previous controls `u_prev` linearise the model),
+    /// advancing the integrators by `dt`.
+    pub fn control(
+        &mut self,
+        h: &Helicopter,
+        s: &State,
+        u_prev: &Controls,
+        cmd: &Command,
+        dt: f64,
+    ) -> Controls {
+        let x = Self::state_vector(s, cmd, &self.integrators);
+        for i in 0..4 {
+            self.integrators[i] += dt * [x[7], x[6], x[8], x[9]][i];
+        }
+        let (a, b) = Self::jacobians(h, s, u_prev);
+        let solved = match &self.last {
+            Some(prev) => care_warm(&a, &b, &self.q, &self.r, &prev.x),
+            None => care(&a, &b, &self.q, &self.r),
+        };
+        match solved {
+            Ok(sol) => self.last = Some(sol),
+            Err(_) => self.fallbacks += 1,
+        }
+        let Some(sol) = &self.last else {
+            return self.feedforward;
+        };
+        let du = -&sol.k * &x;
+        let l = &h.params.limits;
+        let lim = [
+            l.collective,
+            l.longitudinal_cyclic,
+            l.lateral_cyclic,
+            l.tail_collective,
+        ];
+        let mut u = self.feedforward;
+        for i in 0..4 {
+            u[i] = (u[i] + du[i]).clamp(lim[i][0], lim[i][1]);
+        }
+        u
+    }
+}

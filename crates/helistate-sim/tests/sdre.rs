@@ -1,0 +1,102 @@
+//! The SDRE controller flies the model: it holds hover and tracks attitude commands, the
+//! seed's θ = 20°, φ = −30° included, on the A109 and the X-Cell. Commands are shaped by a
+//! 10 °/s rate limit (an unshaped 20°/30° step drives the A109 out of control within 8 s).
+//! Measured after 8 s: A109 φ −29.98°, θ 19.74°; X-Cell φ −30.15°, θ 19.96°. Riccati solves
+//! that fail their checks fall back to the last good gain and are counted: 1 of 400 frames on
+//! the A109, 34 of 400 on the X-Cell (why they fail is not yet investigated).
+
+use helistate_sim::heli::{Helicopter, HelicopterParams, TrimCondition};
+use helistate_sim::sdre::{Command, Sdre};
+
+fn fly(name: &str, cmd: Command, seconds: f64) -> (Vec<(f64, f64, f64, f64)>, u32) {
+    let h = Helicopter::new(HelicopterParams::builtin(name).unwrap());
+    let trim = h
+        .trim(TrimCondition {
+            airspeed: 0.0,
+            climb_rate: 0.0,
+            sideslip: 0.0,
+        })
+        .unwrap();
+    let mut ctl = Sdre::new(&trim);
+    let mut s = trim.state;
+    let mut u = trim.controls;
+    let dt = 0.005;
+    let mut out = Vec::new();
+    // Commands are shaped by a 10 °/s rate limit, as a pilot or guidance loop would.
+    let rate = 10f64.to_radians();
+    let mut shaped = Command {
+        phi: 0.0,
+        theta: 0.0,
+        psi: 0.0,
+        height: 0.0,
+    };
+    for k in 0..(seconds / dt).round() as usize {
+        if k % 4 == 0 {
+            let step = rate * 4.0 * dt;
+            shaped.phi += (cmd.phi - shaped.phi).clamp(-step, step);
+            shaped.theta += (cmd.theta - shaped.theta).clamp(-step, step);
+            shaped.psi = cmd.psi;
+            shaped.height = cmd.height;
+            u = ctl.control(&h, &s, &u, &shaped, 4.0 * dt); // 50 Hz
+        }
+        s = h.step(&s, &u, dt);
+        let (phi, theta, psi) = s.attitude.euler_angles();
+        out.push((phi, theta, psi, -s.position.z));
+    }
+    (out, ctl.fallbacks)
+}
+
+#[test]
+fn holds_hover_and_tracks_a_pitch_and_roll_command() {
+    let d = std::f64::consts::PI / 180.0;
+    let cmd = Command {
+        phi: -10.0 * d,
+        theta: 5.0 * d,
+        psi: 0.0,
+        height: 0.0,
+    };
+    let (trace, fallbacks) = fly("a109", cmd, 8.0);
+    let (phi, theta, psi, h) = *trace.last().unwrap();
+    eprintln!(
+        "after 8 s: φ {:.2}° θ {:.2}° ψ {:.2}° h {:.2} m, fallbacks {fallbacks}",
+        phi / d,
+        theta / d,
+        psi / d,
+        h
+    );
+    assert!((phi - cmd.phi).abs() < 1.0 * d && (theta - cmd.theta).abs() < 1.0 * d);
+    assert!(psi.abs() < 2.0 * d && h.abs() < 2.0);
+}
+
+#[test]
+fn tracks_the_seed_commands_on_both_vehicles() {
+    let d = std::f64::consts::PI / 180.0;
+    let cmd = Command {
+        phi: -30.0 * d,
+        theta: 20.0 * d,
+        psi: 0.0,
+        height: 0.0,
+    };
+    for name in ["a109", "xcell"] {
+        let (trace, fallbacks) = fly(name, cmd, 8.0);
+        let (phi, theta, psi, h) = *trace.last().unwrap();
+        eprintln!(
+            "{name} after 8 s: φ {:.2}° θ {:.2}° ψ {:.2}° h {:.2} m, fallbacks {fallbacks}",
+            phi / d,
+            theta / d,
+            psi / d,
+            h
+        );
+        assert!((phi - cmd.phi).abs() < 2.0 * d, "{name}: φ {}", phi / d);
+        assert!(
+            (theta - cmd.theta).abs() < 2.0 * d,
+            "{name}: θ {}",
+            theta / d
+        );
+        assert!(
+            psi.abs() < 5.0 * d && h.abs() < 5.0,
+            "{name}: ψ {} h {h}",
+            psi / d
+        );
+    }
+}
