@@ -5,7 +5,8 @@
 //! algebraic Riccati equation with the matrix sign function"), then
 //! `[W12; W22 + I] X = −[W11 + I; W21]` by least squares. Warm start (and refinement of the
 //! cold solution): Newton–Kleinman (Kleinman 1968), each step a Lyapunov equation
-//! `(A − GX)ᵀX' + X'(A − GX) + Q + XGX = 0` solved by the sign function too (Roberts 1971).
+//! `(A − GX)ᵀX' + X'(A − GX) + Q + XGX = 0`, solved by Bartels–Stewart on the warm path and
+//! by its exact Kronecker form when refining a cold solution.
 //! Every solution is checked: residual, symmetry, positive semidefiniteness, and a stable
 //! closed loop `A − GX`.
 
@@ -78,36 +79,6 @@ fn sign(mut z: DMatrix<f64>) -> Result<DMatrix<f64>, CareError> {
         z = next;
         if change < 1e-14 || (k > 5 && change < 1e-12) {
             return Ok(z);
-        }
-    }
-    Err(CareError::NoConvergence(MAX_ITER))
-}
-
-/// Solves the Lyapunov equation `FᵀY + YF + C = 0` for stable `F` by the sign function of
-/// `[[Fᵀ, C], [0, −F]]`, whose limit is `[[−I, 2Y], [0, I]]`; the block structure lets each
-/// step invert only `E = Fᵀ`: `E ← ½(E/c + cE⁻¹)`, `D ← ½(D/c + cE⁻¹DE⁻ᵀ)`.
-pub fn lyapunov(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, CareError> {
-    let n = f.nrows() as f64;
-    let mut e = f.transpose();
-    let mut d = c.clone();
-    for _ in 0..MAX_ITER {
-        let lu = e.clone().lu();
-        let det = lu.determinant();
-        let Some(inv) = lu.try_inverse() else {
-            return Err(CareError::Check(
-                "closed loop singular in Lyapunov solve".into(),
-            ));
-        };
-        let s = det.abs().powf(-1.0 / n);
-        let e_next = (&e * s + &inv / s) * 0.5;
-        let d_next = (&d * s + &inv * &d * inv.transpose() / s) * 0.5;
-        let change = (&e_next - &e).norm() / e_next.norm();
-        e = e_next;
-        d = d_next;
-        // Quadratic convergence: a change of 1e-9 means the next one would be ~1e-18.
-        if change < 1e-9 {
-            let y = &d * 0.5;
-            return Ok((&y + y.transpose()) * 0.5);
         }
     }
     Err(CareError::NoConvergence(MAX_ITER))

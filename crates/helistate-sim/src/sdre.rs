@@ -8,7 +8,7 @@
 
 use crate::care::{CareSolution, care, care_warm};
 use crate::heli::{Controls, Helicopter, State, Trim};
-use nalgebra::{DMatrix, DVector, UnitQuaternion, Vector3};
+use nalgebra::{DMatrix, DVector, UnitQuaternion};
 
 /// Commanded attitude and height.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -103,68 +103,13 @@ impl Sdre {
         ])
     }
 
-    /// Linearisation of `[u v w p q r φ θ ψ h]` dynamics at `s`, `u` by central differences,
-    /// augmented with the integrators of `[θ φ ψ h]` errors.
+    /// [`Helicopter::linearize_at`] augmented with the integrators of `[θ φ ψ h]` errors.
     fn jacobians(h: &Helicopter, s: &State, u: &Controls) -> (DMatrix<f64>, DMatrix<f64>) {
-        let f = |v: &[f64; 10], u: &Controls| -> [f64; 10] {
-            let st = State {
-                position: Vector3::new(0.0, 0.0, -v[9]),
-                velocity: Vector3::new(v[0], v[1], v[2]),
-                attitude: UnitQuaternion::from_euler_angles(v[6], v[7], v[8]),
-                rates: Vector3::new(v[3], v[4], v[5]),
-            };
-            let (d, _) = h.derivative(&st, u);
-            let (sp, cp) = v[6].sin_cos();
-            let (st_, ct) = v[7].sin_cos();
-            let (p, q, r) = (v[3], v[4], v[5]);
-            let hdot = -d.position.z;
-            [
-                d.velocity.x,
-                d.velocity.y,
-                d.velocity.z,
-                d.rates.x,
-                d.rates.y,
-                d.rates.z,
-                p + (q * sp + r * cp) * st_ / ct,
-                q * cp - r * sp,
-                (q * sp + r * cp) / ct,
-                hdot,
-            ]
-        };
-        let (phi, theta, psi) = euler(&s.attitude);
-        let x0 = [
-            s.velocity.x,
-            s.velocity.y,
-            s.velocity.z,
-            s.rates.x,
-            s.rates.y,
-            s.rates.z,
-            phi,
-            theta,
-            psi,
-            -s.position.z,
-        ];
+        let (a10, b10) = h.linearize_at(s, u);
         let mut a = DMatrix::zeros(14, 14);
         let mut b = DMatrix::zeros(14, 4);
-        for k in 0..10 {
-            let hk = 1e-5 * (1.0 + x0[k].abs());
-            let (mut xp, mut xm) = (x0, x0);
-            xp[k] += hk;
-            xm[k] -= hk;
-            let (fp, fm) = (f(&xp, u), f(&xm, u));
-            for i in 0..10 {
-                a[(i, k)] = (fp[i] - fm[i]) / (2.0 * hk);
-            }
-        }
-        for k in 0..4 {
-            let (mut up, mut um) = (*u, *u);
-            up[k] += 1e-5;
-            um[k] -= 1e-5;
-            let (fp, fm) = (f(&x0, &up), f(&x0, &um));
-            for i in 0..10 {
-                b[(i, k)] = (fp[i] - fm[i]) / 2e-5;
-            }
-        }
+        a.view_mut((0, 0), (10, 10)).copy_from(&a10);
+        b.view_mut((0, 0), (10, 4)).copy_from(&b10);
         // ∫e̊ = [θ φ ψ h] errors.
         a[(10, 7)] = 1.0;
         a[(11, 6)] = 1.0;

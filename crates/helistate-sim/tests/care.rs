@@ -83,8 +83,8 @@ fn a_non_stabilisable_pair_is_a_clear_error() {
 }
 
 #[test]
-fn sign_and_direct_lyapunov_solvers_agree() {
-    use helistate_sim::care::{lyapunov, lyapunov_direct, lyapunov_schur};
+fn schur_and_direct_lyapunov_solvers_agree() {
+    use helistate_sim::care::{lyapunov_direct, lyapunov_schur};
     // A stable matrix with a complex eigenvalue pair and real ones.
     let f = DMatrix::from_row_slice(
         4,
@@ -102,9 +102,8 @@ fn sign_and_direct_lyapunov_solvers_agree() {
     );
     let y = lyapunov_direct(&f, &c).unwrap();
     assert!((f.transpose() * &y + &y * &f + &c).norm() < 1e-12 * c.norm());
-    for other in [lyapunov(&f, &c).unwrap(), lyapunov_schur(&f, &c).unwrap()] {
-        assert!((&other - &y).norm() < 1e-10 * y.norm(), "{other} vs {y}");
-    }
+    let s = lyapunov_schur(&f, &c).unwrap();
+    assert!((&s - &y).norm() < 1e-10 * y.norm(), "{s} vs {y}");
     // And on larger random stable matrices (shifted left of their spectral abscissa).
     let mut x = 12345u64;
     let mut rnd = || {

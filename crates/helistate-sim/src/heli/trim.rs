@@ -186,55 +186,74 @@ impl Helicopter {
 
     /// Linearisation about `trim`: `ẋ = A x + B u` for `x = [u v w p q r φ θ ψ]` (body
     /// velocities, rates, 3-2-1 Euler angles; position does not feed the dynamics) and
-    /// `u = [θ0 θ1s θ1c θ0T]`, by central differences of the nonlinear model.
+    /// `u = [θ0 θ1s θ1c θ0T]`: the leading block of [`Self::linearize_at`].
     pub fn linearize(&self, trim: &Trim) -> (SMatrix<f64, 9, 9>, SMatrix<f64, 9, 4>) {
-        let f = |x: &SVector<f64, 9>, u: &Controls| -> SVector<f64, 9> {
-            let q = UnitQuaternion::from_euler_angles(x[6], x[7], x[8]);
+        let (a, b) = self.linearize_at(&trim.state, &trim.controls);
+        (
+            a.fixed_view::<9, 9>(0, 0).into_owned(),
+            b.fixed_view::<9, 4>(0, 0).into_owned(),
+        )
+    }
+
+    /// Frozen Jacobians at any `state` and `controls`, by central differences of the nonlinear
+    /// model: `x = [u v w p q r φ θ ψ h]` with height `h = −z`, Euler-angle kinematics of
+    /// Stevens & Lewis eq. 1.4-4. Used for the hover modes and, every frame, by the SDRE.
+    pub fn linearize_at(
+        &self,
+        state: &State,
+        controls: &Controls,
+    ) -> (SMatrix<f64, 10, 10>, SMatrix<f64, 10, 4>) {
+        type X = SVector<f64, 10>;
+        let f = |x: &X, u: &Controls| -> X {
             let s = State {
-                position: Vector3::zeros(),
+                position: Vector3::new(0.0, 0.0, -x[9]),
                 velocity: Vector3::new(x[0], x[1], x[2]),
-                attitude: q,
+                attitude: UnitQuaternion::from_euler_angles(x[6], x[7], x[8]),
                 rates: Vector3::new(x[3], x[4], x[5]),
             };
             let (d, _) = self.derivative(&s, u);
             let (sphi, cphi) = x[6].sin_cos();
             let (sth, cth) = x[7].sin_cos();
-            let (p, qr, r) = (x[3], x[4], x[5]);
-            // Euler-angle kinematics (Stevens & Lewis eq. 1.4-4).
-            let phid = p + (qr * sphi + r * cphi) * sth / cth;
-            let thd = qr * cphi - r * sphi;
-            let psid = (qr * sphi + r * cphi) / cth;
-            SVector::<f64, 9>::from_column_slice(&[
+            let (p, q, r) = (x[3], x[4], x[5]);
+            X::from_column_slice(&[
                 d.velocity.x,
                 d.velocity.y,
                 d.velocity.z,
                 d.rates.x,
                 d.rates.y,
                 d.rates.z,
-                phid,
-                thd,
-                psid,
+                p + (q * sphi + r * cphi) * sth / cth,
+                q * cphi - r * sphi,
+                (q * sphi + r * cphi) / cth,
+                -d.position.z,
             ])
         };
-        let v = trim.state.velocity;
-        let x0 = SVector::<f64, 9>::from_column_slice(&[
-            v.x, v.y, v.z, 0.0, 0.0, 0.0, trim.phi, trim.theta, 0.0,
+        let (phi, theta, psi) = state.attitude.euler_angles();
+        let (v, w) = (state.velocity, state.rates);
+        let x0 = X::from_column_slice(&[
+            v.x,
+            v.y,
+            v.z,
+            w.x,
+            w.y,
+            w.z,
+            phi,
+            theta,
+            psi,
+            -state.position.z,
         ]);
-        let mut a = SMatrix::<f64, 9, 9>::zeros();
-        for k in 0..9 {
+        let mut a = SMatrix::<f64, 10, 10>::zeros();
+        for k in 0..10 {
             let h = 1e-5 * (1.0 + x0[k].abs());
             let (mut xp, mut xm) = (x0, x0);
             xp[k] += h;
             xm[k] -= h;
-            a.set_column(
-                k,
-                &((f(&xp, &trim.controls) - f(&xm, &trim.controls)) / (2.0 * h)),
-            );
+            a.set_column(k, &((f(&xp, controls) - f(&xm, controls)) / (2.0 * h)));
         }
-        let mut b = SMatrix::<f64, 9, 4>::zeros();
+        let mut b = SMatrix::<f64, 10, 4>::zeros();
         for k in 0..4 {
             let h = 1e-5;
-            let (mut up, mut um) = (trim.controls, trim.controls);
+            let (mut up, mut um) = (*controls, *controls);
             up[k] += h;
             um[k] -= h;
             b.set_column(k, &((f(&x0, &up) - f(&x0, &um)) / (2.0 * h)));
