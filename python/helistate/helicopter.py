@@ -1,8 +1,4 @@
-"""The helicopter testbed from Python (model in Rust: crates/helistate-sim/src/heli).
-
-Work in progress: the model trims from hover to 120 kt and passes its physics checks, but its
-A109 hover trim does not yet match CR-177476 within the issue's tolerances (see the tests in
-crates/helistate-sim/tests/helicopter.rs)."""
+"""The helicopter testbed from Python (model in Rust: crates/helistate-sim/src/heli)."""
 
 from __future__ import annotations
 

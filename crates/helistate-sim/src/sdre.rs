@@ -1,14 +1,20 @@
 //! State-dependent Riccati equation (SDRE) control of the helicopter, first version: the
 //! frozen Jacobian of the nonlinear model at the current state (Çimen's "option 3"; see
 //! ../shared/reference/helicopters.md §6) with integrators of the θ, φ, ψ, h tracking errors,
-//! the CARE solved every control frame (warm-started from the previous one), trim feedforward
-//! and actuator saturation. Weights by Bryson's rule.
+//! the CARE solved every control frame (warm-started from the previous one), a model-inverse
+//! feedforward and actuator saturation. Weights by Bryson's rule.
+//!
+//! Feedforward: the controls that, at the current velocity but the commanded attitude and zero
+//! rates, give zero angular acceleration and zero vertical acceleration — two Newton steps on
+//! the nonlinear model each frame from the previous frame's value (the "model-inverse term"
+//! of the reference file, solved exactly instead of through `B⁺`). The feedback then only
+//! corrects the departure from that quasi-equilibrium.
 //!
 //! State `x = [u v w p q r φ θ ψ h | ∫eθ ∫eφ ∫eψ ∫eh]` (n = 14), controls `[θ0 θ1s θ1c θ0T]`.
 
 use crate::care::{CareSolution, care, care_warm};
 use crate::heli::{Controls, Helicopter, State, Trim};
-use nalgebra::{DMatrix, DVector, UnitQuaternion};
+use nalgebra::{DMatrix, DVector, Matrix4, UnitQuaternion, Vector3, Vector4};
 
 /// Commanded attitude and height.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -48,14 +54,15 @@ fn bryson(maxima: &[f64]) -> DMatrix<f64> {
 }
 
 impl Sdre {
-    /// A controller with the trim controls as feedforward. Bryson maxima: velocities 5 m/s,
-    /// rates 30 °/s, attitudes 5°, height 2 m, integrated errors 2° s (attitude) and 1 m s;
+    /// A controller starting from the trim controls. Bryson maxima: horizontal velocities
+    /// 50 m/s (an attitude command must accelerate the aircraft, so they are barely
+    /// penalised), vertical velocity 5 m/s, rates 30 °/s, attitudes 5°, height 2 m, integrated errors 2° s (attitude) and 1 m s;
     /// collective 5°, cyclic 4°, tail-rotor collective 8°.
     pub fn new(trim: &Trim) -> Self {
         let d = std::f64::consts::PI / 180.0;
         let q = bryson(&[
-            5.0,
-            5.0,
+            50.0,
+            50.0,
             5.0,
             30.0 * d,
             30.0 * d,
@@ -118,6 +125,45 @@ impl Sdre {
         (a, b)
     }
 
+    /// Controls giving zero angular and vertical acceleration at the current velocity, the
+    /// commanded attitude and zero rates; Newton's method from `guess` with a forward-
+    /// difference Jacobian (the residual is smooth in the controls).
+    fn model_inverse(h: &Helicopter, s: &State, cmd: &Command, guess: &Controls) -> Controls {
+        let attitude = UnitQuaternion::from_euler_angles(cmd.phi, cmd.theta, cmd.psi);
+        let v_ned = s.attitude * s.velocity;
+        let reference = State {
+            position: s.position,
+            velocity: attitude.inverse() * v_ned,
+            attitude,
+            rates: Vector3::zeros(),
+        };
+        let residual = |u: &Controls| {
+            let (d, _) = h.derivative(&reference, u);
+            let a = attitude * d.velocity;
+            Vector4::new(d.rates.x, d.rates.y, d.rates.z, a.z)
+        };
+        let mut u = *guess;
+        for _ in 0..2 {
+            let r0 = residual(&u);
+            let mut jac = Matrix4::zeros();
+            for j in 0..4 {
+                let mut up = u;
+                up[j] += 1e-5;
+                jac.set_column(j, &((residual(&up) - r0) / 1e-5));
+            }
+            let Some(step) = jac.lu().solve(&r0) else {
+                return *guess;
+            };
+            if !step.iter().all(|v| v.is_finite()) {
+                return *guess;
+            }
+            for j in 0..4 {
+                u[j] -= step[j];
+            }
+        }
+        u
+    }
+
     /// Controls for this frame at state `s` (previous controls `u_prev` linearise the model),
     /// advancing the integrators by `dt`.
     pub fn control(
@@ -146,6 +192,7 @@ impl Sdre {
         };
         let du = -&sol.k * &x;
         let l = &h.params.limits;
+        self.feedforward = Self::model_inverse(h, s, cmd, &self.feedforward);
         let lim = [
             l.collective,
             l.longitudinal_cyclic,
@@ -153,8 +200,11 @@ impl Sdre {
             l.tail_collective,
         ];
         let mut u = self.feedforward;
-        for i in 0..4 {
-            u[i] = (u[i] + du[i]).clamp(lim[i][0], lim[i][1]);
+        for (i, [lo, hi]) in lim.into_iter().enumerate() {
+            // Far outside the limits the feedforward has no meaning; keep it near them.
+            let span = hi - lo;
+            self.feedforward[i] = self.feedforward[i].clamp(lo - span, hi + span);
+            u[i] = (self.feedforward[i] + du[i]).clamp(lo, hi);
         }
         u
     }

@@ -1,8 +1,4 @@
 //! The helicopter model: identities, sign conventions, conservation, convergence, trim.
-//!
-//! Not yet matched: the A109 hover trim of CR-177476 (θ0 12.8°, θ 4.9°, φ −2.5°, θ0T 11.3°,
-//! 477 kW). This model gives θ0 11.85°, θ 3.42°, φ −3.16°, θ0T 19.7°, 452 kW; see the closing
-//! note of the session that wrote it. Those tolerances are therefore not asserted here.
 
 use helistate_sim::heli::model::flapping;
 use helistate_sim::heli::{Helicopter, HelicopterParams, State, TrimCondition};
@@ -35,12 +31,15 @@ fn hover_momentum_identity_and_force_balance() {
         mr.induced
     );
     let weight = p.body.mass * helistate_sim::heli::model::G;
-    // Thrust balances weight plus the fuselage download in the wake (~2 %).
-    assert!(
-        mr.thrust > weight && mr.thrust < 1.03 * weight,
-        "T {} W {weight}",
-        mr.thrust
-    );
+    // Thrust balances weight plus the downloads of the fuselage (in the developed wake,
+    // `wake_factor · v_i`) and of the stalled horizontal tail (`tail_wake_factor · v_i`):
+    // about 10 % for the A109's 7.9 m² vertical drag area. The remainder (thrust tilt, tail
+    // rotor) is well under 1 %.
+    let q = |k: f64, s: f64| 0.5 * rho * s.abs() * (k * mr.induced).powi(2);
+    let download =
+        q(p.aero.wake_factor, p.fuselage.zww) + q(p.aero.tail_wake_factor, p.horizontal_tail.zmax);
+    let balance = mr.thrust / (weight + download);
+    assert!((balance - 1.0).abs() < 0.01, "T/(W + D) = {balance}");
     // Tail-rotor thrust balances main-rotor torque about the tail arm, within the small
     // yaw contributions of the tilted shaft and fin.
     let arm = -p.tail_rotor.position[0];
@@ -48,6 +47,28 @@ fn hover_momentum_identity_and_force_balance() {
     assert!((ratio - 1.0).abs() < 0.05, "tail moment / torque = {ratio}");
     // The textbook value for the hover induced velocity, √(W/2ρA) ≈ 10.18 m/s (reference file).
     assert!(((weight / (2.0 * rho * area)).sqrt() - 10.18).abs() < 0.02);
+}
+
+#[test]
+fn a109_hover_trim_matches_the_report() {
+    // CR-177476's hover trim, digitised from its figures (reference file, §2), with the
+    // reference file's tolerances: ±0.5° collective, ±1° attitudes and tail-rotor collective,
+    // ±10 % power. This model gives θ0 12.63°, θ 4.84°, φ −3.44°, θ0T 11.83°, 487 kW.
+    let t = a109().trim(hover()).unwrap();
+    let deg = f64::to_degrees;
+    let checks = [
+        ("collective", deg(t.controls[0]), 12.8, 0.5),
+        ("pitch", deg(t.theta), 4.9, 1.0),
+        ("roll", deg(t.phi), -2.5, 1.0),
+        ("tail collective", deg(t.controls[3]), 11.3, 1.0),
+        ("power [kW]", t.loads.power[2] / 1e3, 477.0, 47.7),
+    ];
+    for (name, ours, reference, tolerance) in checks {
+        assert!(
+            (ours - reference).abs() <= tolerance,
+            "{name}: {ours:.2} vs {reference} ± {tolerance}"
+        );
+    }
 }
 
 #[test]

@@ -115,12 +115,13 @@ pub struct Helicopter {
     shaft: Matrix3<f64>,
 }
 
-fn disc(rho: f64, radius: f64, omega: f64, blades: u32, chord: f64, a: f64) -> RotorDisc {
+fn disc(rho: f64, radius: f64, omega: f64, blades: u32, chord: f64, a: f64, b: f64) -> RotorDisc {
     RotorDisc {
         rho,
         radius,
         omega,
-        thrust_gain: rho * omega * radius * radius * a * f64::from(blades) * chord / 4.0,
+        thrust_gain: rho * omega * radius * radius * a * f64::from(blades) * chord / 4.0 * b * b,
+        tip_loss: b,
         area: PI * radius * radius,
     }
 }
@@ -128,6 +129,30 @@ fn disc(rho: f64, radius: f64, omega: f64, blades: u32, chord: f64, a: f64) -> R
 /// Flat-plate or lifting-surface force `½ ρ S v |v|`.
 fn drag(rho: f64, area: f64, v: f64) -> f64 {
     0.5 * rho * area * v * v.abs()
+}
+
+/// Normal force of a tail surface (CR-177476 §2.4–2.5): `ρ/2 (C_uu|u|u + C_uw|u|w)` while the
+/// local flow is shallow, and the stalled flat-plate form `ρ/2 C_max |V| w` once
+/// `|w| > 0.3|u|`. The report switches abruptly; here the switch is blended over
+/// `|w|/|V| ∈ [0.24, 0.33]` (about the report's 0.3 in tangent) with a smoothstep so that trim
+/// and central-difference linearisation see a C¹ model.
+fn surface_force(rho: f64, c_uu: f64, c_uw: f64, c_max: f64, u: f64, w: f64) -> f64 {
+    let speed = u.hypot(w);
+    if speed < 1e-9 {
+        return 0.0;
+    }
+    let shallow = 0.5 * rho * (c_uu * u.abs() * u + c_uw * u.abs() * w);
+    let steep = 0.5 * rho * c_max * speed * w;
+    let x = ((w.abs() / speed - 0.24) / 0.09).clamp(0.0, 1.0);
+    let s = x * x * (3.0 - 2.0 * x);
+    shallow + s * (steep - shallow)
+}
+
+/// Root pitch of the tail rotor from the control `theta0t`, which is the blade pitch at 0.75 R
+/// (the usual rigging station; it is also the only reading under which CR-177476's hover
+/// value of 11.3° supplies the anti-torque thrust with the report's twist).
+pub fn tail_root_pitch(theta0t: f64, twist: f64) -> f64 {
+    theta0t - 0.75 * twist
 }
 
 impl Helicopter {
@@ -150,8 +175,24 @@ impl Helicopter {
         Self {
             inertia,
             inertia_inv,
-            main: disc(rho, m.radius, m.omega, m.blades, m.chord, m.lift_slope),
-            tail: disc(rho, t.radius, t.omega, t.blades, tail_chord, t.lift_slope),
+            main: disc(
+                rho,
+                m.radius,
+                m.omega,
+                m.blades,
+                m.chord,
+                m.lift_slope,
+                m.tip_loss,
+            ),
+            tail: disc(
+                rho,
+                t.radius,
+                t.omega,
+                t.blades,
+                tail_chord,
+                t.lift_slope,
+                t.tip_loss,
+            ),
             solidity: f64::from(m.blades) * m.chord / (PI * m.radius),
             lock_number: rho * m.lift_slope * m.chord * m.radius.powi(4) / m.flap_inertia,
             flap_stiffness,
@@ -225,9 +266,12 @@ impl Helicopter {
         // Tail rotor: thrust along +y; the velocity through its disc from the thrust side is -v.
         let tr = &p.tail_rotor;
         let v_t = vel + w.cross(&Vector3::from(tr.position));
-        let tail = self
-            .tail
-            .solve(v_t.x * v_t.x + v_t.z * v_t.z, -v_t.y, u[3], tr.twist);
+        let tail = self.tail.solve(
+            v_t.x * v_t.x + v_t.z * v_t.z,
+            -v_t.y,
+            tail_root_pitch(u[3], tr.twist),
+            tr.twist,
+        );
         let tip_t = tr.omega * tr.radius;
         let mu_t2 = (v_t.x * v_t.x + v_t.z * v_t.z) / (tip_t * tip_t);
         let p_tail = tail.thrust * (tail.induced + v_t.y)
@@ -239,38 +283,38 @@ impl Helicopter {
             Vector3::zeros(),
         );
 
-        // Wake on the tail surfaces, faded out smoothly through the transition speed.
-        let vt = p.aero.wake_transition_speed;
-        let in_wake = 1.0 / (1.0 + (vel.x / vt).powi(4));
+        // Wake on the fuselage and tail surfaces: `wake_factor` times the induced velocity
+        // (2 in the developed wake), the tail's share faded out through the transition speed.
+        let wake = p.aero.wake_factor * sol.induced;
+        let in_wake = 1.0 / (1.0 + (vel.x / p.aero.wake_transition_speed).powi(4));
 
-        // Fuselage, in the main-rotor wake.
+        // Fuselage, always beneath the rotor.
         let fu = &p.fuselage;
-        let w_f = vel.z - sol.induced;
         apply(
             &fu.position,
             Vector3::new(
                 drag(rho, fu.xuu, vel.x),
                 drag(rho, fu.yvv, vel.y),
-                drag(rho, fu.zww, w_f),
+                drag(rho, fu.zww, vel.z - wake),
             ),
             Vector3::zeros(),
         );
 
-        // Horizontal tail: lift from the local normal velocity, capped at stall.
         let ht = &p.horizontal_tail;
         let v_h = vel + w.cross(&Vector3::from(ht.position));
-        let w_h = v_h.z - in_wake * sol.induced;
-        let cap = 0.5 * rho * ht.zmax.abs() * (v_h.x * v_h.x + w_h * w_h);
-        let z_h = (0.5 * rho * (ht.zuu * v_h.x.abs() * v_h.x + ht.zuw * v_h.x.abs() * w_h))
-            .clamp(-cap, cap);
+        let z_h = surface_force(
+            rho,
+            ht.zuu,
+            ht.zuw,
+            ht.zmax,
+            v_h.x,
+            v_h.z - in_wake * p.aero.tail_wake_factor * sol.induced,
+        );
         apply(&ht.position, Vector3::new(0.0, 0.0, z_h), Vector3::zeros());
 
-        // Vertical tail.
         let vtl = &p.vertical_tail;
         let v_v = vel + w.cross(&Vector3::from(vtl.position));
-        let cap = 0.5 * rho * vtl.ymax.abs() * (v_v.x * v_v.x + v_v.y * v_v.y);
-        let y_v = (0.5 * rho * (vtl.yuu * v_v.x.abs() * v_v.x + vtl.yuv * v_v.x.abs() * v_v.y))
-            .clamp(-cap, cap);
+        let y_v = surface_force(rho, vtl.yuu, vtl.yuv, vtl.ymax, v_v.x, v_v.y);
         apply(&vtl.position, Vector3::new(0.0, y_v, 0.0), Vector3::zeros());
 
         // Gravity.

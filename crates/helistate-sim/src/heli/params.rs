@@ -64,6 +64,8 @@ pub struct MainRotor {
     pub shaft_tilt: f64,
     /// Extra hub spring [N m/rad] (hingeless rotors).
     pub hub_stiffness: f64,
+    /// Tip-loss factor `B`: lift is integrated to `B R` (1 = none).
+    pub tip_loss: f64,
 }
 
 /// Tail rotor (thrust along +y, to the right).
@@ -86,6 +88,8 @@ pub struct TailRotor {
     pub twist: f64,
     /// Profile drag coefficient.
     pub cd0: f64,
+    /// Tip-loss factor `B` (1 = none).
+    pub tip_loss: f64,
 }
 
 /// Fuselage drag as flat-plate areas (negative, as tabulated in CR-177476).
@@ -140,6 +144,11 @@ pub struct Aero {
     pub wake_transition_speed: f64,
     /// Accessory and transmission power [W].
     pub accessory_power: f64,
+    /// Wake velocity at the fuselage and tail surfaces in hover, as a multiple of the main
+    /// rotor's induced velocity: 1 at the disc, 2 in the fully developed wake (momentum theory).
+    pub wake_factor: f64,
+    /// The same for the horizontal tail.
+    pub tail_wake_factor: f64,
 }
 
 /// Control ranges [rad].
@@ -186,6 +195,17 @@ fn err(field: &str, message: impl Into<String>) -> ParamError {
     ParamError {
         field: field.to_string(),
         message: message.into(),
+    }
+}
+
+fn tip_loss(field: &str, v: f64) -> Result<(), ParamError> {
+    if (0.9..=1.0).contains(&v) {
+        Ok(())
+    } else {
+        Err(err(
+            field,
+            format!("value {v} is out of range (allowed: [0.9, 1])"),
+        ))
     }
 }
 
@@ -293,12 +313,14 @@ impl HelicopterParams {
             ));
         }
         finite("main_rotor.hub_stiffness", m.hub_stiffness)?;
+        tip_loss("main_rotor.tip_loss", m.tip_loss)?;
         let t = &self.tail_rotor;
         positive("tail_rotor.radius", t.radius)?;
         positive("tail_rotor.omega", t.omega)?;
         positive("tail_rotor.solidity", t.solidity)?;
         positive("tail_rotor.lift_slope", t.lift_slope)?;
         positive("tail_rotor.cd0", t.cd0)?;
+        tip_loss("tail_rotor.tip_loss", t.tip_loss)?;
         if t.position[0] >= 0.0 {
             return Err(err(
                 "tail_rotor.position",
@@ -311,6 +333,12 @@ impl HelicopterParams {
             self.aero.wake_transition_speed,
         )?;
         finite("aero.accessory_power", self.aero.accessory_power)?;
+        if !(0.0..=2.0).contains(&self.aero.wake_factor) {
+            return Err(err(
+                "aero.wake_factor",
+                "must be within [0, 2] (momentum theory: 1 at the disc, 2 far downstream)",
+            ));
+        }
         for (name, l) in [
             ("limits.collective", self.limits.collective),
             (

@@ -2,6 +2,12 @@
 //! element thrust `T = ρΩR²abc/4 (w_b − v_i)` with
 //! `w_b = w_r + ΩR [⅔θ₀(1 + 3/2 μ²) + ½θ_tw(1 + μ²)]` (the μ² factors are the usual blade-
 //! element integrals, e.g. Padfield, *Helicopter Flight Dynamics*, eq. 3.64), balanced against
+//! momentum theory. The report integrates lift to the tip; we integrate to `B R` with the
+//! classical tip-loss factor `B` (Prouty, *Helicopter Performance, Stability, and Control*,
+//! §1: `B ≈ 0.97`), which scales the inflow term by `B²`, the pitch term by `B³` and the
+//! twist term by `B⁴` — `T = ρΩR²abc/4 · B² (w_b − v_i)`,
+//! `w_b = w_r + ΩR [⅔Bθ₀(1 + 3/2 μ²) + ½B²θ_tw(1 + μ²)]` (`B = 1` is the report's form),
+//! balanced against
 //! momentum theory `v_i² = √((v̂²/2)² + (T/2ρA)²) − v̂²/2`, `v̂² = u² + v² + w_r(w_r − 2v_i)`.
 //! The report iterates this a few times; we solve it by Newton's method to 1e-12 so that the
 //! hover identity `v_i = √(T/2ρA)` holds to round-off.
@@ -15,8 +21,10 @@ pub struct RotorDisc {
     pub radius: f64,
     /// Rotor speed [rad/s].
     pub omega: f64,
-    /// `ρ Ω R² a b c / 4` [N s/m].
+    /// `ρ Ω R² a b c / 4 · B²` [N s/m].
     pub thrust_gain: f64,
+    /// Tip-loss factor `B` (1: lift to the tip).
+    pub tip_loss: f64,
     /// Disc area [m²].
     pub area: f64,
 }
@@ -51,7 +59,10 @@ impl RotorDisc {
     ) -> RotorSolution {
         let tip = self.omega * self.radius;
         let mu2 = in_plane2 / (tip * tip);
-        let wb = wr + tip * (2.0 / 3.0 * theta0 * (1.0 + 1.5 * mu2) + 0.5 * twist * (1.0 + mu2));
+        let b = self.tip_loss;
+        let wb = wr
+            + tip
+                * (2.0 / 3.0 * b * theta0 * (1.0 + 1.5 * mu2) + 0.5 * b * b * twist * (1.0 + mu2));
         let k = 2.0 * self.rho * self.area;
         let thrust = |vi: f64| self.thrust_gain * (wb - vi);
         // Residual of the momentum balance, written without square roots of differences.
