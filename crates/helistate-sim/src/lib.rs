@@ -5,6 +5,7 @@
 #![warn(missing_docs)]
 
 pub mod care;
+pub mod closed_loop;
 pub mod heli;
 pub mod kinematic;
 pub mod sdre;

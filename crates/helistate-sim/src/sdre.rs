@@ -10,7 +10,12 @@
 //! of the reference file, solved exactly instead of through `B⁺`). The feedback then only
 //! corrects the departure from that quasi-equilibrium.
 //!
-//! State `x = [u v w p q r φ θ ψ h | ∫eθ ∫eφ ∫eψ ∫eh]` (n = 14), controls `[θ0 θ1s θ1c θ0T]`.
+//! State `x = [w p q r φ θ ψ h | ∫eθ ∫eφ ∫eψ ∫eh]` (n = 12), controls `[θ0 θ1s θ1c θ0T]`.
+//! The horizontal velocities `u, v` are not states of the regulator but parameters of its
+//! frozen model: an attitude command (the seed's θ = 20°, φ = −30°) must accelerate the
+//! aircraft without bound, so no stabilising gain can also regulate `u, v`. With them in the
+//! state the Riccati solution grew by three orders of magnitude within a frame wherever the
+//! speed mode was weakly controllable, and the gain switched between saturated extremes.
 
 use crate::care::{CareSolution, care, care_warm};
 use crate::heli::{Controls, Helicopter, State, Trim};
@@ -54,15 +59,12 @@ fn bryson(maxima: &[f64]) -> DMatrix<f64> {
 }
 
 impl Sdre {
-    /// A controller starting from the trim controls. Bryson maxima: horizontal velocities
-    /// 50 m/s (an attitude command must accelerate the aircraft, so they are barely
-    /// penalised), vertical velocity 5 m/s, rates 30 °/s, attitudes 5°, height 2 m, integrated errors 2° s (attitude) and 1 m s;
+    /// A controller starting from the trim controls. Bryson maxima: vertical velocity 5 m/s,
+    /// rates 30 °/s, attitudes 5°, height 2 m, integrated errors 2° s (attitude) and 1 m s;
     /// collective 5°, cyclic 4°, tail-rotor collective 8°.
     pub fn new(trim: &Trim) -> Self {
         let d = std::f64::consts::PI / 180.0;
         let q = bryson(&[
-            50.0,
-            50.0,
             5.0,
             30.0 * d,
             30.0 * d,
@@ -93,8 +95,6 @@ impl Sdre {
             (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
         };
         DVector::from_column_slice(&[
-            s.velocity.x,
-            s.velocity.y,
             s.velocity.z,
             s.rates.x,
             s.rates.y,
@@ -110,19 +110,32 @@ impl Sdre {
         ])
     }
 
-    /// [`Helicopter::linearize_at`] augmented with the integrators of `[θ φ ψ h]` errors.
+    /// [`Helicopter::linearize_at`] without `u, v`, augmented with the integrators of the
+    /// `[θ φ ψ h]` errors.
     fn jacobians(h: &Helicopter, s: &State, u: &Controls) -> (DMatrix<f64>, DMatrix<f64>) {
         let (a10, b10) = h.linearize_at(s, u);
-        let mut a = DMatrix::zeros(14, 14);
-        let mut b = DMatrix::zeros(14, 4);
-        a.view_mut((0, 0), (10, 10)).copy_from(&a10);
-        b.view_mut((0, 0), (10, 4)).copy_from(&b10);
+        let mut a = DMatrix::zeros(12, 12);
+        let mut b = DMatrix::zeros(12, 4);
+        a.view_mut((0, 0), (8, 8))
+            .copy_from(&a10.fixed_view::<8, 8>(2, 2));
+        b.view_mut((0, 0), (8, 4))
+            .copy_from(&b10.fixed_view::<8, 4>(2, 0));
         // ∫e̊ = [θ φ ψ h] errors.
-        a[(10, 7)] = 1.0;
-        a[(11, 6)] = 1.0;
-        a[(12, 8)] = 1.0;
-        a[(13, 9)] = 1.0;
+        a[(8, 5)] = 1.0;
+        a[(9, 4)] = 1.0;
+        a[(10, 6)] = 1.0;
+        a[(11, 7)] = 1.0;
         (a, b)
+    }
+
+    /// The last good Riccati solution (its gain `K` included), if any.
+    pub fn riccati(&self) -> Option<&CareSolution> {
+        self.last.as_ref()
+    }
+
+    /// The feedforward of the last frame.
+    pub fn feedforward(&self) -> Controls {
+        self.feedforward
     }
 
     /// Controls giving zero angular and vertical acceleration at the current velocity, the
@@ -164,21 +177,25 @@ impl Sdre {
         u
     }
 
-    /// Controls for this frame at state `s` (previous controls `u_prev` linearise the model),
+    /// Controls for this frame at state `s` (`_u_prev`, the last applied controls, is kept in
+    /// the signature for controllers that need it),
     /// advancing the integrators by `dt`.
     pub fn control(
         &mut self,
         h: &Helicopter,
         s: &State,
-        u_prev: &Controls,
+        _u_prev: &Controls,
         cmd: &Command,
         dt: f64,
     ) -> Controls {
         let x = Self::state_vector(s, cmd, &self.integrators);
         for i in 0..4 {
-            self.integrators[i] += dt * [x[7], x[6], x[8], x[9]][i];
+            self.integrators[i] += dt * [x[5], x[4], x[6], x[7]][i];
         }
-        let (a, b) = Self::jacobians(h, s, u_prev);
+        // The feedforward first: it is smooth in time, so linearising at it (rather than at
+        // the last applied controls, which saturation can make jump) keeps A and B smooth.
+        self.feedforward = Self::model_inverse(h, s, cmd, &self.feedforward);
+        let (a, b) = Self::jacobians(h, s, &self.feedforward);
         let solved = match &self.last {
             Some(prev) => care_warm(&a, &b, &self.q, &self.r, &prev.x),
             None => care(&a, &b, &self.q, &self.r),
@@ -192,7 +209,6 @@ impl Sdre {
         };
         let du = -&sol.k * &x;
         let l = &h.params.limits;
-        self.feedforward = Self::model_inverse(h, s, cmd, &self.feedforward);
         let lim = [
             l.collective,
             l.longitudinal_cyclic,

@@ -65,23 +65,20 @@ impl RotorDisc {
                 * (2.0 / 3.0 * b * theta0 * (1.0 + 1.5 * mu2) + 0.5 * b * b * twist * (1.0 + mu2));
         let k = 2.0 * self.rho * self.area;
         let thrust = |vi: f64| self.thrust_gain * (wb - vi);
-        // Residual of the momentum balance, written without square roots of differences.
-        let residual = |vi: f64| {
-            let vhat2 = in_plane2 + wr * (wr - 2.0 * vi);
-            let t = thrust(vi);
-            // vi² + v̂²/2 = √((v̂²/2)² + (T/2ρA)²)  ⇔  vi⁴ + vi² v̂² − (T/2ρA)² = 0 for vi ≥ 0.
-            vi * vi * (vi * vi + vhat2) - (t / k) * (t / k)
-        };
-        // d/dvi of the residual, with T' = −K and (v̂²)' = −2 w_r.
+        // Momentum theory in its signed form `T = 2ρA v_i V'`, `V'² = u² + v² + (w_r − v_i)²`
+        // (squaring it gives the report's `v_i²` formula). The squared form also admits a
+        // spurious root with negative thrust and positive v_i, which Newton's method can jump
+        // to after a large control step; the signed form cannot.
+        let speed = |vi: f64| (in_plane2 + (wr - vi) * (wr - vi)).sqrt().max(1e-9);
+        let residual = |vi: f64| k * vi * speed(vi) - thrust(vi);
         let slope = |vi: f64| {
-            let vhat2 = in_plane2 + wr * (wr - 2.0 * vi);
-            2.0 * vi * (vi * vi + vhat2)
-                + 2.0 * vi * vi * (vi - wr)
-                + 2.0 * self.thrust_gain * thrust(vi) / (k * k)
+            let v = speed(vi);
+            k * (v + vi * (vi - wr) / v) + self.thrust_gain
         };
-        let mut vi = guess
-            .filter(|g| *g > 0.0)
-            .unwrap_or_else(|| (thrust(0.0).abs() / k).sqrt().max(1e-3 * tip));
+        let mut vi = guess.filter(|g| g.is_finite()).unwrap_or_else(|| {
+            let t0 = thrust(0.0);
+            t0.signum() * (t0.abs() / k).sqrt().max(1e-3 * tip)
+        });
         let mut iterations = 0;
         for it in 1..=60 {
             iterations = it;
@@ -91,9 +88,12 @@ impl RotorDisc {
                 break;
             }
             let mut step = f / df;
-            // Keep vi positive: momentum theory's branch.
-            while vi - step <= 0.0 {
+            // Backtrack while the step does not reduce the residual (vortex-ring region, where
+            // the residual is not monotonic).
+            let mut tries = 0;
+            while residual(vi - step).abs() > f.abs() && tries < 30 {
                 step *= 0.5;
+                tries += 1;
             }
             vi -= step;
             if step.abs() <= 1e-13 * (1.0 + vi.abs()) {

@@ -1,0 +1,13 @@
+//! Closed-loop experiments: the helicopter, its sensor suite, the Navigator and the SDRE
+//! controller in one call, with the controller's state taken from the truth, the raw sensors,
+//! dead reckoning or the filters.
+
+pub mod record;
+pub mod runner;
+pub mod scenario;
+pub mod suite;
+
+pub use record::{Estimates, Record, SensorRecord};
+pub use runner::{Feedback, SimError, SimOutput, simulate};
+pub use scenario::{CommandSpec, Scenario, ScenarioError};
+pub use suite::{AidingSpec, Faults, GpsSpec, ImuSpec, SensorSuite};

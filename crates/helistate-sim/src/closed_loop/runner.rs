@@ -1,0 +1,372 @@
+//! The closed loop in one call: dynamics (RK4), the sensor suite, the Navigator (both filters
+//! and dead reckoning) and the SDRE controller, whose state comes from the chosen source.
+//!
+//! Order within one dynamics step at `t = k Δt`: sample the sensors due at `t` from the true
+//! state, feed them to the Navigator (IMU first, then inclinometers, compass, GPS), record,
+//! run the controller if a control frame is due, check for divergence, integrate to `t + Δt`.
+
+use super::record::{Estimated, Record, SensorRecord};
+use super::scenario::Scenario;
+use super::suite::SensorState;
+use crate::heli::{Controls, Helicopter, State, TrimCondition};
+use crate::sdre::{Command, Sdre};
+use helistate_core::navigator::Navigator;
+use helistate_core::rotation::{attitude_error, to_xyzw};
+use nalgebra::{Matrix6, UnitQuaternion, Vector3, Vector6};
+use std::fmt;
+
+/// Where the controller's state comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Feedback {
+    /// The true state.
+    Truth,
+    /// Raw measurements: attitude from inclinometers and compass, rates from the gyros,
+    /// height from GPS, velocity from GPS differences, each held between samples.
+    Sensors,
+    /// Gyro and accelerometer integration from the filters' initial state, never aided.
+    DeadReckoning,
+    /// The two Kalman filters (rates: gyro minus the estimated bias).
+    Filter,
+}
+
+impl Feedback {
+    /// All sources, in the order of the paper's comparison.
+    pub const ALL: [Feedback; 4] = [
+        Feedback::Truth,
+        Feedback::Sensors,
+        Feedback::DeadReckoning,
+        Feedback::Filter,
+    ];
+
+    /// Name used in files and the Python API.
+    pub fn name(self) -> &'static str {
+        match self {
+            Feedback::Truth => "truth",
+            Feedback::Sensors => "sensors",
+            Feedback::DeadReckoning => "dead_reckoning",
+            Feedback::Filter => "filter",
+        }
+    }
+
+    /// Parses a [`Feedback::name`].
+    pub fn parse(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|f| f.name() == name)
+    }
+}
+
+/// Why a run stopped early.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimError {
+    /// Simulation time [s].
+    pub time: f64,
+    /// What happened.
+    pub message: String,
+}
+
+impl fmt::Display for SimError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "at t = {:.3} s: {}", self.time, self.message)
+    }
+}
+
+impl std::error::Error for SimError {}
+
+/// Limits beyond which the run is declared divergent.
+const MAX_TILT: f64 = 85.0 * std::f64::consts::PI / 180.0;
+/// Advance ratio beyond which the quasi-steady rotor model is not valid (reference file §4).
+const MAX_ADVANCE_RATIO: f64 = 0.45;
+/// Tip-path-plane tilt beyond which the rotor has left its linear flapping range [rad].
+const MAX_FLAPPING: f64 = 0.35;
+
+/// Everything a run produced.
+#[derive(Debug, Clone)]
+pub struct SimOutput {
+    /// Time series at the IMU rate.
+    pub record: Record,
+    /// The raw sensor streams (what a flight log would hold).
+    pub sensors: SensorRecord,
+    /// Control frames whose Riccati solve failed and reused the last good gain.
+    pub fallbacks: u32,
+    /// Control frames.
+    pub frames: u32,
+}
+
+/// Runs `scenario` with the controller fed from `feedback`, noise drawn from `seed`.
+pub fn simulate(scenario: &Scenario, feedback: Feedback, seed: u64) -> Result<SimOutput, SimError> {
+    scenario.validate().map_err(|e| SimError {
+        time: 0.0,
+        message: format!("invalid scenario: {e}"),
+    })?;
+    let nav_error = |e: helistate_core::Error| SimError {
+        time: 0.0,
+        message: format!("estimator: {e}"),
+    };
+    match scenario.estimator.position.states() {
+        6 => run::<6>(
+            scenario,
+            feedback,
+            seed,
+            Navigator::new(&scenario.estimator).map_err(nav_error)?,
+        ),
+        9 => run::<9>(
+            scenario,
+            feedback,
+            seed,
+            Navigator::new(&scenario.estimator).map_err(nav_error)?,
+        ),
+        n => Err(SimError {
+            time: 0.0,
+            message: format!("unsupported number of position states {n}"),
+        }),
+    }
+}
+
+/// The latest raw measurements, held between samples.
+#[derive(Debug, Clone, Copy, Default)]
+struct Held {
+    gyro: Option<Vector3<f64>>,
+    roll_pitch: Option<[f64; 2]>,
+    yaw: Option<f64>,
+    gps: Option<(f64, Vector3<f64>)>,
+    gps_velocity: Option<Vector3<f64>>,
+}
+
+fn run<const N: usize>(
+    sc: &Scenario,
+    feedback: Feedback,
+    seed: u64,
+    mut nav: Navigator<N>,
+) -> Result<SimOutput, SimError> {
+    let heli = Helicopter::new(sc.vehicle.clone());
+    let trim = heli
+        .trim(TrimCondition {
+            airspeed: 0.0,
+            climb_rate: 0.0,
+            sideslip: 0.0,
+        })
+        .map_err(|e| SimError {
+            time: 0.0,
+            message: format!("hover trim failed: {e}"),
+        })?;
+    let dt = sc.dynamics_step;
+    let steps = |rate: f64| (1.0 / (rate * dt)).round() as usize;
+    let (imu_n, ctl_n) = (steps(sc.sensors.imu.rate), steps(sc.control_rate));
+    let (compass_n, incl_n, gps_n) = (
+        steps(sc.sensors.compass.rate),
+        steps(sc.sensors.inclinometer.rate),
+        steps(sc.sensors.gps.rate),
+    );
+    let total = (sc.duration / dt).round() as usize;
+    let mut sensors = SensorState::new(&sc.sensors, seed);
+    let mut ctl = Sdre::new(&trim);
+    let mut s = trim.state;
+    let mut u: Controls = trim.controls;
+    let mut held = Held::default();
+    let mut shaped = Command {
+        phi: trim.phi,
+        theta: trim.theta,
+        psi: 0.0,
+        height: 0.0,
+    };
+    let mut rec = Record::with_capacity(total / imu_n + 1);
+    let mut raw = SensorRecord::default();
+    let mut frames = 0;
+    let nav_err = |t: f64| {
+        move |e: helistate_core::Error| SimError {
+            time: t,
+            message: format!("estimator: {e}"),
+        }
+    };
+    for k in 0..=total {
+        let t = k as f64 * dt;
+        let (phi, theta, psi) = s.attitude.euler_angles();
+        let finite = [s.position, s.velocity, s.rates]
+            .iter()
+            .all(|v| v.iter().all(|x| x.is_finite()))
+            && s.attitude.coords.iter().all(|x| x.is_finite());
+        if !finite {
+            return Err(SimError {
+                time: t,
+                message: "state is not finite".into(),
+            });
+        }
+        if phi.abs() > MAX_TILT || theta.abs() > MAX_TILT {
+            return Err(SimError {
+                time: t,
+                message: format!(
+                    "attitude beyond ±85° (roll {:.1}°, pitch {:.1}°): the controller lost the aircraft",
+                    phi.to_degrees(),
+                    theta.to_degrees()
+                ),
+            });
+        }
+        if k % imu_n == 0 {
+            let (_, loads) = heli.derivative(&s, &u);
+            if loads.advance_ratio > MAX_ADVANCE_RATIO {
+                return Err(SimError {
+                    time: t,
+                    message: format!(
+                        "advance ratio {:.3} beyond the rotor model's validity ({MAX_ADVANCE_RATIO})",
+                        loads.advance_ratio
+                    ),
+                });
+            }
+            let tilt = loads.flapping[0].hypot(loads.flapping[1]);
+            if tilt > MAX_FLAPPING {
+                return Err(SimError {
+                    time: t,
+                    message: format!(
+                        "rotor flapping {:.1}° beyond {:.0}°",
+                        tilt.to_degrees(),
+                        MAX_FLAPPING.to_degrees()
+                    ),
+                });
+            }
+            let gravity_body = s.attitude.inverse()
+                * Vector3::new(0.0, 0.0, sc.vehicle.body.mass * crate::heli::model::G);
+            let specific_force = (loads.force - gravity_body) / sc.vehicle.body.mass;
+            let (w, f) = sensors.imu(&sc.sensors, t, &s.rates, &specific_force);
+            nav.gyro(t, &w.into()).map_err(nav_err(t))?;
+            nav.accel(t, &f.into()).map_err(nav_err(t))?;
+            held.gyro = Some(w);
+            raw.push_imu(t, w.into(), f.into());
+        }
+        if k % incl_n == 0
+            && let Some(m) = sensors.inclinometers(&sc.sensors.inclinometer, t, phi, theta)
+        {
+            nav.inclinometers(t, m[0], m[1]).map_err(nav_err(t))?;
+            held.roll_pitch = Some(m);
+            raw.push_inclinometer(t, m);
+        }
+        if k % compass_n == 0
+            && let Some(m) = sensors.compass(&sc.sensors.compass, t, psi)
+        {
+            nav.compass(t, m).map_err(nav_err(t))?;
+            held.yaw = Some(m);
+            raw.push_compass(t, m);
+        }
+        if k % gps_n == 0
+            && let Some(m) = sensors.gps(&sc.sensors.gps, t, &s.position)
+        {
+            nav.gps(t, &m).map_err(nav_err(t))?;
+            let m = Vector3::from(m);
+            if let Some((t0, p0)) = held.gps {
+                held.gps_velocity = Some((m - p0) / (t - t0));
+            }
+            held.gps = Some((t, m));
+            raw.push_gps(t, m.into());
+        }
+        let filter = filter_estimate(&nav, &held);
+        let dead_reckoning = dead_reckoning_estimate(&nav, &held);
+        let measured = sensor_estimate(&held);
+        if k % imu_n == 0 {
+            let bias = sensors.gyro_bias();
+            rec.push(
+                t,
+                &s,
+                &bias,
+                &u,
+                &shaped,
+                [filter.as_ref(), dead_reckoning.as_ref(), measured.as_ref()],
+            );
+            rec.push_nees(nees(&nav, &s, &bias));
+        }
+        if k % ctl_n == 0 {
+            frames += 1;
+            let ctl_dt = ctl_n as f64 * dt;
+            if t >= sc.command.start {
+                let c = &sc.command;
+                let step = c.rate_limit * ctl_dt;
+                shaped.phi += (c.phi - shaped.phi).clamp(-step, step);
+                shaped.theta += (c.theta - shaped.theta).clamp(-step, step);
+                shaped.psi += (c.psi - shaped.psi).clamp(-step, step);
+                shaped.height = c.height;
+            }
+            let source = match feedback {
+                Feedback::Truth => Some(s),
+                Feedback::Filter => filter.map(|e| e.state()),
+                Feedback::DeadReckoning => dead_reckoning.map(|e| e.state()),
+                Feedback::Sensors => measured.map(|e| e.state()),
+            };
+            // Until the source has a first estimate the aircraft holds its trim controls.
+            if let Some(x) = source {
+                u = ctl.control(&heli, &x, &u, &shaped, ctl_dt);
+            }
+        }
+        if k < total {
+            s = heli.step(&s, &u, dt);
+        }
+    }
+    Ok(SimOutput {
+        record: rec,
+        sensors: raw,
+        fallbacks: ctl.fallbacks,
+        frames,
+    })
+}
+
+fn filter_estimate<const N: usize>(nav: &Navigator<N>, held: &Held) -> Option<Estimated> {
+    let q = nav.attitude().quaternion()?;
+    let b = nav.attitude().gyro_bias()?;
+    let p = nav.position().nominal()?;
+    Some(Estimated {
+        position: p.position,
+        velocity_ned: p.velocity,
+        attitude: q,
+        rates: held.gyro? - b,
+    })
+}
+
+fn dead_reckoning_estimate<const N: usize>(nav: &Navigator<N>, held: &Held) -> Option<Estimated> {
+    let a = nav.dead_reckoning_attitude()?;
+    let p = nav.dead_reckoning_position()?;
+    Some(Estimated {
+        position: p.position,
+        velocity_ned: p.velocity,
+        attitude: a.q,
+        rates: held.gyro? - a.bias,
+    })
+}
+
+fn sensor_estimate(held: &Held) -> Option<Estimated> {
+    let [roll, pitch] = held.roll_pitch?;
+    let (_, gps) = held.gps?;
+    Some(Estimated {
+        position: gps,
+        velocity_ned: held.gps_velocity.unwrap_or_else(Vector3::zeros),
+        attitude: UnitQuaternion::from_euler_angles(roll, pitch, held.yaw?),
+        rates: held.gyro?,
+    })
+}
+
+/// NEES of the attitude filter `[δθ, δb]` and of the position filter's `[δr, δu]` marginal,
+/// both against the truth (NaN until the filter has initialised).
+fn nees<const N: usize>(nav: &Navigator<N>, s: &State, bias: &Vector3<f64>) -> [f64; 2] {
+    let mut out = [f64::NAN; 2];
+    if let (Some(q), Some(b)) = (nav.attitude().quaternion(), nav.attitude().gyro_bias()) {
+        let d = attitude_error(&s.attitude, &q);
+        let e = Vector6::new(d.x, d.y, d.z, bias.x - b.x, bias.y - b.y, bias.z - b.z);
+        out[0] = quadratic(nav.attitude().covariance(), &e);
+    }
+    if let Some(p) = nav.position().nominal() {
+        let dr = s.position - p.position;
+        let dv = s.attitude * s.velocity - p.velocity;
+        let e = Vector6::new(dr.x, dr.y, dr.z, dv.x, dv.y, dv.z);
+        let cov: Matrix6<f64> = nav
+            .position()
+            .covariance()
+            .fixed_view::<6, 6>(0, 0)
+            .into_owned();
+        out[1] = quadratic(&cov, &e);
+    }
+    out
+}
+
+fn quadratic(p: &Matrix6<f64>, e: &Vector6<f64>) -> f64 {
+    p.cholesky().map_or(f64::NAN, |c| e.dot(&c.solve(e)))
+}
+
+/// Quaternion as `[x, y, z, w]` with `w ≥ 0` (DESIGN §2).
+pub(crate) fn xyzw(q: &UnitQuaternion<f64>) -> [f64; 4] {
+    to_xyzw(q)
+}

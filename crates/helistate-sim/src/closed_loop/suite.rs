@@ -1,0 +1,350 @@
+//! The sensor suite of DESIGN §2 on the simulated helicopter: three gyros (rate noise and rate
+//! random walk), three accelerometers, compass, two inclinometers and GPS, each with its own
+//! rate, noise and optional bias, dropout windows and outlier injection. One seeded generator
+//! per sensor, so that changing one sensor leaves the others' noise of a seed unchanged and a
+//! run is reproducible bit for bit from its seed.
+
+use super::scenario::{ScenarioError, bad, check_range, steps_per};
+use crate::sensors::{Gyro, Noise};
+use nalgebra::Vector3;
+
+/// Dropouts and outliers of one sensor.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Faults {
+    /// Windows `[start, end)` [s] in which the sensor delivers nothing.
+    pub dropouts: Vec<[f64; 2]>,
+    /// Probability that a sample is an outlier.
+    pub outlier_probability: f64,
+    /// Size of an outlier, in standard deviations of the sensor's noise (sign random).
+    pub outlier_sigmas: f64,
+}
+
+impl Faults {
+    fn validate(&self, field: &str, duration_hint: f64) -> Result<(), ScenarioError> {
+        for (i, w) in self.dropouts.iter().enumerate() {
+            let f = format!("{field}.dropouts[{i}]");
+            if !(w[0].is_finite() && w[1].is_finite() && w[0] >= 0.0 && w[1] > w[0]) {
+                return Err(bad(
+                    f,
+                    format!("window {w:?} must satisfy 0 <= start < end"),
+                ));
+            }
+            let _ = duration_hint;
+        }
+        check_range(
+            &format!("{field}.outlier_probability"),
+            self.outlier_probability,
+            0.0,
+            1.0,
+        )?;
+        check_range(
+            &format!("{field}.outlier_sigmas"),
+            self.outlier_sigmas,
+            0.0,
+            1e4,
+        )
+    }
+
+    fn dropped(&self, t: f64) -> bool {
+        self.dropouts.iter().any(|w| t >= w[0] && t < w[1])
+    }
+
+    /// Outlier offset for one scalar sample of noise `sigma`, or 0.
+    fn outlier(&self, noise: &mut Noise, sigma: f64) -> f64 {
+        if self.outlier_probability > 0.0 && noise.uniform() < self.outlier_probability {
+            let sign = if noise.uniform() < 0.5 { -1.0 } else { 1.0 };
+            sign * self.outlier_sigmas * sigma
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Gyros and accelerometers, sampled together.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImuSpec {
+    /// Sample rate [Hz].
+    pub rate: f64,
+    /// Gyro rate-noise density σr [rad/s/√Hz].
+    pub gyro_noise_density: f64,
+    /// Gyro rate-random-walk density σw [rad/s²/√Hz].
+    pub gyro_random_walk_density: f64,
+    /// Initial gyro bias [rad/s].
+    pub gyro_bias: [f64; 3],
+    /// Accelerometer noise density σa [m/s²/√Hz].
+    pub accel_noise_density: f64,
+    /// Constant accelerometer bias [m/s²].
+    pub accel_bias: [f64; 3],
+}
+
+/// A scalar-noise aiding sensor (compass; the two inclinometers share one spec).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AidingSpec {
+    /// Sample rate [Hz].
+    pub rate: f64,
+    /// White-noise standard deviation [rad].
+    pub sigma: f64,
+    /// Constant bias [rad] (inclinometers: the same on roll and pitch).
+    pub bias: f64,
+    /// Dropouts and outliers.
+    pub faults: Faults,
+}
+
+/// GPS position.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GpsSpec {
+    /// Sample rate [Hz].
+    pub rate: f64,
+    /// Horizontal (north, east) noise [m].
+    pub sigma: f64,
+    /// Vertical noise [m].
+    pub vertical_sigma: f64,
+    /// Constant bias, NED [m].
+    pub bias: [f64; 3],
+    /// Dropouts and outliers.
+    pub faults: Faults,
+}
+
+/// The whole suite.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensorSuite {
+    /// Gyros and accelerometers.
+    pub imu: ImuSpec,
+    /// Compass (heading).
+    pub compass: AidingSpec,
+    /// Inclinometers (roll, pitch).
+    pub inclinometer: AidingSpec,
+    /// GPS position.
+    pub gps: GpsSpec,
+}
+
+impl SensorSuite {
+    /// The seed's values: IMU 100 Hz, σr = 0.009 °/s/√Hz, σw = 0.005012 °/s²/√Hz,
+    /// σa = 0.05 m/s²/√Hz; compass and inclinometers 10 Hz, σ = 0.01 rad; GPS 5 Hz,
+    /// σ = 0.07 m. Gyro bias [0.5, −0.3, 0.2] °/s (inside the filter's ±1 °/s prior), no
+    /// other biases, no faults.
+    pub fn paper() -> Self {
+        let d = std::f64::consts::PI / 180.0;
+        let aiding = |rate| AidingSpec {
+            rate,
+            sigma: 0.01,
+            bias: 0.0,
+            faults: Faults::default(),
+        };
+        Self {
+            imu: ImuSpec {
+                rate: 100.0,
+                gyro_noise_density: 0.009 * d,
+                gyro_random_walk_density: 0.005012 * d,
+                gyro_bias: [0.5 * d, -0.3 * d, 0.2 * d],
+                accel_noise_density: 0.05,
+                accel_bias: [0.0; 3],
+            },
+            compass: aiding(10.0),
+            inclinometer: aiding(10.0),
+            gps: GpsSpec {
+                rate: 5.0,
+                sigma: 0.07,
+                vertical_sigma: 0.07,
+                bias: [0.0; 3],
+                faults: Faults::default(),
+            },
+        }
+    }
+
+    /// The same suite with every noise, bias and fault removed (the noise-free baseline).
+    pub fn noise_free(&self) -> Self {
+        let mut s = self.clone();
+        let i = &mut s.imu;
+        i.gyro_noise_density = 0.0;
+        i.gyro_random_walk_density = 0.0;
+        i.gyro_bias = [0.0; 3];
+        i.accel_noise_density = 0.0;
+        i.accel_bias = [0.0; 3];
+        for a in [&mut s.compass, &mut s.inclinometer] {
+            a.sigma = 0.0;
+            a.bias = 0.0;
+            a.faults = Faults::default();
+        }
+        s.gps.sigma = 0.0;
+        s.gps.vertical_sigma = 0.0;
+        s.gps.bias = [0.0; 3];
+        s.gps.faults = Faults::default();
+        s
+    }
+
+    /// Checks rates (whole fractions of the dynamics rate, aiding no faster than the IMU),
+    /// noise (non-negative) and faults.
+    pub fn validate(&self, dynamics_step: f64) -> Result<(), ScenarioError> {
+        let imu_steps = steps_per("sensors.imu.rate", self.imu.rate, dynamics_step)?;
+        let i = &self.imu;
+        let big = 1.0;
+        check_range(
+            "sensors.imu.gyro_noise_density",
+            i.gyro_noise_density,
+            0.0,
+            big,
+        )?;
+        check_range(
+            "sensors.imu.gyro_random_walk_density",
+            i.gyro_random_walk_density,
+            0.0,
+            big,
+        )?;
+        check_range(
+            "sensors.imu.accel_noise_density",
+            i.accel_noise_density,
+            0.0,
+            10.0,
+        )?;
+        for k in 0..3 {
+            check_range(
+                &format!("sensors.imu.gyro_bias[{k}]"),
+                i.gyro_bias[k],
+                -0.5,
+                0.5,
+            )?;
+            check_range(
+                &format!("sensors.imu.accel_bias[{k}]"),
+                i.accel_bias[k],
+                -5.0,
+                5.0,
+            )?;
+        }
+        for (name, a) in [
+            ("compass", &self.compass),
+            ("inclinometer", &self.inclinometer),
+        ] {
+            let f = format!("sensors.{name}");
+            let steps = steps_per(&format!("{f}.rate"), a.rate, dynamics_step)?;
+            if steps % imu_steps != 0 {
+                return Err(bad(
+                    format!("{f}.rate"),
+                    format!(
+                        "rate {} Hz must be a whole fraction of the IMU rate",
+                        a.rate
+                    ),
+                ));
+            }
+            check_range(&format!("{f}.sigma"), a.sigma, 0.0, 1.0)?;
+            check_range(&format!("{f}.bias"), a.bias, -0.5, 0.5)?;
+            a.faults.validate(&format!("{f}.faults"), 0.0)?;
+        }
+        let g = &self.gps;
+        let steps = steps_per("sensors.gps.rate", g.rate, dynamics_step)?;
+        if steps % imu_steps != 0 {
+            return Err(bad(
+                "sensors.gps.rate",
+                format!(
+                    "rate {} Hz must be a whole fraction of the IMU rate",
+                    g.rate
+                ),
+            ));
+        }
+        check_range("sensors.gps.sigma", g.sigma, 0.0, 100.0)?;
+        check_range("sensors.gps.vertical_sigma", g.vertical_sigma, 0.0, 100.0)?;
+        for k in 0..3 {
+            check_range(&format!("sensors.gps.bias[{k}]"), g.bias[k], -100.0, 100.0)?;
+        }
+        g.faults.validate("sensors.gps.faults", 0.0)
+    }
+}
+
+/// Noise generators and sensor states of one run.
+#[derive(Debug, Clone)]
+pub struct SensorState {
+    gyro: Gyro,
+    gyro_noise: Noise,
+    accel_noise: Noise,
+    compass_noise: Noise,
+    inclinometer_noise: Noise,
+    gps_noise: Noise,
+    last_imu: Option<f64>,
+}
+
+impl SensorState {
+    /// Generators for `seed`, one stream per sensor.
+    pub fn new(suite: &SensorSuite, seed: u64) -> Self {
+        let stream = |k: u64| Noise::new(seed ^ k.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        Self {
+            gyro: Gyro {
+                rate_noise_density: suite.imu.gyro_noise_density,
+                rate_random_walk_density: suite.imu.gyro_random_walk_density,
+                bias: Vector3::from(suite.imu.gyro_bias),
+            },
+            gyro_noise: stream(1),
+            accel_noise: stream(2),
+            compass_noise: stream(3),
+            inclinometer_noise: stream(4),
+            gps_noise: stream(5),
+            last_imu: None,
+        }
+    }
+
+    /// True gyro bias now [rad/s].
+    pub fn gyro_bias(&self) -> Vector3<f64> {
+        self.gyro.bias
+    }
+
+    /// Gyro and accelerometer samples at `t` from the true rates and specific force.
+    pub fn imu(
+        &mut self,
+        suite: &SensorSuite,
+        t: f64,
+        rates: &Vector3<f64>,
+        specific_force: &Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let dt = self.last_imu.map_or(0.0, |t0| t - t0);
+        self.last_imu = Some(t);
+        let w = self.gyro.sample(&mut self.gyro_noise, rates, dt);
+        let white = if dt > 0.0 {
+            self.accel_noise
+                .vector(suite.imu.accel_noise_density / dt.sqrt())
+        } else {
+            Vector3::zeros()
+        };
+        (
+            w,
+            specific_force + Vector3::from(suite.imu.accel_bias) + white,
+        )
+    }
+
+    /// Compass heading at `t`, or `None` in a dropout.
+    pub fn compass(&mut self, spec: &AidingSpec, t: f64, yaw: f64) -> Option<f64> {
+        let n = self.compass_noise.normal() * spec.sigma
+            + spec.faults.outlier(&mut self.compass_noise, spec.sigma);
+        (!spec.faults.dropped(t)).then(|| crate::synthetic::wrap(yaw + spec.bias + n))
+    }
+
+    /// Inclinometer roll and pitch at `t`, or `None` in a dropout.
+    pub fn inclinometers(
+        &mut self,
+        spec: &AidingSpec,
+        t: f64,
+        roll: f64,
+        pitch: f64,
+    ) -> Option<[f64; 2]> {
+        let g = &mut self.inclinometer_noise;
+        let nr = g.normal() * spec.sigma + spec.faults.outlier(g, spec.sigma);
+        let np = g.normal() * spec.sigma + spec.faults.outlier(g, spec.sigma);
+        (!spec.faults.dropped(t)).then(|| {
+            [
+                crate::synthetic::wrap(roll + spec.bias + nr),
+                pitch + spec.bias + np,
+            ]
+        })
+    }
+
+    /// GPS position at `t`, or `None` in a dropout.
+    pub fn gps(&mut self, spec: &GpsSpec, t: f64, ned: &Vector3<f64>) -> Option<[f64; 3]> {
+        let g = &mut self.gps_noise;
+        let mut n = Vector3::zeros();
+        for (k, sigma) in [spec.sigma, spec.sigma, spec.vertical_sigma]
+            .into_iter()
+            .enumerate()
+        {
+            n[k] = g.normal() * sigma + spec.faults.outlier(g, sigma);
+        }
+        (!spec.faults.dropped(t)).then(|| (ned + Vector3::from(spec.bias) + n).into())
+    }
+}
