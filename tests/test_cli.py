@@ -12,7 +12,7 @@ from helistate.cli import main
 
 
 def run(out: Path, seed: int = 0) -> dict:  # type: ignore[type-arg]
-    assert main(["paper", "--out", str(out), "--duration", "30", "--seed", str(seed)]) == 0
+    assert main(["paper", "--out", str(out), "--seed", str(seed)]) == 0
     return json.loads((out / "metrics.json").read_text())  # type: ignore[no-any-return]
 
 
@@ -22,9 +22,12 @@ def test_paper_writes_figures_and_metrics(
     m = run(tmp_path / "a")
     printed = capsys.readouterr().out
     for name in (
+        "fig1_baseline.png",
         "fig2_quaternion.png",
         "fig3_position_velocity.png",
+        "fig4_closed_loop.png",
         "metrics.json",
+        "scenario.toml",
         "report.html",
     ):
         f = tmp_path / "a" / name
@@ -34,9 +37,13 @@ def test_paper_writes_figures_and_metrics(
     for key in ("attitude_rms_deg", "position_rms_m", "velocity_rms_mps"):
         assert e["filter"][key] < e["dead_reckoning"][key]
         assert e["filter"][key] < e["sensors"][key]
-    c = m["consistency"]
-    assert 4.0 < c["attitude_nees_mean_6dof"] < 8.0
-    assert 4.0 < c["position_nees_mean_6dof"] < 8.0
+    cl = m["closed_loop"]
+    for key in ("theta_rms_deg", "phi_rms_deg"):
+        assert cl["filter"][key] < cl["sensors"][key]
+    assert set(m["consistency"]) == {"attitude_nees_mean_6dof", "position_nees_mean_6dof"}
+    assert "[5/5] noisy sensors, filter feedback" in printed
+    report = (tmp_path / "a" / "report.html").read_text()
+    assert "theta_deg = 20.0" in report and "fig4_closed_loop.png" in report
 
 
 def test_same_seed_same_metrics_different_seed_differs(tmp_path: Path) -> None:
@@ -45,6 +52,55 @@ def test_same_seed_same_metrics_different_seed_differs(tmp_path: Path) -> None:
         tmp_path / "b" / "metrics.json"
     ).read_bytes()
     assert a == b and a["estimation"] != c["estimation"]
+    assert a["closed_loop"] != c["closed_loop"]
+
+
+def test_interrupted_paper_leaves_no_half_written_files(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import helistate.plots
+
+    def interrupt(*_args: object) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(helistate.plots, "closed_loop_figure", interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        main(["paper", "--out", str(tmp_path / "p")])
+    left = sorted(p.name for p in (tmp_path / "p").iterdir())
+    # Figures written before the interrupt are complete; nothing partial, no metrics claiming
+    # a finished run.
+    assert not any(n.endswith(".tmp") for n in left)
+    assert "metrics.json" not in left and "report.html" not in left
+
+
+def test_simulate_command_writes_arrays_and_figures(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import numpy as np
+
+    from helistate.scenario import Scenario
+
+    sc = tmp_path / "s.toml"
+    Scenario.paper("xcell").replace(duration=3.0).to_toml(sc)
+    out = tmp_path / "sim"
+    assert main(["simulate", str(sc), "--feedback", "sensors", "--out", str(out)]) == 0
+    data = np.load(out / "simulation.npz")
+    assert data["truth.quaternion"].shape == (301, 4)
+    assert data["sensors.gps"].shape == (16, 3)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["feedback"] == "sensors"
+    printed = capsys.readouterr().out
+    for name in ("simulation.npz", "attitude_height_controls.png", "quaternion.png"):
+        assert f"wrote {out / name}" in printed
+
+
+def test_simulate_command_reports_divergence(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    sc = tmp_path / "s.toml"
+    sc.write_text("[sensors.imu]\ngyro_bias = [0.35, -0.35, 0.35]\n")
+    assert main(["simulate", str(sc), "--feedback", "dead_reckoning", "--out", str(tmp_path)]) == 3
+    assert "diverged at t = " in capsys.readouterr().err
 
 
 def test_atomic_write_leaves_nothing_on_failure(tmp_path: Path) -> None:

@@ -14,7 +14,9 @@ from helistate.helicopter import Helicopter
 from helistate.io import read_log
 from helistate.navigator import Navigator, PositionFilter
 from helistate.replay import ReplayResult, replay
+from helistate.scenario import Scenario
 from helistate.sensorlog import SensorLog
+from helistate.simulate import SimResult, SimulationError, simulate
 from helistate.steady_state import (
     DiscreteSteadyState,
     continuous_position_covariance,
@@ -38,7 +40,10 @@ __all__ = [
     "Navigator",
     "PositionFilter",
     "ReplayResult",
+    "Scenario",
     "SensorLog",
+    "SimResult",
+    "SimulationError",
     "SyntheticAttitude",
     "SyntheticRecording",
     "__version__",
@@ -49,6 +54,7 @@ __all__ = [
     "estimate_attitude",
     "read_log",
     "replay",
+    "simulate",
     "synthetic_attitude",
     "synthetic_recording",
 ]

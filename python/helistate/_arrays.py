@@ -38,3 +38,6 @@ def as_triple(field: str, x: Any) -> tuple[float, float, float]:
     if a.shape != (3,):
         raise ValueError(f"{field}: expected 3 values, got shape {np.shape(x)}")
     return (float(a[0]), float(a[1]), float(a[2]))
+
+
+BoolArray = NDArray[np.bool_]

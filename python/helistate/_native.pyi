@@ -11,6 +11,7 @@ __all__ = [
     "Helicopter",
     "Navigator",
     "PositionFilter",
+    "SimulationError",
     "__version__",
     "care",
     "chi2_quantile",
@@ -18,8 +19,10 @@ __all__ = [
     "discrete_position_steady_state",
     "quaternion_to_euler",
     "run_navigation",
+    "simulate_closed_loop",
     "synthetic_recording",
     "validate_config",
+    "validate_scenario",
 ]
 
 __version__: str
@@ -149,6 +152,13 @@ def synthetic_recording(seed: int = 0, **overrides: Any) -> dict[str, Any]: ...
 def validate_config(config: dict[str, Any] | None = None) -> None: ...
 def chi2_quantile(p: float, dof: float) -> float: ...
 def care(a: _F, b: _F, q: _F, r: _F) -> dict[str, Any]: ...
+
+class SimulationError(RuntimeError): ...
+
+def simulate_closed_loop(
+    scenario_dict: dict[str, Any], feedback: str, seed: int, noise_free: bool = False
+) -> dict[str, Any]: ...
+def validate_scenario(scenario_dict: dict[str, Any]) -> None: ...
 def continuous_position_covariance(q: float, r: float) -> _F: ...
 def discrete_position_steady_state(
     accel_noise_density: float, gps_sigma: float, gps_period: float

@@ -7,42 +7,68 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from helistate import __version__
 from helistate._io import atomic_text
 
+if TYPE_CHECKING:
+    from helistate.scenario import Scenario
+
+
+def _scenario(args: argparse.Namespace) -> Scenario:
+    from helistate.scenario import Scenario
+
+    path = getattr(args, "scenario", None)
+    sc = Scenario.from_toml(path) if path else Scenario.paper(args.vehicle)
+    if getattr(args, "duration", None) is not None:
+        sc = sc.replace(duration=args.duration)
+    return sc
+
 
 def _paper(args: argparse.Namespace) -> int:
-    from helistate.experiments import run_estimation_experiment
-    from helistate.plots import position_velocity_figure, quaternion_figure
-
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    print(
-        f"[1/3] both filters on a synthetic flight, seed {args.seed}, {args.duration:g} s ...",
-        flush=True,
+    from helistate.paper import estimation_view, run_paper
+    from helistate.plots import (
+        baseline_figure,
+        closed_loop_figure,
+        position_velocity_figure,
+        quaternion_figure,
     )
-    x = run_estimation_experiment(seed=args.seed, duration=args.duration)
-    print("[2/3] figures ...", flush=True)
-    written = [out / "fig2_quaternion.png", out / "fig3_position_velocity.png"]
-    quaternion_figure(x, written[0])
-    position_velocity_figure(x, written[1])
-    print("[3/3] metrics ...", flush=True)
+    from helistate.report import write_report
+
+    sc = _scenario(args)
+    out = Path(args.out)
+    # Everything is computed before anything is written, and every file is written to a
+    # temporary name and renamed: an interrupted run leaves no half-written file.
+    x = run_paper(sc, args.seed, progress=lambda line: print(line, flush=True))
+    print("writing figures, metrics and report ...", flush=True)
+    out.mkdir(parents=True, exist_ok=True)
+    figures = [
+        out / "fig1_baseline.png",
+        out / "fig2_quaternion.png",
+        out / "fig3_position_velocity.png",
+        out / "fig4_closed_loop.png",
+    ]
+    view = estimation_view(x.runs["filter"])
+    baseline_figure(x.baseline, figures[0])
+    quaternion_figure(view, figures[1])
+    position_velocity_figure(view, figures[2])
+    closed_loop_figure(x.baseline, x.runs, figures[3])
     metrics = {"version": __version__, **x.metrics}
     path = out / "metrics.json"
     with atomic_text(path) as f:
         json.dump(metrics, f, indent=2, sort_keys=True)
-    from helistate.report import write_report
-
+    scenario_path = out / "scenario.toml"
+    sc.to_toml(scenario_path)
     report = out / "report.html"
     write_report(
         report,
-        "helistate: the seed's estimation experiment (closed-loop figures pending)",
+        f"helistate: the seed's experiments ({sc.vehicle}, seed {args.seed})",
         metrics,
-        [str(p) for p in written],
-        f"helistate paper --out {args.out} --seed {args.seed} --duration {args.duration:g}",
+        [str(p) for p in figures],
+        f"helistate paper --out {args.out} --scenario {scenario_path} --seed {args.seed}",
+        sections=[("Scenario", scenario_path.read_text(encoding="utf-8"))],
     )
-    written += [path, report]
     e = x.metrics["estimation"]
     for key, unit in [
         ("attitude_rms_deg", "deg"),
@@ -53,7 +79,47 @@ def _paper(args: argparse.Namespace) -> int:
             f"{key:>18}: filter {e['filter'][key]:9.4f}  dead reckoning "
             f"{e['dead_reckoning'][key]:12.4f}  raw sensors {e['sensors'][key]:8.4f}  [{unit}]"
         )
-    for p in written:
+    cl = x.metrics["closed_loop"]
+    print(
+        "closed loop, RMS deviation from the baseline θ/φ [deg]: "
+        + ", ".join(f"{fb} {v['theta_rms_deg']:.3f}/{v['phi_rms_deg']:.3f}" for fb, v in cl.items())
+    )
+    for p in [*figures, path, scenario_path, report]:
+        print(f"wrote {p}")
+    return 0
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from helistate.paper import estimation_metrics, estimation_view, tracking_metrics
+    from helistate.plots import baseline_figure, position_velocity_figure, quaternion_figure
+    from helistate.simulate import simulate
+
+    sc = _scenario(args)
+    print(f"simulating {sc.duration:g} s of {sc.vehicle}, {args.feedback} feedback ...", flush=True)
+    r = simulate(sc, args.feedback, args.seed, noise_free=args.noise_free)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    arrays = out / "simulation.npz"
+    r.save_npz(arrays)
+    figures = [out / "attitude_height_controls.png"]
+    baseline_figure(r, figures[0])
+    if not args.noise_free:
+        view = estimation_view(r)
+        figures += [out / "quaternion.png", out / "position_velocity.png"]
+        quaternion_figure(view, figures[1])
+        position_velocity_figure(view, figures[2])
+    summary = {
+        "version": __version__,
+        "feedback": args.feedback,
+        "seed": args.seed,
+        "estimation": estimation_metrics(r),
+        "tracking": tracking_metrics(r),
+        "riccati_fallbacks": r.riccati_fallbacks,
+    }
+    path = out / "summary.json"
+    with atomic_text(path) as f:
+        json.dump(summary, f, indent=2, sort_keys=True)
+    for p in [arrays, *figures, path]:
         print(f"wrote {p}")
     return 0
 
@@ -177,8 +243,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     paper = sub.add_parser("paper", help="reproduce the seed's experiments into a folder")
     paper.add_argument("--out", default="out/paper", help="output folder (default out/paper)")
     paper.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
-    paper.add_argument("--duration", type=float, default=120.0, help="length [s] (default 120)")
+    paper.add_argument("--vehicle", default="a109", choices=["a109", "xcell"])
+    paper.add_argument("--scenario", help="scenario TOML (default: Scenario.paper(vehicle))")
+    paper.add_argument("--duration", type=float, help="override the scenario's length [s]")
     paper.set_defaults(func=_paper)
+    sim = sub.add_parser("simulate", help="one closed-loop run of a scenario, arrays and figures")
+    sim.add_argument("scenario", help="scenario TOML (see helistate.Scenario)")
+    sim.add_argument(
+        "--feedback", default="filter", choices=["truth", "sensors", "dead_reckoning", "filter"]
+    )
+    sim.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    sim.add_argument("--noise-free", action="store_true", help="remove all sensor noise")
+    sim.add_argument("--out", default="out/simulate", help="output folder (default out/simulate)")
+    sim.add_argument("--duration", type=float, help="override the scenario's length [s]")
+    sim.set_defaults(func=_simulate)
     rp = sub.add_parser("replay", help="run the filters on a real flight log and compare")
     rp.add_argument("log", help="flight log (.ulg, .px4log)")
     rp.add_argument("--out", default="out/replay", help="output folder (default out/replay)")
@@ -191,11 +269,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     al.add_argument("--out", default="out/allan", help="output folder (default out/allan)")
     al.set_defaults(func=_allan)
     args = p.parse_args(argv)
+    from helistate.simulate import SimulationError
+
     try:
         return int(args.func(args))
     except ValueError as e:
         print(f"helistate: error: {e}", file=sys.stderr)
         return 2
+    except SimulationError as e:
+        print(f"helistate: the simulation diverged {e}", file=sys.stderr)
+        return 3
 
 
 if __name__ == "__main__":

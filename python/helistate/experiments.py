@@ -1,6 +1,6 @@
-"""Experiments that reproduce the seed's results. For now the open-loop estimation experiment:
-both filters vs dead reckoning vs raw sensors on a synthetic flight with exact truth. (The
-closed-loop helicopter experiments arrive with the simulator.)"""
+"""The open-loop estimation experiment: both filters vs dead reckoning vs raw sensors on a
+long synthetic flight with exact analytic truth (no vehicle model). The closed-loop helicopter
+experiments of the seed are in :mod:`helistate.paper`."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from helistate import rotations
 from helistate._arrays import FloatArray
 from helistate.config import EstimatorConfig
 from helistate.estimate import Estimate, estimate
+from helistate.plots import EstimationView
 from helistate.synthetic import SyntheticRecording, synthetic_recording
 
 
@@ -110,3 +111,34 @@ def run_estimation_experiment(
         },
     }
     return EstimationExperiment(rec, est, st, sq, vt, vg, metrics)
+
+
+def estimation_view(x: EstimationExperiment) -> EstimationView:
+    """Figs. 2 and 3 of this experiment."""
+    rec, est = x.recording, x.estimate
+    assert est.position is not None and est.velocity is not None
+    assert est.dead_reckoning_position is not None and est.dead_reckoning_velocity is not None
+    k0 = est.first_index
+    kg = np.searchsorted(rec.gyro_t, rec.gps_t)
+    kv = np.searchsorted(rec.gyro_t, x.gps_velocity_t)
+    return EstimationView(
+        t=est.t,
+        truth_quaternion=rec.truth_quaternion[k0:],
+        filter_quaternion=est.quaternion,
+        dead_reckoning_quaternion=est.dead_reckoning_quaternion,
+        sensor_t=x.sensor_t,
+        sensor_quaternion=x.sensor_quaternion,
+        attitude_sigma=est.attitude_sigma,
+        truth_position=rec.truth_position[k0:],
+        truth_velocity=rec.truth_velocity[k0:],
+        filter_position=est.position,
+        filter_velocity=est.velocity,
+        dead_reckoning_position=est.dead_reckoning_position,
+        dead_reckoning_velocity=est.dead_reckoning_velocity,
+        position_sigma=est.position_sigma,
+        velocity_sigma=est.velocity_sigma,
+        gps_t=rec.gps_t,
+        gps_error=rec.truth_position[kg] - rec.gps,
+        gps_velocity_t=x.gps_velocity_t,
+        gps_velocity_error=rec.truth_velocity[kv] - x.gps_velocity,
+    )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 
 import matplotlib
 
@@ -15,8 +16,8 @@ from helistate import rotations
 from helistate._arrays import FloatArray
 from helistate._io import atomic_binary
 from helistate.allan import NoiseFit
-from helistate.experiments import EstimationExperiment
 from helistate.replay import ReplayResult
+from helistate.simulate import SimResult
 
 
 def _save(fig: Figure, path: str | os.PathLike[str]) -> None:
@@ -25,28 +26,61 @@ def _save(fig: Figure, path: str | os.PathLike[str]) -> None:
     plt.close(fig)
 
 
-def quaternion_figure(x: EstimationExperiment, path: str | os.PathLike[str]) -> None:
+@dataclass(frozen=True)
+class EstimationView:
+    """What Figs. 2 and 3 show, from any experiment: truth, filter and dead reckoning on one
+    time base (``t``), the raw sensors on theirs, and the filter's 1σ (``None`` hides the 3σ
+    lines)."""
+
+    t: FloatArray
+    truth_quaternion: FloatArray
+    filter_quaternion: FloatArray
+    dead_reckoning_quaternion: FloatArray
+    sensor_t: FloatArray
+    sensor_quaternion: FloatArray
+    attitude_sigma: FloatArray | None
+    truth_position: FloatArray
+    truth_velocity: FloatArray
+    filter_position: FloatArray
+    filter_velocity: FloatArray
+    dead_reckoning_position: FloatArray
+    dead_reckoning_velocity: FloatArray
+    position_sigma: FloatArray | None
+    velocity_sigma: FloatArray | None
+    gps_t: FloatArray
+    gps_error: FloatArray
+    gps_velocity_t: FloatArray
+    gps_velocity_error: FloatArray
+
+
+def quaternion_figure(x: EstimationView, path: str | os.PathLike[str]) -> None:
     """The seed's Fig. 2: true, filtered, measured and dead-reckoning q4 (= w), and errors."""
-    rec, est = x.recording, x.estimate
-    t = est.t
-    truth = rotations.canonical(rec.truth_quaternion[est.first_index :])
+    t = x.t
+    truth = rotations.canonical(x.truth_quaternion)
     fig, (a, b) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
     a.plot(t, truth[:, 3], "k", lw=2.0, label="true")
     measured = rotations.canonical(x.sensor_quaternion)[:, 3]
     a.plot(x.sensor_t, measured, ".", ms=2, color="0.6", label="measured (inclinometers + compass)")
-    a.plot(t, est.dead_reckoning_quaternion[:, 3], "C3", lw=1.0, label="dead reckoning")
-    a.plot(t, est.quaternion[:, 3], "C0--", lw=1.2, label="Kalman filter")
+    a.plot(
+        t,
+        rotations.canonical(x.dead_reckoning_quaternion)[:, 3],
+        "C3",
+        lw=1.0,
+        label="dead reckoning",
+    )
+    a.plot(t, rotations.canonical(x.filter_quaternion)[:, 3], "C0--", lw=1.2, label="Kalman filter")
     a.set_ylabel("q4 = w")
     a.legend(loc="best", fontsize=8)
     a.grid(alpha=0.3)
-    err = np.degrees(np.linalg.norm(rotations.attitude_error(truth, est.quaternion), axis=1))
+    err = np.degrees(np.linalg.norm(rotations.attitude_error(truth, x.filter_quaternion), axis=1))
     dr = np.degrees(
-        np.linalg.norm(rotations.attitude_error(truth, est.dead_reckoning_quaternion), axis=1)
+        np.linalg.norm(rotations.attitude_error(truth, x.dead_reckoning_quaternion), axis=1)
     )
-    bound = 3 * np.degrees(np.linalg.norm(est.attitude_sigma, axis=1))
     b.semilogy(t, dr, "C3", lw=1.0, label="dead reckoning")
     b.semilogy(t, err, "C0", lw=1.0, label="Kalman filter")
-    b.semilogy(t, bound, "C0:", lw=1.0, label="filter 3σ")
+    if x.attitude_sigma is not None:
+        bound = 3 * np.degrees(np.linalg.norm(x.attitude_sigma, axis=1))
+        b.semilogy(t, bound, "C0:", lw=1.0, label="filter 3σ")
     b.set_ylabel("attitude error [deg]")
     b.set_xlabel("time [s]")
     b.legend(loc="best", fontsize=8)
@@ -56,53 +90,41 @@ def quaternion_figure(x: EstimationExperiment, path: str | os.PathLike[str]) -> 
     _save(fig, path)
 
 
-def position_velocity_figure(x: EstimationExperiment, path: str | os.PathLike[str]) -> None:
+def position_velocity_figure(x: EstimationView, path: str | os.PathLike[str]) -> None:
     """The seed's Fig. 3: position and velocity error, filter vs dead reckoning (and GPS)."""
-    rec, est = x.recording, x.estimate
-    assert est.position is not None and est.velocity is not None
-    assert est.dead_reckoning_position is not None and est.dead_reckoning_velocity is not None
-    assert est.position_sigma is not None and est.velocity_sigma is not None
-    k0, t = est.first_index, est.t
+    t = x.t
     fig, (a, b) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
     for ax, truth, f, dr, sigma, unit, label in [
         (
             a,
-            rec.truth_position[k0:],
-            est.position,
-            est.dead_reckoning_position,
-            est.position_sigma,
+            x.truth_position,
+            x.filter_position,
+            x.dead_reckoning_position,
+            x.position_sigma,
             "m",
             "position",
         ),
         (
             b,
-            rec.truth_velocity[k0:],
-            est.velocity,
-            est.dead_reckoning_velocity,
-            est.velocity_sigma,
+            x.truth_velocity,
+            x.filter_velocity,
+            x.dead_reckoning_velocity,
+            x.velocity_sigma,
             "m/s",
             "velocity",
         ),
     ]:
         ax.semilogy(t, np.linalg.norm(truth - dr, axis=1), "C3", lw=1.0, label="dead reckoning")
         ax.semilogy(t, np.linalg.norm(truth - f, axis=1), "C0", lw=1.0, label="Kalman filter")
-        ax.semilogy(t, 3 * np.linalg.norm(sigma, axis=1), "C0:", lw=1.0, label="filter 3σ")
+        if sigma is not None:
+            ax.semilogy(t, 3 * np.linalg.norm(sigma, axis=1), "C0:", lw=1.0, label="filter 3σ")
         ax.set_ylabel(f"{label} error [{unit}]")
-        ax.set_ylim(bottom=1e-3)  # the run starts exactly at rest: keep the axis readable
+        ax.set_ylim(bottom=1e-3)  # runs start exactly at rest: keep the axis readable
         ax.grid(alpha=0.3, which="both")
-    kg = np.searchsorted(rec.gyro_t, rec.gps_t)
-    a.semilogy(
-        rec.gps_t,
-        np.linalg.norm(rec.truth_position[kg] - rec.gps, axis=1),
-        ".",
-        ms=2,
-        color="0.6",
-        label="GPS",
-    )
-    kv = np.searchsorted(rec.gyro_t, x.gps_velocity_t)
+    a.semilogy(x.gps_t, np.linalg.norm(x.gps_error, axis=1), ".", ms=2, color="0.6", label="GPS")
     b.semilogy(
         x.gps_velocity_t,
-        np.linalg.norm(rec.truth_velocity[kv] - x.gps_velocity, axis=1),
+        np.linalg.norm(x.gps_velocity_error, axis=1),
         ".",
         ms=2,
         color="0.6",
@@ -112,6 +134,72 @@ def position_velocity_figure(x: EstimationExperiment, path: str | os.PathLike[st
     b.legend(loc="best", fontsize=8)
     b.set_xlabel("time [s]")
     fig.suptitle("Position and velocity: filter vs dead reckoning")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def baseline_figure(r: SimResult, path: str | os.PathLike[str]) -> None:
+    """The seed's Fig. 1: the closed loop without noise or filter — attitude and height
+    against their (shaped) commands, and the four controls."""
+    t = r.t
+    euler = np.degrees(r.truth.euler)
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    a, h, c = axes
+    for i, (name, color) in enumerate((("φ", "C0"), ("θ", "C1"), ("ψ", "C2"))):
+        a.plot(t, euler[:, i], color, lw=1.5, label=name)
+        a.plot(t, np.degrees(r.command[:, i]), color, ls=":", lw=1.0, label=f"{name} command")
+    a.set_ylabel("attitude [deg]")
+    a.legend(loc="best", fontsize=8, ncol=3)
+    h.plot(t, -r.truth.position[:, 2], "k", lw=1.5, label="h")
+    h.plot(t, r.command[:, 3], "k:", lw=1.0, label="h command")
+    h.set_ylabel("height [m]")
+    h.legend(loc="best", fontsize=8)
+    for i, name in enumerate(("θ0 collective", "θ1s longitudinal", "θ1c lateral", "θ0T tail")):
+        c.plot(t, np.degrees(r.controls[:, i]), lw=1.0, label=name)
+    c.set_ylabel("controls [deg]")
+    c.set_xlabel("time [s]")
+    c.legend(loc="best", fontsize=8, ncol=2)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"Baseline: {r.scenario.vehicle}, SDRE on the true state, no sensor noise")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+_FEEDBACK_LABELS = {
+    "truth": "no noise, no filter",
+    "sensors": "noise, no filter (raw sensors)",
+    "filter": "noise, two Kalman filters",
+    "dead_reckoning": "noise, dead reckoning",
+}
+
+
+def closed_loop_figure(
+    baseline: SimResult, runs: dict[str, SimResult], path: str | os.PathLike[str]
+) -> None:
+    """The seed's Fig. 4: θ and φ with the controller fed by each state source."""
+    fig, axes = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
+    styles = {"sensors": ("0.55", 0.8), "dead_reckoning": ("C3", 1.0), "filter": ("C0", 1.2)}
+    for i, (ax, name) in enumerate(zip(axes, ("φ", "θ"), strict=True)):
+        ax.plot(
+            baseline.t,
+            np.degrees(baseline.truth.euler[:, i]),
+            "k",
+            lw=2.0,
+            label=_FEEDBACK_LABELS["truth"],
+        )
+        for fb, r in runs.items():
+            if fb == "truth":
+                continue
+            color, lw = styles[fb]
+            ax.plot(
+                r.t, np.degrees(r.truth.euler[:, i]), color=color, lw=lw, label=_FEEDBACK_LABELS[fb]
+            )
+        ax.set_ylabel(f"{name} [deg]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    axes[1].set_xlabel("time [s]")
+    fig.suptitle("Closed loop: attitude with each state source")
     fig.tight_layout()
     _save(fig, path)
 

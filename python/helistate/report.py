@@ -5,6 +5,7 @@ from __future__ import annotations
 import html
 import json
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -31,15 +32,20 @@ def write_report(
     metrics: dict[str, Any],
     figures: list[str],
     command: str,
+    sections: Sequence[tuple[str, str]] = (),
 ) -> None:
-    """An HTML page with ``figures`` (file names beside it), the flattened ``metrics`` and the
-    command that reproduces it."""
+    """An HTML page with ``figures`` (file names beside it), the flattened ``metrics``, the
+    command that reproduces it and extra preformatted ``sections`` (title, text), e.g. the
+    scenario."""
     table = "\n".join(
         f"<tr><td>{html.escape(k)}</td><td>{html.escape(v)}</td></tr>" for k, v in _rows(metrics)
     )
     imgs = "\n".join(
         f'<figure><img src="{html.escape(Path(f).name)}" alt="{html.escape(f)}"></figure>'
         for f in figures
+    )
+    extra = "\n".join(
+        f"<h2>{html.escape(title)}</h2><pre>{html.escape(text)}</pre>" for title, text in sections
     )
     page = f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>{html.escape(title)}</title>
@@ -50,6 +56,7 @@ img{{max-width:100%}}</style></head><body>
 <p>helistate {html.escape(__version__)}. Reproduce with <code>{html.escape(command)}</code>.</p>
 {imgs}
 <h2>Metrics</h2><table>{table}</table>
+{extra}
 <h2>Raw</h2><pre>{html.escape(json.dumps(metrics, indent=2, sort_keys=True))}</pre>
 </body></html>
 """

@@ -4,6 +4,7 @@
 //! core error becomes a `ValueError` naming the field, the sample index and the allowed range.
 
 mod attitude;
+mod closed_loop;
 mod convert;
 mod helicopter;
 mod navigation;
@@ -120,6 +121,12 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(validate_config, m)?)?;
     m.add_function(wrap_pyfunction!(chi2_quantile, m)?)?;
     m.add_function(wrap_pyfunction!(care, m)?)?;
+    m.add_function(wrap_pyfunction!(closed_loop::simulate_closed_loop, m)?)?;
+    m.add_function(wrap_pyfunction!(closed_loop::validate_scenario, m)?)?;
+    m.add(
+        "SimulationError",
+        m.py().get_type::<closed_loop::SimulationError>(),
+    )?;
     m.add_function(wrap_pyfunction!(continuous_position_covariance, m)?)?;
     m.add_function(wrap_pyfunction!(discrete_position_steady_state, m)?)?;
     Ok(())

@@ -56,6 +56,9 @@ pub struct Record {
     pub sensors: Estimates,
     /// NEES of the attitude filter (6 dof) and of the position filter's `[δr, δu]` (6 dof).
     pub nees: Vec<[f64; 2]>,
+    /// Filter standard deviations: attitude `δθ` [rad], position [m], velocity [m/s] (NaN
+    /// until initialised).
+    pub sigma: Vec<[f64; 9]>,
 }
 
 /// One source's estimates.
@@ -167,7 +170,8 @@ impl Record {
         self.sensors.push(sensors);
     }
 
-    pub(crate) fn push_nees(&mut self, nees: [f64; 2]) {
+    pub(crate) fn push_consistency(&mut self, nees: [f64; 2], sigma: [f64; 9]) {
         self.nees.push(nees);
+        self.sigma.push(sigma);
     }
 }

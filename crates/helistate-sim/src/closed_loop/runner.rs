@@ -269,7 +269,7 @@ fn run<const N: usize>(
                 &shaped,
                 [filter.as_ref(), dead_reckoning.as_ref(), measured.as_ref()],
             );
-            rec.push_nees(nees(&nav, &s, &bias));
+            rec.push_consistency(nees(&nav, &s, &bias), sigmas(&nav));
         }
         if k % ctl_n == 0 {
             frames += 1;
@@ -358,6 +358,24 @@ fn nees<const N: usize>(nav: &Navigator<N>, s: &State, bias: &Vector3<f64>) -> [
             .fixed_view::<6, 6>(0, 0)
             .into_owned();
         out[1] = quadratic(&cov, &e);
+    }
+    out
+}
+
+/// Standard deviations of `δθ`, `δr`, `δu` from the filters' covariance diagonals.
+fn sigmas<const N: usize>(nav: &Navigator<N>) -> [f64; 9] {
+    let mut out = [f64::NAN; 9];
+    if nav.attitude().is_initialised() {
+        let p = nav.attitude().covariance();
+        for i in 0..3 {
+            out[i] = p[(i, i)].sqrt();
+        }
+    }
+    if nav.position().is_initialised() {
+        let p = nav.position().covariance();
+        for i in 0..6 {
+            out[3 + i] = p[(i, i)].sqrt();
+        }
     }
     out
 }

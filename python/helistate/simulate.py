@@ -1,0 +1,151 @@
+"""``simulate``: one closed-loop run (dynamics, sensors, both filters, SDRE) in one native call."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from helistate import _native, rotations
+from helistate._arrays import BoolArray, FloatArray
+from helistate._io import atomic_binary
+from helistate.scenario import Scenario
+from helistate.sensorlog import SensorLog
+
+Feedback = Literal["truth", "sensors", "dead_reckoning", "filter"]
+FEEDBACKS: tuple[Feedback, ...] = ("truth", "sensors", "dead_reckoning", "filter")
+
+#: Raised when a run diverges; the message names the simulation time.
+SimulationError = _native.SimulationError
+
+
+@dataclass(frozen=True)
+class StateTrack:
+    """One source's view of the vehicle, at the IMU rate. Rows where the source had no value
+    yet (``valid`` false; e.g. before the first GPS fix) hold NaN."""
+
+    valid: BoolArray
+    position: FloatArray
+    velocity: FloatArray
+    quaternion: FloatArray
+    rates: FloatArray
+
+    @property
+    def euler(self) -> FloatArray:
+        """Roll, pitch, yaw [rad]."""
+        return rotations.to_euler(self.quaternion)
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """A closed-loop run, sampled at the IMU rate (DESIGN §5).
+
+    ``truth`` is the true state; ``estimate`` the two filters (rates: gyro minus estimated
+    bias); ``dead_reckoning`` unaided integration from the filters' first state; ``measured``
+    the raw sensors as the ``sensors`` feedback sees them (attitude from inclinometers and
+    compass, position from GPS, velocity from GPS differences, held). ``controls`` are
+    ``[θ0, θ1s, θ1c, θ0T]`` [rad], ``command`` the shaped ``[φ, θ, ψ, h]``, ``nees`` the
+    attitude filter's (6 dof) and the position filter's ``[δr, δu]`` (6 dof) NEES against
+    the truth, ``sigma`` the filters' standard deviations ``[δθ (3) rad, δr (3) m, δu (3)
+    m/s]``. ``sensors`` is what a flight log of this run would hold."""
+
+    scenario: Scenario
+    feedback: Feedback
+    seed: int
+    t: FloatArray
+    truth: StateTrack
+    gyro_bias: FloatArray
+    estimate: StateTrack
+    dead_reckoning: StateTrack
+    measured: StateTrack
+    controls: FloatArray
+    command: FloatArray
+    nees: FloatArray
+    sigma: FloatArray
+    sensors: SensorLog
+    riccati_fallbacks: int
+    control_frames: int
+
+    def save_npz(self, path: str | os.PathLike[str]) -> None:
+        """All arrays in one NumPy ``.npz`` (keys as the attribute paths, e.g.
+        ``estimate.quaternion``, ``sensors.gyro_t``), written atomically."""
+        arrays: dict[str, FloatArray | BoolArray] = {
+            "t": self.t,
+            "gyro_bias": self.gyro_bias,
+            "controls": self.controls,
+            "command": self.command,
+            "nees": self.nees,
+            "sigma": self.sigma,
+        }
+        for name in ("truth", "estimate", "dead_reckoning", "measured"):
+            track: StateTrack = getattr(self, name)
+            for k in ("valid", "position", "velocity", "quaternion", "rates"):
+                arrays[f"{name}.{k}"] = getattr(track, k)
+        for stream in ("gyro", "accel", "inclinometer", "compass", "gps"):
+            t, v = getattr(self.sensors, stream)
+            arrays[f"sensors.{stream}_t"] = t
+            arrays[f"sensors.{stream}"] = v
+        with atomic_binary(path) as f:
+            np.savez_compressed(f, **arrays)  # type: ignore[arg-type]
+
+
+def _track(d: dict[str, object], prefix: str) -> StateTrack:
+    def a(k: str) -> FloatArray:
+        return np.asarray(d[f"{prefix}.{k}"])
+
+    return StateTrack(
+        np.asarray(d[f"{prefix}.valid"], dtype=bool),
+        a("position"),
+        a("velocity"),
+        a("quaternion"),
+        a("rates"),
+    )
+
+
+def simulate(
+    scenario: Scenario | None = None,
+    feedback: Feedback = "filter",
+    seed: int = 0,
+    noise_free: bool = False,
+) -> SimResult:
+    """Runs ``scenario`` (default :meth:`Scenario.paper`) with the controller's state taken
+    from ``feedback``; sensor noise drawn from ``seed`` (bit-for-bit reproducible).
+    ``noise_free`` removes every sensor noise, bias and fault (the seed's baseline, with
+    ``feedback="truth"``). Raises :class:`SimulationError` if the run diverges."""
+    sc = scenario if scenario is not None else Scenario.paper()
+    if feedback not in FEEDBACKS:
+        raise ValueError(f"feedback: unknown value {feedback!r} (allowed: {list(FEEDBACKS)})")
+    if not (isinstance(seed, int) and 0 <= seed < 2**64):
+        raise ValueError(f"seed: value {seed!r} is out of range (allowed: integers in [0, 2**64))")
+    d = _native.simulate_closed_loop(sc.to_native(), feedback, seed, noise_free)
+    n = len(d["t"])
+    truth = StateTrack(
+        np.ones(n, dtype=bool), d["position"], d["velocity"], d["quaternion"], d["rates"]
+    )
+    log = SensorLog(
+        gyro=(d["imu_t"], d["gyro"]),
+        accel=(d["imu_t"], d["accel"]),
+        inclinometer=(d["inclinometer_t"], d["inclinometer"]),
+        compass=(d["compass_t"], d["compass"]),
+        gps=(d["gps_t"], d["gps"]),
+    )
+    return SimResult(
+        scenario=sc,
+        feedback=feedback,
+        seed=seed,
+        t=d["t"],
+        truth=truth,
+        gyro_bias=d["gyro_bias"],
+        estimate=_track(d, "filter"),
+        dead_reckoning=_track(d, "dead_reckoning"),
+        measured=_track(d, "sensors"),
+        controls=d["controls"],
+        command=d["command"],
+        nees=d["nees"],
+        sigma=d["sigma"],
+        sensors=log,
+        riccati_fallbacks=int(d["fallbacks"]),
+        control_frames=int(d["frames"]),
+    )

@@ -1,0 +1,176 @@
+"""The seed's closed-loop experiment through the Python API: the comparisons the paper makes,
+on the A109 and unchanged on the X-Cell, reproducibility, faults, and bad scenarios."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import helistate
+from helistate import rotations
+from helistate.paper import PaperRuns, run_paper
+from helistate.scenario import AidingSpec, Faults, GpsSpec, Scenario
+
+
+@pytest.fixture(scope="module")
+def a109() -> PaperRuns:
+    return run_paper(Scenario.paper("a109"), seed=0)
+
+
+@pytest.fixture(scope="module")
+def xcell() -> PaperRuns:
+    return run_paper(Scenario.paper("xcell"), seed=0)
+
+
+def check_paper_comparisons(x: PaperRuns) -> None:
+    e = x.metrics["estimation"]
+    for key in ("attitude_rms_deg", "position_rms_m", "velocity_rms_mps"):
+        assert e["filter"][key] < e["dead_reckoning"][key], key
+        assert e["filter"][key] < e["sensors"][key], key
+    cl = x.metrics["closed_loop"]
+    for key in ("theta_rms_deg", "phi_rms_deg"):
+        assert cl["filter"][key] < cl["sensors"][key], key
+        assert cl["filter"][key] < cl["dead_reckoning"][key], key
+        # Sensor noise never reaches a controller fed the truth: it flies the baseline.
+        assert cl["truth"][key] == 0.0
+    assert all(n == 0 for n in x.metrics["riccati_fallbacks"].values())
+
+
+def test_a109_paper_comparisons(a109: PaperRuns) -> None:
+    check_paper_comparisons(a109)
+
+
+def test_small_helicopter_same_estimator_same_comparisons(xcell: PaperRuns) -> None:
+    # The estimator configuration is EstimatorConfig.paper() on both vehicles: model-free.
+    assert xcell.scenario.estimator == Scenario.paper("a109").estimator
+    check_paper_comparisons(xcell)
+
+
+@pytest.mark.parametrize("vehicle", ["a109", "xcell"])
+def test_baseline_tracks_the_commands(vehicle: str, a109: PaperRuns, xcell: PaperRuns) -> None:
+    # Documented tolerances once the rate-limited command has arrived plus 3 s: attitude
+    # within 1.5° (worst), height within 2.5 m (worst). Measured (A109 / X-Cell): θ 1.03° /
+    # 0.45°, φ 0.99° / 0.36°, ψ 0.91° / 0.45°, h 1.92 m / 0.14 m.
+    x = a109 if vehicle == "a109" else xcell
+    tr = x.metrics["baseline_tracking"]
+    for name in ("phi", "theta", "psi"):
+        assert tr[f"{name}_max_deg"] < 1.5, (name, tr)
+    assert tr["height_max_m"] < 2.5, tr
+    # The advance ratio stays inside the rotor model's validity (reference file §4).
+    r = x.baseline
+    speed = np.linalg.norm(r.truth.velocity, axis=1)
+    tip = {"a109": 40.32 * 5.486, "xcell": 167.0 * 0.775}[vehicle]
+    assert speed.max() / tip < 0.3
+
+
+def test_filter_consistency_in_closed_loop(a109: PaperRuns) -> None:
+    # Mean NEES over one run (6 dof each). Attitude: the gyro-bias prior (1 °/s) is wide
+    # against the true bias, so the mean sits below 6; position: the filter is somewhat
+    # over-confident under the manoeuvre's accelerations (measured 4.0 and 6.6 at seed 0).
+    c = a109.metrics["consistency"]
+    assert 2.0 < c["attitude_nees_mean_6dof"] < 8.0
+    assert 3.0 < c["position_nees_mean_6dof"] < 10.0
+
+
+def test_same_seed_same_run_different_seed_differs() -> None:
+    sc = Scenario.paper("xcell").replace(duration=4.0)
+    a, b, c = (helistate.simulate(sc, "filter", s) for s in (7, 7, 8))
+    assert np.array_equal(a.truth.quaternion, b.truth.quaternion)
+    assert np.array_equal(a.estimate.position, b.estimate.position)
+    assert not np.array_equal(a.estimate.position, c.estimate.position)
+
+
+def test_sim_result_shapes_and_sensor_log(a109: PaperRuns) -> None:
+    r = a109.runs["filter"]
+    n = len(r.t)
+    assert r.truth.quaternion.shape == (n, 4) and r.controls.shape == (n, 4)
+    assert r.estimate.valid.all() and np.isfinite(r.estimate.quaternion).all()
+    log = r.sensors
+    assert len(log.gyro[0]) == n and len(log.gps[0]) == int(15.0 * 5) + 1
+    # The log replays through the same estimator to the same answer as the closed loop saw.
+    est = helistate.estimate(log, r.scenario.estimator)
+    k = np.searchsorted(r.t, est.t)
+    assert np.allclose(est.quaternion, r.estimate.quaternion[k], atol=1e-9)
+
+
+def test_gps_dropout_and_outliers_are_survived() -> None:
+    base = Scenario.paper("xcell")
+    faulty = base.replace(
+        sensors=dataclasses.replace(
+            base.sensors,
+            gps=GpsSpec(faults=Faults(dropouts=((3.0, 6.0),))),
+            compass=AidingSpec(faults=Faults(outlier_probability=0.05, outlier_sigmas=50.0)),
+        )
+    )
+    clean = helistate.simulate(base, "filter", 3)
+    r = helistate.simulate(faulty, "filter", 3)
+    gt = r.sensors.gps[0]
+    assert not np.any((gt >= 3.0) & (gt < 6.0))
+
+    # The χ² gate rejects the 50σ compass outliers, so attitude stays as good as without them.
+    def att_rms(x: helistate.SimResult) -> float:
+        e = rotations.attitude_error(x.truth.quaternion, x.estimate.quaternion)
+        return float(np.degrees(np.sqrt(np.mean(np.sum(e * e, axis=1)))))
+
+    assert att_rms(r) < 1.5 * att_rms(clean)
+    # During the outage the position error grows, and the filter's σ grows with it.
+    k = (r.t > 3.0) & (r.t < 6.0)
+    assert r.sigma[k, 3].max() > 3 * clean.sigma[k, 3].max()
+
+
+def test_divergence_is_a_clear_error() -> None:
+    # Dead reckoning with a 20 °/s gyro bias loses the aircraft; the error names the time.
+    sc = Scenario.paper("a109")
+    d = math.radians(20.0)
+    bad = sc.replace(
+        sensors=dataclasses.replace(
+            sc.sensors, imu=dataclasses.replace(sc.sensors.imu, gyro_bias=(d, -d, d))
+        )
+    )
+    with pytest.raises(helistate.SimulationError, match=r"at t = \d+\.\d+ s"):
+        helistate.simulate(bad, "dead_reckoning", 0)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("durration = 3.0\n", "unknown key"),
+        ("[command]\ntheta_deg = 45.0\n", r"command\.theta.*out of range"),
+        ("[sensors.gps]\nsigma = -1.0\n", r"sensors\.gps\.sigma.*out of range"),
+        ("[sensors.gps]\nrate = 7.0\n", r"sensors\.gps\.rate.*whole fraction"),
+        ("[sensors.imu]\nrate = 0.0\n", r"sensors\.imu\.rate.*positive"),
+        ("[sensors.compass]\nrate = 150.0\n", r"sensors\.compass\.rate"),
+        ("[sensors.gps]\ndropouts = [[5.0, 4.0]]\n", r"sensors\.gps\.faults\.dropouts\[0\]"),
+        ("[sensors.imu]\ngyro_noise_density = -0.1\n", r"gyro_noise_density.*out of range"),
+        ("[sensors]\nlidar = {}\n", "unknown key"),
+        ('vehicle = "blimp"\n', "vehicle"),
+        ("[estimator]\ngps_sigma = 0.0\n", "gps_sigma"),
+    ],
+)
+def test_bad_scenarios_are_clear_errors(tmp_path: Path, text: str, message: str) -> None:
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    with pytest.raises(ValueError, match=message):
+        Scenario.from_toml(p)
+
+
+def test_scenario_toml_round_trip(tmp_path: Path) -> None:
+    sc = Scenario.paper("xcell").replace(
+        sensors=dataclasses.replace(
+            Scenario.paper().sensors, gps=GpsSpec(rate=10.0, faults=Faults(dropouts=((1.0, 2.0),)))
+        )
+    )
+    p = tmp_path / "s.toml"
+    sc.to_toml(p)
+    assert Scenario.from_toml(p) == sc
+
+
+def test_bad_feedback_and_seed() -> None:
+    with pytest.raises(ValueError, match="feedback"):
+        helistate.simulate(Scenario.paper(), "gps", 0)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="seed"):
+        helistate.simulate(Scenario.paper(), "filter", -1)
