@@ -182,6 +182,38 @@ pub fn lyapunov_schur(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>
     Ok((&y + y.transpose()) * 0.5)
 }
 
+/// `FᵀY + YF + C = 0` for a stable `F` by the squared Smith iteration (Smith 1968; Penzl
+/// 2000, §2): the Cayley transform with shift `α > 0`, `M = (F + αI)(F − αI)⁻¹`,
+/// `L = (F − αI)⁻¹`, turns it into the Stein equation `Y = MᵀYM + 2α LᵀCL`, whose series is
+/// summed by doubling, `Y ← Y + MᵀYM`, `M ← M²`. `α = √(‖F‖/‖F⁻¹‖)` balances the fastest and
+/// slowest modes. Only matrix products and one LU: no eigen-decomposition. Returns `None` if
+/// `F` is not stable enough for the series to converge within 40 doublings.
+pub fn lyapunov_smith(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let n = f.nrows();
+    let eye = DMatrix::<f64>::identity(n, n);
+    let f_inv = f.clone().lu().try_inverse()?;
+    let alpha = (f.norm() / f_inv.norm()).sqrt();
+    if !(alpha.is_finite() && alpha > 0.0) {
+        return None;
+    }
+    let l = (f - &eye * alpha).lu().try_inverse()?;
+    let mut m = (f + &eye * alpha) * &l;
+    let mut y = l.transpose() * c * &l * (2.0 * alpha);
+    for _ in 0..40 {
+        let step = m.transpose() * &y * &m;
+        let (ds, ys) = (step.norm(), y.norm());
+        y += step;
+        if !ds.is_finite() {
+            return None;
+        }
+        if ds <= 1e-16 * ys {
+            return Some((&y + y.transpose()) * 0.5);
+        }
+        m = &m * &m;
+    }
+    None
+}
+
 /// `FᵀY + YF + C = 0` by one LU solve of its Kronecker form `(I ⊗ Fᵀ + Fᵀ ⊗ I) vec Y = −vec C`:
 /// O(n⁶) but exact to the conditioning of the equation, for refining cold solutions.
 pub fn lyapunov_direct(f: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, CareError> {
@@ -282,7 +314,9 @@ impl Problem {
         if exact {
             lyapunov_direct(&f, &c)
         } else {
-            lyapunov_schur(&f, &c)
+            // Smith's doubling is several times faster than a Schur decomposition at the
+            // controller's size; Bartels–Stewart remains for the rare non-converging case.
+            lyapunov_smith(&f, &c).map_or_else(|| lyapunov_schur(&f, &c), Ok)
         }
     }
 
@@ -388,7 +422,8 @@ pub fn care_warm(
         let Ok(next) = p.kleinman(&x, false) else {
             return care(a, b, q, r);
         };
-        let done = p.residual(&next) < 1e-10;
+        // Stop a decade inside the 1e-8 acceptance of `finish`.
+        let done = p.residual(&next) < 1e-9;
         x = next;
         if done {
             break;

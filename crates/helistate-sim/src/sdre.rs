@@ -110,9 +110,9 @@ impl Sdre {
         ])
     }
 
-    /// [`Helicopter::linearize_at`] without `u, v`, augmented with the integrators of the
-    /// `[θ φ ψ h]` errors.
-    fn jacobians(h: &Helicopter, s: &State, u: &Controls) -> (DMatrix<f64>, DMatrix<f64>) {
+    /// The regulator's linear model at state `s` and controls `u`: [`Helicopter::linearize_at`]
+    /// without `u, v`, augmented with the integrators of the `[θ φ ψ h]` errors.
+    pub fn jacobians(h: &Helicopter, s: &State, u: &Controls) -> (DMatrix<f64>, DMatrix<f64>) {
         let (a10, b10) = h.linearize_at(s, u);
         let mut a = DMatrix::zeros(12, 12);
         let mut b = DMatrix::zeros(12, 4);
@@ -126,6 +126,11 @@ impl Sdre {
         a[(10, 6)] = 1.0;
         a[(11, 7)] = 1.0;
         (a, b)
+    }
+
+    /// The Bryson weights `(Q, R)`.
+    pub fn weights(&self) -> (&DMatrix<f64>, &DMatrix<f64>) {
+        (&self.q, &self.r)
     }
 
     /// The last good Riccati solution (its gain `K` included), if any.
