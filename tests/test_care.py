@@ -56,3 +56,18 @@ def test_errors() -> None:
         helistate.care(np.eye(2) * -1, b, np.eye(2), -np.eye(1))
     with pytest.raises(ValueError, match="Q"):
         helistate.care(a, b, np.eye(3), np.eye(1))
+
+
+def test_warm_start_reaches_the_same_solution() -> None:
+    rng = np.random.default_rng(11)
+    a = rng.standard_normal((12, 12))
+    b = rng.standard_normal((12, 4))
+    q, r = np.eye(12), 0.5 * np.eye(4)
+    x0 = helistate.care(a, b, q, r).x
+    a2 = 1.01 * a
+    cold = helistate.care(a2, b, q, r)
+    warm = helistate.care(a2, b, q, r, initial=x0)
+    assert warm.relative_residual < 1e-8
+    assert np.allclose(warm.x, cold.x, rtol=1e-7, atol=1e-9 * np.abs(cold.x).max())
+    with pytest.raises(ValueError, match="initial"):
+        helistate.care(a2, b, q, r, initial=np.eye(3))

@@ -19,16 +19,21 @@ class CareSolution:
     relative_residual: float
 
 
-def care(a: ArrayLike, b: ArrayLike, q: ArrayLike, r: ArrayLike) -> CareSolution:
+def care(
+    a: ArrayLike, b: ArrayLike, q: ArrayLike, r: ArrayLike, initial: ArrayLike | None = None
+) -> CareSolution:
     """Solves ``AᵀX + XA − X B R⁻¹ Bᵀ X + Q = 0`` in pure Rust (matrix sign function, then
     Newton–Kleinman), checking residual, symmetry, semidefiniteness and closed-loop
-    stability. Raises ``ValueError`` saying why (e.g. a non-stabilisable pair)."""
+    stability. ``initial``, a stabilising solution of a nearby problem (e.g. the previous
+    control frame's), starts Newton–Kleinman from it instead — the controller's warm path.
+    Raises ``ValueError`` saying why (e.g. a non-stabilisable pair)."""
     import numpy as np
 
     am = np.atleast_2d(np.asarray(a, dtype=np.float64))
     bm = np.atleast_2d(np.asarray(b, dtype=np.float64))
     n, m = am.shape[0], bm.shape[1]
+    x0 = None if initial is None else as_rows("initial", initial, n)
     d = _native.care(
-        as_rows("A", am, n), as_rows("B", bm, m), as_rows("Q", q, n), as_rows("R", r, m)
+        as_rows("A", am, n), as_rows("B", bm, m), as_rows("Q", q, n), as_rows("R", r, m), x0
     )
     return CareSolution(d["x"], d["k"], float(d["relative_residual"]))

@@ -79,15 +79,18 @@ fn dmatrix(field: &str, a: &numpy::PyReadonlyArray2<'_, f64>) -> PyResult<nalgeb
     Ok(nalgebra::DMatrix::from_row_slice(shape[0], shape[1], data))
 }
 
-/// Solves `AᵀX + XA − X B R⁻¹ Bᵀ X + Q = 0` (pure Rust: sign function + Newton–Kleinman);
-/// returns a dict with `x`, `k = R⁻¹BᵀX` and `relative_residual`.
+/// Solves `AᵀX + XA − X B R⁻¹ Bᵀ X + Q = 0` (pure Rust: sign function + Newton–Kleinman,
+/// or Newton–Kleinman from `initial`, a stabilising solution of a nearby problem); returns a
+/// dict with `x`, `k = R⁻¹BᵀX` and `relative_residual`.
 #[pyfunction]
+#[pyo3(signature = (a, b, q, r, initial=None))]
 fn care<'py>(
     py: Python<'py>,
     a: numpy::PyReadonlyArray2<'py, f64>,
     b: numpy::PyReadonlyArray2<'py, f64>,
     q: numpy::PyReadonlyArray2<'py, f64>,
     r: numpy::PyReadonlyArray2<'py, f64>,
+    initial: Option<numpy::PyReadonlyArray2<'py, f64>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let (a, b, q, r) = (
         dmatrix("A", &a)?,
@@ -95,8 +98,12 @@ fn care<'py>(
         dmatrix("Q", &q)?,
         dmatrix("R", &r)?,
     );
+    let initial = initial.map(|x| dmatrix("initial", &x)).transpose()?;
     let s = py
-        .detach(|| helistate_sim::care::care(&a, &b, &q, &r))
+        .detach(|| match &initial {
+            Some(x0) => helistate_sim::care::care_warm(&a, &b, &q, &r, x0),
+            None => helistate_sim::care::care(&a, &b, &q, &r),
+        })
         .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))?;
     let to_py = |m: &nalgebra::DMatrix<f64>| {
         convert::matrix(py, m.transpose().as_slice().to_vec(), m.ncols())

@@ -20,7 +20,7 @@ pub struct Faults {
 }
 
 impl Faults {
-    fn validate(&self, field: &str, duration_hint: f64) -> Result<(), ScenarioError> {
+    fn validate(&self, field: &str) -> Result<(), ScenarioError> {
         for (i, w) in self.dropouts.iter().enumerate() {
             let f = format!("{field}.dropouts[{i}]");
             if !(w[0].is_finite() && w[1].is_finite() && w[0] >= 0.0 && w[1] > w[0]) {
@@ -29,7 +29,6 @@ impl Faults {
                     format!("window {w:?} must satisfy 0 <= start < end"),
                 ));
             }
-            let _ = duration_hint;
         }
         check_range(
             &format!("{field}.outlier_probability"),
@@ -228,7 +227,7 @@ impl SensorSuite {
             }
             check_range(&format!("{f}.sigma"), a.sigma, 0.0, 1.0)?;
             check_range(&format!("{f}.bias"), a.bias, -0.5, 0.5)?;
-            a.faults.validate(&format!("{f}.faults"), 0.0)?;
+            a.faults.validate(&format!("{f}.faults"))?;
         }
         let g = &self.gps;
         let steps = steps_per("sensors.gps.rate", g.rate, dynamics_step)?;
@@ -246,7 +245,7 @@ impl SensorSuite {
         for k in 0..3 {
             check_range(&format!("sensors.gps.bias[{k}]"), g.bias[k], -100.0, 100.0)?;
         }
-        g.faults.validate("sensors.gps.faults", 0.0)
+        g.faults.validate("sensors.gps.faults")
     }
 }
 

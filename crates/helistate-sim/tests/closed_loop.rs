@@ -1,0 +1,191 @@
+//! The closed-loop runner and its sensor suite: bit-for-bit reproducibility, noise statistics
+//! of every sensor against its spec, faults, validation and divergence errors.
+
+use helistate_sim::closed_loop::{Faults, Feedback, Scenario, SimOutput, simulate};
+use nalgebra::{Quaternion, UnitQuaternion};
+
+fn short(vehicle: &str, seconds: f64) -> Scenario {
+    let mut s = Scenario::paper(vehicle).unwrap();
+    s.duration = seconds;
+    s
+}
+
+fn euler(q: &[f64; 4]) -> (f64, f64, f64) {
+    UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2])).euler_angles()
+}
+
+fn std_of(x: &[f64]) -> f64 {
+    let m = x.iter().sum::<f64>() / x.len() as f64;
+    (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (x.len() - 1) as f64).sqrt()
+}
+
+/// Index of the record row at time `t` (sensor times are multiples of the IMU period).
+fn row(out: &SimOutput, t: f64) -> usize {
+    out.record
+        .t
+        .iter()
+        .position(|&r| (r - t).abs() < 1e-9)
+        .unwrap()
+}
+
+#[test]
+fn same_seed_same_bits_different_seed_differs() {
+    let sc = short("xcell", 3.0);
+    let a = simulate(&sc, Feedback::Filter, 42).unwrap();
+    let b = simulate(&sc, Feedback::Filter, 42).unwrap();
+    let c = simulate(&sc, Feedback::Filter, 43).unwrap();
+    assert_eq!(a.record.quaternion, b.record.quaternion);
+    assert_eq!(a.record.filter.position, b.record.filter.position);
+    assert_eq!(a.sensors.gps, b.sensors.gps);
+    assert_ne!(a.sensors.gps, c.sensors.gps);
+    assert_ne!(a.record.quaternion, c.record.quaternion);
+}
+
+#[test]
+fn every_sensor_has_its_specified_noise() {
+    // 20 s of the X-Cell holding its trim (no command), truth feedback so the flight is the
+    // same for every seed. Sample standard deviations within 6 % (≥ 200 samples: the 95 %
+    // interval of a sample σ is about ±10 % at 200, ±3 % at 2000).
+    let mut sc = short("xcell", 20.0);
+    sc.command.start = sc.duration;
+    let spec = sc.sensors.clone();
+    let out = simulate(&sc, Feedback::Truth, 5).unwrap();
+    let (r, s) = (&out.record, &out.sensors);
+    let dt = 1.0 / spec.imu.rate;
+    // Gyro: ω_m − ω − b is white with σ_r/√Δt (the first sample has no interval).
+    let mut gyro = Vec::new();
+    for (k, w) in s.gyro.iter().enumerate().skip(1) {
+        gyro.extend((0..3).map(|i| w[i] - r.rates[k][i] - r.gyro_bias[k][i]));
+    }
+    let want = spec.imu.gyro_noise_density / dt.sqrt();
+    assert!(
+        (std_of(&gyro) / want - 1.0).abs() < 0.06,
+        "gyro σ {}",
+        std_of(&gyro)
+    );
+    // The bias walked by σ_w √T from its initial value.
+    let drift = r.gyro_bias.last().unwrap()[0] - spec.imu.gyro_bias[0];
+    assert!(drift.abs() < 4.0 * spec.imu.gyro_random_walk_density * sc.duration.sqrt());
+    assert!(drift != 0.0);
+    // Inclinometers and compass: σ on each angle.
+    let mut incl = Vec::new();
+    for (t, m) in s.inclinometer_t.iter().zip(&s.inclinometer) {
+        let (phi, theta, _) = euler(&r.quaternion[row(&out, *t)]);
+        incl.push(m[0] - phi);
+        incl.push(m[1] - theta);
+    }
+    assert!((std_of(&incl) / spec.inclinometer.sigma - 1.0).abs() < 0.06);
+    let compass: Vec<f64> = s
+        .compass_t
+        .iter()
+        .zip(&s.compass)
+        .map(|(t, m)| m - euler(&r.quaternion[row(&out, *t)]).2)
+        .collect();
+    assert!((std_of(&compass) / spec.compass.sigma - 1.0).abs() < 0.1);
+    // GPS: horizontal and vertical σ.
+    let (mut h, mut v) = (Vec::new(), Vec::new());
+    for (t, m) in s.gps_t.iter().zip(&s.gps) {
+        let p = r.position[row(&out, *t)];
+        h.push(m[0] - p[0]);
+        h.push(m[1] - p[1]);
+        v.push(m[2] - p[2]);
+    }
+    assert!((std_of(&h) / spec.gps.sigma - 1.0).abs() < 0.1);
+    assert!((std_of(&v) / spec.gps.vertical_sigma - 1.0).abs() < 0.15);
+    // Counts follow the rates.
+    assert_eq!(s.gps_t.len(), 101);
+    assert_eq!(s.compass_t.len(), 201);
+    assert_eq!(s.imu_t.len(), 2001);
+}
+
+#[test]
+fn noise_free_sensors_read_the_truth() {
+    let mut sc = short("a109", 2.0);
+    sc.sensors = sc.sensors.noise_free();
+    let out = simulate(&sc, Feedback::Filter, 1).unwrap();
+    for (k, w) in out.sensors.gyro.iter().enumerate() {
+        assert_eq!(*w, out.record.rates[k]);
+    }
+    for (t, m) in out.sensors.gps_t.iter().zip(&out.sensors.gps) {
+        assert_eq!(*m, out.record.position[row(&out, *t)]);
+    }
+}
+
+#[test]
+fn dropouts_remove_samples_and_outliers_have_their_size_and_rate() {
+    let mut sc = short("xcell", 20.0);
+    sc.command.start = sc.duration;
+    sc.sensors.gps.faults = Faults {
+        dropouts: vec![[2.0, 4.0], [10.0, 10.5]],
+        ..Faults::default()
+    };
+    sc.sensors.compass.faults = Faults {
+        dropouts: vec![],
+        outlier_probability: 0.1,
+        outlier_sigmas: 40.0,
+    };
+    let out = simulate(&sc, Feedback::Truth, 9).unwrap();
+    let s = &out.sensors;
+    assert!(
+        s.gps_t
+            .iter()
+            .all(|t| !((2.0..4.0).contains(t) || (10.0..10.5).contains(t)))
+    );
+    assert_eq!(s.gps_t.len(), 101 - 10 - 3);
+    let sigma = sc.sensors.compass.sigma;
+    let big: Vec<f64> = s
+        .compass_t
+        .iter()
+        .zip(&s.compass)
+        .map(|(t, m)| m - euler(&out.record.quaternion[row(&out, *t)]).2)
+        .filter(|e| e.abs() > 10.0 * sigma)
+        .collect();
+    // 201 samples at p = 0.1: 20 expected, binomial σ ≈ 4.3.
+    assert!((8..=33).contains(&big.len()), "{} outliers", big.len());
+    assert!(
+        big.iter()
+            .all(|e| (e.abs() - 40.0 * sigma).abs() < 6.0 * sigma)
+    );
+}
+
+#[test]
+fn bad_scenarios_name_the_field() {
+    let check = |f: &dyn Fn(&mut Scenario), field: &str| {
+        let mut sc = short("a109", 2.0);
+        f(&mut sc);
+        let e = sc.validate().unwrap_err();
+        assert!(e.field.starts_with(field), "{e} (wanted {field})");
+        let run = simulate(&sc, Feedback::Truth, 0).unwrap_err();
+        assert!(run.message.contains(field), "{run}");
+    };
+    check(&|s| s.sensors.gps.rate = 3.0, "sensors.gps.rate");
+    check(&|s| s.sensors.compass.rate = 400.0, "sensors.compass.rate");
+    check(&|s| s.sensors.imu.rate = 0.0, "sensors.imu.rate");
+    check(&|s| s.control_rate = 33.0, "control_rate");
+    check(
+        &|s| s.sensors.inclinometer.sigma = -0.01,
+        "sensors.inclinometer.sigma",
+    );
+    check(
+        &|s| s.sensors.imu.accel_noise_density = f64::NAN,
+        "sensors.imu.accel_noise_density",
+    );
+    check(&|s| s.command.theta = 0.8, "command.theta");
+    check(&|s| s.command.rate_limit = 0.0, "command.rate_limit");
+    check(
+        &|s| s.sensors.gps.faults.dropouts = vec![[3.0, 1.0]],
+        "sensors.gps.faults.dropouts[0]",
+    );
+    check(&|s| s.vehicle.body.mass = -1.0, "vehicle.body.mass");
+    check(&|s| s.estimator.position.gps_sigma = 0.0, "estimator");
+}
+
+#[test]
+fn divergence_stops_the_run_and_names_the_time() {
+    // Dead reckoning with a 20 °/s gyro bias: the controller flies a drifting attitude.
+    let mut sc = short("a109", 15.0);
+    sc.sensors.imu.gyro_bias = [0.35, -0.35, 0.35];
+    let e = simulate(&sc, Feedback::DeadReckoning, 0).unwrap_err();
+    assert!(e.time > 0.0 && e.time < 15.0, "{e}");
+    assert!(e.to_string().starts_with("at t = "), "{e}");
+}
