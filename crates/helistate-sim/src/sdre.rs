@@ -60,7 +60,7 @@ fn bryson(maxima: &[f64]) -> DMatrix<f64> {
 
 impl Sdre {
     /// A controller starting from the trim controls. Bryson maxima: vertical velocity 5 m/s,
-    /// rates 30 °/s, attitudes 5°, height 2 m, integrated errors 2° s (attitude) and 1 m s;
+    /// rates 30 °/s, attitudes 5°, height 2 m, integrated errors 1° s (attitude) and 0.5 m s;
     /// collective 5°, cyclic 4°, tail-rotor collective 8°.
     pub fn new(trim: &Trim) -> Self {
         let d = std::f64::consts::PI / 180.0;
@@ -73,10 +73,10 @@ impl Sdre {
             5.0 * d,
             5.0 * d,
             2.0,
-            2.0 * d,
-            2.0 * d,
-            2.0 * d,
-            1.0,
+            1.0 * d,
+            1.0 * d,
+            1.0 * d,
+            0.5,
         ]);
         let r = bryson(&[5.0 * d, 4.0 * d, 4.0 * d, 8.0 * d]);
         Self {

@@ -1,14 +1,23 @@
 //! The SDRE controller flies the model: it holds hover and tracks attitude commands, the
-//! seed's θ = 20°, φ = −30° included, on the A109 and the X-Cell. Commands are shaped by a
-//! 10 °/s rate limit (an unshaped 20°/30° step drives the A109 out of control within 8 s).
-//! Measured after 8 s: A109 φ −29.98°, θ 19.74°; X-Cell φ −30.15°, θ 19.96°. Riccati solves
-//! that fail their checks fall back to the last good gain and are counted: 1 of 400 frames on
-//! the A109, 34 of 400 on the X-Cell (why they fail is not yet investigated).
+//! seed's θ = 20°, φ = −30° included, on the A109 and the X-Cell, shaped by a 10 °/s rate
+//! limit or as the seed's unshaped step. Measured after 8 s (shaped): A109 φ −29.46°,
+//! θ 19.44°, h −1.03 m; X-Cell φ −29.84°, θ 19.84°, h −0.38 m. No Riccati solve failed its
+//! checks (fallbacks to the last good gain are counted and asserted zero).
 
 use helistate_sim::heli::{Helicopter, HelicopterParams, TrimCondition};
 use helistate_sim::sdre::{Command, Sdre};
 
 fn fly(name: &str, cmd: Command, seconds: f64) -> (Vec<(f64, f64, f64, f64)>, u32) {
+    fly_shaped(name, cmd, seconds, 10f64.to_radians())
+}
+
+/// Flies `cmd` from hover, the attitude commands shaped by a `rate` [rad/s] limit.
+fn fly_shaped(
+    name: &str,
+    cmd: Command,
+    seconds: f64,
+    rate: f64,
+) -> (Vec<(f64, f64, f64, f64)>, u32) {
     let h = Helicopter::new(HelicopterParams::builtin(name).unwrap());
     let trim = h
         .trim(TrimCondition {
@@ -22,8 +31,6 @@ fn fly(name: &str, cmd: Command, seconds: f64) -> (Vec<(f64, f64, f64, f64)>, u3
     let mut u = trim.controls;
     let dt = 0.005;
     let mut out = Vec::new();
-    // Commands are shaped by a 10 °/s rate limit, as a pilot or guidance loop would.
-    let rate = 10f64.to_radians();
     let mut shaped = Command {
         phi: 0.0,
         theta: 0.0,
@@ -98,5 +105,35 @@ fn tracks_the_seed_commands_on_both_vehicles() {
             "{name}: ψ {} h {h}",
             psi / d
         );
+        assert_eq!(fallbacks, 0, "{name}");
+    }
+}
+
+#[test]
+fn flies_the_seed_s_unshaped_step() {
+    let d = std::f64::consts::PI / 180.0;
+    let cmd = Command {
+        phi: -30.0 * d,
+        theta: 20.0 * d,
+        psi: 0.0,
+        height: 0.0,
+    };
+    for name in ["a109", "xcell"] {
+        let (trace, fallbacks) = fly_shaped(name, cmd, 8.0, 1e3);
+        let worst_tilt = trace
+            .iter()
+            .map(|(p, t, _, _)| p.abs().max(t.abs()))
+            .fold(0.0, f64::max);
+        let (phi, theta, _, h) = *trace.last().unwrap();
+        eprintln!(
+            "{name} unshaped, after 8 s: φ {:.2}° θ {:.2}° h {h:.2} m, worst tilt {:.1}°",
+            phi / d,
+            theta / d,
+            worst_tilt / d
+        );
+        assert!((phi - cmd.phi).abs() < 2.0 * d && (theta - cmd.theta).abs() < 2.0 * d);
+        // The unshaped step overshoots (A109 roll to 45.5°): bounded, not pretty.
+        assert!(h.abs() < 5.0 && worst_tilt < 50.0 * d);
+        assert_eq!(fallbacks, 0, "{name}");
     }
 }
