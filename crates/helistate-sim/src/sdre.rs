@@ -94,8 +94,14 @@ impl Sdre {
         let wrap = |a: f64| {
             (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
         };
+        // `w` is regulated to the body-z velocity of level flight at the current horizontal
+        // velocity and attitude (zero climb rate), not to zero: a tilted aircraft in fast
+        // level flight has a large body `w`.
+        let mut level = s.attitude * s.velocity;
+        level.z = 0.0;
+        let w_ref = (s.attitude.inverse() * level).z;
         DVector::from_column_slice(&[
-            s.velocity.z,
+            s.velocity.z - w_ref,
             s.rates.x,
             s.rates.y,
             s.rates.z,
