@@ -71,8 +71,8 @@ fn holds_hover_and_tracks_a_pitch_and_roll_command() {
         psi / d,
         h
     );
-    assert!((phi - cmd.phi).abs() < 1.0 * d && (theta - cmd.theta).abs() < 1.0 * d);
-    assert!(psi.abs() < 2.0 * d && h.abs() < 2.0);
+    assert!((phi - cmd.phi).abs() < 0.1 * d && (theta - cmd.theta).abs() < 0.1 * d);
+    assert!(psi.abs() < 0.1 * d && h.abs() < 0.1);
 }
 
 #[test]
@@ -94,14 +94,14 @@ fn tracks_the_seed_commands_on_both_vehicles() {
             psi / d,
             h
         );
-        assert!((phi - cmd.phi).abs() < 2.0 * d, "{name}: φ {}", phi / d);
+        assert!((phi - cmd.phi).abs() < 0.1 * d, "{name}: φ {}", phi / d);
         assert!(
-            (theta - cmd.theta).abs() < 2.0 * d,
+            (theta - cmd.theta).abs() < 0.1 * d,
             "{name}: θ {}",
             theta / d
         );
         assert!(
-            psi.abs() < 5.0 * d && h.abs() < 5.0,
+            psi.abs() < 0.1 * d && h.abs() < 0.1,
             "{name}: ψ {} h {h}",
             psi / d
         );
@@ -131,9 +131,9 @@ fn flies_the_seed_s_unshaped_step() {
             theta / d,
             worst_tilt / d
         );
-        assert!((phi - cmd.phi).abs() < 2.0 * d && (theta - cmd.theta).abs() < 2.0 * d);
+        assert!((phi - cmd.phi).abs() < 0.1 * d && (theta - cmd.theta).abs() < 0.1 * d);
         // The unshaped step overshoots (A109 roll to 46.1°): bounded, not pretty.
-        assert!(h.abs() < 5.0 && worst_tilt < 50.0 * d);
+        assert!(h.abs() < 0.1 && worst_tilt < 50.0 * d);
         assert_eq!(fallbacks, 0, "{name}");
     }
 }
