@@ -1,7 +1,8 @@
 //! # helistate-sim
 //!
 //! The simulation testbed around the estimator: analytic trajectories, sensor models and
-//! synthetic recordings. It depends on `helistate-core`; the core never depends on it.
+//! synthetic recordings; the helicopter model, the Riccati solver, the SDRE controller and the
+//! closed-loop runner. It depends on `helistate-core`; the core never depends on it.
 #![warn(missing_docs)]
 
 pub mod care;
