@@ -75,15 +75,20 @@ fn holds_hover_and_tracks_a_pitch_and_roll_command() {
     assert!(psi.abs() < 0.1 * d && h.abs() < 0.1);
 }
 
-#[test]
-fn tracks_the_seed_commands_on_both_vehicles() {
+/// The seed's commands: θ = 20°, φ = −30°, ψ = 0, h = 0.
+fn seed_command() -> Command {
     let d = std::f64::consts::PI / 180.0;
-    let cmd = Command {
+    Command {
         phi: -30.0 * d,
         theta: 20.0 * d,
         psi: 0.0,
         height: 0.0,
-    };
+    }
+}
+
+#[test]
+fn tracks_the_seed_commands_on_both_vehicles() {
+    let (d, cmd) = (std::f64::consts::PI / 180.0, seed_command());
     for name in ["a109", "xcell"] {
         let (trace, fallbacks) = fly(name, cmd, 8.0);
         let (phi, theta, psi, h) = *trace.last().unwrap();
@@ -111,13 +116,7 @@ fn tracks_the_seed_commands_on_both_vehicles() {
 
 #[test]
 fn flies_the_seed_s_unshaped_step() {
-    let d = std::f64::consts::PI / 180.0;
-    let cmd = Command {
-        phi: -30.0 * d,
-        theta: 20.0 * d,
-        psi: 0.0,
-        height: 0.0,
-    };
+    let (d, cmd) = (std::f64::consts::PI / 180.0, seed_command());
     for name in ["a109", "xcell"] {
         let (trace, fallbacks) = fly_shaped(name, cmd, 8.0, 1e3);
         let worst_tilt = trace
