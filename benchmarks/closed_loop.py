@@ -7,9 +7,9 @@ Targets (issue: controller): one CARE solve of the controller's size (n = 12, m 
 
 Here both are timed from Python in the same run, so ratios are fair: ``helistate.care``
 cold (sign function) and warm (Newton–Kleinman from the solution of a problem 1 % away, as
-the controller runs it) against ``scipy.linalg.solve_continuous_are`` on the same random stabilisable systems, and
-``helistate.simulate`` on the paper scenario, whose real-time factor is printed. Times are
-best-of-5 medians; the machine is noisy.
+the controller runs it) against ``scipy.linalg.solve_continuous_are`` on the same random
+stabilisable system, and ``helistate.simulate`` on the paper scenario, whose real-time
+factor is printed. Times are best-of-5 medians; the machine is noisy.
 """
 
 from __future__ import annotations
