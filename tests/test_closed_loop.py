@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import helistate
-from helistate import rotations
+from helistate import _native, rotations
 from helistate.paper import PaperRuns, run_paper
 from helistate.scenario import AidingSpec, Faults, GpsSpec, Scenario
 
@@ -67,13 +67,24 @@ def test_baseline_tracks_the_commands(vehicle: str, a109: PaperRuns, xcell: Pape
     assert speed.max() / tip < 0.3
 
 
-def test_filter_consistency_in_closed_loop(a109: PaperRuns) -> None:
-    # Mean NEES over one run (6 dof each). Attitude: the gyro-bias prior (1 °/s) is wide
-    # against the true bias, so the mean sits below 6; position: the filter is somewhat
-    # over-confident under the manoeuvre's accelerations (measured 4.0 and 6.6 at seed 0).
-    c = a109.metrics["consistency"]
-    assert 2.0 < c["attitude_nees_mean_6dof"] < 8.0
-    assert 3.0 < c["position_nees_mean_6dof"] < 10.0
+def test_filter_consistency_in_closed_loop_monte_carlo() -> None:
+    # 30 seeds of the paper run with filter feedback; NEES averaged over the seeds at each
+    # IMU sample (after the first second) against the two-sided 95 % χ² interval of 6·30 dof
+    # / 30 = [4.82, 7.30]. Attitude: consistent (measured ANEES 5.76, 99.6 % of samples
+    # inside). Position: somewhat over-confident under the manoeuvre's accelerations
+    # (measured ANEES 6.49, 75 % inside; 7.4 between 3 and 6 s) — the attitude-coupling
+    # states underestimate the tilt-induced acceleration error, as noted for GPS outages.
+    sc = Scenario.paper("a109")
+    seeds = 30
+    nees = np.stack([helistate.simulate(sc, "filter", s).nees for s in range(seeds)])
+    lo = _native.chi2_quantile(0.025, 6 * seeds) / seeds
+    hi = _native.chi2_quantile(0.975, 6 * seeds) / seeds
+    anees = nees.mean(axis=0)[100:]
+    inside = (anees > lo) & (anees < hi)
+    assert np.mean(inside[:, 0]) > 0.95, np.mean(inside[:, 0])
+    assert 5.4 < anees[:, 0].mean() < 6.6
+    assert np.mean(inside[:, 1]) > 0.65, np.mean(inside[:, 1])
+    assert 5.4 < anees[:, 1].mean() < 7.3
 
 
 def test_same_seed_same_run_different_seed_differs() -> None:

@@ -192,7 +192,8 @@ fn forward_flight_trim_to_120_kt_and_power_bucket() {
         .iter()
         .cloned()
         .fold((0.0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
-    // The bucket of a light twin: 50–80 kt (26–41 m/s); measured 30 m/s.
+    // The bucket of a light twin: 50–80 kt (26–41 m/s); measured at the 30.9 m/s (60 kt)
+    // grid point (293 kW, against 487 kW in hover).
     assert!(
         (25.0..42.0).contains(&v_min),
         "minimum power at {v_min} m/s"
