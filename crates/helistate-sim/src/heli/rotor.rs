@@ -69,36 +69,44 @@ impl RotorDisc {
         // (squaring it gives the report's `v_i²` formula). The squared form also admits a
         // spurious root with negative thrust and positive v_i, which Newton's method can jump
         // to after a large control step; the signed form cannot.
-        let speed = |vi: f64| (in_plane2 + (wr - vi) * (wr - vi)).sqrt().max(1e-9);
-        let residual = |vi: f64| k * vi * speed(vi) - thrust(vi);
-        let slope = |vi: f64| {
-            let v = speed(vi);
-            k * (v + vi * (vi - wr) / v) + self.thrust_gain
+        // Residual and its slope together: one square root per evaluation.
+        let eval = |vi: f64| {
+            let v = (in_plane2 + (wr - vi) * (wr - vi)).sqrt().max(1e-9);
+            (
+                k * vi * v - thrust(vi),
+                k * (v + vi * (vi - wr) / v) + self.thrust_gain,
+            )
         };
+        // Without a guess, start from the exact hover root of `k v_i² + K v_i − K w_b = 0`.
         let mut vi = guess.filter(|g| g.is_finite()).unwrap_or_else(|| {
-            let t0 = thrust(0.0);
-            t0.signum() * (t0.abs() / k).sqrt().max(1e-3 * tip)
+            let gain = self.thrust_gain;
+            let disc = gain * gain + 4.0 * k * gain * wb.abs();
+            wb.signum() * ((disc.sqrt() - gain) / (2.0 * k)).max(1e-3 * tip)
         });
         let mut iterations = 0;
+        let (mut f, mut df) = eval(vi);
         for it in 1..=60 {
             iterations = it;
-            let f = residual(vi);
-            let df = slope(vi);
             if df == 0.0 || !df.is_finite() {
                 break;
             }
             let mut step = f / df;
+            if step.abs() <= 1e-13 * (1.0 + vi.abs()) {
+                // Converged: a residual at round-off level would only defeat the backtracking.
+                vi -= step;
+                break;
+            }
             // Backtrack while the step does not reduce the residual (vortex-ring region, where
             // the residual is not monotonic).
+            let mut next = eval(vi - step);
             let mut tries = 0;
-            while residual(vi - step).abs() > f.abs() && tries < 30 {
+            while next.0.abs() > f.abs() && tries < 30 {
                 step *= 0.5;
+                next = eval(vi - step);
                 tries += 1;
             }
             vi -= step;
-            if step.abs() <= 1e-13 * (1.0 + vi.abs()) {
-                break;
-            }
+            (f, df) = next;
         }
         RotorSolution {
             thrust: thrust(vi),
