@@ -185,3 +185,19 @@ def test_bad_feedback_and_seed() -> None:
         helistate.simulate(Scenario.paper(), "gps", 0)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="seed"):
         helistate.simulate(Scenario.paper(), "filter", -1)
+
+
+def test_vehicle_parameter_file_beside_the_scenario(tmp_path: Path) -> None:
+    repo = Path(__file__).resolve().parents[1]
+    params = (repo / "crates/helistate-sim/data/xcell.toml").read_text()
+    (tmp_path / "heli.toml").write_text(params.replace('name = "', 'name = "copy of '))
+    (tmp_path / "s.toml").write_text('vehicle = "heli.toml"\nduration = 2.0\n')
+    sc = Scenario.from_toml(tmp_path / "s.toml")
+    assert Path(sc.vehicle) == tmp_path / "heli.toml"
+    r = helistate.simulate(sc, "filter", 0)
+    same = helistate.simulate(Scenario.paper("xcell").replace(duration=2.0), "filter", 0)
+    assert np.array_equal(r.truth.position, same.truth.position)
+    (tmp_path / "bad.toml").write_text(params.replace("mass = 8.2", "mass = -8.2"))
+    (tmp_path / "s2.toml").write_text('vehicle = "bad.toml"\n')
+    with pytest.raises(ValueError, match=r"vehicle.*mass"):
+        Scenario.from_toml(tmp_path / "s2.toml")
