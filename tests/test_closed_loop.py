@@ -160,6 +160,9 @@ def test_divergence_is_a_clear_error() -> None:
         ("[sensors]\nlidar = {}\n", "unknown key"),
         ('vehicle = "blimp"\n', "vehicle"),
         ("[estimator]\ngps_sigma = 0.0\n", "gps_sigma"),
+        ('[controller]\nfactorisation = "exact"\n', r"controller\.factorisation"),
+        ("[controller]\nmax_rate = 0.0\n", r"controller\.max_rate.*out of range"),
+        ("[controller]\nq_weight = 1.0\n", "unknown key"),
     ],
 )
 def test_bad_scenarios_are_clear_errors(tmp_path: Path, text: str, message: str) -> None:
@@ -178,6 +181,19 @@ def test_scenario_toml_round_trip(tmp_path: Path) -> None:
     p = tmp_path / "s.toml"
     sc.to_toml(p)
     assert Scenario.from_toml(p) == sc
+
+
+def test_secant_factorisation_from_a_scenario_file(tmp_path: Path) -> None:
+    p = tmp_path / "s.toml"
+    p.write_text('vehicle = "xcell"\nduration = 6.0\n[controller]\nfactorisation = "secant"\n')
+    sc = Scenario.from_toml(p)
+    assert sc.controller.factorisation == "secant"
+    r = helistate.simulate(sc, "filter", 0)
+    frozen = helistate.simulate(sc.replace(controller=Scenario().controller), "filter", 0)
+    assert r.riccati_fallbacks == 0
+    # A different controller, the same physics: close but not identical trajectories.
+    d = np.abs(r.truth.euler - frozen.truth.euler).max()
+    assert 0.0 < d < np.radians(1.0)
 
 
 def test_bad_feedback_and_seed() -> None:

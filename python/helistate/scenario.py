@@ -10,6 +10,11 @@ field and the allowed range::
     dynamics_step = 0.005       # s (RK4)
     control_rate = 50.0         # Hz (SDRE)
 
+    [controller]                # SDRE design (see ControllerSpec)
+    factorisation = "frozen_jacobian"   # or "secant"
+    max_attitude = 0.0873       # Bryson maxima, SI
+    ...
+
     [command]
     phi_deg = -30.0
     theta_deg = 20.0
@@ -119,6 +124,25 @@ class Command:
     start: float = 1.0
 
 
+@dataclass(frozen=True)
+class ControllerSpec:
+    """The SDRE controller's design: how ``A(x)`` is formed (``"frozen_jacobian"``, the
+    Jacobian at the current state, or ``"secant"``, the exact secant about the frame's
+    reference by 3-point Gauss quadrature, about 2.5× the cost) and the Bryson maxima that set
+    its weights, ``Q_ii = 1/max²``, ``R_jj = 1/max²`` (SI: m/s, rad/s, rad, m, rad·s, m·s)."""
+
+    factorisation: str = "frozen_jacobian"
+    max_vertical_speed: float = 5.0
+    max_rate: float = 30.0 * _DEG
+    max_attitude: float = 5.0 * _DEG
+    max_height: float = 2.0
+    max_attitude_integral: float = 1.0 * _DEG
+    max_height_integral: float = 0.5
+    max_collective: float = 5.0 * _DEG
+    max_cyclic: float = 4.0 * _DEG
+    max_tail_collective: float = 8.0 * _DEG
+
+
 _BUILTIN = ("a109", "xcell")
 
 
@@ -130,6 +154,7 @@ class Scenario:
     duration: float = 15.0
     dynamics_step: float = 0.005
     control_rate: float = 50.0
+    controller: ControllerSpec = ControllerSpec()
     command: Command = Command()
     sensors: SensorSuite = SensorSuite()
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig.paper)
@@ -161,6 +186,8 @@ class Scenario:
         }
         for k, v in dataclasses.asdict(self.command).items():
             d[f"command.{k}"] = v
+        for k, v in dataclasses.asdict(self.controller).items():
+            d[f"controller.{k}"] = v
         s = self.sensors
         for k, v in dataclasses.asdict(s.imu).items():
             d[f"sensors.imu.{k}"] = list(v) if isinstance(v, tuple) else v
@@ -197,7 +224,10 @@ class Scenario:
             f"height = {_toml_value(c.height)}",
             f"rate_limit_deg_s = {_toml_value(math.degrees(c.rate_limit))}",
             f"start = {_toml_value(c.start)}",
+            "",
+            "[controller]",
         ]
+        lines += [f"{k} = {_toml_value(v)}" for k, v in dataclasses.asdict(self.controller).items()]
         s = self.sensors
         for name, spec in (
             ("imu", s.imu),
@@ -237,7 +267,8 @@ class Scenario:
     def from_dict(cls, doc: dict[str, Any], source: str = "scenario") -> Scenario:
         """From the nested dict of the TOML form."""
         doc = dict(doc)
-        top = {"vehicle", "duration", "dynamics_step", "control_rate", "command", "sensors"}
+        top = {"vehicle", "duration", "dynamics_step", "control_rate", "controller", "command"}
+        top |= {"sensors"}
         _no_unknown(source, "", doc, top | {"estimator"})
         vehicle = str(doc.get("vehicle", "a109"))
         base = cls.paper(vehicle if vehicle in _BUILTIN else "a109")
@@ -247,6 +278,14 @@ class Scenario:
         kw["vehicle"] = vehicle
         if "command" in doc:
             kw["command"] = _command(source, doc["command"], base.command)
+        if "controller" in doc:
+            t = _table(source, "controller", doc["controller"])
+            allowed = {f.name for f in dataclasses.fields(ControllerSpec)}
+            _no_unknown(source, "controller", t, allowed)
+            kw["controller"] = dataclasses.replace(
+                base.controller,
+                **{k: (str(v) if k == "factorisation" else float(v)) for k, v in t.items()},
+            )
         if "sensors" in doc:
             kw["sensors"] = _sensors(source, doc["sensors"], base.sensors)
         if "estimator" in doc:

@@ -6,6 +6,7 @@ use helistate_sim::closed_loop::{
     simulate,
 };
 use helistate_sim::heli::HelicopterParams;
+use helistate_sim::sdre::{Factorisation, SdreSpec};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -64,11 +65,30 @@ pub fn scenario(d: &Bound<'_, PyDict>) -> PyResult<Scenario> {
     let num = |k: &str| get::<f64>(d, k, "a number");
     let v3 = |k: &str| get::<[f64; 3]>(d, k, "three numbers");
     let estimator: Bound<'_, PyDict> = get(d, "estimator", "an estimator configuration dict")?;
+    let name: String = get(d, "controller.factorisation", "a factorisation name")?;
+    let factorisation = Factorisation::parse(&name).ok_or_else(|| {
+        PyValueError::new_err(format!(
+            "controller.factorisation: unknown value {name:?} (allowed: \"frozen_jacobian\", \"secant\")"
+        ))
+    })?;
+    let controller = SdreSpec {
+        factorisation,
+        max_vertical_speed: num("controller.max_vertical_speed")?,
+        max_rate: num("controller.max_rate")?,
+        max_attitude: num("controller.max_attitude")?,
+        max_height: num("controller.max_height")?,
+        max_attitude_integral: num("controller.max_attitude_integral")?,
+        max_height_integral: num("controller.max_height_integral")?,
+        max_collective: num("controller.max_collective")?,
+        max_cyclic: num("controller.max_cyclic")?,
+        max_tail_collective: num("controller.max_tail_collective")?,
+    };
     let s = Scenario {
         vehicle: params,
         duration: num("duration")?,
         dynamics_step: num("dynamics_step")?,
         control_rate: num("control_rate")?,
+        controller,
         command: CommandSpec {
             phi: num("command.phi")?,
             theta: num("command.theta")?,

@@ -1,7 +1,8 @@
 //! The seed's paper scenario in closed loop (A109, 15 s, RK4 at 5 ms, IMU 100 Hz, SDRE at
-//! 50 Hz with a Riccati solve every frame, both filters): one whole run per iteration, and
-//! the dynamics alone over the same controls for the ratio. Target (issue: controller):
-//! ≥ 200× real time on one core, i.e. ≤ 75 ms per 15 s run.
+//! 50 Hz with a Riccati solve every frame, both filters): one whole run per iteration, with
+//! truth feedback beside it, and with the secant factorisation (four linearisations per
+//! frame). Target (issue: controller): ≥ 200× real time on one core, i.e. ≤ 75 ms per 15 s
+//! run, for the default (frozen-Jacobian) controller.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use helistate_sim::closed_loop::{Feedback, Scenario, simulate};
@@ -16,6 +17,11 @@ fn bench(c: &mut Criterion) {
             b.iter(|| simulate(black_box(&sc), fb, 0).unwrap())
         });
     }
+    let mut secant = sc.clone();
+    secant.controller.factorisation = helistate_sim::sdre::Factorisation::Secant;
+    g.bench_function("paper_a109_15s_filter_secant", |b| {
+        b.iter(|| simulate(black_box(&secant), Feedback::Filter, 0).unwrap())
+    });
     g.finish();
 }
 

@@ -19,7 +19,7 @@
 
 use crate::care::{CareSolution, care, care_warm};
 use crate::heli::{Controls, Helicopter, State, Trim};
-use nalgebra::{DMatrix, DVector, Matrix4, UnitQuaternion, Vector3, Vector4};
+use nalgebra::{DMatrix, DVector, Matrix4, SMatrix, SVector, UnitQuaternion, Vector3, Vector4};
 
 /// Commanded attitude and height.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -34,9 +34,110 @@ pub struct Command {
     pub height: f64,
 }
 
+/// How the state-dependent coefficient matrix `A(x)` is formed each frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Factorisation {
+    /// The Jacobian of the nonlinear model at the current state (reference file §6, option
+    /// 3): one central-difference linearisation per frame.
+    #[default]
+    FrozenJacobian,
+    /// The exact secant about the frame's reference `x*` (commanded attitude, zero rates,
+    /// level flight at the current horizontal velocity, commanded height):
+    /// `Ā(x) = ∫₀¹ ∂f/∂x(x* + s(x − x*)) ds` by 3-point Gauss–Legendre quadrature, so that
+    /// `f(x) − f(x*) = Ā(x)(x − x*)` up to the quadrature error (option 1). `B(x)` is the
+    /// control Jacobian at `x`. Four linearisations per frame.
+    Secant,
+}
+
+impl Factorisation {
+    /// Name used in scenario files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Factorisation::FrozenJacobian => "frozen_jacobian",
+            Factorisation::Secant => "secant",
+        }
+    }
+
+    /// Parses a [`Factorisation::name`].
+    pub fn parse(name: &str) -> Option<Self> {
+        [Factorisation::FrozenJacobian, Factorisation::Secant]
+            .into_iter()
+            .find(|f| f.name() == name)
+    }
+}
+
+/// Design choices of the controller: the factorisation and the Bryson maxima that set its
+/// weights, `Q_ii = 1/max_i²`, `R_jj = 1/max_j²` (reference file §6).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SdreSpec {
+    /// How `A(x)` is formed.
+    pub factorisation: Factorisation,
+    /// Largest tolerable vertical-velocity error [m/s].
+    pub max_vertical_speed: f64,
+    /// Largest tolerable body rate [rad/s].
+    pub max_rate: f64,
+    /// Largest tolerable attitude error [rad].
+    pub max_attitude: f64,
+    /// Largest tolerable height error [m].
+    pub max_height: f64,
+    /// Largest tolerable integrated attitude error [rad s].
+    pub max_attitude_integral: f64,
+    /// Largest tolerable integrated height error [m s].
+    pub max_height_integral: f64,
+    /// Largest collective deflection from the feedforward [rad].
+    pub max_collective: f64,
+    /// Largest cyclic deflection from the feedforward [rad].
+    pub max_cyclic: f64,
+    /// Largest tail-rotor collective deflection from the feedforward [rad].
+    pub max_tail_collective: f64,
+}
+
+impl Default for SdreSpec {
+    /// Frozen Jacobian; vertical velocity 5 m/s, rates 30 °/s, attitudes 5°, height 2 m,
+    /// integrals 1° s and 0.5 m s; collective 5°, cyclic 4°, tail-rotor collective 8°.
+    fn default() -> Self {
+        let d = std::f64::consts::PI / 180.0;
+        Self {
+            factorisation: Factorisation::FrozenJacobian,
+            max_vertical_speed: 5.0,
+            max_rate: 30.0 * d,
+            max_attitude: 5.0 * d,
+            max_height: 2.0,
+            max_attitude_integral: 1.0 * d,
+            max_height_integral: 0.5,
+            max_collective: 5.0 * d,
+            max_cyclic: 4.0 * d,
+            max_tail_collective: 8.0 * d,
+        }
+    }
+}
+
+impl SdreSpec {
+    /// Every maximum must be positive and finite; the error names the field.
+    pub fn validate(&self) -> Result<(), (&'static str, f64)> {
+        for (name, v) in [
+            ("max_vertical_speed", self.max_vertical_speed),
+            ("max_rate", self.max_rate),
+            ("max_attitude", self.max_attitude),
+            ("max_height", self.max_height),
+            ("max_attitude_integral", self.max_attitude_integral),
+            ("max_height_integral", self.max_height_integral),
+            ("max_collective", self.max_collective),
+            ("max_cyclic", self.max_cyclic),
+            ("max_tail_collective", self.max_tail_collective),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err((name, v));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The controller and its memory (integrators, last Riccati solution).
 #[derive(Debug, Clone)]
 pub struct Sdre {
+    factorisation: Factorisation,
     feedforward: Controls,
     q: DMatrix<f64>,
     r: DMatrix<f64>,
@@ -59,27 +160,29 @@ fn bryson(maxima: &[f64]) -> DMatrix<f64> {
 }
 
 impl Sdre {
-    /// A controller starting from the trim controls. Bryson maxima: vertical velocity 5 m/s,
-    /// rates 30 °/s, attitudes 5°, height 2 m, integrated errors 1° s (attitude) and 0.5 m s;
-    /// collective 5°, cyclic 4°, tail-rotor collective 8°.
+    /// A controller with the default [`SdreSpec`], starting from the trim controls.
     pub fn new(trim: &Trim) -> Self {
-        let d = std::f64::consts::PI / 180.0;
-        let q = bryson(&[
-            5.0,
-            30.0 * d,
-            30.0 * d,
-            30.0 * d,
-            5.0 * d,
-            5.0 * d,
-            5.0 * d,
-            2.0,
-            1.0 * d,
-            1.0 * d,
-            1.0 * d,
-            0.5,
+        Self::with_spec(trim, &SdreSpec::default())
+    }
+
+    /// A controller with `spec`, starting from the trim controls.
+    pub fn with_spec(trim: &Trim, spec: &SdreSpec) -> Self {
+        let (v, w, a, h) = (
+            spec.max_vertical_speed,
+            spec.max_rate,
+            spec.max_attitude,
+            spec.max_height,
+        );
+        let (ia, ih) = (spec.max_attitude_integral, spec.max_height_integral);
+        let q = bryson(&[v, w, w, w, a, a, a, h, ia, ia, ia, ih]);
+        let r = bryson(&[
+            spec.max_collective,
+            spec.max_cyclic,
+            spec.max_cyclic,
+            spec.max_tail_collective,
         ]);
-        let r = bryson(&[5.0 * d, 4.0 * d, 4.0 * d, 8.0 * d]);
         Self {
+            factorisation: spec.factorisation,
             feedforward: trim.controls,
             q,
             r,
@@ -89,17 +192,9 @@ impl Sdre {
         }
     }
 
-    fn state_vector(s: &State, cmd: &Command, integrators: &[f64; 4]) -> DVector<f64> {
+    /// Regulator error; `w_ref` is the body-z velocity `w` is regulated to.
+    fn state_vector(s: &State, cmd: &Command, integrators: &[f64; 4], w_ref: f64) -> DVector<f64> {
         let (phi, theta, psi) = euler(&s.attitude);
-        let wrap = |a: f64| {
-            (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
-        };
-        // `w` is regulated to the body-z velocity of level flight at the current horizontal
-        // velocity and attitude (zero climb rate), not to zero: a tilted aircraft in fast
-        // level flight has a large body `w`.
-        let mut level = s.attitude * s.velocity;
-        level.z = 0.0;
-        let w_ref = (s.attitude.inverse() * level).z;
         DVector::from_column_slice(&[
             s.velocity.z - w_ref,
             s.rates.x,
@@ -107,7 +202,7 @@ impl Sdre {
             s.rates.z,
             phi - cmd.phi,
             theta - cmd.theta,
-            wrap(psi - cmd.psi),
+            wrap_angle(psi - cmd.psi),
             -s.position.z - cmd.height,
             integrators[0],
             integrators[1],
@@ -120,20 +215,107 @@ impl Sdre {
     /// without `u, v`, augmented with the integrators of the `[θ φ ψ h]` errors.
     pub fn jacobians(h: &Helicopter, s: &State, u: &Controls) -> (DMatrix<f64>, DMatrix<f64>) {
         let (a10, b10) = h.linearize_at(s, u);
-        let mut a = DMatrix::zeros(12, 12);
-        let mut b = DMatrix::zeros(12, 4);
-        a.view_mut((0, 0), (8, 8))
-            .copy_from(&a10.fixed_view::<8, 8>(2, 2));
-        b.view_mut((0, 0), (8, 4))
-            .copy_from(&b10.fixed_view::<8, 4>(2, 0));
-        // ∫e̊ = [θ φ ψ h] errors.
-        a[(8, 5)] = 1.0;
-        a[(9, 4)] = 1.0;
-        a[(10, 6)] = 1.0;
-        a[(11, 7)] = 1.0;
-        (a, b)
+        augment(&a10, &b10)
     }
 
+    /// The secant model of [`Factorisation::Secant`] about `reference`, and `B` at `s`.
+    fn secant(
+        h: &Helicopter,
+        s: &State,
+        reference: &State,
+        u: &Controls,
+    ) -> (DMatrix<f64>, DMatrix<f64>) {
+        // Gauss–Legendre on [0, 1], 3 nodes: exact for polynomials of degree 5.
+        let r = (0.6f64).sqrt() / 2.0;
+        let nodes = [
+            (0.5 - r, 5.0 / 18.0),
+            (0.5, 8.0 / 18.0),
+            (0.5 + r, 5.0 / 18.0),
+        ];
+        let (x, x_star) = (coordinates(s), coordinates(reference));
+        let mut e = x - x_star;
+        e[8] = wrap_angle(e[8]);
+        let mut a10 = SMatrix::<f64, 10, 10>::zeros();
+        for (node, weight) in nodes {
+            let (a, _) = h.linearize_at(&from_coordinates(&(x_star + e * node), s), u);
+            a10 += a * weight;
+        }
+        let (_, b10) = h.linearize_at(s, u);
+        augment(&a10, &b10)
+    }
+}
+
+/// `[u v w p q r φ θ ψ h]` of a state (the coordinates of [`Helicopter::linearize_at`]).
+fn coordinates(s: &State) -> SVector<f64, 10> {
+    let (phi, theta, psi) = s.attitude.euler_angles();
+    let (v, w) = (s.velocity, s.rates);
+    SVector::<f64, 10>::from_column_slice(&[
+        v.x,
+        v.y,
+        v.z,
+        w.x,
+        w.y,
+        w.z,
+        phi,
+        theta,
+        psi,
+        -s.position.z,
+    ])
+}
+
+/// The state with coordinates `x`, horizontal position from `like`.
+fn from_coordinates(x: &SVector<f64, 10>, like: &State) -> State {
+    State {
+        position: Vector3::new(like.position.x, like.position.y, -x[9]),
+        velocity: Vector3::new(x[0], x[1], x[2]),
+        attitude: UnitQuaternion::from_euler_angles(x[6], x[7], x[8]),
+        rates: Vector3::new(x[3], x[4], x[5]),
+    }
+}
+
+/// The frame's reference for the secant: commanded attitude and height, zero rates, level
+/// flight at the current horizontal velocity.
+fn reference(s: &State, cmd: &Command) -> State {
+    let attitude = UnitQuaternion::from_euler_angles(cmd.phi, cmd.theta, cmd.psi);
+    let mut v_ned = s.attitude * s.velocity;
+    v_ned.z = 0.0;
+    State {
+        position: Vector3::new(s.position.x, s.position.y, -cmd.height),
+        velocity: attitude.inverse() * v_ned,
+        attitude,
+        rates: Vector3::zeros(),
+    }
+}
+
+/// Body-z velocity of level flight at the current horizontal velocity and attitude.
+fn level_w(s: &State) -> f64 {
+    let mut level = s.attitude * s.velocity;
+    level.z = 0.0;
+    (s.attitude.inverse() * level).z
+}
+
+fn wrap_angle(a: f64) -> f64 {
+    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+}
+
+/// The 10-state model without `u, v`, augmented with the integrators of the `[θ φ ψ h]`
+/// errors.
+fn augment(a10: &SMatrix<f64, 10, 10>, b10: &SMatrix<f64, 10, 4>) -> (DMatrix<f64>, DMatrix<f64>) {
+    let mut a = DMatrix::zeros(12, 12);
+    let mut b = DMatrix::zeros(12, 4);
+    a.view_mut((0, 0), (8, 8))
+        .copy_from(&a10.fixed_view::<8, 8>(2, 2));
+    b.view_mut((0, 0), (8, 4))
+        .copy_from(&b10.fixed_view::<8, 4>(2, 0));
+    // ∫e̊ = [θ φ ψ h] errors.
+    a[(8, 5)] = 1.0;
+    a[(9, 4)] = 1.0;
+    a[(10, 6)] = 1.0;
+    a[(11, 7)] = 1.0;
+    (a, b)
+}
+
+impl Sdre {
     /// The Bryson weights `(Q, R)`.
     pub fn weights(&self) -> (&DMatrix<f64>, &DMatrix<f64>) {
         (&self.q, &self.r)
@@ -199,14 +381,25 @@ impl Sdre {
         cmd: &Command,
         dt: f64,
     ) -> Controls {
-        let x = Self::state_vector(s, cmd, &self.integrators);
+        // `w` is regulated to level flight at the current horizontal velocity (a tilted
+        // aircraft in fast level flight has a large body `w`): at the current attitude for
+        // the frozen Jacobian, at the reference's for the secant, whose error is `x − x*`.
+        let reference = reference(s, cmd);
+        let w_ref = match self.factorisation {
+            Factorisation::FrozenJacobian => level_w(s),
+            Factorisation::Secant => reference.velocity.z,
+        };
+        let x = Self::state_vector(s, cmd, &self.integrators, w_ref);
         for i in 0..4 {
             self.integrators[i] += dt * [x[5], x[4], x[6], x[7]][i];
         }
         // The feedforward first: it is smooth in time, so linearising at it (rather than at
         // the last applied controls, which saturation can make jump) keeps A and B smooth.
         self.feedforward = Self::model_inverse(h, s, cmd, &self.feedforward);
-        let (a, b) = Self::jacobians(h, s, &self.feedforward);
+        let (a, b) = match self.factorisation {
+            Factorisation::FrozenJacobian => Self::jacobians(h, s, &self.feedforward),
+            Factorisation::Secant => Self::secant(h, s, &reference, &self.feedforward),
+        };
         let solved = match &self.last {
             Some(prev) => care_warm(&a, &b, &self.q, &self.r, &prev.x),
             None => care(&a, &b, &self.q, &self.r),

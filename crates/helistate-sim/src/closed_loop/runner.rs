@@ -158,7 +158,7 @@ fn run<const N: usize>(
     );
     let total = (sc.duration / dt).round() as usize;
     let mut sensors = SensorState::new(&sc.sensors, seed);
-    let mut ctl = Sdre::new(&trim);
+    let mut ctl = Sdre::with_spec(&trim, &sc.controller);
     let mut s = trim.state;
     let mut u: Controls = trim.controls;
     let mut held = Held::default();

@@ -3,6 +3,7 @@
 
 use super::suite::SensorSuite;
 use crate::heli::HelicopterParams;
+use crate::sdre::SdreSpec;
 use helistate_core::navigator::NavigatorConfig;
 use std::fmt;
 
@@ -36,6 +37,8 @@ pub struct Scenario {
     pub dynamics_step: f64,
     /// Controller (SDRE) rate [Hz].
     pub control_rate: f64,
+    /// Controller design: factorisation and Bryson maxima.
+    pub controller: SdreSpec,
     /// Commands.
     pub command: CommandSpec,
     /// Sensors.
@@ -113,6 +116,7 @@ impl Scenario {
             duration,
             dynamics_step: crate::heli::integrate::DEFAULT_STEP,
             control_rate: 50.0,
+            controller: SdreSpec::default(),
             command: CommandSpec {
                 phi: -30.0 * d,
                 theta: 20.0 * d,
@@ -134,6 +138,12 @@ impl Scenario {
         check_range("duration", self.duration, 1e-3, 3600.0)?;
         check_range("dynamics_step", self.dynamics_step, 1e-4, 0.02)?;
         steps_per("control_rate", self.control_rate, self.dynamics_step)?;
+        self.controller.validate().map_err(|(name, v)| {
+            bad(
+                format!("controller.{name}"),
+                format!("value {v} is out of range (allowed: > 0)"),
+            )
+        })?;
         let c = &self.command;
         let d = std::f64::consts::PI / 180.0;
         check_range("command.phi", c.phi, -60.0 * d, 60.0 * d)?;
