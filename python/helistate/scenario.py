@@ -282,10 +282,10 @@ class Scenario:
             t = _table(source, "controller", doc["controller"])
             allowed = {f.name for f in dataclasses.fields(ControllerSpec)}
             _no_unknown(source, "controller", t, allowed)
-            kw["controller"] = dataclasses.replace(
-                base.controller,
-                **{k: (str(v) if k == "factorisation" else float(v)) for k, v in t.items()},
-            )
+            values: dict[str, Any] = {
+                k: (str(v) if k == "factorisation" else float(v)) for k, v in t.items()
+            }
+            kw["controller"] = dataclasses.replace(base.controller, **values)
         if "sensors" in doc:
             kw["sensors"] = _sensors(source, doc["sensors"], base.sensors)
         if "estimator" in doc:
