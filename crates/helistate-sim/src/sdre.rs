@@ -370,17 +370,9 @@ impl Sdre {
         u
     }
 
-    /// Controls for this frame at state `s` (`_u_prev`, the last applied controls, is kept in
-    /// the signature for controllers that need it),
-    /// advancing the integrators by `dt`.
-    pub fn control(
-        &mut self,
-        h: &Helicopter,
-        s: &State,
-        _u_prev: &Controls,
-        cmd: &Command,
-        dt: f64,
-    ) -> Controls {
+    /// Controls for this frame at state `s` (true or estimated) and command `cmd`, advancing
+    /// the integrators by `dt`.
+    pub fn control(&mut self, h: &Helicopter, s: &State, cmd: &Command, dt: f64) -> Controls {
         // `w` is regulated to level flight at the current horizontal velocity (a tilted
         // aircraft in fast level flight has a large body `w`): at the current attitude for
         // the frozen Jacobian, at the reference's for the secant, whose error is `x − x*`.

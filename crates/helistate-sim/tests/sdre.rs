@@ -44,7 +44,7 @@ fn fly_shaped(
             shaped.theta += (cmd.theta - shaped.theta).clamp(-step, step);
             shaped.psi = cmd.psi;
             shaped.height = cmd.height;
-            u = ctl.control(&h, &s, &u, &shaped, 4.0 * dt); // 50 Hz
+            u = ctl.control(&h, &s, &shaped, 4.0 * dt); // 50 Hz
         }
         s = h.step(&s, &u, dt);
         let (phi, theta, psi) = s.attitude.euler_angles();

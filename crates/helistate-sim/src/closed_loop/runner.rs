@@ -290,7 +290,7 @@ fn run<const N: usize>(
             };
             // Until the source has a first estimate the aircraft holds its trim controls.
             if let Some(x) = source {
-                u = ctl.control(&heli, &x, &u, &shaped, ctl_dt);
+                u = ctl.control(&heli, &x, &shaped, ctl_dt);
             }
         }
         if k < total {
