@@ -127,9 +127,10 @@ class Command:
 @dataclass(frozen=True)
 class ControllerSpec:
     """The SDRE controller's design: how ``A(x)`` is formed (``"frozen_jacobian"``, the
-    Jacobian at the current state, or ``"secant"``, the exact secant about the frame's
-    reference by 3-point Gauss quadrature, about 2.5× the cost) and the Bryson maxima that set
-    its weights, ``Q_ii = 1/max²``, ``R_jj = 1/max²`` (SI: m/s, rad/s, rad, m, rad·s, m·s)."""
+    Jacobian at the current state; ``"secant"``, the exact secant about the frame's reference
+    by 3-point Gauss quadrature, about 2.5× the cost; or ``"hover_lqr"``, the fixed-gain
+    regulator of the hover trim, as a baseline) and the Bryson maxima that set its weights,
+    ``Q_ii = 1/max²``, ``R_jj = 1/max²`` (SI: m/s, rad/s, rad, m, rad·s, m·s)."""
 
     factorisation: str = "frozen_jacobian"
     max_vertical_speed: float = 5.0

@@ -68,7 +68,7 @@ pub fn scenario(d: &Bound<'_, PyDict>) -> PyResult<Scenario> {
     let name: String = get(d, "controller.factorisation", "a factorisation name")?;
     let factorisation = Factorisation::parse(&name).ok_or_else(|| {
         PyValueError::new_err(format!(
-            "controller.factorisation: unknown value {name:?} (allowed: \"frozen_jacobian\", \"secant\")"
+            "controller.factorisation: unknown value {name:?} (allowed: \"frozen_jacobian\", \"secant\", \"hover_lqr\")"
         ))
     })?;
     let controller = SdreSpec {

@@ -47,6 +47,10 @@ pub enum Factorisation {
     /// `f(x) − f(x*) = Ā(x)(x − x*)` up to the quadrature error (option 1). `B(x)` is the
     /// control Jacobian at `x`. Four linearisations per frame.
     Secant,
+    /// Not state-dependent: the linear-quadratic regulator of the hover trim, `A`, `B` and
+    /// the gain computed once, trim controls as the feedforward. The baseline the SDRE is
+    /// compared with.
+    HoverLqr,
 }
 
 impl Factorisation {
@@ -55,14 +59,19 @@ impl Factorisation {
         match self {
             Factorisation::FrozenJacobian => "frozen_jacobian",
             Factorisation::Secant => "secant",
+            Factorisation::HoverLqr => "hover_lqr",
         }
     }
 
     /// Parses a [`Factorisation::name`].
     pub fn parse(name: &str) -> Option<Self> {
-        [Factorisation::FrozenJacobian, Factorisation::Secant]
-            .into_iter()
-            .find(|f| f.name() == name)
+        [
+            Factorisation::FrozenJacobian,
+            Factorisation::Secant,
+            Factorisation::HoverLqr,
+        ]
+        .into_iter()
+        .find(|f| f.name() == name)
     }
 }
 
@@ -138,6 +147,7 @@ impl SdreSpec {
 #[derive(Debug, Clone)]
 pub struct Sdre {
     factorisation: Factorisation,
+    trim: Trim,
     feedforward: Controls,
     q: DMatrix<f64>,
     r: DMatrix<f64>,
@@ -183,6 +193,7 @@ impl Sdre {
         ]);
         Self {
             factorisation: spec.factorisation,
+            trim: *trim,
             feedforward: trim.controls,
             q,
             r,
@@ -378,19 +389,35 @@ impl Sdre {
         // the frozen Jacobian, at the reference's for the secant, whose error is `x − x*`.
         let reference = reference(s, cmd);
         let w_ref = match self.factorisation {
-            Factorisation::FrozenJacobian => level_w(s),
+            Factorisation::FrozenJacobian | Factorisation::HoverLqr => level_w(s),
             Factorisation::Secant => reference.velocity.z,
         };
         let x = Self::state_vector(s, cmd, &self.integrators, w_ref);
         for i in 0..4 {
             self.integrators[i] += dt * [x[5], x[4], x[6], x[7]][i];
         }
-        // The feedforward first: it is smooth in time, so linearising at it (rather than at
-        // the last applied controls, which saturation can make jump) keeps A and B smooth.
-        self.feedforward = Self::model_inverse(h, s, cmd, &self.feedforward);
         let (a, b) = match self.factorisation {
-            Factorisation::FrozenJacobian => Self::jacobians(h, s, &self.feedforward),
-            Factorisation::Secant => Self::secant(h, s, &reference, &self.feedforward),
+            Factorisation::HoverLqr => {
+                if self.last.is_none() {
+                    let (a, b) = Self::jacobians(h, &self.trim.state, &self.trim.controls);
+                    match care(&a, &b, &self.q, &self.r) {
+                        Ok(sol) => self.last = Some(sol),
+                        Err(_) => self.fallbacks += 1,
+                    }
+                }
+                return self.apply(h, &x);
+            }
+            // The feedforward first: it is smooth in time, so linearising at it (rather than
+            // at the last applied controls, which saturation can make jump) keeps A and B
+            // smooth.
+            Factorisation::FrozenJacobian => {
+                self.feedforward = Self::model_inverse(h, s, cmd, &self.feedforward);
+                Self::jacobians(h, s, &self.feedforward)
+            }
+            Factorisation::Secant => {
+                self.feedforward = Self::model_inverse(h, s, cmd, &self.feedforward);
+                Self::secant(h, s, &reference, &self.feedforward)
+            }
         };
         let solved = match &self.last {
             Some(prev) => care_warm(&a, &b, &self.q, &self.r, &prev.x),
@@ -400,10 +427,15 @@ impl Sdre {
             Ok(sol) => self.last = Some(sol),
             Err(_) => self.fallbacks += 1,
         }
+        self.apply(h, &x)
+    }
+
+    /// `u = u_ff − K x`, saturated (the feedforward alone while there is no gain yet).
+    fn apply(&mut self, h: &Helicopter, x: &DVector<f64>) -> Controls {
         let Some(sol) = &self.last else {
             return self.feedforward;
         };
-        let du = -&sol.k * &x;
+        let du = -&sol.k * x;
         let l = &h.params.limits;
         let lim = [
             l.collective,

@@ -230,3 +230,62 @@ fn secant_factorisation_flies_the_paper_scenario_too() {
         assert_eq!(out.fallbacks, 0);
     }
 }
+
+/// RMS over the run of the attitude's departure from the shaped command, and the worst
+/// departure from the final command after 7 s [rad].
+fn tracking(sc: &Scenario, out: &SimOutput) -> (f64, f64) {
+    let r = &out.record;
+    let (mut sum, mut n, mut worst) = (0.0, 0usize, 0.0f64);
+    for (k, t) in r.t.iter().enumerate() {
+        let (p, th, _) = euler(&r.quaternion[k]);
+        let c = r.command[k];
+        sum += (p - c[0]).powi(2) + (th - c[1]).powi(2);
+        n += 2;
+        if *t > 7.0 {
+            worst = worst
+                .max((p - sc.command.phi).abs())
+                .max((th - sc.command.theta).abs());
+        }
+    }
+    ((sum / n as f64).sqrt(), worst)
+}
+
+#[test]
+fn hover_lqr_baseline_against_the_sdre() {
+    // The fixed-gain regulator of the hover trim (same weights, same integrators, trim
+    // feedforward) against the SDRE on the seed's manoeuvre, no noise. Measured: RMS
+    // departure from the shaped command LQR 0.583° vs SDRE 0.576° (both dominated by the lag
+    // behind the rate-limited command), worst error after 7 s 0.082° vs 0.003°. The LQR flies
+    // it — 20°/30° of tilt stays within reach of the hover model — but only the
+    // state-dependent model and feedforward remove the steady error as the speed builds.
+    use helistate_sim::sdre::Factorisation;
+    let d = std::f64::consts::PI / 180.0;
+    let mut results = Vec::new();
+    for f in [Factorisation::HoverLqr, Factorisation::FrozenJacobian] {
+        let mut sc = Scenario::paper("a109").unwrap();
+        sc.sensors = sc.sensors.noise_free();
+        sc.controller.factorisation = f;
+        let out = simulate(&sc, Feedback::Truth, 0).unwrap();
+        let (rms, worst) = tracking(&sc, &out);
+        eprintln!(
+            "{}: RMS departure from the shaped command {:.3}°, worst after 7 s {:.4}°",
+            f.name(),
+            rms / d,
+            worst / d
+        );
+        results.push((rms, worst));
+    }
+    let (lqr, sdre) = (results[0], results[1]);
+    assert!(
+        sdre.0 < 1.05 * lqr.0,
+        "transient: SDRE {} LQR {}",
+        sdre.0,
+        lqr.0
+    );
+    assert!(
+        10.0 * sdre.1 < lqr.1,
+        "steady: SDRE {} LQR {}",
+        sdre.1,
+        lqr.1
+    );
+}
