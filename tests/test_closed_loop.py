@@ -71,9 +71,11 @@ def test_filter_consistency_in_closed_loop_monte_carlo() -> None:
     # 30 seeds of the paper run with filter feedback; NEES averaged over the seeds at each
     # IMU sample (after the first second) against the two-sided 95 % χ² interval of 6·30 dof
     # / 30 = [4.82, 7.30]. Attitude: consistent (measured ANEES 5.76, 99.6 % of samples
-    # inside). Position: somewhat over-confident under the manoeuvre's accelerations
-    # (measured ANEES 6.49, 75 % inside; 7.4 between 3 and 6 s) — the attitude-coupling
-    # states underestimate the tilt-induced acceleration error, as noted for GPS outages.
+    # inside). Position: over-confident by about 8 % (measured ANEES 6.49, 75 % inside),
+    # in hover as much as in the manoeuvre (hover-only 6.45), with the IMU at 200 Hz (6.33)
+    # and with truth feedback (6.48); near-perfect attitude aiding gives 6.22, so the
+    # attitude-coupling model explains only part of it. Cause not found; the bounds below
+    # pin the measured behaviour so that a regression shows.
     sc = Scenario.paper("a109")
     seeds = 30
     nees = np.stack([helistate.simulate(sc, "filter", s).nees for s in range(seeds)])
