@@ -219,3 +219,29 @@ def test_vehicle_parameter_file_beside_the_scenario(tmp_path: Path) -> None:
     (tmp_path / "s2.toml").write_text('vehicle = "bad.toml"\n')
     with pytest.raises(ValueError, match=r"vehicle.*mass"):
         Scenario.from_toml(tmp_path / "s2.toml")
+
+
+def test_unmodelled_gps_latency_degrades_the_filter() -> None:
+    # 0.4 s of GPS latency the filter does not know about, at the manoeuvre's 10–30 m/s: the
+    # fixes disagree with the prediction by metres. Measured: position RMS 0.083 m → 23 m,
+    # mean NEES 6.5 → 5500 (the 99.99 % gate then refuses most fixes, so it never recovers).
+    sc = Scenario.paper("a109")
+    late = sc.replace(
+        sensors=dataclasses.replace(
+            sc.sensors, gps=dataclasses.replace(sc.sensors.gps, latency=0.4)
+        )
+    )
+    a, b = helistate.simulate(sc, "filter", 0), helistate.simulate(late, "filter", 0)
+
+    def pos_rms(r: helistate.SimResult) -> float:
+        e = r.truth.position - r.estimate.position
+        return float(np.sqrt(np.mean(np.sum(e * e, axis=1))))
+
+    assert pos_rms(b) > 3 * pos_rms(a)
+    assert np.nanmean(b.nees[:, 1]) > 3 * np.nanmean(a.nees[:, 1])
+    with pytest.raises(ValueError, match=r"sensors\.gps\.latency.*whole number"):
+        sc.replace(
+            sensors=dataclasses.replace(
+                sc.sensors, gps=dataclasses.replace(sc.sensors.gps, latency=0.015)
+            )
+        )

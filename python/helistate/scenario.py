@@ -31,6 +31,7 @@ field and the allowed range::
     rate = 10.0
     sigma = 0.01
     bias = 0.0
+    latency = 0.0               # s, unmodelled: samples read the truth this long ago
     dropouts = [[4.0, 6.0]]     # windows [start, end) without samples [s]
     outlier_probability = 0.0
     outlier_sigmas = 0.0        # outlier size in noise standard deviations
@@ -81,22 +82,27 @@ class ImuSpec:
 
 @dataclass(frozen=True)
 class AidingSpec:
-    """The compass or the two inclinometers: rate [Hz], noise and bias [rad], faults."""
+    """The compass or the two inclinometers: rate [Hz], noise and bias [rad], unmodelled
+    latency [s] (each sample reads the truth this long before its time stamp; a whole number
+    of IMU periods), faults."""
 
     rate: float = 10.0
     sigma: float = 0.01
     bias: float = 0.0
+    latency: float = 0.0
     faults: Faults = Faults()
 
 
 @dataclass(frozen=True)
 class GpsSpec:
-    """GPS position: rate [Hz], horizontal and vertical noise [m], NED bias [m], faults."""
+    """GPS position: rate [Hz], horizontal and vertical noise [m], NED bias [m], unmodelled
+    latency [s] (as :class:`AidingSpec`), faults."""
 
     rate: float = 5.0
     sigma: float = 0.07
     vertical_sigma: float = 0.07
     bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    latency: float = 0.0
     faults: Faults = Faults()
 
 

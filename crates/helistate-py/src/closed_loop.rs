@@ -49,6 +49,7 @@ fn aiding(d: &Bound<'_, PyDict>, name: &str) -> PyResult<AidingSpec> {
         rate: get(d, &format!("{p}.rate"), "a number [Hz]")?,
         sigma: get(d, &format!("{p}.sigma"), "a number [rad]")?,
         bias: get(d, &format!("{p}.bias"), "a number [rad]")?,
+        latency: get(d, &format!("{p}.latency"), "a number [s]")?,
         faults: faults(d, &p)?,
     })
 }
@@ -113,6 +114,7 @@ pub fn scenario(d: &Bound<'_, PyDict>) -> PyResult<Scenario> {
                 sigma: num("sensors.gps.sigma")?,
                 vertical_sigma: num("sensors.gps.vertical_sigma")?,
                 bias: v3("sensors.gps.bias")?,
+                latency: num("sensors.gps.latency")?,
                 faults: faults(d, "sensors.gps")?,
             },
         },

@@ -289,3 +289,30 @@ fn hover_lqr_baseline_against_the_sdre() {
         lqr.1
     );
 }
+
+#[test]
+fn latency_delays_what_a_sensor_reads() {
+    // Unmodelled latency: a GPS with 0.2 s latency reports, at t, the position of t − 0.2 s;
+    // the compass with 0.1 s reports the heading of t − 0.1 s.
+    let mut sc = short("xcell", 6.0);
+    sc.sensors = sc.sensors.noise_free();
+    sc.sensors.gps.latency = 0.2;
+    sc.sensors.compass.latency = 0.1;
+    let out = simulate(&sc, Feedback::Truth, 0).unwrap();
+    let (r, s) = (&out.record, &out.sensors);
+    for (t, m) in s.gps_t.iter().zip(&s.gps).filter(|(t, _)| **t >= 0.2) {
+        assert_eq!(*m, r.position[row(&out, t - 0.2)], "t = {t}");
+    }
+    for (t, m) in s
+        .compass_t
+        .iter()
+        .zip(&s.compass)
+        .filter(|(t, _)| **t >= 0.1)
+    {
+        let truth = euler(&r.quaternion[row(&out, t - 0.1)]).2;
+        assert!((m - truth).abs() < 1e-12, "t = {t}");
+    }
+    sc.sensors.gps.latency = 0.015;
+    let e = sc.validate().unwrap_err();
+    assert_eq!(e.field, "sensors.gps.latency", "{e}");
+}

@@ -13,6 +13,7 @@ use crate::sdre::{Command, Sdre};
 use helistate_core::navigator::Navigator;
 use helistate_core::rotation::{attitude_error, to_xyzw};
 use nalgebra::{Matrix6, UnitQuaternion, Vector3, Vector6};
+use std::collections::VecDeque;
 use std::fmt;
 
 /// Where the controller's state comes from.
@@ -121,6 +122,13 @@ pub fn simulate(scenario: &Scenario, feedback: Feedback, seed: u64) -> Result<Si
     }
 }
 
+/// The truth at one IMU sample, for sensors with latency.
+#[derive(Debug, Clone, Copy)]
+struct Past {
+    euler: [f64; 3],
+    position: Vector3<f64>,
+}
+
 /// The latest raw measurements, held between samples.
 #[derive(Debug, Clone, Copy, Default)]
 struct Held {
@@ -157,6 +165,16 @@ fn run<const N: usize>(
         steps(sc.sensors.gps.rate),
     );
     let total = (sc.duration / dt).round() as usize;
+    // Latencies in IMU periods (validated), and the truth of the last samples they reach back to.
+    let rate = sc.sensors.imu.rate;
+    let lag = |l: f64| (l * rate).round() as usize;
+    let (incl_lag, compass_lag, gps_lag) = (
+        lag(sc.sensors.inclinometer.latency),
+        lag(sc.sensors.compass.latency),
+        lag(sc.sensors.gps.latency),
+    );
+    let keep = incl_lag.max(compass_lag).max(gps_lag) + 1;
+    let mut history: VecDeque<Past> = VecDeque::with_capacity(keep);
     let mut sensors = SensorState::new(&sc.sensors, seed);
     let mut ctl = Sdre::with_spec(&trim, &sc.controller);
     let mut s = trim.state;
@@ -230,23 +248,35 @@ fn run<const N: usize>(
             nav.accel(t, &f.into()).map_err(nav_err(t))?;
             held.gyro = Some(w);
             raw.push_imu(t, w.into(), f.into());
+            if history.len() == keep {
+                history.pop_back();
+            }
+            history.push_front(Past {
+                euler: [phi, theta, psi],
+                position: s.position,
+            });
         }
+        // Truth `n` IMU periods ago (or the oldest kept, at the start of the run).
+        let past = |n: usize| history[n.min(history.len() - 1)];
         if k % incl_n == 0
-            && let Some(m) = sensors.inclinometers(&sc.sensors.inclinometer, t, phi, theta)
+            && let Some(m) = {
+                let p = past(incl_lag).euler;
+                sensors.inclinometers(&sc.sensors.inclinometer, t, p[0], p[1])
+            }
         {
             nav.inclinometers(t, m[0], m[1]).map_err(nav_err(t))?;
             held.roll_pitch = Some(m);
             raw.push_inclinometer(t, m);
         }
         if k % compass_n == 0
-            && let Some(m) = sensors.compass(&sc.sensors.compass, t, psi)
+            && let Some(m) = sensors.compass(&sc.sensors.compass, t, past(compass_lag).euler[2])
         {
             nav.compass(t, m).map_err(nav_err(t))?;
             held.yaw = Some(m);
             raw.push_compass(t, m);
         }
         if k % gps_n == 0
-            && let Some(m) = sensors.gps(&sc.sensors.gps, t, &s.position)
+            && let Some(m) = sensors.gps(&sc.sensors.gps, t, &past(gps_lag).position)
         {
             nav.gps(t, &m).map_err(nav_err(t))?;
             let m = Vector3::from(m);

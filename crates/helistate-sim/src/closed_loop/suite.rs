@@ -85,6 +85,9 @@ pub struct AidingSpec {
     pub sigma: f64,
     /// Constant bias [rad] (inclinometers: the same on roll and pitch).
     pub bias: f64,
+    /// Unmodelled latency [s]: each sample reads the truth this long before its time stamp
+    /// (a whole number of IMU periods; 0 by default).
+    pub latency: f64,
     /// Dropouts and outliers.
     pub faults: Faults,
 }
@@ -100,6 +103,8 @@ pub struct GpsSpec {
     pub vertical_sigma: f64,
     /// Constant bias, NED [m].
     pub bias: [f64; 3],
+    /// Unmodelled latency [s], as [`AidingSpec::latency`].
+    pub latency: f64,
     /// Dropouts and outliers.
     pub faults: Faults,
 }
@@ -128,6 +133,7 @@ impl SensorSuite {
             rate,
             sigma: 0.01,
             bias: 0.0,
+            latency: 0.0,
             faults: Faults::default(),
         };
         Self {
@@ -146,6 +152,7 @@ impl SensorSuite {
                 sigma: 0.07,
                 vertical_sigma: 0.07,
                 bias: [0.0; 3],
+                latency: 0.0,
                 faults: Faults::default(),
             },
         }
@@ -227,6 +234,7 @@ impl SensorSuite {
             }
             check_range(&format!("{f}.sigma"), a.sigma, 0.0, 1.0)?;
             check_range(&format!("{f}.bias"), a.bias, -0.5, 0.5)?;
+            latency_steps(&format!("{f}.latency"), a.latency, self.imu.rate)?;
             a.faults.validate(&format!("{f}.faults"))?;
         }
         let g = &self.gps;
@@ -245,8 +253,26 @@ impl SensorSuite {
         for k in 0..3 {
             check_range(&format!("sensors.gps.bias[{k}]"), g.bias[k], -100.0, 100.0)?;
         }
+        latency_steps("sensors.gps.latency", g.latency, self.imu.rate)?;
         g.faults.validate("sensors.gps.faults")
     }
+}
+
+/// `latency` [s] in IMU periods at `imu_rate`, or an error naming `field`.
+pub(crate) fn latency_steps(
+    field: &str,
+    latency: f64,
+    imu_rate: f64,
+) -> Result<usize, ScenarioError> {
+    check_range(field, latency, 0.0, 1.0)?;
+    let n = latency * imu_rate;
+    if (n - n.round()).abs() > 1e-6 {
+        return Err(bad(
+            field,
+            format!("latency {latency} s must be a whole number of IMU periods (1/{imu_rate} s)"),
+        ));
+    }
+    Ok(n.round() as usize)
 }
 
 /// Noise generators and sensor states of one run.
