@@ -116,3 +116,17 @@ def test_bad_arguments_give_a_clear_error(capsys: pytest.CaptureFixture[str]) ->
     with pytest.raises(SystemExit):
         main(["paper", "--seed", "x"])
     assert "invalid int value" in capsys.readouterr().err
+
+
+def test_montecarlo_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "mc"
+    args = ["montecarlo", "--vehicle", "xcell", "--runs", "4", "--duration", "3", "--out", str(out)]
+    assert main(args) == 0
+    m = json.loads((out / "montecarlo.json").read_text())
+    assert m["runs"] == 4 and m["attitude"]["dof"] == 6
+    assert 0.0 <= m["position"]["fraction_inside"] <= 1.0
+    printed = capsys.readouterr().out
+    for name in ("nees.png", "montecarlo.json", "scenario.toml", "report.html"):
+        assert f"wrote {out / name}" in printed
+    assert main(["montecarlo", "--runs", "1", "--out", str(out)]) == 2
+    assert "runs: value 1" in capsys.readouterr().err

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 import helistate
-from helistate import _native, rotations
+from helistate import rotations
+from helistate.montecarlo import run_monte_carlo
 from helistate.paper import PaperRuns, run_paper
 from helistate.scenario import AidingSpec, Faults, GpsSpec, Scenario
 
@@ -76,17 +77,13 @@ def test_filter_consistency_in_closed_loop_monte_carlo() -> None:
     # and with truth feedback (6.48); near-perfect attitude aiding gives 6.22, so the
     # attitude-coupling model explains only part of it. Cause not found; the bounds below
     # pin the measured behaviour so that a regression shows.
-    sc = Scenario.paper("a109")
-    seeds = 30
-    nees = np.stack([helistate.simulate(sc, "filter", s).nees for s in range(seeds)])
-    lo = _native.chi2_quantile(0.025, 6 * seeds) / seeds
-    hi = _native.chi2_quantile(0.975, 6 * seeds) / seeds
-    anees = nees.mean(axis=0)[100:]
-    inside = (anees > lo) & (anees < hi)
-    assert np.mean(inside[:, 0]) > 0.95, np.mean(inside[:, 0])
-    assert 5.4 < anees[:, 0].mean() < 6.6
-    assert np.mean(inside[:, 1]) > 0.65, np.mean(inside[:, 1])
-    assert 5.4 < anees[:, 1].mean() < 7.3
+    mc = run_monte_carlo(Scenario.paper("a109"), runs=30)
+    att, pos = mc.summary["attitude"], mc.summary["position"]
+    assert att["band"] == pytest.approx([4.82, 7.30], abs=0.01)
+    assert att["fraction_inside"] > 0.95, att
+    assert 5.4 < att["anees"] < 6.6, att
+    assert pos["fraction_inside"] > 0.65, pos
+    assert 5.4 < pos["anees"] < 7.3, pos
 
 
 def test_same_seed_same_run_different_seed_differs() -> None:

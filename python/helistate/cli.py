@@ -124,6 +124,51 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _montecarlo(args: argparse.Namespace) -> int:
+    from helistate.montecarlo import run_monte_carlo
+    from helistate.plots import nees_figure
+    from helistate.report import write_report
+
+    sc = _scenario(args)
+    print(f"{args.runs} runs of {sc.duration:g} s ({sc.vehicle}, {args.feedback} feedback)")
+    mc = run_monte_carlo(
+        sc,
+        runs=args.runs,
+        first_seed=args.seed,
+        feedback=args.feedback,
+        progress=lambda line: print(line, flush=True),
+    )
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    fig = out / "nees.png"
+    nees_figure(mc, fig)
+    summary = {"version": __version__, **mc.summary}
+    path = out / "montecarlo.json"
+    with atomic_text(path) as f:
+        json.dump(summary, f, indent=2, sort_keys=True)
+    scenario_path = out / "scenario.toml"
+    sc.to_toml(scenario_path)
+    report = out / "report.html"
+    write_report(
+        report,
+        f"Closed-loop filter consistency over {args.runs} runs",
+        summary,
+        [str(fig)],
+        f"helistate montecarlo --scenario {scenario_path} --runs {args.runs} --seed {args.seed}",
+        sections=[("Scenario", scenario_path.read_text(encoding="utf-8"))],
+    )
+    for name in ("attitude", "position"):
+        m = mc.summary[name]
+        lo, hi = m["band"]
+        print(
+            f"{name:>8}: ANEES {m['anees']:.2f} ({m['dof']} dof), "
+            f"{m['fraction_inside']:.1%} of samples inside [{lo:.2f}, {hi:.2f}]"
+        )
+    for p in (fig, path, scenario_path, report):
+        print(f"wrote {p}")
+    return 0
+
+
 def _replay(args: argparse.Namespace) -> int:
     from helistate.config import EstimatorConfig
     from helistate.io import PseudoConfig, read_log
@@ -257,6 +302,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     sim.add_argument("--out", default="out/simulate", help="output folder (default out/simulate)")
     sim.add_argument("--duration", type=float, help="override the scenario's length [s]")
     sim.set_defaults(func=_simulate)
+    mc = sub.add_parser("montecarlo", help="filter consistency (NEES) over many closed-loop runs")
+    mc.add_argument("--scenario", help="scenario TOML (default: Scenario.paper(vehicle))")
+    mc.add_argument("--vehicle", default="a109", choices=["a109", "xcell"])
+    mc.add_argument("--runs", type=int, default=30, help="number of seeds (default 30)")
+    mc.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    mc.add_argument(
+        "--feedback", default="filter", choices=["truth", "sensors", "dead_reckoning", "filter"]
+    )
+    mc.add_argument("--duration", type=float, help="override the scenario's length [s]")
+    mc.add_argument("--out", default="out/montecarlo", help="output folder")
+    mc.set_defaults(func=_montecarlo)
     rp = sub.add_parser("replay", help="run the filters on a real flight log and compare")
     rp.add_argument("log", help="flight log (.ulg, .px4log)")
     rp.add_argument("--out", default="out/replay", help="output folder (default out/replay)")

@@ -16,6 +16,7 @@ from helistate import rotations
 from helistate._arrays import FloatArray
 from helistate._io import atomic_binary
 from helistate.allan import NoiseFit
+from helistate.montecarlo import MonteCarlo
 from helistate.replay import ReplayResult
 from helistate.simulate import SimResult
 
@@ -200,6 +201,24 @@ def closed_loop_figure(
     axes[0].legend(loc="best", fontsize=8)
     axes[1].set_xlabel("time [s]")
     fig.suptitle("Closed loop: attitude with each state source")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def nees_figure(mc: MonteCarlo, path: str | os.PathLike[str]) -> None:
+    """Seed-averaged NEES of both filters against their χ² intervals."""
+    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    runs = mc.summary["runs"]
+    for j, (ax, name) in enumerate(zip(axes, ("attitude", "position"), strict=True)):
+        lo, hi = mc.band[j]
+        ax.plot(mc.t, mc.anees[:, j], "C0", lw=1.0, label=f"NEES averaged over {runs} runs")
+        ax.axhline(lo, color="k", ls=":", lw=1.0)
+        ax.axhline(hi, color="k", ls=":", lw=1.0, label=f"{mc.summary['probability']:.0%} χ²")
+        ax.set_ylabel(f"{name} NEES ({mc.summary[name]['dof']} dof)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    axes[1].set_xlabel("time [s]")
+    fig.suptitle("Filter consistency in the closed loop")
     fig.tight_layout()
     _save(fig, path)
 

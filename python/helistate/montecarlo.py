@@ -1,0 +1,85 @@
+"""Monte Carlo consistency of the filters in the closed loop: one scenario over many seeds,
+NEES averaged over the seeds at each IMU sample and compared with its χ² interval."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from helistate import _native
+from helistate._arrays import FloatArray
+from helistate.scenario import Scenario
+from helistate.simulate import Feedback, simulate
+
+#: Degrees of freedom of the two NEES columns of a run: attitude [δθ, δb], position [δr, δu].
+NEES_DOF = (6, 6)
+
+
+@dataclass(frozen=True)
+class MonteCarlo:
+    """``anees[k, j]``: NEES of filter ``j`` (0 attitude, 1 position) averaged over the seeds
+    at sample ``t[k]``; ``band[j]`` its two-sided ``probability`` χ² interval; ``summary`` the
+    numbers for ``montecarlo.json``."""
+
+    t: FloatArray
+    anees: FloatArray
+    band: tuple[tuple[float, float], tuple[float, float]]
+    summary: dict[str, Any]
+
+
+def run_monte_carlo(
+    scenario: Scenario,
+    runs: int = 30,
+    first_seed: int = 0,
+    feedback: Feedback = "filter",
+    settle: float = 1.0,
+    probability: float = 0.95,
+    progress: Callable[[str], None] | None = None,
+) -> MonteCarlo:
+    """Runs ``scenario`` with seeds ``first_seed … first_seed + runs − 1``. Samples before
+    ``settle`` [s] are left out of the summary (the filters' initial transient)."""
+    if runs < 2:
+        raise ValueError(f"runs: value {runs} is out of range (allowed: >= 2)")
+    if not 0.0 < probability < 1.0:
+        raise ValueError(f"probability: value {probability} is out of range (allowed: (0, 1))")
+    say = progress or (lambda _line: None)
+    nees = []
+    t: FloatArray | None = None
+    for i in range(runs):
+        if i % 10 == 0:
+            say(f"run {i + 1}/{runs} ...")
+        r = simulate(scenario, feedback, first_seed + i)
+        t = r.t
+        nees.append(r.nees)
+    assert t is not None
+    anees: FloatArray = np.mean(np.stack(nees), axis=0)
+    tail = (1.0 - probability) / 2.0
+    bands = tuple(
+        (
+            _native.chi2_quantile(tail, dof * runs) / runs,
+            _native.chi2_quantile(1.0 - tail, dof * runs) / runs,
+        )
+        for dof in NEES_DOF
+    )
+    k = t >= settle
+    summary: dict[str, Any] = {
+        "runs": runs,
+        "first_seed": first_seed,
+        "feedback": feedback,
+        "settle_s": settle,
+        "probability": probability,
+    }
+    for j, name in enumerate(("attitude", "position")):
+        lo, hi = bands[j]
+        a = anees[k, j]
+        summary[name] = {
+            "dof": NEES_DOF[j],
+            "anees": float(np.mean(a)),
+            "band": [lo, hi],
+            "fraction_inside": float(np.mean((a > lo) & (a < hi))),
+            "fraction_above": float(np.mean(a >= hi)),
+        }
+    return MonteCarlo(t, anees, (bands[0], bands[1]), summary)
