@@ -26,6 +26,36 @@ def _scenario(args: argparse.Namespace) -> Scenario:
     return sc
 
 
+def _write_results(
+    out: Path,
+    json_name: str,
+    data: dict[str, object],
+    sc: Scenario,
+    title: str,
+    figures: list[Path],
+    command: str,
+) -> list[Path]:
+    """``json_name``, ``scenario.toml`` and ``report.html`` (with the scenario) in ``out``,
+    each written atomically; returns their paths."""
+    from helistate.report import write_report
+
+    path = out / json_name
+    with atomic_text(path) as f:
+        json.dump(data, f, indent=2, sort_keys=True)
+    scenario_path = out / "scenario.toml"
+    sc.to_toml(scenario_path)
+    report = out / "report.html"
+    write_report(
+        report,
+        title,
+        data,
+        [str(p) for p in figures],
+        command.format(scenario=scenario_path),
+        sections=[("Scenario", scenario_path.read_text(encoding="utf-8"))],
+    )
+    return [path, scenario_path, report]
+
+
 def _paper(args: argparse.Namespace) -> int:
     from helistate.paper import estimation_view, run_paper
     from helistate.plots import (
@@ -34,7 +64,6 @@ def _paper(args: argparse.Namespace) -> int:
         position_velocity_figure,
         quaternion_figure,
     )
-    from helistate.report import write_report
 
     sc = _scenario(args)
     out = Path(args.out)
@@ -54,20 +83,14 @@ def _paper(args: argparse.Namespace) -> int:
     quaternion_figure(view, figures[1])
     position_velocity_figure(view, figures[2])
     closed_loop_figure(x.baseline, x.runs, figures[3])
-    metrics = {"version": __version__, **x.metrics}
-    path = out / "metrics.json"
-    with atomic_text(path) as f:
-        json.dump(metrics, f, indent=2, sort_keys=True)
-    scenario_path = out / "scenario.toml"
-    sc.to_toml(scenario_path)
-    report = out / "report.html"
-    write_report(
-        report,
+    written = _write_results(
+        out,
+        "metrics.json",
+        {"version": __version__, **x.metrics},
+        sc,
         f"helistate: the seed's experiments ({sc.vehicle}, seed {args.seed})",
-        metrics,
-        [str(p) for p in figures],
-        f"helistate paper --out {args.out} --scenario {scenario_path} --seed {args.seed}",
-        sections=[("Scenario", scenario_path.read_text(encoding="utf-8"))],
+        figures,
+        f"helistate paper --out {args.out} --scenario {{scenario}} --seed {args.seed}",
     )
     e = x.metrics["estimation"]
     for key, unit in [
@@ -84,7 +107,7 @@ def _paper(args: argparse.Namespace) -> int:
         "closed loop, RMS deviation from the baseline θ/φ [deg]: "
         + ", ".join(f"{fb} {v['theta_rms_deg']:.3f}/{v['phi_rms_deg']:.3f}" for fb, v in cl.items())
     )
-    for p in [*figures, path, scenario_path, report]:
+    for p in [*figures, *written]:
         print(f"wrote {p}")
     return 0
 
@@ -127,7 +150,6 @@ def _simulate(args: argparse.Namespace) -> int:
 def _montecarlo(args: argparse.Namespace) -> int:
     from helistate.montecarlo import run_monte_carlo
     from helistate.plots import nees_figure
-    from helistate.report import write_report
 
     sc = _scenario(args)
     print(f"{args.runs} runs of {sc.duration:g} s ({sc.vehicle}, {args.feedback} feedback)")
@@ -142,20 +164,14 @@ def _montecarlo(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     fig = out / "nees.png"
     nees_figure(mc, fig)
-    summary = {"version": __version__, **mc.summary}
-    path = out / "montecarlo.json"
-    with atomic_text(path) as f:
-        json.dump(summary, f, indent=2, sort_keys=True)
-    scenario_path = out / "scenario.toml"
-    sc.to_toml(scenario_path)
-    report = out / "report.html"
-    write_report(
-        report,
+    written = _write_results(
+        out,
+        "montecarlo.json",
+        {"version": __version__, **mc.summary},
+        sc,
         f"Closed-loop filter consistency over {args.runs} runs",
-        summary,
-        [str(fig)],
-        f"helistate montecarlo --scenario {scenario_path} --runs {args.runs} --seed {args.seed}",
-        sections=[("Scenario", scenario_path.read_text(encoding="utf-8"))],
+        [fig],
+        f"helistate montecarlo --scenario {{scenario}} --runs {args.runs} --seed {args.seed}",
     )
     for name in ("attitude", "position"):
         m = mc.summary[name]
@@ -164,7 +180,7 @@ def _montecarlo(args: argparse.Namespace) -> int:
             f"{name:>8}: ANEES {m['anees']:.2f} ({m['dof']} dof), "
             f"{m['fraction_inside']:.1%} of samples inside [{lo:.2f}, {hi:.2f}]"
         )
-    for p in (fig, path, scenario_path, report):
+    for p in (fig, *written):
         print(f"wrote {p}")
     return 0
 
