@@ -69,21 +69,20 @@ def test_baseline_tracks_the_commands(vehicle: str, a109: PaperRuns, xcell: Pape
 
 
 def test_filter_consistency_in_closed_loop_monte_carlo() -> None:
-    # 30 seeds of the paper run with filter feedback; NEES averaged over the seeds at each
-    # IMU sample (after the first second) against the two-sided 95 % χ² interval of 6·30 dof
-    # / 30 = [4.82, 7.30]. Attitude: consistent (measured ANEES 5.76, 99.6 % of samples
-    # inside). Position: over-confident by about 8 % (measured ANEES 6.49, 75 % inside),
-    # in hover as much as in the manoeuvre (hover-only 6.45), with the IMU at 200 Hz (6.33)
-    # and with truth feedback (6.48); near-perfect attitude aiding gives 6.22, so the
-    # attitude-coupling model explains only part of it. Cause not found; the bounds below
-    # pin the measured behaviour so that a regression shows.
-    mc = run_monte_carlo(Scenario.paper("a109"), runs=30)
+    # 100 seeds of the paper run with filter feedback; NEES averaged over the seeds at each
+    # IMU sample (after the first second) against the two-sided 95 % χ² interval of 6·100
+    # dof / 100 = [5.34, 6.70]. Measured (seeds 0–99): attitude ANEES 6.23, 96.6 % of
+    # samples inside; position 5.98, 88.6 % inside (seeds 100–199: 5.82 / 87 % and 5.93 /
+    # 88 %). The NEES of one run is correlated over seconds, so fewer seeds mislead: seeds
+    # 0–29 alone give a position ANEES of 6.48. The per-sample fraction is held to 80 %, not
+    # 95 %, for the same reason: it varies from block to block of seeds.
+    mc = run_monte_carlo(Scenario.paper("a109"), runs=100)
     att, pos = mc.summary["attitude"], mc.summary["position"]
-    assert att["band"] == pytest.approx([4.82, 7.30], abs=0.01)
-    assert att["fraction_inside"] > 0.95, att
-    assert 5.4 < att["anees"] < 6.6, att
-    assert pos["fraction_inside"] > 0.65, pos
-    assert 5.4 < pos["anees"] < 7.3, pos
+    lo, hi = att["band"]
+    assert (lo, hi) == pytest.approx((5.34, 6.70), abs=0.01)
+    for m in (att, pos):
+        assert lo < m["anees"] < hi, m
+        assert m["fraction_inside"] > 0.80, m
 
 
 def test_same_seed_same_run_different_seed_differs() -> None:

@@ -189,6 +189,13 @@ fn run<const N: usize>(
     let mut rec = Record::with_capacity(total / imu_n + 1);
     let mut raw = SensorRecord::default();
     let mut frames = 0;
+    // The controller's output takes effect half an IMU period after the samples it used (a
+    // computation delay). Besides being realistic, this puts every control step in the middle
+    // of an accelerometer interval, where the filter's trapezoidal integration of the
+    // point-sampled specific force is exact; a step at a sample instant would be seen from
+    // the wrong side.
+    let delay = imu_n / 2;
+    let mut pending: Option<(usize, Controls)> = None;
     let nav_err = |t: f64| {
         move |e: helistate_core::Error| SimError {
             time: t,
@@ -320,8 +327,14 @@ fn run<const N: usize>(
             };
             // Until the source has a first estimate the aircraft holds its trim controls.
             if let Some(x) = source {
-                u = ctl.control(&heli, &x, &shaped, ctl_dt);
+                pending = Some((k + delay, ctl.control(&heli, &x, &shaped, ctl_dt)));
             }
+        }
+        if let Some((at, next)) = pending
+            && k >= at
+        {
+            u = next;
+            pending = None;
         }
         if k < total {
             s = heli.step(&s, &u, dt);
