@@ -1,9 +1,10 @@
 //! The closed loop in one call: dynamics (RK4), the sensor suite, the Navigator (both filters
 //! and dead reckoning) and the SDRE controller, whose state comes from the chosen source.
 //!
-//! Order within one dynamics step at `t = k Δt`: sample the sensors due at `t` from the true
-//! state, feed them to the Navigator (IMU first, then inclinometers, compass, GPS), record,
-//! run the controller if a control frame is due, check for divergence, integrate to `t + Δt`.
+//! Order within one dynamics step at `t = k Δt`: check for divergence, sample the sensors due
+//! at `t` from the true state, feed them to the Navigator (IMU first, then inclinometers,
+//! compass, GPS), record, run the controller if a control frame is due (its output takes
+//! effect half an IMU period later), integrate to `t + Δt`.
 
 use super::record::{Estimated, Record, SensorRecord};
 use super::scenario::Scenario;
