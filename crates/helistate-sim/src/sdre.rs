@@ -18,8 +18,9 @@
 //! speed mode was weakly controllable, and the gain switched between saturated extremes.
 
 use crate::care::{CareSolution, care, care_warm};
+use crate::heli::trim::{coordinates, from_coordinates};
 use crate::heli::{Controls, Helicopter, State, Trim};
-use nalgebra::{DMatrix, DVector, Matrix4, SMatrix, SVector, UnitQuaternion, Vector3, Vector4};
+use nalgebra::{DMatrix, DVector, Matrix4, SMatrix, UnitQuaternion, Vector3, Vector4};
 
 /// Commanded attitude and height.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -248,39 +249,12 @@ impl Sdre {
         e[8] = wrap_angle(e[8]);
         let mut a10 = SMatrix::<f64, 10, 10>::zeros();
         for (node, weight) in nodes {
-            let (a, _) = h.linearize_at(&from_coordinates(&(x_star + e * node), s), u);
+            let at = from_coordinates(&(x_star + e * node), s.position.x, s.position.y);
+            let (a, _) = h.linearize_at(&at, u);
             a10 += a * weight;
         }
         let (_, b10) = h.linearize_at(s, u);
         augment(&a10, &b10)
-    }
-}
-
-/// `[u v w p q r φ θ ψ h]` of a state (the coordinates of [`Helicopter::linearize_at`]).
-fn coordinates(s: &State) -> SVector<f64, 10> {
-    let (phi, theta, psi) = s.attitude.euler_angles();
-    let (v, w) = (s.velocity, s.rates);
-    SVector::<f64, 10>::from_column_slice(&[
-        v.x,
-        v.y,
-        v.z,
-        w.x,
-        w.y,
-        w.z,
-        phi,
-        theta,
-        psi,
-        -s.position.z,
-    ])
-}
-
-/// The state with coordinates `x`, horizontal position from `like`.
-fn from_coordinates(x: &SVector<f64, 10>, like: &State) -> State {
-    State {
-        position: Vector3::new(like.position.x, like.position.y, -x[9]),
-        velocity: Vector3::new(x[0], x[1], x[2]),
-        attitude: UnitQuaternion::from_euler_angles(x[6], x[7], x[8]),
-        rates: Vector3::new(x[3], x[4], x[5]),
     }
 }
 

@@ -205,12 +205,8 @@ impl Helicopter {
     ) -> (SMatrix<f64, 10, 10>, SMatrix<f64, 10, 4>) {
         type X = SVector<f64, 10>;
         let f = |x: &X, u: &Controls| -> X {
-            let s = State {
-                position: Vector3::new(0.0, 0.0, -x[9]),
-                velocity: Vector3::new(x[0], x[1], x[2]),
-                attitude: UnitQuaternion::from_euler_angles(x[6], x[7], x[8]),
-                rates: Vector3::new(x[3], x[4], x[5]),
-            };
+            // Horizontal position does not enter the dynamics.
+            let s = from_coordinates(x, 0.0, 0.0);
             let (d, _) = self.derivative(&s, u);
             let (sphi, cphi) = x[6].sin_cos();
             let (sth, cth) = x[7].sin_cos();
@@ -228,20 +224,7 @@ impl Helicopter {
                 -d.position.z,
             ])
         };
-        let (phi, theta, psi) = state.attitude.euler_angles();
-        let (v, w) = (state.velocity, state.rates);
-        let x0 = X::from_column_slice(&[
-            v.x,
-            v.y,
-            v.z,
-            w.x,
-            w.y,
-            w.z,
-            phi,
-            theta,
-            psi,
-            -state.position.z,
-        ]);
+        let x0 = coordinates(state);
         let mut a = SMatrix::<f64, 10, 10>::zeros();
         for k in 0..10 {
             let h = 1e-5 * (1.0 + x0[k].abs());
@@ -259,5 +242,33 @@ impl Helicopter {
             b.set_column(k, &((f(&x0, &up) - f(&x0, &um)) / (2.0 * h)));
         }
         (a, b)
+    }
+}
+
+/// `[u v w p q r φ θ ψ h]` of a state: the coordinates of [`Helicopter::linearize_at`].
+pub fn coordinates(s: &State) -> SVector<f64, 10> {
+    let (phi, theta, psi) = s.attitude.euler_angles();
+    let (v, w) = (s.velocity, s.rates);
+    SVector::<f64, 10>::from_column_slice(&[
+        v.x,
+        v.y,
+        v.z,
+        w.x,
+        w.y,
+        w.z,
+        phi,
+        theta,
+        psi,
+        -s.position.z,
+    ])
+}
+
+/// The state with coordinates `x` ([`coordinates`]) at north, east position `(north, east)`.
+pub fn from_coordinates(x: &SVector<f64, 10>, north: f64, east: f64) -> State {
+    State {
+        position: Vector3::new(north, east, -x[9]),
+        velocity: Vector3::new(x[0], x[1], x[2]),
+        attitude: UnitQuaternion::from_euler_angles(x[6], x[7], x[8]),
+        rates: Vector3::new(x[3], x[4], x[5]),
     }
 }
