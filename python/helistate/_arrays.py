@@ -41,3 +41,8 @@ def as_triple(field: str, x: Any) -> tuple[float, float, float]:
 
 
 BoolArray = NDArray[np.bool_]
+
+
+def rms_norm(err: FloatArray) -> float:
+    """Root mean square of the Euclidean norm of the rows of an ``(n, d)`` array."""
+    return float(np.sqrt(np.mean(np.sum(err * err, axis=-1))))

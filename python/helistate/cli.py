@@ -125,7 +125,9 @@ def _simulate(args: argparse.Namespace) -> int:
     arrays = out / "simulation.npz"
     r.save_npz(arrays)
     figures = [out / "attitude_height_controls.png"]
-    baseline_figure(r, figures[0])
+    noise = "no sensor noise" if args.noise_free else f"sensor noise seed {args.seed}"
+    title = f"{sc.vehicle}: SDRE fed by {args.feedback.replace('_', ' ')}, {noise}"
+    baseline_figure(r, figures[0], title)
     if not args.noise_free:
         view = estimation_view(r)
         figures += [out / "quaternion.png", out / "position_velocity.png"]

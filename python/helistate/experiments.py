@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from helistate import rotations
-from helistate._arrays import FloatArray
+from helistate._arrays import FloatArray, rms_norm
 from helistate.config import EstimatorConfig
 from helistate.estimate import Estimate, estimate
 from helistate.plots import EstimationView
@@ -41,10 +41,6 @@ def sensor_attitude(rec: SyntheticRecording) -> tuple[FloatArray, FloatArray]:
 def gps_difference_velocity(rec: SyntheticRecording) -> tuple[FloatArray, FloatArray]:
     """Velocity from successive GPS fixes, stamped at the later fix."""
     return rec.gps_t[1:], np.diff(rec.gps, axis=0) / np.diff(rec.gps_t)[:, None]
-
-
-def _rms(err: FloatArray) -> float:
-    return float(np.sqrt(np.mean(np.sum(err * err, axis=-1))))
 
 
 def _nees(err: FloatArray, cov: FloatArray) -> FloatArray:
@@ -79,19 +75,19 @@ def run_estimation_experiment(
         "duration_s": duration,
         "estimation": {
             "filter": {
-                "attitude_rms_deg": _rms(att) * deg,
-                "position_rms_m": _rms(truth_r - est.position),
-                "velocity_rms_mps": _rms(truth_u - est.velocity),
+                "attitude_rms_deg": rms_norm(att) * deg,
+                "position_rms_m": rms_norm(truth_r - est.position),
+                "velocity_rms_mps": rms_norm(truth_u - est.velocity),
             },
             "dead_reckoning": {
-                "attitude_rms_deg": _rms(att_dr) * deg,
-                "position_rms_m": _rms(truth_r - est.dead_reckoning_position),
-                "velocity_rms_mps": _rms(truth_u - est.dead_reckoning_velocity),
+                "attitude_rms_deg": rms_norm(att_dr) * deg,
+                "position_rms_m": rms_norm(truth_r - est.dead_reckoning_position),
+                "velocity_rms_mps": rms_norm(truth_u - est.dead_reckoning_velocity),
             },
             "sensors": {
-                "attitude_rms_deg": _rms(att_s) * deg,
-                "position_rms_m": _rms(rec.truth_position[kg] - rec.gps),
-                "velocity_rms_mps": _rms(rec.truth_velocity[kv] - vg),
+                "attitude_rms_deg": rms_norm(att_s) * deg,
+                "position_rms_m": rms_norm(rec.truth_position[kg] - rec.gps),
+                "velocity_rms_mps": rms_norm(rec.truth_velocity[kv] - vg),
             },
         },
         "consistency": {

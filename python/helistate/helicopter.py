@@ -16,7 +16,9 @@ from helistate._arrays import FloatArray, as_rows
 
 @dataclass(frozen=True)
 class TrimResult:
-    """A trimmed straight-flight condition (rad, W, N, m/s)."""
+    """A trimmed straight-flight condition (rad, W, N, m/s). ``theta0`` is the main rotor's
+    root pitch, ``theta0t`` the tail rotor's pitch at 0.75 R (the reading of CR-177476's
+    hover value)."""
 
     theta0: float
     theta1s: float

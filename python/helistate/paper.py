@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from helistate import rotations
-from helistate._arrays import FloatArray
+from helistate._arrays import rms_norm
 from helistate.plots import EstimationView
 from helistate.scenario import Scenario
 from helistate.simulate import FEEDBACKS, SimResult, simulate
@@ -29,15 +29,6 @@ class PaperRuns:
     metrics: dict[str, Any]
 
 
-def _rms(err: FloatArray) -> float:
-    return float(np.sqrt(np.mean(np.sum(err * err, axis=-1))))
-
-
-def _wrap(a: FloatArray) -> FloatArray:
-    out: FloatArray = (a + np.pi) % (2 * np.pi) - np.pi
-    return out
-
-
 def estimation_metrics(r: SimResult) -> dict[str, dict[str, float]]:
     """RMS errors against the truth of the filters, dead reckoning and the raw sensors (over
     the rows where each has a value): attitude as the rotation angle of the error [deg]."""
@@ -50,9 +41,9 @@ def estimation_metrics(r: SimResult) -> dict[str, dict[str, float]]:
         k = track.valid
         att = rotations.attitude_error(r.truth.quaternion[k], track.quaternion[k])
         out[name] = {
-            "attitude_rms_deg": _rms(att) * _DEG,
-            "position_rms_m": _rms(r.truth.position[k] - track.position[k]),
-            "velocity_rms_mps": _rms(r.truth.velocity[k] - track.velocity[k]),
+            "attitude_rms_deg": rms_norm(att) * _DEG,
+            "position_rms_m": rms_norm(r.truth.position[k] - track.position[k]),
+            "velocity_rms_mps": rms_norm(r.truth.velocity[k] - track.velocity[k]),
         }
     return out
 
@@ -60,7 +51,7 @@ def estimation_metrics(r: SimResult) -> dict[str, dict[str, float]]:
 def deviation_from(baseline: SimResult, r: SimResult) -> dict[str, float]:
     """RMS deviation of θ and φ from the noise-free baseline [deg]."""
     n = min(len(baseline.t), len(r.t))
-    d = _wrap(r.truth.euler[:n] - baseline.truth.euler[:n])
+    d = rotations.wrap(r.truth.euler[:n] - baseline.truth.euler[:n])
     return {
         "theta_rms_deg": float(np.sqrt(np.mean(d[:, 1] ** 2))) * _DEG,
         "phi_rms_deg": float(np.sqrt(np.mean(d[:, 0] ** 2))) * _DEG,
@@ -75,7 +66,7 @@ def tracking_metrics(r: SimResult, settle: float = 3.0) -> dict[str, float]:
     k = r.t >= arrive
     if not np.any(k):
         return {"window_start_s": arrive}
-    e = _wrap(r.truth.euler[k] - np.array([c.phi, c.theta, c.psi])) * _DEG
+    e = rotations.wrap(r.truth.euler[k] - np.array([c.phi, c.theta, c.psi])) * _DEG
     h = -r.truth.position[k, 2] - c.height
     out: dict[str, float] = {"window_start_s": float(arrive)}
     for i, name in enumerate(("phi", "theta", "psi")):

@@ -139,9 +139,9 @@ def position_velocity_figure(x: EstimationView, path: str | os.PathLike[str]) ->
     _save(fig, path)
 
 
-def baseline_figure(r: SimResult, path: str | os.PathLike[str]) -> None:
-    """The seed's Fig. 1: the closed loop without noise or filter — attitude and height
-    against their (shaped) commands, and the four controls."""
+def baseline_figure(r: SimResult, path: str | os.PathLike[str], title: str | None = None) -> None:
+    """Attitude and height against their (shaped) commands, and the four controls: the seed's
+    Fig. 1 for the noise-free truth-feedback run; ``title`` names any other run."""
     t = r.t
     euler = np.degrees(r.truth.euler)
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
@@ -162,7 +162,9 @@ def baseline_figure(r: SimResult, path: str | os.PathLike[str]) -> None:
     c.legend(loc="best", fontsize=8, ncol=2)
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.suptitle(f"Baseline: {r.scenario.vehicle}, SDRE on the true state, no sensor noise")
+    fig.suptitle(
+        title or f"Baseline: {r.scenario.vehicle}, SDRE on the true state, no sensor noise"
+    )
     fig.tight_layout()
     _save(fig, path)
 

@@ -195,21 +195,9 @@ class Scenario:
             d[f"command.{k}"] = v
         for k, v in dataclasses.asdict(self.controller).items():
             d[f"controller.{k}"] = v
-        s = self.sensors
-        for k, v in dataclasses.asdict(s.imu).items():
-            d[f"sensors.imu.{k}"] = list(v) if isinstance(v, tuple) else v
-        for name, spec in (
-            ("compass", s.compass),
-            ("inclinometer", s.inclinometer),
-            ("gps", s.gps),
-        ):
-            for k, v in dataclasses.asdict(spec).items():
-                if k == "faults":
-                    d[f"sensors.{name}.dropouts"] = [list(w) for w in v["dropouts"]]
-                    d[f"sensors.{name}.outlier_probability"] = v["outlier_probability"]
-                    d[f"sensors.{name}.outlier_sigmas"] = v["outlier_sigmas"]
-                else:
-                    d[f"sensors.{name}.{k}"] = list(v) if isinstance(v, tuple) else v
+        for name, spec in _sensor_specs(self.sensors):
+            for k, v in _flat_fields(spec):
+                d[f"sensors.{name}.{k}"] = v
         return d
 
     # --- TOML -------------------------------------------------------------------------
@@ -235,21 +223,9 @@ class Scenario:
             "[controller]",
         ]
         lines += [f"{k} = {_toml_value(v)}" for k, v in dataclasses.asdict(self.controller).items()]
-        s = self.sensors
-        for name, spec in (
-            ("imu", s.imu),
-            ("compass", s.compass),
-            ("inclinometer", s.inclinometer),
-            ("gps", s.gps),
-        ):
+        for name, spec in _sensor_specs(self.sensors):
             lines += ["", f"[sensors.{name}]"]
-            for k, v in dataclasses.asdict(spec).items():
-                if k == "faults":
-                    lines.append(f"dropouts = {_toml_value([list(w) for w in v['dropouts']])}")
-                    lines.append(f"outlier_probability = {_toml_value(v['outlier_probability'])}")
-                    lines.append(f"outlier_sigmas = {_toml_value(v['outlier_sigmas'])}")
-                else:
-                    lines.append(f"{k} = {_toml_value(v)}")
+            lines += [f"{k} = {_toml_value(v)}" for k, v in _flat_fields(spec)]
         lines += ["", "[estimator]"]
         lines += [f"{k} = {_toml_value(v)}" for k, v in self.estimator.to_dict().items()]
         with atomic_text(path) as f:
@@ -300,6 +276,28 @@ class Scenario:
                 _table(source, "estimator", doc["estimator"])
             )
         return base.replace(**kw)
+
+
+def _sensor_specs(s: SensorSuite) -> list[tuple[str, Any]]:
+    return [
+        ("imu", s.imu),
+        ("compass", s.compass),
+        ("inclinometer", s.inclinometer),
+        ("gps", s.gps),
+    ]
+
+
+def _flat_fields(spec: Any) -> list[tuple[str, Any]]:
+    """A sensor spec's fields with its faults spread out, as the TOML and native forms have
+    them; tuples become lists."""
+    out: list[tuple[str, Any]] = []
+    for k, v in dataclasses.asdict(spec).items():
+        if k == "faults":
+            out.append(("dropouts", [list(w) for w in v["dropouts"]]))
+            out += [(f, v[f]) for f in ("outlier_probability", "outlier_sigmas")]
+        else:
+            out.append((k, list(v) if isinstance(v, tuple) else v))
+    return out
 
 
 def _vehicle_toml(vehicle: str) -> str | None:

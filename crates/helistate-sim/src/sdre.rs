@@ -1,8 +1,11 @@
-//! State-dependent Riccati equation (SDRE) control of the helicopter, first version: the
-//! frozen Jacobian of the nonlinear model at the current state (Çimen's "option 3"; see
-//! ../shared/reference/helicopters.md §6) with integrators of the θ, φ, ψ, h tracking errors,
-//! the CARE solved every control frame (warm-started from the previous one), a model-inverse
-//! feedforward and actuator saturation. Weights by Bryson's rule.
+//! State-dependent Riccati equation (SDRE) control of the helicopter (Bogdanov & Wan, AIAA
+//! 2003-6512): a state-dependent coefficient matrix each frame — the frozen Jacobian of the
+//! nonlinear model at the current state, or the exact secant about the frame's reference
+//! (options 3 and 1 of ../shared/reference/helicopters.md §6; [`Factorisation`]) — with
+//! integrators of the θ, φ, ψ, h tracking errors, the CARE solved every control frame
+//! (warm-started from the previous one), a model-inverse feedforward and actuator
+//! saturation. Weights by Bryson's rule ([`SdreSpec`]). A fixed-gain hover LQR is kept as the
+//! baseline.
 //!
 //! Feedforward: the controls that, at the current velocity but the commanded attitude and zero
 //! rates, give zero angular acceleration and zero vertical acceleration — two Newton steps on
@@ -20,6 +23,7 @@
 use crate::care::{CareSolution, care, care_warm};
 use crate::heli::trim::{coordinates, from_coordinates};
 use crate::heli::{Controls, Helicopter, State, Trim};
+use helistate_core::rotation::wrap_angle;
 use nalgebra::{DMatrix, DVector, Matrix4, SMatrix, UnitQuaternion, Vector3, Vector4};
 
 /// Commanded attitude and height.
@@ -158,10 +162,6 @@ pub struct Sdre {
     pub fallbacks: u32,
 }
 
-fn euler(q: &UnitQuaternion<f64>) -> (f64, f64, f64) {
-    q.euler_angles()
-}
-
 /// Bryson's rule `1/max²` on each state and control.
 fn bryson(maxima: &[f64]) -> DMatrix<f64> {
     DMatrix::from_diagonal(&DVector::from_iterator(
@@ -206,7 +206,7 @@ impl Sdre {
 
     /// Regulator error; `w_ref` is the body-z velocity `w` is regulated to.
     fn state_vector(s: &State, cmd: &Command, integrators: &[f64; 4], w_ref: f64) -> DVector<f64> {
-        let (phi, theta, psi) = euler(&s.attitude);
+        let (phi, theta, psi) = s.attitude.euler_angles();
         DVector::from_column_slice(&[
             s.velocity.z - w_ref,
             s.rates.x,
@@ -256,51 +256,7 @@ impl Sdre {
         let (_, b10) = h.linearize_at(s, u);
         augment(&a10, &b10)
     }
-}
 
-/// The frame's reference for the secant: commanded attitude and height, zero rates, level
-/// flight at the current horizontal velocity.
-fn reference(s: &State, cmd: &Command) -> State {
-    let attitude = UnitQuaternion::from_euler_angles(cmd.phi, cmd.theta, cmd.psi);
-    let mut v_ned = s.attitude * s.velocity;
-    v_ned.z = 0.0;
-    State {
-        position: Vector3::new(s.position.x, s.position.y, -cmd.height),
-        velocity: attitude.inverse() * v_ned,
-        attitude,
-        rates: Vector3::zeros(),
-    }
-}
-
-/// Body-z velocity of level flight at the current horizontal velocity and attitude.
-fn level_w(s: &State) -> f64 {
-    let mut level = s.attitude * s.velocity;
-    level.z = 0.0;
-    (s.attitude.inverse() * level).z
-}
-
-fn wrap_angle(a: f64) -> f64 {
-    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
-}
-
-/// The 10-state model without `u, v`, augmented with the integrators of the `[θ φ ψ h]`
-/// errors.
-fn augment(a10: &SMatrix<f64, 10, 10>, b10: &SMatrix<f64, 10, 4>) -> (DMatrix<f64>, DMatrix<f64>) {
-    let mut a = DMatrix::zeros(12, 12);
-    let mut b = DMatrix::zeros(12, 4);
-    a.view_mut((0, 0), (8, 8))
-        .copy_from(&a10.fixed_view::<8, 8>(2, 2));
-    b.view_mut((0, 0), (8, 4))
-        .copy_from(&b10.fixed_view::<8, 4>(2, 0));
-    // ∫e̊ = [θ φ ψ h] errors.
-    a[(8, 5)] = 1.0;
-    a[(9, 4)] = 1.0;
-    a[(10, 6)] = 1.0;
-    a[(11, 7)] = 1.0;
-    (a, b)
-}
-
-impl Sdre {
     /// The Bryson weights `(Q, R)`.
     pub fn weights(&self) -> (&DMatrix<f64>, &DMatrix<f64>) {
         (&self.q, &self.r)
@@ -316,20 +272,17 @@ impl Sdre {
         self.feedforward
     }
 
-    /// Controls giving zero angular and vertical acceleration at the current velocity, the
-    /// commanded attitude and zero rates; Newton's method from `guess` with a forward-
-    /// difference Jacobian (the residual is smooth in the controls).
-    fn model_inverse(h: &Helicopter, s: &State, cmd: &Command, guess: &Controls) -> Controls {
-        let attitude = UnitQuaternion::from_euler_angles(cmd.phi, cmd.theta, cmd.psi);
-        let v_ned = s.attitude * s.velocity;
-        let reference = State {
-            position: s.position,
-            velocity: attitude.inverse() * v_ned,
-            attitude,
-            rates: Vector3::zeros(),
+    /// Controls giving zero angular and vertical acceleration at the frame's reference
+    /// attitude and rates with the current velocity `s.velocity`; Newton's method from
+    /// `guess` with a forward-difference Jacobian (the residual is smooth in the controls).
+    fn model_inverse(h: &Helicopter, s: &State, reference: &State, guess: &Controls) -> Controls {
+        let attitude = reference.attitude;
+        let at = State {
+            velocity: attitude.inverse() * (s.attitude * s.velocity),
+            ..*reference
         };
         let residual = |u: &Controls| {
-            let (d, _) = h.derivative(&reference, u);
+            let (d, _) = h.derivative(&at, u);
             let a = attitude * d.velocity;
             Vector4::new(d.rates.x, d.rates.y, d.rates.z, a.z)
         };
@@ -385,11 +338,11 @@ impl Sdre {
             // at the last applied controls, which saturation can make jump) keeps A and B
             // smooth.
             Factorisation::FrozenJacobian => {
-                self.feedforward = Self::model_inverse(h, s, cmd, &self.feedforward);
+                self.feedforward = Self::model_inverse(h, s, &reference, &self.feedforward);
                 Self::jacobians(h, s, &self.feedforward)
             }
             Factorisation::Secant => {
-                self.feedforward = Self::model_inverse(h, s, cmd, &self.feedforward);
+                self.feedforward = Self::model_inverse(h, s, &reference, &self.feedforward);
                 Self::secant(h, s, &reference, &self.feedforward)
             }
         };
@@ -426,4 +379,42 @@ impl Sdre {
         }
         u
     }
+}
+
+/// The frame's reference (secant and feedforward): commanded attitude and height, zero rates, level
+/// flight at the current horizontal velocity.
+fn reference(s: &State, cmd: &Command) -> State {
+    let attitude = UnitQuaternion::from_euler_angles(cmd.phi, cmd.theta, cmd.psi);
+    let mut v_ned = s.attitude * s.velocity;
+    v_ned.z = 0.0;
+    State {
+        position: Vector3::new(s.position.x, s.position.y, -cmd.height),
+        velocity: attitude.inverse() * v_ned,
+        attitude,
+        rates: Vector3::zeros(),
+    }
+}
+
+/// Body-z velocity of level flight at the current horizontal velocity and attitude.
+fn level_w(s: &State) -> f64 {
+    let mut level = s.attitude * s.velocity;
+    level.z = 0.0;
+    (s.attitude.inverse() * level).z
+}
+
+/// The 10-state model without `u, v`, augmented with the integrators of the `[θ φ ψ h]`
+/// errors.
+fn augment(a10: &SMatrix<f64, 10, 10>, b10: &SMatrix<f64, 10, 4>) -> (DMatrix<f64>, DMatrix<f64>) {
+    let mut a = DMatrix::zeros(12, 12);
+    let mut b = DMatrix::zeros(12, 4);
+    a.view_mut((0, 0), (8, 8))
+        .copy_from(&a10.fixed_view::<8, 8>(2, 2));
+    b.view_mut((0, 0), (8, 4))
+        .copy_from(&b10.fixed_view::<8, 4>(2, 0));
+    // ∫e̊ = [θ φ ψ h] errors.
+    a[(8, 5)] = 1.0;
+    a[(9, 4)] = 1.0;
+    a[(10, 6)] = 1.0;
+    a[(11, 7)] = 1.0;
+    (a, b)
 }

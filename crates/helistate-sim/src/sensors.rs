@@ -33,6 +33,17 @@ impl Noise {
     pub fn vector(&mut self, sigma: f64) -> Vector3<f64> {
         Vector3::new(self.normal(), self.normal(), self.normal()) * sigma
     }
+
+    /// One sample of three-axis white noise of density `density` over an interval `dt`
+    /// (standard deviation `density/√dt`); zero, without a draw, when `dt` is not positive
+    /// (the first sample of a stream).
+    pub fn white(&mut self, density: f64, dt: f64) -> Vector3<f64> {
+        if dt > 0.0 {
+            self.vector(density / dt.sqrt())
+        } else {
+            Vector3::zeros()
+        }
+    }
 }
 
 /// A three-axis gyro: `ω_m = ω + b + n_r`, `ḃ = n_w` (DESIGN §2).
@@ -55,11 +66,6 @@ impl Gyro {
         if dt > 0.0 {
             self.bias += noise.vector(self.rate_random_walk_density * dt.sqrt());
         }
-        let white = if dt > 0.0 {
-            noise.vector(self.rate_noise_density / dt.sqrt())
-        } else {
-            Vector3::zeros()
-        };
-        omega + self.bias + white
+        omega + self.bias + noise.white(self.rate_noise_density, dt)
     }
 }

@@ -2,6 +2,7 @@
 
 use crate::kinematic::Manoeuvre;
 use crate::sensors::{Gyro, Noise};
+use helistate_core::rotation::{to_xyzw, wrap_angle};
 use nalgebra::Vector3;
 
 /// Rates and noise of a synthetic attitude recording (SI units).
@@ -114,13 +115,6 @@ pub fn sample_times(rate: f64, duration: f64) -> impl Iterator<Item = f64> {
         .take_while(move |&t| t <= duration + 1e-9)
 }
 
-/// `[x, y, z, w]` with `w >= 0`.
-pub fn xyzw(q: &nalgebra::UnitQuaternion<f64>) -> [f64; 4] {
-    let c = q.as_ref().coords;
-    let s = if c.w < 0.0 { -1.0 } else { 1.0 };
-    [s * c.x, s * c.y, s * c.z, s * c.w]
-}
-
 /// Generates the recording of `scenario` with noise seed `seed`.
 pub fn synthetic_recording(scenario: &SyntheticScenario, seed: u64) -> SyntheticRecording {
     let mut noise = Noise::new(seed);
@@ -150,11 +144,11 @@ pub fn synthetic_recording(scenario: &SyntheticScenario, seed: u64) -> Synthetic
         t_prev = t;
         rec.gyro_t.push(t);
         rec.gyro.push(w.into());
-        rec.truth_quaternion.push(xyzw(&m.quaternion(t)));
+        rec.truth_quaternion.push(to_xyzw(&m.quaternion(t)));
         rec.truth_bias.push(gyro.bias.into());
         let f = m.specific_force(t)
             + Vector3::from(scenario.accel_bias)
-            + white(&mut translational, scenario.accel_noise_density, dt);
+            + translational.white(scenario.accel_noise_density, dt);
         rec.accel_t.push(t);
         rec.accel.push(f.into());
         let (r, v, _) = m.translation(t);
@@ -175,7 +169,7 @@ pub fn synthetic_recording(scenario: &SyntheticScenario, seed: u64) -> Synthetic
         let (roll, pitch, _) = m.quaternion(t).euler_angles();
         rec.inclinometer_t.push(t);
         rec.inclinometer.push([
-            wrap(roll + scenario.inclinometer_sigma * noise.normal()),
+            wrap_angle(roll + scenario.inclinometer_sigma * noise.normal()),
             pitch + scenario.inclinometer_sigma * noise.normal(),
         ]);
     }
@@ -183,23 +177,7 @@ pub fn synthetic_recording(scenario: &SyntheticScenario, seed: u64) -> Synthetic
         let (_, _, yaw) = m.quaternion(t).euler_angles();
         rec.compass_t.push(t);
         rec.compass
-            .push(wrap(yaw + scenario.compass_sigma * noise.normal()));
+            .push(wrap_angle(yaw + scenario.compass_sigma * noise.normal()));
     }
     rec
-}
-
-/// Sampled white noise of density `density` over `dt` (zero for the first sample).
-fn white(noise: &mut Noise, density: f64, dt: f64) -> Vector3<f64> {
-    if dt > 0.0 {
-        noise.vector(density / dt.sqrt())
-    } else {
-        Vector3::zeros()
-    }
-}
-
-/// Wraps an angle to (−π, π].
-pub fn wrap(a: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    let r = (a + PI).rem_euclid(TAU) - PI;
-    if r <= -PI { r + TAU } else { r }
 }

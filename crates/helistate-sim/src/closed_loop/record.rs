@@ -1,8 +1,8 @@
 //! Columns recorded by a closed-loop run.
 
-use super::runner::xyzw;
 use crate::heli::{Controls, State};
 use crate::sdre::Command;
+use helistate_core::rotation::to_xyzw;
 use nalgebra::{UnitQuaternion, Vector3};
 
 /// One estimate of the controller's state: NED position and velocity, attitude (body → NED),
@@ -28,7 +28,7 @@ impl Estimated {
 }
 
 /// Time series at the IMU rate. Estimates are NaN until their source has a first value
-/// (`*_valid` says where); everything else is always finite.
+/// ([`Estimates::valid`] says where); everything else is always finite.
 #[derive(Debug, Clone, Default)]
 pub struct Record {
     /// Time [s].
@@ -47,12 +47,12 @@ pub struct Record {
     pub controls: Vec<[f64; 4]>,
     /// Shaped command `[φ, θ, ψ, h]` [rad, m].
     pub command: Vec<[f64; 4]>,
-    /// Filter estimate: position, velocity, quaternion, gyro bias.
+    /// The filters: position, velocity, attitude, and rates as gyro minus estimated bias.
     pub filter: Estimates,
-    /// Dead reckoning (its gyro bias is the one it forked with).
+    /// Dead reckoning (rates: gyro minus the bias it forked with).
     pub dead_reckoning: Estimates,
-    /// Raw sensors, held: position from GPS, velocity from GPS differences, attitude from the
-    /// inclinometers and compass, bias zero.
+    /// Raw sensors, held: position from GPS, velocity from GPS differences (zero before the
+    /// second fix), attitude from the inclinometers and compass, rates from the gyros.
     pub sensors: Estimates,
     /// NEES of the attitude filter (6 dof) and of the position filter's `[δr, δu]` (6 dof).
     pub nees: Vec<[f64; 2]>,
@@ -84,7 +84,7 @@ impl Estimates {
                 self.valid.push(true);
                 self.position.push(e.position.into());
                 self.velocity.push(e.velocity_ned.into());
-                self.quaternion.push(xyzw(&e.attitude));
+                self.quaternion.push(to_xyzw(&e.attitude));
                 self.rates.push(e.rates.into());
             }
             None => {
@@ -160,7 +160,7 @@ impl Record {
         self.t.push(t);
         self.position.push(s.position.into());
         self.velocity.push((s.attitude * s.velocity).into());
-        self.quaternion.push(xyzw(&s.attitude));
+        self.quaternion.push(to_xyzw(&s.attitude));
         self.rates.push(s.rates.into());
         self.gyro_bias.push((*bias).into());
         self.controls.push(*u);

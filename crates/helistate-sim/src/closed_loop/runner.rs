@@ -12,7 +12,7 @@ use super::suite::SensorState;
 use crate::heli::{Controls, Helicopter, State, TrimCondition};
 use crate::sdre::{Command, Sdre};
 use helistate_core::navigator::Navigator;
-use helistate_core::rotation::{attitude_error, to_xyzw};
+use helistate_core::rotation::attitude_error;
 use nalgebra::{Matrix6, UnitQuaternion, Vector3, Vector6};
 use std::collections::VecDeque;
 use std::fmt;
@@ -294,10 +294,17 @@ fn run<const N: usize>(
             held.gps = Some((t, m));
             raw.push_gps(t, m.into());
         }
-        let filter = filter_estimate(&nav, &held);
-        let dead_reckoning = dead_reckoning_estimate(&nav, &held);
-        let measured = sensor_estimate(&held);
-        if k % imu_n == 0 {
+        let (record_due, control_due) = (k % imu_n == 0, k % ctl_n == 0);
+        let (filter, dead_reckoning, measured) = if record_due || control_due {
+            (
+                filter_estimate(&nav, &held),
+                dead_reckoning_estimate(&nav, &held),
+                sensor_estimate(&held),
+            )
+        } else {
+            (None, None, None)
+        };
+        if record_due {
             let bias = sensors.gyro_bias();
             rec.push(
                 t,
@@ -309,7 +316,7 @@ fn run<const N: usize>(
             );
             rec.push_consistency(nees(&nav, &s, &bias), sigmas(&nav));
         }
-        if k % ctl_n == 0 {
+        if control_due {
             frames += 1;
             let ctl_dt = ctl_n as f64 * dt;
             if t >= sc.command.start {
@@ -426,9 +433,4 @@ fn sigmas<const N: usize>(nav: &Navigator<N>) -> [f64; 9] {
 
 fn quadratic(p: &Matrix6<f64>, e: &Vector6<f64>) -> f64 {
     p.cholesky().map_or(f64::NAN, |c| e.dot(&c.solve(e)))
-}
-
-/// Quaternion as `[x, y, z, w]` with `w ≥ 0` (DESIGN §2).
-pub(crate) fn xyzw(q: &UnitQuaternion<f64>) -> [f64; 4] {
-    to_xyzw(q)
 }

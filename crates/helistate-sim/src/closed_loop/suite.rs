@@ -6,6 +6,7 @@
 
 use super::scenario::{ScenarioError, bad, check_range, steps_per};
 use crate::sensors::{Gyro, Noise};
+use helistate_core::rotation::wrap_angle;
 use nalgebra::Vector3;
 
 /// Dropouts and outliers of one sensor.
@@ -322,12 +323,7 @@ impl SensorState {
         let dt = self.last_imu.map_or(0.0, |t0| t - t0);
         self.last_imu = Some(t);
         let w = self.gyro.sample(&mut self.gyro_noise, rates, dt);
-        let white = if dt > 0.0 {
-            self.accel_noise
-                .vector(suite.imu.accel_noise_density / dt.sqrt())
-        } else {
-            Vector3::zeros()
-        };
+        let white = self.accel_noise.white(suite.imu.accel_noise_density, dt);
         (
             w,
             specific_force + Vector3::from(suite.imu.accel_bias) + white,
@@ -338,7 +334,7 @@ impl SensorState {
     pub fn compass(&mut self, spec: &AidingSpec, t: f64, yaw: f64) -> Option<f64> {
         let n = self.compass_noise.normal() * spec.sigma
             + spec.faults.outlier(&mut self.compass_noise, spec.sigma);
-        (!spec.faults.dropped(t)).then(|| crate::synthetic::wrap(yaw + spec.bias + n))
+        (!spec.faults.dropped(t)).then(|| wrap_angle(yaw + spec.bias + n))
     }
 
     /// Inclinometer roll and pitch at `t`, or `None` in a dropout.
@@ -352,12 +348,8 @@ impl SensorState {
         let g = &mut self.inclinometer_noise;
         let nr = g.normal() * spec.sigma + spec.faults.outlier(g, spec.sigma);
         let np = g.normal() * spec.sigma + spec.faults.outlier(g, spec.sigma);
-        (!spec.faults.dropped(t)).then(|| {
-            [
-                crate::synthetic::wrap(roll + spec.bias + nr),
-                pitch + spec.bias + np,
-            ]
-        })
+        (!spec.faults.dropped(t))
+            .then(|| [wrap_angle(roll + spec.bias + nr), pitch + spec.bias + np])
     }
 
     /// GPS position at `t`, or `None` in a dropout.

@@ -5,9 +5,10 @@
 //! Conventions: body axes x forward, y right, z down; NED; Hamilton quaternion body → NED.
 //! The main rotor turns counter-clockwise seen from above, so its torque yaws the fuselage
 //! nose-right and the tail rotor pushes the tail to the right (+y). Controls (rad):
-//! `θ0` collective; `θ1s` longitudinal cyclic, positive = forward stick (disc forward,
-//! nose down); `θ1c` lateral cyclic, positive = right stick (roll right); `θ0T` tail-rotor
-//! collective, positive = more tail thrust to the right (nose left). Rotor speed is held
+//! `θ0` collective (root pitch); `θ1s` longitudinal cyclic, positive = forward stick (disc
+//! forward, nose down); `θ1c` lateral cyclic, positive = right stick (roll right); `θ0T`
+//! tail-rotor collective (pitch at 0.75 R, see [`tail_root_pitch`]), positive = more tail
+//! thrust to the right (nose left). Rotor speed is held
 //! constant (ideal governor).
 
 use super::params::HelicopterParams;
@@ -283,9 +284,10 @@ impl Helicopter {
             Vector3::zeros(),
         );
 
-        // Wake on the fuselage and tail surfaces: `wake_factor` times the induced velocity
-        // (2 in the developed wake), the tail's share faded out through the transition speed.
-        let wake = p.aero.wake_factor * sol.induced;
+        // Main-rotor wake: on the fuselage `wake_factor` times the induced velocity (2 in the
+        // developed wake); on the tail `tail_wake_factor` times it, faded out through the
+        // transition speed.
+        let fuselage_wake = p.aero.wake_factor * sol.induced;
         let in_wake = 1.0 / (1.0 + (vel.x / p.aero.wake_transition_speed).powi(4));
 
         // Fuselage, always beneath the rotor.
@@ -295,7 +297,7 @@ impl Helicopter {
             Vector3::new(
                 drag(rho, fu.xuu, vel.x),
                 drag(rho, fu.yvv, vel.y),
-                drag(rho, fu.zww, vel.z - wake),
+                drag(rho, fu.zww, vel.z - fuselage_wake),
             ),
             Vector3::zeros(),
         );
