@@ -18,17 +18,49 @@ pub enum UpdateOutcome {
     /// Arrived before the filter was initialised (it may have been used to initialise it).
     #[default]
     NotInitialised,
+    /// Started the filter, or reset part of its state to the measurement after persistent
+    /// rejection or an IMU gap (see [`ResetKind`]).
+    Reset,
+    /// Valid before the navigator's fusion horizon had already passed its time (older than the
+    /// buffers reach): counted, not used.
+    TooOld,
+}
+
+/// Why a filter reset part of its state to a measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ResetKind {
+    /// GPS position rejected continuously for `gps_reset_timeout`: position and velocity
+    /// reset to GPS.
+    GpsRejected,
+    /// Compass rejected continuously for `compass_reset_timeout`: yaw reset to the compass.
+    CompassRejected,
+    /// An IMU gap longer than `max_imu_gap`: attitude re-initialised from the next
+    /// inclinometer and compass readings, position and velocity from the next GPS.
+    ImuGap,
+}
+
+impl ResetKind {
+    /// Name used in files and the Python API.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::GpsRejected => "gps_rejected",
+            Self::CompassRejected => "compass_rejected",
+            Self::ImuGap => "imu_gap",
+        }
+    }
 }
 
 impl UpdateOutcome {
     /// Small integer code used in batch outputs: 1 accepted, 0 rejected by the gate,
-    /// 2 singular, 3 before initialisation.
+    /// 2 singular, 3 before initialisation, 4 reset, 5 too old.
     pub const fn code(self) -> u8 {
         match self {
             Self::Accepted => 1,
             Self::RejectedByGate => 0,
             Self::Singular => 2,
             Self::NotInitialised => 3,
+            Self::Reset => 4,
+            Self::TooOld => 5,
         }
     }
 }
@@ -123,6 +155,10 @@ pub struct SensorCounters {
     pub rejected: u64,
     /// Measurements not used (singular geometry, or before initialisation).
     pub skipped: u64,
+    /// Measurements that reset the state to themselves.
+    pub resets: u64,
+    /// Measurements older than the fusion horizon.
+    pub too_old: u64,
 }
 
 impl SensorCounters {
@@ -132,6 +168,8 @@ impl SensorCounters {
             UpdateOutcome::Accepted => self.accepted += 1,
             UpdateOutcome::RejectedByGate => self.rejected += 1,
             UpdateOutcome::Singular | UpdateOutcome::NotInitialised => self.skipped += 1,
+            UpdateOutcome::Reset => self.resets += 1,
+            UpdateOutcome::TooOld => self.too_old += 1,
         }
     }
 }

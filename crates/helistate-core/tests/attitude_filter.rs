@@ -65,7 +65,13 @@ fn initialises_from_first_inclinometer_and_compass() {
     f.update_inclinometers(0.1, 0.2, -0.3).unwrap();
     assert!(f.is_initialised());
     let e = f.euler().unwrap();
-    assert!((e[0] - 0.2).abs() < 1e-12 && (e[1] + 0.3).abs() < 1e-12 && (e[2] - 0.7).abs() < 1e-12);
+    // The older compass reading is carried forward to the inclinometers' time with the
+    // Euler rates of the held gyro sample: a vehicle already turning starts without lag.
+    let rates = helistate_core::rotation::euler_jacobian(0.2, -0.3)
+        * nalgebra::Vector3::new(0.0, 0.0, 0.1);
+    let yaw = 0.7 + rates[2] * 0.05;
+    assert!((yaw - 0.7).abs() > 4e-3, "the carry is large enough to see");
+    assert!((e[0] - 0.2).abs() < 1e-12 && (e[1] + 0.3).abs() < 1e-12 && (e[2] - yaw).abs() < 1e-12);
     assert_eq!(f.time(), Some(0.1));
     // P0 maps the sensor variances through W⁻¹: the roll/pitch/yaw variances come back.
     let w = helistate_core::rotation::euler_jacobian(0.2, -0.3);
@@ -75,7 +81,7 @@ fn initialises_from_first_inclinometer_and_compass() {
     }
     // The held gyro sample (z rate 0.1) carries the state forward.
     f.propagate(1.1, &[0.0, 0.0, 0.1]).unwrap();
-    let expected = from_euler(0.2, -0.3, 0.7) * exp_local(&Vector3::new(0.0, 0.0, 0.1));
+    let expected = from_euler(0.2, -0.3, yaw) * exp_local(&Vector3::new(0.0, 0.0, 0.1));
     assert!(f.quaternion().unwrap().angle_to(&expected) < 1e-12);
     assert_eq!(
         f.inclinometer_counters.skipped + f.compass_counters.skipped,

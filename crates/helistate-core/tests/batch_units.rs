@@ -7,7 +7,7 @@ use helistate_core::kalman::UpdateReport;
 use helistate_core::navigator::batch::{
     self, AttitudeState, NavigationInputs, NavigationSink, PositionState, Stream,
 };
-use helistate_core::{Navigator, NavigatorConfig};
+use helistate_core::{AttitudeConfig, AttitudeFilter, Navigator, NavigatorConfig};
 
 #[derive(Default)]
 struct Rows {
@@ -48,7 +48,9 @@ const REST: [f64; 3] = [0.0, 0.0, -9.806_65];
 #[test]
 fn rows_start_where_each_filter_runs_and_follow_the_merge_order() {
     // Attitude initialises with the aiding pair at 0.015 (row 2 is the first after it), the
-    // position filter with the GPS fix at 0.03 (row 3).
+    // position filter (prior velocity) with the GPS fix at 0.03 (row 3).
+    let mut prior = NavigatorConfig::paper();
+    prior.position.initial_velocity_source = helistate_core::position::VelocitySource::Prior;
     let inputs = NavigationInputs {
         gyro_t: &GYRO_T,
         gyro: &GYRO,
@@ -63,7 +65,7 @@ fn rows_start_where_each_filter_runs_and_follow_the_merge_order() {
         ..NavigationInputs::default()
     };
     let mut rows = Rows::default();
-    let s = batch::run::<9>(&NavigatorConfig::paper(), &inputs, &mut rows).unwrap();
+    let s = batch::run::<9>(&prior, &inputs, &mut rows).unwrap();
     assert_eq!((s.first_attitude, s.first_position), (2, 3));
     let ks: Vec<usize> = rows.attitude.iter().map(|r| r.0).collect();
     assert_eq!(ks, [2, 3, 4, 5]);
@@ -106,7 +108,9 @@ fn an_aiding_sample_between_gyro_samples_meets_the_interpolated_rate() {
     };
     let mut rows = Rows::default();
     batch::run::<9>(&NavigatorConfig::paper(), &inputs, &mut rows).unwrap();
-    let stream = |announce: bool| {
+    // The navigator keeps an aiding sample until the next gyro sample arrives, so it always
+    // meets the interpolated rate; a bare attitude filter without the announcement holds it.
+    let streamed = {
         let mut nav = Navigator::<9>::new(&NavigatorConfig::paper()).unwrap();
         let mut out = Vec::new();
         let mut c = 1;
@@ -117,19 +121,34 @@ fn an_aiding_sample_between_gyro_samples_meets_the_interpolated_rate() {
                 nav.compass(0.0, 0.0).unwrap();
             }
             // A row holds every sample up to its gyro time; later ones come after it.
-            let q = nav.attitude().quaternion().unwrap();
+            let q = nav.output().unwrap().attitude.q;
             out.push(helistate_core::rotation::to_xyzw(&q));
             while c < 3 && k + 1 < GYRO_T.len() && inputs.compass_t[c] < GYRO_T[k + 1] {
-                if announce {
-                    nav.set_next_gyro(GYRO_T[k + 1], &GYRO[k + 1]);
-                }
                 nav.compass(inputs.compass_t[c], 0.0).unwrap();
                 c += 1;
             }
         }
         out
     };
-    let (announced, held) = (stream(true), stream(false));
+    let held = {
+        let mut f = AttitudeFilter::new(AttitudeConfig::paper()).unwrap();
+        let mut out = Vec::new();
+        let mut c = 1;
+        for k in 0..GYRO_T.len() {
+            f.propagate(GYRO_T[k], &GYRO[k]).unwrap();
+            if k == 0 {
+                f.update_inclinometers(0.0, 0.0, 0.0).unwrap();
+                f.update_compass(0.0, 0.0).unwrap();
+            }
+            out.push(helistate_core::rotation::to_xyzw(&f.quaternion().unwrap()));
+            while c < 3 && k + 1 < GYRO_T.len() && inputs.compass_t[c] < GYRO_T[k + 1] {
+                f.update_compass(inputs.compass_t[c], 0.0).unwrap();
+                c += 1;
+            }
+        }
+        out
+    };
+    let announced = streamed;
     let batch: Vec<[f64; 4]> = rows.attitude.iter().map(|r| r.2).collect();
     assert_eq!(batch, announced);
     assert_ne!(

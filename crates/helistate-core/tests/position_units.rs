@@ -5,7 +5,7 @@
 //! computed here independently of the filter's code.
 
 use helistate_core::kalman::UpdateOutcome;
-use helistate_core::position::GRAVITY_NED;
+use helistate_core::position::{GRAVITY_NED, VelocitySource};
 use helistate_core::rotation::{Quat, from_euler};
 use helistate_core::{Navigator, NavigatorConfig, PositionConfig, PositionFilter};
 use nalgebra::{Matrix3, Vector3};
@@ -20,6 +20,7 @@ fn distinct(coupling: f64) -> PositionConfig {
         initial_velocity_sigma: 1.5,
         initial_accel_bias_sigma: 0.05,
         attitude_coupling_time: coupling,
+        initial_velocity_source: VelocitySource::Prior,
         ..PositionConfig::paper()
     }
 }
@@ -93,14 +94,31 @@ fn gps_velocity_corrects_the_velocity() {
     assert_eq!(f.gps_velocity_counters.accepted, 1);
     // Through the Navigator too, once the attitude filter runs.
     let mut nav = Navigator::<9>::new(&NavigatorConfig::paper()).unwrap();
-    let early = nav.gps_velocity(0.0, &[1.0, 0.0, 0.0]).unwrap();
-    assert_eq!(early.outcome, UpdateOutcome::NotInitialised);
+    nav.gyro(0.0, &[0.0; 3]).unwrap();
+    nav.gps_velocity(0.0, &[1.0, 0.0, 0.0]).unwrap();
+    assert_eq!(fused(&mut nav), vec![UpdateOutcome::NotInitialised]);
     nav.inclinometers(0.0, 0.0, 0.0).unwrap();
     nav.compass(0.0, 0.0).unwrap();
     nav.gps(0.0, &[0.0; 3]).unwrap();
-    let r = nav.gps_velocity(0.0, &[0.3, 0.0, 0.0]).unwrap();
-    assert_eq!(r.outcome, UpdateOutcome::Accepted);
-    assert!(nav.position().nominal().unwrap().velocity.x > 0.1);
+    // The fix waits for a velocity; the GPS velocity of its time starts the filter.
+    nav.gps_velocity(0.0, &[0.3, 0.0, 0.0]).unwrap();
+    assert_eq!(fused(&mut nav).len(), 4);
+    assert_eq!(nav.position().nominal().unwrap().velocity.x, 0.3);
+    nav.gyro(0.01, &[0.0; 3]).unwrap();
+    nav.gps_velocity(0.01, &[0.6, 0.0, 0.0]).unwrap();
+    assert_eq!(fused(&mut nav), vec![UpdateOutcome::Accepted]);
+    assert!(nav.position().nominal().unwrap().velocity.x > 0.4);
+}
+
+/// Outcomes of the aiding samples fused since the last call.
+fn fused(nav: &mut Navigator<9>) -> Vec<UpdateOutcome> {
+    let mut out = Vec::new();
+    while let Some(e) = nav.next_event() {
+        if let helistate_core::navigator::Event::Fused { report, .. } = e {
+            out.push(report.outcome);
+        }
+    }
+    out
 }
 
 #[test]
@@ -158,17 +176,22 @@ fn coupling_block_noise_is_the_attitude_covariance_seen_through_the_specific_for
 }
 
 #[test]
-fn navigator_forwards_an_announced_gyro_sample() {
-    // As the attitude filter's own test: a compass reading halfway to an announced 1 rad/s
-    // sample meets the state after turning 1.25e-3 rad, not after holding the rate.
+fn navigator_meets_an_aiding_sample_with_the_interpolated_rate() {
+    // A compass reading halfway to the next gyro sample (1 rad/s yaw, from rest) waits for
+    // it, then meets the state after turning 1.25e-3 rad, not after holding the zero rate.
     let mut nav = Navigator::<9>::new(&NavigatorConfig::paper()).unwrap();
+    nav.gyro(0.0, &[0.0; 3]).unwrap();
     nav.inclinometers(0.0, 0.0, 0.0).unwrap();
     nav.compass(0.0, 0.0).unwrap();
-    nav.gyro(0.0, &[0.0; 3]).unwrap();
-    nav.set_next_gyro(0.01, &[1.0, 0.0, 0.0]);
+    let _ = fused(&mut nav);
     nav.compass(0.005, 0.0).unwrap();
-    let roll = helistate_core::rotation::to_euler(&nav.attitude().quaternion().unwrap())[0];
-    assert!((roll - 1.25e-3).abs() < 1e-9, "roll {roll}");
+    assert!(nav.next_event().is_none(), "it waits for the next gyro sample");
+    nav.gyro(0.01, &[0.0, 0.0, 1.0]).unwrap();
+    let Some(helistate_core::navigator::Event::Fused { report, t, .. }) = nav.next_event() else {
+        panic!("the compass reading is fused once the gyro sample arrives");
+    };
+    assert_eq!(t, 0.005);
+    assert!((report.innovation[0] + 1.25e-3).abs() < 1e-9, "{}", report.innovation[0]);
 }
 
 #[test]

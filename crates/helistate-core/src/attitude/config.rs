@@ -1,6 +1,6 @@
 //! Configuration of the attitude filter.
 
-use crate::error::{Result, finite, positive};
+use crate::error::{Result, finite, non_negative, positive};
 use crate::gyro::GyroNoise;
 use crate::integrator::Integrator;
 use crate::kalman::gate_probability;
@@ -23,11 +23,15 @@ pub struct AttitudeConfig {
     pub initial_bias_sigma: f64,
     /// Quaternion integrator.
     pub integrator: Integrator,
+    /// After the compass has been rejected continuously for this long [s], yaw is reset to
+    /// it (0 never resets).
+    pub compass_reset_timeout: f64,
 }
 
 impl AttitudeConfig {
     /// The paper's values ([`crate::paper`]): σr = 0.009 °/s/√Hz, σw = 0.005012 °/s²/√Hz, compass and
-    /// inclinometers 0.01 rad; initial bias 0 ± 1 °/s; gate at 99.99 %.
+    /// inclinometers 0.01 rad; initial bias 0 ± 1 °/s; gate at 99.99 %;
+    /// yaw reset after 5 s of compass rejection (not in the paper).
     pub fn paper() -> Self {
         let deg = core::f64::consts::PI / 180.0;
         Self {
@@ -41,6 +45,7 @@ impl AttitudeConfig {
             initial_bias: [0.0; 3],
             initial_bias_sigma: 1.0 * deg,
             integrator: Integrator::FirstOrderCommutator,
+            compass_reset_timeout: 5.0,
         }
     }
 
@@ -57,6 +62,7 @@ impl AttitudeConfig {
             finite("initial_bias", b)?;
         }
         positive("initial_bias_sigma", self.initial_bias_sigma)?;
+        non_negative("compass_reset_timeout", self.compass_reset_timeout)?;
         Ok(())
     }
 }

@@ -9,7 +9,7 @@ pub use nominal::NominalAttitude;
 
 use crate::error::{Error, ErrorKind, Result, finite, finite3, time_after};
 use crate::gyro::{GyroNoise, transition_blocks};
-use crate::kalman::{self, SensorCounters, UpdateOutcome, UpdateReport};
+use crate::kalman::{self, ResetKind, SensorCounters, UpdateOutcome, UpdateReport};
 use crate::rotation::{
     Quat, euler_jacobian, euler_jacobian_inverse, exp_local, from_euler, skew, to_euler, wrap_angle,
 };
@@ -38,6 +38,11 @@ pub struct AttitudeFilter {
     pending_tilt: Option<(f64, f64, f64)>,
     pending_yaw: Option<(f64, f64)>,
     last_aiding_t: [f64; 2],
+    /// Time of the first compass rejection of the current unbroken run of rejections.
+    compass_rejected_since: Option<f64>,
+    /// After an IMU gap: the next inclinometer and compass readings re-initialise the attitude.
+    awaiting_aiding: bool,
+    last_reset: Option<(ResetKind, f64)>,
     /// Counters of the inclinometer updates.
     pub inclinometer_counters: SensorCounters,
     /// Counters of the compass updates.
@@ -58,6 +63,9 @@ impl AttitudeFilter {
             pending_tilt: None,
             pending_yaw: None,
             last_aiding_t: [f64::NEG_INFINITY; 2],
+            compass_rejected_since: None,
+            awaiting_aiding: false,
+            last_reset: None,
             inclinometer_counters: SensorCounters::default(),
             compass_counters: SensorCounters::default(),
             last_report: UpdateReport::default(),
@@ -146,6 +154,40 @@ impl AttitudeFilter {
         &self.last_report
     }
 
+    /// The most recent reset: why, and the time of the measurement that made it.
+    pub fn last_reset(&self) -> Option<(ResetKind, f64)> {
+        self.last_reset
+    }
+
+    /// Whether the filter waits for aiding to re-initialise after an IMU gap.
+    pub fn is_awaiting_aiding(&self) -> bool {
+        self.awaiting_aiding
+    }
+
+    /// Restarts after an IMU gap ending with the gyro sample `gyro` at `t`: the attitude is
+    /// not propagated across the gap (no rate is assumed for it); its covariance becomes
+    /// uninformative (π² rad² per axis, uncorrelated with the bias) until the next inclinometer
+    /// and compass readings re-initialise it, which is reported as a [`ResetKind::ImuGap`].
+    pub fn restart_after_gap(&mut self, t: f64, gyro: &[f64; 3]) -> Result<()> {
+        finite("gyro.t", t)?;
+        finite3("gyro", gyro)?;
+        let Some(nominal) = self.nominal.as_mut() else {
+            return self.propagate(t, gyro);
+        };
+        nominal.skip_to(t, gyro);
+        let pi2 = core::f64::consts::PI * core::f64::consts::PI;
+        let bias = self.p.fixed_view::<3, 3>(3, 3).into_owned();
+        self.p = Matrix6::zeros();
+        self.p
+            .fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(Matrix3::identity() * pi2));
+        self.p.fixed_view_mut::<3, 3>(3, 3).copy_from(&bias);
+        self.awaiting_aiding = true;
+        self.pending_tilt = None;
+        self.pending_yaw = None;
+        Ok(())
+    }
+
     /// Propagates with a gyro sample `gyro` [rad/s] taken at time `t` [s].
     ///
     /// Nominal state by paper eqs. 8–9; covariance `P = Φ P Φᵀ + Q_d` (paper eq. 10) with the
@@ -170,7 +212,7 @@ impl AttitudeFilter {
         self.aiding_time(Aiding::Inclinometer, "inclinometer.t", t)?;
         finite("inclinometer.roll", roll)?;
         finite("inclinometer.pitch", pitch)?;
-        if self.nominal.is_none() {
+        if self.nominal.is_none() || self.awaiting_aiding {
             self.pending_tilt = Some((t, roll, pitch));
             return Ok(self.try_initialise(Aiding::Inclinometer, 2));
         }
@@ -211,12 +253,65 @@ impl AttitudeFilter {
     pub fn update_compass(&mut self, t: f64, yaw: f64) -> Result<UpdateReport> {
         self.aiding_time(Aiding::Compass, "compass.t", t)?;
         finite("compass.yaw", yaw)?;
-        if self.nominal.is_none() {
+        if self.nominal.is_none() || self.awaiting_aiding {
             self.pending_yaw = Some((t, yaw));
             return Ok(self.try_initialise(Aiding::Compass, 1));
         }
         let s = self.config.compass_sigma;
-        Ok(self.update_euler::<1>(Aiding::Compass, t, [2], [yaw], [s]))
+        let report = self.update_euler::<1>(Aiding::Compass, t, [2], [yaw], [s]);
+        Ok(self.compass_recovery(t, yaw, report))
+    }
+
+    /// Tracks unbroken compass rejection; once it has lasted `compass_reset_timeout`, resets
+    /// yaw to this reading (PX4 EKF2 resets yaw to the magnetometer in the same situation).
+    fn compass_recovery(&mut self, t: f64, yaw: f64, report: UpdateReport) -> UpdateReport {
+        if report.outcome != UpdateOutcome::RejectedByGate {
+            if report.outcome == UpdateOutcome::Accepted {
+                self.compass_rejected_since = None;
+            }
+            return report;
+        }
+        let since = *self.compass_rejected_since.get_or_insert(t);
+        let timeout = self.config.compass_reset_timeout;
+        if timeout <= 0.0 || t - since < timeout {
+            return report;
+        }
+        self.reset_yaw(yaw);
+        self.compass_rejected_since = None;
+        self.last_reset = Some((ResetKind::CompassRejected, t));
+        self.compass_counters.rejected -= 1;
+        self.compass_counters.count(UpdateOutcome::Reset);
+        self.last_report = UpdateReport {
+            outcome: UpdateOutcome::Reset,
+            ..report
+        };
+        self.last_report
+    }
+
+    /// Sets yaw to `yaw`, keeping roll and pitch, and gives yaw the compass variance with its
+    /// correlations to everything else removed: in Euler coordinates `e = W δθ`, the yaw row
+    /// and column of `W P Wᵀ` (and of `W P_θb`) are replaced, then mapped back with `W⁻¹`.
+    fn reset_yaw(&mut self, yaw: f64) {
+        let Some(nominal) = self.nominal.as_mut() else {
+            return;
+        };
+        let [roll, pitch, _] = to_euler(&nominal.q);
+        nominal.q = from_euler(roll, pitch, yaw);
+        let w = euler_jacobian(roll, pitch);
+        let wi = euler_jacobian_inverse(roll, pitch);
+        let mut e = Matrix6::identity();
+        e.fixed_view_mut::<3, 3>(0, 0).copy_from(&w);
+        let mut pe = e * self.p * e.transpose();
+        for j in 0..6 {
+            pe[(2, j)] = 0.0;
+            pe[(j, 2)] = 0.0;
+        }
+        let sc = self.config.compass_sigma;
+        pe[(2, 2)] = sc * sc;
+        let mut ei = Matrix6::identity();
+        ei.fixed_view_mut::<3, 3>(0, 0).copy_from(&wi);
+        let p = ei * pe * ei.transpose();
+        self.p = 0.5 * (p + p.transpose());
     }
 
     fn aiding_time(&mut self, sensor: Aiding, field: &'static str, t: f64) -> Result<()> {
@@ -233,30 +328,70 @@ impl AttitudeFilter {
         }
     }
 
-    /// Initialises from the latest roll/pitch and yaw once both have arrived.
+    /// Initialises (or, after an IMU gap, re-initialises) from the latest roll/pitch and yaw
+    /// once both have arrived.
     ///
     /// `P0` of the attitude error is the sensors' noise mapped through the inverse Euler-rate
     /// matrix, `P_θ = W⁻¹ diag(σ²) W⁻ᵀ`, so the initial error is exactly as uncertain as the
-    /// readings it came from.
+    /// readings it came from. The older of the two readings is carried forward to the newer
+    /// one's time with the Euler rates `ė = W ω` of the latest gyro sample, so a vehicle that
+    /// is already turning starts without the lag between them. A re-initialisation keeps the
+    /// bias estimate and its covariance.
     fn try_initialise(&mut self, sensor: Aiding, dof: u8) -> UpdateReport {
-        self.counters(sensor).count(UpdateOutcome::NotInitialised);
-        self.last_report = UpdateReport::unprocessed(UpdateOutcome::NotInitialised, dof);
         let (Some((t_tilt, roll, pitch)), Some((t_yaw, yaw))) =
             (self.pending_tilt, self.pending_yaw)
         else {
+            self.counters(sensor).count(UpdateOutcome::NotInitialised);
+            self.last_report = UpdateReport::unprocessed(UpdateOutcome::NotInitialised, dof);
             return self.last_report;
         };
         let t0 = t_tilt.max(t_yaw);
-        let q0 = from_euler(roll, pitch, yaw);
-        self.p = initial_covariance(&self.config, &q0);
-        // A gyro sample older than the readings seeds the held rate.
-        self.nominal = Some(NominalAttitude::new(
-            t0,
-            q0,
-            Vector3::from(self.config.initial_bias),
-            self.last_gyro,
-            self.config.integrator,
-        ));
+        let bias = self
+            .nominal
+            .map_or_else(|| Vector3::from(self.config.initial_bias), |n| n.bias);
+        let held = self
+            .nominal
+            .and_then(|n| n.last_gyro())
+            .or(self.last_gyro)
+            .map(|(_, w)| w - bias);
+        let mut euler = Vector3::new(roll, pitch, yaw);
+        if let Some(omega) = held {
+            let rates = euler_jacobian(roll, pitch) * omega;
+            for axis in 0..3 {
+                let t_axis = if axis < 2 { t_tilt } else { t_yaw };
+                euler[axis] += rates[axis] * (t0 - t_axis);
+            }
+        }
+        let q0 = from_euler(euler[0], euler[1], euler[2]);
+        let mut p = initial_covariance(&self.config, &q0);
+        let outcome = match self.nominal.as_mut() {
+            Some(n) => {
+                // Re-initialisation after an IMU gap: bias and its covariance carry on.
+                p.fixed_view_mut::<3, 3>(3, 3)
+                    .copy_from(&self.p.fixed_view::<3, 3>(3, 3));
+                n.extrapolate_to(t0);
+                n.q = q0;
+                self.awaiting_aiding = false;
+                self.last_reset = Some((ResetKind::ImuGap, t0));
+                UpdateOutcome::Reset
+            }
+            None => {
+                // A gyro sample older than the readings seeds the held rate.
+                self.nominal = Some(NominalAttitude::new(
+                    t0,
+                    q0,
+                    bias,
+                    self.last_gyro,
+                    self.config.integrator,
+                ));
+                UpdateOutcome::NotInitialised
+            }
+        };
+        self.p = p;
+        self.pending_tilt = None;
+        self.pending_yaw = None;
+        self.counters(sensor).count(outcome);
+        self.last_report = UpdateReport::unprocessed(outcome, dof);
         self.last_report
     }
 

@@ -83,6 +83,14 @@ impl NominalAttitude {
         Ok((0.5 * (omega_start + omega_end), dt))
     }
 
+    /// Restarts after an IMU gap: the state time jumps to the gyro sample at `t` without
+    /// integrating across the gap (whatever the vehicle did then is unknown, not held).
+    pub fn skip_to(&mut self, t: f64, gyro: &[f64; 3]) {
+        self.t = self.t.max(t);
+        self.last_gyro = Some((t, Vector3::from(*gyro)));
+        self.next_gyro = None;
+    }
+
     /// Moves the state ahead to `t`: with the rate interpolated towards the announced next
     /// sample if there is one (the interpolated rate then stands in as the last sample, so
     /// the next step starts from it), else with the last rate held. Returns the mean

@@ -1,10 +1,10 @@
 //! A whole recording through the [`Navigator`], without heap: inputs are borrowed slices,
 //! outputs go to a caller's [`NavigationSink`].
 
-use super::{Navigator, NavigatorConfig};
+pub use super::Stream;
+use super::{Event, Navigator, NavigatorConfig, NavigatorHealth};
 use crate::error::{Error, ErrorKind, Result, finite, time_after};
-use crate::kalman::SensorCounters;
-use crate::kalman::UpdateReport;
+use crate::kalman::{ResetKind, SensorCounters, UpdateReport};
 use crate::rotation::to_xyzw;
 use nalgebra::{Matrix6, SMatrix};
 
@@ -35,23 +35,6 @@ pub struct NavigationInputs<'a> {
     pub gps_velocity_t: &'a [f64],
     /// GPS velocity, NED [m/s].
     pub gps_velocity: &'a [[f64; 3]],
-}
-
-/// Which stream a sample came from; the order breaks ties between equal timestamps.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Stream {
-    /// Gyro.
-    Gyro,
-    /// Accelerometer.
-    Accel,
-    /// Inclinometers.
-    Inclinometer,
-    /// Compass.
-    Compass,
-    /// GPS position.
-    Gps,
-    /// GPS velocity.
-    GpsVelocity,
 }
 
 const STREAMS: [Stream; 6] = [
@@ -127,15 +110,19 @@ pub fn validate_stream<const D: usize>(
     Ok(())
 }
 
-/// Attitude part of the state after one gyro sample.
+/// Attitude part of the state after one gyro sample: the current-time output, and the
+/// covariance of the filter at the fusion horizon.
 #[derive(Debug, Clone, Copy)]
 pub struct AttitudeState<'a> {
-    /// Estimated attitude `[x, y, z, w]`, `w >= 0`.
+    /// Estimated attitude `[x, y, z, w]`, `w >= 0`, at the gyro sample's time.
     pub quaternion: [f64; 4],
     /// Estimated gyro bias [rad/s].
     pub gyro_bias: [f64; 3],
-    /// Covariance of `[δθ, δb]`.
+    /// Covariance of `[δθ, δb]` at the fusion horizon ([`Self::covariance_time`]).
     pub covariance: &'a Matrix6<f64>,
+    /// Time of the fusion horizon the covariance describes [s] (the row's own time when
+    /// every delay is 0).
+    pub covariance_time: f64,
     /// Dead-reckoning attitude `[x, y, z, w]`.
     pub dead_reckoning: [f64; 4],
 }
@@ -149,7 +136,7 @@ pub struct PositionState<'a, const N: usize> {
     pub velocity: [f64; 3],
     /// Accelerometer bias [m/s²] (zero without the bias state).
     pub accel_bias: [f64; 3],
-    /// Covariance of `[δr, δu(, δb_a)]`.
+    /// Covariance of `[δr, δu(, δb_a)]` at the fusion horizon.
     pub covariance: &'a SMatrix<f64, N, N>,
     /// Dead-reckoning position [m].
     pub dead_reckoning_position: [f64; 3],
@@ -170,6 +157,10 @@ pub trait NavigationSink<const N: usize> {
     );
     /// Outcome of sample `j` of aiding stream `stream`.
     fn aiding(&mut self, stream: Stream, j: usize, report: &UpdateReport);
+    /// A filter reset part of its state at time `t` (of validity).
+    fn reset(&mut self, kind: ResetKind, t: f64) {
+        let _ = (kind, t);
+    }
 }
 
 /// Counters of a batch run.
@@ -187,14 +178,17 @@ pub struct NavigationSummary {
     pub gps: SensorCounters,
     /// GPS velocity counters.
     pub gps_velocity: SensorCounters,
+    /// Forced releases, lost events, resets, IMU gaps.
+    pub health: NavigatorHealth,
 }
 
 /// Runs both filters and dead reckoning over a whole recording.
 ///
-/// Samples are merged in time order (ties: gyro, accelerometer, inclinometers, compass, GPS,
-/// GPS velocity); an aiding sample stamped between IMU samples is met by extrapolating with
-/// the held rate and acceleration. One output row per gyro sample, after every sample up to
-/// its time has been applied.
+/// Samples are fed in order of their time stamps (ties: gyro, accelerometer, inclinometers,
+/// compass, GPS, GPS velocity); each aiding sample is fused at its time of validity (stamp
+/// minus its delay), met by interpolating the gyro rate and holding the acceleration. One
+/// output row per gyro sample, after every sample stamped up to its time has arrived; the
+/// rest is fused at the end and reported through the sink.
 pub fn run<const N: usize>(
     config: &NavigatorConfig,
     inputs: &NavigationInputs<'_>,
@@ -236,14 +230,6 @@ pub fn run<const N: usize>(
             }
         }
         let Some((t, stream)) = head else { break };
-        // An aiding sample before the next gyro sample: let the attitude filter interpolate.
-        if stream != Stream::Gyro
-            && stream != Stream::Accel
-            && let Some((&tg, g)) = inputs.gyro_t.get(next[0]).zip(inputs.gyro.get(next[0]))
-            && tg > t
-        {
-            nav.set_next_gyro(tg, g);
-        }
         let j = next[stream as usize];
         next[stream as usize] += 1;
         heads[stream as usize] = inputs
@@ -252,33 +238,51 @@ pub fn run<const N: usize>(
             .copied()
             .unwrap_or(f64::INFINITY);
         let at = |e: Error| e.at(j);
-        let report = match stream {
+        match stream {
             Stream::Gyro => {
                 nav.gyro(t, &inputs.gyro[j]).map_err(at)?;
                 pending_row = Some(j);
-                None
             }
-            Stream::Accel => {
-                nav.accel(t, &inputs.accel[j]).map_err(at)?;
-                None
-            }
+            Stream::Accel => nav.accel(t, &inputs.accel[j]).map_err(at)?,
             Stream::Inclinometer => {
                 let [roll, pitch] = inputs.inclinometer[j];
-                Some(nav.inclinometers(t, roll, pitch).map_err(at)?)
+                nav.inclinometers(t, roll, pitch).map_err(at)?;
             }
-            Stream::Compass => Some(nav.compass(t, inputs.compass[j]).map_err(at)?),
-            Stream::Gps => Some(nav.gps(t, &inputs.gps[j]).map_err(at)?),
-            Stream::GpsVelocity => Some(nav.gps_velocity(t, &inputs.gps_velocity[j]).map_err(at)?),
-        };
-        if let Some(r) = report {
-            sink.aiding(stream, j, &r);
+            Stream::Compass => {
+                nav.compass(t, inputs.compass[j]).map_err(at)?;
+            }
+            Stream::Gps => {
+                nav.gps(t, &inputs.gps[j]).map_err(at)?;
+            }
+            Stream::GpsVelocity => {
+                nav.gps_velocity(t, &inputs.gps_velocity[j]).map_err(at)?;
+            }
         }
+        drain(&mut nav, sink);
     }
+    nav.flush()?;
+    drain(&mut nav, sink);
     summary.inclinometer = nav.attitude().inclinometer_counters;
     summary.compass = nav.attitude().compass_counters;
     summary.gps = nav.position().gps_counters;
     summary.gps_velocity = nav.position().gps_velocity_counters;
+    summary.health = *nav.health();
     Ok(summary)
+}
+
+/// Hands the navigator's events to the sink.
+fn drain<const N: usize>(nav: &mut Navigator<N>, sink: &mut impl NavigationSink<N>) {
+    while let Some(e) = nav.next_event() {
+        match e {
+            Event::Fused {
+                stream,
+                index,
+                report,
+                ..
+            } => sink.aiding(stream, index as usize, &report),
+            Event::Reset { kind, t } => sink.reset(kind, t),
+        }
+    }
 }
 
 fn emit<const N: usize>(
@@ -288,17 +292,19 @@ fn emit<const N: usize>(
     sink: &mut impl NavigationSink<N>,
     summary: &mut NavigationSummary,
 ) {
-    let (Some(att), Some(dra)) = (nav.attitude().nominal(), nav.dead_reckoning_attitude()) else {
+    let (Some(out), Some(dra)) = (nav.output(), nav.dead_reckoning_attitude()) else {
         return;
     };
     summary.first_attitude = summary.first_attitude.min(k);
+    let att = out.attitude;
     let attitude = AttitudeState {
         quaternion: to_xyzw(&att.q),
         gyro_bias: att.bias.into(),
         covariance: nav.attitude().covariance(),
+        covariance_time: nav.attitude().time().unwrap_or(t),
         dead_reckoning: to_xyzw(&dra.q),
     };
-    let position = match (nav.position().nominal(), nav.dead_reckoning_position()) {
+    let position = match (out.position.as_ref(), nav.dead_reckoning_position()) {
         (Some(p), Some(dr)) => {
             summary.first_position = summary.first_position.min(k);
             Some(PositionState {

@@ -1,19 +1,100 @@
-//! The Navigator: both filters, and dead reckoning beside them, fed from one time-ordered
-//! stream of samples of any mix of rates. The attitude filter always runs first, so the
-//! position filter rotates each accelerometer sample with the freshest attitude.
+//! The Navigator: both filters, and dead reckoning beside them, fed from one stream of
+//! samples of any mix of rates, each aiding sensor with its own delay.
+//!
+//! Delayed fusion (docs/DESIGN.md §4.4), in the manner of PX4 EKF2 and ArduPilot's EKF3: the
+//! filters run at a *fusion horizon* that lags the newest IMU sample by the largest
+//! configured delay. IMU samples wait in a ring buffer, aiding samples in a queue sorted by
+//! their time of validity (time stamp minus the sensor's delay); everything up to the horizon
+//! is released in time order, so each measurement meets the state of its own time. An
+//! *output predictor* carries the horizon state forward through the buffered IMU samples to
+//! give the current-time attitude, velocity and position at every IMU sample. With every
+//! delay 0 the horizon is the newest sample and the output is the filters' own state.
+//!
+//! Within the released stream the attitude filter always runs first, so the position filter
+//! rotates each accelerometer sample with the freshest attitude.
 
 pub mod batch;
+pub mod buffer;
+pub mod output;
 #[cfg(feature = "serde")]
 pub mod schema;
 
 use crate::attitude::{AttitudeConfig, AttitudeFilter, NominalAttitude};
-use crate::error::{Result, finite, finite3};
-use crate::kalman::{UpdateOutcome, UpdateReport};
+use crate::error::{Error, ErrorKind, Result, finite, finite3, non_negative, positive, time_after};
+use crate::kalman::{ResetKind, SensorCounters, UpdateOutcome, UpdateReport};
 use crate::position::{NominalPosition, PositionConfig, PositionFilter};
+use buffer::{Ordered, Ring, SortedQueue};
+pub use output::Output;
+use output::Predictor;
+
+/// Largest sensor delay accepted [s].
+pub const MAX_DELAY: f64 = 1.0;
+/// Aiding samples that can wait for the fusion horizon at once.
+pub const AIDING_CAPACITY: usize = 64;
+/// Fusion events ([`Event`]) held until the caller takes them.
+pub const EVENT_CAPACITY: usize = 64;
+/// Default IMU ring capacity (samples per stream): 0.64 s of delay at 200 Hz.
+pub const DEFAULT_IMU_CAPACITY: usize = 128;
+
+/// How long after its time of validity each aiding sensor's sample is stamped [s]: the
+/// sample stamped `t` describes the vehicle at `t − delay`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SensorDelays {
+    /// GPS position.
+    pub gps: f64,
+    /// GPS velocity.
+    pub gps_velocity: f64,
+    /// Compass.
+    pub compass: f64,
+    /// Inclinometers.
+    pub inclinometer: f64,
+}
+
+impl SensorDelays {
+    /// The largest delay: how far the fusion horizon lags the newest IMU sample.
+    pub fn max(&self) -> f64 {
+        self.gps
+            .max(self.gps_velocity)
+            .max(self.compass)
+            .max(self.inclinometer)
+    }
+
+    /// Checks each delay: `0 <= delay <= MAX_DELAY`.
+    pub fn validate(&self) -> Result<()> {
+        for (field, d) in [
+            ("gps_delay", self.gps),
+            ("gps_velocity_delay", self.gps_velocity),
+            ("compass_delay", self.compass),
+            ("inclinometer_delay", self.inclinometer),
+        ] {
+            non_negative(field, d)?;
+            if d > MAX_DELAY {
+                return Err(Error::new(
+                    field,
+                    ErrorKind::OutOfRange {
+                        value: d,
+                        allowed: "0 <= delay <= 1 s",
+                    },
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn of(&self, stream: Stream) -> f64 {
+        match stream {
+            Stream::Gps => self.gps,
+            Stream::GpsVelocity => self.gps_velocity,
+            Stream::Compass => self.compass,
+            Stream::Inclinometer => self.inclinometer,
+            Stream::Gyro | Stream::Accel => 0.0,
+        }
+    }
+}
 
 /// Configuration of both filters. With the `serde` feature it reads and writes the flat
 /// table of [`schema::EstimatorFields`], validated on reading.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(
     feature = "serde",
     derive(serde::Serialize, serde::Deserialize),
@@ -24,145 +105,517 @@ pub struct NavigatorConfig {
     pub attitude: AttitudeConfig,
     /// Position filter.
     pub position: PositionConfig,
+    /// Aiding delays (the paper's are all 0).
+    pub delays: SensorDelays,
+    /// An IMU interval longer than this [s] is a gap: the filters restart from aiding rather
+    /// than integrate across it.
+    pub max_imu_gap: f64,
+}
+
+impl Default for NavigatorConfig {
+    fn default() -> Self {
+        Self::paper()
+    }
 }
 
 impl NavigatorConfig {
-    /// The paper's values for both filters.
+    /// The paper's values for both filters; no delays; IMU gaps over 0.25 s restart.
     pub fn paper() -> Self {
         Self {
             attitude: AttitudeConfig::paper(),
             position: PositionConfig::paper(),
+            delays: SensorDelays::default(),
+            max_imu_gap: 0.25,
         }
     }
 
     /// Checks every field of both filters.
     pub fn validate(&self) -> Result<()> {
         self.attitude.validate()?;
-        self.position.validate()
+        self.position.validate()?;
+        self.delays.validate()?;
+        positive("max_imu_gap", self.max_imu_gap).map(|_| ())
     }
 }
 
-/// Both filters and their dead-reckoning counterparts; `N` = 6 or 9 position error states.
-/// Fixed-size and heap-free: usable as is on an embedded computer.
+/// Which stream a sample came from; the order breaks ties between equal times.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default)]
+pub enum Stream {
+    /// Gyro.
+    #[default]
+    Gyro,
+    /// Accelerometer.
+    Accel,
+    /// Inclinometers.
+    Inclinometer,
+    /// Compass.
+    Compass,
+    /// GPS position.
+    Gps,
+    /// GPS velocity.
+    GpsVelocity,
+}
+
+/// Something the navigator did that the caller should know of, in the order it happened.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Event {
+    /// Aiding sample `index` (its position in its stream, from 0) was fused (or refused).
+    Fused {
+        /// Its stream.
+        stream: Stream,
+        /// Its index in the stream.
+        index: u32,
+        /// Its time of validity [s].
+        t: f64,
+        /// What happened to it.
+        report: UpdateReport,
+    },
+    /// A filter reset part of its state.
+    Reset {
+        /// Why.
+        kind: ResetKind,
+        /// Time of validity of the measurement that made it [s].
+        t: f64,
+    },
+}
+
+/// What the navigator did beyond fusing: everything that would otherwise go unsaid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct NavigatorHealth {
+    /// Samples released before the horizon reached them because a buffer was full.
+    pub forced_releases: u64,
+    /// Events dropped because the caller had not taken them ([`EVENT_CAPACITY`]).
+    pub events_lost: u64,
+    /// Resets of either filter.
+    pub resets: u64,
+    /// IMU gaps longer than `max_imu_gap`.
+    pub imu_gaps: u64,
+}
+
+/// An aiding sample waiting for the fusion horizon.
+#[derive(Debug, Clone, Copy, Default)]
+struct Pending {
+    t: f64,
+    stream: Stream,
+    index: u32,
+    value: [f64; 3],
+}
+
+impl Ordered for Pending {
+    fn key(&self) -> (f64, u64) {
+        (self.t, ((self.stream as u64) << 32) | u64::from(self.index))
+    }
+}
+
+/// An IMU sample (time, vector).
+type Sample = (f64, [f64; 3]);
+
+/// Both filters and their dead-reckoning counterparts; `N` = 6 or 9 position error states,
+/// `B` IMU samples per stream buffered for delayed fusion. Fixed-size and heap-free: usable as
+/// is on an embedded computer ([`Self::buffer_bytes`] tells what the buffers take).
 #[derive(Debug, Clone)]
-pub struct Navigator<const N: usize> {
+pub struct Navigator<const N: usize, const B: usize = DEFAULT_IMU_CAPACITY> {
+    config: NavigatorConfig,
+    lag: f64,
     attitude: AttitudeFilter,
     position: PositionFilter<N>,
     dead_reckoning_attitude: Option<NominalAttitude>,
     dead_reckoning_position: Option<NominalPosition>,
+    gyros: Ring<Sample, B>,
+    accels: Ring<Sample, B>,
+    aiding: SortedQueue<Pending, AIDING_CAPACITY>,
+    events: Ring<Option<Event>, EVENT_CAPACITY>,
+    /// Newest IMU times as they arrived.
+    newest_gyro: f64,
+    newest_accel: f64,
+    /// Time of the last sample released to the filters.
+    released: f64,
+    last_released_gyro: Option<f64>,
+    last_released_accel: Option<f64>,
+    indices: [u32; 4],
+    predictor: Predictor,
+    health: NavigatorHealth,
 }
 
-impl<const N: usize> Navigator<N> {
+impl<const N: usize, const B: usize> Navigator<N, B> {
     /// A navigator that initialises from its first aiding samples.
     pub fn new(config: &NavigatorConfig) -> Result<Self> {
+        config.validate()?;
         Ok(Self {
+            config: *config,
+            lag: config.delays.max(),
             attitude: AttitudeFilter::new(config.attitude)?,
             position: PositionFilter::new(config.position)?,
             dead_reckoning_attitude: None,
             dead_reckoning_position: None,
+            gyros: Ring::default(),
+            accels: Ring::default(),
+            aiding: SortedQueue::default(),
+            events: Ring::default(),
+            newest_gyro: f64::NEG_INFINITY,
+            newest_accel: f64::NEG_INFINITY,
+            released: f64::NEG_INFINITY,
+            last_released_gyro: None,
+            last_released_accel: None,
+            indices: [0; 4],
+            predictor: Predictor::default(),
+            health: NavigatorHealth::default(),
         })
     }
 
-    /// The attitude filter.
+    /// The configuration in use.
+    pub fn config(&self) -> &NavigatorConfig {
+        &self.config
+    }
+
+    /// Bytes taken by the navigator, buffers included (it allocates nothing else).
+    pub const fn buffer_bytes() -> usize {
+        core::mem::size_of::<Self>()
+    }
+
+    /// The attitude filter, at the fusion horizon.
     pub fn attitude(&self) -> &AttitudeFilter {
         &self.attitude
     }
 
-    /// The position filter.
+    /// The position filter, at the fusion horizon.
     pub fn position(&self) -> &PositionFilter<N> {
         &self.position
     }
 
-    /// Dead-reckoning attitude (gyro only, forked from the filter when it initialised).
+    /// Time of the fusion horizon: of the last sample released to the filters.
+    pub fn fusion_time(&self) -> f64 {
+        self.released
+    }
+
+    /// What the navigator did beyond fusing (forced releases, lost events, resets, gaps).
+    pub fn health(&self) -> &NavigatorHealth {
+        &self.health
+    }
+
+    /// The current-time estimate, at the newest IMU sample: the filters' own state when no
+    /// IMU sample waits in the buffer (every delay 0), else the output predictor's.
+    pub fn output(&self) -> Option<Output> {
+        if self.gyros.is_empty() && self.accels.is_empty() {
+            return Output::of_filters(&self.attitude, &self.position);
+        }
+        self.predictor.output()
+    }
+
+    /// Dead-reckoning attitude (gyro only, forked from the output when the filter
+    /// initialised), at the newest IMU sample.
     pub fn dead_reckoning_attitude(&self) -> Option<&NominalAttitude> {
         self.dead_reckoning_attitude.as_ref()
     }
 
-    /// Dead-reckoning position (accelerometers rotated by the dead-reckoning attitude, no GPS).
+    /// Dead-reckoning position (accelerometers rotated by the dead-reckoning attitude, no
+    /// GPS), at the newest IMU sample.
     pub fn dead_reckoning_position(&self) -> Option<&NominalPosition> {
         self.dead_reckoning_position.as_ref()
     }
 
-    /// Announces the next gyro sample (batch runs): aiding samples before it are met by
-    /// interpolating the rate instead of holding it.
-    pub fn set_next_gyro(&mut self, t: f64, gyro: &[f64; 3]) {
-        self.attitude.set_next_gyro(t, gyro);
+    /// The oldest event not yet taken.
+    pub fn next_event(&mut self) -> Option<Event> {
+        self.events.pop().flatten()
     }
 
     /// A gyro sample [rad/s] at `t`.
     pub fn gyro(&mut self, t: f64, gyro: &[f64; 3]) -> Result<()> {
-        self.attitude.propagate(t, gyro)?;
+        time_after("gyro.t", t, self.newest_gyro)?;
+        finite3("gyro", gyro)?;
+        self.newest_gyro = t;
         if let Some(dr) = self.dead_reckoning_attitude.as_mut() {
             dr.integrate_gyro(t, gyro)?;
         }
-        Ok(())
+        if self.gyros.is_full() {
+            self.health.forced_releases += 1;
+            self.release_next()?;
+        }
+        self.gyros.push((t, *gyro));
+        self.release(t - self.lag)?;
+        self.predictor.gyro(t, gyro);
+        self.after_arrival()
     }
 
-    /// An accelerometer sample (body specific force [m/s²]) at `t`. Dropped until the attitude
-    /// filter has an estimate to rotate it with.
+    /// An accelerometer sample (body specific force [m/s²]) at `t`. It moves the position
+    /// filter once the attitude filter has an estimate to rotate it with.
     pub fn accel(&mut self, t: f64, accel: &[f64; 3]) -> Result<()> {
-        let Some(q) = self.attitude.quaternion() else {
-            finite("accel.t", t)?;
-            return finite3("accel", accel);
-        };
-        let p_theta = self
-            .attitude
-            .covariance()
-            .fixed_view::<3, 3>(0, 0)
-            .into_owned();
-        self.position.propagate(t, accel, &q, &p_theta)?;
+        time_after("accel.t", t, self.newest_accel)?;
+        finite3("accel", accel)?;
+        self.newest_accel = t;
         if let (Some(dr), Some(dra)) = (
             self.dead_reckoning_position.as_mut(),
             self.dead_reckoning_attitude.as_ref(),
         ) {
             dr.integrate_accel(t, accel, &dra.q)?;
         }
+        if self.accels.is_full() {
+            self.health.forced_releases += 1;
+            self.release_next()?;
+        }
+        self.accels.push((t, *accel));
+        self.release(self.newest_gyro - self.lag)?;
+        self.predictor.accel(t, accel);
+        self.after_arrival()
+    }
+
+    /// Inclinometer roll and pitch [rad] stamped `t`; returns the sample's index, which its
+    /// [`Event::Fused`] carries.
+    pub fn inclinometers(&mut self, t: f64, roll: f64, pitch: f64) -> Result<u32> {
+        finite("inclinometer.roll", roll)?;
+        finite("inclinometer.pitch", pitch)?;
+        self.aiding_sample(Stream::Inclinometer, "inclinometer.t", t, [roll, pitch, 0.0])
+    }
+
+    /// Compass heading [rad] stamped `t`; returns the sample's index.
+    pub fn compass(&mut self, t: f64, yaw: f64) -> Result<u32> {
+        finite("compass.yaw", yaw)?;
+        self.aiding_sample(Stream::Compass, "compass.t", t, [yaw, 0.0, 0.0])
+    }
+
+    /// GPS position, NED [m], stamped `t`; returns the sample's index.
+    pub fn gps(&mut self, t: f64, ned: &[f64; 3]) -> Result<u32> {
+        finite3("gps", ned)?;
+        self.aiding_sample(Stream::Gps, "gps.t", t, *ned)
+    }
+
+    /// GPS velocity, NED [m/s], stamped `t`; returns the sample's index.
+    pub fn gps_velocity(&mut self, t: f64, velocity: &[f64; 3]) -> Result<u32> {
+        finite3("gps_velocity", velocity)?;
+        self.aiding_sample(Stream::GpsVelocity, "gps_velocity.t", t, *velocity)
+    }
+
+    /// Releases everything still buffered (the end of a recording).
+    pub fn flush(&mut self) -> Result<()> {
+        self.release(f64::INFINITY)?;
+        self.after_arrival()
+    }
+
+    fn aiding_sample(
+        &mut self,
+        stream: Stream,
+        field: &'static str,
+        t: f64,
+        value: [f64; 3],
+    ) -> Result<u32> {
+        finite(field, t)?;
+        let slot = stream as usize - Stream::Inclinometer as usize;
+        let index = self.indices[slot];
+        self.indices[slot] += 1;
+        let valid = t - self.config.delays.of(stream);
+        let sample = Pending {
+            t: valid,
+            stream,
+            index,
+            value,
+        };
+        if valid < self.released {
+            // Its time has been fused past: refused, counted and reported.
+            let dof = match stream {
+                Stream::Inclinometer => 2,
+                Stream::Compass => 1,
+                _ => 3,
+            };
+            self.counters(stream).count(UpdateOutcome::TooOld);
+            let report = UpdateReport::unprocessed(UpdateOutcome::TooOld, dof);
+            self.emit(Event::Fused {
+                stream,
+                index,
+                t: valid,
+                report,
+            });
+            return Ok(index);
+        }
+        if self.aiding.is_full() {
+            self.health.forced_releases += 1;
+            self.release_next()?;
+        }
+        // Cannot fail: a slot was just freed if there was none.
+        let _ = self.aiding.insert(sample);
+        self.release(self.newest_gyro - self.lag)?;
+        self.after_arrival()?;
+        Ok(index)
+    }
+
+    fn counters(&mut self, stream: Stream) -> &mut SensorCounters {
+        match stream {
+            Stream::Inclinometer => &mut self.attitude.inclinometer_counters,
+            Stream::Compass => &mut self.attitude.compass_counters,
+            Stream::Gps => &mut self.position.gps_counters,
+            _ => &mut self.position.gps_velocity_counters,
+        }
+    }
+
+    fn emit(&mut self, event: Event) {
+        if self.events.push(Some(event)).is_some() {
+            self.health.events_lost += 1;
+        }
+    }
+
+    /// Releases, in time order, every buffered sample of validity up to `horizon`.
+    fn release(&mut self, horizon: f64) -> Result<()> {
+        while let Some(t) = self.next_time() {
+            if t > horizon {
+                break;
+            }
+            self.release_next()?;
+        }
         Ok(())
     }
 
-    /// Inclinometer roll and pitch [rad] at `t`.
-    pub fn inclinometers(&mut self, t: f64, roll: f64, pitch: f64) -> Result<UpdateReport> {
-        let r = self.attitude.update_inclinometers(t, roll, pitch)?;
-        self.fork_attitude_dead_reckoning();
-        Ok(r)
-    }
-
-    /// Compass heading [rad] at `t`.
-    pub fn compass(&mut self, t: f64, yaw: f64) -> Result<UpdateReport> {
-        let r = self.attitude.update_compass(t, yaw)?;
-        self.fork_attitude_dead_reckoning();
-        Ok(r)
-    }
-
-    /// GPS position, NED [m], at `t`. Ignored (reported as not initialised) until the attitude
-    /// filter has an estimate.
-    pub fn gps(&mut self, t: f64, ned: &[f64; 3]) -> Result<UpdateReport> {
-        let Some(q) = self.attitude.quaternion() else {
-            finite("gps.t", t)?;
-            finite3("gps", ned)?;
-            return Ok(UpdateReport::unprocessed(UpdateOutcome::NotInitialised, 3));
-        };
-        let r = self.position.update_gps(t, ned, &q)?;
-        if self.dead_reckoning_position.is_none() {
-            self.dead_reckoning_position = self.position.nominal().copied();
+    /// Time and stream of the earliest buffered sample (ties: gyro, accelerometer, then the
+    /// aiding streams in [`Stream`] order).
+    fn next_sample(&self) -> Option<(f64, Stream)> {
+        let mut best: Option<(f64, Stream)> = None;
+        let candidates = [
+            self.gyros.front().map(|s| (s.0, Stream::Gyro)),
+            self.accels.front().map(|s| (s.0, Stream::Accel)),
+            self.aiding.first().map(|p| (p.t, p.stream)),
+        ];
+        for c in candidates.into_iter().flatten() {
+            if best.is_none_or(|b| c.0 < b.0 || (c.0 == b.0 && c.1 < b.1)) {
+                best = Some(c);
+            }
         }
-        Ok(r)
+        best
     }
 
-    /// GPS velocity, NED [m/s], at `t`.
-    pub fn gps_velocity(&mut self, t: f64, velocity: &[f64; 3]) -> Result<UpdateReport> {
-        let Some(q) = self.attitude.quaternion() else {
-            finite("gps_velocity.t", t)?;
-            finite3("gps_velocity", velocity)?;
-            return Ok(UpdateReport::unprocessed(UpdateOutcome::NotInitialised, 3));
+    fn next_time(&self) -> Option<f64> {
+        self.next_sample().map(|(t, _)| t)
+    }
+
+    /// Fuses the earliest buffered sample into the filters.
+    fn release_next(&mut self) -> Result<()> {
+        let Some((t, stream)) = self.next_sample() else {
+            return Ok(());
         };
-        self.position.update_gps_velocity(t, velocity, &q)
+        self.released = self.released.max(t);
+        match stream {
+            Stream::Gyro => {
+                let Some((t, w)) = self.gyros.pop() else {
+                    return Ok(());
+                };
+                let gap = self
+                    .last_released_gyro
+                    .is_some_and(|tp| t - tp > self.config.max_imu_gap);
+                self.last_released_gyro = Some(t);
+                if gap && self.attitude.is_initialised() {
+                    self.health.imu_gaps += 1;
+                    self.predictor.invalidate();
+                    self.attitude.restart_after_gap(t, &w)
+                } else {
+                    self.attitude.propagate(t, &w)
+                }
+            }
+            Stream::Accel => {
+                let Some((t, f)) = self.accels.pop() else {
+                    return Ok(());
+                };
+                let gap = self
+                    .last_released_accel
+                    .is_some_and(|tp| t - tp > self.config.max_imu_gap);
+                self.last_released_accel = Some(t);
+                let Some(q) = self.attitude.quaternion() else {
+                    return Ok(());
+                };
+                if gap && self.position.is_initialised() {
+                    self.predictor.invalidate();
+                    return self.position.restart_after_gap(t, &f, &q);
+                }
+                let p_theta = self
+                    .attitude
+                    .covariance()
+                    .fixed_view::<3, 3>(0, 0)
+                    .into_owned();
+                self.position.propagate(t, &f, &q, &p_theta)
+            }
+            _ => {
+                let Some(p) = self.aiding.pop_first() else {
+                    return Ok(());
+                };
+                self.fuse(&p)
+            }
+        }
     }
 
-    /// Dead reckoning starts from the filter's initial state, before any update touches it.
-    fn fork_attitude_dead_reckoning(&mut self) {
-        if self.dead_reckoning_attitude.is_none() {
-            self.dead_reckoning_attitude = self.attitude.nominal().copied();
+    /// One aiding sample at its time of validity.
+    fn fuse(&mut self, p: &Pending) -> Result<()> {
+        // Batch and delayed runs know the next gyro sample: the attitude filter interpolates
+        // the rate towards it rather than holding the last one.
+        if let Some(&(tg, g)) = self.gyros.front()
+            && tg > p.t
+        {
+            self.attitude.set_next_gyro(tg, &g);
         }
+        let attitude_before = self.attitude.nominal().copied();
+        let position_before = self.position.nominal().copied();
+        let report = match p.stream {
+            Stream::Inclinometer => self.attitude.update_inclinometers(p.t, p.value[0], p.value[1])?,
+            Stream::Compass => self.attitude.update_compass(p.t, p.value[0])?,
+            Stream::Gps | Stream::GpsVelocity => match self.attitude.quaternion() {
+                None => {
+                    let report = UpdateReport::unprocessed(UpdateOutcome::NotInitialised, 3);
+                    self.counters(p.stream).count(report.outcome);
+                    report
+                }
+                Some(q) if p.stream == Stream::Gps => self.position.update_gps(p.t, &p.value, &q)?,
+                Some(q) => self.position.update_gps_velocity(p.t, &p.value, &q)?,
+            },
+            Stream::Gyro | Stream::Accel => return Ok(()),
+        };
+        self.emit(Event::Fused {
+            stream: p.stream,
+            index: p.index,
+            t: p.t,
+            report,
+        });
+        let attitude_aiding = matches!(p.stream, Stream::Inclinometer | Stream::Compass);
+        match report.outcome {
+            UpdateOutcome::Accepted => {
+                if attitude_aiding {
+                    if let (Some(b), Some(a)) = (attitude_before, self.attitude.nominal()) {
+                        self.predictor.attitude_corrected(&b, a, self.position.nominal());
+                    }
+                } else if let (Some(b), Some(a)) = (position_before, self.position.nominal()) {
+                    self.predictor.position_corrected(&b, a);
+                }
+            }
+            UpdateOutcome::Reset => {
+                let last = if attitude_aiding {
+                    self.attitude.last_reset()
+                } else {
+                    self.position.last_reset()
+                };
+                if let Some((kind, t)) = last {
+                    self.health.resets += 1;
+                    self.emit(Event::Reset { kind, t });
+                }
+                self.predictor.invalidate();
+            }
+            UpdateOutcome::NotInitialised => self.predictor.invalidate(),
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// After a sample has arrived and been released as far as the horizon: re-seed the
+    /// output predictor if it needs it, fork dead reckoning once the filters start.
+    fn after_arrival(&mut self) -> Result<()> {
+        let waiting = !(self.gyros.is_empty() && self.accels.is_empty());
+        if waiting && self.predictor.needs_resync(self.gyros.len()) {
+            self.predictor
+                .resync(&self.attitude, &self.position, &self.gyros, &self.accels)?;
+        }
+        if self.dead_reckoning_attitude.is_none()
+            && let Some(o) = self.output()
+        {
+            self.dead_reckoning_attitude = Some(o.attitude);
+        }
+        if self.dead_reckoning_position.is_none()
+            && let Some(p) = self.output().and_then(|o| o.position)
+        {
+            self.dead_reckoning_position = Some(p);
+        }
+        Ok(())
     }
 }

@@ -4,11 +4,11 @@
 //! reads them into a validated [`NavigatorConfig`] and writes them back. Missing keys keep
 //! the paper's values ([`NavigatorConfig::paper`]); unknown keys are refused.
 
-use super::NavigatorConfig;
+use super::{NavigatorConfig, SensorDelays};
 use crate::attitude::AttitudeConfig;
 use crate::gyro::GyroNoise;
 use crate::integrator::Integrator;
-use crate::position::PositionConfig;
+use crate::position::{PositionConfig, VelocitySource};
 use serde::{Deserialize, Serialize};
 
 /// Flat form of [`NavigatorConfig`]; see the field docs of [`AttitudeConfig`] and
@@ -32,6 +32,8 @@ pub struct EstimatorFields {
     pub initial_bias_sigma: f64,
     /// Quaternion integrator: "commutator" (paper eq. 9) or "exponential".
     pub integrator: Integrator,
+    /// Yaw resets to the compass after this long of unbroken rejection [s] (0: never).
+    pub compass_reset_timeout: f64,
     /// σa, accelerometer white noise [m/s²/√Hz].
     pub accel_noise_density: f64,
     /// GPS horizontal position noise [m].
@@ -40,10 +42,14 @@ pub struct EstimatorFields {
     pub gps_vertical_sigma: f64,
     /// GPS velocity noise [m/s].
     pub gps_velocity_sigma: f64,
-    /// Initial NED velocity [m/s].
+    /// Initial velocity from "aiding" (GPS velocity, else two fixes) or the "prior" below.
+    pub initial_velocity_source: VelocitySource,
+    /// Initial NED velocity [m/s] (prior).
     pub initial_velocity: [f64; 3],
-    /// Its standard deviation [m/s].
+    /// Its standard deviation [m/s] (prior).
     pub initial_velocity_sigma: f64,
+    /// Position and velocity reset to GPS after this long of unbroken rejection [s] (0: never).
+    pub gps_reset_timeout: f64,
     /// Add a 3-axis accelerometer-bias state.
     pub estimate_accel_bias: bool,
     /// Its random walk [m/s³/√Hz].
@@ -52,6 +58,16 @@ pub struct EstimatorFields {
     pub initial_accel_bias_sigma: f64,
     /// τ [s] of the attitude-coupling states (0: the paper's decoupled filters).
     pub attitude_coupling_time: f64,
+    /// GPS position delay: a fix stamped t describes the vehicle at t − gps_delay [s].
+    pub gps_delay: f64,
+    /// GPS velocity delay [s].
+    pub gps_velocity_delay: f64,
+    /// Compass delay [s].
+    pub compass_delay: f64,
+    /// Inclinometer delay [s].
+    pub inclinometer_delay: f64,
+    /// An IMU interval longer than this [s] restarts the filters from aiding.
+    pub max_imu_gap: f64,
 }
 
 impl Default for EstimatorFields {
@@ -62,7 +78,7 @@ impl Default for EstimatorFields {
 
 impl From<NavigatorConfig> for EstimatorFields {
     fn from(c: NavigatorConfig) -> Self {
-        let (a, p) = (c.attitude, c.position);
+        let (a, p, d) = (c.attitude, c.position, c.delays);
         Self {
             gyro_rate_noise_density: a.gyro.rate_noise_density,
             gyro_rate_random_walk_density: a.gyro.rate_random_walk_density,
@@ -72,16 +88,24 @@ impl From<NavigatorConfig> for EstimatorFields {
             initial_bias: a.initial_bias,
             initial_bias_sigma: a.initial_bias_sigma,
             integrator: a.integrator,
+            compass_reset_timeout: a.compass_reset_timeout,
             accel_noise_density: p.accel_noise_density,
             gps_sigma: p.gps_sigma,
             gps_vertical_sigma: p.gps_vertical_sigma,
             gps_velocity_sigma: p.gps_velocity_sigma,
+            initial_velocity_source: p.initial_velocity_source,
             initial_velocity: p.initial_velocity,
             initial_velocity_sigma: p.initial_velocity_sigma,
+            gps_reset_timeout: p.gps_reset_timeout,
             estimate_accel_bias: p.estimate_accel_bias,
             accel_bias_random_walk_density: p.accel_bias_random_walk_density,
             initial_accel_bias_sigma: p.initial_accel_bias_sigma,
             attitude_coupling_time: p.attitude_coupling_time,
+            gps_delay: d.gps,
+            gps_velocity_delay: d.gps_velocity,
+            compass_delay: d.compass,
+            inclinometer_delay: d.inclinometer,
+            max_imu_gap: c.max_imu_gap,
         }
     }
 }
@@ -103,6 +127,7 @@ impl TryFrom<EstimatorFields> for NavigatorConfig {
                 initial_bias: f.initial_bias,
                 initial_bias_sigma: f.initial_bias_sigma,
                 integrator: f.integrator,
+                compass_reset_timeout: f.compass_reset_timeout,
             },
             position: PositionConfig {
                 accel_noise_density: f.accel_noise_density,
@@ -112,11 +137,20 @@ impl TryFrom<EstimatorFields> for NavigatorConfig {
                 gps_sigma: f.gps_sigma,
                 gps_vertical_sigma: f.gps_vertical_sigma,
                 gps_velocity_sigma: f.gps_velocity_sigma,
+                initial_velocity_source: f.initial_velocity_source,
                 initial_velocity: f.initial_velocity,
                 initial_velocity_sigma: f.initial_velocity_sigma,
+                gps_reset_timeout: f.gps_reset_timeout,
                 gate_probability: f.gate_probability,
                 attitude_coupling_time: f.attitude_coupling_time,
             },
+            delays: SensorDelays {
+                gps: f.gps_delay,
+                gps_velocity: f.gps_velocity_delay,
+                compass: f.compass_delay,
+                inclinometer: f.inclinometer_delay,
+            },
+            max_imu_gap: f.max_imu_gap,
         };
         c.validate()?;
         Ok(c)

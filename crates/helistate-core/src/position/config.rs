@@ -21,10 +21,15 @@ pub struct PositionConfig {
     pub gps_vertical_sigma: f64,
     /// GPS velocity noise per axis [m/s].
     pub gps_velocity_sigma: f64,
-    /// Initial velocity estimate, NED [m/s].
+    /// Where the initial velocity comes from.
+    pub initial_velocity_source: VelocitySource,
+    /// Initial velocity estimate, NED [m/s] (with [`VelocitySource::Prior`]).
     pub initial_velocity: [f64; 3],
-    /// Initial velocity standard deviation [m/s].
+    /// Initial velocity standard deviation [m/s] (with [`VelocitySource::Prior`]).
     pub initial_velocity_sigma: f64,
+    /// After GPS position has been rejected continuously for this long [s], position and
+    /// velocity are reset to GPS (PX4 EKF2's `EKF2_RESET_TOUT`-like 7 s; 0 never resets).
+    pub gps_reset_timeout: f64,
     /// Probability inside the χ² gate of GPS updates; `1.0` disables it.
     pub gate_probability: f64,
     /// Correlation time τ [s] of the attitude-induced acceleration error `δc ≈ −R̂[f×]δθ`.
@@ -35,9 +40,28 @@ pub struct PositionConfig {
     pub attitude_coupling_time: f64,
 }
 
+/// Where the position filter takes its initial velocity from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
+pub enum VelocitySource {
+    /// From the aiding: a GPS velocity of the first fix's time if there is one, else the
+    /// difference of the first two fixes; the filter starts once it has either.
+    #[default]
+    Aiding,
+    /// From `initial_velocity` ± `initial_velocity_sigma` at the first fix (the paper's
+    /// vehicle starts at rest).
+    Prior,
+}
+
 impl PositionConfig {
-    /// The paper's values: σa = 0.05 m/s²/√Hz, GPS σ = 0.07 m on every axis; the vehicle
-    /// starts at rest ± 1 m/s; no accelerometer-bias state; gate at 99.99 %. Attitude
+    /// The paper's values: σa = 0.05 m/s²/√Hz, GPS σ = 0.07 m on every axis; no
+    /// accelerometer-bias state; gate at 99.99 %. Not in the paper: the initial velocity
+    /// comes from the aiding (the paper's vehicle starts at rest, so it assumed 0 ± 1 m/s;
+    /// [`VelocitySource::Prior`] restores that), and position resets after 7 s of rejection. Attitude
     /// coupling on with τ = 10 s (not in the paper, whose filters are fully decoupled: set it
     /// to 0 for that): without it the position filter is over-confident by the tilt error,
     /// ANEES 6.2 instead of 6 and errors of 3.9σ after a 20 s GPS outage.
@@ -50,8 +74,10 @@ impl PositionConfig {
             gps_sigma: paper::GPS_SIGMA,
             gps_vertical_sigma: paper::GPS_SIGMA,
             gps_velocity_sigma: 0.1,
+            initial_velocity_source: VelocitySource::Aiding,
             initial_velocity: [0.0; 3],
             initial_velocity_sigma: 1.0,
+            gps_reset_timeout: 7.0,
             gate_probability: 0.9999,
             attitude_coupling_time: 10.0,
         }
@@ -72,6 +98,7 @@ impl PositionConfig {
             finite("initial_velocity", v)?;
         }
         positive("initial_velocity_sigma", self.initial_velocity_sigma)?;
+        non_negative("gps_reset_timeout", self.gps_reset_timeout)?;
         gate_probability("gate_probability", self.gate_probability)?;
         non_negative("attitude_coupling_time", self.attitude_coupling_time)?;
         if self.estimate_accel_bias && self.attitude_coupling_time > 0.0 {

@@ -9,12 +9,14 @@
 pub mod config;
 pub mod nominal;
 
-pub use config::PositionConfig;
+pub use config::{PositionConfig, VelocitySource};
 pub use nominal::{GRAVITY_NED, NominalPosition};
 
 use crate::accel::{CouplingFactors, Driving, Layout, error_transition, propagate_kronecker};
 use crate::error::{Error, ErrorKind, Result, finite, finite3, time_after};
-use crate::kalman::{self, SensorCounters, UpdateOutcome, UpdateReport, gate_thresholds};
+use crate::kalman::{
+    self, ResetKind, SensorCounters, UpdateOutcome, UpdateReport, gate_thresholds,
+};
 use crate::rotation::{Quat, skew};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
@@ -23,6 +25,19 @@ use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 enum Direct {
     Position,
     Velocity,
+}
+
+/// A GPS velocity within this much time of a fix [s] is taken as the fix's velocity.
+const MAX_PAIRING: f64 = 0.1;
+/// Two fixes further apart than this [s] are not differenced into a velocity.
+const MAX_FIX_SPAN: f64 = 2.0;
+
+/// A starting state built from aiding: position, velocity, their covariance blocks.
+struct Start {
+    position: Vector3<f64>,
+    velocity: Vector3<f64>,
+    p_vv: Matrix3<f64>,
+    p_rv: Matrix3<f64>,
 }
 
 /// Position filter with `N` error states (6 or 9; see the module docs).
@@ -40,6 +55,14 @@ pub struct PositionFilter<const N: usize> {
     driving: Driving,
     /// Coupling-block transition factors of the last step length (IMU steps repeat).
     factors: Option<CouplingFactors>,
+    /// Latest GPS position fix and latest GPS velocity (time, value), whatever their outcome.
+    last_fix: Option<(f64, Vector3<f64>)>,
+    last_velocity: Option<(f64, Vector3<f64>)>,
+    /// Time of the first GPS rejection of the current unbroken run of rejections.
+    gps_rejected_since: Option<f64>,
+    /// After an IMU gap: the next usable GPS resets position and velocity.
+    awaiting_reset: bool,
+    last_reset: Option<(ResetKind, f64)>,
     /// Counters of the GPS position updates.
     pub gps_counters: SensorCounters,
     /// Counters of the GPS velocity updates.
@@ -79,6 +102,11 @@ impl<const N: usize> PositionFilter<N> {
                     * config.accel_bias_random_walk_density,
                 coupling: None,
             },
+            last_fix: None,
+            last_velocity: None,
+            gps_rejected_since: None,
+            awaiting_reset: false,
+            last_reset: None,
             gps_counters: SensorCounters::default(),
             gps_velocity_counters: SensorCounters::default(),
             last_report: UpdateReport::default(),
@@ -108,6 +136,47 @@ impl<const N: usize> PositionFilter<N> {
     /// Report of the most recent update.
     pub fn last_report(&self) -> &UpdateReport {
         &self.last_report
+    }
+
+    /// The most recent reset: why, and the time of the measurement that made it.
+    pub fn last_reset(&self) -> Option<(ResetKind, f64)> {
+        self.last_reset
+    }
+
+    /// Whether the filter waits for GPS to reset after an IMU gap.
+    pub fn is_awaiting_reset(&self) -> bool {
+        self.awaiting_reset
+    }
+
+    /// Restarts after an IMU gap ending with the accelerometer sample `accel` at `t`: the
+    /// state is not integrated across the gap (no acceleration is assumed for it). The
+    /// velocity variance grows by (1 g × gap)² and the position variance by what that
+    /// velocity and the old one cover in the gap, until the next GPS resets both
+    /// ([`ResetKind::ImuGap`]).
+    pub fn restart_after_gap(&mut self, t: f64, accel: &[f64; 3], q: &Quat) -> Result<()> {
+        finite("accel.t", t)?;
+        finite3("accel", accel)?;
+        let Some(nominal) = self.nominal.as_mut() else {
+            let p_theta = Matrix3::zeros();
+            return self.propagate(t, accel, q, &p_theta);
+        };
+        let gap = (t - nominal.t).max(0.0);
+        nominal.skip_to(t, &Vector3::from(*accel), q);
+        let g = crate::paper::STANDARD_GRAVITY;
+        for i in 0..3 {
+            let sv = libm::sqrt(self.p[(i + 3, i + 3)]);
+            let sr = libm::sqrt(self.p[(i, i)]) + sv * gap + 0.5 * g * gap * gap;
+            for j in 0..N {
+                for k in [i, i + 3] {
+                    self.p[(k, j)] = 0.0;
+                    self.p[(j, k)] = 0.0;
+                }
+            }
+            self.p[(i, i)] = sr * sr;
+            self.p[(i + 3, i + 3)] = sv * sv + (g * gap) * (g * gap);
+        }
+        self.awaiting_reset = true;
+        Ok(())
     }
 
     /// Propagates with a body specific-force sample `accel` [m/s²] at `t`, rotated into NED
@@ -178,41 +247,197 @@ impl<const N: usize> PositionFilter<N> {
         finite3(field, value)?;
         self.last_gps_t[slot] = t;
         let z = Vector3::from(*value);
-        let y = match self.nominal.as_mut() {
-            None => {
-                if kind == Direct::Position {
-                    self.initialise(t, z);
-                }
-                self.last_report = UpdateReport::unprocessed(UpdateOutcome::NotInitialised, 3);
-                self.counters(kind).count(UpdateOutcome::NotInitialised);
-                return Ok(self.last_report);
-            }
-            Some(nominal) => {
-                // Meet the measurement at its own time, holding the last acceleration.
-                let dt = nominal.extrapolate_to(t);
-                let r = *q.to_rotation_matrix().matrix();
-                let (l, d) = (&self.layout, &self.driving);
-                propagate_covariance(l, d, &mut self.factors, &mut self.p, &r, dt);
-                match kind {
+        // Meet the measurement at its own time, holding the last acceleration.
+        if let Some(nominal) = self.nominal.as_mut() {
+            let dt = nominal.extrapolate_to(t);
+            let r = *q.to_rotation_matrix().matrix();
+            let (l, d) = (&self.layout, &self.driving);
+            propagate_covariance(l, d, &mut self.factors, &mut self.p, &r, dt);
+        }
+        let report = match self.nominal.as_ref() {
+            Some(nominal) if !self.awaiting_reset => {
+                let y = match kind {
                     Direct::Position => z - nominal.position,
                     Direct::Velocity => z - nominal.velocity,
+                };
+                let noise = match kind {
+                    Direct::Position => self.gps_noise(),
+                    Direct::Velocity => {
+                        let s = self.config.gps_velocity_sigma;
+                        Matrix3::identity() * (s * s)
+                    }
+                };
+                let report = self.update_block(offset, &y, &noise);
+                self.counters(kind).count(report.outcome);
+                match kind {
+                    Direct::Position => self.gps_recovery(t, z, report),
+                    Direct::Velocity => report,
                 }
             }
+            _ => self.try_start(kind, t, z),
         };
-        let c = &self.config;
-        let noise = match kind {
-            Direct::Position => {
-                let (h, v) = (
-                    c.gps_sigma * c.gps_sigma,
-                    c.gps_vertical_sigma * c.gps_vertical_sigma,
-                );
-                Matrix3::from_diagonal(&Vector3::new(h, h, v))
-            }
-            Direct::Velocity => Matrix3::identity() * (c.gps_velocity_sigma * c.gps_velocity_sigma),
-        };
-        let report = self.update_block(offset, &y, &noise);
-        self.counters(kind).count(report.outcome);
+        match kind {
+            Direct::Position => self.last_fix = Some((t, z)),
+            Direct::Velocity => self.last_velocity = Some((t, z)),
+        }
+        self.last_report = report;
         Ok(report)
+    }
+
+    fn gps_noise(&self) -> Matrix3<f64> {
+        let c = &self.config;
+        let (h, v) = (
+            c.gps_sigma * c.gps_sigma,
+            c.gps_vertical_sigma * c.gps_vertical_sigma,
+        );
+        Matrix3::from_diagonal(&Vector3::new(h, h, v))
+    }
+
+    /// Tracks unbroken GPS rejection; once it has lasted `gps_reset_timeout`, resets position
+    /// and velocity to GPS (PX4 EKF2 does the same after `EKF2_RESET_TOUT`-like timeouts).
+    fn gps_recovery(&mut self, t: f64, z: Vector3<f64>, report: UpdateReport) -> UpdateReport {
+        match report.outcome {
+            UpdateOutcome::Accepted => {
+                self.gps_rejected_since = None;
+                return report;
+            }
+            UpdateOutcome::RejectedByGate => {}
+            _ => return report,
+        }
+        let since = *self.gps_rejected_since.get_or_insert(t);
+        let timeout = self.config.gps_reset_timeout;
+        if timeout <= 0.0 || t - since < timeout {
+            return report;
+        }
+        let Some(start) = self.start_from_fix(t, z) else {
+            return report;
+        };
+        self.apply_start(t, start, Some(ResetKind::GpsRejected));
+        self.gps_rejected_since = None;
+        self.gps_counters.rejected -= 1;
+        self.gps_counters.count(UpdateOutcome::Reset);
+        UpdateReport {
+            outcome: UpdateOutcome::Reset,
+            ..report
+        }
+    }
+
+    /// Starts the filter (or resets it after an IMU gap) if this measurement completes what a
+    /// start needs; reports `NotInitialised` for a first start and `Reset` for a reset.
+    fn try_start(&mut self, kind: Direct, t: f64, z: Vector3<f64>) -> UpdateReport {
+        let c = &self.config;
+        let start = match (c.initial_velocity_source, kind) {
+            (VelocitySource::Prior, Direct::Position) => Some(Start {
+                position: z,
+                velocity: Vector3::from(c.initial_velocity),
+                p_vv: Matrix3::identity() * (c.initial_velocity_sigma * c.initial_velocity_sigma),
+                p_rv: Matrix3::zeros(),
+            }),
+            (VelocitySource::Prior, Direct::Velocity) => None,
+            (VelocitySource::Aiding, Direct::Position) => self.start_from_fix(t, z),
+            (VelocitySource::Aiding, Direct::Velocity) => self
+                .last_fix
+                .filter(|(tf, _)| (t - tf).abs() <= MAX_PAIRING)
+                .map(|(tf, zf)| Start {
+                    position: zf + z * (t - tf),
+                    velocity: z,
+                    p_vv: Matrix3::identity() * (c.gps_velocity_sigma * c.gps_velocity_sigma),
+                    p_rv: Matrix3::zeros(),
+                }),
+        };
+        let reset = self.nominal.is_some().then_some(ResetKind::ImuGap);
+        let outcome = match (start, reset) {
+            (Some(s), _) => {
+                self.apply_start(t, s, reset);
+                if reset.is_some() {
+                    UpdateOutcome::Reset
+                } else {
+                    UpdateOutcome::NotInitialised
+                }
+            }
+            (None, _) => UpdateOutcome::NotInitialised,
+        };
+        self.counters(kind).count(outcome);
+        UpdateReport::unprocessed(outcome, 3)
+    }
+
+    /// Position and velocity from the fix `z` at `t`: the velocity is a GPS velocity of the
+    /// same time if one arrived, else the difference of the previous fix and this one, moved
+    /// from the middle of their interval to its end with the held acceleration; its
+    /// covariance follows from the GPS noise, `P_vv = 2R/Δt²`, `P_rv = R/Δt`.
+    fn start_from_fix(&self, t: f64, z: Vector3<f64>) -> Option<Start> {
+        let c = &self.config;
+        if let Some((_, v)) = self
+            .last_velocity
+            .filter(|(tv, _)| (t - tv).abs() <= MAX_PAIRING)
+        {
+            return Some(Start {
+                position: z,
+                velocity: v,
+                p_vv: Matrix3::identity() * (c.gps_velocity_sigma * c.gps_velocity_sigma),
+                p_rv: Matrix3::zeros(),
+            });
+        }
+        let (tp, zp) = self.last_fix?;
+        let dt = t - tp;
+        if !(dt > 0.0 && dt <= MAX_FIX_SPAN) {
+            return None;
+        }
+        let accel = self
+            .nominal
+            .as_ref()
+            .and_then(NominalPosition::held_acceleration)
+            .or(self.pending_accel.map(|(_, a)| a))
+            .unwrap_or_else(Vector3::zeros);
+        let r = self.gps_noise();
+        Some(Start {
+            position: z,
+            velocity: (z - zp) / dt + accel * (0.5 * dt),
+            p_vv: r * (2.0 / (dt * dt)),
+            p_rv: r / dt,
+        })
+    }
+
+    /// Sets position and velocity from `start` at `t` with their covariance blocks; a reset
+    /// keeps the other states and their variances but not their correlations with these.
+    fn apply_start(&mut self, t: f64, start: Start, reset: Option<ResetKind>) {
+        let c = self.config;
+        let r = self.gps_noise();
+        match self.nominal.as_mut() {
+            Some(nominal) => {
+                nominal.position = start.position;
+                nominal.velocity = start.velocity;
+                for i in 0..6 {
+                    for j in 0..N {
+                        self.p[(i, j)] = 0.0;
+                        self.p[(j, i)] = 0.0;
+                    }
+                }
+            }
+            None => {
+                let mut nominal =
+                    NominalPosition::new(t, start.position, start.velocity, self.pending_accel.take());
+                nominal.tau = c.attitude_coupling_time;
+                self.nominal = Some(nominal);
+                self.p = SMatrix::zeros();
+                if N == 9 {
+                    let sb = c.initial_accel_bias_sigma * c.initial_accel_bias_sigma;
+                    for i in 6..9 {
+                        self.p[(i, i)] = sb;
+                    }
+                }
+            }
+        }
+        self.p.fixed_view_mut::<3, 3>(0, 0).copy_from(&r);
+        self.p.fixed_view_mut::<3, 3>(3, 3).copy_from(&start.p_vv);
+        self.p.fixed_view_mut::<3, 3>(0, 3).copy_from(&start.p_rv);
+        self.p
+            .fixed_view_mut::<3, 3>(3, 0)
+            .copy_from(&start.p_rv.transpose());
+        self.awaiting_reset = false;
+        if let Some(kind) = reset {
+            self.last_reset = Some((kind, t));
+        }
     }
 
     fn counters(&mut self, kind: Direct) -> &mut SensorCounters {
@@ -233,35 +458,6 @@ impl<const N: usize> PositionFilter<N> {
         }
         self.last_report = correction.report;
         correction.report
-    }
-
-    /// Starts at the first GPS fix: position from it with the GPS variances, velocity from the
-    /// configuration, bias zero; the last accelerometer sample seeds the held acceleration.
-    fn initialise(&mut self, t: f64, position: Vector3<f64>) {
-        let c = &self.config;
-        let mut nominal = NominalPosition::new(
-            t,
-            position,
-            Vector3::from(c.initial_velocity),
-            self.pending_accel.take(),
-        );
-        nominal.tau = c.attitude_coupling_time;
-        let mut p = SMatrix::<f64, N, N>::zeros();
-        let sv = c.initial_velocity_sigma * c.initial_velocity_sigma;
-        for i in 0..3 {
-            let s = if i < 2 {
-                c.gps_sigma
-            } else {
-                c.gps_vertical_sigma
-            };
-            p[(i, i)] = s * s;
-            p[(i + 3, i + 3)] = sv;
-            if N == 9 {
-                p[(i + 6, i + 6)] = c.initial_accel_bias_sigma * c.initial_accel_bias_sigma;
-            }
-        }
-        self.p = p;
-        self.nominal = Some(nominal);
     }
 }
 

@@ -71,6 +71,35 @@ impl NominalPosition {
         Ok(dt)
     }
 
+    /// Restarts after an IMU gap: the state time jumps to the accelerometer sample at `t`
+    /// (body specific force, rotated with `q`) without integrating across the gap.
+    pub fn skip_to(&mut self, t: f64, accel: &Vector3<f64>, q: &Quat) {
+        self.t = self.t.max(t);
+        self.last = Some((t, self.acceleration(accel, q)));
+    }
+
+    /// Rotates by `dr` (NED frame) everything this state integrated since `origin`, an
+    /// earlier state of the same trajectory: the velocity and position increments net of
+    /// gravity, and the held acceleration. This is how an attitude correction at `origin`'s
+    /// time reaches a later state: `u = u₀ + δR (u − u₀ − gΔt) + gΔt`,
+    /// `r = r₀ + u₀Δt + δR (r − r₀ − u₀Δt − gΔt²/2) + gΔt²/2`.
+    pub fn rotate_since(&mut self, origin: &NominalPosition, dr: &Quat) {
+        let dt = self.t - origin.t;
+        let g = GRAVITY_NED;
+        let dv = self.velocity - origin.velocity - g * dt;
+        let dp = self.position - origin.position - origin.velocity * dt - g * (0.5 * dt * dt);
+        self.velocity = origin.velocity + dr * dv + g * dt;
+        self.position = origin.position + origin.velocity * dt + dr * dp + g * (0.5 * dt * dt);
+        if let Some((t, a)) = self.last {
+            self.last = Some((t, dr * (a - g) + g));
+        }
+    }
+
+    /// The kinematic acceleration held from the last accelerometer sample, NED [m/s²].
+    pub fn held_acceleration(&self) -> Option<Vector3<f64>> {
+        self.last.map(|(_, a)| a)
+    }
+
     /// Moves the state ahead to `t` holding the last acceleration; returns `Δt` (0 if `t` is
     /// not ahead).
     pub fn extrapolate_to(&mut self, t: f64) -> f64 {
