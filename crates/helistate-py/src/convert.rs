@@ -136,6 +136,8 @@ pub fn counters_dict<'py>(
         e.set_item("accepted", c.accepted)?;
         e.set_item("rejected", c.rejected)?;
         e.set_item("skipped", c.skipped)?;
+        e.set_item("resets", c.resets)?;
+        e.set_item("too_old", c.too_old)?;
         d.set_item(*name, e)?;
     }
     Ok(d)
@@ -165,5 +167,33 @@ pub fn outcome_name(o: UpdateOutcome) -> &'static str {
         UpdateOutcome::RejectedByGate => "rejected",
         UpdateOutcome::Singular => "singular",
         UpdateOutcome::NotInitialised => "not_initialised",
+        UpdateOutcome::Reset => "reset",
+        UpdateOutcome::TooOld => "too_old",
     }
+}
+
+/// The stream as the Python API names it.
+pub fn stream_name(s: helistate_core::navigator::Stream) -> &'static str {
+    use helistate_core::navigator::Stream;
+    match s {
+        Stream::Gyro => "gyro",
+        Stream::Accel => "accel",
+        Stream::Inclinometer => "inclinometer",
+        Stream::Compass => "compass",
+        Stream::Gps => "gps",
+        Stream::GpsVelocity => "gps_velocity",
+    }
+}
+
+/// The navigator's health counters as a dict.
+pub fn health_dict<'py>(
+    py: Python<'py>,
+    h: &helistate_core::navigator::NavigatorHealth,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("forced_releases", h.forced_releases)?;
+    d.set_item("events_lost", h.events_lost)?;
+    d.set_item("resets", h.resets)?;
+    d.set_item("imu_gaps", h.imu_gaps)?;
+    Ok(d)
 }

@@ -1,7 +1,9 @@
 //! Python face of the Navigator batch: both filters and dead reckoning over a whole log.
 
-use crate::convert::{array, cube, matrix, navigator_config, rows, value_error, vector};
-use helistate_core::kalman::{UpdateOutcome, UpdateReport};
+use crate::convert::{
+    array, counters_dict, cube, health_dict, matrix, navigator_config, rows, value_error, vector,
+};
+use helistate_core::kalman::{ResetKind, UpdateOutcome, UpdateReport};
 use helistate_core::navigator::batch::{
     self, AttitudeState, NavigationInputs, NavigationSink, PositionState, Stream,
 };
@@ -59,6 +61,8 @@ struct Buffers {
     rows: usize,
     first_position_row: Option<usize>,
     t: Vec<f64>,
+    covariance_t: Vec<f64>,
+    resets: Vec<(&'static str, f64)>,
     quaternion: Vec<f64>,
     gyro_bias: Vec<f64>,
     attitude_sigma: Vec<f64>,
@@ -86,6 +90,8 @@ impl Buffers {
             rows: 0,
             first_position_row: None,
             t: cap(1),
+            covariance_t: cap(1),
+            resets: Vec::new(),
             quaternion: cap(4),
             gyro_bias: cap(3),
             attitude_sigma: cap(6),
@@ -121,6 +127,7 @@ impl<const N: usize> NavigationSink<N> for Buffers {
         p: Option<&PositionState<'_, N>>,
     ) {
         self.t.push(t);
+        self.covariance_t.push(a.covariance_time);
         self.quaternion.extend_from_slice(&a.quaternion);
         self.gyro_bias.extend_from_slice(&a.gyro_bias);
         self.attitude_sigma
@@ -182,6 +189,10 @@ impl<const N: usize> NavigationSink<N> for Buffers {
         };
         self.aiding[slot].record(j, r);
     }
+
+    fn reset(&mut self, kind: ResetKind, t: f64) {
+        self.resets.push((kind.name(), t));
+    }
 }
 
 /// Runs both filters and dead reckoning over a whole recording in one call. Streams may be
@@ -235,6 +246,24 @@ pub fn run_navigation<'py>(
     d.set_item("position_first_row", out.first_position_row)?;
     d.set_item("position_states", states)?;
     d.set_item("t", array(py, out.t))?;
+    d.set_item("covariance_t", array(py, out.covariance_t))?;
+    let resets = PyDict::new(py);
+    resets.set_item("kind", out.resets.iter().map(|r| r.0).collect::<Vec<_>>())?;
+    resets.set_item("t", array(py, out.resets.iter().map(|r| r.1).collect()))?;
+    d.set_item("resets", resets)?;
+    d.set_item("health", health_dict(py, &summary.health)?)?;
+    d.set_item(
+        "counters",
+        counters_dict(
+            py,
+            &[
+                ("inclinometer", summary.inclinometer),
+                ("compass", summary.compass),
+                ("gps", summary.gps),
+                ("gps_velocity", summary.gps_velocity),
+            ],
+        )?,
+    )?;
     d.set_item("quaternion", matrix(py, out.quaternion, 4)?)?;
     d.set_item("gyro_bias", matrix(py, out.gyro_bias, 3)?)?;
     d.set_item("attitude_sigma", matrix(py, out.attitude_sigma, 6)?)?;

@@ -1,7 +1,11 @@
 //! Streaming (one sample per call) Navigator and PositionFilter classes.
 
-use crate::convert::{counters_dict, navigator_config, outcome_name, square, value_error, vec3};
-use helistate_core::navigator::Navigator;
+use crate::convert::{
+    counters_dict, health_dict, navigator_config, outcome_name, square, stream_name, value_error,
+    vec3,
+};
+use helistate_core::navigator::{Event, Navigator};
+use helistate_core::rotation::to_euler;
 use helistate_core::position::{NominalPosition, PositionFilter};
 use helistate_core::rotation::to_xyzw;
 use nalgebra::{DMatrix, Matrix3};
@@ -56,45 +60,88 @@ impl PyNavigator {
         with_nav!(&mut self.inner, n => n.accel(t, &accel)).map_err(value_error)
     }
 
-    /// Inclinometer roll and pitch [rad]; returns the outcome name.
-    fn update_inclinometers(&mut self, t: f64, roll: f64, pitch: f64) -> PyResult<&'static str> {
-        let r = with_nav!(&mut self.inner, n => n.inclinometers(t, roll, pitch))
-            .map_err(value_error)?;
-        Ok(outcome_name(r.outcome))
+    /// Inclinometer roll and pitch [rad] stamped t; returns the sample's index (its outcome
+    /// arrives through `events()` once the fusion horizon reaches its time).
+    fn update_inclinometers(&mut self, t: f64, roll: f64, pitch: f64) -> PyResult<u32> {
+        with_nav!(&mut self.inner, n => n.inclinometers(t, roll, pitch)).map_err(value_error)
     }
 
-    /// Compass heading [rad]; returns the outcome name.
-    fn update_compass(&mut self, t: f64, yaw: f64) -> PyResult<&'static str> {
-        let r = with_nav!(&mut self.inner, n => n.compass(t, yaw)).map_err(value_error)?;
-        Ok(outcome_name(r.outcome))
+    /// Compass heading [rad] stamped t; returns the sample's index.
+    fn update_compass(&mut self, t: f64, yaw: f64) -> PyResult<u32> {
+        with_nav!(&mut self.inner, n => n.compass(t, yaw)).map_err(value_error)
     }
 
-    /// GPS position, NED [m]; returns the outcome name.
-    fn update_gps(&mut self, t: f64, ned: [f64; 3]) -> PyResult<&'static str> {
-        let r = with_nav!(&mut self.inner, n => n.gps(t, &ned)).map_err(value_error)?;
-        Ok(outcome_name(r.outcome))
+    /// GPS position, NED [m], stamped t; returns the sample's index.
+    fn update_gps(&mut self, t: f64, ned: [f64; 3]) -> PyResult<u32> {
+        with_nav!(&mut self.inner, n => n.gps(t, &ned)).map_err(value_error)
     }
 
-    /// GPS velocity, NED [m/s]; returns the outcome name.
-    fn update_gps_velocity(&mut self, t: f64, velocity: [f64; 3]) -> PyResult<&'static str> {
-        let r =
-            with_nav!(&mut self.inner, n => n.gps_velocity(t, &velocity)).map_err(value_error)?;
-        Ok(outcome_name(r.outcome))
+    /// GPS velocity, NED [m/s], stamped t; returns the sample's index.
+    fn update_gps_velocity(&mut self, t: f64, velocity: [f64; 3]) -> PyResult<u32> {
+        with_nav!(&mut self.inner, n => n.gps_velocity(t, &velocity)).map_err(value_error)
     }
 
+    /// Fuses everything still buffered (the end of a recording).
+    fn flush(&mut self) -> PyResult<()> {
+        with_nav!(&mut self.inner, n => n.flush()).map_err(value_error)
+    }
+
+    /// What happened since the last call, oldest first: one dict per fused aiding sample
+    /// (`stream`, `index`, `t` of validity, `outcome`, `nis`) and per reset (`reset`, `t`).
+    fn events<'py>(&mut self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        let mut out = Vec::new();
+        while let Some(e) = with_nav!(&mut self.inner, n => n.next_event()) {
+            let d = PyDict::new(py);
+            match e {
+                Event::Fused {
+                    stream,
+                    index,
+                    t,
+                    report,
+                } => {
+                    d.set_item("stream", stream_name(stream))?;
+                    d.set_item("index", index)?;
+                    d.set_item("t", t)?;
+                    d.set_item("outcome", outcome_name(report.outcome))?;
+                    d.set_item("nis", report.nis)?;
+                }
+                Event::Reset { kind, t } => {
+                    d.set_item("reset", kind.name())?;
+                    d.set_item("t", t)?;
+                }
+            }
+            out.push(d);
+        }
+        Ok(out)
+    }
+
+    /// Time of the fusion horizon [s]: the covariances describe the state there.
+    #[getter]
+    fn fusion_time(&self) -> f64 {
+        with_nav!(&self.inner, n => n.fusion_time())
+    }
+
+    /// Forced releases, lost events, resets and IMU gaps so far.
+    #[getter]
+    fn health<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let h = with_nav!(&self.inner, n => *n.health());
+        health_dict(py, &h)
+    }
+
+    /// Current-time attitude [x, y, z, w] (at the newest IMU sample).
     #[getter]
     fn quaternion<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        with_nav!(&self.inner, n => n.attitude().quaternion()).map(|q| to_xyzw(&q).to_pyarray(py))
+        with_nav!(&self.inner, n => n.output()).map(|o| to_xyzw(&o.attitude.q).to_pyarray(py))
     }
 
     #[getter]
     fn euler<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        with_nav!(&self.inner, n => n.attitude().euler()).map(|e| e.to_pyarray(py))
+        with_nav!(&self.inner, n => n.output()).map(|o| to_euler(&o.attitude.q).to_pyarray(py))
     }
 
     #[getter]
     fn gyro_bias<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        with_nav!(&self.inner, n => n.attitude().gyro_bias()).map(|b| vec3(py, b))
+        with_nav!(&self.inner, n => n.output()).map(|o| vec3(py, o.attitude.bias))
     }
 
     #[getter]
@@ -103,20 +150,21 @@ impl PyNavigator {
         square(py, p)
     }
 
+    /// Current-time position, NED [m].
     #[getter]
     fn position<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        with_nav!(&self.inner, n => n.position().nominal().map(|p| p.position)).map(|v| vec3(py, v))
+        with_nav!(&self.inner, n => n.output().and_then(|o| o.position)).map(|p| vec3(py, p.position))
     }
 
     #[getter]
     fn velocity<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        with_nav!(&self.inner, n => n.position().nominal().map(|p| p.velocity)).map(|v| vec3(py, v))
+        with_nav!(&self.inner, n => n.output().and_then(|o| o.position)).map(|p| vec3(py, p.velocity))
     }
 
     #[getter]
     fn accel_bias<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        with_nav!(&self.inner, n => n.position().nominal().map(|p| p.accel_bias))
-            .map(|v| vec3(py, v))
+        with_nav!(&self.inner, n => n.output().and_then(|o| o.position))
+            .map(|p| vec3(py, p.accel_bias))
     }
 
     #[getter]

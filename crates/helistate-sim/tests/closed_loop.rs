@@ -35,7 +35,18 @@ fn same_seed_same_bits_different_seed_differs() {
     let b = simulate(&sc, Feedback::Filter, 42).unwrap();
     let c = simulate(&sc, Feedback::Filter, 43).unwrap();
     assert_eq!(a.record.quaternion, b.record.quaternion);
-    assert_eq!(a.record.filter.position, b.record.filter.position);
+    // Bit for bit, NaN rows (before the position filter starts) included.
+    let bits = |o: &SimOutput| -> Vec<u64> {
+        o.record
+            .filter
+            .position
+            .iter()
+            .flatten()
+            .map(|x| x.to_bits())
+            .collect()
+    };
+    assert_eq!(bits(&a), bits(&b));
+    assert!(a.record.filter.position.iter().flatten().any(|x| x.is_finite()));
     assert_eq!(a.sensors.gps, b.sensors.gps);
     assert_ne!(a.sensors.gps, c.sensors.gps);
     assert_ne!(a.record.quaternion, c.record.quaternion);

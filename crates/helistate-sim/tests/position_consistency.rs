@@ -42,7 +42,7 @@ fn runs(config: &NavigatorConfig) -> Runs {
         assert_eq!(s.position_nees.len(), rec.gyro_t.len());
         out.nees.push(s.position_nees);
         out.nis
-            .push(s.gps.iter().skip(1).map(|r| r.nis).collect::<Vec<_>>());
+            .push(s.gps.iter().map(|r| r.nis).filter(|n| n.is_finite()).collect());
     }
     out
 }

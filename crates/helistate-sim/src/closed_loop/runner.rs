@@ -11,7 +11,8 @@ use super::scenario::Scenario;
 use super::suite::SensorState;
 use crate::heli::{Controls, Helicopter, Loads, State, TrimCondition};
 use crate::sdre::{CommandShaper, Sdre};
-use helistate_core::navigator::Navigator;
+use helistate_core::kalman::{ResetKind, SensorCounters};
+use helistate_core::navigator::{Event, Navigator, NavigatorHealth};
 use helistate_core::rotation::attitude_error;
 use nalgebra::{Matrix6, UnitQuaternion, Vector3, Vector6};
 use std::collections::VecDeque;
@@ -83,6 +84,34 @@ pub struct SimOutput {
     pub fallbacks: u32,
     /// Control frames.
     pub frames: u32,
+    /// Filter resets: why, and the time of validity of the measurement that made them.
+    pub resets: Vec<(ResetKind, f64)>,
+    /// The Navigator's per-sensor counters and health at the end of the run.
+    pub counters: NavigationCounters,
+}
+
+/// Per-sensor counters and health of the Navigator at the end of a run.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NavigationCounters {
+    /// Inclinometers.
+    pub inclinometer: SensorCounters,
+    /// Compass.
+    pub compass: SensorCounters,
+    /// GPS position.
+    pub gps: SensorCounters,
+    /// Forced releases, lost events, resets, IMU gaps.
+    pub health: NavigatorHealth,
+}
+
+impl NavigationCounters {
+    fn of<const N: usize>(nav: &Navigator<N>) -> Self {
+        Self {
+            inclinometer: nav.attitude().inclinometer_counters,
+            compass: nav.attitude().compass_counters,
+            gps: nav.position().gps_counters,
+            health: *nav.health(),
+        }
+    }
 }
 
 /// Runs `scenario` with the controller fed from `feedback`, noise drawn from `seed`.
@@ -115,11 +144,16 @@ pub fn simulate(scenario: &Scenario, feedback: Feedback, seed: u64) -> Result<Si
     }
 }
 
-/// The truth at one IMU sample, for sensors with latency.
+/// The truth at one IMU sample, for sensors with latency and for scoring the filters at
+/// their fusion horizon.
 #[derive(Debug, Clone, Copy)]
 struct Past {
+    t: f64,
     euler: [f64; 3],
     position: Vector3<f64>,
+    attitude: UnitQuaternion<f64>,
+    velocity_ned: Vector3<f64>,
+    gyro_bias: Vector3<f64>,
 }
 
 /// The latest raw measurements, held between samples.
@@ -166,7 +200,11 @@ fn run<const N: usize>(
         lag(sc.sensors.compass.latency),
         lag(sc.sensors.gps.latency),
     );
-    let mut history = TruthHistory::new(incl_lag.max(compass_lag).max(gps_lag) + 1);
+    // The filters' own lag (their fusion horizon) reaches back as well.
+    let horizon_lag = lag(sc.estimator.delays.max()) + 1;
+    let mut history =
+        TruthHistory::new(incl_lag.max(compass_lag).max(gps_lag).max(horizon_lag) + 1);
+    let mut resets = Vec::new();
     let mut sensors = SensorState::new(&sc.sensors, seed);
     let mut ctl = Sdre::with_spec(&trim, &sc.controller);
     let mut s = trim.state;
@@ -204,8 +242,12 @@ fn run<const N: usize>(
             held.gyro = Some(w);
             raw.push_imu(t, w.into(), f.into());
             history.push(Past {
+                t,
                 euler: [phi, theta, psi],
                 position: s.position,
+                attitude: s.attitude,
+                velocity_ned: s.attitude * s.velocity,
+                gyro_bias: sensors.gyro_bias(),
             });
         }
         let past = |n: usize| history.ago(n);
@@ -237,6 +279,11 @@ fn run<const N: usize>(
             held.gps = Some((t, m));
             raw.push_gps(t, m.into());
         }
+        while let Some(e) = nav.next_event() {
+            if let Event::Reset { kind, t } = e {
+                resets.push((kind, t));
+            }
+        }
         let (record_due, control_due) = (k % imu_n == 0, k % ctl_n == 0);
         let (filter, dead_reckoning, measured) = if record_due || control_due {
             (
@@ -257,7 +304,7 @@ fn run<const N: usize>(
                 shaper.current(),
                 [filter.as_ref(), dead_reckoning.as_ref(), measured.as_ref()],
             );
-            rec.push_consistency(nees(&nav, &s, &bias), sigmas(&nav));
+            rec.push_consistency(nees(&nav, &history), sigmas(&nav));
         }
         if control_due {
             frames += 1;
@@ -286,6 +333,8 @@ fn run<const N: usize>(
         sensors: raw,
         fallbacks: ctl.fallbacks,
         frames,
+        resets,
+        counters: NavigationCounters::of(&nav),
     })
 }
 
@@ -365,6 +414,18 @@ impl TruthHistory {
     fn ago(&self, n: usize) -> Past {
         self.samples[n.min(self.samples.len() - 1)]
     }
+
+    /// Truth at the kept IMU sample nearest to `t` (the filters' states sit on IMU samples,
+    /// or on aiding samples stamped at IMU instants).
+    fn at(&self, t: f64) -> Past {
+        let newest = self.samples[0];
+        let period = match self.samples.get(1) {
+            Some(p) => newest.t - p.t,
+            None => return newest,
+        };
+        let n = ((newest.t - t) / period).round().max(0.0) as usize;
+        self.ago(n)
+    }
 }
 
 /// The controller's output takes effect `delay` dynamics steps after the samples it used (a
@@ -399,15 +460,15 @@ impl ControlDelay {
     }
 }
 
+/// The filters' current-time output (the controller never sees the delayed horizon).
 fn filter_estimate<const N: usize>(nav: &Navigator<N>, held: &Held) -> Option<Estimated> {
-    let q = nav.attitude().quaternion()?;
-    let b = nav.attitude().gyro_bias()?;
-    let p = nav.position().nominal()?;
+    let o = nav.output()?;
+    let p = o.position?;
     Some(Estimated {
         position: p.position,
         velocity_ned: p.velocity,
-        attitude: q,
-        rates: held.gyro? - b,
+        attitude: o.attitude.q,
+        rates: held.gyro? - o.attitude.bias,
     })
 }
 
@@ -434,17 +495,21 @@ fn sensor_estimate(held: &Held) -> Option<Estimated> {
 }
 
 /// NEES of the attitude filter `[δθ, δb]` and of the position filter's `[δr, δu]` marginal,
-/// both against the truth (NaN until the filter has initialised).
-fn nees<const N: usize>(nav: &Navigator<N>, s: &State, bias: &Vector3<f64>) -> [f64; 2] {
+/// each at its fusion horizon against the truth of that time, which its covariance describes
+/// (NaN until the filter has initialised).
+fn nees<const N: usize>(nav: &Navigator<N>, history: &TruthHistory) -> [f64; 2] {
     let mut out = [f64::NAN; 2];
-    if let (Some(q), Some(b)) = (nav.attitude().quaternion(), nav.attitude().gyro_bias()) {
-        let d = attitude_error(&s.attitude, &q);
-        let e = Vector6::new(d.x, d.y, d.z, bias.x - b.x, bias.y - b.y, bias.z - b.z);
+    if let Some(a) = nav.attitude().nominal() {
+        let truth = history.at(a.t);
+        let d = attitude_error(&truth.attitude, &a.q);
+        let db = truth.gyro_bias - a.bias;
+        let e = Vector6::new(d.x, d.y, d.z, db.x, db.y, db.z);
         out[0] = quadratic(nav.attitude().covariance(), &e);
     }
     if let Some(p) = nav.position().nominal() {
-        let dr = s.position - p.position;
-        let dv = s.attitude * s.velocity - p.velocity;
+        let truth = history.at(p.t);
+        let dr = truth.position - p.position;
+        let dv = truth.velocity_ned - p.velocity;
         let e = Vector6::new(dr.x, dr.y, dr.z, dv.x, dv.y, dv.z);
         let cov: Matrix6<f64> = nav
             .position()

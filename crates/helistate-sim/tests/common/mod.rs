@@ -48,8 +48,9 @@ impl<const N: usize> NavigationSink<N> for Scorer<'_> {
         s: &AttitudeState<'_>,
         position: Option<&PositionState<'_, N>>,
     ) {
-        if let Some(p) = position {
-            self.position(k, p);
+        match position {
+            Some(p) => self.position(k, p),
+            None => self.no_position(),
         }
         let q_true = quat_from_xyzw("truth", self.rec.truth_quaternion[k]).unwrap();
         let q_est = quat_from_xyzw("est", s.quaternion).unwrap();
@@ -83,6 +84,25 @@ impl<const N: usize> NavigationSink<N> for Scorer<'_> {
 }
 
 impl Scorer<'_> {
+    /// A row before the position filter starts: NaN, so every series stays one row per
+    /// gyro sample.
+    fn no_position(&mut self) {
+        let nan = Vector3::repeat(f64::NAN);
+        let o = &mut self.out;
+        o.position_nees.push(f64::NAN);
+        for v in [
+            &mut o.position_error,
+            &mut o.velocity_error,
+            &mut o.position_sigma,
+            &mut o.velocity_sigma,
+            &mut o.dead_reckoning_position_error,
+            &mut o.accel_bias,
+            &mut o.accel_bias_sigma,
+        ] {
+            v.push(nan);
+        }
+    }
+
     fn position<const N: usize>(&mut self, k: usize, p: &PositionState<'_, N>) {
         let dr = Vector3::from(self.rec.truth_position[k]) - Vector3::from(p.position);
         let du = Vector3::from(self.rec.truth_velocity[k]) - Vector3::from(p.velocity);
@@ -170,9 +190,12 @@ pub fn average_chi2_interval(dof: f64, runs: usize) -> (f64, f64) {
     )
 }
 
-/// Fraction of the averaged statistics inside `[lo, hi]`.
+/// Fraction of the averaged statistics inside `[lo, hi]` (NaN steps, before a filter
+/// starts, are not counted).
 pub fn fraction_inside(averages: &[f64], (lo, hi): (f64, f64)) -> f64 {
-    averages.iter().filter(|&&a| a >= lo && a <= hi).count() as f64 / averages.len() as f64
+    let finite = averages.iter().filter(|a| a.is_finite());
+    let n = finite.clone().count();
+    finite.filter(|&&a| a >= lo && a <= hi).count() as f64 / n as f64
 }
 
 /// Element-wise mean of equally long series.
@@ -189,9 +212,13 @@ pub fn mean_series(series: &[Vec<f64>]) -> Vec<f64> {
 /// time average; the runs are independent, so the spread of the per-run averages gives the
 /// standard error of their mean, correlation included (the "seed-to-seed spread" interval).
 pub fn seed_mean_and_standard_error(series: &[Vec<f64>]) -> (f64, f64) {
+    // NaN steps (before a filter starts) are not part of a run's average.
     let per_run: Vec<f64> = series
         .iter()
-        .map(|s| s.iter().sum::<f64>() / s.len() as f64)
+        .map(|s| {
+            let f: Vec<f64> = s.iter().copied().filter(|x| x.is_finite()).collect();
+            f.iter().sum::<f64>() / f.len() as f64
+        })
         .collect();
     let n = per_run.len() as f64;
     let mean = per_run.iter().sum::<f64>() / n;
