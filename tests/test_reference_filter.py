@@ -27,7 +27,8 @@ def test_rust_and_filterpy_filters_agree() -> None:
 
 def test_rust_and_filterpy_navigation_agree() -> None:
     rec = helistate.synthetic_recording(seed=12, duration=10.0)
-    cfg = helistate.EstimatorConfig(attitude_coupling_time=0.0)  # the paper's decoupled model
+    # The paper's decoupled model, with its prior velocity (the reference starts at the first fix).
+    cfg = helistate.EstimatorConfig(attitude_coupling_time=0.0, initial_velocity_source="prior")
     est = helistate.estimate(rec.sensor_log(), cfg)
     q_ref, r_ref = filterpy_reference.run_navigation(rec, cfg, filterpy_reference.gates(cfg))
     assert est.position is not None
@@ -39,7 +40,7 @@ def test_rust_and_filterpy_navigation_agree() -> None:
 def test_rust_and_filterpy_coupled_navigation_agree() -> None:
     # The default configuration: the position filter with the attitude-coupling states.
     rec = helistate.synthetic_recording(seed=12, duration=10.0)
-    cfg = helistate.EstimatorConfig()
+    cfg = helistate.EstimatorConfig(initial_velocity_source="prior")
     assert cfg.attitude_coupling_time > 0
     est = helistate.estimate(rec.sensor_log(), cfg)
     _, r_ref = filterpy_reference.run_navigation(rec, cfg, filterpy_reference.gates(cfg))
@@ -47,7 +48,8 @@ def test_rust_and_filterpy_coupled_navigation_agree() -> None:
     assert np.abs(r_ref - est.position).max() < 1e-8
     # and the coupling matters here: the decoupled filter's positions differ by far more
     decoupled = helistate.estimate(
-        rec.sensor_log(), helistate.EstimatorConfig(attitude_coupling_time=0.0)
+        rec.sensor_log(),
+        helistate.EstimatorConfig(attitude_coupling_time=0.0, initial_velocity_source="prior"),
     )
     assert decoupled.position is not None
     assert np.abs(decoupled.position - est.position).max() > 1e-4

@@ -17,6 +17,7 @@ from helistate import _native
 from helistate._io import atomic_text
 
 Integrator = Literal["commutator", "exponential"]
+VelocitySource = Literal["aiding", "prior"]
 
 _DEG = math.pi / 180.0
 
@@ -41,18 +42,31 @@ class EstimatorConfig:
         initial_bias: initial gyro-bias estimate [rad/s].
         initial_bias_sigma: its standard deviation [rad/s].
         integrator: "commutator" (paper eq. 9) or "exponential" (mean rate only).
+        compass_reset_timeout: yaw is reset to the compass after this long of unbroken
+            rejection [s] (0 never resets).
 
     Position filter:
         accel_noise_density: σa, accelerometer white noise [m/s²/√Hz].
         gps_sigma, gps_vertical_sigma: GPS position noise, horizontal and down [m].
         gps_velocity_sigma: GPS velocity noise [m/s].
+        initial_velocity_source: "aiding" (a GPS velocity of the first fix's time, else the
+            difference of the first two fixes) or "prior" (the two fields below; the paper's
+            vehicle starts at rest).
         initial_velocity, initial_velocity_sigma: prior on NED velocity [m/s].
+        gps_reset_timeout: position and velocity are reset to GPS after this long of unbroken
+            rejection [s] (0 never resets).
         estimate_accel_bias: add a 3-axis accelerometer-bias state (9 states).
         accel_bias_random_walk_density: its random walk [m/s³/√Hz].
         initial_accel_bias_sigma: its initial standard deviation [m/s²].
         attitude_coupling_time: τ [s] of the Gauss–Markov model that carries the attitude
             filter's uncertainty into the position filter (9 states); 0 gives the paper's fully
             decoupled filters. Cannot be combined with ``estimate_accel_bias``.
+
+    Delays and gaps (the paper's delays are all 0):
+        gps_delay, gps_velocity_delay, compass_delay, inclinometer_delay: a sample stamped t
+            describes the vehicle at t − delay [s]; the filters fuse it at that time and the
+            output predictor carries the estimate to the newest IMU sample.
+        max_imu_gap: an IMU interval longer than this [s] restarts the filters from aiding.
 
     ``gate_probability`` applies to every aiding sensor.
     """
@@ -65,16 +79,24 @@ class EstimatorConfig:
     initial_bias: tuple[float, float, float] = tuple(_PAPER["initial_bias"])
     initial_bias_sigma: float = _PAPER["initial_bias_sigma"]
     integrator: Integrator = _PAPER["integrator"]
+    compass_reset_timeout: float = _PAPER["compass_reset_timeout"]
     accel_noise_density: float = _PAPER["accel_noise_density"]
     gps_sigma: float = _PAPER["gps_sigma"]
     gps_vertical_sigma: float = _PAPER["gps_vertical_sigma"]
     gps_velocity_sigma: float = _PAPER["gps_velocity_sigma"]
+    initial_velocity_source: VelocitySource = _PAPER["initial_velocity_source"]
     initial_velocity: tuple[float, float, float] = tuple(_PAPER["initial_velocity"])
     initial_velocity_sigma: float = _PAPER["initial_velocity_sigma"]
+    gps_reset_timeout: float = _PAPER["gps_reset_timeout"]
     estimate_accel_bias: bool = _PAPER["estimate_accel_bias"]
     accel_bias_random_walk_density: float = _PAPER["accel_bias_random_walk_density"]
     initial_accel_bias_sigma: float = _PAPER["initial_accel_bias_sigma"]
     attitude_coupling_time: float = _PAPER["attitude_coupling_time"]
+    gps_delay: float = _PAPER["gps_delay"]
+    gps_velocity_delay: float = _PAPER["gps_velocity_delay"]
+    compass_delay: float = _PAPER["compass_delay"]
+    inclinometer_delay: float = _PAPER["inclinometer_delay"]
+    max_imu_gap: float = _PAPER["max_imu_gap"]
 
     def __post_init__(self) -> None:
         for name in ("initial_bias", "initial_velocity"):

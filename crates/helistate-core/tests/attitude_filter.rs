@@ -67,8 +67,8 @@ fn initialises_from_first_inclinometer_and_compass() {
     let e = f.euler().unwrap();
     // The older compass reading is carried forward to the inclinometers' time with the
     // Euler rates of the held gyro sample: a vehicle already turning starts without lag.
-    let rates = helistate_core::rotation::euler_jacobian(0.2, -0.3)
-        * nalgebra::Vector3::new(0.0, 0.0, 0.1);
+    let rates =
+        helistate_core::rotation::euler_jacobian(0.2, -0.3) * nalgebra::Vector3::new(0.0, 0.0, 0.1);
     let yaw = 0.7 + rates[2] * 0.05;
     assert!((yaw - 0.7).abs() > 4e-3, "the carry is large enough to see");
     assert!((e[0] - 0.2).abs() < 1e-12 && (e[1] + 0.3).abs() < 1e-12 && (e[2] - yaw).abs() < 1e-12);

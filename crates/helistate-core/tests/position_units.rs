@@ -73,8 +73,9 @@ fn gps_update_uses_horizontal_and_vertical_noise() {
 fn gps_velocity_corrects_the_velocity() {
     let c = distinct(0.0);
     let mut f = PositionFilter::<6>::new(c).unwrap();
+    // A second before the fix: too old to be the fix's velocity.
     let before = f
-        .update_gps_velocity(0.0, &[1.0, 0.0, 0.0], &level())
+        .update_gps_velocity(-1.0, &[1.0, 0.0, 0.0], &level())
         .unwrap();
     assert_eq!(before.outcome, UpdateOutcome::NotInitialised);
     assert_eq!(f.gps_velocity_counters.skipped, 1);
@@ -100,10 +101,15 @@ fn gps_velocity_corrects_the_velocity() {
     nav.inclinometers(0.0, 0.0, 0.0).unwrap();
     nav.compass(0.0, 0.0).unwrap();
     nav.gps(0.0, &[0.0; 3]).unwrap();
-    // The fix waits for a velocity; the GPS velocity of its time starts the filter.
+    // The fix starts the filter with the velocity unknown; the GPS velocity of its time sets it.
     nav.gps_velocity(0.0, &[0.3, 0.0, 0.0]).unwrap();
-    assert_eq!(fused(&mut nav).len(), 4);
-    assert_eq!(nav.position().nominal().unwrap().velocity.x, 0.3);
+    let outcomes = fused(&mut nav);
+    assert_eq!(
+        outcomes[2..],
+        [UpdateOutcome::NotInitialised, UpdateOutcome::Accepted]
+    );
+    let v = nav.position().nominal().unwrap().velocity.x;
+    assert!((v - 0.3).abs() < 1e-5, "{v}");
     nav.gyro(0.01, &[0.0; 3]).unwrap();
     nav.gps_velocity(0.01, &[0.6, 0.0, 0.0]).unwrap();
     assert_eq!(fused(&mut nav), vec![UpdateOutcome::Accepted]);
@@ -185,13 +191,20 @@ fn navigator_meets_an_aiding_sample_with_the_interpolated_rate() {
     nav.compass(0.0, 0.0).unwrap();
     let _ = fused(&mut nav);
     nav.compass(0.005, 0.0).unwrap();
-    assert!(nav.next_event().is_none(), "it waits for the next gyro sample");
+    assert!(
+        nav.next_event().is_none(),
+        "it waits for the next gyro sample"
+    );
     nav.gyro(0.01, &[0.0, 0.0, 1.0]).unwrap();
     let Some(helistate_core::navigator::Event::Fused { report, t, .. }) = nav.next_event() else {
         panic!("the compass reading is fused once the gyro sample arrives");
     };
     assert_eq!(t, 0.005);
-    assert!((report.innovation[0] + 1.25e-3).abs() < 1e-9, "{}", report.innovation[0]);
+    assert!(
+        (report.innovation[0] + 1.25e-3).abs() < 1e-9,
+        "{}",
+        report.innovation[0]
+    );
 }
 
 #[test]

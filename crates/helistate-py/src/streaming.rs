@@ -5,8 +5,8 @@ use crate::convert::{
     vec3,
 };
 use helistate_core::navigator::{Event, Navigator};
-use helistate_core::rotation::to_euler;
 use helistate_core::position::{NominalPosition, PositionFilter};
+use helistate_core::rotation::to_euler;
 use helistate_core::rotation::to_xyzw;
 use nalgebra::{DMatrix, Matrix3};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray2, ToPyArray};
@@ -153,12 +153,14 @@ impl PyNavigator {
     /// Current-time position, NED [m].
     #[getter]
     fn position<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        with_nav!(&self.inner, n => n.output().and_then(|o| o.position)).map(|p| vec3(py, p.position))
+        with_nav!(&self.inner, n => n.output().and_then(|o| o.position))
+            .map(|p| vec3(py, p.position))
     }
 
     #[getter]
     fn velocity<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        with_nav!(&self.inner, n => n.output().and_then(|o| o.position)).map(|p| vec3(py, p.velocity))
+        with_nav!(&self.inner, n => n.output().and_then(|o| o.position))
+            .map(|p| vec3(py, p.velocity))
     }
 
     #[getter]

@@ -46,7 +46,14 @@ fn same_seed_same_bits_different_seed_differs() {
             .collect()
     };
     assert_eq!(bits(&a), bits(&b));
-    assert!(a.record.filter.position.iter().flatten().any(|x| x.is_finite()));
+    assert!(
+        a.record
+            .filter
+            .position
+            .iter()
+            .flatten()
+            .any(|x| x.is_finite())
+    );
     assert_eq!(a.sensors.gps, b.sensors.gps);
     assert_ne!(a.sensors.gps, c.sensors.gps);
     assert_ne!(a.record.quaternion, c.record.quaternion);

@@ -41,8 +41,13 @@ fn runs(config: &NavigatorConfig) -> Runs {
         let s = run_navigation_scored(config, &rec);
         assert_eq!(s.position_nees.len(), rec.gyro_t.len());
         out.nees.push(s.position_nees);
-        out.nis
-            .push(s.gps.iter().map(|r| r.nis).filter(|n| n.is_finite()).collect());
+        out.nis.push(
+            s.gps
+                .iter()
+                .map(|r| r.nis)
+                .filter(|n| n.is_finite())
+                .collect(),
+        );
     }
     out
 }

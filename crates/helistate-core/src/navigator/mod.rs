@@ -364,7 +364,12 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     pub fn inclinometers(&mut self, t: f64, roll: f64, pitch: f64) -> Result<u32> {
         finite("inclinometer.roll", roll)?;
         finite("inclinometer.pitch", pitch)?;
-        self.aiding_sample(Stream::Inclinometer, "inclinometer.t", t, [roll, pitch, 0.0])
+        self.aiding_sample(
+            Stream::Inclinometer,
+            "inclinometer.t",
+            t,
+            [roll, pitch, 0.0],
+        )
     }
 
     /// Compass heading [rad] stamped `t`; returns the sample's index.
@@ -550,7 +555,9 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         let attitude_before = self.attitude.nominal().copied();
         let position_before = self.position.nominal().copied();
         let report = match p.stream {
-            Stream::Inclinometer => self.attitude.update_inclinometers(p.t, p.value[0], p.value[1])?,
+            Stream::Inclinometer => self
+                .attitude
+                .update_inclinometers(p.t, p.value[0], p.value[1])?,
             Stream::Compass => self.attitude.update_compass(p.t, p.value[0])?,
             Stream::Gps | Stream::GpsVelocity => match self.attitude.quaternion() {
                 None => {
@@ -558,7 +565,9 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
                     self.counters(p.stream).count(report.outcome);
                     report
                 }
-                Some(q) if p.stream == Stream::Gps => self.position.update_gps(p.t, &p.value, &q)?,
+                Some(q) if p.stream == Stream::Gps => {
+                    self.position.update_gps(p.t, &p.value, &q)?
+                }
                 Some(q) => self.position.update_gps_velocity(p.t, &p.value, &q)?,
             },
             Stream::Gyro | Stream::Accel => return Ok(()),
@@ -574,7 +583,8 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             UpdateOutcome::Accepted => {
                 if attitude_aiding {
                     if let (Some(b), Some(a)) = (attitude_before, self.attitude.nominal()) {
-                        self.predictor.attitude_corrected(&b, a, self.position.nominal());
+                        self.predictor
+                            .attitude_corrected(&b, a, self.position.nominal());
                     }
                 } else if let (Some(b), Some(a)) = (position_before, self.position.nominal()) {
                     self.predictor.position_corrected(&b, a);

@@ -48,8 +48,10 @@ pub struct PositionConfig {
     serde(rename_all = "snake_case")
 )]
 pub enum VelocitySource {
-    /// From the aiding: a GPS velocity of the first fix's time if there is one, else the
-    /// difference of the first two fixes; the filter starts once it has either.
+    /// From the aiding: a GPS velocity of the first fix's time if there is one; else the
+    /// filter starts at the first fix with the velocity unknown
+    /// ([`crate::position::UNKNOWN_VELOCITY_SIGMA`]), and the next GPS velocity or fix sets
+    /// it (the difference of the first two fixes, in effect).
     #[default]
     Aiding,
     /// From `initial_velocity` ± `initial_velocity_sigma` at the first fix (the paper's

@@ -29,8 +29,10 @@ enum Direct {
 
 /// A GPS velocity within this much time of a fix [s] is taken as the fix's velocity.
 const MAX_PAIRING: f64 = 0.1;
-/// Two fixes further apart than this [s] are not differenced into a velocity.
-const MAX_FIX_SPAN: f64 = 2.0;
+/// Standard deviation of a velocity not known yet [m/s]: faster than any drone or helicopter
+/// flies, so the next GPS velocity or position fix sets it (to within 1/σ² of the estimate
+/// from that measurement alone) with the covariance the measurement gives.
+pub const UNKNOWN_VELOCITY_SIGMA: f64 = 100.0;
 
 /// A starting state built from aiding: position, velocity, their covariance blocks.
 struct Start {
@@ -309,9 +311,7 @@ impl<const N: usize> PositionFilter<N> {
         if timeout <= 0.0 || t - since < timeout {
             return report;
         }
-        let Some(start) = self.start_from_fix(t, z) else {
-            return report;
-        };
+        let start = self.start_from_fix(t, z, false);
         self.apply_start(t, start, Some(ResetKind::GpsRejected));
         self.gps_rejected_since = None;
         self.gps_counters.rejected -= 1;
@@ -322,80 +322,50 @@ impl<const N: usize> PositionFilter<N> {
         }
     }
 
-    /// Starts the filter (or resets it after an IMU gap) if this measurement completes what a
-    /// start needs; reports `NotInitialised` for a first start and `Reset` for a reset.
+    /// Starts the filter at a position fix (or resets it after an IMU gap); a velocity
+    /// sample before the first fix is only remembered. Reports `NotInitialised` for a first
+    /// start and `Reset` for a reset.
     fn try_start(&mut self, kind: Direct, t: f64, z: Vector3<f64>) -> UpdateReport {
-        let c = &self.config;
-        let start = match (c.initial_velocity_source, kind) {
-            (VelocitySource::Prior, Direct::Position) => Some(Start {
-                position: z,
-                velocity: Vector3::from(c.initial_velocity),
-                p_vv: Matrix3::identity() * (c.initial_velocity_sigma * c.initial_velocity_sigma),
-                p_rv: Matrix3::zeros(),
-            }),
-            (VelocitySource::Prior, Direct::Velocity) => None,
-            (VelocitySource::Aiding, Direct::Position) => self.start_from_fix(t, z),
-            (VelocitySource::Aiding, Direct::Velocity) => self
-                .last_fix
-                .filter(|(tf, _)| (t - tf).abs() <= MAX_PAIRING)
-                .map(|(tf, zf)| Start {
-                    position: zf + z * (t - tf),
-                    velocity: z,
-                    p_vv: Matrix3::identity() * (c.gps_velocity_sigma * c.gps_velocity_sigma),
-                    p_rv: Matrix3::zeros(),
-                }),
-        };
         let reset = self.nominal.is_some().then_some(ResetKind::ImuGap);
-        let outcome = match (start, reset) {
-            (Some(s), _) => {
-                self.apply_start(t, s, reset);
+        let outcome = match kind {
+            Direct::Position => {
+                let start = self.start_from_fix(t, z, reset.is_none());
+                self.apply_start(t, start, reset);
                 if reset.is_some() {
                     UpdateOutcome::Reset
                 } else {
                     UpdateOutcome::NotInitialised
                 }
             }
-            (None, _) => UpdateOutcome::NotInitialised,
+            Direct::Velocity => UpdateOutcome::NotInitialised,
         };
         self.counters(kind).count(outcome);
         UpdateReport::unprocessed(outcome, 3)
     }
 
-    /// Position and velocity from the fix `z` at `t`: the velocity is a GPS velocity of the
-    /// same time if one arrived, else the difference of the previous fix and this one, moved
-    /// from the middle of their interval to its end with the held acceleration; its
-    /// covariance follows from the GPS noise, `P_vv = 2R/Δt²`, `P_rv = R/Δt`.
-    fn start_from_fix(&self, t: f64, z: Vector3<f64>) -> Option<Start> {
+    /// Position from the fix `z` at `t`, and a velocity: a GPS velocity of the same time if one
+    /// arrived; else, at a first start with [`VelocitySource::Prior`], the configured prior;
+    /// else unknown ([`UNKNOWN_VELOCITY_SIGMA`]), so that the next GPS velocity or fix sets
+    /// it — from the difference of two fixes, with the accelerometers between them — with the
+    /// covariance that measurement gives.
+    fn start_from_fix(&self, t: f64, z: Vector3<f64>, first: bool) -> Start {
         let c = &self.config;
-        if let Some((_, v)) = self
+        let (velocity, sigma) = match self
             .last_velocity
             .filter(|(tv, _)| (t - tv).abs() <= MAX_PAIRING)
         {
-            return Some(Start {
-                position: z,
-                velocity: v,
-                p_vv: Matrix3::identity() * (c.gps_velocity_sigma * c.gps_velocity_sigma),
-                p_rv: Matrix3::zeros(),
-            });
-        }
-        let (tp, zp) = self.last_fix?;
-        let dt = t - tp;
-        if !(dt > 0.0 && dt <= MAX_FIX_SPAN) {
-            return None;
-        }
-        let accel = self
-            .nominal
-            .as_ref()
-            .and_then(NominalPosition::held_acceleration)
-            .or(self.pending_accel.map(|(_, a)| a))
-            .unwrap_or_else(Vector3::zeros);
-        let r = self.gps_noise();
-        Some(Start {
+            Some((_, v)) => (v, c.gps_velocity_sigma),
+            None if first && c.initial_velocity_source == VelocitySource::Prior => {
+                (Vector3::from(c.initial_velocity), c.initial_velocity_sigma)
+            }
+            None => (Vector3::zeros(), UNKNOWN_VELOCITY_SIGMA),
+        };
+        Start {
             position: z,
-            velocity: (z - zp) / dt + accel * (0.5 * dt),
-            p_vv: r * (2.0 / (dt * dt)),
-            p_rv: r / dt,
-        })
+            velocity,
+            p_vv: Matrix3::identity() * (sigma * sigma),
+            p_rv: Matrix3::zeros(),
+        }
     }
 
     /// Sets position and velocity from `start` at `t` with their covariance blocks; a reset
@@ -415,8 +385,12 @@ impl<const N: usize> PositionFilter<N> {
                 }
             }
             None => {
-                let mut nominal =
-                    NominalPosition::new(t, start.position, start.velocity, self.pending_accel.take());
+                let mut nominal = NominalPosition::new(
+                    t,
+                    start.position,
+                    start.velocity,
+                    self.pending_accel.take(),
+                );
                 nominal.tau = c.attitude_coupling_time;
                 self.nominal = Some(nominal);
                 self.p = SMatrix::zeros();
