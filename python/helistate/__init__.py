@@ -9,7 +9,7 @@ from helistate._native import __version__
 from helistate.attitude import AttitudeFilter, estimate_attitude
 from helistate.config import EstimatorConfig
 from helistate.control import CareSolution, care
-from helistate.estimate import AidingResult, Estimate, estimate
+from helistate.estimate import AidingResult, Estimate, Resets, estimate
 from helistate.helicopter import Helicopter
 from helistate.io import read_log, read_sensor_log
 from helistate.navigator import Navigator, PositionFilter
@@ -40,6 +40,7 @@ __all__ = [
     "Navigator",
     "PositionFilter",
     "ReplayResult",
+    "Resets",
     "Scenario",
     "SensorLog",
     "SimResult",

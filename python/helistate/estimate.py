@@ -16,6 +16,8 @@ from helistate.sensorlog import SensorLog
 
 #: Status codes of aiding samples in batch outputs.
 STATUS_REJECTED, STATUS_ACCEPTED, STATUS_SINGULAR, STATUS_NOT_INITIALISED = 0, 1, 2, 3
+#: The sample reset the state to itself; it was older than the fusion horizon.
+STATUS_RESET, STATUS_TOO_OLD = 4, 5
 
 
 @dataclass(frozen=True)
@@ -39,6 +41,35 @@ class AidingResult:
         """True where the χ² gate rejected the sample."""
         out: NDArray[np.bool_] = self.status == STATUS_REJECTED
         return out
+
+    @property
+    def reset(self) -> NDArray[np.bool_]:
+        """True where the sample reset the state (after persistent rejection or a gap)."""
+        out: NDArray[np.bool_] = self.status == STATUS_RESET
+        return out
+
+    @property
+    def too_old(self) -> NDArray[np.bool_]:
+        """True where the sample was older than the fusion horizon and not used."""
+        out: NDArray[np.bool_] = self.status == STATUS_TOO_OLD
+        return out
+
+
+@dataclass(frozen=True)
+class Resets:
+    """Every reset of a run: its time of validity [s] and why ("gps_rejected",
+    "compass_rejected" or "imu_gap")."""
+
+    t: FloatArray
+    kind: tuple[str, ...]
+
+    def __len__(self) -> int:
+        return len(self.kind)
+
+    @classmethod
+    def from_native(cls, d: dict[str, Any]) -> Resets:
+        """From the native ``{"t", "kind"}`` dict."""
+        return cls(np.asarray(d["t"], dtype=np.float64), tuple(d["kind"]))
 
 
 def run_native(
@@ -74,8 +105,12 @@ class Estimate:
     """Result of :func:`estimate`: one row per gyro sample, from the first one at which both
     filters are initialised (attitude only if the log has no GPS).
 
+    The states are the current-time output at each gyro sample. The covariances (and every
+    ``*_sigma``) are the filters' at their fusion horizon, ``covariance_t``, which trails the
+    row by the largest configured sensor delay (equal to ``t`` when every delay is 0).
     Covariance-derived fields are 1σ; the ``*_3sigma`` properties give the usual bounds.
-    ``position_sigma`` and ``velocity_sigma`` are per NED axis.
+    ``position_sigma`` and ``velocity_sigma`` are per NED axis. ``resets``, ``counters`` and
+    ``health`` say what the filters did beyond fusing.
     """
 
     t: FloatArray
@@ -96,6 +131,10 @@ class Estimate:
     gps: AidingResult
     gps_velocity: AidingResult
     first_index: int
+    covariance_t: FloatArray
+    resets: Resets
+    counters: dict[str, dict[str, int]]
+    health: dict[str, int]
     attitude_covariance: FloatArray | None = None
     position_covariance: FloatArray | None = None
 
@@ -178,6 +217,10 @@ def estimate(
         gps=aiding["gps"],
         gps_velocity=aiding["gps_velocity"],
         first_index=int(r["first_index"]) + (first_row if has_position else 0),
+        covariance_t=r["covariance_t"][s],
+        resets=Resets.from_native(r["resets"]),
+        counters=r["counters"],
+        health=r["health"],
         attitude_covariance=r["attitude_covariance"][s] if full_covariance else None,
         position_covariance=pos("position_covariance") if full_covariance else None,
     )

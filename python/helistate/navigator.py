@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from numpy.typing import ArrayLike
 
 from helistate import _native
@@ -19,8 +21,14 @@ def _quat(field: str, q: ArrayLike) -> tuple[float, float, float, float]:
 
 
 class Navigator:
-    """Both filters and dead reckoning. Feed samples in time order; the attitude filter runs
-    first, so each accelerometer sample is rotated with the freshest attitude."""
+    """Both filters and dead reckoning, one sample per call, each stream in time order.
+
+    Each aiding sample is fused at its time of validity (its stamp minus the sensor's delay
+    in the configuration) once the fusion horizon, which trails the newest IMU sample by the
+    largest delay, reaches it; ``update_*`` return the sample's index and ``events()`` tells
+    what became of it (and of any reset). ``quaternion``, ``position`` and the rest are the
+    current-time output at the newest IMU sample; the covariances describe the state at
+    ``fusion_time``. Call ``flush()`` at the end of a recording."""
 
     def __init__(self, config: EstimatorConfig | None = None) -> None:
         self.config = config or EstimatorConfig.paper()
@@ -34,21 +42,42 @@ class Navigator:
         """Accelerometer sample (body specific force [m/s²]) at ``t``."""
         self._n.accel(float(t), as_triple("accel", specific_force))
 
-    def update_inclinometers(self, t: float, roll: float, pitch: float) -> str:
-        """Roll and pitch [rad]; returns the outcome ("accepted", "rejected", ...)."""
+    def update_inclinometers(self, t: float, roll: float, pitch: float) -> int:
+        """Roll and pitch [rad] stamped ``t``; returns the sample's index in its stream."""
         return self._n.update_inclinometers(float(t), float(roll), float(pitch))
 
-    def update_compass(self, t: float, yaw: float) -> str:
-        """Heading [rad]."""
+    def update_compass(self, t: float, yaw: float) -> int:
+        """Heading [rad]; returns the sample's index."""
         return self._n.update_compass(float(t), float(yaw))
 
-    def update_gps(self, t: float, ned: ArrayLike) -> str:
-        """GPS position, NED [m]."""
+    def update_gps(self, t: float, ned: ArrayLike) -> int:
+        """GPS position, NED [m]; returns the sample's index."""
         return self._n.update_gps(float(t), as_triple("gps", ned))
 
-    def update_gps_velocity(self, t: float, velocity: ArrayLike) -> str:
-        """GPS velocity, NED [m/s]."""
+    def update_gps_velocity(self, t: float, velocity: ArrayLike) -> int:
+        """GPS velocity, NED [m/s]; returns the sample's index."""
         return self._n.update_gps_velocity(float(t), as_triple("gps_velocity", velocity))
+
+    def flush(self) -> None:
+        """Fuses every sample still waiting for the horizon (the end of a recording)."""
+        self._n.flush()
+
+    def events(self) -> list[dict[str, Any]]:
+        """What happened since the last call, oldest first: ``{"stream", "index", "t",
+        "outcome", "nis"}`` per fused aiding sample (``outcome`` is "accepted", "rejected",
+        "singular", "not_initialised", "reset" or "too_old"), ``{"reset", "t"}`` per reset
+        ("gps_rejected", "compass_rejected", "imu_gap")."""
+        return self._n.events()
+
+    @property
+    def fusion_time(self) -> float:
+        """Time of the fusion horizon [s], which the covariances describe."""
+        return self._n.fusion_time
+
+    @property
+    def health(self) -> dict[str, int]:
+        """Forced releases (a buffer was full), lost events, resets and IMU gaps so far."""
+        return self._n.health
 
     @property
     def quaternion(self) -> FloatArray | None:
@@ -102,7 +131,7 @@ class Navigator:
 
     @property
     def counters(self) -> dict[str, dict[str, int]]:
-        """Accepted / rejected / skipped counts per aiding sensor."""
+        """Accepted / rejected / skipped / resets / too_old counts per aiding sensor."""
         return self._n.counters
 
 
