@@ -44,6 +44,7 @@ class EstimatorConfig:
         integrator: "commutator" (paper eq. 9) or "exponential" (mean rate only).
         compass_reset_timeout: yaw is reset to the compass after this long of unbroken
             rejection [s] (0 never resets).
+        inclinometer_reset_timeout: the same for roll and pitch and the inclinometers.
 
     Position filter:
         accel_noise_density: σa, accelerometer white noise [m/s²/√Hz].
@@ -80,6 +81,7 @@ class EstimatorConfig:
     initial_bias_sigma: float = _PAPER["initial_bias_sigma"]
     integrator: Integrator = _PAPER["integrator"]
     compass_reset_timeout: float = _PAPER["compass_reset_timeout"]
+    inclinometer_reset_timeout: float = _PAPER["inclinometer_reset_timeout"]
     accel_noise_density: float = _PAPER["accel_noise_density"]
     gps_sigma: float = _PAPER["gps_sigma"]
     gps_vertical_sigma: float = _PAPER["gps_vertical_sigma"]

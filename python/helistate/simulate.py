@@ -11,6 +11,7 @@ import numpy as np
 from helistate import _native, rotations
 from helistate._arrays import BoolArray, FloatArray
 from helistate._io import atomic_binary
+from helistate.estimate import Resets
 from helistate.scenario import Scenario
 from helistate.sensorlog import SensorLog
 
@@ -49,7 +50,12 @@ class SimResult:
     ``[θ0, θ1s, θ1c, θ0T]`` [rad], ``command`` the shaped ``[φ, θ, ψ, h]``, ``nees`` the
     attitude filter's (6 dof) and the position filter's ``[δr, δu]`` (6 dof) NEES against
     the truth, ``sigma`` the filters' standard deviations ``[δθ (3) rad, δr (3) m, δu (3)
-    m/s]``. ``sensors`` is what a flight log of this run would hold."""
+    m/s]``. ``sensors`` is what a flight log of this run would hold. ``estimate`` is the
+    filters' current-time output (what the controller reads); ``nees`` and ``sigma`` are at
+    their fusion horizon (behind by the largest ``scenario.estimator`` delay), against the
+    truth of that time, as is ``fusion_error`` (attitude angle [rad], position [m]).
+    ``resets``, ``counters`` and ``health`` say what the filters did
+    beyond fusing."""
 
     scenario: Scenario
     feedback: Feedback
@@ -63,10 +69,14 @@ class SimResult:
     controls: FloatArray
     command: FloatArray
     nees: FloatArray
+    fusion_error: FloatArray
     sigma: FloatArray
     sensors: SensorLog
     riccati_fallbacks: int
     control_frames: int
+    resets: Resets
+    counters: dict[str, dict[str, int]]
+    health: dict[str, int]
 
     def save_npz(self, path: str | os.PathLike[str]) -> None:
         """All arrays in one NumPy ``.npz`` (keys as the attribute paths, e.g.
@@ -77,6 +87,7 @@ class SimResult:
             "controls": self.controls,
             "command": self.command,
             "nees": self.nees,
+            "fusion_error": self.fusion_error,
             "sigma": self.sigma,
         }
         for name in ("truth", "estimate", "dead_reckoning", "measured"):
@@ -87,6 +98,8 @@ class SimResult:
             t, v = getattr(self.sensors, stream)
             arrays[f"sensors.{stream}_t"] = t
             arrays[f"sensors.{stream}"] = v
+        arrays["resets.t"] = self.resets.t
+        arrays["resets.kind"] = np.asarray(self.resets.kind, dtype=str)
         with atomic_binary(path) as f:
             np.savez_compressed(f, **arrays)  # type: ignore[arg-type]
 
@@ -144,8 +157,12 @@ def simulate(
         controls=d["controls"],
         command=d["command"],
         nees=d["nees"],
+        fusion_error=d["fusion_error"],
         sigma=d["sigma"],
         sensors=log,
         riccati_fallbacks=int(d["fallbacks"]),
         control_frames=int(d["frames"]),
+        resets=Resets.from_native(d["resets"]),
+        counters=d["counters"],
+        health=d["health"],
     )

@@ -34,9 +34,15 @@ pub enum ResetKind {
     GpsRejected,
     /// Compass rejected continuously for `compass_reset_timeout`: yaw reset to the compass.
     CompassRejected,
+    /// Inclinometers rejected continuously for `inclinometer_reset_timeout`: roll and pitch
+    /// reset to them.
+    InclinometerRejected,
     /// An IMU gap longer than `max_imu_gap`: attitude re-initialised from the next
     /// inclinometer and compass readings, position and velocity from the next GPS.
     ImuGap,
+    /// Position and velocity reset to the next GPS fix because the attitude they had been
+    /// integrated with was reset.
+    FollowingAttitude,
 }
 
 impl ResetKind {
@@ -45,7 +51,9 @@ impl ResetKind {
         match self {
             Self::GpsRejected => "gps_rejected",
             Self::CompassRejected => "compass_rejected",
+            Self::InclinometerRejected => "inclinometer_rejected",
             Self::ImuGap => "imu_gap",
+            Self::FollowingAttitude => "following_attitude",
         }
     }
 }

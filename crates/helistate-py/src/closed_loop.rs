@@ -145,6 +145,7 @@ pub fn simulate_closed_loop<'py>(
     d.set_item("controls", matrix(py, flat(&r.controls), 4)?)?;
     d.set_item("command", matrix(py, flat(&r.command), 4)?)?;
     d.set_item("nees", matrix(py, flat(&r.nees), 2)?)?;
+    d.set_item("fusion_error", matrix(py, flat(&r.fusion_error), 2)?)?;
     d.set_item("sigma", matrix(py, flat(&r.sigma), 9)?)?;
     put_estimates(py, &d, "filter", &r.filter)?;
     put_estimates(py, &d, "dead_reckoning", &r.dead_reckoning)?;
@@ -161,5 +162,25 @@ pub fn simulate_closed_loop<'py>(
     d.set_item("gps", matrix(py, flat(&s.gps), 3)?)?;
     d.set_item("fallbacks", out.fallbacks)?;
     d.set_item("frames", out.frames)?;
+    let resets = PyDict::new(py);
+    resets.set_item(
+        "kind",
+        out.resets.iter().map(|r| r.0.name()).collect::<Vec<_>>(),
+    )?;
+    resets.set_item("t", array(py, out.resets.iter().map(|r| r.1).collect()))?;
+    d.set_item("resets", resets)?;
+    let c = &out.counters;
+    d.set_item(
+        "counters",
+        crate::convert::counters_dict(
+            py,
+            &[
+                ("inclinometer", c.inclinometer),
+                ("compass", c.compass),
+                ("gps", c.gps),
+            ],
+        )?,
+    )?;
+    d.set_item("health", crate::convert::health_dict(py, &c.health)?)?;
     Ok(d)
 }

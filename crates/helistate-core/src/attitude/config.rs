@@ -26,12 +26,15 @@ pub struct AttitudeConfig {
     /// After the compass has been rejected continuously for this long [s], yaw is reset to
     /// it (0 never resets).
     pub compass_reset_timeout: f64,
+    /// After the inclinometers have been rejected continuously for this long [s], roll and
+    /// pitch are reset to them (0 never resets).
+    pub inclinometer_reset_timeout: f64,
 }
 
 impl AttitudeConfig {
     /// The paper's values ([`crate::paper`]): σr = 0.009 °/s/√Hz, σw = 0.005012 °/s²/√Hz, compass and
     /// inclinometers 0.01 rad; initial bias 0 ± 1 °/s; gate at 99.99 %;
-    /// yaw reset after 5 s of compass rejection (not in the paper).
+    /// yaw and tilt resets after 5 s of compass or inclinometer rejection (not in the paper).
     pub fn paper() -> Self {
         let deg = core::f64::consts::PI / 180.0;
         Self {
@@ -46,6 +49,7 @@ impl AttitudeConfig {
             initial_bias_sigma: 1.0 * deg,
             integrator: Integrator::FirstOrderCommutator,
             compass_reset_timeout: 5.0,
+            inclinometer_reset_timeout: 5.0,
         }
     }
 
@@ -63,6 +67,10 @@ impl AttitudeConfig {
         }
         positive("initial_bias_sigma", self.initial_bias_sigma)?;
         non_negative("compass_reset_timeout", self.compass_reset_timeout)?;
+        non_negative(
+            "inclinometer_reset_timeout",
+            self.inclinometer_reset_timeout,
+        )?;
         Ok(())
     }
 }

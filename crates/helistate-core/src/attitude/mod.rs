@@ -38,8 +38,8 @@ pub struct AttitudeFilter {
     pending_tilt: Option<(f64, f64, f64)>,
     pending_yaw: Option<(f64, f64)>,
     last_aiding_t: [f64; 2],
-    /// Time of the first compass rejection of the current unbroken run of rejections.
-    compass_rejected_since: Option<f64>,
+    /// Time of the first rejection of the current unbroken run of rejections, per sensor.
+    rejected_since: [Option<f64>; 2],
     /// After an IMU gap: the next inclinometer and compass readings re-initialise the attitude.
     awaiting_aiding: bool,
     last_reset: Option<(ResetKind, f64)>,
@@ -63,7 +63,7 @@ impl AttitudeFilter {
             pending_tilt: None,
             pending_yaw: None,
             last_aiding_t: [f64::NEG_INFINITY; 2],
-            compass_rejected_since: None,
+            rejected_since: [None; 2],
             awaiting_aiding: false,
             last_reset: None,
             inclinometer_counters: SensorCounters::default(),
@@ -207,6 +207,16 @@ impl AttitudeFilter {
         Ok(())
     }
 
+    /// Moves the state and covariance ahead to `t` as an update at `t` would (rate
+    /// interpolated towards an announced next gyro sample, else held); no effect if `t` is
+    /// not ahead of the state.
+    pub fn advance_to(&mut self, t: f64) {
+        if let Some(nominal) = self.nominal.as_mut() {
+            let (omega, dt) = nominal.extrapolate_to(t);
+            propagate_covariance(&self.config.gyro, &mut self.p, &omega, dt);
+        }
+    }
+
     /// Inclinometer update with roll and pitch [rad] measured at `t` (stacked, 2 dof).
     pub fn update_inclinometers(&mut self, t: f64, roll: f64, pitch: f64) -> Result<UpdateReport> {
         self.aiding_time(Aiding::Inclinometer, "inclinometer.t", t)?;
@@ -217,7 +227,8 @@ impl AttitudeFilter {
             return Ok(self.try_initialise(Aiding::Inclinometer, 2));
         }
         let s = self.config.inclinometer_sigma;
-        Ok(self.update_euler::<2>(Aiding::Inclinometer, t, [0, 1], [roll, pitch], [s, s]))
+        let report = self.update_euler::<2>(Aiding::Inclinometer, t, [0, 1], [roll, pitch], [s, s]);
+        Ok(self.recovery(Aiding::Inclinometer, t, &[roll, pitch], report))
     }
 
     /// Roll-only inclinometer update [rad] (1 dof).
@@ -259,28 +270,50 @@ impl AttitudeFilter {
         }
         let s = self.config.compass_sigma;
         let report = self.update_euler::<1>(Aiding::Compass, t, [2], [yaw], [s]);
-        Ok(self.compass_recovery(t, yaw, report))
+        Ok(self.recovery(Aiding::Compass, t, &[yaw], report))
     }
 
-    /// Tracks unbroken compass rejection; once it has lasted `compass_reset_timeout`, resets
-    /// yaw to this reading (PX4 EKF2 resets yaw to the magnetometer in the same situation).
-    fn compass_recovery(&mut self, t: f64, yaw: f64, report: UpdateReport) -> UpdateReport {
+    /// Tracks unbroken rejection of one aiding sensor; once it has lasted its reset timeout,
+    /// resets the angles it measures to this reading (PX4 EKF2 resets yaw to the magnetometer
+    /// in the same situation; a tilt gone wrong, e.g. after a corrupt gyro sample, would
+    /// otherwise never be corrected again).
+    fn recovery(
+        &mut self,
+        sensor: Aiding,
+        t: f64,
+        z: &[f64],
+        report: UpdateReport,
+    ) -> UpdateReport {
+        let slot = sensor as usize;
         if report.outcome != UpdateOutcome::RejectedByGate {
             if report.outcome == UpdateOutcome::Accepted {
-                self.compass_rejected_since = None;
+                self.rejected_since[slot] = None;
             }
             return report;
         }
-        let since = *self.compass_rejected_since.get_or_insert(t);
-        let timeout = self.config.compass_reset_timeout;
+        let since = *self.rejected_since[slot].get_or_insert(t);
+        let (timeout, kind) = match sensor {
+            Aiding::Compass => (
+                self.config.compass_reset_timeout,
+                ResetKind::CompassRejected,
+            ),
+            Aiding::Inclinometer => (
+                self.config.inclinometer_reset_timeout,
+                ResetKind::InclinometerRejected,
+            ),
+        };
         if timeout <= 0.0 || t - since < timeout {
             return report;
         }
-        self.reset_yaw(yaw);
-        self.compass_rejected_since = None;
-        self.last_reset = Some((ResetKind::CompassRejected, t));
-        self.compass_counters.rejected -= 1;
-        self.compass_counters.count(UpdateOutcome::Reset);
+        match sensor {
+            Aiding::Compass => self.reset_angles(&[(2, z[0])]),
+            Aiding::Inclinometer => self.reset_angles(&[(0, z[0]), (1, z[1])]),
+        }
+        self.rejected_since[slot] = None;
+        self.last_reset = Some((kind, t));
+        let counters = self.counters(sensor);
+        counters.rejected -= 1;
+        counters.count(UpdateOutcome::Reset);
         self.last_report = UpdateReport {
             outcome: UpdateOutcome::Reset,
             ..report
@@ -288,26 +321,36 @@ impl AttitudeFilter {
         self.last_report
     }
 
-    /// Sets yaw to `yaw`, keeping roll and pitch, and gives yaw the compass variance with its
-    /// correlations to everything else removed: in Euler coordinates `e = W δθ`, the yaw row
-    /// and column of `W P Wᵀ` (and of `W P_θb`) are replaced, then mapped back with `W⁻¹`.
-    fn reset_yaw(&mut self, yaw: f64) {
+    /// Sets the 3-2-1 Euler angles `(axis, value)` given, keeping the others, and gives each
+    /// its sensor's variance with its correlations to everything else removed: in Euler
+    /// coordinates `e = W δθ`, those rows and columns of `W P Wᵀ` (and of `W P_θb`) are
+    /// replaced, then mapped back with `W⁻¹`.
+    fn reset_angles(&mut self, set: &[(usize, f64)]) {
         let Some(nominal) = self.nominal.as_mut() else {
             return;
         };
-        let [roll, pitch, _] = to_euler(&nominal.q);
-        nominal.q = from_euler(roll, pitch, yaw);
-        let w = euler_jacobian(roll, pitch);
-        let wi = euler_jacobian_inverse(roll, pitch);
+        let mut euler = to_euler(&nominal.q);
+        for &(axis, value) in set {
+            euler[axis] = value;
+        }
+        nominal.q = from_euler(euler[0], euler[1], euler[2]);
+        let w = euler_jacobian(euler[0], euler[1]);
+        let wi = euler_jacobian_inverse(euler[0], euler[1]);
         let mut e = Matrix6::identity();
         e.fixed_view_mut::<3, 3>(0, 0).copy_from(&w);
         let mut pe = e * self.p * e.transpose();
-        for j in 0..6 {
-            pe[(2, j)] = 0.0;
-            pe[(j, 2)] = 0.0;
+        for &(axis, _) in set {
+            for j in 0..6 {
+                pe[(axis, j)] = 0.0;
+                pe[(j, axis)] = 0.0;
+            }
+            let s = if axis == 2 {
+                self.config.compass_sigma
+            } else {
+                self.config.inclinometer_sigma
+            };
+            pe[(axis, axis)] = s * s;
         }
-        let sc = self.config.compass_sigma;
-        pe[(2, 2)] = sc * sc;
         let mut ei = Matrix6::identity();
         ei.fixed_view_mut::<3, 3>(0, 0).copy_from(&wi);
         let p = ei * pe * ei.transpose();

@@ -33,6 +33,9 @@ pub const MAX_DELAY: f64 = 1.0;
 pub const AIDING_CAPACITY: usize = 64;
 /// Fusion events ([`Event`]) held until the caller takes them.
 pub const EVENT_CAPACITY: usize = 64;
+/// Times closer than this [s] are the same instant: a stamp minus a delay lands a rounding
+/// error off the IMU sample it describes, and must not be fused before that sample.
+pub const TIME_EPSILON: f64 = 1e-9;
 /// Default IMU ring capacity (samples per stream): 0.64 s of delay at 200 Hz.
 pub const DEFAULT_IMU_CAPACITY: usize = 128;
 
@@ -232,6 +235,9 @@ pub struct Navigator<const N: usize, const B: usize = DEFAULT_IMU_CAPACITY> {
     released: f64,
     last_released_gyro: Option<f64>,
     last_released_accel: Option<f64>,
+    /// An aiding sample came more than `max_imu_gap` after the last gyro sample: the filters
+    /// wait for the IMU to resume and do not fuse meanwhile.
+    in_gap: bool,
     indices: [u32; 4],
     predictor: Predictor,
     health: NavigatorHealth,
@@ -257,6 +263,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             released: f64::NEG_INFINITY,
             last_released_gyro: None,
             last_released_accel: None,
+            in_gap: false,
             indices: [0; 4],
             predictor: Predictor::default(),
             health: NavigatorHealth::default(),
@@ -300,6 +307,15 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             return Output::of_filters(&self.attitude, &self.position);
         }
         self.predictor.output()
+    }
+
+    /// The current-time estimate by re-integrating every buffered IMU sample from the horizon
+    /// state, as [`Self::output`] approximates in O(1): the reference for measuring the output
+    /// predictor (its cost is one nominal step per buffered sample).
+    pub fn reintegrated_output(&self) -> Result<Option<Output>> {
+        let mut p = Predictor::default();
+        p.resync(&self.attitude, &self.position, &self.gyros, &self.accels)?;
+        Ok(p.output())
     }
 
     /// Dead-reckoning attitude (gyro only, forked from the output when the filter
@@ -414,7 +430,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             index,
             value,
         };
-        if valid < self.released {
+        if valid < self.released - TIME_EPSILON {
             // Its time has been fused past: refused, counted and reported.
             let dof = match stream {
                 Stream::Inclinometer => 2,
@@ -460,7 +476,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     /// Releases, in time order, every buffered sample of validity up to `horizon`.
     fn release(&mut self, horizon: f64) -> Result<()> {
         while let Some(t) = self.next_time() {
-            if t > horizon {
+            if t > horizon + TIME_EPSILON {
                 break;
             }
             self.release_next()?;
@@ -478,7 +494,8 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             self.aiding.first().map(|p| (p.t, p.stream)),
         ];
         for c in candidates.into_iter().flatten() {
-            if best.is_none_or(|b| c.0 < b.0 || (c.0 == b.0 && c.1 < b.1)) {
+            let tie = |b: (f64, Stream)| (c.0 - b.0).abs() <= TIME_EPSILON;
+            if best.is_none_or(|b| (c.0 < b.0 && !tie(b)) || (tie(b) && c.1 < b.1)) {
                 best = Some(c);
             }
         }
@@ -500,10 +517,12 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
                 let Some((t, w)) = self.gyros.pop() else {
                     return Ok(());
                 };
-                let gap = self
-                    .last_released_gyro
-                    .is_some_and(|tp| t - tp > self.config.max_imu_gap);
+                let gap = self.in_gap
+                    || self
+                        .last_released_gyro
+                        .is_some_and(|tp| t - tp > self.config.max_imu_gap);
                 self.last_released_gyro = Some(t);
+                self.in_gap = false;
                 if gap && self.attitude.is_initialised() {
                     self.health.imu_gaps += 1;
                     self.predictor.invalidate();
@@ -545,12 +564,45 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
 
     /// One aiding sample at its time of validity.
     fn fuse(&mut self, p: &Pending) -> Result<()> {
+        // Later than the IMU reaches by more than a gap: the state cannot be carried there
+        // without assuming the last rate held, so nothing is fused until the IMU resumes
+        // (which restarts the filters from aiding).
+        if self.in_gap
+            || (self.attitude.is_initialised()
+                && self
+                    .last_released_gyro
+                    .is_some_and(|tg| p.t - tg > self.config.max_imu_gap))
+        {
+            self.in_gap = true;
+            let dof = if p.stream == Stream::Inclinometer {
+                2
+            } else if p.stream == Stream::Compass {
+                1
+            } else {
+                3
+            };
+            let report = UpdateReport::unprocessed(UpdateOutcome::NotInitialised, dof);
+            self.counters(p.stream).count(report.outcome);
+            self.emit(Event::Fused {
+                stream: p.stream,
+                index: p.index,
+                t: p.t,
+                report,
+            });
+            return Ok(());
+        }
         // Batch and delayed runs know the next gyro sample: the attitude filter interpolates
         // the rate towards it rather than holding the last one.
         if let Some(&(tg, g)) = self.gyros.front()
             && tg > p.t
         {
             self.attitude.set_next_gyro(tg, &g);
+        }
+        // Both filters meet the sample at its time first, so that what changes below is the
+        // correction alone (the output predictor carries exactly that to the current time).
+        self.attitude.advance_to(p.t);
+        if let Some(q) = self.attitude.quaternion() {
+            self.position.advance_to(p.t, &q);
         }
         let attitude_before = self.attitude.nominal().copied();
         let position_before = self.position.nominal().copied();
@@ -583,8 +635,9 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             UpdateOutcome::Accepted => {
                 if attitude_aiding {
                     if let (Some(b), Some(a)) = (attitude_before, self.attitude.nominal()) {
+                        let window = self.newest_gyro - a.t;
                         self.predictor
-                            .attitude_corrected(&b, a, self.position.nominal());
+                            .attitude_corrected(&b, a, self.position.nominal(), window);
                     }
                 } else if let (Some(b), Some(a)) = (position_before, self.position.nominal()) {
                     self.predictor.position_corrected(&b, a);
@@ -599,6 +652,13 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
                 if let Some((kind, t)) = last {
                     self.health.resets += 1;
                     self.emit(Event::Reset { kind, t });
+                    // Position and velocity were integrated with the old attitude.
+                    if matches!(
+                        kind,
+                        ResetKind::CompassRejected | ResetKind::InclinometerRejected
+                    ) {
+                        self.position.request_reset(ResetKind::FollowingAttitude);
+                    }
                 }
                 self.predictor.invalidate();
             }

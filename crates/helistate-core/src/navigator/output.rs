@@ -14,7 +14,7 @@ use super::buffer::Ring;
 use crate::attitude::{AttitudeFilter, NominalAttitude};
 use crate::error::Result;
 use crate::position::{NominalPosition, PositionFilter};
-use crate::rotation::Quat;
+use crate::rotation::{Quat, exp_local};
 
 /// A current-time estimate: attitude and gyro bias, and position, velocity and accelerometer
 /// bias once the position filter has started.
@@ -121,18 +121,23 @@ impl Predictor {
     }
 
     /// The attitude filter went from `before` to `after` at the horizon; `position` is the
-    /// position filter's state there.
+    /// position filter's state there, `window` the time from the horizon to now [s].
+    ///
+    /// The buffered gyro samples were integrated with the old bias: the new one turns the
+    /// window's rotation by `−δb · window` (first order, in the body frame of now).
     pub(crate) fn attitude_corrected(
         &mut self,
         before: &NominalAttitude,
         after: &NominalAttitude,
         position: Option<&NominalPosition>,
+        window: f64,
     ) {
         let Some(s) = self.state.as_mut() else {
             return;
         };
         let dr = after.q * before.q.inverse();
-        s.attitude.q = Quat::new_normalize(*(dr * s.attitude.q).quaternion());
+        let bias_turn = exp_local(&((before.bias - after.bias) * window.max(0.0)));
+        s.attitude.q = Quat::new_normalize(*(dr * s.attitude.q * bias_turn).quaternion());
         s.attitude.bias = after.bias;
         if let (Some(o), Some(f)) = (s.position.as_mut(), position) {
             o.rotate_since(f, &dr);
@@ -142,11 +147,32 @@ impl Predictor {
     /// The position filter went from `before` to `after` at the horizon.
     pub(crate) fn position_corrected(&mut self, before: &NominalPosition, after: &NominalPosition) {
         if let Some(o) = self.state.as_mut().and_then(|s| s.position.as_mut()) {
+            let dt = o.t - after.t;
             let dv = after.velocity - before.velocity;
-            o.position += after.position - before.position + dv * (o.t - after.t);
-            o.velocity += dv;
+            // The attitude-coupling correction δc acts on the whole window, decaying as
+            // e^{−s/τ}: it adds ∫δc e^{−s/τ} ds to the velocity and its integral to the
+            // position.
+            let dc = after.accel_correction - before.accel_correction;
+            let (iv, ip) = decayed_integrals(dt, o.tau);
+            o.position += after.position - before.position + dv * dt + dc * ip;
+            o.velocity += dv + dc * iv;
             o.accel_bias = after.accel_bias;
-            o.accel_correction += after.accel_correction - before.accel_correction;
+            o.accel_correction += dc * decay(dt, o.tau);
         }
     }
+}
+
+/// `e^{−Δt/τ}` (1 without a correlation time).
+fn decay(dt: f64, tau: f64) -> f64 {
+    if tau > 0.0 { libm::exp(-dt / tau) } else { 1.0 }
+}
+
+/// `(∫₀^Δt e^{−s/τ} ds, ∫₀^Δt ∫₀^u e^{−s/τ} ds du)`: what a unit acceleration decaying with
+/// `τ` adds to velocity and position over `Δt` (`Δt` and `Δt²/2` without decay).
+fn decayed_integrals(dt: f64, tau: f64) -> (f64, f64) {
+    if tau <= 0.0 {
+        return (dt, 0.5 * dt * dt);
+    }
+    let iv = tau * (1.0 - decay(dt, tau));
+    (iv, tau * (dt - iv))
 }

@@ -34,6 +34,9 @@ pub struct EstimatorFields {
     pub integrator: Integrator,
     /// Yaw resets to the compass after this long of unbroken rejection [s] (0: never).
     pub compass_reset_timeout: f64,
+    /// Roll and pitch reset to the inclinometers after this long of unbroken rejection [s]
+    /// (0: never).
+    pub inclinometer_reset_timeout: f64,
     /// σa, accelerometer white noise [m/s²/√Hz].
     pub accel_noise_density: f64,
     /// GPS horizontal position noise [m].
@@ -89,6 +92,7 @@ impl From<NavigatorConfig> for EstimatorFields {
             initial_bias_sigma: a.initial_bias_sigma,
             integrator: a.integrator,
             compass_reset_timeout: a.compass_reset_timeout,
+            inclinometer_reset_timeout: a.inclinometer_reset_timeout,
             accel_noise_density: p.accel_noise_density,
             gps_sigma: p.gps_sigma,
             gps_vertical_sigma: p.gps_vertical_sigma,
@@ -128,6 +132,7 @@ impl TryFrom<EstimatorFields> for NavigatorConfig {
                 initial_bias_sigma: f.initial_bias_sigma,
                 integrator: f.integrator,
                 compass_reset_timeout: f.compass_reset_timeout,
+                inclinometer_reset_timeout: f.inclinometer_reset_timeout,
             },
             position: PositionConfig {
                 accel_noise_density: f.accel_noise_density,

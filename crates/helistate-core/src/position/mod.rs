@@ -62,8 +62,9 @@ pub struct PositionFilter<const N: usize> {
     last_velocity: Option<(f64, Vector3<f64>)>,
     /// Time of the first GPS rejection of the current unbroken run of rejections.
     gps_rejected_since: Option<f64>,
-    /// After an IMU gap: the next usable GPS resets position and velocity.
-    awaiting_reset: bool,
+    /// After an IMU gap or a yaw reset: the next GPS fix resets position and velocity, for
+    /// this reason.
+    awaiting_reset: Option<ResetKind>,
     last_reset: Option<(ResetKind, f64)>,
     /// Counters of the GPS position updates.
     pub gps_counters: SensorCounters,
@@ -107,7 +108,7 @@ impl<const N: usize> PositionFilter<N> {
             last_fix: None,
             last_velocity: None,
             gps_rejected_since: None,
-            awaiting_reset: false,
+            awaiting_reset: None,
             last_reset: None,
             gps_counters: SensorCounters::default(),
             gps_velocity_counters: SensorCounters::default(),
@@ -145,9 +146,17 @@ impl<const N: usize> PositionFilter<N> {
         self.last_reset
     }
 
-    /// Whether the filter waits for GPS to reset after an IMU gap.
+    /// Whether the filter waits for GPS to reset (after an IMU gap or a yaw reset).
     pub fn is_awaiting_reset(&self) -> bool {
-        self.awaiting_reset
+        self.awaiting_reset.is_some()
+    }
+
+    /// Has the next GPS fix reset position and velocity, reported as `kind` (a running
+    /// filter only; one waiting already keeps its first reason).
+    pub fn request_reset(&mut self, kind: ResetKind) {
+        if self.nominal.is_some() && self.awaiting_reset.is_none() {
+            self.awaiting_reset = Some(kind);
+        }
     }
 
     /// Restarts after an IMU gap ending with the accelerometer sample `accel` at `t`: the
@@ -177,7 +186,7 @@ impl<const N: usize> PositionFilter<N> {
             self.p[(i, i)] = sr * sr;
             self.p[(i + 3, i + 3)] = sv * sv + (g * gap) * (g * gap);
         }
-        self.awaiting_reset = true;
+        self.awaiting_reset = Some(ResetKind::ImuGap);
         Ok(())
     }
 
@@ -217,6 +226,17 @@ impl<const N: usize> PositionFilter<N> {
         Ok(())
     }
 
+    /// Moves the state and covariance ahead to `t` holding the last acceleration, as an update
+    /// at `t` would; `q` is the current attitude estimate. No effect if `t` is not ahead.
+    pub fn advance_to(&mut self, t: f64, q: &Quat) {
+        if let Some(nominal) = self.nominal.as_mut() {
+            let dt = nominal.extrapolate_to(t);
+            let r = *q.to_rotation_matrix().matrix();
+            let (l, d) = (&self.layout, &self.driving);
+            propagate_covariance(l, d, &mut self.factors, &mut self.p, &r, dt);
+        }
+    }
+
     /// GPS position update, NED [m] at `t` (3 dof); the first one initialises the filter.
     /// `q` is the current attitude estimate, used if the state must be extrapolated to `t`.
     pub fn update_gps(&mut self, t: f64, ned: &[f64; 3], q: &Quat) -> Result<UpdateReport> {
@@ -250,14 +270,9 @@ impl<const N: usize> PositionFilter<N> {
         self.last_gps_t[slot] = t;
         let z = Vector3::from(*value);
         // Meet the measurement at its own time, holding the last acceleration.
-        if let Some(nominal) = self.nominal.as_mut() {
-            let dt = nominal.extrapolate_to(t);
-            let r = *q.to_rotation_matrix().matrix();
-            let (l, d) = (&self.layout, &self.driving);
-            propagate_covariance(l, d, &mut self.factors, &mut self.p, &r, dt);
-        }
+        self.advance_to(t, q);
         let report = match self.nominal.as_ref() {
-            Some(nominal) if !self.awaiting_reset => {
+            Some(nominal) if self.awaiting_reset.is_none() => {
                 let y = match kind {
                     Direct::Position => z - nominal.position,
                     Direct::Velocity => z - nominal.velocity,
@@ -322,11 +337,14 @@ impl<const N: usize> PositionFilter<N> {
         }
     }
 
-    /// Starts the filter at a position fix (or resets it after an IMU gap); a velocity
+    /// Starts the filter at a position fix (or resets it when one is awaited); a velocity
     /// sample before the first fix is only remembered. Reports `NotInitialised` for a first
     /// start and `Reset` for a reset.
     fn try_start(&mut self, kind: Direct, t: f64, z: Vector3<f64>) -> UpdateReport {
-        let reset = self.nominal.is_some().then_some(ResetKind::ImuGap);
+        let reset = self
+            .nominal
+            .is_some()
+            .then(|| self.awaiting_reset.unwrap_or(ResetKind::ImuGap));
         let outcome = match kind {
             Direct::Position => {
                 let start = self.start_from_fix(t, z, reset.is_none());
@@ -383,6 +401,19 @@ impl<const N: usize> PositionFilter<N> {
                         self.p[(j, i)] = 0.0;
                     }
                 }
+                // The attitude-coupling state estimated the attitude-induced acceleration
+                // error behind the trouble: it restarts from zero with its initial variance.
+                if let Some(o) = self.layout.coupling {
+                    nominal.accel_correction = Vector3::zeros();
+                    let sc = c.initial_accel_bias_sigma * c.initial_accel_bias_sigma;
+                    for i in o..o + 3 {
+                        for j in 0..N {
+                            self.p[(i, j)] = 0.0;
+                            self.p[(j, i)] = 0.0;
+                        }
+                        self.p[(i, i)] = sc;
+                    }
+                }
             }
             None => {
                 let mut nominal = NominalPosition::new(
@@ -408,7 +439,7 @@ impl<const N: usize> PositionFilter<N> {
         self.p
             .fixed_view_mut::<3, 3>(3, 0)
             .copy_from(&start.p_rv.transpose());
-        self.awaiting_reset = false;
+        self.awaiting_reset = None;
         if let Some(kind) = reset {
             self.last_reset = Some((kind, t));
         }

@@ -54,8 +54,12 @@ pub struct Record {
     /// Raw sensors, held: position from GPS, velocity from GPS differences (zero before the
     /// second fix), attitude from the inclinometers and compass, rates from the gyros.
     pub sensors: Estimates,
-    /// NEES of the attitude filter (6 dof) and of the position filter's `[δr, δu]` (6 dof).
+    /// NEES of the attitude filter (6 dof) and of the position filter's `[δr, δu]` (6 dof),
+    /// at their fusion horizon against the truth of that time.
     pub nees: Vec<[f64; 2]>,
+    /// Error at the fusion horizon against the truth of that time: attitude angle [rad] and
+    /// position [m] (the current-time errors are those of `filter`).
+    pub fusion_error: Vec<[f64; 2]>,
     /// Filter standard deviations: attitude `δθ` [rad], position [m], velocity [m/s] (NaN
     /// until initialised).
     pub sigma: Vec<[f64; 9]>,
@@ -170,8 +174,9 @@ impl Record {
         self.sensors.push(sensors);
     }
 
-    pub(crate) fn push_consistency(&mut self, nees: [f64; 2], sigma: [f64; 9]) {
+    pub(crate) fn push_consistency(&mut self, nees: [f64; 2], error: [f64; 2], sigma: [f64; 9]) {
         self.nees.push(nees);
+        self.fusion_error.push(error);
         self.sigma.push(sigma);
     }
 }

@@ -304,7 +304,8 @@ fn run<const N: usize>(
                 shaper.current(),
                 [filter.as_ref(), dead_reckoning.as_ref(), measured.as_ref()],
             );
-            rec.push_consistency(nees(&nav, &history), sigmas(&nav));
+            let (nees, error) = nees(&nav, &history);
+            rec.push_consistency(nees, error, sigmas(&nav));
         }
         if control_due {
             frames += 1;
@@ -496,15 +497,18 @@ fn sensor_estimate(held: &Held) -> Option<Estimated> {
 
 /// NEES of the attitude filter `[δθ, δb]` and of the position filter's `[δr, δu]` marginal,
 /// each at its fusion horizon against the truth of that time, which its covariance describes
-/// (NaN until the filter has initialised).
-fn nees<const N: usize>(nav: &Navigator<N>, history: &TruthHistory) -> [f64; 2] {
+/// (NaN until the filter has initialised); and the attitude [rad] and position [m] errors
+/// there.
+fn nees<const N: usize>(nav: &Navigator<N>, history: &TruthHistory) -> ([f64; 2], [f64; 2]) {
     let mut out = [f64::NAN; 2];
+    let mut error = [f64::NAN; 2];
     if let Some(a) = nav.attitude().nominal() {
         let truth = history.at(a.t);
         let d = attitude_error(&truth.attitude, &a.q);
         let db = truth.gyro_bias - a.bias;
         let e = Vector6::new(d.x, d.y, d.z, db.x, db.y, db.z);
         out[0] = quadratic(nav.attitude().covariance(), &e);
+        error[0] = d.norm();
     }
     if let Some(p) = nav.position().nominal() {
         let truth = history.at(p.t);
@@ -517,8 +521,9 @@ fn nees<const N: usize>(nav: &Navigator<N>, history: &TruthHistory) -> [f64; 2] 
             .fixed_view::<6, 6>(0, 0)
             .into_owned();
         out[1] = quadratic(&cov, &e);
+        error[1] = dr.norm();
     }
-    out
+    (out, error)
 }
 
 /// Standard deviations of `δθ`, `δr`, `δu` from the filters' covariance diagonals.

@@ -1,0 +1,188 @@
+//! GPS latency in the closed loop, with and without the filter told of it: the paper's A109
+//! manoeuvre, 100 seeds, 0.1, 0.2 and 0.4 s of latency.
+//!
+//! Measured (seeds 0–99; position RMS over the run as a ratio to the zero-latency run of the
+//! same seed, averaged over seeds; NEES of `[δr, δu]` at the fusion horizon, 6 dof):
+//!
+//! | latency | fusion horizon RMS | current-time output RMS | NEES | not told: output RMS |
+//! |---|---|---|---|---|
+//! | 0.1 s | ×1.004 | ×1.146 | 5.913 ± 0.090 | ×35.7 |
+//! | 0.2 s | ×1.004 | ×1.304 | 5.914 ± 0.090 | ×74.3 |
+//! | 0.4 s | ×1.007 | ×1.651 | 5.958 ± 0.096 | ×196, 3 of 10 runs diverge |
+//!
+//! At the fusion horizon the filter is as good as with no latency at all: each fix meets the
+//! state of its own time. The current-time output must be worse: it carries the horizon state
+//! forward through the last `latency` seconds on the IMU alone, so its error adds the
+//! velocity error times the latency (and position and velocity errors are positively
+//! correlated). That it is no worse than this floor is checked separately: the output
+//! predictor against re-integrating the buffer, in `output_predictor_matches_reintegration`.
+
+use helistate_sim::closed_loop::{Feedback, Scenario, SimOutput, simulate};
+
+const SEEDS: u64 = 100;
+
+fn scenario(latency: f64, told: bool) -> Scenario {
+    let mut s = Scenario::paper("a109").unwrap();
+    s.sensors.gps.latency = latency;
+    s.estimator.delays.gps = if told { latency } else { 0.0 };
+    s
+}
+
+fn rms(rows: impl Iterator<Item = f64>) -> f64 {
+    let v: Vec<f64> = rows.filter(|x| x.is_finite()).collect();
+    (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
+}
+
+/// Current-time position RMS, fusion-horizon position RMS, mean position NEES.
+fn errors(o: &SimOutput) -> (f64, f64, f64) {
+    let r = &o.record;
+    let now = rms(r.t.iter().enumerate().map(|(k, _)| {
+        if !r.filter.valid[k] {
+            return f64::NAN;
+        }
+        let (a, b) = (r.position[k], r.filter.position[k]);
+        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    }));
+    let horizon = rms(r.fusion_error.iter().map(|e| e[1]));
+    let nees: Vec<f64> = r
+        .nees
+        .iter()
+        .map(|n| n[1])
+        .filter(|x| x.is_finite())
+        .collect();
+    (now, horizon, nees.iter().sum::<f64>() / nees.len() as f64)
+}
+
+/// Per seed: current-time and fusion-horizon position RMS relative to the zero-latency run
+/// of the same seed, and the mean NEES; `None` where the run diverged.
+fn per_seed(latency: f64, told: bool, seeds: u64) -> Vec<Option<(f64, f64, f64)>> {
+    (0..seeds)
+        .map(|seed| {
+            let base = errors(&simulate(&scenario(0.0, true), Feedback::Filter, seed).ok()?);
+            let late = errors(&simulate(&scenario(latency, told), Feedback::Filter, seed).ok()?);
+            Some((late.0 / base.0, late.1 / base.1, late.2))
+        })
+        .collect()
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// Two-sided 95 % quantile of Student's t with 99 degrees of freedom (100 runs), from tables.
+const T_975_99: f64 = 1.984_217;
+/// Relative departure of the NEES from its 6 dof accepted beyond the sampling interval, as in
+/// `position_consistency.rs`: 1 %.
+const MODEL_TOLERANCE: f64 = 0.01;
+
+#[test]
+fn latency_told_to_the_filter_is_compensated() {
+    // Bounds: the horizon RMS ratio 2× its largest measured departure from 1 (0.007); the
+    // current-time output ratio its measured value plus a fifth of its excess over 1 (see the
+    // module docs for why it exceeds the horizon's).
+    for (latency, output_bound) in [(0.1, 1.18), (0.2, 1.37), (0.4, 1.79)] {
+        let runs: Vec<(f64, f64, f64)> = per_seed(latency, true, SEEDS)
+            .into_iter()
+            .map(|r| r.expect("a compensated run never diverges"))
+            .collect();
+        let now = mean(&runs.iter().map(|r| r.0).collect::<Vec<_>>());
+        let horizon = mean(&runs.iter().map(|r| r.1).collect::<Vec<_>>());
+        let nees: Vec<f64> = runs.iter().map(|r| r.2).collect();
+        let m = mean(&nees);
+        let se = (nees.iter().map(|x| (x - m).powi(2)).sum::<f64>()
+            / ((nees.len() - 1) * nees.len()) as f64)
+            .sqrt();
+        let allowed = MODEL_TOLERANCE * 6.0 + T_975_99 * se;
+        eprintln!(
+            "GPS latency {latency} s, compensated: output RMS ×{now:.3}, horizon RMS \
+             ×{horizon:.3}, NEES {m:.3} ± {se:.3} (allowed ± {allowed:.3})"
+        );
+        assert!(horizon <= 1.014, "horizon RMS ratio {horizon}");
+        assert!(now <= output_bound, "output RMS ratio {now}");
+        assert!((m - 6.0).abs() <= allowed, "NEES {m} ± {se}");
+    }
+}
+
+#[test]
+fn latency_not_told_is_far_worse() {
+    for latency in [0.1, 0.2, 0.4] {
+        let runs = per_seed(latency, false, 10);
+        let diverged = runs.iter().filter(|r| r.is_none()).count();
+        let ok: Vec<(f64, f64, f64)> = runs.into_iter().flatten().collect();
+        let now = mean(&ok.iter().map(|r| r.0).collect::<Vec<_>>());
+        let nees = mean(&ok.iter().map(|r| r.2).collect::<Vec<_>>());
+        eprintln!(
+            "GPS latency {latency} s, not told: output RMS ×{now:.1}, NEES {nees:.0}, \
+             {diverged} of 10 runs diverged"
+        );
+        assert!(diverged > 0 || now > 10.0, "ratio {now}");
+    }
+}
+
+#[test]
+fn output_predictor_matches_reintegration() {
+    // Open loop, the paper's synthetic flight, every aiding sensor delayed (GPS 0.4 s, compass
+    // and inclinometers 0.1 s): at every IMU sample the O(1) output predictor against
+    // re-integrating every buffered sample from the horizon state (the exact re-propagation).
+    // Measured: worst attitude 2.7e-4 rad, position 1.9e-3 m, velocity 7.0e-3 m/s, in the
+    // first 2 s while the gyro bias converges; after that 4.9e-5 rad, 6.2e-4 m, 1.9e-3 m/s.
+    // (The filters' own errors are ~3e-3 rad and ~0.07 m.) Bounds: 2× those.
+    use helistate_core::navigator::{Navigator, NavigatorConfig};
+    use helistate_sim::synthetic::{SyntheticScenario, synthetic_recording};
+    let rec = synthetic_recording(&SyntheticScenario::paper(), 0);
+    let mut cfg = NavigatorConfig::paper();
+    let (dg, da) = (0.4, 0.1);
+    cfg.delays.gps = dg;
+    cfg.delays.compass = da;
+    cfg.delays.inclinometer = da;
+    let mut nav = Navigator::<9>::new(&cfg).unwrap();
+    let (mut i, mut c, mut g) = (0, 0, 0);
+    let (mut worst, mut worst_late) = ([0.0f64; 3], [0.0f64; 3]);
+    let eps = 1e-9;
+    for k in 0..rec.gyro_t.len() {
+        let t = rec.gyro_t[k];
+        nav.gyro(t, &rec.gyro[k]).unwrap();
+        nav.accel(t, &rec.accel[k]).unwrap();
+        while i < rec.inclinometer_t.len() && rec.inclinometer_t[i] + da <= t + eps {
+            let [roll, pitch] = rec.inclinometer[i];
+            nav.inclinometers(rec.inclinometer_t[i] + da, roll, pitch)
+                .unwrap();
+            i += 1;
+        }
+        while c < rec.compass_t.len() && rec.compass_t[c] + da <= t + eps {
+            nav.compass(rec.compass_t[c] + da, rec.compass[c]).unwrap();
+            c += 1;
+        }
+        while g < rec.gps_t.len() && rec.gps_t[g] + dg <= t + eps {
+            nav.gps(rec.gps_t[g] + dg, &rec.gps[g]).unwrap();
+            g += 1;
+        }
+        while nav.next_event().is_some() {}
+        let (Some(o), Some(x)) = (nav.output(), nav.reintegrated_output().unwrap()) else {
+            continue;
+        };
+        let (Some(a), Some(b)) = (o.position, x.position) else {
+            continue;
+        };
+        let d = [
+            o.attitude.q.angle_to(&x.attitude.q),
+            (a.position - b.position).norm(),
+            (a.velocity - b.velocity).norm(),
+        ];
+        for j in 0..3 {
+            worst[j] = worst[j].max(d[j]);
+            if t > 2.0 {
+                worst_late[j] = worst_late[j].max(d[j]);
+            }
+        }
+    }
+    eprintln!("output predictor vs re-integration: worst {worst:?}, after 2 s {worst_late:?}");
+    assert!(
+        worst[0] < 5.4e-4 && worst[1] < 3.8e-3 && worst[2] < 1.4e-2,
+        "{worst:?}"
+    );
+    assert!(
+        worst_late[0] < 1e-4 && worst_late[1] < 1.3e-3 && worst_late[2] < 3.8e-3,
+        "{worst_late:?}"
+    );
+}
