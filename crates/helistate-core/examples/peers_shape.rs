@@ -1,0 +1,106 @@
+//! The helistate part of `../shared/bench/peers` (fusion-nav and PX4 EKF2 are timed beside it
+//! there), kept here so that it follows the API: the Navigator (both filters and dead
+//! reckoning, f64) per IMU sample on the peers' input shapes — 200 Hz IMU for 600 s, GPS
+//! position and velocity at 5 Hz, compass and inclinometers at 50 Hz.
+//!
+//! `cargo run --release -p helistate-core --example peers_shape -- [coupled|seed|delayed]`:
+//! `coupled` is the default configuration (9 position states), `seed` the decoupled 6-state
+//! position filter, `delayed` the default with GPS position and velocity stamped 0.2 s after
+//! their time of validity and the filter told so (fusion horizon 0.2 s behind, output
+//! predictor). Prints ns per IMU sample and the navigator's size in bytes, buffers included.
+use helistate_core::navigator::{Navigator, NavigatorConfig};
+use std::time::Instant;
+
+const IMU_HZ: u32 = 200;
+const G: f64 = 9.806_65;
+
+fn run<const N: usize>(cfg: &NavigatorConfig) -> (f64, u32) {
+    let mut nav = Navigator::<N>::new(cfg).expect("config");
+    let dt = 1.0 / f64::from(IMU_HZ);
+    let delay = cfg.delays.gps;
+    // GPS fixes accepted, from the navigator's events.
+    let count = |nav: &mut Navigator<N>| {
+        let mut accepted = 0;
+        while let Some(e) = nav.next_event() {
+            if let helistate_core::navigator::Event::Fused {
+                stream: helistate_core::navigator::Stream::Gps,
+                report,
+                ..
+            } = e
+                && report.outcome.code() == 1
+            {
+                accepted += 1;
+            }
+        }
+        accepted
+    };
+    // Initialise: a second at rest with aiding.
+    let mut k0 = 0u32;
+    for _ in 0..IMU_HZ {
+        let t = f64::from(k0) * dt;
+        nav.gyro(t, &[0.0; 3]).unwrap();
+        nav.accel(t, &[0.0, 0.0, -G]).unwrap();
+        if k0 % (IMU_HZ / 50) == 0 {
+            nav.inclinometers(t, 0.0, 0.0).unwrap();
+            nav.compass(t, 0.0).unwrap();
+        }
+        if k0 % (IMU_HZ / 5) == 0 {
+            nav.gps(t + delay, &[0.0; 3]).unwrap();
+        }
+        count(&mut nav);
+        k0 += 1;
+    }
+    let n = 600 * IMU_HZ;
+    let mut accepted = 0u32;
+    let start = Instant::now();
+    for k in 0..n {
+        let t = f64::from(k0 + k) * dt;
+        let ph = f64::from(k) * 0.001;
+        nav.gyro(t, &[0.01 * ph.sin(), -0.002, 0.03 * ph.cos()])
+            .unwrap();
+        nav.accel(t, &[0.2 * ph.cos(), 0.1, -G]).unwrap();
+        if k % (IMU_HZ / 5) == 0 {
+            nav.gps(t + delay, &[0.0; 3]).unwrap();
+            nav.gps_velocity(t + delay, &[0.0; 3]).unwrap();
+        }
+        if k % (IMU_HZ / 50) == 0 {
+            nav.compass(t, 0.0).unwrap();
+            nav.inclinometers(t, 0.0, 0.0).unwrap();
+        }
+        accepted += count(&mut nav);
+    }
+    let el = start.elapsed().as_secs_f64();
+    std::hint::black_box(&nav);
+    eprintln!(
+        "gps {:?} health {:?}",
+        nav.position().gps_counters,
+        nav.health()
+    );
+    (el / f64::from(n) * 1e9, accepted)
+}
+
+fn main() {
+    let mode = std::env::args().nth(1).unwrap_or_else(|| "coupled".into());
+    let mut cfg = NavigatorConfig::paper();
+    let (ns, acc, bytes) = match mode.as_str() {
+        "seed" => {
+            cfg.position.attitude_coupling_time = 0.0;
+            let (ns, acc) = run::<6>(&cfg);
+            (ns, acc, Navigator::<6>::buffer_bytes())
+        }
+        "delayed" => {
+            cfg.delays.gps = 0.2;
+            cfg.delays.gps_velocity = 0.2;
+            let (ns, acc) = run::<9>(&cfg);
+            (ns, acc, Navigator::<9>::buffer_bytes())
+        }
+        _ => {
+            let (ns, acc) = run::<9>(&cfg);
+            (ns, acc, Navigator::<9>::buffer_bytes())
+        }
+    };
+    println!(
+        "helistate_{mode}_ns_per_imu_sample {ns:.1} (n={}, gps accepted={acc}, navigator {bytes} bytes)",
+        600 * IMU_HZ
+    );
+}

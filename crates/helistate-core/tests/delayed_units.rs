@@ -1,0 +1,173 @@
+//! The delayed-fusion navigator on small hand-made streams: aiding samples arriving out of
+//! order within the buffer horizon give the same estimate as in order, one older than the
+//! horizon is refused as `TooOld` (counted and reported), and with every delay 0 the output is
+//! the filters' own state.
+
+use helistate_core::kalman::UpdateOutcome;
+use helistate_core::navigator::{Event, Navigator, NavigatorConfig, Stream};
+
+const G: f64 = 9.806_65;
+
+/// A level vehicle turning and accelerating gently, 100 Hz IMU for 10 s; aiding at 10 Hz
+/// (inclinometers, compass) and 5 Hz (GPS), each consistent with the motion.
+struct Flight {
+    imu: Vec<(f64, [f64; 3], [f64; 3])>,
+    aiding: Vec<(Stream, f64, [f64; 3])>,
+}
+
+fn flight() -> Flight {
+    let mut imu = Vec::new();
+    let mut aiding = Vec::new();
+    let (mut yaw, mut vn, mut pn) = (0.1_f64, 0.0_f64, 0.0_f64);
+    for k in 0..=1000 {
+        let t = f64::from(k) * 0.01;
+        let rate = 0.2 * (0.5 * t).sin();
+        let accel_n = 0.3 * (0.3 * t).cos();
+        imu.push((
+            t,
+            [0.0, 0.0, rate],
+            [accel_n * yaw.cos(), -accel_n * yaw.sin(), -G],
+        ));
+        if k % 10 == 0 {
+            aiding.push((Stream::Inclinometer, t, [0.0, 0.0, 0.0]));
+            aiding.push((Stream::Compass, t, [yaw, 0.0, 0.0]));
+        }
+        if k % 20 == 0 {
+            aiding.push((Stream::Gps, t, [pn, 0.0, 0.0]));
+        }
+        yaw += rate * 0.01;
+        pn += vn * 0.01 + 0.5 * accel_n * 1e-4;
+        vn += accel_n * 0.01;
+    }
+    Flight { imu, aiding }
+}
+
+fn push(nav: &mut Navigator<9>, stream: Stream, stamp: f64, v: &[f64; 3]) {
+    match stream {
+        Stream::Inclinometer => nav.inclinometers(stamp, v[0], v[1]).map(drop),
+        Stream::Compass => nav.compass(stamp, v[0]).map(drop),
+        Stream::Gps => nav.gps(stamp, v).map(drop),
+        _ => unreachable!(),
+    }
+    .unwrap();
+}
+
+/// Runs `f` with the GPS stamped 0.3 s after its time of validity (the horizon lag) and
+/// inclinometers and compass stamped at theirs, so those have 0.3 s of slack; with `shuffle`
+/// they are handed over in blocks of 0.2 s, each block reversed (stamps going backwards).
+/// Returns the output at every IMU sample.
+fn run(f: &Flight, shuffle: bool) -> Vec<[f64; 7]> {
+    let lag = 0.3;
+    let mut cfg = NavigatorConfig::paper();
+    cfg.delays.gps = lag;
+    let mut nav = Navigator::<9>::new(&cfg).unwrap();
+    let mut out = Vec::new();
+    let (mut a, mut block) = (0, Vec::new());
+    for &(t, w, acc) in &f.imu {
+        nav.gyro(t, &w).unwrap();
+        nav.accel(t, &acc).unwrap();
+        while a < f.aiding.len() {
+            let (s, tv, v) = f.aiding[a];
+            let stamp = if s == Stream::Gps { tv + lag } else { tv };
+            if stamp > t + 1e-9 {
+                break;
+            }
+            if s == Stream::Gps || !shuffle {
+                push(&mut nav, s, stamp, &v);
+            } else {
+                block.push((s, stamp, v));
+            }
+            a += 1;
+        }
+        let k = (t * 100.0).round() as u32;
+        if shuffle && k % 20 == 19 {
+            for (s, stamp, v) in block.drain(..).rev() {
+                push(&mut nav, s, stamp, &v);
+            }
+        }
+        while let Some(e) = nav.next_event() {
+            if let Event::Fused { report, .. } = e {
+                assert_ne!(report.outcome, UpdateOutcome::TooOld);
+            }
+        }
+        if let Some(o) = nav.output()
+            && let Some(p) = o.position
+        {
+            let q = o.attitude.q;
+            out.push([q.i, q.j, q.k, q.w, p.position.x, p.position.y, p.velocity.x]);
+        }
+    }
+    out
+}
+
+#[test]
+fn aiding_shuffled_within_the_horizon_gives_the_in_order_estimate() {
+    let f = flight();
+    let (in_order, shuffled) = (run(&f, false), run(&f, true));
+    assert_eq!(in_order.len(), shuffled.len());
+    assert!(in_order.len() > 900);
+    let worst = in_order
+        .iter()
+        .zip(&shuffled)
+        .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
+        .fold(0.0, f64::max);
+    assert!(worst <= 1e-9, "worst difference {worst}");
+    // And the estimate is a real one: position tracks the flight.
+    let last = in_order.last().unwrap();
+    assert!(last[4].abs() > 0.5);
+}
+
+#[test]
+fn aiding_older_than_the_horizon_is_too_old_and_counted() {
+    let f = flight();
+    let mut cfg = NavigatorConfig::paper();
+    cfg.delays.gps = 0.1;
+    let mut nav = Navigator::<9>::new(&cfg).unwrap();
+    for &(t, w, a) in f.imu.iter().take(300) {
+        nav.gyro(t, &w).unwrap();
+        nav.accel(t, &a).unwrap();
+    }
+    // Horizon at 2.9 s: a fix stamped 3.0 (valid 2.9) is in time, one stamped 2.5 is not.
+    let ok = nav.gps(3.0, &[0.0; 3]).unwrap();
+    let late = nav.gps(2.5, &[0.0; 3]).unwrap();
+    let mut outcomes = Vec::new();
+    while let Some(e) = nav.next_event() {
+        if let Event::Fused {
+            index, report, t, ..
+        } = e
+        {
+            outcomes.push((index, t, report.outcome));
+        }
+    }
+    assert_eq!((ok, late), (0, 1));
+    assert!(
+        outcomes.contains(&(1, 2.4, UpdateOutcome::TooOld)),
+        "{outcomes:?}"
+    );
+    assert_eq!(nav.position().gps_counters.too_old, 1);
+}
+
+#[test]
+fn with_no_delay_the_output_is_the_filters_state() {
+    let f = flight();
+    let mut nav = Navigator::<9>::new(&NavigatorConfig::paper()).unwrap();
+    let mut a = 0;
+    for &(t, w, acc) in &f.imu {
+        nav.gyro(t, &w).unwrap();
+        nav.accel(t, &acc).unwrap();
+        while a < f.aiding.len() && f.aiding[a].1 <= t {
+            let (s, tv, v) = f.aiding[a];
+            push(&mut nav, s, tv, &v);
+            a += 1;
+        }
+        while nav.next_event().is_some() {}
+        let o = nav.output().unwrap();
+        assert_eq!(Some(o.attitude.q), nav.attitude().quaternion());
+        assert_eq!(
+            o.position.map(|p| p.position),
+            nav.position().nominal().map(|p| p.position)
+        );
+        assert_eq!(nav.fusion_time(), t.max(nav.fusion_time()));
+    }
+    assert!(nav.position().gps_counters.accepted > 40);
+}
