@@ -14,7 +14,7 @@ use std::time::Instant;
 const IMU_HZ: u32 = 200;
 const G: f64 = 9.806_65;
 
-fn run<const N: usize>(cfg: &NavigatorConfig) -> (f64, u32) {
+fn run<const N: usize>(cfg: &NavigatorConfig, seconds: u32) -> (f64, u32) {
     let mut nav = Navigator::<N>::new(cfg).expect("config");
     let dt = 1.0 / f64::from(IMU_HZ);
     let delay = cfg.delays.gps;
@@ -40,17 +40,17 @@ fn run<const N: usize>(cfg: &NavigatorConfig) -> (f64, u32) {
         let t = f64::from(k0) * dt;
         nav.gyro(t, &[0.0; 3]).unwrap();
         nav.accel(t, &[0.0, 0.0, -G]).unwrap();
-        if k0 % (IMU_HZ / 50) == 0 {
+        if k0.is_multiple_of(IMU_HZ / 50) {
             nav.inclinometers(t, 0.0, 0.0).unwrap();
             nav.compass(t, 0.0).unwrap();
         }
-        if k0 % (IMU_HZ / 5) == 0 {
+        if k0.is_multiple_of(IMU_HZ / 5) {
             nav.gps(t + delay, &[0.0; 3]).unwrap();
         }
         count(&mut nav);
         k0 += 1;
     }
-    let n = 600 * IMU_HZ;
+    let n = seconds * IMU_HZ;
     let mut accepted = 0u32;
     let start = Instant::now();
     for k in 0..n {
@@ -59,11 +59,11 @@ fn run<const N: usize>(cfg: &NavigatorConfig) -> (f64, u32) {
         nav.gyro(t, &[0.01 * ph.sin(), -0.002, 0.03 * ph.cos()])
             .unwrap();
         nav.accel(t, &[0.2 * ph.cos(), 0.1, -G]).unwrap();
-        if k % (IMU_HZ / 5) == 0 {
+        if k.is_multiple_of(IMU_HZ / 5) {
             nav.gps(t + delay, &[0.0; 3]).unwrap();
             nav.gps_velocity(t + delay, &[0.0; 3]).unwrap();
         }
-        if k % (IMU_HZ / 50) == 0 {
+        if k.is_multiple_of(IMU_HZ / 50) {
             nav.compass(t, 0.0).unwrap();
             nav.inclinometers(t, 0.0, 0.0).unwrap();
         }
@@ -81,26 +81,31 @@ fn run<const N: usize>(cfg: &NavigatorConfig) -> (f64, u32) {
 
 fn main() {
     let mode = std::env::args().nth(1).unwrap_or_else(|| "coupled".into());
+    // A shorter run for instruction counting (`valgrind --tool=callgrind`).
+    let seconds: u32 = std::env::args()
+        .nth(2)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(600);
     let mut cfg = NavigatorConfig::paper();
     let (ns, acc, bytes) = match mode.as_str() {
         "seed" => {
             cfg.position.attitude_coupling_time = 0.0;
-            let (ns, acc) = run::<6>(&cfg);
+            let (ns, acc) = run::<6>(&cfg, seconds);
             (ns, acc, Navigator::<6>::buffer_bytes())
         }
         "delayed" => {
             cfg.delays.gps = 0.2;
             cfg.delays.gps_velocity = 0.2;
-            let (ns, acc) = run::<9>(&cfg);
+            let (ns, acc) = run::<9>(&cfg, seconds);
             (ns, acc, Navigator::<9>::buffer_bytes())
         }
         _ => {
-            let (ns, acc) = run::<9>(&cfg);
+            let (ns, acc) = run::<9>(&cfg, seconds);
             (ns, acc, Navigator::<9>::buffer_bytes())
         }
     };
     println!(
         "helistate_{mode}_ns_per_imu_sample {ns:.1} (n={}, gps accepted={acc}, navigator {bytes} bytes)",
-        600 * IMU_HZ
+        seconds * IMU_HZ
     );
 }

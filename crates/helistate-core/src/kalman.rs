@@ -154,6 +154,78 @@ pub fn update<const N: usize, const M: usize>(
     }
 }
 
+/// Kalman update of covariance `p` with innovation `y`, model `h` and *diagonal* noise
+/// `r_diag`, gated on the stacked NIS: the same posterior as [`update`] (paper eqs. 11–12),
+/// computed as `M` sequential scalar updates, which a diagonal `R` makes exact.
+///
+/// The gate needs the stacked `S = H P Hᵀ + R` (`M`×`M`, one small Cholesky); each scalar
+/// update then costs one symmetric rank-1 downdate `P ← P − u uᵀ / s` with `u = P hᵢ`,
+/// `s = hᵢᵀ u + rᵢ`: for the optimal gain `k = u / s` the Joseph form
+/// `(I − k hᵢᵀ) P (I − k hᵢᵀ)ᵀ + k rᵢ kᵀ` reduces to exactly this (Bierman 1977, ch. II), and
+/// forming it from one triangle keeps `P` symmetric to the last bit. The columns of `U = P Hᵀ`
+/// still to be used are downdated alongside, so `P` is multiplied once, not `M` times.
+pub fn update_sequential<const N: usize, const M: usize>(
+    p: &mut SMatrix<f64, N, N>,
+    h: &SMatrix<f64, M, N>,
+    r_diag: &SVector<f64, M>,
+    y: &SVector<f64, M>,
+    gate: f64,
+) -> Correction<N> {
+    let mut u = *p * h.transpose();
+    let mut s = h * u;
+    for i in 0..M {
+        s[(i, i)] += r_diag[i];
+    }
+    let mut report = UpdateReport::unprocessed(UpdateOutcome::Singular, M as u8);
+    for i in 0..M.min(3) {
+        report.innovation[i] = y[i];
+        report.innovation_sigma[i] = libm::sqrt(s[(i, i)].max(0.0));
+    }
+    let Some(chol) = s.cholesky() else {
+        return Correction { dx: None, report };
+    };
+    let nis = y.dot(&chol.solve(y));
+    report.nis = nis;
+    if !nis.is_finite() {
+        return Correction { dx: None, report };
+    }
+    if nis > gate {
+        report.outcome = UpdateOutcome::RejectedByGate;
+        return Correction { dx: None, report };
+    }
+    let mut dx = SVector::<f64, N>::zeros();
+    for i in 0..M {
+        let ui = u.column(i).into_owned();
+        let hi = h.row(i);
+        let si = (hi * ui)[0] + r_diag[i];
+        if !(si > 0.0 && si.is_finite()) {
+            report.outcome = UpdateOutcome::Singular;
+            return Correction { dx: None, report };
+        }
+        let k = ui / si;
+        // Innovation of component i after the components before it have been applied.
+        let yi = y[i] - (hi * dx)[0];
+        dx += k * yi;
+        for c in 0..N {
+            for r in 0..=c {
+                let v = p[(r, c)] - ui[r] * k[c];
+                p[(r, c)] = v;
+                p[(c, r)] = v;
+            }
+        }
+        for j in (i + 1)..M {
+            let hj_u = (h.row(j) * ui)[0];
+            let mut uj = u.column_mut(j);
+            uj -= k * hj_u;
+        }
+    }
+    report.outcome = UpdateOutcome::Accepted;
+    Correction {
+        dx: Some(dx),
+        report,
+    }
+}
+
 /// Accepted / rejected counts of one aiding sensor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct SensorCounters {

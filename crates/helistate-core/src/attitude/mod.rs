@@ -464,15 +464,15 @@ impl AttitudeFilter {
             let w = euler_jacobian(euler[0], euler[1]);
             let mut h = SMatrix::<f64, M, 6>::zeros();
             let mut y = SVector::<f64, M>::zeros();
-            let mut r = SMatrix::<f64, M, M>::zeros();
+            let mut r = SVector::<f64, M>::zeros();
             for (i, &axis) in axes.iter().enumerate() {
                 for j in 0..3 {
                     h[(i, j)] = w[(axis, j)];
                 }
                 y[i] = wrap_angle(z[i] - euler[axis]);
-                r[(i, i)] = sigma[i] * sigma[i];
+                r[i] = sigma[i] * sigma[i];
             }
-            let correction = kalman::update(&mut self.p, &h, &r, &y, self.gates[M - 1]);
+            let correction = kalman::update_sequential(&mut self.p, &h, &r, &y, self.gates[M - 1]);
             if let Some(dx) = correction.dx {
                 inject(nominal, &mut self.p, &dx);
             }

@@ -475,11 +475,11 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
 
     /// Releases, in time order, every buffered sample of validity up to `horizon`.
     fn release(&mut self, horizon: f64) -> Result<()> {
-        while let Some(t) = self.next_time() {
+        while let Some((t, stream)) = self.next_sample() {
             if t > horizon + TIME_EPSILON {
                 break;
             }
-            self.release_next()?;
+            self.release_sample(t, stream)?;
         }
         Ok(())
     }
@@ -487,30 +487,29 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     /// Time and stream of the earliest buffered sample (ties: gyro, accelerometer, then the
     /// aiding streams in [`Stream`] order).
     fn next_sample(&self) -> Option<(f64, Stream)> {
-        let mut best: Option<(f64, Stream)> = None;
-        let candidates = [
-            self.gyros.front().map(|s| (s.0, Stream::Gyro)),
-            self.accels.front().map(|s| (s.0, Stream::Accel)),
-            self.aiding.first().map(|p| (p.t, p.stream)),
-        ];
-        for c in candidates.into_iter().flatten() {
-            let tie = |b: (f64, Stream)| (c.0 - b.0).abs() <= TIME_EPSILON;
-            if best.is_none_or(|b| (c.0 < b.0 && !tie(b)) || (tie(b) && c.1 < b.1)) {
-                best = Some(c);
+        // Candidates in stream order, so that a later one wins only if clearly earlier.
+        let mut best = self.gyros.front().map(|s| (s.0, Stream::Gyro));
+        let accel = self.accels.front().map(|s| (s.0, Stream::Accel));
+        let aiding = self.aiding.first().map(|p| (p.t, p.stream));
+        for c in [accel, aiding].into_iter().flatten() {
+            match best {
+                Some((t, _)) if c.0 >= t - TIME_EPSILON => {}
+                _ => best = Some(c),
             }
         }
         best
     }
 
-    fn next_time(&self) -> Option<f64> {
-        self.next_sample().map(|(t, _)| t)
+    /// Fuses the earliest buffered sample into the filters (a buffer is full).
+    fn release_next(&mut self) -> Result<()> {
+        match self.next_sample() {
+            Some((t, stream)) => self.release_sample(t, stream),
+            None => Ok(()),
+        }
     }
 
-    /// Fuses the earliest buffered sample into the filters.
-    fn release_next(&mut self) -> Result<()> {
-        let Some((t, stream)) = self.next_sample() else {
-            return Ok(());
-        };
+    /// Fuses the earliest buffered sample, of time `t` and stream `stream`.
+    fn release_sample(&mut self, t: f64, stream: Stream) -> Result<()> {
         self.released = self.released.max(t);
         match stream {
             Stream::Gyro => {

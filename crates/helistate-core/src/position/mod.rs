@@ -457,7 +457,9 @@ impl<const N: usize> PositionFilter<N> {
         let mut h = SMatrix::<f64, 3, N>::zeros();
         h.fixed_view_mut::<3, 3>(0, offset)
             .copy_from(&Matrix3::identity());
-        let correction = kalman::update(&mut self.p, &h, r, y, self.gates[2]);
+        // GPS noise is diagonal: the sequential form of the same update.
+        let correction =
+            kalman::update_sequential(&mut self.p, &h, &r.diagonal(), y, self.gates[2]);
         if let (Some(dx), Some(nominal)) = (correction.dx, self.nominal.as_mut()) {
             inject(&self.layout, nominal, &dx);
         }
