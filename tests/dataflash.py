@@ -50,11 +50,21 @@ class Writer:
         path.write_bytes(bytes(self.buf))
 
 
-def write_synthetic(path: Path, rec: object, lat0: float = 47.4, lon0: float = 8.5) -> None:
-    """A DataFlash log of a synthetic recording: IMU, MAG (a field with dip), GPS, ATT."""
+def write_synthetic(
+    path: Path,
+    rec: object,
+    lat0: float = 47.4,
+    lon0: float = 8.5,
+    params: dict[str, float] | None = None,
+) -> None:
+    """A DataFlash log of a synthetic recording: PARM (``params``), IMU, MAG (a field with
+    dip), GPS, ATT."""
     from helistate import rotations
 
     w = Writer()
+    w.define("PARM", "QNf", "TimeUS,Name,Value")
+    for name, value in (params or {}).items():
+        w.write("PARM", 0, name.encode(), value)
     w.define("IMU", "QBffffff", "TimeUS,I,GyrX,GyrY,GyrZ,AccX,AccY,AccZ")
     w.define("MAG", "QBfff", "TimeUS,I,MagX,MagY,MagZ")
     w.define("GPS", "QBBIHBfLLf", "TimeUS,I,Status,GMS,GWk,NSats,HDop,Lat,Lng,Alt")

@@ -65,7 +65,34 @@ def test_dataflash_reader_round_trip_and_replay(tmp_path: Path) -> None:
     # accelerates at a few m/s², which accelerometer-derived tilt cannot tell from gravity.)
     r = replay(log)
     assert "vs_autopilot" in r.metrics and np.all(np.isfinite(r.estimate.quaternion))
+    # No GPS_DELAY_MS in this log: ArduPilot's driver default, and said so.
+    assert r.metrics["delays"]["gps_s"] == 0.12
+    assert "driver default" in r.metrics["delays"]["gps_source"]
     cut = tmp_path / "cut.bin"
     cut.write_bytes(path.read_bytes()[:-5])  # every message is longer than 5 bytes
     with pytest.raises(LogError, match="truncated DataFlash"):
         read_log(cut)
+
+
+@pytest.mark.parametrize(
+    ("params", "delay", "source"),
+    [
+        ({"GPS_DELAY_MS": 0.0}, 0.12, "GPS_DELAY_MS = 0 in the log"),
+        ({"GPS_DELAY_MS": 220.0}, 0.22, "GPS_DELAY_MS = 220 ms in the log"),
+        ({"GPS_DELAY_MS": 50.0, "GPS1_DELAY_MS": 80.0}, 0.08, "GPS1_DELAY_MS = 80 ms"),
+    ],
+)
+def test_dataflash_gps_delay_parameters(
+    tmp_path: Path, params: dict[str, float], delay: float, source: str
+) -> None:
+    sys.path.insert(0, str(Path(__file__).parent))
+    from dataflash import write_synthetic
+
+    from helistate.replay import log_gps_delay
+
+    path = tmp_path / "flight.bin"
+    write_synthetic(path, helistate.synthetic_recording(seed=5, duration=2.0), params=params)
+    log = read_log(path)
+    assert log.firmware == "ardupilot" and log.parameters == pytest.approx(params)
+    d, s = log_gps_delay(log)
+    assert d == pytest.approx(delay) and s.startswith(source)

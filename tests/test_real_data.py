@@ -59,6 +59,23 @@ def test_real_vtol_log_agrees_with_ekf2() -> None:
     assert gps["samples"] > 20 and gps["accepted_fraction"] >= 0.9, gps  # 31 of 32 (1st inits)
 
 
+def test_replay_fuses_gps_at_the_delay_the_log_says() -> None:
+    log = read_log(DATA / "pyulog/sample_log_small.ulg")
+    assert log.parameters["EKF2_GPS_DELAY"] == 110.0
+    r = replay(log)
+    assert r.metrics["delays"] == {
+        "gps_s": 0.11,
+        "gps_source": "EKF2_GPS_DELAY = 110 ms in the log",
+    }
+    assert r.metrics["resets"] == [] and r.metrics["health"]["forced_releases"] == 0
+    # The rows are the current-time output; the covariance trails them by the delay.
+    lag = r.estimate.t - r.estimate.covariance_t
+    assert np.all(lag >= 0) and np.median(lag) == pytest.approx(0.11, abs=0.006)
+    given = replay(log, gps_delay=0.0)
+    assert given.metrics["delays"]["gps_source"] == "given (--gps-delay)"
+    assert np.allclose(given.estimate.t, given.estimate.covariance_t)
+
+
 def test_sitl_log_against_ground_truth() -> None:
     r = replay(read_log(DATA / "pyulog/sample_logging_tagged_and_default_params.ulg"))
     ours, ekf2 = r.metrics["vs_truth"], r.metrics["autopilot_vs_truth"]
@@ -114,7 +131,10 @@ def test_replay_cli_writes_outputs(tmp_path: Path) -> None:
     assert main(["replay", str(DATA / "pyulog/sample_log_small.ulg"), "--out", str(out)]) == 0
     for name in ("replay.json", "report.html", "replay_attitude.png", "replay_position.png"):
         assert (out / name).stat().st_size > 500
-    assert "vs_autopilot" in json.loads((out / "replay.json").read_text())
+    written = json.loads((out / "replay.json").read_text())
+    assert "vs_autopilot" in written
+    assert written["delays"]["gps_s"] == 0.11 and written["resets"] == []
+    assert written["counters"]["gps"]["accepted"] > 20
 
 
 def test_replay_cli_uses_config_and_declination(tmp_path: Path) -> None:

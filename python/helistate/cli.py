@@ -9,6 +9,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from helistate import __version__
 from helistate._io import atomic_text
 
@@ -133,14 +135,40 @@ def _simulate(args: argparse.Namespace) -> int:
         figures += [out / "quaternion.png", out / "position_velocity.png"]
         quaternion_figure(view, figures[1])
         position_velocity_figure(view, figures[2])
+    horizon = r.fusion_error[np.all(np.isfinite(r.fusion_error), axis=1)]
     summary = {
         "version": __version__,
         "feedback": args.feedback,
         "seed": args.seed,
         "estimation": estimation_metrics(r),
+        "fusion_horizon": {
+            "lag_s": max(
+                sc.estimator.gps_delay,
+                sc.estimator.gps_velocity_delay,
+                sc.estimator.compass_delay,
+                sc.estimator.inclinometer_delay,
+            ),
+            "attitude_rms_deg": float(np.degrees(np.sqrt(np.mean(horizon[:, 0] ** 2)))),
+            "position_rms_m": float(np.sqrt(np.mean(horizon[:, 1] ** 2))),
+        },
+        "filter": {
+            "resets": [
+                {"t": float(t), "kind": k} for t, k in zip(r.resets.t, r.resets.kind, strict=True)
+            ],
+            "counters": r.counters,
+            "health": r.health,
+        },
         "tracking": tracking_metrics(r),
         "riccati_fallbacks": r.riccati_fallbacks,
     }
+    est = summary["estimation"]["filter"]
+    print(
+        f"filter position RMS {est['position_rms_m']:.3f} m now, "
+        f"{summary['fusion_horizon']['position_rms_m']:.3f} m at the fusion horizon; "
+        f"{len(r.resets)} resets, GPS {r.counters['gps']['accepted']} accepted, "
+        f"{r.counters['gps']['rejected']} rejected",
+        flush=True,
+    )
     path = out / "summary.json"
     with atomic_text(path) as f:
         json.dump(summary, f, indent=2, sort_keys=True)
@@ -192,14 +220,24 @@ def _replay(args: argparse.Namespace) -> int:
     from helistate.io import PseudoConfig, read_log
     from helistate.plots import replay_attitude_figure, replay_position_figure
     from helistate.replay import replay
-    from helistate.report import write_report
+    from helistate.report import filter_events, write_report
 
     out = Path(args.out)
     print(f"[1/3] reading {args.log} ...", flush=True)
     log = read_log(args.log)
     cfg = EstimatorConfig.from_toml(args.config) if args.config else EstimatorConfig.replay()
     print(f"[2/3] estimating ({len(log.imu_t)} IMU samples, {log.duration:.1f} s) ...", flush=True)
-    r = replay(log, cfg, PseudoConfig(declination_deg=args.declination), settle=args.settle)
+    r = replay(
+        log,
+        cfg,
+        PseudoConfig(declination_deg=args.declination),
+        settle=args.settle,
+        gps_delay=args.gps_delay,
+    )
+    d = r.metrics["delays"]
+    print(f"      GPS delay {d['gps_s'] * 1e3:.0f} ms ({d['gps_source']})", flush=True)
+    for reset in r.metrics["resets"]:
+        print(f"      reset at {reset['t']:.2f} s: {reset['kind']}", flush=True)
     print("[3/3] figures and report ...", flush=True)
     out.mkdir(parents=True, exist_ok=True)
     figures = [out / "replay_attitude.png"]
@@ -217,6 +255,7 @@ def _replay(args: argparse.Namespace) -> int:
         r.metrics,
         [str(f) for f in figures],
         f"helistate replay {args.log} --out {args.out}",
+        [filter_events(r.metrics["resets"], r.metrics["counters"], r.metrics["health"])],
     )
     if "vs_autopilot" in r.metrics:
         a = r.metrics["vs_autopilot"]["attitude_deg"]
@@ -303,6 +342,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     rp.add_argument("--config", help="estimator config TOML (default: EstimatorConfig.replay())")
     rp.add_argument("--declination", type=float, default=0.0, help="magnetic declination [deg]")
     rp.add_argument("--settle", type=float, default=2.0, help="settling time excluded [s]")
+    rp.add_argument(
+        "--gps-delay",
+        type=float,
+        help="GPS delay [s] (default: the log's own, e.g. EKF2_GPS_DELAY or GPS_DELAY_MS)",
+    )
     rp.set_defaults(func=_replay)
     al = sub.add_parser("allan", help="Allan deviation of a static IMU recording, fit, config")
     al.add_argument("input", help="static recording: log (.ulg, .px4log) or CSV")

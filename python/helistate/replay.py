@@ -3,6 +3,7 @@ estimate (and with ground truth where a simulator logged it)."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -86,6 +87,40 @@ def nis_statistics(est: Estimate) -> dict[str, dict[str, float]]:
     return out
 
 
+#: Defaults of the autopilots when their log does not say: PX4's ``EKF2_GPS_DELAY`` (110 ms)
+#: and ArduPilot's u-blox driver delay, used when ``GPS_DELAY_MS`` is 0 (120 ms; 220 ms for
+#: older receivers).
+PX4_DEFAULT_GPS_DELAY = 0.11
+ARDUPILOT_DEFAULT_GPS_DELAY = 0.12
+
+
+def log_gps_delay(log: FlightLog) -> tuple[float, str]:
+    """The GPS delay [s] the autopilot that wrote ``log`` assumed, and where it came from: the
+    log's own parameter (PX4 ``SENS_GPS0_DELAY`` or ``EKF2_GPS_DELAY`` [ms], LPE's
+    ``LPE_GPS_DELAY`` [s]; ArduPilot ``GPS1_DELAY_MS`` or ``GPS_DELAY_MS`` [ms], 0 meaning
+    its driver's default), else that firmware's default."""
+    p = log.parameters
+    if log.firmware == "ardupilot":
+        for name in ("GPS1_DELAY_MS", "GPS_DELAY_MS"):
+            if name in p:
+                if p[name] > 0:
+                    return p[name] * 1e-3, f"{name} = {p[name]:g} ms in the log"
+                return (
+                    ARDUPILOT_DEFAULT_GPS_DELAY,
+                    f"{name} = 0 in the log: ArduPilot's u-blox driver default, 120 ms",
+                )
+        return (
+            ARDUPILOT_DEFAULT_GPS_DELAY,
+            "no GPS delay parameter in the log: ArduPilot's u-blox driver default, 120 ms",
+        )
+    for name in ("SENS_GPS0_DELAY", "EKF2_GPS_DELAY"):
+        if name in p:
+            return p[name] * 1e-3, f"{name} = {p[name]:g} ms in the log"
+    if "LPE_GPS_DELAY" in p:
+        return p["LPE_GPS_DELAY"], f"LPE_GPS_DELAY = {p['LPE_GPS_DELAY']:g} s in the log"
+    return PX4_DEFAULT_GPS_DELAY, "no GPS delay parameter in the log: PX4's default, 110 ms"
+
+
 @dataclass(frozen=True)
 class ReplayResult:
     """What a replay produced and how it compares."""
@@ -102,11 +137,22 @@ def replay(
     config: EstimatorConfig | None = None,
     pseudo: PseudoConfig | None = None,
     settle: float = 2.0,
+    gps_delay: float | None = None,
 ) -> ReplayResult:
     """Runs :func:`helistate.estimate` on the log's sensors (inclinometer and compass derived
     by :func:`pseudo_measurements`) and compares with the autopilot's estimate after
-    ``settle`` seconds, and with ground truth if the log has it."""
+    ``settle`` seconds, and with ground truth if the log has it.
+
+    GPS position and velocity are fused at their time of validity: ``gps_delay`` [s] if
+    given, else the delay the log's autopilot assumed (:func:`log_gps_delay`); the metrics
+    say which was used (``delays``), and what the filters did beyond fusing (``resets``,
+    ``counters``, ``health``)."""
     cfg = config or EstimatorConfig.replay()
+    if gps_delay is None:
+        delay, source = log_gps_delay(log)
+    else:
+        delay, source = float(gps_delay), "given (--gps-delay)"
+    cfg = dataclasses.replace(cfg, gps_delay=delay, gps_velocity_delay=delay)
     sensors = pseudo_measurements(log, pseudo)
     if len(sensors.inclinometer[0]) == 0 or len(sensors.compass[0]) == 0:
         raise ValueError(
@@ -128,6 +174,12 @@ def replay(
         "imu_samples": len(log.imu_t),
         "nis": nis_statistics(est if est.position is not None else att),
         "has_position": est.position is not None,
+        "delays": {"gps_s": delay, "gps_source": source},
+        "resets": [
+            {"t": float(t), "kind": k} for t, k in zip(est.resets.t, est.resets.kind, strict=True)
+        ],
+        "counters": est.counters,
+        "health": est.health,
     }
     for name, ref in (("autopilot", log.autopilot), ("truth", log.truth)):
         if ref is None:

@@ -62,3 +62,25 @@ img{{max-width:100%}}</style></head><body>
 """
     with atomic_text(path) as f:
         f.write(page)
+
+
+def filter_events(
+    resets: Sequence[dict[str, Any]], counters: dict[str, dict[str, int]], health: dict[str, int]
+) -> tuple[str, str]:
+    """A report section, (title, text), of what the filters did beyond fusing: every reset
+    with its time and reason, each aiding sensor's outcome counts, and the navigator's
+    health counters (forced buffer releases, lost events, IMU gaps)."""
+    lines = [f"Resets: {len(resets)}"]
+    lines += [f"  {r['t']:9.3f} s  {r['kind']}" for r in resets]
+    lines.append("")
+    lines.append(
+        f"{'sensor':<14}{'accepted':>9}{'rejected':>9}{'skipped':>8}{'resets':>7}{'too old':>8}"
+    )
+    for name, c in counters.items():
+        lines.append(
+            f"{name:<14}{c['accepted']:>9}{c['rejected']:>9}{c['skipped']:>8}"
+            f"{c['resets']:>7}{c['too_old']:>8}"
+        )
+    lines.append("")
+    lines.append(", ".join(f"{k.replace('_', ' ')} {v}" for k, v in health.items()))
+    return "What the filters did", "\n".join(lines)

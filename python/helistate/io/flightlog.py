@@ -3,7 +3,7 @@ autopilot's own estimate (and ground truth, for simulator logs) to compare again
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from helistate._arrays import FloatArray
 
@@ -21,7 +21,9 @@ class Reference:
 @dataclass(frozen=True)
 class FlightLog:
     """Sensors of one log. IMU in body FRD (gyro rad/s, specific force m/s²); magnetometer in
-    body FRD, any unit (only its direction is used); GPS as NED about the first fix."""
+    body FRD, any unit (only its direction is used); GPS as NED about the first fix.
+    ``firmware`` names the firmware family ("px4" or "ardupilot") and ``parameters`` holds
+    the autopilot's parameters as logged (e.g. ``EKF2_GPS_DELAY``), empty if none were."""
 
     source: str
     imu_t: FloatArray
@@ -34,6 +36,8 @@ class FlightLog:
     gps_velocity: FloatArray | None
     autopilot: Reference | None
     truth: Reference | None = None
+    firmware: str = "px4"
+    parameters: dict[str, float] = field(default_factory=dict)
 
     @property
     def duration(self) -> float:

@@ -135,6 +135,8 @@ def read_ulog(path: str | os.PathLike[str]) -> FlightLog:
         gps_velocity=gps_vel,
         autopilot=reference("vehicle_attitude", "vehicle_local_position"),
         truth=reference("vehicle_attitude_groundtruth", "vehicle_local_position_groundtruth"),
+        firmware="px4",
+        parameters={k: float(v) for k, v in ulog.initial_parameters.items()},
     )
 
 
@@ -162,11 +164,14 @@ def read_px4log(path: str | os.PathLike[str]) -> FlightLog:
     }
     now: float | None = None
     seen: set[str] = set()
+    params: dict[str, float] = {}
     try:
         while (msg := m.recv_match()) is not None:
             kind = msg.get_type()
             seen.add(kind)
-            if kind == "TIME":
+            if kind == "PARM":
+                params[str(msg.Name)] = float(msg.Value)
+            elif kind == "TIME":
                 now = msg.StartTime * _US
             elif kind in rows and now is not None:
                 rows[kind].append((now, tuple(getattr(msg, f) for f in fields[kind])))
@@ -209,6 +214,8 @@ def read_px4log(path: str | os.PathLike[str]) -> FlightLog:
         gps=gps,
         gps_velocity=gps_vel,
         autopilot=autopilot,
+        firmware="px4",
+        parameters=params,
     )
 
 
@@ -241,10 +248,14 @@ def read_dataflash(path: str | os.PathLike[str]) -> FlightLog:
     }
     rows: dict[str, list[tuple[float, ...]]] = {k: [] for k in wanted}
     seen: set[str] = set()
+    params: dict[str, float] = {}
     try:
         while (msg := m.recv_match()) is not None:
             kind = msg.get_type()
             seen.add(kind)
+            if kind == "PARM":
+                params[str(msg.Name)] = float(msg.Value)
+                continue
             if kind not in wanted:
                 continue
             instance = getattr(msg, "I", getattr(msg, "C", 0))
@@ -287,6 +298,8 @@ def read_dataflash(path: str | os.PathLike[str]) -> FlightLog:
         gps=gps_ned,
         gps_velocity=None,
         autopilot=autopilot,
+        firmware="ardupilot",
+        parameters=params,
     )
 
 
