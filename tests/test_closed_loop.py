@@ -342,3 +342,18 @@ def test_scenario_classes_are_the_native_schema(vehicle: str) -> None:
     assert list(ours) == list(native)
     if vehicle == "a109":
         assert _as_lists(Scenario().to_dict()) == _as_lists(native)
+
+
+def test_sim_result_reports_the_fusion_horizon_and_resets() -> None:
+    sc = Scenario.paper("xcell").replace(duration=4.0)
+    late = sc.replace(
+        sensors=dataclasses.replace(
+            sc.sensors, gps=dataclasses.replace(sc.sensors.gps, latency=0.2)
+        ),
+        estimator=dataclasses.replace(sc.estimator, gps_delay=0.2),
+    )
+    r = helistate.simulate(late, "filter", 1)
+    assert r.fusion_error.shape == (len(r.t), 2)
+    assert np.nanmax(r.fusion_error[:, 1]) < 1.0
+    assert len(r.resets) == 0 and r.counters["gps"]["accepted"] >= 18
+    assert r.health == {"forced_releases": 0, "events_lost": 0, "resets": 0, "imu_gaps": 0}

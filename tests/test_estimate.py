@@ -172,3 +172,53 @@ def test_gps_velocity_aiding_tightens_velocity() -> None:
     err_b = rms(rec.truth_velocity[b.first_index :] - b.velocity)
     assert err_b < 0.6 * err_a
     assert abs(np.nanmean(b.gps_velocity.nis[1:]) - 3.0) < 0.5
+
+
+def test_resets_are_counted_timestamped_and_marked() -> None:
+    rec = helistate.synthetic_recording(seed=1, duration=60.0)
+    gps = rec.gps.copy()
+    gps[rec.gps_t >= 30.0, 0] += 50.0  # a permanent 50 m offset from 30 s
+    log = rec.sensor_log()
+    log = SensorLog(
+        gyro=log.gyro,
+        accel=log.accel,
+        inclinometer=log.inclinometer,
+        compass=log.compass,
+        gps=(rec.gps_t, gps),
+    )
+    e = helistate.estimate(log)
+    assert e.resets.kind == ("gps_rejected",)
+    assert 37.0 <= e.resets.t[0] <= 37.2 + 1e-9
+    assert int(np.sum(e.gps.reset)) == 1 and e.gps.t[e.gps.reset][0] == e.resets.t[0]
+    assert e.counters["gps"]["resets"] == 1
+    assert e.health["resets"] == 1 and e.health["forced_releases"] == 0
+    # With no delay the covariance is the row's own.
+    assert np.array_equal(e.t, e.covariance_t)
+
+
+def test_streaming_navigator_with_a_delay_reports_every_sample() -> None:
+    rec = helistate.synthetic_recording(seed=2, duration=5.0)
+    nav = helistate.Navigator(EstimatorConfig(gps_delay=0.2))
+    g = 0
+    indices, events = [], []
+    for k, t in enumerate(rec.gyro_t):
+        nav.gyro(t, rec.gyro[k])
+        nav.accel(t, rec.accel[k])
+        if k % 10 == 0:
+            nav.update_inclinometers(t, *rec.inclinometer[k // 10])
+            nav.update_compass(t, rec.compass[k // 10])
+        # Fixes stamped 0.2 s after their time of validity, as a receiver's would be.
+        while g < len(rec.gps_t) and rec.gps_t[g] + 0.2 <= t + 1e-9:
+            indices.append(nav.update_gps(rec.gps_t[g] + 0.2, rec.gps[g]))
+            g += 1
+        events += nav.events()
+        if k > 100:
+            assert nav.fusion_time <= t - 0.2 + 1e-9
+    nav.flush()
+    events += nav.events()
+    fused = [e for e in events if e.get("stream") == "gps"]
+    assert indices == list(range(len(indices)))
+    assert [e["index"] for e in fused] == indices  # every fix reported, in order
+    assert [e["t"] for e in fused] == pytest.approx(list(rec.gps_t[: len(indices)]))
+    assert sum(e["outcome"] == "accepted" for e in fused) == len(fused) - 1
+    assert nav.position is not None and nav.health["forced_releases"] == 0
