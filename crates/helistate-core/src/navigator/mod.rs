@@ -343,6 +343,11 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         if let Some(dr) = self.dead_reckoning_attitude.as_mut() {
             dr.integrate_gyro(t, gyro)?;
         }
+        if self.lag == 0.0 && self.nothing_waits_before(t) {
+            // No delay and nothing buffered: straight to the filter (the common case).
+            self.release_gyro(t, gyro)?;
+            return self.after_arrival();
+        }
         if self.gyros.is_full() {
             self.health.forced_releases += 1;
             self.release_next()?;
@@ -364,6 +369,10 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             self.dead_reckoning_attitude.as_ref(),
         ) {
             dr.integrate_accel(t, accel, &dra.q)?;
+        }
+        if t <= self.newest_gyro - self.lag + TIME_EPSILON && self.nothing_waits_before(t) {
+            self.release_accel(t, accel)?;
+            return self.after_arrival();
         }
         if self.accels.is_full() {
             self.health.forced_releases += 1;
@@ -447,6 +456,13 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             });
             return Ok(index);
         }
+        if valid <= self.newest_gyro - self.lag + TIME_EPSILON && self.nothing_waits_before(valid) {
+            // Due already and nothing before it waits: fused at once.
+            self.released = self.released.max(valid);
+            self.fuse(&sample)?;
+            self.after_arrival()?;
+            return Ok(index);
+        }
         if self.aiding.is_full() {
             self.health.forced_releases += 1;
             self.release_next()?;
@@ -510,55 +526,71 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
 
     /// Fuses the earliest buffered sample, of time `t` and stream `stream`.
     fn release_sample(&mut self, t: f64, stream: Stream) -> Result<()> {
-        self.released = self.released.max(t);
         match stream {
-            Stream::Gyro => {
-                let Some((t, w)) = self.gyros.pop() else {
-                    return Ok(());
-                };
-                let gap = self.in_gap
-                    || self
-                        .last_released_gyro
-                        .is_some_and(|tp| t - tp > self.config.max_imu_gap);
-                self.last_released_gyro = Some(t);
-                self.in_gap = false;
-                if gap && self.attitude.is_initialised() {
-                    self.health.imu_gaps += 1;
-                    self.predictor.invalidate();
-                    self.attitude.restart_after_gap(t, &w)
-                } else {
-                    self.attitude.propagate(t, &w)
+            Stream::Gyro => match self.gyros.pop() {
+                Some((t, w)) => self.release_gyro(t, &w),
+                None => Ok(()),
+            },
+            Stream::Accel => match self.accels.pop() {
+                Some((t, f)) => self.release_accel(t, &f),
+                None => Ok(()),
+            },
+            _ => match self.aiding.pop_first() {
+                Some(p) => {
+                    self.released = self.released.max(t);
+                    self.fuse(&p)
                 }
-            }
-            Stream::Accel => {
-                let Some((t, f)) = self.accels.pop() else {
-                    return Ok(());
-                };
-                let gap = self
-                    .last_released_accel
-                    .is_some_and(|tp| t - tp > self.config.max_imu_gap);
-                self.last_released_accel = Some(t);
-                let Some(q) = self.attitude.quaternion() else {
-                    return Ok(());
-                };
-                if gap && self.position.is_initialised() {
-                    self.predictor.invalidate();
-                    return self.position.restart_after_gap(t, &f, &q);
-                }
-                let p_theta = self
-                    .attitude
-                    .covariance()
-                    .fixed_view::<3, 3>(0, 0)
-                    .into_owned();
-                self.position.propagate(t, &f, &q, &p_theta)
-            }
-            _ => {
-                let Some(p) = self.aiding.pop_first() else {
-                    return Ok(());
-                };
-                self.fuse(&p)
-            }
+                None => Ok(()),
+            },
         }
+    }
+
+    /// Nothing waits that a sample at `t` must follow: it can go straight to the filters.
+    fn nothing_waits_before(&self, t: f64) -> bool {
+        self.gyros.is_empty()
+            && self.accels.is_empty()
+            && self.aiding.first().is_none_or(|p| p.t > t + TIME_EPSILON)
+    }
+
+    /// A gyro sample to the attitude filter (restarting it after a gap).
+    fn release_gyro(&mut self, t: f64, w: &[f64; 3]) -> Result<()> {
+        self.released = self.released.max(t);
+        let gap = self.in_gap
+            || self
+                .last_released_gyro
+                .is_some_and(|tp| t - tp > self.config.max_imu_gap);
+        self.last_released_gyro = Some(t);
+        self.in_gap = false;
+        if gap && self.attitude.is_initialised() {
+            self.health.imu_gaps += 1;
+            self.predictor.invalidate();
+            self.attitude.restart_after_gap(t, w)
+        } else {
+            self.attitude.propagate(t, w)
+        }
+    }
+
+    /// An accelerometer sample to the position filter, rotated with the attitude of the
+    /// horizon (restarting it after a gap).
+    fn release_accel(&mut self, t: f64, f: &[f64; 3]) -> Result<()> {
+        self.released = self.released.max(t);
+        let gap = self
+            .last_released_accel
+            .is_some_and(|tp| t - tp > self.config.max_imu_gap);
+        self.last_released_accel = Some(t);
+        let Some(q) = self.attitude.quaternion() else {
+            return Ok(());
+        };
+        if gap && self.position.is_initialised() {
+            self.predictor.invalidate();
+            return self.position.restart_after_gap(t, f, &q);
+        }
+        let p_theta = self
+            .attitude
+            .covariance()
+            .fixed_view::<3, 3>(0, 0)
+            .into_owned();
+        self.position.propagate(t, f, &q, &p_theta)
     }
 
     /// One aiding sample at its time of validity.
