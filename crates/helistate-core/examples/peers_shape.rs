@@ -14,7 +14,7 @@ use std::time::Instant;
 const IMU_HZ: u32 = 200;
 const G: f64 = 9.806_65;
 
-fn run<const N: usize>(cfg: &NavigatorConfig, seconds: u32) -> (f64, u32) {
+fn run<const N: usize>(cfg: &NavigatorConfig, seconds: u32) -> (f64, u32, u64) {
     let mut nav = Navigator::<N>::new(cfg).expect("config");
     let dt = 1.0 / f64::from(IMU_HZ);
     let delay = cfg.delays.gps;
@@ -71,12 +71,9 @@ fn run<const N: usize>(cfg: &NavigatorConfig, seconds: u32) -> (f64, u32) {
     }
     let el = start.elapsed().as_secs_f64();
     std::hint::black_box(&nav);
-    eprintln!(
-        "gps {:?} health {:?}",
-        nav.position().gps_counters,
-        nav.health()
-    );
-    (el / f64::from(n) * 1e9, accepted)
+    // The shape's aiding disagrees with its gyro (a constant zero attitude against a turning
+    // rate), so the filters reset now and then: counted, as every run should say.
+    (el / f64::from(n) * 1e9, accepted, nav.health().resets)
 }
 
 fn main() {
@@ -87,25 +84,20 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(600);
     let mut cfg = NavigatorConfig::paper();
-    let (ns, acc, bytes) = match mode.as_str() {
+    let ((ns, acc, resets), bytes) = match mode.as_str() {
         "seed" => {
             cfg.position.attitude_coupling_time = 0.0;
-            let (ns, acc) = run::<6>(&cfg, seconds);
-            (ns, acc, Navigator::<6>::buffer_bytes())
+            (run::<6>(&cfg, seconds), Navigator::<6>::buffer_bytes())
         }
         "delayed" => {
             cfg.delays.gps = 0.2;
             cfg.delays.gps_velocity = 0.2;
-            let (ns, acc) = run::<9>(&cfg, seconds);
-            (ns, acc, Navigator::<9>::buffer_bytes())
+            (run::<9>(&cfg, seconds), Navigator::<9>::buffer_bytes())
         }
-        _ => {
-            let (ns, acc) = run::<9>(&cfg, seconds);
-            (ns, acc, Navigator::<9>::buffer_bytes())
-        }
+        _ => (run::<9>(&cfg, seconds), Navigator::<9>::buffer_bytes()),
     };
     println!(
-        "helistate_{mode}_ns_per_imu_sample {ns:.1} (n={}, gps accepted={acc}, navigator {bytes} bytes)",
+        "helistate_{mode}_ns_per_imu_sample {ns:.1} (n={}, gps accepted={acc}, resets={resets}, navigator {bytes} bytes)",
         seconds * IMU_HZ
     );
 }
