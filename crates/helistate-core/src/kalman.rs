@@ -109,6 +109,35 @@ pub struct Correction<const N: usize> {
     pub report: UpdateReport,
 }
 
+/// The innovation report and χ² gate of a measurement with innovation `y` and innovation
+/// covariance `s`: `Ok` with its Cholesky factor if it passes, else the report that says why
+/// not (singular `S`, non-finite NIS, or rejected by the gate).
+fn gated<const M: usize>(
+    s: &SMatrix<f64, M, M>,
+    y: &SVector<f64, M>,
+    gate: f64,
+) -> core::result::Result<(nalgebra::Cholesky<f64, nalgebra::Const<M>>, UpdateReport), UpdateReport>
+{
+    let mut report = UpdateReport::unprocessed(UpdateOutcome::Singular, M as u8);
+    for i in 0..M.min(3) {
+        report.innovation[i] = y[i];
+        report.innovation_sigma[i] = libm::sqrt(s[(i, i)].max(0.0));
+    }
+    let Some(chol) = s.cholesky() else {
+        return Err(report);
+    };
+    let nis = y.dot(&chol.solve(y));
+    report.nis = nis;
+    if !nis.is_finite() {
+        return Err(report);
+    }
+    if nis > gate {
+        report.outcome = UpdateOutcome::RejectedByGate;
+        return Err(report);
+    }
+    Ok((chol, report))
+}
+
 /// Kalman update of covariance `p` with innovation `y`, model `h`, noise `r` and χ² gate
 /// threshold `gate` (`f64::INFINITY` disables it).
 ///
@@ -124,24 +153,10 @@ pub fn update<const N: usize, const M: usize>(
 ) -> Correction<N> {
     let ph_t = *p * h.transpose();
     let s = h * ph_t + r;
-    let mut report = UpdateReport::unprocessed(UpdateOutcome::Singular, M as u8);
-    for i in 0..M.min(3) {
-        report.innovation[i] = y[i];
-        report.innovation_sigma[i] = libm::sqrt(s[(i, i)].max(0.0));
-    }
-    let Some(chol) = s.cholesky() else {
-        return Correction { dx: None, report };
+    let (chol, mut report) = match gated(&s, y, gate) {
+        Ok(passed) => passed,
+        Err(report) => return Correction { dx: None, report },
     };
-    let s_inv_y = chol.solve(y);
-    let nis = y.dot(&s_inv_y);
-    report.nis = nis;
-    if !nis.is_finite() {
-        return Correction { dx: None, report };
-    }
-    if nis > gate {
-        report.outcome = UpdateOutcome::RejectedByGate;
-        return Correction { dx: None, report };
-    }
     // K = P Hᵀ S⁻¹, computed as (S⁻¹ (P Hᵀ)ᵀ)ᵀ since S is symmetric.
     let k: SMatrix<f64, N, M> = chol.solve(&ph_t.transpose()).transpose();
     let ikh = SMatrix::<f64, N, N>::identity() - k * h;
@@ -176,23 +191,10 @@ pub fn update_sequential<const N: usize, const M: usize>(
     for i in 0..M {
         s[(i, i)] += r_diag[i];
     }
-    let mut report = UpdateReport::unprocessed(UpdateOutcome::Singular, M as u8);
-    for i in 0..M.min(3) {
-        report.innovation[i] = y[i];
-        report.innovation_sigma[i] = libm::sqrt(s[(i, i)].max(0.0));
-    }
-    let Some(chol) = s.cholesky() else {
-        return Correction { dx: None, report };
+    let mut report = match gated(&s, y, gate) {
+        Ok((_, report)) => report,
+        Err(report) => return Correction { dx: None, report },
     };
-    let nis = y.dot(&chol.solve(y));
-    report.nis = nis;
-    if !nis.is_finite() {
-        return Correction { dx: None, report };
-    }
-    if nis > gate {
-        report.outcome = UpdateOutcome::RejectedByGate;
-        return Correction { dx: None, report };
-    }
     let mut dx = SVector::<f64, N>::zeros();
     for i in 0..M {
         let ui = u.column(i).into_owned();
