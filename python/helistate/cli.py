@@ -16,6 +16,7 @@ from helistate._io import atomic_text
 
 if TYPE_CHECKING:
     from helistate.scenario import Scenario
+    from helistate.simulate import SimResult
 
 
 def _scenario(args: argparse.Namespace) -> Scenario:
@@ -36,9 +37,10 @@ def _write_results(
     title: str,
     figures: list[Path],
     command: str,
+    sections: Sequence[tuple[str, str]] = (),
 ) -> list[Path]:
-    """``json_name``, ``scenario.toml`` and ``report.html`` (with the scenario) in ``out``,
-    each written atomically; returns their paths."""
+    """``json_name``, ``scenario.toml`` and ``report.html`` (with the scenario and any other
+    ``sections``) in ``out``, each written atomically; returns their paths."""
     from helistate.report import write_report
 
     path = out / json_name
@@ -53,9 +55,13 @@ def _write_results(
         data,
         [str(p) for p in figures],
         command.format(scenario=scenario_path),
-        sections=[("Scenario", scenario_path.read_text(encoding="utf-8"))],
+        sections=[*sections, ("Scenario", scenario_path.read_text(encoding="utf-8"))],
     )
     return [path, scenario_path, report]
+
+
+def _resets(r: SimResult) -> tuple[list[float], list[str]]:
+    return [float(t) for t in r.resets.t], list(r.resets.kind)
 
 
 def _paper(args: argparse.Namespace) -> int:
@@ -80,7 +86,10 @@ def _paper(args: argparse.Namespace) -> int:
         out / "fig3_position_velocity.png",
         out / "fig4_closed_loop.png",
     ]
-    view = estimation_view(x.runs["filter"])
+    from helistate.report import filter_events
+
+    filt = x.runs["filter"]
+    view = estimation_view(filt)
     baseline_figure(x.baseline, figures[0])
     quaternion_figure(view, figures[1])
     position_velocity_figure(view, figures[2])
@@ -93,6 +102,13 @@ def _paper(args: argparse.Namespace) -> int:
         f"helistate: the paper's experiments ({sc.vehicle}, seed {args.seed})",
         figures,
         f"helistate paper --out {args.out} --scenario {{scenario}} --seed {args.seed}",
+        [
+            filter_events(
+                [{"t": float(t), "kind": k} for t, k in zip(*_resets(filt), strict=True)],
+                filt.counters,
+                filt.health,
+            )
+        ],
     )
     e = x.metrics["estimation"]
     for key, unit in [
