@@ -171,3 +171,42 @@ fn with_no_delay_the_output_is_the_filters_state() {
     }
     assert!(nav.position().gps_counters.accepted > 40);
 }
+
+#[test]
+fn full_buffers_release_early_and_say_so() {
+    // 0.3 s of delay needs 30 IMU samples at 100 Hz; a ring of 8 holds 0.08 s. The oldest
+    // samples are released early (counted), the filters keep working, and events nobody takes
+    // are counted as lost rather than growing anything.
+    let f = flight();
+    let mut cfg = NavigatorConfig::paper();
+    cfg.delays.gps = 0.3;
+    let mut small = Navigator::<9, 8>::new(&cfg).unwrap();
+    let (mut a, mut g) = (0, 0);
+    let gps: Vec<_> = f.aiding.iter().filter(|x| x.0 == Stream::Gps).collect();
+    for &(t, w, acc) in &f.imu {
+        small.gyro(t, &w).unwrap();
+        small.accel(t, &acc).unwrap();
+        while a < f.aiding.len() && f.aiding[a].1 <= t {
+            let (s, tv, v) = f.aiding[a];
+            match s {
+                Stream::Inclinometer => small.inclinometers(tv, v[0], v[1]).unwrap(),
+                Stream::Compass => small.compass(tv, v[0]).unwrap(),
+                _ => 0,
+            };
+            a += 1;
+        }
+        // Each fix arrives at its stamp, 0.3 s after its time of validity.
+        while g < gps.len() && gps[g].1 + 0.3 <= t + 1e-9 {
+            small.gps(gps[g].1 + 0.3, &gps[g].2).unwrap();
+            g += 1;
+        }
+    }
+    let h = *small.health();
+    assert!(h.forced_releases > 1000, "{h:?}");
+    assert!(h.events_lost > 0, "{h:?}");
+    // Released early, GPS fixes arrive behind the horizon: refused, counted, not fused wrong.
+    let gps = small.position().gps_counters;
+    assert!(gps.too_old > 0, "{gps:?}");
+    assert!(small.output().is_some());
+    assert!(Navigator::<9, 8>::buffer_bytes() < Navigator::<9>::buffer_bytes());
+}
