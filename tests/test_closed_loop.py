@@ -357,3 +357,13 @@ def test_sim_result_reports_the_fusion_horizon_and_resets() -> None:
     assert np.nanmax(r.fusion_error[:, 1]) < 1.0
     assert len(r.resets) == 0 and r.counters["gps"]["accepted"] >= 18
     assert r.health == {"forced_releases": 0, "events_lost": 0, "resets": 0, "imu_gaps": 0}
+
+
+def test_figures_say_the_covariance_is_the_fusion_horizons() -> None:
+    from helistate.paper import estimation_view
+
+    sc = Scenario.paper("xcell").replace(duration=2.0)
+    assert estimation_view(helistate.simulate(sc, "filter", 0)).sigma_label == "filter 3σ"
+    late = sc.replace(estimator=dataclasses.replace(sc.estimator, gps_delay=0.2))
+    label = estimation_view(helistate.simulate(late, "filter", 0)).sigma_label
+    assert label == "filter 3σ (fusion horizon, 0.2 s earlier)"

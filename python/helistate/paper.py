@@ -147,4 +147,11 @@ def estimation_view(r: SimResult) -> EstimationView:
         gps_error=r.truth.position[kg] - gps,
         gps_velocity_t=vt,
         gps_velocity_error=r.truth.velocity[kv] - vg,
+        sigma_label=_sigma_label(r),
     )
+
+
+def _sigma_label(r: SimResult) -> str:
+    e = r.scenario.estimator
+    lag = max(e.gps_delay, e.gps_velocity_delay, e.compass_delay, e.inclinometer_delay)
+    return "filter 3σ" if lag == 0 else f"filter 3σ (fusion horizon, {lag:g} s earlier)"

@@ -52,6 +52,9 @@ class EstimationView:
     gps_error: FloatArray
     gps_velocity_t: FloatArray
     gps_velocity_error: FloatArray
+    #: Legend of the 3σ lines: the filter's covariance is that of its fusion horizon, which
+    #: trails the current-time estimate by the largest sensor delay.
+    sigma_label: str = "filter 3σ"
 
 
 def quaternion_figure(x: EstimationView, path: str | os.PathLike[str]) -> None:
@@ -81,7 +84,7 @@ def quaternion_figure(x: EstimationView, path: str | os.PathLike[str]) -> None:
     b.semilogy(t, err, "C0", lw=1.0, label="Kalman filter")
     if x.attitude_sigma is not None:
         bound = 3 * np.degrees(np.linalg.norm(x.attitude_sigma, axis=1))
-        b.semilogy(t, bound, "C0:", lw=1.0, label="filter 3σ")
+        b.semilogy(t, bound, "C0:", lw=1.0, label=x.sigma_label)
     b.set_ylabel("attitude error [deg]")
     b.set_xlabel("time [s]")
     b.legend(loc="best", fontsize=8)
@@ -118,7 +121,7 @@ def position_velocity_figure(x: EstimationView, path: str | os.PathLike[str]) ->
         ax.semilogy(t, np.linalg.norm(truth - dr, axis=1), "C3", lw=1.0, label="dead reckoning")
         ax.semilogy(t, np.linalg.norm(truth - f, axis=1), "C0", lw=1.0, label="Kalman filter")
         if sigma is not None:
-            ax.semilogy(t, 3 * np.linalg.norm(sigma, axis=1), "C0:", lw=1.0, label="filter 3σ")
+            ax.semilogy(t, 3 * np.linalg.norm(sigma, axis=1), "C0:", lw=1.0, label=x.sigma_label)
         ax.set_ylabel(f"{label} error [{unit}]")
         ax.set_ylim(bottom=1e-3)  # runs start exactly at rest: keep the axis readable
         ax.grid(alpha=0.3, which="both")
