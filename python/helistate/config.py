@@ -68,6 +68,9 @@ class EstimatorConfig:
             describes the vehicle at t − delay [s]; the filters fuse it at that time and the
             output predictor carries the estimate to the newest IMU sample.
         max_imu_gap: an IMU interval longer than this [s] restarts the filters from aiding.
+        covariance_period: both covariances step over IMU intervals of at least ¾ of this
+            [s] (default 0.01: every sample at 100 Hz, every other at 200 Hz; 0: every
+            sample), as PX4 EKF2 runs its covariance at 100 Hz.
 
     ``gate_probability`` applies to every aiding sensor.
     """
@@ -99,6 +102,7 @@ class EstimatorConfig:
     compass_delay: float = _PAPER["compass_delay"]
     inclinometer_delay: float = _PAPER["inclinometer_delay"]
     max_imu_gap: float = _PAPER["max_imu_gap"]
+    covariance_period: float = _PAPER["covariance_period"]
 
     def __post_init__(self) -> None:
         for name in ("initial_bias", "initial_velocity"):

@@ -29,6 +29,10 @@ pub struct AttitudeConfig {
     /// After the inclinometers have been rejected continuously for this long [s], roll and
     /// pitch are reset to them (0 never resets).
     pub inclinometer_reset_timeout: f64,
+    /// The covariance steps over gyro intervals of at least ¾ of this [s] (their sum, at
+    /// their mean rate): every sample at 100 Hz and below, every other at 200 Hz (0: every
+    /// sample). Its time is [`super::AttitudeFilter::covariance_time`].
+    pub covariance_period: f64,
 }
 
 impl AttitudeConfig {
@@ -50,6 +54,7 @@ impl AttitudeConfig {
             integrator: Integrator::FirstOrderCommutator,
             compass_reset_timeout: 5.0,
             inclinometer_reset_timeout: 5.0,
+            covariance_period: 0.01,
         }
     }
 
@@ -71,6 +76,7 @@ impl AttitudeConfig {
             "inclinometer_reset_timeout",
             self.inclinometer_reset_timeout,
         )?;
+        non_negative("covariance_period", self.covariance_period)?;
         Ok(())
     }
 }

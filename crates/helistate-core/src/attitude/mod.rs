@@ -31,8 +31,11 @@ pub struct AttitudeFilter {
     config: AttitudeConfig,
     gates: [f64; 3],
     nominal: Option<NominalAttitude>,
-    /// Covariance of `[δθ, δb]` (true minus estimate, docs/DESIGN.md §3).
+    /// Covariance of `[δθ, δb]` (true minus estimate, docs/DESIGN.md §3), at `p_time`.
     p: Matrix6<f64>,
+    p_time: f64,
+    /// Gyro intervals not yet applied to `p`: `(Σ ω̄ Δt, Σ Δt)` (see [`Self::propagate`]).
+    pending: (Vector3<f64>, f64),
     /// Gyro samples seen before initialisation: only the latest is kept.
     last_gyro: Option<(f64, Vector3<f64>)>,
     pending_tilt: Option<(f64, f64, f64)>,
@@ -59,6 +62,8 @@ impl AttitudeFilter {
             config,
             nominal: None,
             p: Matrix6::zeros(),
+            p_time: f64::NEG_INFINITY,
+            pending: (Vector3::zeros(), 0.0),
             last_gyro: None,
             pending_tilt: None,
             pending_yaw: None,
@@ -90,6 +95,7 @@ impl AttitudeFilter {
             return Err(Error::new("p0", ErrorKind::NotPositiveDefinite));
         }
         f.p = sym;
+        f.p_time = t0;
         f.nominal = Some(NominalAttitude::new(
             t0,
             q0,
@@ -130,9 +136,28 @@ impl AttitudeFilter {
         self.nominal.map(|n| n.bias)
     }
 
-    /// Covariance of `[δθ, δb]` (zero before initialisation).
+    /// Covariance of `[δθ, δb]` (zero before initialisation), at [`Self::covariance_time`].
     pub fn covariance(&self) -> &Matrix6<f64> {
         &self.p
+    }
+
+    /// Time the covariance describes [s]: the state's time, or up to one covariance period
+    /// before it ([`AttitudeConfig::covariance_period`]).
+    pub fn covariance_time(&self) -> Option<f64> {
+        self.nominal.map(|_| self.p_time)
+    }
+
+    /// Applies the gyro intervals accumulated since the last covariance step:
+    /// `P ← Φ P Φᵀ + Q_d` over their total length at their mean rate (paper eq. 10).
+    pub fn flush_covariance(&mut self) {
+        let (omega_dt, dt) = self.pending;
+        if dt > 0.0 {
+            propagate_covariance(&self.config.gyro, &mut self.p, &(omega_dt / dt), dt);
+        }
+        self.pending = (Vector3::zeros(), 0.0);
+        if let Some(n) = self.nominal {
+            self.p_time = n.t;
+        }
     }
 
     /// Time of the state estimate [s].
@@ -175,6 +200,8 @@ impl AttitudeFilter {
             return self.propagate(t, gyro);
         };
         nominal.skip_to(t, gyro);
+        self.pending = (Vector3::zeros(), 0.0);
+        self.p_time = t;
         let pi2 = core::f64::consts::PI * core::f64::consts::PI;
         let bias = self.p.fixed_view::<3, 3>(3, 3).into_owned();
         self.p = Matrix6::zeros();
@@ -203,7 +230,14 @@ impl AttitudeFilter {
             return Ok(());
         };
         let (omega, dt) = nominal.integrate_gyro(t, gyro)?;
-        propagate_covariance(&self.config.gyro, &mut self.p, &omega, dt);
+        // The covariance steps over intervals of at least ¾ of `covariance_period` (PX4 EKF2
+        // runs its covariance at 100 Hz the same way): every sample at 100 Hz, every other at
+        // 200 Hz. Φ and Q_d over the sum at the mean rate are exact for a constant rate.
+        self.pending.0 += omega * dt;
+        self.pending.1 += dt;
+        if self.pending.1 >= 0.75 * self.config.covariance_period {
+            self.flush_covariance();
+        }
         Ok(())
     }
 
@@ -213,7 +247,9 @@ impl AttitudeFilter {
     pub fn advance_to(&mut self, t: f64) {
         if let Some(nominal) = self.nominal.as_mut() {
             let (omega, dt) = nominal.extrapolate_to(t);
-            propagate_covariance(&self.config.gyro, &mut self.p, &omega, dt);
+            self.pending.0 += omega * dt;
+            self.pending.1 += dt;
+            self.flush_covariance();
         }
     }
 
@@ -431,6 +467,8 @@ impl AttitudeFilter {
             }
         };
         self.p = p;
+        self.p_time = t0;
+        self.pending = (Vector3::zeros(), 0.0);
         self.pending_tilt = None;
         self.pending_yaw = None;
         self.counters(sensor).count(outcome);
@@ -455,7 +493,12 @@ impl AttitudeFilter {
         };
         // Meet the measurement at its own time; a late one is applied at the state time.
         let (omega, dt) = nominal.extrapolate_to(t);
-        propagate_covariance(&self.config.gyro, &mut self.p, &omega, dt);
+        self.pending.0 += omega * dt;
+        self.pending.1 += dt;
+        self.flush_covariance();
+        let Some(nominal) = self.nominal.as_mut() else {
+            return UpdateReport::unprocessed(UpdateOutcome::NotInitialised, M as u8);
+        };
 
         let euler = to_euler(&nominal.q);
         let report = if libm::cos(euler[1]).abs() < MIN_COS_PITCH {

@@ -71,6 +71,8 @@ pub struct EstimatorFields {
     pub inclinometer_delay: f64,
     /// An IMU interval longer than this [s] restarts the filters from aiding.
     pub max_imu_gap: f64,
+    /// Both covariances step over IMU intervals of at least ¾ of this [s] (0: every sample).
+    pub covariance_period: f64,
 }
 
 impl Default for EstimatorFields {
@@ -110,6 +112,7 @@ impl From<NavigatorConfig> for EstimatorFields {
             compass_delay: d.compass,
             inclinometer_delay: d.inclinometer,
             max_imu_gap: c.max_imu_gap,
+            covariance_period: a.covariance_period,
         }
     }
 }
@@ -133,6 +136,7 @@ impl TryFrom<EstimatorFields> for NavigatorConfig {
                 integrator: f.integrator,
                 compass_reset_timeout: f.compass_reset_timeout,
                 inclinometer_reset_timeout: f.inclinometer_reset_timeout,
+                covariance_period: f.covariance_period,
             },
             position: PositionConfig {
                 accel_noise_density: f.accel_noise_density,
@@ -148,6 +152,7 @@ impl TryFrom<EstimatorFields> for NavigatorConfig {
                 gps_reset_timeout: f.gps_reset_timeout,
                 gate_probability: f.gate_probability,
                 attitude_coupling_time: f.attitude_coupling_time,
+                covariance_period: f.covariance_period,
             },
             delays: SensorDelays {
                 gps: f.gps_delay,

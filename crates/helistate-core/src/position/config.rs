@@ -38,6 +38,9 @@ pub struct PositionConfig {
     /// the attitude uncertainty (which dominates in GPS outages). `0` gives the paper's fully
     /// decoupled filters.
     pub attitude_coupling_time: f64,
+    /// The covariance steps over accelerometer intervals of at least ¾ of this [s], as the
+    /// attitude filter's ([`crate::AttitudeConfig::covariance_period`]).
+    pub covariance_period: f64,
 }
 
 /// Where the position filter takes its initial velocity from.
@@ -82,6 +85,7 @@ impl PositionConfig {
             gps_reset_timeout: 7.0,
             gate_probability: 0.9999,
             attitude_coupling_time: 10.0,
+            covariance_period: 0.01,
         }
     }
 
@@ -103,6 +107,7 @@ impl PositionConfig {
         non_negative("gps_reset_timeout", self.gps_reset_timeout)?;
         gate_probability("gate_probability", self.gate_probability)?;
         non_negative("attitude_coupling_time", self.attitude_coupling_time)?;
+        non_negative("covariance_period", self.covariance_period)?;
         if self.estimate_accel_bias && self.attitude_coupling_time > 0.0 {
             // Measured: with a real bias present the 12-state combination is inconsistent
             // (bias errors of 3σ), so it is refused rather than shipped.

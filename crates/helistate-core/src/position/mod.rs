@@ -57,6 +57,10 @@ pub struct PositionFilter<const N: usize> {
     driving: Driving,
     /// Coupling-block transition factors of the last step length (IMU steps repeat).
     factors: Option<CouplingFactors>,
+    /// Accelerometer time not yet applied to the covariance, and the rotation to apply it
+    /// with (see [`Self::propagate`]).
+    pending_dt: f64,
+    rotation: Matrix3<f64>,
     /// Latest GPS position fix and latest GPS velocity (time, value), whatever their outcome.
     last_fix: Option<(f64, Vector3<f64>)>,
     last_velocity: Option<(f64, Vector3<f64>)>,
@@ -98,6 +102,8 @@ impl<const N: usize> PositionFilter<N> {
             last_gps_t: [f64::NEG_INFINITY; 2],
             layout: config.layout(),
             factors: None,
+            pending_dt: 0.0,
+            rotation: Matrix3::identity(),
             driving: Driving {
                 accel_psd: Matrix3::identity()
                     * (config.accel_noise_density * config.accel_noise_density),
@@ -173,6 +179,7 @@ impl<const N: usize> PositionFilter<N> {
         };
         let gap = (t - nominal.t).max(0.0);
         nominal.skip_to(t, &Vector3::from(*accel), q);
+        self.pending_dt = 0.0;
         let g = crate::paper::STANDARD_GRAVITY;
         for i in 0..3 {
             let sv = libm::sqrt(self.p[(i + 3, i + 3)]);
@@ -213,27 +220,34 @@ impl<const N: usize> PositionFilter<N> {
             return Ok(());
         };
         let dt = nominal.integrate_accel(t, accel, q)?;
-        let r = *q.to_rotation_matrix().matrix();
-        self.driving.coupling = coupling(&self.config, &r, accel, nominal, attitude_covariance);
-        propagate_covariance(
-            &self.layout,
-            &self.driving,
-            &mut self.factors,
-            &mut self.p,
-            &r,
-            dt,
-        );
+        self.pending_dt += dt;
+        // As the attitude filter: the covariance steps over intervals of at least ¾ of
+        // `covariance_period`, with the rotation and coupling noise of the latest sample.
+        if self.pending_dt >= 0.75 * self.config.covariance_period {
+            let r = *q.to_rotation_matrix().matrix();
+            self.driving.coupling = coupling(&self.config, &r, accel, nominal, attitude_covariance);
+            self.rotation = r;
+            self.flush_covariance();
+        }
         Ok(())
+    }
+
+    /// Applies the accelerometer intervals accumulated since the last covariance step
+    /// (paper eq. 5 over their total length).
+    pub fn flush_covariance(&mut self) {
+        let dt = self.pending_dt;
+        self.pending_dt = 0.0;
+        let (l, d) = (&self.layout, &self.driving);
+        propagate_covariance(l, d, &mut self.factors, &mut self.p, &self.rotation, dt);
     }
 
     /// Moves the state and covariance ahead to `t` holding the last acceleration, as an update
     /// at `t` would; `q` is the current attitude estimate. No effect if `t` is not ahead.
     pub fn advance_to(&mut self, t: f64, q: &Quat) {
         if let Some(nominal) = self.nominal.as_mut() {
-            let dt = nominal.extrapolate_to(t);
-            let r = *q.to_rotation_matrix().matrix();
-            let (l, d) = (&self.layout, &self.driving);
-            propagate_covariance(l, d, &mut self.factors, &mut self.p, &r, dt);
+            self.pending_dt += nominal.extrapolate_to(t);
+            self.rotation = *q.to_rotation_matrix().matrix();
+            self.flush_covariance();
         }
     }
 
