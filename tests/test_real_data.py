@@ -3,15 +3,16 @@
 Bounds are 2× what was measured when they were set (measured values in the README's
 verification table; re-measure with `python -m pytest tests/test_real_data.py -s`):
 * sample_log_small.ulg (real VTOL, 6.5 s, nearly static): roll, pitch vs EKF2 after 2 s
-  0.070°, 0.045° → bounds 0.14°, 0.09°; position vs EKF2 after aligning origins, horizontal
-  0.71 m, vertical 1.09 m (GPS-only height against EKF2's baro-aided one) → 1.4 m, 2.2 m.
-* SITL log with ground truth: roll, pitch vs truth 0.136°, 0.157° → 0.27°, 0.31°, and at most
-  1.5× EKF2's own error on the same truth (EKF2 0.146°, 0.151°: ratios 0.93, 1.04); yaw 2.99°
+  0.070°, 0.047° → bounds 0.14°, 0.09°; position vs EKF2 after aligning origins (GPS fused at
+  the log's EKF2_GPS_DELAY, 110 ms), horizontal 0.68 m, vertical 0.94 m (GPS-only height
+  against EKF2's baro-aided one) → 1.36 m, 1.88 m. (At 0 delay: 0.69 m, 0.98 m.)
+* SITL log with ground truth: roll, pitch vs truth 0.136°, 0.158° → 0.27°, 0.31°, and at most
+  1.5× EKF2's own error on the same truth (EKF2 0.145°, 0.152°: ratios 0.94, 1.04); yaw 2.99°
   (no declination given; EKF2 uses its world magnetic model) → 6°; position over the last
   second (the first 3-D fix comes at 9.5 s of 10.8 s) horizontal 0.016 m, vertical 0.010 m →
   0.033 m, 0.020 m.
-* trex550 2016-09-08 (real, large hand rotations, no GPS): roll, pitch vs onboard ATT 0.445°,
-  0.268° → 0.89°, 0.54°.
+* trex550 2016-09-08 (real, large hand rotations, no GPS): roll, pitch vs onboard ATT 0.461°,
+  0.273° → 0.89°, 0.54°.
 * sess005 (motors running, vibration): roll, pitch vs ATT 1.93°, 1.94° → 3.9°; inclinometer NIS
   mean 5.1 for 2 dof (vibration the replay configuration does not model) → below 10.3, with
   93 % accepted → at least 86 %.
@@ -53,8 +54,8 @@ def test_real_vtol_log_agrees_with_ekf2() -> None:
     r = replay(read_log(DATA / "pyulog/sample_log_small.ulg"))
     m = r.metrics["vs_autopilot"]
     assert rms(m, "roll") <= 0.14 and rms(m, "pitch") <= 0.09, m["attitude_deg"]
-    assert m["position"]["horizontal_rms_m"] <= 1.4, m["position"]
-    assert m["position"]["vertical_rms_m"] <= 2.2, m["position"]
+    assert m["position"]["horizontal_rms_m"] <= 1.36, m["position"]
+    assert m["position"]["vertical_rms_m"] <= 1.88, m["position"]
     gps = r.metrics["nis"]["gps"]
     assert gps["samples"] > 20 and gps["accepted_fraction"] >= 0.9, gps  # 31 of 32 (1st inits)
 
