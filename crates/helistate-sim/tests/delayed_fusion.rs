@@ -58,11 +58,28 @@ fn errors(o: &SimOutput) -> (f64, f64, f64) {
 fn per_seed(latency: f64, told: bool, seeds: u64) -> Vec<Option<(f64, f64, f64)>> {
     (0..seeds)
         .map(|seed| {
-            let base = errors(&simulate(&scenario(0.0, true), Feedback::Filter, seed).ok()?);
+            let base = baseline(seed)?;
             let late = errors(&simulate(&scenario(latency, told), Feedback::Filter, seed).ok()?);
             Some((late.0 / base.0, late.1 / base.1, late.2))
         })
         .collect()
+}
+
+/// Current-time RMS, fusion-horizon RMS, mean NEES of one run.
+type Errors = (f64, f64, f64);
+
+/// The zero-latency run of `seed`, computed once for every latency that compares with it.
+fn baseline(seed: u64) -> Option<Errors> {
+    use std::collections::HashMap;
+    use std::sync::{Mutex, OnceLock};
+    static RUNS: OnceLock<Mutex<HashMap<u64, Errors>>> = OnceLock::new();
+    let runs = RUNS.get_or_init(Mutex::default);
+    if let Some(&e) = runs.lock().ok()?.get(&seed) {
+        return Some(e);
+    }
+    let e = errors(&simulate(&scenario(0.0, true), Feedback::Filter, seed).ok()?);
+    runs.lock().ok()?.insert(seed, e);
+    Some(e)
 }
 
 fn mean(v: &[f64]) -> f64 {
