@@ -210,3 +210,54 @@ fn full_buffers_release_early_and_say_so() {
     assert!(small.output().is_some());
     assert!(Navigator::<9, 8>::buffer_bytes() < Navigator::<9>::buffer_bytes());
 }
+
+#[test]
+fn the_output_predictor_follows_the_horizon_state_carried_to_now() {
+    // Every aiding sensor delayed (GPS 0.3 s, compass and inclinometers 0.1 s): at every IMU
+    // sample the O(1) output against re-integrating the buffer from the horizon state.
+    // Measured: worst 1.06e-6 rad, 2.8e-7 m, 1.25e-6 m/s on this gentle flight (its
+    // corrections are ~1e-4 rad and ~1e-2 m, so a correction not carried forward shows);
+    // bounds 2× those.
+    let f = flight();
+    let mut cfg = NavigatorConfig::paper();
+    cfg.delays.gps = 0.3;
+    cfg.delays.compass = 0.1;
+    cfg.delays.inclinometer = 0.1;
+    let mut nav = Navigator::<9>::new(&cfg).unwrap();
+    let (mut a, mut worst, mut compared) = (0, [0.0_f64; 3], 0);
+    for &(t, w, acc) in &f.imu {
+        nav.gyro(t, &w).unwrap();
+        nav.accel(t, &acc).unwrap();
+        while a < f.aiding.len() {
+            let (s, tv, v) = f.aiding[a];
+            let stamp = tv + if s == Stream::Gps { 0.3 } else { 0.1 };
+            if stamp > t + 1e-9 {
+                break;
+            }
+            push(&mut nav, s, stamp, &v);
+            a += 1;
+        }
+        while nav.next_event().is_some() {}
+        let (Some(o), Some(x)) = (nav.output(), nav.reintegrated_output().unwrap()) else {
+            continue;
+        };
+        let (Some(p), Some(r)) = (o.position, x.position) else {
+            continue;
+        };
+        compared += 1;
+        let d = [
+            o.attitude.q.angle_to(&x.attitude.q),
+            (p.position - r.position).norm(),
+            (p.velocity - r.velocity).norm(),
+        ];
+        for k in 0..3 {
+            worst[k] = worst[k].max(d[k]);
+        }
+    }
+    eprintln!("predictor vs re-integration: {worst:?} over {compared} samples");
+    assert!(compared > 900);
+    assert!(
+        worst[0] < 2.2e-6 && worst[1] < 5.7e-7 && worst[2] < 2.5e-6,
+        "{worst:?}"
+    );
+}

@@ -141,3 +141,60 @@ impl<T: Copy + Default + Ordered, const C: usize> SortedQueue<T, C> {
         Some(self.items[i])
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, Clone, Copy, Default, PartialEq)]
+    struct Item(f64, u64);
+
+    impl Ordered for Item {
+        fn key(&self) -> (f64, u64) {
+            (self.0, self.1)
+        }
+    }
+
+    #[test]
+    fn ring_is_fifo_and_drops_the_oldest_when_full() {
+        let mut r = Ring::<u32, 3>::default();
+        assert!(r.is_empty() && !r.is_full() && r.len() == 0);
+        for k in 0..3 {
+            assert_eq!(r.push(k), None);
+        }
+        assert!(r.is_full() && !r.is_empty() && r.len() == 3);
+        assert_eq!(r.push(3), Some(0));
+        assert_eq!(r.iter().copied().collect::<Vec<_>>(), [1, 2, 3]);
+        assert_eq!(r.front(), Some(&1));
+        assert_eq!((r.pop(), r.pop(), r.len()), (Some(1), Some(2), 1));
+        assert_eq!(r.push(4), None);
+        assert_eq!(r.iter().copied().collect::<Vec<_>>(), [3, 4]);
+        assert_eq!((r.pop(), r.pop(), r.pop()), (Some(3), Some(4), None));
+        assert!(r.front().is_none());
+        let mut none = Ring::<u32, 0>::default();
+        assert_eq!(none.push(7), Some(7));
+    }
+
+    #[test]
+    fn sorted_queue_gives_the_earliest_first_and_refuses_when_full() {
+        let mut q = SortedQueue::<Item, 4>::default();
+        assert!(q.is_empty() && q.len() == 0 && !q.is_full());
+        for item in [Item(2.0, 0), Item(1.0, 5), Item(2.0, 1), Item(1.0, 2)] {
+            assert_eq!(q.insert(item), Ok(()));
+        }
+        assert!(q.is_full() && !q.is_empty() && q.len() == 4);
+        assert_eq!(q.insert(Item(0.0, 0)), Err(Item(0.0, 0)));
+        assert_eq!(q.first(), Some(&Item(1.0, 2)));
+        let order: Vec<Item> = core::iter::from_fn(|| q.pop_first()).collect();
+        // Time first, then rank among equal times.
+        assert_eq!(
+            order,
+            [Item(1.0, 2), Item(1.0, 5), Item(2.0, 0), Item(2.0, 1)]
+        );
+        assert!(q.is_empty() && q.first().is_none());
+        // Equal keys leave in the order they came.
+        q.insert(Item(3.0, 1)).unwrap();
+        q.insert(Item(3.0, 1)).unwrap();
+        assert_eq!(q.len(), 2);
+    }
+}
