@@ -149,6 +149,15 @@ mod tests {
     #[derive(Debug, Clone, Copy, Default, PartialEq)]
     struct Item(f64, u64);
 
+    /// The ring's items, oldest first, in a fixed array (the crate has no heap).
+    fn items<const C: usize>(r: &Ring<u32, C>) -> ([u32; 4], usize) {
+        let mut out = [0; 4];
+        for (o, x) in out.iter_mut().zip(r.iter()) {
+            *o = *x;
+        }
+        (out, r.len())
+    }
+
     impl Ordered for Item {
         fn key(&self) -> (f64, u64) {
             (self.0, self.1)
@@ -164,11 +173,11 @@ mod tests {
         }
         assert!(r.is_full() && !r.is_empty() && r.len() == 3);
         assert_eq!(r.push(3), Some(0));
-        assert_eq!(r.iter().copied().collect::<Vec<_>>(), [1, 2, 3]);
+        assert_eq!(items(&r), ([1, 2, 3, 0], 3));
         assert_eq!(r.front(), Some(&1));
         assert_eq!((r.pop(), r.pop(), r.len()), (Some(1), Some(2), 1));
         assert_eq!(r.push(4), None);
-        assert_eq!(r.iter().copied().collect::<Vec<_>>(), [3, 4]);
+        assert_eq!(items(&r), ([3, 4, 0, 0], 2));
         assert_eq!((r.pop(), r.pop(), r.pop()), (Some(3), Some(4), None));
         assert!(r.front().is_none());
         let mut none = Ring::<u32, 0>::default();
@@ -185,12 +194,10 @@ mod tests {
         assert!(q.is_full() && !q.is_empty() && q.len() == 4);
         assert_eq!(q.insert(Item(0.0, 0)), Err(Item(0.0, 0)));
         assert_eq!(q.first(), Some(&Item(1.0, 2)));
-        let order: Vec<Item> = core::iter::from_fn(|| q.pop_first()).collect();
         // Time first, then rank among equal times.
-        assert_eq!(
-            order,
-            [Item(1.0, 2), Item(1.0, 5), Item(2.0, 0), Item(2.0, 1)]
-        );
+        for want in [Item(1.0, 2), Item(1.0, 5), Item(2.0, 0), Item(2.0, 1)] {
+            assert_eq!(q.pop_first(), Some(want));
+        }
         assert!(q.is_empty() && q.first().is_none());
         // Equal keys leave in the order they came.
         q.insert(Item(3.0, 1)).unwrap();
