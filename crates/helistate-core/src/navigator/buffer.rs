@@ -167,7 +167,8 @@ mod tests {
     #[test]
     fn ring_is_fifo_and_drops_the_oldest_when_full() {
         let mut r = Ring::<u32, 3>::default();
-        assert!(r.is_empty() && !r.is_full() && r.len() == 0);
+        assert!(r.is_empty() && !r.is_full());
+        assert_eq!(r.len(), 0);
         for k in 0..3 {
             assert_eq!(r.push(k), None);
         }
@@ -187,7 +188,8 @@ mod tests {
     #[test]
     fn sorted_queue_gives_the_earliest_first_and_refuses_when_full() {
         let mut q = SortedQueue::<Item, 4>::default();
-        assert!(q.is_empty() && q.len() == 0 && !q.is_full());
+        assert!(q.is_empty() && !q.is_full());
+        assert_eq!(q.len(), 0);
         for item in [Item(2.0, 0), Item(1.0, 5), Item(2.0, 1), Item(1.0, 2)] {
             assert_eq!(q.insert(item), Ok(()));
         }
