@@ -441,19 +441,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         };
         if valid < self.released - TIME_EPSILON {
             // Its time has been fused past: refused, counted and reported.
-            let dof = match stream {
-                Stream::Inclinometer => 2,
-                Stream::Compass => 1,
-                _ => 3,
-            };
-            self.counters(stream).count(UpdateOutcome::TooOld);
-            let report = UpdateReport::unprocessed(UpdateOutcome::TooOld, dof);
-            self.emit(Event::Fused {
-                stream,
-                index,
-                t: valid,
-                report,
-            });
+            self.refuse(&sample, UpdateOutcome::TooOld);
             return Ok(index);
         }
         if valid <= self.newest_gyro - self.lag + TIME_EPSILON && self.nothing_waits_before(valid) {
@@ -481,6 +469,22 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             Stream::Gps => &mut self.position.gps_counters,
             _ => &mut self.position.gps_velocity_counters,
         }
+    }
+
+    /// An aiding sample not given to its filter: counted under `outcome` and reported.
+    fn refuse(&mut self, p: &Pending, outcome: UpdateOutcome) {
+        let dof = match p.stream {
+            Stream::Inclinometer => 2,
+            Stream::Compass => 1,
+            _ => 3,
+        };
+        self.counters(p.stream).count(outcome);
+        self.emit(Event::Fused {
+            stream: p.stream,
+            index: p.index,
+            t: p.t,
+            report: UpdateReport::unprocessed(outcome, dof),
+        });
     }
 
     fn emit(&mut self, event: Event) {
@@ -605,21 +609,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
                     .is_some_and(|tg| p.t - tg > self.config.max_imu_gap))
         {
             self.in_gap = true;
-            let dof = if p.stream == Stream::Inclinometer {
-                2
-            } else if p.stream == Stream::Compass {
-                1
-            } else {
-                3
-            };
-            let report = UpdateReport::unprocessed(UpdateOutcome::NotInitialised, dof);
-            self.counters(p.stream).count(report.outcome);
-            self.emit(Event::Fused {
-                stream: p.stream,
-                index: p.index,
-                t: p.t,
-                report,
-            });
+            self.refuse(p, UpdateOutcome::NotInitialised);
             return Ok(());
         }
         // Batch and delayed runs know the next gyro sample: the attitude filter interpolates
