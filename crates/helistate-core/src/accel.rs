@@ -202,43 +202,63 @@ pub fn propagate_kronecker<const N: usize>(
         w = sigma * (2.0 / tau);
     }
     let s_a = driving.accel_psd[(0, 0)];
-    // Work on the m×m grid of 3×3 blocks: T = (Φ_m ⊗ I) P, then P' = T (Φ_m ⊗ I)ᵀ + Q_d, with
-    // Φ_m upper triangular. Only the upper block triangle is formed; P' is symmetric.
-    let mut blk = [[Matrix3::zeros(); 3]; 3];
-    for (i, row) in blk.iter_mut().enumerate().take(m) {
-        for (j, b) in row.iter_mut().enumerate().take(m) {
-            *b = p.fixed_view::<3, 3>(3 * i, 3 * j).into_owned();
+    // Φ = Φ_m ⊗ I is upper triangular with identity-scaled blocks, so T = Φ P is three row
+    // operations and T Φᵀ three column operations, done in place: each row (column) block
+    // reads only the blocks after it, which are updated after it.
+    let d = p.as_mut_slice();
+    for col in 0..N {
+        let c = &mut d[col * N..(col + 1) * N];
+        row_ops(c, m, &phi);
+    }
+    let mut row = [0.0; N];
+    for r in 0..N {
+        for (k, v) in row.iter_mut().enumerate() {
+            *v = d[k * N + r];
+        }
+        row_ops(&mut row, m, &phi);
+        for (k, v) in row.iter().enumerate() {
+            d[k * N + r] = *v;
         }
     }
-    let mut t = [[Matrix3::zeros(); 3]; 3];
-    for i in 0..m {
-        for j in 0..m {
-            let mut acc = blk[i][j] * phi[i][i];
-            for k in (i + 1)..m {
-                if phi[i][k] != 0.0 {
-                    acc += blk[k][j] * phi[i][k];
-                }
-            }
-            t[i][j] = acc;
+    // Exactly symmetric, then Q_d on the upper block triangle and its mirror.
+    for c in 0..N {
+        for r in 0..c {
+            let v = 0.5 * (d[c * N + r] + d[r * N + c]);
+            d[c * N + r] = v;
+            d[r * N + c] = v;
         }
     }
     for i in 0..m {
         for j in i..m {
-            let mut acc = t[i][j] * phi[j][j];
-            for l in (j + 1)..m {
-                if phi[j][l] != 0.0 {
-                    acc += t[i][l] * phi[j][l];
+            let (aij, bij) = (a[i][j] * s_a, b[i][j]);
+            for k in 0..3 {
+                for l in 0..3 {
+                    let mut v = bij * w[(k, l)];
+                    if k == l {
+                        v += aij;
+                    }
+                    d[(3 * j + l) * N + 3 * i + k] += v;
+                    if i != j {
+                        d[(3 * i + k) * N + 3 * j + l] += v;
+                    }
                 }
             }
-            if j == i {
-                acc = 0.5 * (acc + acc.transpose());
-            }
-            acc += Matrix3::identity() * (a[i][j] * s_a) + w * b[i][j];
-            p.fixed_view_mut::<3, 3>(3 * i, 3 * j).copy_from(&acc);
-            if j != i {
-                p.fixed_view_mut::<3, 3>(3 * j, 3 * i)
-                    .copy_from(&acc.transpose());
-            }
+        }
+    }
+}
+
+/// `x ← (Φ_m ⊗ I₃) x` for one column `x` of length `3m`, `Φ_m` upper triangular.
+#[inline(always)]
+fn row_ops(x: &mut [f64], m: usize, phi: &[[f64; 3]; 3]) {
+    for i in 0..3 {
+        let (r, u) = (x[i], x[3 + i]);
+        if m == 3 {
+            let c = x[6 + i];
+            x[i] = r + phi[0][1] * u + phi[0][2] * c;
+            x[3 + i] = u + phi[1][2] * c;
+            x[6 + i] = phi[2][2] * c;
+        } else {
+            x[i] = r + phi[0][1] * u;
         }
     }
 }

@@ -559,9 +559,13 @@ fn inject(nominal: &mut NominalAttitude, p: &mut Matrix6<f64>, dx: &Vector6<f64>
     let dtheta = dx.fixed_rows::<3>(0).into_owned();
     nominal.q = Quat::new_normalize(*(nominal.q * exp_local(&dtheta)).quaternion());
     nominal.bias += dx.fixed_rows::<3>(3);
-    let mut g = Matrix6::identity();
-    g.fixed_view_mut::<3, 3>(0, 0)
-        .copy_from(&(Matrix3::identity() - 0.5 * skew(&dtheta)));
-    let reset = g * *p * g.transpose();
-    *p = 0.5 * (reset + reset.transpose());
+    // G is block diagonal with an identity bias block: only the attitude rows and columns
+    // change, `A ← G_θ A G_θᵀ`, `B ← G_θ B`.
+    let g = Matrix3::identity() - 0.5 * skew(&dtheta);
+    let a = g * p.fixed_view::<3, 3>(0, 0) * g.transpose();
+    let b = g * p.fixed_view::<3, 3>(0, 3);
+    p.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&(0.5 * (a + a.transpose())));
+    p.fixed_view_mut::<3, 3>(0, 3).copy_from(&b);
+    p.fixed_view_mut::<3, 3>(3, 0).copy_from(&b.transpose());
 }
