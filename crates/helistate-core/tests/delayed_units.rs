@@ -215,9 +215,11 @@ fn full_buffers_release_early_and_say_so() {
 fn the_output_predictor_follows_the_horizon_state_carried_to_now() {
     // Every aiding sensor delayed (GPS 0.3 s, compass and inclinometers 0.1 s): at every IMU
     // sample the O(1) output against re-integrating the buffer from the horizon state.
-    // Measured: worst 1.06e-6 rad, 2.8e-7 m, 1.25e-6 m/s on this gentle flight (its
-    // corrections are ~1e-4 rad and ~1e-2 m, so a correction not carried forward shows);
-    // bounds 2× those.
+    // Measured: worst 1.3e-15 rad (the anchored attitude is exact to round-off), 1.9e-7 m,
+    // 1.7e-6 m/s on this gentle flight (its corrections are ~1e-4 rad and ~1e-2 m, so a
+    // correction not carried forward shows); what remains is the effect, within the window,
+    // of a gyro-bias change on the velocity of samples integrated before it. Bounds: 1e-12
+    // rad (round-off), 2× the position, 1.5× the velocity.
     let f = flight();
     let mut cfg = NavigatorConfig::paper();
     cfg.delays.gps = 0.3;
@@ -257,7 +259,7 @@ fn the_output_predictor_follows_the_horizon_state_carried_to_now() {
     eprintln!("predictor vs re-integration: {worst:?} over {compared} samples");
     assert!(compared > 900);
     assert!(
-        worst[0] < 2.2e-6 && worst[1] < 5.7e-7 && worst[2] < 2.5e-6,
+        worst[0] < 1e-12 && worst[1] < 3.8e-7 && worst[2] < 2.5e-6,
         "{worst:?}"
     );
 }

@@ -136,25 +136,21 @@ fn latency_not_told_is_far_worse() {
     }
 }
 
-#[test]
-fn output_predictor_matches_reintegration() {
-    // Open loop, the paper's synthetic flight, every aiding sensor delayed (GPS 0.4 s, compass
-    // and inclinometers 0.1 s): at every IMU sample the O(1) output predictor against
-    // re-integrating every buffered sample from the horizon state (the exact re-propagation).
-    // Measured: worst attitude 2.7e-4 rad, position 1.9e-3 m, velocity 7.0e-3 m/s, in the
-    // first 2 s while the gyro bias converges; after that 4.9e-5 rad, 6.2e-4 m, 1.9e-3 m/s.
-    // (The filters' own errors are ~3e-3 rad and ~0.07 m.) Bounds: 2× those.
-    use helistate_core::navigator::{Navigator, NavigatorConfig};
+/// Open loop, the paper's synthetic flight with GPS delayed by 0.4 s and compass and
+/// inclinometers by 0.1 s: at every IMU sample, the distance between the O(1) output predictor
+/// and re-integrating every buffered sample from the horizon state (the exact
+/// re-propagation) in attitude [rad], position [m] and velocity [m/s]; the worst over the run,
+/// after 2 s and after 10 s.
+fn predictor_against_reintegration<const N: usize>(
+    cfg: &helistate_core::navigator::NavigatorConfig,
+) -> [[f64; 3]; 3] {
+    use helistate_core::navigator::Navigator;
     use helistate_sim::synthetic::{SyntheticScenario, synthetic_recording};
     let rec = synthetic_recording(&SyntheticScenario::paper(), 0);
-    let mut cfg = NavigatorConfig::paper();
-    let (dg, da) = (0.4, 0.1);
-    cfg.delays.gps = dg;
-    cfg.delays.compass = da;
-    cfg.delays.inclinometer = da;
-    let mut nav = Navigator::<9>::new(&cfg).unwrap();
+    let (dg, da) = (cfg.delays.gps, cfg.delays.compass);
+    let mut nav = Navigator::<N>::new(cfg).unwrap();
     let (mut i, mut c, mut g) = (0, 0, 0);
-    let (mut worst, mut worst_late) = ([0.0f64; 3], [0.0f64; 3]);
+    let mut worst = [[0.0f64; 3]; 3];
     let eps = 1e-9;
     for k in 0..rec.gyro_t.len() {
         let t = rec.gyro_t[k];
@@ -186,20 +182,66 @@ fn output_predictor_matches_reintegration() {
             (a.position - b.position).norm(),
             (a.velocity - b.velocity).norm(),
         ];
-        for j in 0..3 {
-            worst[j] = worst[j].max(d[j]);
-            if t > 2.0 {
-                worst_late[j] = worst_late[j].max(d[j]);
+        for (w, after) in worst.iter_mut().zip([f64::NEG_INFINITY, 2.0, 10.0]) {
+            if t > after {
+                for j in 0..3 {
+                    w[j] = w[j].max(d[j]);
+                }
             }
         }
     }
-    eprintln!("output predictor vs re-integration: worst {worst:?}, after 2 s {worst_late:?}");
+    worst
+}
+
+fn delayed_config() -> helistate_core::navigator::NavigatorConfig {
+    let mut cfg = helistate_core::navigator::NavigatorConfig::paper();
+    cfg.delays.gps = 0.4;
+    cfg.delays.compass = 0.1;
+    cfg.delays.inclinometer = 0.1;
+    cfg
+}
+
+#[test]
+fn output_predictor_matches_reintegration() {
+    // Measured: worst 2.3e-4 rad, 1.2e-3 m, 7.8e-3 m/s in the first second, while the gyro
+    // bias converges (the predictor re-anchors on the horizon at every sample, but samples it
+    // integrated before a bias change keep the old bias until the horizon passes them: their
+    // attitude is turned in closed form, their velocity is not); after 2 s 7.8e-5 rad,
+    // 8.3e-4 m, 5.8e-3 m/s; after 10 s 5.2e-6 rad, 4.5e-5 m, 2.5e-4 m/s. (The filters' own
+    // errors are ~3e-3 rad, ~0.07 m and ~0.15 m/s.) Bounds: 2× those.
+    let [worst, after_2, after_10] = predictor_against_reintegration::<9>(&delayed_config());
+    eprintln!(
+        "output predictor vs re-integration: worst {worst:?}, after 2 s {after_2:?}, \
+         after 10 s {after_10:?}"
+    );
     assert!(
-        worst[0] < 5.4e-4 && worst[1] < 3.8e-3 && worst[2] < 1.4e-2,
+        worst[0] < 4.7e-4 && worst[1] < 2.4e-3 && worst[2] < 1.6e-2,
         "{worst:?}"
     );
     assert!(
-        worst_late[0] < 1e-4 && worst_late[1] < 1.3e-3 && worst_late[2] < 3.8e-3,
-        "{worst_late:?}"
+        after_2[0] < 1.6e-4 && after_2[1] < 1.7e-3 && after_2[2] < 1.2e-2,
+        "{after_2:?}"
+    );
+    assert!(
+        after_10[0] < 1.1e-5 && after_10[1] < 9e-5 && after_10[2] < 5e-4,
+        "{after_10:?}"
+    );
+}
+
+#[test]
+fn output_predictor_is_exact_while_biases_hold() {
+    // With the gyro bias held (no initial uncertainty, no random walk) and no attitude
+    // coupling, nothing the horizon changes acts on samples already integrated, and the
+    // anchored output equals re-integration to round-off over the whole 120 s flight.
+    // Measured: 3.7e-15 rad, 7.2e-12 m, 1.1e-13 m/s; bounds 1e-13 rad, 1e-10 m, 1e-11 m/s.
+    let mut cfg = delayed_config();
+    cfg.attitude.initial_bias_sigma = 1e-9;
+    cfg.attitude.gyro.rate_random_walk_density = 1e-12;
+    cfg.position.attitude_coupling_time = 0.0;
+    let [worst, _, _] = predictor_against_reintegration::<6>(&cfg);
+    eprintln!("output predictor vs re-integration, biases held: {worst:?}");
+    assert!(
+        worst[0] < 1e-13 && worst[1] < 1e-10 && worst[2] < 1e-11,
+        "{worst:?}"
     );
 }

@@ -66,6 +66,19 @@ impl<T: Copy + Default, const C: usize> Ring<T, C> {
     pub fn iter(&self) -> impl Iterator<Item = &T> {
         (0..self.len).map(move |i| &self.items[(self.head + i) % C])
     }
+
+    /// Empties the ring (the items stay in place, unread).
+    pub fn clear(&mut self) {
+        self.head = 0;
+        self.len = 0;
+    }
+
+    /// Calls `f` on every item, oldest first.
+    pub fn for_each_mut(&mut self, mut f: impl FnMut(&mut T)) {
+        for i in 0..self.len {
+            f(&mut self.items[(self.head + i) % C]);
+        }
+    }
 }
 
 /// Something with a fusion order: time of validity, then a tie-breaking rank.

@@ -239,7 +239,7 @@ pub struct Navigator<const N: usize, const B: usize = DEFAULT_IMU_CAPACITY> {
     /// wait for the IMU to resume and do not fuse meanwhile.
     in_gap: bool,
     indices: [u32; 4],
-    predictor: Predictor,
+    predictor: Predictor<B>,
     health: NavigatorHealth,
 }
 
@@ -313,7 +313,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     /// state, as [`Self::output`] approximates in O(1): the reference for measuring the output
     /// predictor (its cost is one nominal step per buffered sample).
     pub fn reintegrated_output(&self) -> Result<Option<Output>> {
-        let mut p = Predictor::default();
+        let mut p = Predictor::<B>::default();
         p.resync(&self.attitude, &self.position, &self.gyros, &self.accels)?;
         Ok(p.output())
     }
@@ -346,6 +346,9 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         if self.lag == 0.0 && self.nothing_waits_before(t) {
             // No delay and nothing buffered: straight to the filter (the common case).
             self.release_gyro(t, gyro)?;
+            // Nothing buffered: the output is the filters' own; the predictor re-seeds
+            // when samples wait again.
+            self.predictor.invalidate();
             return self.after_arrival();
         }
         if self.gyros.is_full() {
@@ -372,6 +375,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         }
         if t <= self.newest_gyro - self.lag + TIME_EPSILON && self.nothing_waits_before(t) {
             self.release_accel(t, accel)?;
+            self.predictor.invalidate();
             return self.after_arrival();
         }
         if self.accels.is_full() {
@@ -448,6 +452,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             // Due already and nothing before it waits: fused at once.
             self.released = self.released.max(valid);
             self.fuse(&sample)?;
+            self.predictor.invalidate();
             self.after_arrival()?;
             return Ok(index);
         }
@@ -570,7 +575,11 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             self.predictor.invalidate();
             self.attitude.restart_after_gap(t, w)
         } else {
-            self.attitude.propagate(t, w)
+            self.attitude.propagate(t, w)?;
+            if let Some(a) = self.attitude.nominal() {
+                self.predictor.gyro_released(t, a);
+            }
+            Ok(())
         }
     }
 
@@ -594,7 +603,11 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             .covariance()
             .fixed_view::<3, 3>(0, 0)
             .into_owned();
-        self.position.propagate(t, f, &q, &p_theta)
+        self.position.propagate(t, f, &q, &p_theta)?;
+        if let Some(p) = self.position.nominal() {
+            self.predictor.accel_released(t, p);
+        }
+        Ok(())
     }
 
     /// One aiding sample at its time of validity.
@@ -654,14 +667,15 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         let attitude_aiding = matches!(p.stream, Stream::Inclinometer | Stream::Compass);
         match report.outcome {
             UpdateOutcome::Accepted => {
-                if attitude_aiding {
-                    if let (Some(b), Some(a)) = (attitude_before, self.attitude.nominal()) {
-                        let window = self.newest_gyro - a.t;
-                        self.predictor
-                            .attitude_corrected(&b, a, self.position.nominal(), window);
-                    }
-                } else if let (Some(b), Some(a)) = (position_before, self.position.nominal()) {
-                    self.predictor.position_corrected(&b, a);
+                if let (Some(b), Some(a)) = (attitude_before, self.attitude.nominal())
+                    && attitude_aiding
+                {
+                    self.position.attitude_corrected(&(a.q * b.q.inverse()));
+                }
+                if let (Some(b), Some(a)) = (attitude_before, self.attitude.nominal()) {
+                    let after = (a, self.position.nominal());
+                    self.predictor
+                        .corrected((&b, position_before.as_ref()), after);
                 }
             }
             UpdateOutcome::Reset => {
@@ -693,7 +707,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     /// output predictor if it needs it, fork dead reckoning once the filters start.
     fn after_arrival(&mut self) -> Result<()> {
         let waiting = !(self.gyros.is_empty() && self.accels.is_empty());
-        if waiting && self.predictor.needs_resync(self.gyros.len()) {
+        if waiting && self.predictor.needs_resync() {
             self.predictor
                 .resync(&self.attitude, &self.position, &self.gyros, &self.accels)?;
         }

@@ -2,19 +2,30 @@
 //! through the IMU samples still waiting in the buffer (docs/DESIGN.md §4.4).
 //!
 //! It integrates each arriving IMU sample with the same nominal integrators as the filters
-//! (paper eqs. 8–9 and the trapezoidal eq. 1), so between corrections it is exactly the
-//! horizon state propagated to now. A correction at the horizon is carried to now in closed
-//! form: an attitude change `δR = q⁺ q⁻⁻¹` rotates everything integrated since the horizon
-//! time (velocity and position increments net of gravity included), a position or velocity
-//! change shifts it. What that leaves out (a bias change acting on the buffered samples) is
-//! removed by re-integrating the buffer from the horizon state once per buffer length, and at
-//! once after a reset or initialisation.
+//! (paper eqs. 8–9 and the trapezoidal eq. 1) into a *raw* state that is never corrected, and
+//! keeps the raw attitude, velocity and position of every sample still buffered. Whenever the
+//! horizon passes a sample (or fuses a measurement), the map from the raw trajectory to the
+//! horizon's is re-anchored there: the rotation `δR = q_h q_raw⁻¹` and the velocity and
+//! position of both at that instant. The output is the raw state carried through that map
+//! ([`NominalPosition::carry`]; integration commutes with it), so it is always the horizon
+//! state plus the buffered samples' increments, whatever the horizon did in between: O(1) per
+//! sample, with no error that accumulates. What it leaves out is the effect, within the
+//! window, of a gyro-bias change on the samples integrated before it; the attitude part of
+//! that, `Σ (b_then − b_now) Δt` over the buffered samples, is carried in closed form.
+//! The raw state is re-seeded from the horizon after a reset or initialisation, and every
+//! [`RESEED_EVERY`] samples so that it never strays far from the estimate.
 
 use super::buffer::Ring;
 use crate::attitude::{AttitudeFilter, NominalAttitude};
 use crate::error::Result;
-use crate::position::{NominalPosition, PositionFilter};
+use crate::position::{GRAVITY_NED, Kinematics, NominalPosition, PositionFilter};
 use crate::rotation::{Quat, exp_local};
+use nalgebra::Vector3;
+
+/// Gyro samples between re-seeds of the raw state from the horizon (about 5 s at 200 Hz):
+/// the anchoring makes the output independent of it; it only bounds how far the raw
+/// (uncorrected) integration drifts.
+pub const RESEED_EVERY: usize = 1024;
 
 /// A current-time estimate: attitude and gyro bias, and position, velocity and accelerometer
 /// bias once the position filter has started.
@@ -39,44 +50,136 @@ impl Output {
     }
 }
 
-/// The predictor's state and when it was last re-seeded from the filters.
+/// The raw attitude after one buffered gyro sample, and the bias and step it was integrated
+/// with.
+#[derive(Debug, Clone, Copy)]
+struct AttitudeMark {
+    t: f64,
+    q: Quat,
+    bias_dt: Vector3<f64>,
+    dt: f64,
+}
+
+impl Default for AttitudeMark {
+    fn default() -> Self {
+        Self {
+            t: f64::NAN,
+            q: Quat::identity(),
+            bias_dt: Vector3::zeros(),
+            dt: 0.0,
+        }
+    }
+}
+
+/// The raw velocity and position after one buffered accelerometer sample.
 #[derive(Debug, Clone, Copy, Default)]
-pub(crate) struct Predictor {
-    state: Option<Output>,
-    since_resync: usize,
+struct PositionMark {
+    t: f64,
+    at: Kinematics,
+}
+
+/// The map from the raw trajectory to the horizon's: at time `t`, the raw `from` corresponds to
+/// the horizon's `to`, and the raw frame is rotated by `dr` from the horizon's.
+#[derive(Debug, Clone, Copy)]
+struct Anchor {
+    t: f64,
+    dr: Quat,
+    from: Kinematics,
+    to: Kinematics,
+}
+
+impl Default for Anchor {
+    fn default() -> Self {
+        Self {
+            t: 0.0,
+            dr: Quat::identity(),
+            from: Kinematics::default(),
+            to: Kinematics::default(),
+        }
+    }
+}
+
+/// Times closer than this are the same sample (as the navigator's tie rule).
+const SAME_TIME: f64 = super::TIME_EPSILON;
+
+/// The predictor's raw state, the marks of the buffered samples and the anchor.
+#[derive(Debug, Clone)]
+pub(crate) struct Predictor<const B: usize> {
+    raw: Option<Output>,
+    attitude_marks: Ring<AttitudeMark, B>,
+    position_marks: Ring<PositionMark, B>,
+    anchor: Anchor,
+    /// `Σ b Δt` and `Σ Δt` over the attitude marks still buffered.
+    sum_bias_dt: Vector3<f64>,
+    sum_dt: f64,
+    since_reseed: usize,
     stale: bool,
 }
 
-impl Predictor {
+impl<const B: usize> Default for Predictor<B> {
+    fn default() -> Self {
+        Self {
+            raw: None,
+            attitude_marks: Ring::default(),
+            position_marks: Ring::default(),
+            anchor: Anchor::default(),
+            sum_bias_dt: Vector3::zeros(),
+            sum_dt: 0.0,
+            since_reseed: 0,
+            stale: false,
+        }
+    }
+}
+
+impl<const B: usize> Predictor<B> {
+    /// The current-time estimate: the raw state carried through the anchor, its attitude
+    /// turned by the buffered samples' bias difference.
     pub(crate) fn output(&self) -> Option<Output> {
-        self.state
+        let raw = self.raw?;
+        let a = &self.anchor;
+        let mut attitude = raw.attitude;
+        // Σ (b_then − b_now) Δt: the rotation the buffered samples lack (first order).
+        let beta = self.sum_bias_dt - attitude.bias * self.sum_dt;
+        attitude.q = Quat::new_normalize(*(a.dr * attitude.q * exp_local(&beta)).quaternion());
+        let position = raw.position.map(|mut p| {
+            p.carry(a.t, &a.from, &a.to, &a.dr);
+            p
+        });
+        Some(Output { attitude, position })
     }
 
-    /// The filters changed in a way the closed-form carry does not cover.
+    /// The filters changed in a way the anchoring does not cover (reset, initialisation,
+    /// IMU gap, a sample integrated outside the buffer).
     pub(crate) fn invalidate(&mut self) {
         self.stale = true;
     }
 
-    /// Whether to re-integrate from the horizon: no state yet, invalidated, or a whole buffer
-    /// (`window` samples) integrated since the last time.
-    pub(crate) fn needs_resync(&self, window: usize) -> bool {
-        self.state.is_none() || self.stale || self.since_resync >= window.max(1)
+    /// Whether to re-seed from the horizon: no state yet, invalidated, or [`RESEED_EVERY`]
+    /// samples since the last time.
+    pub(crate) fn needs_resync(&self) -> bool {
+        self.raw.is_none() || self.stale || self.since_reseed >= RESEED_EVERY
     }
 
-    /// Re-seeds from the filters' horizon state and integrates every buffered IMU sample.
-    pub(crate) fn resync<const N: usize, const B: usize>(
+    /// Re-seeds the raw state from the filters' horizon state and integrates every buffered
+    /// IMU sample, marking each.
+    pub(crate) fn resync<const N: usize>(
         &mut self,
         attitude: &AttitudeFilter,
         position: &PositionFilter<N>,
         gyros: &Ring<(f64, [f64; 3]), B>,
         accels: &Ring<(f64, [f64; 3]), B>,
     ) -> Result<()> {
-        self.since_resync = 0;
+        // Field by field: the rings are large, and only their indices need resetting.
+        self.raw = Output::of_filters(attitude, position);
+        self.attitude_marks.clear();
+        self.position_marks.clear();
+        self.anchor = Anchor::default();
+        self.sum_bias_dt = Vector3::zeros();
+        self.sum_dt = 0.0;
         self.stale = false;
-        let Some(mut s) = Output::of_filters(attitude, position) else {
-            self.state = None;
+        if self.raw.is_none() {
             return Ok(());
-        };
+        }
         let (mut g, mut a) = (gyros.iter().peekable(), accels.iter().peekable());
         loop {
             // Gyro first among equal times, as the filters release them.
@@ -88,91 +191,200 @@ impl Predictor {
             };
             if gyro_next {
                 if let Some((t, w)) = g.next() {
-                    s.attitude.integrate_gyro(*t, w)?;
+                    self.integrate_gyro(*t, w)?;
                 }
-            } else if let Some((t, f)) = a.next()
-                && let Some(p) = s.position.as_mut()
-            {
-                p.integrate_accel(*t, f, &s.attitude.q)?;
+            } else if let Some((t, f)) = a.next() {
+                self.integrate_accel(*t, f)?;
             }
         }
-        self.state = Some(s);
+        self.since_reseed = 0;
         Ok(())
     }
 
-    /// A new gyro sample at the current time.
-    pub(crate) fn gyro(&mut self, t: f64, w: &[f64; 3]) {
-        if let Some(s) = self.state.as_mut() {
-            self.since_resync += 1;
-            if s.attitude.integrate_gyro(t, w).is_err() {
-                self.stale = true;
-            }
+    fn integrate_gyro(&mut self, t: f64, w: &[f64; 3]) -> Result<()> {
+        let Some(s) = self.raw.as_mut() else {
+            return Ok(());
+        };
+        let (_, dt) = s.attitude.integrate_gyro(t, w)?;
+        let bias_dt = s.attitude.bias * dt;
+        self.sum_bias_dt += bias_dt;
+        self.sum_dt += dt;
+        let mark = AttitudeMark {
+            t,
+            q: s.attitude.q,
+            bias_dt,
+            dt,
+        };
+        if let Some(old) = self.attitude_marks.push(mark) {
+            self.forget(&old);
         }
+        Ok(())
     }
 
-    /// A new accelerometer sample at the current time.
-    pub(crate) fn accel(&mut self, t: f64, f: &[f64; 3]) {
-        if let Some(s) = self.state.as_mut()
-            && let Some(p) = s.position.as_mut()
-            && p.integrate_accel(t, f, &s.attitude.q).is_err()
-        {
+    fn integrate_accel(&mut self, t: f64, f: &[f64; 3]) -> Result<()> {
+        let Some(s) = self.raw.as_mut() else {
+            return Ok(());
+        };
+        let Some(p) = s.position.as_mut() else {
+            return Ok(());
+        };
+        p.integrate_accel(t, f, &s.attitude.q)?;
+        let at = Kinematics {
+            velocity: p.velocity,
+            position: p.position,
+        };
+        self.position_marks.push(PositionMark { t, at });
+        Ok(())
+    }
+
+    fn forget(&mut self, m: &AttitudeMark) {
+        self.sum_bias_dt -= m.bias_dt;
+        self.sum_dt -= m.dt;
+    }
+
+    /// A gyro sample arrived (after the buffered ones).
+    pub(crate) fn gyro(&mut self, t: f64, w: &[f64; 3]) {
+        self.since_reseed += 1;
+        if self.integrate_gyro(t, w).is_err() {
             self.stale = true;
         }
     }
 
-    /// The attitude filter went from `before` to `after` at the horizon; `position` is the
-    /// position filter's state there, `window` the time from the horizon to now [s].
-    ///
-    /// The buffered gyro samples were integrated with the old bias: the new one turns the
-    /// window's rotation by `−δb · window` (first order, in the body frame of now).
-    pub(crate) fn attitude_corrected(
-        &mut self,
-        before: &NominalAttitude,
-        after: &NominalAttitude,
-        position: Option<&NominalPosition>,
-        window: f64,
-    ) {
-        let Some(s) = self.state.as_mut() else {
-            return;
-        };
-        let dr = after.q * before.q.inverse();
-        let bias_turn = exp_local(&((before.bias - after.bias) * window.max(0.0)));
-        s.attitude.q = Quat::new_normalize(*(dr * s.attitude.q * bias_turn).quaternion());
-        s.attitude.bias = after.bias;
-        if let (Some(o), Some(f)) = (s.position.as_mut(), position) {
-            o.rotate_since(f, &dr);
+    /// An accelerometer sample arrived (after the buffered ones).
+    pub(crate) fn accel(&mut self, t: f64, f: &[f64; 3]) {
+        if self.integrate_accel(t, f).is_err() {
+            self.stale = true;
         }
     }
 
-    /// The position filter went from `before` to `after` at the horizon.
-    pub(crate) fn position_corrected(&mut self, before: &NominalPosition, after: &NominalPosition) {
-        if let Some(o) = self.state.as_mut().and_then(|s| s.position.as_mut()) {
-            let dt = o.t - after.t;
-            let dv = after.velocity - before.velocity;
-            // The attitude-coupling correction δc acts on the whole window, decaying as
-            // e^{−s/τ}: it adds ∫δc e^{−s/τ} ds to the velocity and its integral to the
-            // position.
-            let dc = after.accel_correction - before.accel_correction;
-            let (iv, ip) = decayed_integrals(dt, o.tau);
-            o.position += after.position - before.position + dv * dt + dc * ip;
-            o.velocity += dv + dc * iv;
-            o.accel_bias = after.accel_bias;
-            o.accel_correction += dc * decay(dt, o.tau);
+    /// The horizon integrated the gyro sample at `t` and is now `horizon`: the rotation
+    /// between the raw and horizon trajectories is re-anchored at that sample.
+    pub(crate) fn gyro_released(&mut self, t: f64, horizon: &NominalAttitude) {
+        while let Some(m) = self.attitude_marks.front().copied() {
+            if m.t > t + SAME_TIME {
+                return;
+            }
+            self.attitude_marks.pop();
+            self.forget(&m);
+            if m.t >= t - SAME_TIME {
+                self.anchor.dr = horizon.q * m.q.inverse();
+                if let Some(s) = self.raw.as_mut() {
+                    s.attitude.bias = horizon.bias;
+                }
+                return;
+            }
         }
+    }
+
+    /// The horizon integrated the accelerometer sample at `t` and is now `horizon`: the
+    /// velocity and position are re-anchored at that sample.
+    pub(crate) fn accel_released(&mut self, t: f64, horizon: &NominalPosition) {
+        while let Some(m) = self.position_marks.front().copied() {
+            if m.t > t + SAME_TIME {
+                return;
+            }
+            self.position_marks.pop();
+            if m.t >= t - SAME_TIME {
+                self.anchor.t = m.t;
+                self.anchor.from = m.at;
+                self.anchor.to = Kinematics {
+                    velocity: horizon.velocity,
+                    position: horizon.position,
+                };
+                return;
+            }
+        }
+    }
+
+    /// The horizon fused a measurement at its time: `before` and `after` are its attitude
+    /// and position just before and after. The anchor moves to that instant (the raw point
+    /// that maps to `before`) and takes the corrected state and rotation; the raw state takes
+    /// the new biases for the samples still to come.
+    pub(crate) fn corrected(
+        &mut self,
+        before: (&NominalAttitude, Option<&NominalPosition>),
+        after: (&NominalAttitude, Option<&NominalPosition>),
+    ) {
+        let Some(s) = self.raw.as_mut() else {
+            return;
+        };
+        let dr_c = after.0.q * before.0.q.inverse();
+        if let (Some(b), Some(a)) = (before.1, after.1) {
+            // The raw point that maps to `before`: the anchor's map inverted,
+            // `u = u₀ + δRᵀ(u_h − u₁ − gΔt) + gΔt`, `r = r₀ + u₀Δt + δRᵀ(r_h − r₁ − u₁Δt − gΔt²/2) + gΔt²/2`.
+            let a0 = &self.anchor;
+            let dt = b.t - a0.t;
+            let g = GRAVITY_NED * dt;
+            let back = a0.dr.inverse();
+            let from = Kinematics {
+                velocity: a0.from.velocity + back * (b.velocity - a0.to.velocity - g) + g,
+                position: a0.from.position
+                    + a0.from.velocity * dt
+                    + back * (b.position - a0.to.position - a0.to.velocity * dt - g * (0.5 * dt))
+                    + g * (0.5 * dt),
+            };
+            self.anchor.t = b.t;
+            self.anchor.from = from;
+            self.anchor.to = Kinematics {
+                velocity: a.velocity,
+                position: a.position,
+            };
+            if let Some(p) = s.position.as_mut() {
+                p.accel_bias = a.accel_bias;
+                let dc = a.accel_correction - b.accel_correction;
+                if dc != Vector3::zeros() {
+                    let dc_raw = back * dc;
+                    shift_for_coupling(&mut self.position_marks, p, &dc_raw, a.t);
+                }
+            }
+        }
+        self.anchor.dr = dr_c * self.anchor.dr;
+        s.attitude.bias = after.0.bias;
     }
 }
 
-/// `e^{−Δt/τ}` (1 without a correlation time).
+/// A change `δc` (raw frame) of the attitude-coupling correction at `t_c` acts on every
+/// sample after it, decaying as `e^{−(t−t_c)/τ}`: the raw state and the marks after `t_c` take
+/// its integral and double integral, so that the anchor carries it as the horizon will
+/// integrate it.
+fn shift_for_coupling<const B: usize>(
+    marks: &mut Ring<PositionMark, B>,
+    raw: &mut NominalPosition,
+    dc: &Vector3<f64>,
+    t_c: f64,
+) {
+    let tau = raw.tau;
+    let shift = |at: &mut Kinematics, t: f64| {
+        let (iv, ip) = decayed_integrals(t - t_c, tau);
+        at.velocity += dc * iv;
+        at.position += dc * ip;
+    };
+    marks.for_each_mut(|m| {
+        if m.t > t_c {
+            shift(&mut m.at, m.t);
+        }
+    });
+    let mut at = Kinematics {
+        velocity: raw.velocity,
+        position: raw.position,
+    };
+    shift(&mut at, raw.t);
+    raw.velocity = at.velocity;
+    raw.position = at.position;
+    raw.accel_correction += dc * decay(raw.t - t_c, tau);
+}
+
+/// `e^{−Δt/τ}`, the decay of the attitude-coupling correction (1 without it).
 fn decay(dt: f64, tau: f64) -> f64 {
     if tau > 0.0 { libm::exp(-dt / tau) } else { 1.0 }
 }
 
-/// `(∫₀^Δt e^{−s/τ} ds, ∫₀^Δt ∫₀^u e^{−s/τ} ds du)`: what a unit acceleration decaying with
-/// `τ` adds to velocity and position over `Δt` (`Δt` and `Δt²/2` without decay).
+/// `(∫₀^Δt e^{−s/τ} ds, ∫₀^Δt ∫₀^s e^{−r/τ} dr ds)`: what a unit change of the coupling
+/// correction adds to velocity and position over `Δt`.
 fn decayed_integrals(dt: f64, tau: f64) -> (f64, f64) {
     if tau <= 0.0 {
         return (dt, 0.5 * dt * dt);
     }
-    let iv = tau * (1.0 - decay(dt, tau));
+    let iv = -tau * libm::expm1(-dt / tau);
     (iv, tau * (dt - iv))
 }

@@ -10,7 +10,7 @@ pub mod config;
 pub mod nominal;
 
 pub use config::{PositionConfig, VelocitySource};
-pub use nominal::{GRAVITY_NED, NominalPosition};
+pub use nominal::{GRAVITY_NED, Kinematics, NominalPosition};
 
 use crate::accel::{CouplingFactors, Driving, Layout, error_transition, propagate_kronecker};
 use crate::error::{Error, ErrorKind, Result, finite, finite3, time_after};
@@ -135,6 +135,14 @@ impl<const N: usize> PositionFilter<N> {
     /// The nominal state (estimate), once initialised.
     pub fn nominal(&self) -> Option<&NominalPosition> {
         self.nominal.as_ref()
+    }
+
+    /// The attitude estimate the last accelerometer sample was rotated with has been
+    /// corrected by `dr` (NED frame): see [`NominalPosition::rotate_held_acceleration`].
+    pub fn attitude_corrected(&mut self, dr: &Quat) {
+        if let Some(n) = self.nominal.as_mut() {
+            n.rotate_held_acceleration(dr);
+        }
     }
 
     /// Covariance of the error state `[δr, δu(, δb_a)]`.

@@ -7,6 +7,16 @@ use nalgebra::Vector3;
 
 pub use crate::paper::GRAVITY_NED;
 
+/// Velocity and position of one trajectory at one instant, NED: the reference points of
+/// [`NominalPosition::carry`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Kinematics {
+    /// Velocity, NED [m/s].
+    pub velocity: Vector3<f64>,
+    /// Position, NED [m].
+    pub position: Vector3<f64>,
+}
+
 /// Position, velocity (NED) and accelerometer bias integrated from specific force.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NominalPosition {
@@ -78,20 +88,32 @@ impl NominalPosition {
         self.last = Some((t, self.acceleration(accel, q)));
     }
 
-    /// Rotates by `dr` (NED frame) everything this state integrated since `origin`, an
-    /// earlier state of the same trajectory: the velocity and position increments net of
-    /// gravity, and the held acceleration. This is how an attitude correction at `origin`'s
-    /// time reaches a later state: `u = u₀ + δR (u − u₀ − gΔt) + gΔt`,
-    /// `r = r₀ + u₀Δt + δR (r − r₀ − u₀Δt − gΔt²/2) + gΔt²/2`.
-    pub fn rotate_since(&mut self, origin: &NominalPosition, dr: &Quat) {
-        let dt = self.t - origin.t;
+    /// Moves this state from one trajectory to another: `from` and `to` are the
+    /// `(velocity, position)` of the two at time `t0`, `dr` the rotation (NED frame) between
+    /// them. What this state integrated since `t0` — the velocity and position increments net
+    /// of gravity, and the held acceleration — is rotated by `dr` and continued from `to`:
+    /// `u = u₁ + δR (u − u₀ − gΔt) + gΔt`,
+    /// `r = r₁ + u₁Δt + δR (r − r₀ − u₀Δt − gΔt²/2) + gΔt²/2` with `Δt = t − t0`.
+    /// Integration commutes with this map (a rotation, a boost and a shift of the frame in
+    /// which gravity is removed), so it may be applied before or after integrating.
+    pub fn carry(&mut self, t0: f64, from: &Kinematics, to: &Kinematics, dr: &Quat) {
+        let dt = self.t - t0;
         let g = GRAVITY_NED;
-        let dv = self.velocity - origin.velocity - g * dt;
-        let dp = self.position - origin.position - origin.velocity * dt - g * (0.5 * dt * dt);
-        self.velocity = origin.velocity + dr * dv + g * dt;
-        self.position = origin.position + origin.velocity * dt + dr * dp + g * (0.5 * dt * dt);
+        let dv = self.velocity - from.velocity - g * dt;
+        let dp = self.position - from.position - from.velocity * dt - g * (0.5 * dt * dt);
+        self.velocity = to.velocity + dr * dv + g * dt;
+        self.position = to.position + to.velocity * dt + dr * dp + g * (0.5 * dt * dt);
         if let Some((t, a)) = self.last {
             self.last = Some((t, dr * (a - g) + g));
+        }
+    }
+
+    /// Re-rotates the held acceleration after the attitude it was rotated with was corrected
+    /// by `dr` (NED frame): the next trapezoidal step then starts from the best estimate of
+    /// the acceleration at the last sample, `a = δR (a − g) + g`.
+    pub fn rotate_held_acceleration(&mut self, dr: &Quat) {
+        if let Some((t, a)) = self.last {
+            self.last = Some((t, dr * (a - GRAVITY_NED) + GRAVITY_NED));
         }
     }
 
