@@ -278,10 +278,18 @@ def run_navigation(rec: Any, cfg: Any, gates: tuple[float, float, float]) -> tup
         )
     out = np.full((len(rec.gyro_t), 3), np.nan)
     g = 0
+    q_imu = np.array([0.0, 0.0, 0.0, 1.0])
 
     def step(k: int, t: float, q: Array, phase: str, p_theta: Array) -> None:
-        nonlocal g
+        nonlocal g, q_imu
+        if phase == "aiding" and pos.a_prev is not None:
+            # The held acceleration was rotated with the attitude before this sample's
+            # corrections: it is re-rotated with the corrected one, δR (a − g) + g.
+            dq = qmul(q, q_imu * np.array([-1.0, -1.0, -1.0, 1.0]))
+            gravity = np.array([0.0, 0.0, 9.80665])
+            pos.a_prev = _rotate(dq, pos.a_prev - gravity) + gravity
         if phase == "imu":
+            q_imu = q.copy()
             # helistate drops IMU samples older than the attitude filter's initialisation:
             # at t = 0 the IMU sample precedes the first inclinometer and compass samples.
             if k > 0:
