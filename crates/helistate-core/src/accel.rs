@@ -81,6 +81,11 @@ fn add_driven_block<const N: usize>(
     add_block(q, off, off, &(w * dt));
 }
 
+/// Steps within this relative difference share their transition factors: time-stamp
+/// differences jitter by ~1e-11 relative (600 s of 200 Hz samples), and the factors change by
+/// ~1e-8 Δt/τ relative, far below anything the filter resolves.
+pub const SAME_STEP: f64 = 1e-8;
+
 /// The Gauss–Markov transition terms of the coupling block over `dt`:
 /// `decay = e^{−Δt/τ}`, `φ_uc = τ(1 − e^{−Δt/τ})`, `φ_rc = τ(Δt − φ_uc)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -187,7 +192,8 @@ pub fn propagate_kronecker<const N: usize>(
     let mut w = Matrix3::zeros();
     if let (Some(_), Some((tau, sigma))) = (layout.coupling, driving.coupling) {
         let f = match cache {
-            Some(f) if f.dt == dt && f.tau == tau => *f,
+            // IMU steps repeat up to the rounding of the time stamps' differences.
+            Some(f) if (f.dt - dt).abs() <= SAME_STEP * dt && f.tau == tau => *f,
             _ => CouplingFactors::new(dt, tau),
         };
         *cache = Some(f);
@@ -199,68 +205,46 @@ pub fn propagate_kronecker<const N: usize>(
             [0.0, dt3 / 3.0, dt2 / 2.0],
             [0.0, 0.0, dt],
         ];
-        w = sigma * (2.0 / tau);
+        // Exactly symmetric, so that the diagonal blocks below stay so.
+        w = (sigma + sigma.transpose()) * (1.0 / tau);
     }
     let s_a = driving.accel_psd[(0, 0)];
-    // Φ = Φ_m ⊗ I is upper triangular with identity-scaled blocks, so T = Φ P is three row
-    // operations and T Φᵀ three column operations, done in place: each row (column) block
-    // reads only the blocks after it, which are updated after it.
-    let d = p.as_mut_slice();
-    for col in 0..N {
-        let c = &mut d[col * N..(col + 1) * N];
-        row_ops(c, m, &phi);
+    // With Φ_m = [[1, Δt, φ_rc], [0, 1, φ_uc], [0, 0, d]] and P = [[A, B, C], [·, D, E],
+    // [·, ·, F]] in 3×3 blocks, Φ P Φᵀ by blocks (the diagonal ones exactly symmetric):
+    // A' = A + Δt(B + Bᵀ) + φ_rc(C + Cᵀ) + Δt²D + Δtφ_rc(E + Eᵀ) + φ_rc²F,
+    // B' = B + ΔtD + φ_rc Eᵀ + φ_uc(C + ΔtE + φ_rc F), C' = d(C + ΔtE + φ_rc F),
+    // D' = D + φ_uc(E + Eᵀ) + φ_uc²F, E' = d(E + φ_uc F), F' = d²F.
+    let blk = |p: &SMatrix<f64, N, N>, i: usize, j: usize| -> Matrix3<f64> {
+        p.fixed_view::<3, 3>(3 * i, 3 * j).into_owned()
+    };
+    let i3 = Matrix3::identity();
+    let (a0, b0, d0) = (blk(p, 0, 0), blk(p, 0, 1), blk(p, 1, 1));
+    let (mut a1, mut b1, mut d1) = (a0 + (b0 + b0.transpose()) * dt + d0 * dt2, b0 + d0 * dt, d0);
+    if m == 3 {
+        let (x, y, z) = (phi[0][2], phi[1][2], phi[2][2]);
+        let (c0, e0, f0) = (blk(p, 0, 2), blk(p, 1, 2), blk(p, 2, 2));
+        let e_sym = e0 + e0.transpose();
+        let rc = c0 + e0 * dt + f0 * x;
+        let uc = e0 + f0 * y;
+        a1 += (c0 + c0.transpose()) * x + e_sym * (dt * x) + f0 * (x * x);
+        b1 += e0.transpose() * x + rc * y;
+        d1 += e_sym * y + f0 * (y * y);
+        let c1 = rc * z + w * b[0][2];
+        let e1 = uc * z + w * b[1][2];
+        let f1 = f0 * (z * z) + w * b[2][2];
+        p.fixed_view_mut::<3, 3>(0, 6).copy_from(&c1);
+        p.fixed_view_mut::<3, 3>(6, 0).copy_from(&c1.transpose());
+        p.fixed_view_mut::<3, 3>(3, 6).copy_from(&e1);
+        p.fixed_view_mut::<3, 3>(6, 3).copy_from(&e1.transpose());
+        p.fixed_view_mut::<3, 3>(6, 6).copy_from(&f1);
     }
-    let mut row = [0.0; N];
-    for r in 0..N {
-        for (k, v) in row.iter_mut().enumerate() {
-            *v = d[k * N + r];
-        }
-        row_ops(&mut row, m, &phi);
-        for (k, v) in row.iter().enumerate() {
-            d[k * N + r] = *v;
-        }
-    }
-    // Exactly symmetric, then Q_d on the upper block triangle and its mirror.
-    for c in 0..N {
-        for r in 0..c {
-            let v = 0.5 * (d[c * N + r] + d[r * N + c]);
-            d[c * N + r] = v;
-            d[r * N + c] = v;
-        }
-    }
-    for i in 0..m {
-        for j in i..m {
-            let (aij, bij) = (a[i][j] * s_a, b[i][j]);
-            for k in 0..3 {
-                for l in 0..3 {
-                    let mut v = bij * w[(k, l)];
-                    if k == l {
-                        v += aij;
-                    }
-                    d[(3 * j + l) * N + 3 * i + k] += v;
-                    if i != j {
-                        d[(3 * i + k) * N + 3 * j + l] += v;
-                    }
-                }
-            }
-        }
-    }
-}
-
-/// `x ← (Φ_m ⊗ I₃) x` for one column `x` of length `3m`, `Φ_m` upper triangular.
-#[inline(always)]
-fn row_ops(x: &mut [f64], m: usize, phi: &[[f64; 3]; 3]) {
-    for i in 0..3 {
-        let (r, u) = (x[i], x[3 + i]);
-        if m == 3 {
-            let c = x[6 + i];
-            x[i] = r + phi[0][1] * u + phi[0][2] * c;
-            x[3 + i] = u + phi[1][2] * c;
-            x[6 + i] = phi[2][2] * c;
-        } else {
-            x[i] = r + phi[0][1] * u;
-        }
-    }
+    a1 += i3 * (a[0][0] * s_a) + w * b[0][0];
+    b1 += i3 * (a[0][1] * s_a) + w * b[0][1];
+    d1 += i3 * (a[1][1] * s_a) + w * b[1][1];
+    p.fixed_view_mut::<3, 3>(0, 0).copy_from(&a1);
+    p.fixed_view_mut::<3, 3>(0, 3).copy_from(&b1);
+    p.fixed_view_mut::<3, 3>(3, 0).copy_from(&b1.transpose());
+    p.fixed_view_mut::<3, 3>(3, 3).copy_from(&d1);
 }
 
 #[cfg(test)]

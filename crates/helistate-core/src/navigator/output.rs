@@ -354,37 +354,44 @@ fn shift_for_coupling<const B: usize>(
     t_c: f64,
 ) {
     let tau = raw.tau;
-    let shift = |at: &mut Kinematics, t: f64| {
-        let (iv, ip) = decayed_integrals(t - t_c, tau);
+    let shift = |at: &mut Kinematics, dt: f64, e: f64| {
+        // ∫₀^Δt e^{−s/τ} ds = τ(1 − e^{−Δt/τ}) and its integral τ(Δt − ·) (Δt ≤ 1 s here, so
+        // the cancellation costs at most a few digits of a correction to a correction).
+        let (iv, ip) = if tau > 0.0 {
+            let iv = tau * (1.0 - e);
+            (iv, tau * (dt - iv))
+        } else {
+            (dt, 0.5 * dt * dt)
+        };
         at.velocity += dc * iv;
         at.position += dc * ip;
     };
+    // e^{−(t−t_c)/τ} along the marks by its recurrence: the marks are evenly spaced as a rule,
+    // so one exponential serves them all.
+    let (mut t_prev, mut e, mut step) = (t_c, 1.0, (f64::NAN, 1.0));
     marks.for_each_mut(|m| {
         if m.t > t_c {
-            shift(&mut m.at, m.t);
+            let h = m.t - t_prev;
+            if (step.0 - h).abs() > crate::accel::SAME_STEP * h || step.0.is_nan() {
+                step = (h, decay(h, tau));
+            }
+            e *= step.1;
+            t_prev = m.t;
+            shift(&mut m.at, m.t - t_c, e);
         }
     });
     let mut at = Kinematics {
         velocity: raw.velocity,
         position: raw.position,
     };
-    shift(&mut at, raw.t);
+    let e_now = decay(raw.t - t_c, tau);
+    shift(&mut at, raw.t - t_c, e_now);
     raw.velocity = at.velocity;
     raw.position = at.position;
-    raw.accel_correction += dc * decay(raw.t - t_c, tau);
+    raw.accel_correction += dc * e_now;
 }
 
 /// `e^{−Δt/τ}`, the decay of the attitude-coupling correction (1 without it).
 fn decay(dt: f64, tau: f64) -> f64 {
     if tau > 0.0 { libm::exp(-dt / tau) } else { 1.0 }
-}
-
-/// `(∫₀^Δt e^{−s/τ} ds, ∫₀^Δt ∫₀^s e^{−r/τ} dr ds)`: what a unit change of the coupling
-/// correction adds to velocity and position over `Δt`.
-fn decayed_integrals(dt: f64, tau: f64) -> (f64, f64) {
-    if tau <= 0.0 {
-        return (dt, 0.5 * dt * dt);
-    }
-    let iv = -tau * libm::expm1(-dt / tau);
-    (iv, tau * (dt - iv))
 }

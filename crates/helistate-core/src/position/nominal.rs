@@ -141,7 +141,7 @@ impl NominalPosition {
         }
         // The correction decays as the process it estimates; dead reckoning never has one.
         let (a_start, a_end) = if self.tau > 0.0 && self.accel_correction != Vector3::zeros() {
-            if self.decay.0 != dt {
+            if (self.decay.0 - dt).abs() > crate::accel::SAME_STEP * dt || self.decay.0.is_nan() {
                 self.decay = (dt, libm::exp(-dt / self.tau));
             }
             let c0 = self.accel_correction;
