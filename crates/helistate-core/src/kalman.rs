@@ -186,8 +186,24 @@ pub fn update_sequential<const N: usize, const M: usize>(
     y: &SVector<f64, M>,
     gate: f64,
 ) -> Correction<N> {
-    let mut u = *p * h.transpose();
-    let mut s = h * u;
+    update_sequential_block::<N, M, N>(p, h, 0, r_diag, y, gate)
+}
+
+/// [`update_sequential`] for a model that is zero outside the `K` columns from `offset`:
+/// `H = [0, h, 0]`, which is how every aiding sensor here sees the error state (the attitude
+/// sensors see `δθ` only, GPS position or velocity one 3-block). `P Hᵀ` then reads only those
+/// columns of `P`: for the 3-dof GPS update on 9 states a third of the dense product.
+pub fn update_sequential_block<const N: usize, const M: usize, const K: usize>(
+    p: &mut SMatrix<f64, N, N>,
+    h: &SMatrix<f64, M, K>,
+    offset: usize,
+    r_diag: &SVector<f64, M>,
+    y: &SVector<f64, M>,
+    gate: f64,
+) -> Correction<N> {
+    debug_assert!(offset + K <= N);
+    let mut u: SMatrix<f64, N, M> = p.fixed_view::<N, K>(0, offset) * h.transpose();
+    let mut s: SMatrix<f64, M, M> = h * u.fixed_view::<K, M>(offset, 0);
     for i in 0..M {
         s[(i, i)] += r_diag[i];
     }
@@ -199,14 +215,14 @@ pub fn update_sequential<const N: usize, const M: usize>(
     for i in 0..M {
         let ui = u.column(i).into_owned();
         let hi = h.row(i);
-        let si = (hi * ui)[0] + r_diag[i];
+        let si = (hi * ui.fixed_rows::<K>(offset))[0] + r_diag[i];
         if !(si > 0.0 && si.is_finite()) {
             report.outcome = UpdateOutcome::Singular;
             return Correction { dx: None, report };
         }
         let k = ui / si;
         // Innovation of component i after the components before it have been applied.
-        let yi = y[i] - (hi * dx)[0];
+        let yi = y[i] - (hi * dx.fixed_rows::<K>(offset))[0];
         dx += k * yi;
         for c in 0..N {
             for r in 0..=c {
@@ -216,7 +232,7 @@ pub fn update_sequential<const N: usize, const M: usize>(
             }
         }
         for j in (i + 1)..M {
-            let hj_u = (h.row(j) * ui)[0];
+            let hj_u = (h.row(j) * ui.fixed_rows::<K>(offset))[0];
             let mut uj = u.column_mut(j);
             uj -= k * hj_u;
         }

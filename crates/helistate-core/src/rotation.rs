@@ -72,6 +72,28 @@ pub fn to_euler(q: &Quat) -> [f64; 3] {
     [roll, pitch, yaw]
 }
 
+/// 3-2-1 Euler angles of `q` (as [`to_euler`]), `|cos(pitch)|` and the Euler-rate matrix
+/// [`euler_jacobian`] there, all from one rotation matrix: `cos θ = √(m₂₁² + m₂₂²)`,
+/// `sin φ = m₂₁/cos θ`, `cos φ = m₂₂/cos θ`, `sin θ = −m₂₀`, so the matrix costs no
+/// trigonometric function (the measurement updates need both at every aiding sample). The
+/// matrix is meaningless where `cos θ` is 0 (gimbal lock); callers check it first.
+pub fn euler_with_jacobian(q: &Quat) -> ([f64; 3], f64, Matrix3<f64>) {
+    let r = q.to_rotation_matrix();
+    let m = r.matrix();
+    let (m20, m21, m22) = (m[(2, 0)].clamp(-1.0, 1.0), m[(2, 1)], m[(2, 2)]);
+    let euler = [
+        libm::atan2(m21, m22),
+        libm::asin(-m20),
+        libm::atan2(m[(1, 0)], m[(0, 0)]),
+    ];
+    let cp = libm::sqrt(m21 * m21 + m22 * m22);
+    let inv = if cp > 0.0 { 1.0 / cp } else { 0.0 };
+    let (sr, cr, sp) = (m21 * inv, m22 * inv, -m20);
+    let tp = sp * inv;
+    let w = Matrix3::new(1.0, sr * tp, cr * tp, 0.0, cr, -sr, 0.0, sr * inv, cr * inv);
+    (euler, cp, w)
+}
+
 /// Exact exponential map of a local rotation vector: `δq = [sin(|δθ|/2) δθ/|δθ|, cos(|δθ|/2)]`.
 pub fn exp_local(dtheta: &Vector3<f64>) -> Quat {
     let a2 = dtheta.norm_squared();

@@ -1,7 +1,7 @@
 //! The sequential scalar update against the stacked Joseph-form update it replaces: the same
 //! posterior, the same NIS and gate decision.
 
-use helistate_core::kalman::{UpdateOutcome, update, update_sequential};
+use helistate_core::kalman::{UpdateOutcome, update, update_sequential, update_sequential_block};
 use nalgebra::{SMatrix, SVector};
 
 fn case<const N: usize, const M: usize>(
@@ -48,6 +48,34 @@ fn agree<const N: usize, const M: usize>(seed: u64) {
     let c = update_sequential(&mut pc, &h, &r, &y, 0.5 * a.report.nis);
     assert_eq!(c.report.outcome, UpdateOutcome::RejectedByGate);
     assert_eq!(pc, p0, "a rejected measurement leaves P alone");
+}
+
+/// The block form with `H = [0, h, 0]` against the dense sequential update with that `H`
+/// written out: the same posterior to the last bits.
+fn block_agrees<const N: usize, const M: usize, const K: usize>(seed: u64, offset: usize) {
+    let (p0, dense_h, r, y) = case::<N, M>(seed);
+    let h = dense_h.fixed_view::<M, K>(0, 0).into_owned();
+    let mut embedded = SMatrix::<f64, M, N>::zeros();
+    embedded.fixed_view_mut::<M, K>(0, offset).copy_from(&h);
+    let (mut pa, mut pb) = (p0, p0);
+    let a = update_sequential(&mut pa, &embedded, &r, &y, f64::INFINITY);
+    let b = update_sequential_block(&mut pb, &h, offset, &r, &y, f64::INFINITY);
+    assert_eq!(b.report.outcome, UpdateOutcome::Accepted);
+    assert!((a.report.nis - b.report.nis).abs() < 1e-13 * a.report.nis.max(1.0));
+    assert!((a.dx.unwrap() - b.dx.unwrap()).norm() < 1e-13 * a.dx.unwrap().norm().max(1e-3));
+    assert!((pa - pb).norm() < 1e-13 * pa.norm(), "{}", (pa - pb).norm());
+    assert_eq!(pb, pb.transpose());
+}
+
+#[test]
+fn the_block_update_equals_the_dense_one() {
+    for seed in 0..5 {
+        block_agrees::<6, 1, 3>(seed, 0);
+        block_agrees::<6, 2, 3>(seed, 0);
+        block_agrees::<9, 3, 3>(seed, 0);
+        block_agrees::<9, 3, 3>(seed, 3);
+        block_agrees::<9, 3, 3>(seed, 6);
+    }
 }
 
 #[test]

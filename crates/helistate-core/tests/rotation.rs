@@ -2,8 +2,8 @@
 //! matrices and nalgebra's own constructors as independent oracles.
 
 use helistate_core::rotation::{
-    attitude_error, euler_jacobian, euler_jacobian_inverse, exp_local, from_euler, log_local,
-    quat_from_xyzw, skew, to_euler, to_xyzw, wrap_angle,
+    attitude_error, euler_jacobian, euler_jacobian_inverse, euler_with_jacobian, exp_local,
+    from_euler, log_local, quat_from_xyzw, skew, to_euler, to_xyzw, wrap_angle,
 };
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
@@ -60,6 +60,20 @@ proptest! {
         prop_assert!(wrap_angle(e[0] - r).abs() < 1e-9);
         prop_assert!((e[1] - p).abs() < 1e-9);
         prop_assert!(wrap_angle(e[2] - y).abs() < 1e-9);
+    }
+
+    #[test]
+    fn euler_with_jacobian_is_to_euler_and_euler_jacobian(q in unit_quat()) {
+        // The trigonometry-free Euler-rate matrix of the measurement updates against the one
+        // built from sin and cos of the angles; pitch within 89.4° of level, as the updates
+        // require (MIN_COS_PITCH is 1e-3).
+        let (e, cp, w) = euler_with_jacobian(&q);
+        prop_assert_eq!(e, to_euler(&q));
+        prop_assert!((cp - e[1].cos()).abs() < 1e-12);
+        if cp > 1e-2 {
+            let dense = euler_jacobian(e[0], e[1]);
+            prop_assert!((w - dense).norm() < 1e-11 * dense.norm() / cp, "{} {}", w, dense);
+        }
     }
 
     #[test]

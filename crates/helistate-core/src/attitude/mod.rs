@@ -11,7 +11,8 @@ use crate::error::{Error, ErrorKind, Result, finite, finite3, time_after};
 use crate::gyro::{GyroNoise, transition_blocks};
 use crate::kalman::{self, ResetKind, SensorCounters, UpdateOutcome, UpdateReport};
 use crate::rotation::{
-    Quat, euler_jacobian, euler_jacobian_inverse, exp_local, from_euler, skew, to_euler, wrap_angle,
+    Quat, euler_jacobian, euler_jacobian_inverse, euler_with_jacobian, exp_local, from_euler, skew,
+    to_euler, wrap_angle,
 };
 use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
 
@@ -500,12 +501,12 @@ impl AttitudeFilter {
             return UpdateReport::unprocessed(UpdateOutcome::NotInitialised, M as u8);
         };
 
-        let euler = to_euler(&nominal.q);
-        let report = if libm::cos(euler[1]).abs() < MIN_COS_PITCH {
+        let (euler, cos_pitch, w) = euler_with_jacobian(&nominal.q);
+        let report = if cos_pitch < MIN_COS_PITCH {
             UpdateReport::unprocessed(UpdateOutcome::Singular, M as u8)
         } else {
-            let w = euler_jacobian(euler[0], euler[1]);
-            let mut h = SMatrix::<f64, M, 6>::zeros();
+            // H = [W rows, 0]: the bias columns are zero.
+            let mut h = SMatrix::<f64, M, 3>::zeros();
             let mut y = SVector::<f64, M>::zeros();
             let mut r = SVector::<f64, M>::zeros();
             for (i, &axis) in axes.iter().enumerate() {
@@ -515,7 +516,8 @@ impl AttitudeFilter {
                 y[i] = wrap_angle(z[i] - euler[axis]);
                 r[i] = sigma[i] * sigma[i];
             }
-            let correction = kalman::update_sequential(&mut self.p, &h, &r, &y, self.gates[M - 1]);
+            let correction =
+                kalman::update_sequential_block(&mut self.p, &h, 0, &r, &y, self.gates[M - 1]);
             if let Some(dx) = correction.dx {
                 inject(nominal, &mut self.p, &dx);
             }

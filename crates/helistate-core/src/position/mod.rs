@@ -476,12 +476,16 @@ impl<const N: usize> PositionFilter<N> {
 
     /// Update with a direct measurement of the 3-vector block starting at state `offset`.
     fn update_block(&mut self, offset: usize, y: &Vector3<f64>, r: &Matrix3<f64>) -> UpdateReport {
-        let mut h = SMatrix::<f64, 3, N>::zeros();
-        h.fixed_view_mut::<3, 3>(0, offset)
-            .copy_from(&Matrix3::identity());
-        // GPS noise is diagonal: the sequential form of the same update.
-        let correction =
-            kalman::update_sequential(&mut self.p, &h, &r.diagonal(), y, self.gates[2]);
+        // GPS noise is diagonal: the sequential form of the same update, `H = [0 … I … 0]`.
+        let h = Matrix3::identity();
+        let correction = kalman::update_sequential_block(
+            &mut self.p,
+            &h,
+            offset,
+            &r.diagonal(),
+            y,
+            self.gates[2],
+        );
         if let (Some(dx), Some(nominal)) = (correction.dx, self.nominal.as_mut()) {
             inject(&self.layout, nominal, &dx);
         }
