@@ -134,7 +134,8 @@ pub struct TransitionBlocks {
 ///   `Q12 = σw² (−Δt²/2 I + Δt³ c3(x) K − Δt⁴ c4(x) K²)`, `Q22 = σw² Δt I` (Trawny eqs. 198–201).
 pub fn transition_blocks(noise: &GyroNoise, omega: &Vector3<f64>, dt: f64) -> TransitionBlocks {
     let k = skew(omega);
-    let k2 = k * k;
+    // [ω×]² = ωωᵀ − |ω|² I, without the matrix product.
+    let k2 = omega * omega.transpose() - Matrix3::identity() * omega.norm_squared();
     let x = omega.norm() * dt;
     let i3 = Matrix3::identity();
     let dt2 = dt * dt;

@@ -514,13 +514,16 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     fn next_sample(&self) -> Option<(f64, Stream)> {
         // Candidates in stream order, so that a later one wins only if clearly earlier.
         let mut best = self.gyros.front().map(|s| (s.0, Stream::Gyro));
-        let accel = self.accels.front().map(|s| (s.0, Stream::Accel));
-        let aiding = self.aiding.first().map(|p| (p.t, p.stream));
-        for c in [accel, aiding].into_iter().flatten() {
-            match best {
-                Some((t, _)) if c.0 >= t - TIME_EPSILON => {}
-                _ => best = Some(c),
+        let mut consider = |c: (f64, Stream)| {
+            if best.is_none_or(|(t, _)| c.0 < t - TIME_EPSILON) {
+                best = Some(c);
             }
+        };
+        if let Some(s) = self.accels.front() {
+            consider((s.0, Stream::Accel));
+        }
+        if let Some(p) = self.aiding.first() {
+            consider((p.t, p.stream));
         }
         best
     }
