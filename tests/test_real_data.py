@@ -7,8 +7,9 @@ verification table; re-measure with `python -m pytest tests/test_real_data.py -s
   the log's EKF2_GPS_DELAY, 110 ms), horizontal 0.68 m, vertical 0.94 m (GPS-only height
   against EKF2's baro-aided one) → 1.36 m, 1.88 m. (At 0 delay: 0.69 m, 0.98 m.)
 * SITL log with ground truth: roll, pitch vs truth 0.136°, 0.158° → 0.27°, 0.31°, and at most
-  1.5× EKF2's own error on the same truth (EKF2 0.145°, 0.152°: ratios 0.94, 1.04); yaw 2.99°
-  (no declination given; EKF2 uses its world magnetic model) → 6°; position over the last
+  1.5× EKF2's own error on the same truth (EKF2 0.145°, 0.152°: ratios 0.94, 1.04); yaw with
+  the log's declination (EKF2_MAG_DECL, the autopilot's own lookup, 2.98°) 0.095° vs truth and
+  0.089° vs EKF2 → 0.19°, 0.18° (EKF2 itself: 0.111° vs truth); position over the last
   second (the first 3-D fix comes at 9.5 s of 10.8 s) horizontal 0.016 m, vertical 0.010 m →
   0.033 m, 0.020 m.
 * trex550 2016-09-08 (real, large hand rotations, no GPS): roll, pitch vs onboard ATT 0.461°,
@@ -86,9 +87,19 @@ def test_sitl_log_against_ground_truth() -> None:
     for axis, bound in (("roll", 0.27), ("pitch", 0.31)):
         assert rms(ours, axis) <= bound, ours["attitude_deg"]
         assert rms(ours, axis) <= 1.5 * rms(ekf2, axis), (ours["attitude_deg"], ekf2)
-    assert rms(ours, "yaw") <= 6.0
+    assert rms(ours, "yaw") <= 0.19, ours["attitude_deg"]
+    assert rms(r.metrics["vs_autopilot"], "yaw") <= 0.18, r.metrics["vs_autopilot"]
+    assert "EKF2_MAG_DECL" in r.metrics["heading"]["declination_source"]
     assert ours["position"]["horizontal_rms_m"] <= 0.033, ours["position"]
     assert ours["position"]["vertical_rms_m"] <= 0.020, ours["position"]
+
+
+def test_sitl_takeoff_heading_follows_the_logs_declination() -> None:
+    # EKF2_DECL_TYPE = 7 and EKF2_MAG_DECL = 3.32°: yaw within 0.25° RMS of EKF2 with no flag
+    # (3.49° with the declination left at 0, as replay did before) → bound 0.5°, the issue's.
+    r = replay(read_log(DATA / "pyulog/sample_px4_events.ulg"))
+    assert r.metrics["heading"]["declination_deg"] == pytest.approx(3.323, abs=1e-3)
+    assert rms(r.metrics["vs_autopilot"], "yaw") <= 0.5, r.metrics["vs_autopilot"]
 
 
 def test_helicopter_px4log_large_rotations() -> None:

@@ -252,6 +252,8 @@ def _replay(args: argparse.Namespace) -> int:
     )
     d = r.metrics["delays"]
     print(f"      GPS delay {d['gps_s'] * 1e3:.0f} ms ({d['gps_source']})", flush=True)
+    h = r.metrics["heading"]
+    print(f"      declination {h['declination_deg']:.2f}° ({h['declination_source']})", flush=True)
     for reset in r.metrics["resets"]:
         print(f"      reset at {reset['t']:.2f} s: {reset['kind']}", flush=True)
     print("[3/3] figures and report ...", flush=True)
@@ -356,7 +358,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     rp.add_argument("log", help="flight log (.ulg, .px4log)")
     rp.add_argument("--out", default="out/replay", help="output folder (default out/replay)")
     rp.add_argument("--config", help="estimator config TOML (default: EstimatorConfig.replay())")
-    rp.add_argument("--declination", type=float, default=0.0, help="magnetic declination [deg]")
+    rp.add_argument(
+        "--declination",
+        type=float,
+        help="magnetic declination [deg, east positive] (default: the log's own, e.g. "
+        "EKF2_MAG_DECL or COMPASS_DEC, else the World Magnetic Model at the first fix)",
+    )
     rp.add_argument("--settle", type=float, default=2.0, help="settling time excluded [s]")
     rp.add_argument(
         "--gps-delay",

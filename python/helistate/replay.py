@@ -14,6 +14,7 @@ from helistate._arrays import FloatArray
 from helistate.config import EstimatorConfig
 from helistate.estimate import Estimate, estimate
 from helistate.io.flightlog import FlightLog, Reference
+from helistate.io.magnetic import Declination, log_declination
 from helistate.io.pseudo import PseudoConfig, pseudo_measurements
 from helistate.sensorlog import SensorLog
 
@@ -144,8 +145,10 @@ def replay(
     ``settle`` seconds, and with ground truth if the log has it.
 
     GPS position and velocity are fused at their time of validity: ``gps_delay`` [s] if
-    given, else the delay the log's autopilot assumed (:func:`log_gps_delay`); the metrics
-    say which was used (``delays``), and what the filters did beyond fusing (``resets``,
+    given, else the delay the log's autopilot assumed (:func:`log_gps_delay`); headings are
+    true with the declination of ``pseudo`` if given, else the one the autopilot used
+    (:func:`helistate.io.magnetic.log_declination`). The metrics say which were used
+    (``delays``, ``heading``), and what the filters did beyond fusing (``resets``,
     ``counters``, ``health``)."""
     cfg = config or EstimatorConfig.replay()
     if gps_delay is None:
@@ -153,6 +156,12 @@ def replay(
     else:
         delay, source = float(gps_delay), "given (--gps-delay)"
     cfg = dataclasses.replace(cfg, gps_delay=delay, gps_velocity_delay=delay)
+    pseudo = pseudo or PseudoConfig()
+    if pseudo.declination_deg is None:
+        declination = log_declination(log)
+        pseudo = dataclasses.replace(pseudo, declination_deg=declination.degrees)
+    else:
+        declination = Declination(pseudo.declination_deg, "given (--declination)")
     sensors = pseudo_measurements(log, pseudo)
     if len(sensors.inclinometer[0]) == 0 or len(sensors.compass[0]) == 0:
         raise ValueError(
@@ -175,6 +184,10 @@ def replay(
         "nis": nis_statistics(est if est.position is not None else att),
         "has_position": est.position is not None,
         "delays": {"gps_s": delay, "gps_source": source},
+        "heading": {
+            "declination_deg": declination.degrees,
+            "declination_source": declination.source,
+        },
         "resets": [
             {"t": float(t), "kind": k} for t, k in zip(est.resets.t, est.resets.kind, strict=True)
         ],

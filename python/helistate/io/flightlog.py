@@ -23,7 +23,10 @@ class FlightLog:
     """Sensors of one log. IMU in body FRD (gyro rad/s, specific force m/s²); magnetometer in
     body FRD, any unit (only its direction is used); GPS as NED about the first fix.
     ``firmware`` names the firmware family ("px4" or "ardupilot") and ``parameters`` holds
-    the autopilot's parameters as logged (e.g. ``EKF2_GPS_DELAY``), empty if none were."""
+    the autopilot's parameters as logged (e.g. ``EKF2_GPS_DELAY``), empty if none were.
+    ``origin`` is the first fix as (latitude [deg], longitude [deg], altitude [m]) and
+    ``utc`` its UTC time as UNIX seconds, where the log has them (the magnetic model needs
+    both)."""
 
     source: str
     imu_t: FloatArray
@@ -38,6 +41,8 @@ class FlightLog:
     truth: Reference | None = None
     firmware: str = "px4"
     parameters: dict[str, float] = field(default_factory=dict)
+    origin: tuple[float, float, float] | None = None
+    utc: float | None = None
 
     @property
     def duration(self) -> float:

@@ -7,7 +7,8 @@ magnetometer.
   specific force departs from g by more than ``accel_gate`` (manoeuvres, vibration bursts) give
   no sample.
 * Heading from the magnetometer, tilt-compensated with the same window's roll and pitch:
-  ``m_level = R_y(θ) R_x(φ) m_body``, ``ψ = atan2(−m_level,y, m_level,x) + declination``.
+  ``m_level = R_y(θ) R_x(φ) m_body``, ``ψ = atan2(−m_level,y, m_level,x) + declination``,
+  the declination given, else the one the log's autopilot used (:mod:`helistate.io.magnetic`).
 Averaging over a window (default 0.1 s, i.e. 10 Hz, the paper's rate) also filters vibration.
 """
 
@@ -21,6 +22,7 @@ from numpy.typing import NDArray
 from helistate import _native
 from helistate._arrays import FloatArray
 from helistate.io.flightlog import FlightLog
+from helistate.io.magnetic import log_declination
 from helistate.rotations import wrap
 from helistate.sensorlog import SensorLog
 
@@ -33,7 +35,9 @@ class PseudoConfig:
 
     rate_hz: float = 10.0
     accel_gate: float = 0.5  # m/s² allowed between |mean specific force| and g
-    declination_deg: float = 0.0
+    #: Magnetic declination [deg, east positive]; ``None``: the log's own
+    #: (:func:`helistate.io.magnetic.log_declination`).
+    declination_deg: float | None = None
     use_gps_velocity: bool = False
 
     def __post_init__(self) -> None:
@@ -41,8 +45,8 @@ class PseudoConfig:
             raise ValueError(f"rate_hz: value {self.rate_hz} is out of range (allowed: > 0)")
         if not (self.accel_gate > 0 and np.isfinite(self.accel_gate)):
             raise ValueError(f"accel_gate: value {self.accel_gate} is out of range (allowed: > 0)")
-        if not np.isfinite(self.declination_deg):
-            raise ValueError("declination_deg: must be finite")
+        if self.declination_deg is not None and not np.isfinite(self.declination_deg):
+            raise ValueError(f"declination_deg: value {self.declination_deg} is not finite")
 
 
 def _window_means(
@@ -81,6 +85,9 @@ def pseudo_measurements(log: FlightLog, config: PseudoConfig | None = None) -> S
     """A :class:`SensorLog` with the log's IMU and GPS, and inclinometer and compass samples
     derived as the module docstring says."""
     c = config or PseudoConfig()
+    declination = c.declination_deg
+    if declination is None:
+        declination = log_declination(log).degrees
     if len(log.imu_t) == 0:
         raise ValueError(f"{log.source}: no IMU samples")
     t0 = float(log.imu_t[0])
@@ -93,7 +100,7 @@ def pseudo_measurements(log: FlightLog, config: PseudoConfig | None = None) -> S
         mwin, mt, m = _window_means(log.mag_t, log.mag, t0, c.rate_hz)
         common, ia, im = np.intersect1d(win[ok], mwin, return_indices=True)
         if len(common):
-            yaw = heading_from_magnetometer(m[im], incl[ia], np.radians(c.declination_deg))
+            yaw = heading_from_magnetometer(m[im], incl[ia], np.radians(declination))
             compass_t, compass = np.maximum(incl_t[ia], mt[im]), yaw
             order = np.argsort(compass_t, kind="stable")
             compass_t, compass = compass_t[order], compass[order]

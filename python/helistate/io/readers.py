@@ -94,6 +94,8 @@ def read_ulog(path: str | os.PathLike[str]) -> FlightLog:
     mag_t, mag = _sorted(mag_t, mag)
 
     gps_t, gps, gps_vel = np.zeros(0), np.zeros((0, 3)), None
+    origin: tuple[float, float, float] | None = None
+    utc: float | None = None
     g = topics.get("vehicle_gps_position") or topics.get("sensor_gps")
     if g is not None:
         ok = g["fix_type"] >= 3
@@ -104,7 +106,11 @@ def read_ulog(path: str | os.PathLike[str]) -> FlightLog:
             else:  # older: 1e-7 degrees and millimetres as integers
                 lat, lon = g["lat"][ok] * 1e-7, g["lon"][ok] * 1e-7
                 alt = g["alt"][ok] * 1e-3
-            ned = geodetic_to_ned(lat, lon, alt, (float(lat[0]), float(lon[0]), float(alt[0])))
+            origin = (float(lat[0]), float(lon[0]), float(alt[0]))
+            ned = geodetic_to_ned(lat, lon, alt, origin)
+            utc_us = g.get("time_utc_usec")
+            if utc_us is not None and utc_us[ok][0] > 0:
+                utc = float(utc_us[ok][0]) * _US
             gps_t = g["timestamp"][ok] * _US
             vel = np.column_stack([g["vel_n_m_s"][ok], g["vel_e_m_s"][ok], g["vel_d_m_s"][ok]])
             gps_t, gps, vel = _sorted(gps_t, ned, vel)
@@ -137,6 +143,8 @@ def read_ulog(path: str | os.PathLike[str]) -> FlightLog:
         truth=reference("vehicle_attitude_groundtruth", "vehicle_local_position_groundtruth"),
         firmware="px4",
         parameters={k: float(v) for k, v in ulog.initial_parameters.items()},
+        origin=origin,
+        utc=utc,
     )
 
 
@@ -158,7 +166,7 @@ def read_px4log(path: str | os.PathLike[str]) -> FlightLog:
     }
     fields = {
         "IMU": ("GyroX", "GyroY", "GyroZ", "AccX", "AccY", "AccZ", "MagX", "MagY", "MagZ"),
-        "GPS": ("Fix", "Lat", "Lon", "Alt", "VelN", "VelE", "VelD"),
+        "GPS": ("Fix", "Lat", "Lon", "Alt", "VelN", "VelE", "VelD", "GPSTime"),
         "ATT": ("qx", "qy", "qz", "qw"),
         "LPOS": ("X", "Y", "Z"),
     }
@@ -194,10 +202,14 @@ def read_px4log(path: str | os.PathLike[str]) -> FlightLog:
     gt, g = table("GPS")
     fix = g[:, 0] >= 3 if len(g) else np.zeros(0, bool)
     gps_t, gps, gps_vel = np.zeros(0), np.zeros((0, 3)), None
+    origin: tuple[float, float, float] | None = None
+    utc: float | None = None
     if np.any(fix):
         g, gt = g[fix], gt[fix]
-        gps = geodetic_to_ned(g[:, 1], g[:, 2], g[:, 3], (g[0, 1], g[0, 2], g[0, 3]))
+        origin = (float(g[0, 1]), float(g[0, 2]), float(g[0, 3]))
+        gps = geodetic_to_ned(g[:, 1], g[:, 2], g[:, 3], origin)
         gps_t, gps_vel = gt, g[:, 4:7]
+        utc = float(g[0, 7]) * _US if g[0, 7] > 0 else None  # GPSTime: UTC [µs]
     at, att = table("ATT")
     pt, pos = table("LPOS")
     autopilot = (
@@ -216,6 +228,8 @@ def read_px4log(path: str | os.PathLike[str]) -> FlightLog:
         autopilot=autopilot,
         firmware="px4",
         parameters=params,
+        origin=origin,
+        utc=utc,
     )
 
 
@@ -279,8 +293,10 @@ def read_dataflash(path: str | os.PathLike[str]) -> FlightLog:
     mag_t, mag_v = _sorted(mag[:, 0], mag[:, 1:])
     gps = gps[gps[:, 1] >= 3]
     gps_t, gps_ned = np.zeros(0), np.zeros((0, 3))
+    origin: tuple[float, float, float] | None = None
     if len(gps):
-        ned = geodetic_to_ned(gps[:, 2], gps[:, 3], gps[:, 4], (gps[0, 2], gps[0, 3], gps[0, 4]))
+        origin = (float(gps[0, 2]), float(gps[0, 3]), float(gps[0, 4]))
+        ned = geodetic_to_ned(gps[:, 2], gps[:, 3], gps[:, 4], origin)
         gps_t, gps_ned = _sorted(gps[:, 0], ned)
     autopilot = None
     if len(att):
@@ -300,6 +316,7 @@ def read_dataflash(path: str | os.PathLike[str]) -> FlightLog:
         autopilot=autopilot,
         firmware="ardupilot",
         parameters=params,
+        origin=origin,
     )
 
 

@@ -1,0 +1,120 @@
+"""Magnetic declination of a log: what the autopilot that wrote it used, where its parameters
+say, else the World Magnetic Model at the first GPS fix and the log's date.
+
+A compass measures heading from magnetic north; the filters want it from true north, so
+``ψ_true = ψ_magnetic + declination``. The World Magnetic Model is NOAA/BGS's (WMM2010 to
+WMM2025 through ``pygeomag``, each valid for its five years).
+"""
+
+from __future__ import annotations
+
+import datetime
+import math
+from dataclasses import dataclass
+
+from helistate.io.flightlog import FlightLog
+
+#: The date used for the magnetic model when a log has no UTC time (SITL logs, logs without a
+#: GPS time): the WMM2025 epoch. The declination drifts by about 0.1–0.2° a year at mid
+#: latitudes, so a log a few years off this date loses about that much.
+FALLBACK_YEAR = 2025.0
+
+
+@dataclass(frozen=True)
+class MagneticField:
+    """The model's field at a place and date: declination and inclination [deg], total
+    intensity [nT]."""
+
+    declination_deg: float
+    inclination_deg: float
+    intensity_nt: float
+
+
+@dataclass(frozen=True)
+class Declination:
+    """A declination [deg] (east positive) and where it came from, in words."""
+
+    degrees: float
+    source: str
+
+
+def decimal_year(utc: float) -> float:
+    """UNIX seconds as a decimal year (2016-08-09 12:00 UTC → 2016.605)."""
+    t = datetime.datetime.fromtimestamp(utc, tz=datetime.UTC)
+    start = datetime.datetime(t.year, 1, 1, tzinfo=datetime.UTC)
+    end = datetime.datetime(t.year + 1, 1, 1, tzinfo=datetime.UTC)
+    return t.year + (t - start).total_seconds() / (end - start).total_seconds()
+
+
+def model_field(latitude: float, longitude: float, altitude_m: float, year: float) -> MagneticField:
+    """The World Magnetic Model's field at a geodetic latitude and longitude [deg], height
+    above the ellipsoid [m] and decimal year (the model of that year's five-year span)."""
+    from pygeomag import GeoMag
+
+    if not (math.isfinite(latitude) and -90.0 <= latitude <= 90.0):
+        raise ValueError(f"latitude: value {latitude} is out of range (allowed: -90 to 90 deg)")
+    if not math.isfinite(longitude):
+        raise ValueError(f"longitude: value {longitude} is not finite")
+    if not (math.isfinite(year) and 2010.0 <= year < 2030.0):
+        raise ValueError(
+            f"year: value {year} is out of range (allowed: 2010 to 2030, the WMM2010–WMM2025 spans)"
+        )
+    r = GeoMag(base_year=int(year // 5 * 5)).calculate(
+        glat=latitude, glon=longitude, alt=altitude_m * 1e-3, time=year
+    )
+    return MagneticField(float(r.d), float(r.i), float(r.f))
+
+
+def _model_at_origin(log: FlightLog) -> Declination | None:
+    if log.origin is None:
+        return None
+    lat, lon, alt = log.origin
+    if log.utc is not None:
+        year, when = decimal_year(log.utc), f"{decimal_year(log.utc):.2f} (the fix's UTC time)"
+    else:
+        year, when = FALLBACK_YEAR, f"{FALLBACK_YEAR:.1f} (the log has no UTC time)"
+    d = model_field(lat, lon, alt, year).declination_deg
+    return Declination(d, f"World Magnetic Model at the first fix ({lat:.4f}°, {lon:.4f}°), {when}")
+
+
+def log_declination(log: FlightLog) -> Declination:
+    """The declination the log's autopilot used, by its own parameters:
+
+    * PX4 EKF2, ``EKF2_DECL_TYPE``: with bit 0 (geographic lookup) and bit 1 (save) set,
+      ``EKF2_MAG_DECL`` holds the autopilot's own lookup [deg]; with bit 0 alone, the lookup is
+      redone here with the magnetic model at the first fix; with bit 0 clear,
+      ``EKF2_MAG_DECL`` is what it used;
+    * PX4's attitude estimator: the lookup (the model at the first fix) when
+      ``ATT_MAG_DECL_A`` is 1 and the log has a fix, else ``ATT_MAG_DECL`` [deg];
+    * ArduPilot: ``COMPASS_DEC`` [rad] (which its automatic declination keeps up to date);
+
+    else the World Magnetic Model at the first fix, else 0 (said so)."""
+    p = log.parameters
+    model = _model_at_origin(log)
+    if log.firmware == "ardupilot" and "COMPASS_DEC" in p:
+        return Declination(math.degrees(p["COMPASS_DEC"]), "COMPASS_DEC in the log")
+    if "EKF2_DECL_TYPE" in p:
+        kind = int(p["EKF2_DECL_TYPE"])
+        saved = "EKF2_MAG_DECL" in p
+        if kind & 1 and kind & 2 and saved:
+            return Declination(
+                p["EKF2_MAG_DECL"],
+                f"EKF2_MAG_DECL = {p['EKF2_MAG_DECL']:.2f}° in the log, the autopilot's own "
+                f"lookup (EKF2_DECL_TYPE = {kind})",
+            )
+        if kind & 1 and model is not None:
+            return Declination(model.degrees, f"EKF2_DECL_TYPE = {kind} (lookup): {model.source}")
+        if saved:
+            return Declination(
+                p["EKF2_MAG_DECL"], f"EKF2_MAG_DECL = {p['EKF2_MAG_DECL']:.2f}° in the log"
+            )
+    if "ATT_MAG_DECL_A" in p or "ATT_MAG_DECL" in p:
+        if int(p.get("ATT_MAG_DECL_A", 0)) == 1 and model is not None:
+            return Declination(model.degrees, f"ATT_MAG_DECL_A = 1 (lookup): {model.source}")
+        if "ATT_MAG_DECL" in p:
+            return Declination(
+                p["ATT_MAG_DECL"], f"ATT_MAG_DECL = {p['ATT_MAG_DECL']:.2f}° in the log"
+            )
+    if model is not None:
+        return model
+    return Declination(0.0, "no declination in the log and no GPS fix: 0")
