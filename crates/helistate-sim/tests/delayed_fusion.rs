@@ -6,9 +6,9 @@
 //!
 //! | latency | fusion horizon RMS | current-time output RMS | NEES | not told: output RMS |
 //! |---|---|---|---|---|
-//! | 0.1 s | ×1.004 | ×1.146 | 5.913 ± 0.090 | ×35.7 |
-//! | 0.2 s | ×1.004 | ×1.304 | 5.914 ± 0.090 | ×74.3 |
-//! | 0.4 s | ×1.007 | ×1.651 | 5.958 ± 0.096 | ×196, 3 of 10 runs diverge |
+//! | 0.1 s | ×1.004 | ×1.146 | 5.912 ± 0.090 | ×35.7 |
+//! | 0.2 s | ×1.004 | ×1.304 | 5.913 ± 0.090 | ×74.3 |
+//! | 0.4 s | ×1.007 | ×1.650 | 5.956 ± 0.096 | ×196, 3 of 10 runs diverge |
 //!
 //! At the fusion horizon the filter is as good as with no latency at all: each fix meets the
 //! state of its own time. The current-time output must be worse: it carries the horizon state

@@ -496,30 +496,34 @@ fn sensor_estimate(held: &Held) -> Option<Estimated> {
 }
 
 /// NEES of the attitude filter `[δθ, δb]` and of the position filter's `[δr, δu]` marginal,
-/// each at its fusion horizon against the truth of that time, which its covariance describes
-/// (NaN until the filter has initialised); and the attitude [rad] and position [m] errors
-/// there.
+/// each at its fusion horizon against the truth of that time (NaN until the filter has
+/// initialised); and the attitude [rad] and position [m] errors there.
+///
+/// The filters step their covariances once per `covariance_period`, so between steps a
+/// covariance can be one IMU interval older than the state (IMU faster than 133 Hz). A copy of
+/// each filter is flushed to the state's time first, so state and covariance describe the
+/// same instant; the filters themselves are left alone.
 fn nees<const N: usize>(nav: &Navigator<N>, history: &TruthHistory) -> ([f64; 2], [f64; 2]) {
     let mut out = [f64::NAN; 2];
     let mut error = [f64::NAN; 2];
-    if let Some(a) = nav.attitude().nominal() {
+    let mut attitude = nav.attitude().clone();
+    attitude.flush_covariance();
+    let mut position = nav.position().clone();
+    position.flush_covariance();
+    if let Some(a) = attitude.nominal() {
         let truth = history.at(a.t);
         let d = attitude_error(&truth.attitude, &a.q);
         let db = truth.gyro_bias - a.bias;
         let e = Vector6::new(d.x, d.y, d.z, db.x, db.y, db.z);
-        out[0] = quadratic(nav.attitude().covariance(), &e);
+        out[0] = quadratic(attitude.covariance(), &e);
         error[0] = d.norm();
     }
-    if let Some(p) = nav.position().nominal() {
+    if let Some(p) = position.nominal() {
         let truth = history.at(p.t);
         let dr = truth.position - p.position;
         let dv = truth.velocity_ned - p.velocity;
         let e = Vector6::new(dr.x, dr.y, dr.z, dv.x, dv.y, dv.z);
-        let cov: Matrix6<f64> = nav
-            .position()
-            .covariance()
-            .fixed_view::<6, 6>(0, 0)
-            .into_owned();
+        let cov: Matrix6<f64> = position.covariance().fixed_view::<6, 6>(0, 0).into_owned();
         out[1] = quadratic(&cov, &e);
         error[1] = dr.norm();
     }
