@@ -16,6 +16,11 @@ struct Flight {
 }
 
 fn flight() -> Flight {
+    biased_flight([0.0; 3])
+}
+
+/// [`flight`] with a constant gyro bias [rad/s] in the gyro samples.
+fn biased_flight(bias: [f64; 3]) -> Flight {
     let mut imu = Vec::new();
     let mut aiding = Vec::new();
     let (mut yaw, mut vn, mut pn) = (0.1_f64, 0.0_f64, 0.0_f64);
@@ -25,7 +30,7 @@ fn flight() -> Flight {
         let accel_n = 0.3 * (0.3 * t).cos();
         imu.push((
             t,
-            [0.0, 0.0, rate],
+            [bias[0], bias[1], rate + bias[2]],
             [accel_n * yaw.cos(), -accel_n * yaw.sin(), -G],
         ));
         if k % 10 == 0 {
@@ -220,7 +225,32 @@ fn the_output_predictor_follows_the_horizon_state_carried_to_now() {
     // correction not carried forward shows); what remains is the effect, within the window,
     // of a gyro-bias change on the velocity of samples integrated before it. Bounds: 1e-12
     // rad (round-off), 2× the position, 1.5× the velocity.
-    let f = flight();
+    let worst = predictor_against_reintegration(&flight());
+    assert!(
+        worst[0] < 1e-12 && worst[1] < 3.8e-7 && worst[2] < 2.5e-6,
+        "{worst:?}"
+    );
+}
+
+#[test]
+fn the_output_predictor_carries_a_converging_gyro_bias() {
+    // The same flight with a gyro bias of 0.6°/s per axis, which the filter (started at 0)
+    // learns over the run: every attitude update changes the bias, and the buffered samples
+    // were integrated with the old one. Their attitude is turned by Σ (b_then − b_now) Δt in
+    // closed form (without it the attitude is off by 1.2e-3 rad). Measured: worst 1.5e-5 rad,
+    // 1.9e-4 m, 1.8e-3 m/s (the bias change's effect on the velocity of the buffered samples is
+    // not carried; the horizon absorbs it as it passes them); bounds 2× those.
+    let worst = predictor_against_reintegration(&biased_flight([0.0105, -0.0105, 0.0105]));
+    assert!(
+        worst[0] < 2.9e-5 && worst[1] < 3.8e-4 && worst[2] < 3.5e-3,
+        "{worst:?}"
+    );
+}
+
+/// Every aiding sensor delayed (GPS 0.3 s, compass and inclinometers 0.1 s): the worst
+/// distance, over the IMU samples, between the O(1) output and re-integrating the buffer from
+/// the horizon state, in attitude [rad], position [m] and velocity [m/s].
+fn predictor_against_reintegration(f: &Flight) -> [f64; 3] {
     let mut cfg = NavigatorConfig::paper();
     cfg.delays.gps = 0.3;
     cfg.delays.compass = 0.1;
@@ -258,8 +288,5 @@ fn the_output_predictor_follows_the_horizon_state_carried_to_now() {
     }
     eprintln!("predictor vs re-integration: {worst:?} over {compared} samples");
     assert!(compared > 900);
-    assert!(
-        worst[0] < 1e-12 && worst[1] < 3.8e-7 && worst[2] < 2.5e-6,
-        "{worst:?}"
-    );
+    worst
 }
