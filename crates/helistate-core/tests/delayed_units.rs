@@ -16,11 +16,13 @@ struct Flight {
 }
 
 fn flight() -> Flight {
-    biased_flight([0.0; 3])
+    biased_flight([0.0; 3], 0.0)
 }
 
-/// [`flight`] with a constant gyro bias [rad/s] in the gyro samples.
-fn biased_flight(bias: [f64; 3]) -> Flight {
+/// [`flight`] with a constant gyro bias [rad/s] in the gyro samples, and the inclinometers and
+/// compass valid `offset` [s] after the IMU sample they are listed with (between IMU samples
+/// if not 0; the GPS, the most delayed, has no slack for that).
+fn biased_flight(bias: [f64; 3], offset: f64) -> Flight {
     let mut imu = Vec::new();
     let mut aiding = Vec::new();
     let (mut yaw, mut vn, mut pn) = (0.1_f64, 0.0_f64, 0.0_f64);
@@ -34,8 +36,8 @@ fn biased_flight(bias: [f64; 3]) -> Flight {
             [accel_n * yaw.cos(), -accel_n * yaw.sin(), -G],
         ));
         if k % 10 == 0 {
-            aiding.push((Stream::Inclinometer, t, [0.0, 0.0, 0.0]));
-            aiding.push((Stream::Compass, t, [yaw, 0.0, 0.0]));
+            aiding.push((Stream::Inclinometer, t + offset, [0.0, 0.0, 0.0]));
+            aiding.push((Stream::Compass, t + offset, [yaw, 0.0, 0.0]));
         }
         if k % 20 == 0 {
             aiding.push((Stream::Gps, t, [pn, 0.0, 0.0]));
@@ -225,7 +227,7 @@ fn the_output_predictor_follows_the_horizon_state_carried_to_now() {
     // correction not carried forward shows); what remains is the effect, within the window,
     // of a gyro-bias change on the velocity of samples integrated before it. Bounds: 1e-12
     // rad (round-off), 2× the position, 1.5× the velocity.
-    let worst = predictor_against_reintegration(&flight());
+    let worst = predictor_against_reintegration(&flight(), 0.3);
     assert!(
         worst[0] < 1e-12 && worst[1] < 3.8e-7 && worst[2] < 2.5e-6,
         "{worst:?}"
@@ -240,19 +242,40 @@ fn the_output_predictor_carries_a_converging_gyro_bias() {
     // closed form (without it the attitude is off by 1.2e-3 rad). Measured: worst 1.5e-5 rad,
     // 1.9e-4 m, 1.8e-3 m/s (the bias change's effect on the velocity of the buffered samples is
     // not carried; the horizon absorbs it as it passes them); bounds 2× those.
-    let worst = predictor_against_reintegration(&biased_flight([0.0105, -0.0105, 0.0105]));
+    let worst =
+        predictor_against_reintegration(&biased_flight([0.0105, -0.0105, 0.0105], 0.0), 0.3);
     assert!(
         worst[0] < 2.9e-5 && worst[1] < 3.8e-4 && worst[2] < 3.5e-3,
         "{worst:?}"
     );
 }
 
-/// Every aiding sensor delayed (GPS 0.3 s, compass and inclinometers 0.1 s): the worst
+#[test]
+fn the_output_predictor_re_anchors_at_measurements_between_imu_samples() {
+    // Inclinometers and compass valid 4 ms after each 10 ms IMU sample, and the horizon 0.305 s
+    // behind (between IMU samples too, so a correction can be the last thing it does before
+    // the output is read; the GPS, stamped 0.3 s late, is then taken as valid 5 ms earlier
+    // than listed, which both sides of the comparison see alike): the horizon meets them by
+    // extrapolating,
+    // and the predictor re-anchors at that instant, from the raw point that maps to the state
+    // before the correction. Until the next IMU sample the raw increments still span the
+    // whole interval (the horizon's are split), which is what remains. Measured: worst
+    // 4.0e-7 rad, 6.9e-7 m, 3.3e-6 m/s (the inverse map's velocity term with the wrong sign:
+    // 0.03 m, 0.1 m/s); bounds 2× those.
+    let worst = predictor_against_reintegration(&biased_flight([0.0; 3], 0.004), 0.305);
+    assert!(
+        worst[0] < 8.1e-7 && worst[1] < 1.4e-6 && worst[2] < 6.6e-6,
+        "{worst:?}"
+    );
+}
+
+/// Every aiding sensor delayed (GPS stamped 0.3 s late, its delay told as `gps_delay`;
+/// compass and inclinometers 0.1 s): the worst
 /// distance, over the IMU samples, between the O(1) output and re-integrating the buffer from
 /// the horizon state, in attitude [rad], position [m] and velocity [m/s].
-fn predictor_against_reintegration(f: &Flight) -> [f64; 3] {
+fn predictor_against_reintegration(f: &Flight, gps_delay: f64) -> [f64; 3] {
     let mut cfg = NavigatorConfig::paper();
-    cfg.delays.gps = 0.3;
+    cfg.delays.gps = gps_delay;
     cfg.delays.compass = 0.1;
     cfg.delays.inclinometer = 0.1;
     let mut nav = Navigator::<9>::new(&cfg).unwrap();
@@ -262,6 +285,7 @@ fn predictor_against_reintegration(f: &Flight) -> [f64; 3] {
         nav.accel(t, &acc).unwrap();
         while a < f.aiding.len() {
             let (s, tv, v) = f.aiding[a];
+            // GPS stamped 0.3 s after its listed time whatever the delay told.
             let stamp = tv + if s == Stream::Gps { 0.3 } else { 0.1 };
             if stamp > t + 1e-9 {
                 break;
