@@ -3,13 +3,20 @@ NOAA's published test values, and which declination each autopilot's parameters 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from helistate.io import FlightLog
-from helistate.io.magnetic import FALLBACK_YEAR, decimal_year, log_declination, model_field
+from helistate.io.magnetic import (
+    FALLBACK_YEAR,
+    decimal_year,
+    field_check,
+    log_declination,
+    model_field,
+)
 
 # NOAA/NCEI, WMM2020 test values (WMM2020_TEST_VALUES.txt, as published with the model):
 # date, height [km], latitude, longitude [deg] → declination, inclination [deg], F [nT].
@@ -103,3 +110,32 @@ def test_a_log_without_utc_time_uses_the_documented_date() -> None:
     got = log_declination(log_with({}, utc=None))
     assert got.degrees == pytest.approx(model_field(*ZURICH, FALLBACK_YEAR).declination_deg)
     assert "no UTC time" in got.source
+
+
+def static_log_with_field(field_ned: np.ndarray, body_from_ned: np.ndarray) -> FlightLog:
+    """A vehicle sitting still with the given attitude (rows: body axes in NED), measuring
+    gravity and ``field_ned`` in the body frame, at the Zurich fix."""
+    n = 200
+    t = np.arange(n) / 50.0
+    accel = np.tile(body_from_ned @ np.array([0.0, 0.0, -9.80665]), (n, 1))
+    mag = np.tile(body_from_ned @ field_ned, (n, 1))
+    base = log_with({})
+    return dataclasses.replace(base, imu_t=t, gyro=np.zeros((n, 3)), accel=accel, mag_t=t, mag=mag)
+
+
+def test_field_check_compares_the_dip_with_the_model() -> None:
+    model = model_field(*ZURICH, decimal_year(UTC_2022))
+    inc = math.radians(model.inclination_deg)
+    field = np.array([math.cos(inc), 0.0, math.sin(inc)]) * 0.48  # gauss, north and down
+    c, s = math.cos(0.3), math.sin(0.3)
+    tilted = np.array([[1.0, 0.0, 0.0], [0.0, c, s], [0.0, -s, c]])  # rolled 0.3 rad
+    good = field_check(static_log_with_field(field, tilted))
+    assert good["dip_minus_model_deg"] == pytest.approx(0.0, abs=1e-9)
+    assert good["consistent_with_model"] is True
+    # The magnetometer mounted with x and z swapped (what a wrong rotation parameter does).
+    swap = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
+    bad = static_log_with_field(field, tilted)
+    bad = dataclasses.replace(bad, mag=bad.mag @ swap.T)
+    check = field_check(bad)
+    assert check["consistent_with_model"] is False
+    assert abs(float(check["dip_minus_model_deg"])) > 20.0  # type: ignore[arg-type]

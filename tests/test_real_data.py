@@ -102,6 +102,18 @@ def test_sitl_takeoff_heading_follows_the_logs_declination() -> None:
     assert rms(r.metrics["vs_autopilot"], "yaw") <= 0.5, r.metrics["vs_autopilot"]
 
 
+def test_field_check_flags_the_vtol_magnetometer() -> None:
+    # The VTOL's logged field dips −7.7° where the model says 74.9° (Trondheim, 2021): it is
+    # not the Earth's field in the body frame, which is why its heading and EKF2's disagree by
+    # 15.5° RMS whatever the declination; the SITL logs' dip is within 0.3° of the model's.
+    field = replay(read_log(DATA / "pyulog/sample_log_small.ulg")).metrics["heading"]["field"]
+    assert field["consistent_with_model"] is False
+    assert field["dip_minus_model_deg"] == pytest.approx(-82.6, abs=0.5)
+    sitl = replay(read_log(DATA / "pyulog/sample_px4_events.ulg")).metrics["heading"]["field"]
+    assert sitl["consistent_with_model"] is True
+    assert abs(sitl["dip_minus_model_deg"]) < 0.6
+
+
 def test_helicopter_px4log_large_rotations() -> None:
     r = replay(read_log(DATA / "trex550_sysid_px4log/2016-09-08_10_32_26.px4log"))
     m = r.metrics["vs_autopilot"]

@@ -254,6 +254,14 @@ def _replay(args: argparse.Namespace) -> int:
     print(f"      GPS delay {d['gps_s'] * 1e3:.0f} ms ({d['gps_source']})", flush=True)
     h = r.metrics["heading"]
     print(f"      declination {h['declination_deg']:.2f}° ({h['declination_source']})", flush=True)
+    field = h["field"]
+    if field.get("consistent_with_model") is False:
+        print(
+            f"      warning: the magnetometer's dip ({field['dip_median_deg']:.1f}°) is "
+            f"{field['dip_minus_model_deg']:+.1f}° off the Earth's field here "
+            f"({field['model_inclination_deg']:.1f}°): headings from it are suspect",
+            flush=True,
+        )
     for reset in r.metrics["resets"]:
         print(f"      reset at {reset['t']:.2f} s: {reset['kind']}", flush=True)
     print("[3/3] figures and report ...", flush=True)

@@ -14,7 +14,7 @@ from helistate._arrays import FloatArray
 from helistate.config import EstimatorConfig
 from helistate.estimate import Estimate, estimate
 from helistate.io.flightlog import FlightLog, Reference
-from helistate.io.magnetic import Declination, log_declination
+from helistate.io.magnetic import Declination, field_check, log_declination
 from helistate.io.pseudo import PseudoConfig, pseudo_measurements
 from helistate.sensorlog import SensorLog
 
@@ -187,6 +187,7 @@ def replay(
         "heading": {
             "declination_deg": declination.degrees,
             "declination_source": declination.source,
+            "field": field_check(log),
         },
         "resets": [
             {"t": float(t), "kind": k} for t, k in zip(est.resets.t, est.resets.kind, strict=True)

@@ -12,6 +12,8 @@ import datetime
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from helistate.io.flightlog import FlightLog
 
 #: The date used for the magnetic model when a log has no UTC time (SITL logs, logs without a
@@ -118,3 +120,38 @@ def log_declination(log: FlightLog) -> Declination:
     if model is not None:
         return model
     return Declination(0.0, "no declination in the log and no GPS fix: 0")
+
+
+#: How far the magnetometer's dip may sit from the model's inclination [deg] before the log's
+#: field check says it is not measuring the Earth's field alone: the model is good to about
+#: 0.2° outside magnetic anomalies, and the dip measured against a static accelerometer to a
+#: degree or two.
+DIP_TOLERANCE_DEG = 5.0
+
+
+def field_check(log: FlightLog) -> dict[str, object]:
+    """How the log's magnetometer field compares with the Earth's: its dip below the horizontal
+    (the angle to the gravity direction of the accelerometer at each magnetometer sample,
+    median and spread), against the model's inclination at the first fix where the log has
+    one. A dip far from the model's, or one that wanders while the vehicle sits still, is a
+    magnetometer that sees more than the Earth (motors, currents, iron) or is mounted other
+    than the log says: headings from it are suspect, whichever estimator made them."""
+    if len(log.mag_t) < 2 or len(log.imu_t) < 2:
+        return {"samples": len(log.mag_t)}
+    f = np.column_stack([np.interp(log.mag_t, log.imu_t, log.accel[:, i]) for i in range(3)])
+    down = -f / np.linalg.norm(f, axis=1, keepdims=True)
+    m = log.mag / np.linalg.norm(log.mag, axis=1, keepdims=True)
+    dip = np.degrees(np.arcsin(np.clip(np.sum(m * down, axis=1), -1.0, 1.0)))
+    out: dict[str, object] = {
+        "samples": len(dip),
+        "dip_median_deg": float(np.median(dip)),
+        "dip_spread_deg": float(np.percentile(dip, 84) - np.percentile(dip, 16)) / 2,
+    }
+    if log.origin is not None:
+        year = decimal_year(log.utc) if log.utc is not None else FALLBACK_YEAR
+        model = model_field(*log.origin, year)
+        off = float(np.median(dip)) - model.inclination_deg
+        out["model_inclination_deg"] = model.inclination_deg
+        out["dip_minus_model_deg"] = off
+        out["consistent_with_model"] = bool(abs(off) <= DIP_TOLERANCE_DEG)
+    return out
