@@ -229,34 +229,38 @@ def nees_figure(mc: MonteCarlo, path: str | os.PathLike[str]) -> None:
 
 
 def replay_attitude_figure(r: ReplayResult, path: str | os.PathLike[str]) -> None:
-    """Roll, pitch and yaw: ours beside the autopilot's (and the truth, if logged)."""
+    """Roll, pitch and yaw: ours beside the autopilot's (and the truth, if logged), against
+    time since the log's first IMU sample (logs stamp in boot or UNIX time)."""
     est = r.attitude
+    t0 = float(r.log.imu_t[0])
     fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
     ours = np.degrees(est.euler)
     refs = [(n, ref) for n, ref in (("autopilot", r.log.autopilot), ("truth", r.log.truth)) if ref]
     for i, (ax, name) in enumerate(zip(axes, ("roll", "pitch", "yaw"), strict=True)):
         for (label, ref), style in zip(refs, ("C3", "k:"), strict=False):
             ax.plot(
-                ref.attitude_t,
+                ref.attitude_t - t0,
                 np.degrees(rotations.to_euler(ref.quaternion)[:, i]),
                 style,
                 lw=1.0,
                 label=label,
             )
-        ax.plot(est.t, ours[:, i], "C0", lw=1.0, label="helistate")
+        ax.plot(est.t - t0, ours[:, i], "C0", lw=1.0, label="helistate")
         ax.set_ylabel(f"{name} [deg]")
         ax.grid(alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
-    axes[-1].set_xlabel("time [s]")
+    axes[-1].set_xlabel("time since the log's first IMU sample [s]")
     fig.suptitle(f"Replay: {os.path.basename(r.log.source)}")
     fig.tight_layout()
     _save(fig, path)
 
 
 def replay_position_figure(r: ReplayResult, path: str | os.PathLike[str]) -> None:
-    """NED position: ours, GPS and the autopilot's (origins aligned at our first sample)."""
+    """NED position: ours, GPS and the autopilot's (origins aligned at our first sample),
+    against time since the log's first IMU sample."""
     est = r.estimate
     assert est.position is not None
+    t0 = float(r.log.imu_t[0])
     fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
     ref = r.log.autopilot
     offset = None
@@ -264,14 +268,22 @@ def replay_position_figure(r: ReplayResult, path: str | os.PathLike[str]) -> Non
         p0 = np.array([np.interp(est.t[0], ref.position_t, ref.position[:, i]) for i in range(3)])
         offset = est.position[0] - p0
     for i, (ax, name) in enumerate(zip(axes, ("north", "east", "down"), strict=True)):
-        ax.plot(r.log.gps_t, r.log.gps[:, i], ".", ms=3, color="0.6", label="GPS")
-        if offset is not None and ref is not None and ref.position is not None:
-            ax.plot(ref.position_t, ref.position[:, i] + offset[i], "C3", lw=1.0, label="autopilot")
-        ax.plot(est.t, est.position[:, i], "C0", lw=1.0, label="helistate")
+        ax.plot(r.log.gps_t - t0, r.log.gps[:, i], ".", ms=3, color="0.6", label="GPS")
+        if (
+            offset is not None
+            and ref is not None
+            and ref.position is not None
+            and ref.position_t is not None
+        ):
+            ax.plot(
+                ref.position_t - t0, ref.position[:, i] + offset[i], "C3", lw=1.0, label="autopilot"
+            )
+        ax.plot(est.t - t0, est.position[:, i], "C0", lw=1.0, label="helistate")
         ax.set_ylabel(f"{name} [m]")
         ax.grid(alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
-    axes[-1].set_xlabel("time [s]")
+    axes[-1].set_xlabel("time since the log's first IMU sample [s]")
+    fig.suptitle(f"Replay: {os.path.basename(r.log.source)}, position")
     fig.tight_layout()
     _save(fig, path)
 

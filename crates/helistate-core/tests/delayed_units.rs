@@ -10,6 +10,7 @@ const G: f64 = 9.806_65;
 
 /// A level vehicle turning and accelerating gently, 100 Hz IMU for 10 s; aiding at 10 Hz
 /// (inclinometers, compass) and 5 Hz (GPS), each consistent with the motion.
+#[derive(Clone)]
 struct Flight {
     imu: Vec<(f64, [f64; 3], [f64; 3])>,
     aiding: Vec<(Stream, f64, [f64; 3])>,
@@ -267,6 +268,67 @@ fn the_output_predictor_re_anchors_at_measurements_between_imu_samples() {
         worst[0] < 8.1e-7 && worst[1] < 1.4e-6 && worst[2] < 6.6e-6,
         "{worst:?}"
     );
+}
+
+#[test]
+fn the_output_predictor_holds_with_unix_time_stamps() {
+    // The gentle flight stamped in UNIX time (1.7e9 s, as PX4 and ArduPilot logs often are)
+    // against the same flight stamped from 0: the predictor's map works on intervals since its
+    // anchor, never on absolute times, where gΔt cancels against itself (an anchor left at
+    // t = 0 set the vertical position to 0 on the first output after each re-seed of a real
+    // log). The stamps resolve only 2.4e-7 s at 1.7e9 s, so the two runs differ by what that
+    // does to the integration. Measured: worst 1.7e-7 m, 7.7e-8 m/s (with the anchor left at
+    // t = 0: 12 m, the whole altitude); bounds 2× those.
+    // At 12 m altitude, so that a vertical position set to zero shows.
+    let mut base = flight();
+    for s in &mut base.aiding {
+        if s.0 == Stream::Gps {
+            s.2[2] = -12.0;
+        }
+    }
+    let mut unix = base.clone();
+    let t0 = 1.7e9;
+    for s in &mut unix.imu {
+        s.0 += t0;
+    }
+    for s in &mut unix.aiding {
+        s.1 += t0;
+    }
+    let states = |f: &Flight| {
+        let mut cfg = NavigatorConfig::paper();
+        cfg.delays.gps = 0.3;
+        let mut nav = Navigator::<9>::new(&cfg).unwrap();
+        let (mut a, mut out) = (0, Vec::new());
+        for &(t, w, acc) in &f.imu {
+            nav.gyro(t, &w).unwrap();
+            nav.accel(t, &acc).unwrap();
+            while a < f.aiding.len() {
+                let (s, tv, v) = f.aiding[a];
+                let stamp = tv + if s == Stream::Gps { 0.3 } else { 0.0 };
+                if stamp > t + 1e-9 {
+                    break;
+                }
+                push(&mut nav, s, stamp, &v);
+                a += 1;
+            }
+            while nav.next_event().is_some() {}
+            out.push(nav.output().and_then(|o| o.position));
+        }
+        out
+    };
+    let (a, b) = (states(&base), states(&unix));
+    let mut worst = [0.0_f64; 2];
+    let mut compared = 0;
+    for (x, y) in a.iter().zip(&b) {
+        if let (Some(x), Some(y)) = (x, y) {
+            worst[0] = worst[0].max((x.position - y.position).norm());
+            worst[1] = worst[1].max((x.velocity - y.velocity).norm());
+            compared += 1;
+        }
+    }
+    eprintln!("UNIX-stamped vs 0-stamped: {worst:?} over {compared} samples");
+    assert!(compared > 900);
+    assert!(worst[0] < 3.5e-7 && worst[1] < 1.6e-7, "{worst:?}");
 }
 
 /// Every aiding sensor delayed (GPS stamped 0.3 s late, its delay told as `gps_delay`;

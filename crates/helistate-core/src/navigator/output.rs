@@ -173,7 +173,24 @@ impl<const B: usize> Predictor<B> {
         self.raw = Output::of_filters(attitude, position);
         self.attitude_marks.clear();
         self.position_marks.clear();
-        self.anchor = Anchor::default();
+        // The identity map, anchored at the horizon state itself: `carry` works on the
+        // interval since the anchor, which must stay short (a time stamp of ~1e9 s, as UNIX
+        // times are, would otherwise cancel gΔt against itself to nothing).
+        self.anchor = match self.raw.and_then(|r| r.position) {
+            Some(p) => {
+                let at = Kinematics {
+                    velocity: p.velocity,
+                    position: p.position,
+                };
+                Anchor {
+                    t: p.t,
+                    dr: Quat::identity(),
+                    from: at,
+                    to: at,
+                }
+            }
+            None => Anchor::default(),
+        };
         self.sum_bias_dt = Vector3::zeros();
         self.sum_dt = 0.0;
         self.stale = false;
@@ -309,7 +326,7 @@ impl<const B: usize> Predictor<B> {
             return;
         };
         let dr_c = after.0.q * before.0.q.inverse();
-        if let (Some(b), Some(a)) = (before.1, after.1) {
+        if let (Some(b), Some(a), true) = (before.1, after.1, s.position.is_some()) {
             // The raw point that maps to `before`: the anchor's map inverted,
             // `u = u₀ + δRᵀ(u_h − u₁ − gΔt) + gΔt`, `r = r₀ + u₀Δt + δRᵀ(r_h − r₁ − u₁Δt − gΔt²/2) + gΔt²/2`.
             let a0 = &self.anchor;
