@@ -139,3 +139,93 @@ def test_field_check_compares_the_dip_with_the_model() -> None:
     check = field_check(bad)
     assert check["consistent_with_model"] is False
     assert abs(float(check["dip_minus_model_deg"])) > 20.0  # type: ignore[arg-type]
+
+
+def rotation(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """Body → NED rotation matrix of 3-2-1 Euler angles."""
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(roll),
+        math.sin(roll),
+        math.cos(pitch),
+        math.sin(pitch),
+        math.cos(yaw),
+        math.sin(yaw),
+    )
+    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    return rz @ ry @ rx
+
+
+def tumbling_log(
+    offset: np.ndarray, soft: np.ndarray, seed: int = 0
+) -> tuple[FlightLog, np.ndarray, np.ndarray]:
+    """A vehicle at the Zurich fix turned by hand through 300 attitudes (any roll and yaw,
+    pitch within ±57°), still for 0.2 s at each, its magnetometer with hard iron ``offset`` and soft
+    iron ``soft``; the field is the model's there (declination and inclination). Returns the
+    log, the attitude per IMU sample and the window times."""
+    rng = np.random.default_rng(seed)
+    model = model_field(*ZURICH, decimal_year(UTC_2022))
+    d, i = math.radians(model.declination_deg), math.radians(model.inclination_deg)
+    field = 0.48 * np.array([math.cos(i) * math.cos(d), math.cos(i) * math.sin(d), math.sin(i)])
+    rate, hold = 50.0, 10
+    attitudes = np.column_stack(
+        [rng.uniform(-3.1, 3.1, 300), rng.uniform(-1.0, 1.0, 300), rng.uniform(-3.1, 3.1, 300)]
+    )
+    euler = np.repeat(attitudes, hold, axis=0)
+    t = np.arange(len(euler)) / rate
+    r = [rotation(*e).T for e in euler]  # NED → body
+    accel = np.array([m @ np.array([0.0, 0.0, -9.80665]) for m in r])
+    mag = np.array([soft @ (m @ field) + offset for m in r])
+    noise = rng.normal(0.0, 1e-4, mag.shape)
+    base = log_with({})
+    log = dataclasses.replace(
+        base, imu_t=t, gyro=np.zeros_like(accel), accel=accel, mag_t=t, mag=mag + noise
+    )
+    return log, euler, t
+
+
+def test_hard_iron_and_declination_are_both_recovered() -> None:
+    from helistate.io.magcal import fit_calibration
+    from helistate.io.pseudo import PseudoConfig, pseudo_measurements
+    from helistate.rotations import wrap
+
+    offset = np.array([0.12, -0.08, 0.05])  # gauss, a third of the field's 0.48
+    soft = np.array([[1.08, 0.02, 0.0], [0.02, 0.95, -0.01], [0.0, -0.01, 1.0]])
+    log, euler, t = tumbling_log(offset, soft)
+    cal = fit_calibration(log.mag)
+    assert cal.applied, cal.reason
+    # The offset is added after the soft iron, so the ellipsoid's centre is the offset itself.
+    assert np.linalg.norm(cal.offset - offset) < 0.05 * np.linalg.norm(offset)
+    s = pseudo_measurements(log)
+    ct, yaw = s.compass
+    truth = np.interp(ct, t, np.unwrap(euler[:, 2]))
+    err = np.degrees(wrap(yaw - truth))
+    assert np.sqrt(np.mean(err**2)) < 0.5, np.sqrt(np.mean(err**2))
+    # Uncalibrated, the same heading is off by degrees.
+    raw = pseudo_measurements(log, PseudoConfig(calibrate_magnetometer=False)).compass[1]
+    assert np.sqrt(np.mean(np.degrees(wrap(raw - truth)) ** 2)) > 5.0
+
+
+def test_calibration_refuses_a_log_that_does_not_rotate() -> None:
+    from helistate.io.magcal import fit_calibration
+
+    log, _, _ = tumbling_log(np.array([0.12, -0.08, 0.05]), np.eye(3))
+    still = log.mag[:10]
+    cal = fit_calibration(np.repeat(still, 20, axis=0))
+    assert not cal.applied and "not enough rotation" in cal.reason
+
+
+def test_windows_whose_dip_leaves_the_models_are_dropped_and_counted() -> None:
+    from helistate.io.pseudo import pseudo_measurements_reported
+
+    model = model_field(*ZURICH, decimal_year(UTC_2022))
+    inc = math.radians(model.inclination_deg)
+    field = np.array([math.cos(inc), 0.0, math.sin(inc)]) * 0.48
+    log = static_log_with_field(field, np.eye(3))  # 4 s at 50 Hz: 40 windows of 0.1 s
+    mag = log.mag.copy()
+    mag[50:60] += np.array([0.0, 0.0, -0.3])  # one window: a current nearby lifts the field
+    _, windows = pseudo_measurements_reported(dataclasses.replace(log, mag=mag))
+    assert windows["compass_windows_dropped"] == 2  # the disturbed samples span two windows
+    _, clean = pseudo_measurements_reported(log)
+    assert clean["compass_windows_dropped"] == 0

@@ -114,6 +114,36 @@ def test_field_check_flags_the_vtol_magnetometer() -> None:
     assert abs(sitl["dip_minus_model_deg"]) < 0.6
 
 
+# Issue 17's table: yaw RMS vs the autopilot with defaults, and the magnetometer's dip
+# (median, half the 16–84 % range) against the model's inclination where the log has a fix.
+# Measured: sample_log_small 15.5° (dip −7.7° vs 74.9°); the two SITL logs 0.09° and 0.25°
+# (dip within 0.3° of the model, spread 0.25–0.34°); trex 2016-08-09_11_35 3.2° (dip 5.5° vs
+# 14.0°, spread 8.9°); trex 2016-09-08 4.5° (no fix; spread 6.7°); sess005 8.4° (no fix, motors
+# running; spread 13.0°). Where yaw is more than 1° off, the dip shows a magnetometer that
+# does not measure the Earth's field alone, so the autopilot's heading from it is no reference.
+HEADING_LOGS = [
+    "pyulog/sample_log_small.ulg",
+    "pyulog/sample_logging_tagged_and_default_params.ulg",
+    "pyulog/sample_px4_events.ulg",
+    "trex550_sysid_px4log/2016-08-09_11_35_37.px4log",
+    "trex550_sysid_px4log/2016-09-08_10_32_26.px4log",
+    "trex550_sysid_px4log/sess005_log001.px4log",
+]
+
+
+@pytest.mark.parametrize("name", HEADING_LOGS)
+def test_yaw_within_a_degree_of_the_autopilot_or_the_magnetometer_is_disturbed(name: str) -> None:
+    r = replay(read_log(DATA / name))
+    yaw = rms(r.metrics["vs_autopilot"], "yaw")
+    field = r.metrics["heading"]["field"]
+    disturbed = field.get("consistent_with_model") is False or field["dip_spread_deg"] > 3.0
+    if yaw > 1.0:
+        assert disturbed, (yaw, field)
+    else:
+        # A clean magnetometer: dip steady and, where the model is known, on it.
+        assert not disturbed and field["dip_spread_deg"] < 0.7, (yaw, field)
+
+
 def test_helicopter_px4log_large_rotations() -> None:
     r = replay(read_log(DATA / "trex550_sysid_px4log/2016-09-08_10_32_26.px4log"))
     m = r.metrics["vs_autopilot"]

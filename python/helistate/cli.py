@@ -254,7 +254,22 @@ def _replay(args: argparse.Namespace) -> int:
     print(f"      GPS delay {d['gps_s'] * 1e3:.0f} ms ({d['gps_source']})", flush=True)
     h = r.metrics["heading"]
     print(f"      declination {h['declination_deg']:.2f}° ({h['declination_source']})", flush=True)
+    cal = h["calibration"]
+    if cal is not None:
+        print(f"      magnetometer calibration: {cal['reason']}", flush=True)
     field = h["field"]
+    if field["compass_windows_dropped"]:
+        print(
+            f"      {field['compass_windows_dropped']} compass windows dropped: "
+            "the magnetometer's dip left the Earth's field's",
+            flush=True,
+        )
+    if field.get("dip_spread_deg", 0.0) > 3.0:
+        print(
+            f"      warning: the magnetometer's dip wanders by ±{field['dip_spread_deg']:.1f}° "
+            "(the Earth's field's is fixed): headings from it are suspect",
+            flush=True,
+        )
     if field.get("consistent_with_model") is False:
         print(
             f"      warning: the magnetometer's dip ({field['dip_median_deg']:.1f}°) is "

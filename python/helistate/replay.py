@@ -14,8 +14,9 @@ from helistate._arrays import FloatArray
 from helistate.config import EstimatorConfig
 from helistate.estimate import Estimate, estimate
 from helistate.io.flightlog import FlightLog, Reference
+from helistate.io.magcal import fit_calibration
 from helistate.io.magnetic import Declination, field_check, log_declination
-from helistate.io.pseudo import PseudoConfig, pseudo_measurements
+from helistate.io.pseudo import PseudoConfig, pseudo_measurements_reported
 from helistate.sensorlog import SensorLog
 
 
@@ -157,12 +158,16 @@ def replay(
         delay, source = float(gps_delay), "given (--gps-delay)"
     cfg = dataclasses.replace(cfg, gps_delay=delay, gps_velocity_delay=delay)
     pseudo = pseudo or PseudoConfig()
+    calibration = fit_calibration(log.mag) if pseudo.calibrate_magnetometer else None
+    if calibration is not None and calibration.applied:
+        log = dataclasses.replace(log, mag=calibration.apply(log.mag))
+    pseudo = dataclasses.replace(pseudo, calibrate_magnetometer=False)
     if pseudo.declination_deg is None:
         declination = log_declination(log)
         pseudo = dataclasses.replace(pseudo, declination_deg=declination.degrees)
     else:
         declination = Declination(pseudo.declination_deg, "given (--declination)")
-    sensors = pseudo_measurements(log, pseudo)
+    sensors, windows = pseudo_measurements_reported(log, pseudo)
     if len(sensors.inclinometer[0]) == 0 or len(sensors.compass[0]) == 0:
         raise ValueError(
             f"{log.source}: no usable inclinometer/compass pseudo-measurements "
@@ -187,7 +192,8 @@ def replay(
         "heading": {
             "declination_deg": declination.degrees,
             "declination_source": declination.source,
-            "field": field_check(log),
+            "field": {**field_check(log), **windows},
+            "calibration": None if calibration is None else calibration.summary(),
         },
         "resets": [
             {"t": float(t), "kind": k} for t, k in zip(est.resets.t, est.resets.kind, strict=True)

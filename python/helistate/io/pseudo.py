@@ -8,12 +8,15 @@ magnetometer.
   no sample.
 * Heading from the magnetometer, tilt-compensated with the same window's roll and pitch:
   ``m_level = R_y(θ) R_x(φ) m_body``, ``ψ = atan2(−m_level,y, m_level,x) + declination``,
-  the declination given, else the one the log's autopilot used (:mod:`helistate.io.magnetic`).
+  the declination given, else the one the log's autopilot used (:mod:`helistate.io.magnetic`),
+  from the magnetometer calibrated against the log's own data where that fit is good
+  (:mod:`helistate.io.magcal`).
 Averaging over a window (default 0.1 s, i.e. 10 Hz, the paper's rate) also filters vibration.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,7 +25,14 @@ from numpy.typing import NDArray
 from helistate import _native
 from helistate._arrays import FloatArray
 from helistate.io.flightlog import FlightLog
-from helistate.io.magnetic import log_declination
+from helistate.io.magcal import fit_calibration
+from helistate.io.magnetic import (
+    DIP_TOLERANCE_DEG,
+    FALLBACK_YEAR,
+    decimal_year,
+    log_declination,
+    model_field,
+)
 from helistate.rotations import wrap
 from helistate.sensorlog import SensorLog
 
@@ -39,6 +49,9 @@ class PseudoConfig:
     #: (:func:`helistate.io.magnetic.log_declination`).
     declination_deg: float | None = None
     use_gps_velocity: bool = False
+    #: Fit hard and soft iron to the log's magnetometer and use it where the fit is good
+    #: (:func:`helistate.io.magcal.fit_calibration`).
+    calibrate_magnetometer: bool = True
 
     def __post_init__(self) -> None:
         if not (self.rate_hz > 0 and np.isfinite(self.rate_hz)):
@@ -84,7 +97,31 @@ def heading_from_magnetometer(m: FloatArray, tilt: FloatArray, declination: floa
 def pseudo_measurements(log: FlightLog, config: PseudoConfig | None = None) -> SensorLog:
     """A :class:`SensorLog` with the log's IMU and GPS, and inclinometer and compass samples
     derived as the module docstring says."""
+    return pseudo_measurements_reported(log, config)[0]
+
+
+def _dip(m: FloatArray, f: FloatArray) -> FloatArray:
+    """Dip below the horizontal [deg] of field rows ``m`` against specific force rows ``f``."""
+    down = -f / np.linalg.norm(f, axis=1, keepdims=True)
+    mu = m / np.linalg.norm(m, axis=1, keepdims=True)
+    out: FloatArray = np.degrees(np.arcsin(np.clip(np.sum(mu * down, axis=1), -1.0, 1.0)))
+    return out
+
+
+def pseudo_measurements_reported(
+    log: FlightLog, config: PseudoConfig | None = None
+) -> tuple[SensorLog, dict[str, int]]:
+    """:func:`pseudo_measurements` and how many compass windows it dropped as disturbed.
+
+    Where the log has a fix and its magnetometer's dip agrees with the magnetic model's
+    inclination overall (within ``DIP_TOLERANCE_DEG``), a window whose dip departs from the
+    model's by more than that is a magnetometer seeing more than the Earth's field there
+    (motors, currents, iron nearby): it gives no compass sample and is counted. A log whose dip
+    disagrees overall keeps its windows (dropping them all would leave no heading); the
+    field check warns about it instead."""
     c = config or PseudoConfig()
+    if c.calibrate_magnetometer and len(log.mag):
+        log = dataclasses.replace(log, mag=fit_calibration(log.mag).apply(log.mag))
     declination = c.declination_deg
     if declination is None:
         declination = log_declination(log).degrees
@@ -96,10 +133,20 @@ def pseudo_measurements(log: FlightLog, config: PseudoConfig | None = None) -> S
     tilt = tilt_from_specific_force(f)
     incl_t, incl = wt[ok], tilt[ok]
     compass_t, compass = np.zeros(0), np.zeros(0)
+    dropped = 0
     if len(log.mag_t):
         mwin, mt, m = _window_means(log.mag_t, log.mag, t0, c.rate_hz)
         common, ia, im = np.intersect1d(win[ok], mwin, return_indices=True)
         if len(common):
+            keep = np.ones(len(common), dtype=bool)
+            if log.origin is not None:
+                year = decimal_year(log.utc) if log.utc is not None else FALLBACK_YEAR
+                inclination = model_field(*log.origin, year).inclination_deg
+                off = np.abs(_dip(m[im], f[ok][ia]) - inclination)
+                if np.median(off) <= DIP_TOLERANCE_DEG:
+                    keep = off <= DIP_TOLERANCE_DEG
+                    dropped = int(np.sum(~keep))
+            ia, im = ia[keep], im[keep]
             yaw = heading_from_magnetometer(m[im], incl[ia], np.radians(declination))
             compass_t, compass = np.maximum(incl_t[ia], mt[im]), yaw
             order = np.argsort(compass_t, kind="stable")
@@ -107,7 +154,7 @@ def pseudo_measurements(log: FlightLog, config: PseudoConfig | None = None) -> S
     gps_vel = None
     if c.use_gps_velocity and log.gps_velocity is not None:
         gps_vel = (log.gps_t, log.gps_velocity)
-    return SensorLog(
+    sensors = SensorLog(
         gyro=(log.imu_t, log.gyro),
         accel=(log.imu_t, log.accel),
         inclinometer=(incl_t, incl),
@@ -115,3 +162,4 @@ def pseudo_measurements(log: FlightLog, config: PseudoConfig | None = None) -> S
         gps=(log.gps_t, log.gps) if len(log.gps_t) else None,
         gps_velocity=gps_vel,
     )
+    return sensors, {"compass_windows_dropped": dropped, "compass_windows": len(compass_t)}
