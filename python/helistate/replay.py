@@ -148,9 +148,11 @@ def replay(
     GPS position and velocity are fused at their time of validity: ``gps_delay`` [s] if
     given, else the delay the log's autopilot assumed (:func:`log_gps_delay`); headings are
     true with the declination of ``pseudo`` if given, else the one the autopilot used
-    (:func:`helistate.io.magnetic.log_declination`). The metrics say which were used
-    (``delays``, ``heading``), and what the filters did beyond fusing (``resets``,
-    ``counters``, ``health``)."""
+    (:func:`helistate.io.magnetic.log_declination`), from the magnetometer calibrated against
+    the log's own data where that fit is good (:func:`helistate.io.magcal.fit_calibration`).
+    The metrics say which were used (``delays``, ``heading``: declination, calibration and
+    the field check, with the compass windows dropped), and what the filters did beyond
+    fusing (``resets``, ``counters``, ``health``)."""
     cfg = config or EstimatorConfig.replay()
     if gps_delay is None:
         delay, source = log_gps_delay(log)

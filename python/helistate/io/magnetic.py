@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from helistate._arrays import FloatArray
 from helistate.io.flightlog import FlightLog
 
 #: The date used for the magnetic model when a log has no UTC time (SITL logs, logs without a
@@ -129,6 +130,15 @@ def log_declination(log: FlightLog) -> Declination:
 DIP_TOLERANCE_DEG = 5.0
 
 
+def dip_deg(mag: FloatArray, specific_force: FloatArray) -> FloatArray:
+    """Dip below the horizontal [deg] of field rows ``mag`` against the gravity direction of
+    specific force rows ``specific_force`` (a vehicle not accelerating), any units."""
+    down = -specific_force / np.linalg.norm(specific_force, axis=1, keepdims=True)
+    m = mag / np.linalg.norm(mag, axis=1, keepdims=True)
+    out: FloatArray = np.degrees(np.arcsin(np.clip(np.sum(m * down, axis=1), -1.0, 1.0)))
+    return out
+
+
 def field_check(log: FlightLog) -> dict[str, object]:
     """How the log's magnetometer field compares with the Earth's: its dip below the horizontal
     (the angle to the gravity direction of the accelerometer at each magnetometer sample,
@@ -139,9 +149,7 @@ def field_check(log: FlightLog) -> dict[str, object]:
     if len(log.mag_t) < 2 or len(log.imu_t) < 2:
         return {"samples": len(log.mag_t)}
     f = np.column_stack([np.interp(log.mag_t, log.imu_t, log.accel[:, i]) for i in range(3)])
-    down = -f / np.linalg.norm(f, axis=1, keepdims=True)
-    m = log.mag / np.linalg.norm(log.mag, axis=1, keepdims=True)
-    dip = np.degrees(np.arcsin(np.clip(np.sum(m * down, axis=1), -1.0, 1.0)))
+    dip = dip_deg(log.mag, f)
     out: dict[str, object] = {
         "samples": len(dip),
         "dip_median_deg": float(np.median(dip)),

@@ -30,6 +30,7 @@ from helistate.io.magnetic import (
     DIP_TOLERANCE_DEG,
     FALLBACK_YEAR,
     decimal_year,
+    dip_deg,
     log_declination,
     model_field,
 )
@@ -100,14 +101,6 @@ def pseudo_measurements(log: FlightLog, config: PseudoConfig | None = None) -> S
     return pseudo_measurements_reported(log, config)[0]
 
 
-def _dip(m: FloatArray, f: FloatArray) -> FloatArray:
-    """Dip below the horizontal [deg] of field rows ``m`` against specific force rows ``f``."""
-    down = -f / np.linalg.norm(f, axis=1, keepdims=True)
-    mu = m / np.linalg.norm(m, axis=1, keepdims=True)
-    out: FloatArray = np.degrees(np.arcsin(np.clip(np.sum(mu * down, axis=1), -1.0, 1.0)))
-    return out
-
-
 def pseudo_measurements_reported(
     log: FlightLog, config: PseudoConfig | None = None
 ) -> tuple[SensorLog, dict[str, int]]:
@@ -142,7 +135,7 @@ def pseudo_measurements_reported(
             if log.origin is not None:
                 year = decimal_year(log.utc) if log.utc is not None else FALLBACK_YEAR
                 inclination = model_field(*log.origin, year).inclination_deg
-                off = np.abs(_dip(m[im], f[ok][ia]) - inclination)
+                off = np.abs(dip_deg(m[im], f[ok][ia]) - inclination)
                 if np.median(off) <= DIP_TOLERANCE_DEG:
                     keep = off <= DIP_TOLERANCE_DEG
                     dropped = int(np.sum(~keep))

@@ -670,13 +670,12 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         let attitude_aiding = matches!(p.stream, Stream::Inclinometer | Stream::Compass);
         match report.outcome {
             UpdateOutcome::Accepted => {
-                if let (Some(b), Some(a)) = (attitude_before, self.attitude.nominal())
-                    && attitude_aiding
-                {
-                    self.position.attitude_corrected(&(a.q * b.q.inverse()));
-                }
-                if let (Some(b), Some(a)) = (attitude_before, self.attitude.nominal()) {
-                    let after = (a, self.position.nominal());
+                if let (Some(b), Some(&a)) = (attitude_before, self.attitude.nominal()) {
+                    if attitude_aiding {
+                        // The held acceleration was rotated with the attitude before.
+                        self.position.attitude_corrected(&(a.q * b.q.inverse()));
+                    }
+                    let after = (&a, self.position.nominal());
                     self.predictor
                         .corrected((&b, position_before.as_ref()), after);
                 }

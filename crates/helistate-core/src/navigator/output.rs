@@ -18,7 +18,7 @@
 use super::buffer::Ring;
 use crate::attitude::{AttitudeFilter, NominalAttitude};
 use crate::error::Result;
-use crate::position::{GRAVITY_NED, Kinematics, NominalPosition, PositionFilter};
+use crate::position::{Kinematics, NominalPosition, PositionFilter};
 use crate::rotation::{Quat, exp_local};
 use nalgebra::Vector3;
 
@@ -327,19 +327,13 @@ impl<const B: usize> Predictor<B> {
         };
         let dr_c = after.0.q * before.0.q.inverse();
         if let (Some(b), Some(a), true) = (before.1, after.1, s.position.is_some()) {
-            // The raw point that maps to `before`: the anchor's map inverted,
-            // `u = u₀ + δRᵀ(u_h − u₁ − gΔt) + gΔt`, `r = r₀ + u₀Δt + δRᵀ(r_h − r₁ − u₁Δt − gΔt²/2) + gΔt²/2`.
+            // The raw point that maps to `before`: the anchor's map inverted.
             let a0 = &self.anchor;
-            let dt = b.t - a0.t;
-            let g = GRAVITY_NED * dt;
-            let back = a0.dr.inverse();
-            let from = Kinematics {
-                velocity: a0.from.velocity + back * (b.velocity - a0.to.velocity - g) + g,
-                position: a0.from.position
-                    + a0.from.velocity * dt
-                    + back * (b.position - a0.to.position - a0.to.velocity * dt - g * (0.5 * dt))
-                    + g * (0.5 * dt),
+            let before = Kinematics {
+                velocity: b.velocity,
+                position: b.position,
             };
+            let from = before.carried(b.t - a0.t, &a0.to, &a0.from, &a0.dr.inverse());
             self.anchor.t = b.t;
             self.anchor.from = from;
             self.anchor.to = Kinematics {
@@ -350,7 +344,7 @@ impl<const B: usize> Predictor<B> {
                 p.accel_bias = a.accel_bias;
                 let dc = a.accel_correction - b.accel_correction;
                 if dc != Vector3::zeros() {
-                    let dc_raw = back * dc;
+                    let dc_raw = self.anchor.dr.inverse() * dc;
                     shift_for_coupling(&mut self.position_marks, p, &dc_raw, a.t);
                 }
             }

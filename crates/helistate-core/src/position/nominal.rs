@@ -17,6 +17,22 @@ pub struct Kinematics {
     pub position: Vector3<f64>,
 }
 
+impl Kinematics {
+    /// This point, `dt` after the instant at which the trajectory it lies on passed `from`,
+    /// moved to the trajectory that passed `to` then, rotated by `dr` from it (NED frame):
+    /// `u = u₁ + δR (u − u₀ − gΔt) + gΔt`, `r = r₁ + u₁Δt + δR (r − r₀ − u₀Δt − gΔt²/2) + gΔt²/2`.
+    /// With `to`, `from` swapped and `δR⁻¹` it is its own inverse.
+    pub fn carried(&self, dt: f64, from: &Kinematics, to: &Kinematics, dr: &Quat) -> Kinematics {
+        let g = GRAVITY_NED;
+        let dv = self.velocity - from.velocity - g * dt;
+        let dp = self.position - from.position - from.velocity * dt - g * (0.5 * dt * dt);
+        Kinematics {
+            velocity: to.velocity + dr * dv + g * dt,
+            position: to.position + to.velocity * dt + dr * dp + g * (0.5 * dt * dt),
+        }
+    }
+}
+
 /// Position, velocity (NED) and accelerometer bias integrated from specific force.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NominalPosition {
@@ -97,15 +113,14 @@ impl NominalPosition {
     /// Integration commutes with this map (a rotation, a boost and a shift of the frame in
     /// which gravity is removed), so it may be applied before or after integrating.
     pub fn carry(&mut self, t0: f64, from: &Kinematics, to: &Kinematics, dr: &Quat) {
-        let dt = self.t - t0;
-        let g = GRAVITY_NED;
-        let dv = self.velocity - from.velocity - g * dt;
-        let dp = self.position - from.position - from.velocity * dt - g * (0.5 * dt * dt);
-        self.velocity = to.velocity + dr * dv + g * dt;
-        self.position = to.position + to.velocity * dt + dr * dp + g * (0.5 * dt * dt);
-        if let Some((t, a)) = self.last {
-            self.last = Some((t, dr * (a - g) + g));
-        }
+        let here = Kinematics {
+            velocity: self.velocity,
+            position: self.position,
+        };
+        let moved = here.carried(self.t - t0, from, to, dr);
+        self.velocity = moved.velocity;
+        self.position = moved.position;
+        self.rotate_held_acceleration(dr);
     }
 
     /// Re-rotates the held acceleration after the attitude it was rotated with was corrected
