@@ -58,7 +58,7 @@ def test_same_seed_same_metrics_different_seed_differs(tmp_path: Path) -> None:
 
 
 def test_interrupted_paper_leaves_no_half_written_files(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     import helistate.plots
 
@@ -66,8 +66,8 @@ def test_interrupted_paper_leaves_no_half_written_files(
         raise KeyboardInterrupt
 
     monkeypatch.setattr(helistate.plots, "closed_loop_figure", interrupt)
-    with pytest.raises(KeyboardInterrupt):
-        main(["paper", "--out", str(tmp_path / "p")])
+    assert main(["paper", "--out", str(tmp_path / "p")]) == 130
+    assert "interrupted" in capsys.readouterr().err
     left = sorted(p.name for p in (tmp_path / "p").iterdir())
     # Figures written before the interrupt are complete; nothing partial, no metrics claiming
     # a finished run.
@@ -133,5 +133,8 @@ def test_montecarlo_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     printed = capsys.readouterr().out
     for name in ("nees.png", "montecarlo.json", "scenario.toml", "report.html"):
         assert f"wrote {out / name}" in printed
-    assert main(["montecarlo", "--runs", "1", "--out", str(out)]) == 2
-    assert "runs: value 1" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:
+        main(["montecarlo", "--runs", "1", "--out", str(out)])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "--runs: 1: must be at least 2" in err and "runs of" not in err

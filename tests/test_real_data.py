@@ -34,7 +34,8 @@ import numpy as np
 import pytest
 
 import helistate
-from helistate.allan import read_static_csv, resample_uniform
+from helistate.allan import resample_uniform
+from helistate.io.imu_csv import read_imu_csv
 from helistate.cli import main
 from helistate.io import read_log
 from helistate.io.readers import LogError
@@ -221,7 +222,7 @@ def test_allan_on_the_static_mpu6050_record(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     src = DATA / "sensorfusion_mpu6050_static/mpu6050_static_10min.csv"
-    t, gyro, _ = read_static_csv(str(src))
+    t, gyro, _ = read_imu_csv(src)
     rate, _ = resample_uniform(t, gyro)
     assert 95 < rate < 105  # jittery ~99 Hz stamps, resampled at the mean rate
     out = tmp_path / "allan"

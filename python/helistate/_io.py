@@ -1,13 +1,23 @@
-"""Output files are written to a temporary name and renamed (docs/DESIGN.md §7)."""
+"""Output files are written to a temporary name and renamed (docs/DESIGN.md §7), with the
+permissions any other new file would get (``mkstemp`` alone makes them owner-only)."""
 
 from __future__ import annotations
 
 import contextlib
+import json
+import math
 import os
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
+
+
+def _umask() -> int:
+    # The process umask can only be read by setting it; put it straight back.
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 @contextlib.contextmanager
@@ -16,6 +26,7 @@ def _atomic(path: str | os.PathLike[str], mode: str) -> Iterator[IO[Any]]:
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     try:
+        os.chmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, mode) as f:
             yield f
             f.flush()
@@ -40,3 +51,24 @@ def atomic_binary(path: str | os.PathLike[str]) -> Iterator[IO[bytes]]:
     """Binary counterpart of :func:`atomic_text`."""
     with _atomic(path, "wb") as f:
         yield f
+
+
+def strict_json(value: Any) -> Any:
+    """``value`` with every non-finite float replaced by ``None`` (JSON has no NaN or
+    infinity; ``json.dump`` would write the invalid tokens ``NaN`` and ``Infinity``)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [strict_json(v) for v in value]
+    if hasattr(value, "tolist"):  # NumPy scalars and arrays
+        return strict_json(value.tolist())
+    return value
+
+
+def write_json(path: str | os.PathLike[str], data: Any) -> None:
+    """Strict JSON (non-finite numbers as ``null``), indented and sorted, written atomically."""
+    with atomic_text(path) as f:
+        json.dump(strict_json(data), f, indent=2, sort_keys=True, allow_nan=False)
+        f.write("\n")

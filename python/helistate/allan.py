@@ -17,7 +17,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from helistate import _native
 from helistate._arrays import FloatArray
 from helistate.config import EstimatorConfig
 
@@ -83,6 +82,15 @@ class NoiseFit:
         return out
 
 
+def relative_uncertainty(taus: FloatArray, duration: float) -> FloatArray:
+    """1σ relative uncertainty of an Allan deviation at ``taus`` from a record of
+    ``duration``: ``1/√(2(T/τ − 1))`` for ``T/τ`` independent clusters (Lesage & Audoin
+    1973), the error bars of the plot."""
+    clusters = np.maximum(duration / taus, 1.0 + 1e-12)
+    out: FloatArray = 1.0 / np.sqrt(2.0 * (clusters - 1.0))
+    return out
+
+
 def fit_noise(
     taus: FloatArray, adev: FloatArray, duration: float, min_tau: float = 0.0
 ) -> NoiseFit:
@@ -130,27 +138,9 @@ def fit_noise(
         ok = (parts[:, i] >= 0.5 * total) & (clusters >= 10.0) & (parts[:, i] > 0)
         identifiable[name] = bool(np.any(ok))
         uncertainty[name] = (
-            float(np.min(1.0 / np.sqrt(2.0 * (clusters[ok] - 1.0)))) if np.any(ok) else math.inf
+            float(np.min(relative_uncertainty(taus[ok], duration))) if np.any(ok) else math.inf
         )
     return NoiseFit(math.sqrt(n2), math.sqrt(b2), math.sqrt(k2), identifiable, uncertainty)
-
-
-def read_static_csv(path: str) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """A static IMU CSV with columns ``t_s, gyro_{x,y,z}_dps, acc_{x,y,z}_g`` (e.g. the
-    sensorfusion MPU6050 set, axes x forward, y left, z up): returns ``t`` [s], gyro [rad/s]
-    and specific force [m/s²], rotated from FLU to the body FRD frame (y and z negated)."""
-    data = np.genfromtxt(path, delimiter=",", names=True)
-    need = ["t_s", *(f"gyro_{a}_dps" for a in "xyz"), *(f"acc_{a}_g" for a in "xyz")]
-    names = data.dtype.names or ()
-    missing = [c for c in need if c not in names]
-    if missing:
-        raise ValueError(f"{path}: missing columns {missing} (found {list(names)})")
-    flu_to_frd = np.array([1.0, -1.0, -1.0])
-    gyro = np.column_stack([data[f"gyro_{a}_dps"] for a in "xyz"]) * np.radians(1.0) * flu_to_frd
-    acc = (
-        np.column_stack([data[f"acc_{a}_g"] for a in "xyz"]) * _native.STANDARD_GRAVITY * flu_to_frd
-    )
-    return np.asarray(data["t_s"], dtype=np.float64), gyro, acc
 
 
 AXES = ("gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z")
@@ -167,6 +157,8 @@ class Characterisation:
     curves: dict[str, tuple[FloatArray, FloatArray, NoiseFit]]
     config: EstimatorConfig
     notes: list[str]
+    #: Cluster times below this were left out of the fits (the sensor's anti-alias filter).
+    min_tau_s: float
 
     def axes_summary(self) -> dict[str, dict[str, object]]:
         """Per axis the fitted terms, what is identifiable and the relative uncertainties."""
@@ -192,9 +184,10 @@ def characterise(
     rate, samples = resample_uniform(t, np.hstack([gyro, accel]))
     duration = len(samples) / rate
     curves = {}
+    min_tau = 10.0 / rate
     for j, name in enumerate(AXES):
         taus, adev = overlapping_adev(samples[:, j], rate)
-        curves[name] = (taus, adev, fit_noise(taus, adev, duration, min_tau=10.0 / rate))
+        curves[name] = (taus, adev, fit_noise(taus, adev, duration, min_tau=min_tau))
     notes, values = [], {}
     for key, group, term in [
         ("gyro_rate_noise_density", "gyro", "white"),
@@ -209,4 +202,4 @@ def characterise(
         else:
             notes.append(f"{key}: not identifiable from {duration:.0f} s; kept the default")
     config = EstimatorConfig.from_dict({**EstimatorConfig.replay().to_dict(), **values})
-    return Characterisation(rate, duration, curves, config, notes)
+    return Characterisation(rate, duration, curves, config, notes, min_tau)

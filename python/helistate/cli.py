@@ -3,16 +3,16 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from helistate import __version__
-from helistate._io import atomic_text
+from helistate._io import write_json
+from helistate.io.imu_csv import CSV_PRESETS
 
 if TYPE_CHECKING:
     from helistate.scenario import Scenario
@@ -35,27 +35,31 @@ def _write_results(
     data: dict[str, object],
     sc: Scenario,
     title: str,
-    figures: list[Path],
+    figures: Sequence[tuple[Path, str]],
     command: str,
-    sections: Sequence[tuple[str, str]] = (),
+    sections: Sequence[str] = (),
+    skip: Sequence[str] = (),
 ) -> list[Path]:
-    """``json_name``, ``scenario.toml`` and ``report.html`` (with the scenario and any other
-    ``sections``) in ``out``, each written atomically; returns their paths."""
-    from helistate.report import write_report
+    """``json_name``, ``scenario.toml`` and a self-contained ``report.html`` (figures, the
+    metrics in tables, other ``sections``, the scenario in the footer) in ``out``, each
+    written atomically; returns their paths."""
+    from helistate.report import embedded_figure, metrics_tables, section, write_report
 
     path = out / json_name
-    with atomic_text(path) as f:
-        json.dump(data, f, indent=2, sort_keys=True)
+    write_json(path, data)
     scenario_path = out / "scenario.toml"
     sc.to_toml(scenario_path)
     report = out / "report.html"
     write_report(
         report,
         title,
-        data,
-        [str(p) for p in figures],
+        [
+            *(embedded_figure(f, caption) for f, caption in figures),
+            section("Metrics", metrics_tables(data, skip=skip)),
+            *sections,
+        ],
         command.format(scenario=scenario_path),
-        sections=[*sections, ("Scenario", scenario_path.read_text(encoding="utf-8"))],
+        configuration=[("Scenario (scenario.toml)", scenario_path.read_text(encoding="utf-8"))],
     )
     return [path, scenario_path, report]
 
@@ -94,13 +98,21 @@ def _paper(args: argparse.Namespace) -> int:
     quaternion_figure(view, figures[1])
     position_velocity_figure(view, figures[2])
     closed_loop_figure(x.baseline, x.runs, figures[3])
+    captions = [
+        "Fig. 1: attitude and height against their commands, and the four controls "
+        "(SDRE on the true state, no sensor noise)",
+        "Fig. 2: the quaternion's scalar part, true, filtered, measured and dead-reckoned, "
+        "and the attitude error with the filter's 3σ",
+        "Fig. 3: position and velocity error, filter against dead reckoning and GPS",
+        "Fig. 4: the closed loop with the controller fed by each state source",
+    ]
     written = _write_results(
         out,
         "metrics.json",
         {"version": __version__, **x.metrics},
         sc,
         f"helistate: the paper's experiments ({sc.vehicle}, seed {args.seed})",
-        figures,
+        list(zip(figures, captions, strict=True)),
         f"helistate paper --out {args.out} --scenario {{scenario}} --seed {args.seed}",
         [
             filter_events(
@@ -185,10 +197,23 @@ def _simulate(args: argparse.Namespace) -> int:
         f"{r.counters['gps']['rejected']} rejected",
         flush=True,
     )
-    path = out / "summary.json"
-    with atomic_text(path) as f:
-        json.dump(summary, f, indent=2, sort_keys=True)
-    for p in [arrays, *figures, path]:
+    from helistate.report import filter_events
+
+    captions = [title, "attitude error, filter vs dead reckoning, with the filter's 3σ"]
+    captions.append("position and velocity error, filter vs dead reckoning and GPS")
+    written = _write_results(
+        out,
+        "summary.json",
+        summary,
+        sc,
+        title,
+        list(zip(figures, captions, strict=False)),
+        f"helistate simulate {{scenario}} --feedback {args.feedback} --seed {args.seed}"
+        + (" --noise-free" if args.noise_free else ""),
+        [filter_events(summary["filter"]["resets"], r.counters, r.health)],
+        skip=["filter"],
+    )
+    for p in [arrays, *figures, *written]:
         print(f"wrote {p}")
     return 0
 
@@ -216,7 +241,7 @@ def _montecarlo(args: argparse.Namespace) -> int:
         {"version": __version__, **mc.summary},
         sc,
         f"Closed-loop filter consistency over {args.runs} runs",
-        [fig],
+        [(fig, "seed-averaged NEES of both filters against their χ² interval")],
         f"helistate montecarlo --scenario {{scenario}} --runs {args.runs} --seed {args.seed}",
     )
     for name in ("attitude", "position"):
@@ -224,7 +249,8 @@ def _montecarlo(args: argparse.Namespace) -> int:
         lo, hi = m["band"]
         print(
             f"{name:>8}: ANEES {m['anees']:.2f} ({m['dof']} dof), "
-            f"{m['fraction_inside']:.1%} of samples inside [{lo:.2f}, {hi:.2f}]"
+            f"{m['fraction_inside']:.1%} of samples inside [{lo:.2f}, {hi:.2f}] "
+            f"(from t = {mc.summary['settle_s']:g} s on: the filters' start-up is left out)"
         )
     for p in (fig, *written):
         print(f"wrote {p}")
@@ -233,10 +259,18 @@ def _montecarlo(args: argparse.Namespace) -> int:
 
 def _replay(args: argparse.Namespace) -> int:
     from helistate.config import EstimatorConfig
+    from helistate.interactive import replay_plots
     from helistate.io import PseudoConfig, read_log
     from helistate.plots import replay_attitude_figure, replay_position_figure
     from helistate.replay import replay
-    from helistate.report import filter_events, write_report
+    from helistate.report import (
+        embedded_figure,
+        filter_events,
+        metrics_tables,
+        replay_comparison,
+        section,
+        write_report,
+    )
 
     out = Path(args.out)
     print(f"[1/3] reading {args.log} ...", flush=True)
@@ -264,57 +298,64 @@ def _replay(args: argparse.Namespace) -> int:
             "the magnetometer's dip left the Earth's field's",
             flush=True,
         )
-    if field.get("dip_spread_deg", 0.0) > 3.0:
-        print(
-            f"      warning: the magnetometer's dip wanders by ±{field['dip_spread_deg']:.1f}° "
-            "(the Earth's field's is fixed): headings from it are suspect",
-            flush=True,
-        )
-    if field.get("consistent_with_model") is False:
-        print(
-            f"      warning: the magnetometer's dip ({field['dip_median_deg']:.1f}°) is "
-            f"{field['dip_minus_model_deg']:+.1f}° off the Earth's field here "
-            f"({field['model_inclination_deg']:.1f}°): headings from it are suspect",
-            flush=True,
-        )
     for reset in r.metrics["resets"]:
         print(f"      reset at {reset['t']:.2f} s: {reset['kind']}", flush=True)
+    for w in r.metrics["warnings"]:
+        print(f"      warning: {w}", flush=True)
     print("[3/3] figures and report ...", flush=True)
     out.mkdir(parents=True, exist_ok=True)
-    figures = [out / "replay_attitude.png"]
-    replay_attitude_figure(r, figures[0])
+    figures = [(out / "replay_attitude.png", "roll, pitch and yaw: helistate, autopilot, truth")]
+    replay_attitude_figure(r, figures[0][0])
     if r.estimate.position is not None:
-        figures.append(out / "replay_position.png")
-        replay_position_figure(r, figures[-1])
+        figures.append((out / "replay_position.png", "NED position: helistate, GPS, autopilot"))
+        replay_position_figure(r, figures[-1][0])
     path = out / "replay.json"
-    with atomic_text(path) as f:
-        json.dump(r.metrics, f, indent=2, sort_keys=True)
+    write_json(path, r.metrics)
     report = out / "report.html"
+    head, plots = replay_plots(r)
     write_report(
         report,
         f"Replay of {Path(args.log).name}",
-        r.metrics,
-        [str(f) for f in figures],
-        f"helistate replay {args.log} --out {args.out}",
-        [filter_events(r.metrics["resets"], r.metrics["counters"], r.metrics["health"])],
+        [
+            section("Comparison", replay_comparison(r.metrics)),
+            section("Time series (drag to pan, scroll to zoom, click a legend to hide)", plots),
+            filter_events(r.metrics["resets"], r.metrics["counters"], r.metrics["health"]),
+            section("Metrics", metrics_tables(r.metrics, skip=["resets", "counters", "health"])),
+            *(embedded_figure(f, c) for f, c in figures),
+        ],
+        f"helistate replay {args.log} --out {args.out}"
+        + (f" --config {args.config}" if args.config else ""),
+        configuration=[("Estimator configuration", r.config.toml_text())],
+        head=head,
+        warnings=r.metrics["warnings"],
     )
     if "vs_autopilot" in r.metrics:
         a = r.metrics["vs_autopilot"]["attitude_deg"]
         print("vs autopilot, RMS [deg]: " + ", ".join(f"{k} {v['rms']:.2f}" for k, v in a.items()))
-    for p in [*figures, path, report]:
+    for p in [*(f for f, _ in figures), path, report]:
         print(f"wrote {p}")
     return 0
 
 
 def _allan(args: argparse.Namespace) -> int:
-    from helistate.allan import characterise, read_static_csv
+    from helistate.allan import characterise
     from helistate.io import read_log
+    from helistate.io.imu_csv import read_imu_csv
     from helistate.plots import allan_figure
+    from helistate.report import embedded_figure, section, table, write_report
 
     src = Path(args.input)
     print(f"[1/3] reading {src} ...", flush=True)
     if src.suffix.lower() == ".csv":
-        t, gyro, accel = read_static_csv(str(src))
+        t, gyro, accel = read_imu_csv(
+            src,
+            args.preset,
+            columns=tuple(args.columns.split(",")) if args.columns else None,
+            gyro_unit=args.gyro_unit,
+            accel_unit=args.accel_unit,
+            time_unit=args.time_unit,
+            frame=args.frame,
+        )
     else:
         log = read_log(src)
         t, gyro, accel = log.imu_t, log.gyro, log.accel
@@ -323,92 +364,254 @@ def _allan(args: argparse.Namespace) -> int:
     print(f"      resampled at {c.rate_hz:.1f} Hz, {c.duration_s:.0f} s", flush=True)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    print("[3/3] plot, results and estimator config ...", flush=True)
+    print("[3/3] plot, results, estimator config and report ...", flush=True)
     fig = out / "allan.png"
-    allan_figure(c.curves, {"gyro": "rad/s", "accel": "m/s²"}, fig)
+    allan_figure(c, {"gyro": "rad/s", "accel": "m/s²"}, fig)
     summary = {
         "source": str(src),
         "rate_hz": c.rate_hz,
         "duration_s": c.duration_s,
+        "fit_min_tau_s": c.min_tau_s,
         "axes": c.axes_summary(),
     }
     path = out / "allan.json"
-    with atomic_text(path) as f:
-        json.dump(summary, f, indent=2, sort_keys=True)
+    write_json(path, summary)
     toml = out / "estimator.toml"
     c.config.to_toml(toml, c.notes)
+    rows = [
+        [
+            name,
+            fit.white,
+            fit.relative_uncertainty["white"],
+            fit.bias_instability,
+            fit.random_walk,
+            fit.relative_uncertainty["random_walk"],
+        ]
+        for name, (_, _, fit) in c.curves.items()
+    ]
+    fits = table(
+        ["axis", "N (white)", "± rel.", "B (instability)", "K (random walk)", "± rel."],
+        rows,
+        "Fitted noise terms (SI: rad/s/√Hz, rad/s, rad/s²/√Hz for gyros; m/s² for accelerometers)",
+    )
+    report = out / "report.html"
+    write_report(
+        report,
+        f"Allan deviation of {src.name}",
+        [
+            embedded_figure(fig, "overlapping Allan deviation per axis with 1σ bars and the fit"),
+            section("Fit", fits + "<ul>" + "".join(f"<li>{n}</li>" for n in c.notes) + "</ul>"),
+        ],
+        " ".join(["helistate allan", str(src), "--out", str(out), *_csv_options(args)]),
+        configuration=[("Estimator configuration (estimator.toml)", c.config.toml_text(c.notes))],
+        warnings=[n for n in c.notes if "not identifiable" in n],
+    )
     for n in c.notes:
         print(n)
-    for p in (fig, path, toml):
+    for p in (fig, path, toml, report):
         print(f"wrote {p}")
     return 0
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``helistate`` command."""
-    p = argparse.ArgumentParser(prog="helistate", description=__doc__)
+def _csv_options(args: argparse.Namespace) -> list[str]:
+    opts = []
+    for name in ("preset", "columns", "gyro_unit", "accel_unit", "time_unit", "frame"):
+        v = getattr(args, name)
+        if v is not None:
+            opts += [f"--{name.replace('_', '-')}", v]
+    return opts
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows every option's default, except where there is none to show."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        if action.default in (None, False, argparse.SUPPRESS) or "%(default)" in text:
+            return text
+        return super()._get_help_string(action)
+
+
+def _input_file(kind: str) -> Callable[[str], str]:
+    """An argparse type for a readable regular file, named ``kind`` in the error."""
+
+    def check(value: str) -> str:
+        p = Path(value)
+        if not p.exists():
+            raise argparse.ArgumentTypeError(f"{kind} {value}: no such file")
+        if not p.is_file():
+            raise argparse.ArgumentTypeError(f"{kind} {value}: not a regular file")
+        return value
+
+    return check
+
+
+def _out_dir(value: str) -> str:
+    p = Path(value)
+    if p.exists() and not p.is_dir():
+        raise argparse.ArgumentTypeError(f"{value}: exists and is not a folder")
+    return value
+
+
+def _int_at_least(low: int) -> Callable[[str], int]:
+    def check(value: str) -> int:
+        try:
+            n = int(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"invalid int value: {value!r}") from None
+        if n < low:
+            raise argparse.ArgumentTypeError(f"{n}: must be at least {low}")
+        return n
+
+    return check
+
+
+def _non_negative(value: str) -> float:
+    try:
+        x = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid float value: {value!r}") from None
+    if not (x >= 0.0 and np.isfinite(x)):
+        raise argparse.ArgumentTypeError(f"{value}: must be a finite number >= 0")
+    return x
+
+
+def _positive(value: str) -> float:
+    x = _non_negative(value)
+    if x == 0.0:
+        raise argparse.ArgumentTypeError(f"{value}: must be > 0")
+    return x
+
+
+FEEDBACKS = ["truth", "sensors", "dead_reckoning", "filter"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``helistate`` argument parser (one sub-command per job)."""
+    p = argparse.ArgumentParser(prog="helistate", description=__doc__, formatter_class=_Formatter)
     p.add_argument("--version", action="version", version=f"helistate {__version__}")
+    p.add_argument("--debug", action="store_true", help="show the Python traceback of an error too")
     sub = p.add_subparsers(dest="command", required=True)
-    paper = sub.add_parser("paper", help="reproduce the paper's experiments into a folder")
-    paper.add_argument("--out", default="out/paper", help="output folder (default out/paper)")
-    paper.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
-    paper.add_argument("--vehicle", default="a109", choices=["a109", "xcell"])
-    paper.add_argument("--scenario", help="scenario TOML (default: Scenario.paper(vehicle))")
-    paper.add_argument("--duration", type=float, help="override the scenario's length [s]")
+
+    def command(name: str, text: str) -> argparse.ArgumentParser:
+        return sub.add_parser(name, help=text, description=text, formatter_class=_Formatter)
+
+    scenario_file = _input_file("scenario")
+    paper = command("paper", "reproduce the paper's experiments into a folder")
+    paper.add_argument("--out", type=_out_dir, default="out/paper", help="output folder")
+    paper.add_argument("--seed", type=int, default=0, help="noise seed")
+    paper.add_argument("--vehicle", default="a109", choices=["a109", "xcell"], help="vehicle")
+    paper.add_argument(
+        "--scenario", type=scenario_file, help="scenario TOML (default: Scenario.paper(vehicle))"
+    )
+    paper.add_argument(
+        "--duration", type=_positive, help="override the scenario's length [s] (default: its own)"
+    )
     paper.set_defaults(func=_paper)
-    sim = sub.add_parser("simulate", help="one closed-loop run of a scenario, arrays and figures")
-    sim.add_argument("scenario", help="scenario TOML (see helistate.Scenario)")
+    sim = command("simulate", "one closed-loop run of a scenario: arrays, figures, report")
+    sim.add_argument("scenario", type=scenario_file, help="scenario TOML (see helistate.Scenario)")
     sim.add_argument(
-        "--feedback", default="filter", choices=["truth", "sensors", "dead_reckoning", "filter"]
+        "--feedback", default="filter", choices=FEEDBACKS, help="state the controller is fed"
     )
-    sim.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    sim.add_argument("--seed", type=int, default=0, help="noise seed")
     sim.add_argument("--noise-free", action="store_true", help="remove all sensor noise")
-    sim.add_argument("--out", default="out/simulate", help="output folder (default out/simulate)")
-    sim.add_argument("--duration", type=float, help="override the scenario's length [s]")
-    sim.set_defaults(func=_simulate)
-    mc = sub.add_parser("montecarlo", help="filter consistency (NEES) over many closed-loop runs")
-    mc.add_argument("--scenario", help="scenario TOML (default: Scenario.paper(vehicle))")
-    mc.add_argument("--vehicle", default="a109", choices=["a109", "xcell"])
-    mc.add_argument("--runs", type=int, default=30, help="number of seeds (default 30)")
-    mc.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
-    mc.add_argument(
-        "--feedback", default="filter", choices=["truth", "sensors", "dead_reckoning", "filter"]
+    sim.add_argument("--out", type=_out_dir, default="out/simulate", help="output folder")
+    sim.add_argument(
+        "--duration", type=_positive, help="override the scenario's length [s] (default: its own)"
     )
-    mc.add_argument("--duration", type=float, help="override the scenario's length [s]")
-    mc.add_argument("--out", default="out/montecarlo", help="output folder")
+    sim.set_defaults(func=_simulate)
+    mc = command("montecarlo", "filter consistency (NEES) over many closed-loop runs")
+    mc.add_argument(
+        "--scenario", type=scenario_file, help="scenario TOML (default: Scenario.paper(vehicle))"
+    )
+    mc.add_argument("--vehicle", default="a109", choices=["a109", "xcell"], help="vehicle")
+    mc.add_argument("--runs", type=_int_at_least(2), default=30, help="number of seeds (>= 2)")
+    mc.add_argument("--seed", type=int, default=0, help="first seed")
+    mc.add_argument(
+        "--feedback", default="filter", choices=FEEDBACKS, help="state the controller is fed"
+    )
+    mc.add_argument(
+        "--duration", type=_positive, help="override the scenario's length [s] (default: its own)"
+    )
+    mc.add_argument("--out", type=_out_dir, default="out/montecarlo", help="output folder")
     mc.set_defaults(func=_montecarlo)
-    rp = sub.add_parser("replay", help="run the filters on a real flight log and compare")
-    rp.add_argument("log", help="flight log (.ulg, .px4log)")
-    rp.add_argument("--out", default="out/replay", help="output folder (default out/replay)")
-    rp.add_argument("--config", help="estimator config TOML (default: EstimatorConfig.replay())")
+    rp = command("replay", "run the filters on a real flight log and compare")
+    rp.add_argument(
+        "log", type=_input_file("log"), help="flight log: PX4 .ulg or .px4log, ArduPilot .bin"
+    )
+    rp.add_argument("--out", type=_out_dir, default="out/replay", help="output folder")
+    rp.add_argument(
+        "--config",
+        type=_input_file("config"),
+        help="estimator config TOML (default: EstimatorConfig.replay())",
+    )
     rp.add_argument(
         "--declination",
         type=float,
         help="magnetic declination [deg, east positive] (default: the log's own, e.g. "
         "EKF2_MAG_DECL or COMPASS_DEC, else the World Magnetic Model at the first fix)",
     )
-    rp.add_argument("--settle", type=float, default=2.0, help="settling time excluded [s]")
+    rp.add_argument("--settle", type=_non_negative, default=2.0, help="settling time excluded [s]")
     rp.add_argument(
         "--gps-delay",
-        type=float,
+        type=_non_negative,
         help="GPS delay [s] (default: the log's own, e.g. EKF2_GPS_DELAY or GPS_DELAY_MS)",
     )
     rp.set_defaults(func=_replay)
-    al = sub.add_parser("allan", help="Allan deviation of a static IMU recording, fit, config")
-    al.add_argument("input", help="static recording: log (.ulg, .px4log) or CSV")
-    al.add_argument("--out", default="out/allan", help="output folder (default out/allan)")
+    al = command("allan", "Allan deviation of a static IMU recording, noise fit, config")
+    al.add_argument(
+        "input",
+        type=_input_file("input"),
+        help="static recording: a log (.ulg, .px4log, .bin) or a CSV",
+    )
+    al.add_argument("--out", type=_out_dir, default="out/allan", help="output folder")
+    al.add_argument(
+        "--preset",
+        choices=sorted(CSV_PRESETS),
+        help="CSV layout (default: recognised from the header)",
+    )
+    al.add_argument(
+        "--columns",
+        help="CSV columns t,gx,gy,gz,ax,ay,az by name (default: the preset's)",
+    )
+    al.add_argument("--gyro-unit", choices=["deg/s", "rad/s"], help="CSV gyro unit")
+    al.add_argument("--accel-unit", choices=["g", "m/s2"], help="CSV accelerometer unit")
+    al.add_argument("--time-unit", choices=["s", "ms", "us"], help="CSV time unit")
+    al.add_argument(
+        "--frame", choices=["frd", "flu"], help="CSV sensor axes (converted to body FRD)"
+    )
     al.set_defaults(func=_allan)
-    args = p.parse_args(argv)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``helistate`` command: 0 on success, 2 for a user error (bad
+    argument, missing or unreadable file, invalid value; one line on stderr, no traceback
+    unless ``--debug``), 3 when a simulation diverged, 130 when interrupted."""
+    args = build_parser().parse_args(argv)
     from helistate.simulate import SimulationError
 
     try:
         return int(args.func(args))
-    except ValueError as e:
-        print(f"helistate: error: {e}", file=sys.stderr)
-        return 2
     except SimulationError as e:
+        if args.debug:
+            raise
         print(f"helistate: the simulation diverged {e}", file=sys.stderr)
         return 3
+    except (ValueError, OSError) as e:
+        if args.debug:
+            raise
+        print(f"helistate: error: {_describe(e)}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("helistate: interrupted; finished outputs were kept whole", file=sys.stderr)
+        return 130
+
+
+def _describe(e: BaseException) -> str:
+    if isinstance(e, OSError) and e.filename is not None:
+        return f"{e.filename}: {e.strerror or e}"
+    return str(e)
 
 
 if __name__ == "__main__":

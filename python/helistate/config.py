@@ -163,10 +163,14 @@ class EstimatorConfig:
             raise ValueError(f"{path}: [estimator] must be a table")
         return cls.from_dict(table)
 
+    def toml_text(self, comments: Sequence[str] = ()) -> str:
+        """The ``[estimator]`` table that :meth:`to_toml` writes, as text."""
+        lines = ["# helistate estimator configuration (SI units)"]
+        lines += [f"# {line}" for c in comments for line in c.splitlines()]
+        return "\n".join(lines) + "\n" + _native.estimator_to_toml(self.to_dict())
+
     def to_toml(self, path: str | os.PathLike[str], comments: Sequence[str] = ()) -> None:
         """Writes an ``[estimator]`` table that :meth:`from_toml` reads back exactly, after
-        ``comments`` as ``#`` lines."""
-        lines = ["# helistate estimator configuration (SI units)"]
-        lines += [f"# {c}" for c in comments]
+        ``comments`` as ``#`` lines (a comment with line breaks becomes several)."""
         with atomic_text(path) as f:
-            f.write("\n".join(lines) + "\n" + _native.estimator_to_toml(self.to_dict()))
+            f.write(self.toml_text(comments))

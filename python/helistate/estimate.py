@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -187,6 +188,13 @@ def estimate(
     if not isinstance(sensors, SensorLog):
         raise TypeError(f"sensors: expected a SensorLog, got {type(sensors).__name__}")
     cfg = config or EstimatorConfig.paper()
+    missing = [n for n in ("inclinometer", "compass") if len(getattr(sensors, n)[0]) == 0]
+    if missing and len(sensors.gyro[0]):
+        warnings.warn(
+            f"sensors has no {' and no '.join(missing)} samples: the attitude filter starts "
+            "from the first inclinometer and compass pair, so the estimate is empty",
+            stacklevel=2,
+        )
     r = run_native(sensors, cfg, full_covariance)
     aiding = aiding_results(sensors, r)
     first_row = r["position_first_row"]

@@ -15,9 +15,9 @@ from matplotlib.figure import Figure
 from helistate import rotations
 from helistate._arrays import FloatArray
 from helistate._io import atomic_binary
-from helistate.allan import NoiseFit
+from helistate.allan import BIAS_INSTABILITY_FACTOR, Characterisation, relative_uncertainty
 from helistate.montecarlo import MonteCarlo
-from helistate.replay import ReplayResult
+from helistate.replay import ReplayResult, aligned_reference_position, interpolate_quaternions
 from helistate.simulate import SimResult
 
 
@@ -80,12 +80,17 @@ def quaternion_figure(x: EstimationView, path: str | os.PathLike[str]) -> None:
     dr = np.degrees(
         np.linalg.norm(rotations.attitude_error(truth, x.dead_reckoning_quaternion), axis=1)
     )
+    truth_at_sensor = interpolate_quaternions(t, truth, x.sensor_t)
+    raw = np.degrees(
+        np.linalg.norm(rotations.attitude_error(truth_at_sensor, x.sensor_quaternion), axis=1)
+    )
+    b.semilogy(x.sensor_t, raw, ".", ms=2, color="0.6", label="raw sensors")
     b.semilogy(t, dr, "C3", lw=1.0, label="dead reckoning")
     b.semilogy(t, err, "C0", lw=1.0, label="Kalman filter")
     if x.attitude_sigma is not None:
         bound = 3 * np.degrees(np.linalg.norm(x.attitude_sigma, axis=1))
-        b.semilogy(t, bound, "C0:", lw=1.0, label=x.sigma_label)
-    b.set_ylabel("attitude error [deg]")
+        b.semilogy(t, bound, "C0:", lw=1.0, label=f"{x.sigma_label}: 3·√tr P")
+    b.set_ylabel("attitude error |δθ| [deg]")
     b.set_xlabel("time [s]")
     b.legend(loc="best", fontsize=8)
     b.grid(alpha=0.3, which="both")
@@ -121,7 +126,13 @@ def position_velocity_figure(x: EstimationView, path: str | os.PathLike[str]) ->
         ax.semilogy(t, np.linalg.norm(truth - dr, axis=1), "C3", lw=1.0, label="dead reckoning")
         ax.semilogy(t, np.linalg.norm(truth - f, axis=1), "C0", lw=1.0, label="Kalman filter")
         if sigma is not None:
-            ax.semilogy(t, 3 * np.linalg.norm(sigma, axis=1), "C0:", lw=1.0, label=x.sigma_label)
+            ax.semilogy(
+                t,
+                3 * np.linalg.norm(sigma, axis=1),
+                "C0:",
+                lw=1.0,
+                label=f"{x.sigma_label}: 3·√tr P",
+            )
         ax.set_ylabel(f"{label} error [{unit}]")
         ax.set_ylim(bottom=1e-3)  # runs start exactly at rest: keep the axis readable
         ax.grid(alpha=0.3, which="both")
@@ -137,7 +148,7 @@ def position_velocity_figure(x: EstimationView, path: str | os.PathLike[str]) ->
     a.legend(loc="best", fontsize=8)
     b.legend(loc="best", fontsize=8)
     b.set_xlabel("time [s]")
-    fig.suptitle("Position and velocity: filter vs dead reckoning")
+    fig.suptitle("Position and velocity error: filter vs dead reckoning vs GPS")
     fig.tight_layout()
     _save(fig, path)
 
@@ -147,22 +158,23 @@ def baseline_figure(r: SimResult, path: str | os.PathLike[str], title: str | Non
     Fig. 1 for the noise-free truth-feedback run; ``title`` names any other run."""
     t = r.t
     euler = np.degrees(r.truth.euler)
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(10.5, 8), sharex=True)
     a, h, c = axes
     for i, (name, color) in enumerate((("φ", "C0"), ("θ", "C1"), ("ψ", "C2"))):
         a.plot(t, euler[:, i], color, lw=1.5, label=name)
         a.plot(t, np.degrees(r.command[:, i]), color, ls=":", lw=1.0, label=f"{name} command")
     a.set_ylabel("attitude [deg]")
-    a.legend(loc="best", fontsize=8, ncol=3)
+    outside = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "fontsize": 8}
+    a.legend(**outside)  # beside the axes: inside, it hid the φ overshoot
     h.plot(t, -r.truth.position[:, 2], "k", lw=1.5, label="h")
     h.plot(t, r.command[:, 3], "k:", lw=1.0, label="h command")
     h.set_ylabel("height [m]")
-    h.legend(loc="best", fontsize=8)
+    h.legend(**outside)
     for i, name in enumerate(("θ0 collective", "θ1s longitudinal", "θ1c lateral", "θ0T tail")):
         c.plot(t, np.degrees(r.controls[:, i]), lw=1.0, label=name)
     c.set_ylabel("controls [deg]")
     c.set_xlabel("time [s]")
-    c.legend(loc="best", fontsize=8, ncol=2)
+    c.legend(**outside)
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.suptitle(
@@ -235,6 +247,7 @@ def replay_attitude_figure(r: ReplayResult, path: str | os.PathLike[str]) -> Non
     t0 = float(r.log.imu_t[0])
     fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
     ours = np.degrees(est.euler)
+    bound = 3 * np.degrees(est.attitude_sigma)  # small-angle: δθ's body axes ≈ roll, pitch, yaw
     refs = [(n, ref) for n, ref in (("autopilot", r.log.autopilot), ("truth", r.log.truth)) if ref]
     for i, (ax, name) in enumerate(zip(axes, ("roll", "pitch", "yaw"), strict=True)):
         for (label, ref), style in zip(refs, ("C3", "k:"), strict=False):
@@ -246,39 +259,52 @@ def replay_attitude_figure(r: ReplayResult, path: str | os.PathLike[str]) -> Non
                 label=label,
             )
         ax.plot(est.t - t0, ours[:, i], "C0", lw=1.0, label="helistate")
+        ax.fill_between(
+            est.t - t0,
+            ours[:, i] - bound[:, i],
+            ours[:, i] + bound[:, i],
+            color="C0",
+            alpha=0.2,
+            lw=0,
+            label="helistate ±3σ",
+        )
         ax.set_ylabel(f"{name} [deg]")
         ax.grid(alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("time since the log's first IMU sample [s]")
-    fig.suptitle(f"Replay: {os.path.basename(r.log.source)}")
+    fig.suptitle(f"Replay: {os.path.basename(r.log.source)}, attitude")
     fig.tight_layout()
     _save(fig, path)
 
 
 def replay_position_figure(r: ReplayResult, path: str | os.PathLike[str]) -> None:
-    """NED position: ours, GPS and the autopilot's (origins aligned at our first sample),
-    against time since the log's first IMU sample."""
+    """NED position: ours with ±3σ, GPS, the autopilot's and the truth (if logged; origins
+    aligned at our first sample), against time since the log's first IMU sample."""
     est = r.estimate
-    assert est.position is not None
+    assert est.position is not None and est.position_sigma is not None
     t0 = float(r.log.imu_t[0])
     fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
-    ref = r.log.autopilot
-    offset = None
-    if ref is not None and ref.position is not None and ref.position_t is not None:
-        p0 = np.array([np.interp(est.t[0], ref.position_t, ref.position[:, i]) for i in range(3)])
-        offset = est.position[0] - p0
+    refs = {
+        name: aligned
+        for name, ref in (("autopilot", r.log.autopilot), ("truth", r.log.truth))
+        if ref is not None
+        and (aligned := aligned_reference_position(ref, est.t, est.position)) is not None
+    }
     for i, (ax, name) in enumerate(zip(axes, ("north", "east", "down"), strict=True)):
         ax.plot(r.log.gps_t - t0, r.log.gps[:, i], ".", ms=3, color="0.6", label="GPS")
-        if (
-            offset is not None
-            and ref is not None
-            and ref.position is not None
-            and ref.position_t is not None
-        ):
-            ax.plot(
-                ref.position_t - t0, ref.position[:, i] + offset[i], "C3", lw=1.0, label="autopilot"
-            )
+        for (label, p), style in zip(refs.items(), ("C3", "k--"), strict=False):
+            ax.plot(est.t - t0, p[:, i], style, lw=1.0, label=label)
         ax.plot(est.t - t0, est.position[:, i], "C0", lw=1.0, label="helistate")
+        bound = 3 * est.position_sigma[:, i]
+        ax.fill_between(
+            est.t - t0,
+            est.position[:, i] - bound,
+            est.position[:, i] + bound,
+            color="C0",
+            alpha=0.2,
+            lw=0,
+            label="helistate ±3σ",
+        )
         ax.set_ylabel(f"{name} [m]")
         ax.grid(alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
@@ -288,23 +314,38 @@ def replay_position_figure(r: ReplayResult, path: str | os.PathLike[str]) -> Non
     _save(fig, path)
 
 
-def allan_figure(
-    curves: dict[str, tuple[FloatArray, FloatArray, NoiseFit]],
-    unit: dict[str, str],
-    path: str | os.PathLike[str],
-) -> None:
-    """Log-log Allan deviation per axis with the fitted three-term model (dashed)."""
-    groups = sorted({k.split("_")[0] for k in curves})
-    fig, axes = plt.subplots(1, len(groups), figsize=(6 * len(groups), 4.5), squeeze=False)
+def allan_figure(c: Characterisation, unit: dict[str, str], path: str | os.PathLike[str]) -> None:
+    """Log-log Allan deviation per axis with 1σ error bars (Lesage & Audoin), the fitted
+    three-term model (dashed), the slope guides of its terms for the first axis of each
+    sensor (N/√τ slope −½, B flat, K√(τ/3) slope +½; the fitted values in the legend) and
+    the τ range left out of the fit shaded."""
+    groups = sorted({k.split("_")[0] for k in c.curves})
+    fig, axes = plt.subplots(1, len(groups), figsize=(6.5 * len(groups), 5), squeeze=False)
     for ax, g in zip(axes[0], groups, strict=True):
-        for i, (name, (taus, adev, fit)) in enumerate(
-            (k, v) for k, v in curves.items() if k.startswith(g)
-        ):
+        members = [(k, v) for k, v in c.curves.items() if k.startswith(g)]
+        for i, (name, (taus, adev, fit)) in enumerate(members):
+            rel = relative_uncertainty(taus, c.duration_s)
+            ax.errorbar(taus, adev, yerr=rel * adev, fmt="none", ecolor=f"C{i}", alpha=0.4, lw=0.8)
             ax.loglog(taus, adev, f"C{i}", lw=1.2, label=name)
             ax.loglog(taus, fit.model(taus), f"C{i}--", lw=0.8)
+        taus, _, fit = members[0][1]
+        u = unit[g]
+        guides = [
+            (fit.white / np.sqrt(taus), f"N = {fit.white:.3g} {u}/√Hz ({members[0][0]})"),
+            (
+                np.full_like(taus, np.sqrt(BIAS_INSTABILITY_FACTOR) * fit.bias_instability),
+                f"B = {fit.bias_instability:.3g} {u}",
+            ),
+            (fit.random_walk * np.sqrt(taus / 3.0), f"K = {fit.random_walk:.3g} {u}·√Hz"),
+        ]
+        for (y, text), style in zip(guides, ("-.", ":", (0, (5, 2, 1, 2))), strict=True):
+            if np.all(y > 0):
+                ax.loglog(taus, y, color="0.35", ls=style, lw=0.9, label=text)
+        ax.axvspan(taus[0], c.min_tau_s, color="0.85", alpha=0.6, label="left out of the fit")
         ax.set_xlabel("τ [s]")
-        ax.set_ylabel(f"Allan deviation [{unit[g]}]")
+        ax.set_ylabel(f"Allan deviation [{u}]")
+        ax.set_title(f"{g}: overlapping ADEV ±1σ, fit dashed")
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=8, title="dashed: fit N/√τ, B, K√(τ/3)", title_fontsize=7)
+        ax.legend(fontsize=7, loc="best")
     fig.tight_layout()
     _save(fig, path)

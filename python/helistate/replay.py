@@ -48,6 +48,16 @@ def attitude_difference(
     return {axis: _stats(d[:, i]) for i, axis in enumerate(("roll", "pitch", "yaw"))}
 
 
+def aligned_reference_position(ref: Reference, t: FloatArray, p: FloatArray) -> FloatArray | None:
+    """The reference's position at times ``t``, shifted to equal ``p`` at ``t[0]`` (the
+    estimators choose their NED origins differently); ``None`` without a reference position."""
+    if ref.position is None or ref.position_t is None:
+        return None
+    pr = np.column_stack([np.interp(t, ref.position_t, ref.position[:, i]) for i in range(3)])
+    out: FloatArray = pr + (p[0] - pr[0])
+    return out
+
+
 def position_difference(
     t: FloatArray, p: FloatArray, ref: Reference, since: float
 ) -> dict[str, float] | None:
@@ -131,7 +141,49 @@ class ReplayResult:
     sensors: SensorLog
     estimate: Estimate
     attitude: Estimate
+    #: The configuration the filters ran with (the log's GPS delay filled in).
+    config: EstimatorConfig
     metrics: dict[str, Any] = field(default_factory=dict)
+
+
+#: Mean NIS this far from its degrees of freedom (either way) is worth a warning.
+NIS_WARNING_FACTOR = 3.0
+
+
+def replay_warnings(metrics: dict[str, Any], gps_fixes: int) -> list[str]:
+    """What a user should know before trusting the replay: no GPS, aiding noise far off
+    the innovations it produced (mean NIS vs its dof), a magnetometer whose dip is not the
+    Earth's."""
+    out = []
+    if gps_fixes == 0:
+        out.append("the log has no GPS fixes: position and velocity were not estimated")
+    for name, s in metrics["nis"].items():
+        mean, dof = s["nis_mean"], s["dof"]
+        if s["samples"] < 10 or not np.isfinite(mean):
+            continue
+        if mean * NIS_WARNING_FACTOR < dof:
+            out.append(
+                f"{name}: mean NIS {mean:.3g} for {dof} dof: the configured noise is "
+                f"{dof / max(mean, 1e-12):.0f}× too cautious (in variance)"
+            )
+        elif mean > NIS_WARNING_FACTOR * dof:
+            out.append(
+                f"{name}: mean NIS {mean:.3g} for {dof} dof: the configured noise is "
+                f"{mean / dof:.0f}× too optimistic (in variance), or the sensor is disturbed"
+            )
+    field = metrics["heading"]["field"]
+    if field.get("dip_spread_deg", 0.0) > 3.0:
+        out.append(
+            f"the magnetometer's dip wanders by ±{field['dip_spread_deg']:.1f}° "
+            "(the Earth's field's is fixed): headings from it are suspect"
+        )
+    if field.get("consistent_with_model") is False:
+        out.append(
+            f"the magnetometer's dip ({field['dip_median_deg']:.1f}°) is "
+            f"{field['dip_minus_model_deg']:+.1f}° off the Earth's field here "
+            f"({field['model_inclination_deg']:.1f}°): headings from it are suspect"
+        )
+    return out
 
 
 def replay(
@@ -203,6 +255,7 @@ def replay(
         "counters": est.counters,
         "health": est.health,
     }
+    metrics["warnings"] = replay_warnings(metrics, len(log.gps_t))
     for name, ref in (("autopilot", log.autopilot), ("truth", log.truth)):
         if ref is None:
             continue
@@ -228,4 +281,4 @@ def replay(
             metrics["autopilot_vs_truth"]["position"] = position_difference(
                 a.position_t, a.position, log.truth, t0 + min(settle, 0.5 * span)
             )
-    return ReplayResult(log, sensors, est, att, metrics)
+    return ReplayResult(log, sensors, est, att, cfg, metrics)

@@ -21,6 +21,7 @@ round trip is exact.
 from __future__ import annotations
 
 import csv
+import math
 import os
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -44,6 +45,26 @@ STREAM_COLUMNS: dict[str, int] = {
 _HEADER = "# helistate SensorLog v1; SI units; NED and body FRD frames"
 
 Stream = tuple[FloatArray, FloatArray]
+
+
+#: Allowed ranges [rad] of angle streams, per column: values outside are a unit mistake
+#: (degrees passed as radians) or garbage, never a real reading.
+ANGLE_RANGES: dict[str, tuple[tuple[str, float], ...]] = {
+    "inclinometer": (("roll", math.pi), ("pitch", math.pi / 2)),
+    "compass": (("heading", 2 * math.pi),),
+}
+
+
+def _check_angles(name: str, v: FloatArray) -> None:
+    cols = v.reshape(len(v), -1)
+    for j, (what, limit) in enumerate(ANGLE_RANGES[name]):
+        bad = np.flatnonzero(np.abs(cols[:, j]) > limit * (1 + 1e-12))
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(
+                f"{name}[{i}]: {what} {cols[i, j]:g} rad is outside [-{limit:.4g}, {limit:.4g}] "
+                "(angles are in radians)"
+            )
 
 
 def _empty(name: str) -> Stream:
@@ -84,6 +105,8 @@ def _check(name: str, stream: Any) -> Stream:
     if bad_v.size:
         i = int(bad_v[0])
         raise ValueError(f"{name}[{i}]: value {v[i]} is not finite")
+    if name in ANGLE_RANGES:
+        _check_angles(name, v)
     return t, v
 
 
