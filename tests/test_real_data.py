@@ -26,26 +26,22 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
+from shared_data import shared_data
 
 import helistate
 from helistate.allan import resample_uniform
-from helistate.io.imu_csv import read_imu_csv
 from helistate.cli import main
 from helistate.io import read_log
+from helistate.io.imu_csv import read_imu_csv
 from helistate.io.readers import LogError
 from helistate.replay import replay
 
-DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
-if not DATA.is_dir():
-    if os.environ.get("CI") == "true":  # CI always has it: its absence is a failure there
-        raise RuntimeError(f"CI=true but the recorded data is missing: {DATA}")
-    pytest.skip(f"shared data not found at {DATA}", allow_module_level=True)
+DATA = shared_data()
 
 
 def rms(m: dict, axis: str) -> float:  # type: ignore[type-arg]

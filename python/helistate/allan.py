@@ -143,6 +143,48 @@ def fit_noise(
     return NoiseFit(math.sqrt(n2), math.sqrt(b2), math.sqrt(k2), identifiable, uncertainty)
 
 
+#: A record moves (is no Allan record) when a 1 s mean of its gyro departs this far from the
+#: record's mean [rad/s], or its gravity direction this far from its mean direction [rad]:
+#: far above any MEMS bias wander on a bench (the MPU6050 set: below 0.05°/s and 0.1°).
+MOTION_RATE = math.radians(1.0)
+MOTION_TILT = math.radians(2.0)
+
+
+def motion_check(t: FloatArray, gyro: FloatArray, accel: FloatArray) -> str | None:
+    """Why the record is not static (one sentence), or ``None``: an Allan deviation of a
+    moving record measures the motion, not the sensor's noise."""
+    edges = np.arange(t[0], t[-1] + 1.0, 1.0)
+    which = np.digitize(t, edges)
+    means_w = np.array([gyro[which == k].mean(axis=0) for k in np.unique(which)])
+    means_f = np.array([accel[which == k].mean(axis=0) for k in np.unique(which)])
+    rate = float(np.max(np.linalg.norm(means_w - gyro.mean(axis=0), axis=1)))
+    g = accel.mean(axis=0)
+    cosines = means_f @ g / (np.linalg.norm(means_f, axis=1) * np.linalg.norm(g))
+    tilt = float(np.max(np.arccos(np.clip(cosines, -1.0, 1.0))))
+    if rate > MOTION_RATE or tilt > MOTION_TILT:
+        return (
+            f"the record moves (1 s mean rates up to {math.degrees(rate):.1f}°/s from their "
+            f"mean, gravity direction up to {math.degrees(tilt):.1f}° from its mean): the Allan "
+            "deviation measures that motion, not the sensor's noise; choose a static window "
+            "(--window START:END)"
+        )
+    return None
+
+
+def select_window(
+    t: FloatArray, gyro: FloatArray, accel: FloatArray, start: float, end: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The samples with ``start <= t − t[0] <= end`` (seconds since the record's start)."""
+    rel = t - t[0]
+    keep = (rel >= start) & (rel <= end)
+    if np.count_nonzero(keep) < 16:
+        raise ValueError(
+            f"window: {start:g}:{end:g} s holds {np.count_nonzero(keep)} samples of a "
+            f"{rel[-1]:.1f} s record (need >= 16)"
+        )
+    return t[keep], gyro[keep], accel[keep]
+
+
 AXES = ("gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z")
 
 

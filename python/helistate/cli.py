@@ -338,7 +338,7 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _allan(args: argparse.Namespace) -> int:
-    from helistate.allan import characterise
+    from helistate.allan import characterise, motion_check, select_window
     from helistate.io import read_log
     from helistate.io.imu_csv import read_imu_csv
     from helistate.plots import allan_figure
@@ -359,6 +359,11 @@ def _allan(args: argparse.Namespace) -> int:
     else:
         log = read_log(src)
         t, gyro, accel = log.imu_t, log.gyro, log.accel
+    if args.window is not None:
+        t, gyro, accel = select_window(t, gyro, accel, *args.window)
+    moving = motion_check(t, gyro, accel)
+    if moving is not None:
+        print(f"      warning: {moving}", flush=True)
     print(f"[2/3] Allan deviation of {len(t)} samples ...", flush=True)
     c = characterise(t, gyro, accel, src.name)
     print(f"      resampled at {c.rate_hz:.1f} Hz, {c.duration_s:.0f} s", flush=True)
@@ -404,7 +409,7 @@ def _allan(args: argparse.Namespace) -> int:
         ],
         " ".join(["helistate allan", str(src), "--out", str(out), *_csv_options(args)]),
         configuration=[("Estimator configuration (estimator.toml)", c.config.toml_text(c.notes))],
-        warnings=[n for n in c.notes if "not identifiable" in n],
+        warnings=[*([moving] if moving else []), *(n for n in c.notes if "not identifiable" in n)],
     )
     for n in c.notes:
         print(n)
@@ -419,6 +424,8 @@ def _csv_options(args: argparse.Namespace) -> list[str]:
         v = getattr(args, name)
         if v is not None:
             opts += [f"--{name.replace('_', '-')}", v]
+    if args.window is not None:
+        opts += ["--window", f"{args.window[0]:g}:{args.window[1]:g}"]
     return opts
 
 
@@ -451,6 +458,16 @@ def _out_dir(value: str) -> str:
     if p.exists() and not p.is_dir():
         raise argparse.ArgumentTypeError(f"{value}: exists and is not a folder")
     return value
+
+
+def _window(value: str) -> tuple[float, float]:
+    try:
+        start, end = (float(v) for v in value.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{value!r}: expected START:END in seconds") from None
+    if not (0.0 <= start < end and np.isfinite(end)):
+        raise argparse.ArgumentTypeError(f"{value!r}: need 0 <= START < END")
+    return start, end
 
 
 def _int_at_least(low: int) -> Callable[[str], int]:
@@ -579,6 +596,12 @@ def build_parser() -> argparse.ArgumentParser:
     al.add_argument("--time-unit", choices=["s", "ms", "us"], help="CSV time unit")
     al.add_argument(
         "--frame", choices=["frd", "flu"], help="CSV sensor axes (converted to body FRD)"
+    )
+    al.add_argument(
+        "--window",
+        type=_window,
+        metavar="START:END",
+        help="use only this static span [s since the record's start] (default: all of it)",
     )
     al.set_defaults(func=_allan)
     return p

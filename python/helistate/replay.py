@@ -255,7 +255,7 @@ def replay(
         "counters": est.counters,
         "health": est.health,
     }
-    metrics["warnings"] = replay_warnings(metrics, len(log.gps_t))
+    metrics["warnings"] = [*log.warnings, *replay_warnings(metrics, len(log.gps_t))]
     for name, ref in (("autopilot", log.autopilot), ("truth", log.truth)):
         if ref is None:
             continue

@@ -43,6 +43,8 @@ class FlightLog:
     parameters: dict[str, float] = field(default_factory=dict)
     origin: tuple[float, float, float] | None = None
     utc: float | None = None
+    #: What the reader had to repair or skip, one sentence each (e.g. corrupt bytes).
+    warnings: tuple[str, ...] = ()
 
     @property
     def duration(self) -> float:

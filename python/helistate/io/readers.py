@@ -7,9 +7,16 @@ order changes (to scalar-last) and GPS goes from geodetic to local NED about the
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import dataclasses
+import functools
+import io
 import os
 import struct
-from collections.abc import Callable
+import sys
+import tempfile
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -151,6 +158,59 @@ def read_ulog(path: str | os.PathLike[str]) -> FlightLog:
 # ---------------------------------------------------------------- sdlog2 (.px4log)
 
 
+@contextlib.contextmanager
+def _captured_output() -> Iterator[io.StringIO]:
+    """Everything written to stdout and stderr inside the block, file descriptors included:
+    pymavlink's Cython indexer prints with C stdio, which ``redirect_stdout`` cannot catch."""
+    out = io.StringIO()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    try:
+        with tempfile.TemporaryFile(mode="w+b") as sink:
+            os.dup2(sink.fileno(), 1)
+            os.dup2(sink.fileno(), 2)
+            try:
+                with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
+                    yield out
+            finally:
+                libc_flush()
+                os.dup2(saved[0], 1)
+                os.dup2(saved[1], 2)
+                sink.seek(0)
+                out.write(sink.read().decode("utf-8", "replace"))
+    finally:
+        for fd in saved:
+            os.close(fd)
+
+
+def libc_flush() -> None:
+    """Flushes C stdio's buffers (output of compiled extensions) before a descriptor moves."""
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None).fflush(None)
+
+
+def _quiet(
+    reader: Callable[[str | os.PathLike[str]], FlightLog],
+) -> Callable[[str | os.PathLike[str]], FlightLog]:
+    """``reader`` with pymavlink's prints (a "bad header" line per corrupt byte skipped)
+    captured and summed up into one of the log's warnings."""
+
+    @functools.wraps(reader)
+    def read(path: str | os.PathLike[str]) -> FlightLog:
+        with _captured_output() as chatter:
+            log = reader(path)
+        lines = chatter.getvalue().splitlines()
+        skipped = sum(1 for line in lines if line.startswith("bad header"))
+        if not skipped:
+            return log
+        note = f"{Path(path).name}: {skipped} corrupt bytes skipped (bad message headers)"
+        return dataclasses.replace(log, warnings=(*log.warnings, note))
+
+    return read
+
+
+@_quiet
 def read_px4log(path: str | os.PathLike[str]) -> FlightLog:
     """Reads ``IMU`` (accelerometer, gyro, magnetometer), ``GPS`` (3-D fixes), and the onboard
     ``ATT``/``LPOS``. Time comes from the latest ``TIME.StartTime`` [µs] before each message,
@@ -242,6 +302,7 @@ def _euler_deg_to_xyzw(roll: FloatArray, pitch: FloatArray, yaw: FloatArray) -> 
     return from_euler(np.radians(np.column_stack([roll, pitch, yaw])))
 
 
+@_quiet
 def read_dataflash(path: str | os.PathLike[str]) -> FlightLog:
     """Reads ArduPilot ``IMU`` (instance 0), ``MAG`` (instance 0), ``GPS`` (3-D fixes), the
     onboard ``ATT`` (roll, pitch, yaw in degrees) and EKF3's ``XKF1`` (core 0: PN, PE, PD).
