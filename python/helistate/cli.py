@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 import numpy as np
 
@@ -503,9 +504,17 @@ def _positive(value: str) -> float:
 FEEDBACKS = ["truth", "sensors", "dead_reckoning", "filter"]
 
 
+class _Parser(argparse.ArgumentParser):
+    """Usage errors in the one form every error of the command has."""
+
+    def error(self, message: str) -> NoReturn:
+        self.print_usage(sys.stderr)
+        self.exit(2, f"helistate: error: {message}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``helistate`` argument parser (one sub-command per job)."""
-    p = argparse.ArgumentParser(prog="helistate", description=__doc__, formatter_class=_Formatter)
+    p = _Parser(prog="helistate", description=__doc__, formatter_class=_Formatter)
     p.add_argument("--version", action="version", version=f"helistate {__version__}")
     p.add_argument("--debug", action="store_true", help="show the Python traceback of an error too")
     sub = p.add_subparsers(dest="command", required=True)
@@ -632,9 +641,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _describe(e: BaseException) -> str:
+    """The error as one line: a parser's multi-line report (source excerpt, caret) is cut to
+    its words."""
     if isinstance(e, OSError) and e.filename is not None:
         return f"{e.filename}: {e.strerror or e}"
-    return str(e)
+    lines = [line.strip() for line in str(e).splitlines()]
+    art = re.compile(r"^(\d+\s*)?\|.*$|^[\s^|~]*$")  # "1 | [command", "  |   ^"
+    return " ".join(line for line in lines if not art.match(line))
 
 
 if __name__ == "__main__":

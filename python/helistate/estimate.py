@@ -23,7 +23,23 @@ STATUS_RESET, STATUS_TOO_OLD = 4, 5
 
 @dataclass(frozen=True)
 class AidingResult:
-    """Per-sample outcome of one aiding sensor: innovation, its σ, NIS and status."""
+    """Per-sample outcome of one aiding sensor, one row per sample of its stream.
+
+    Attributes
+    ----------
+    t : (M,) array
+        The samples' stamps [s].
+    innovation : (M,) or (M, k) array
+        Measurement minus prediction (radians for angles, metres or m/s for GPS); NaN where
+        the sample was not fused.
+    innovation_sigma : (M,) or (M, k) array
+        1σ of the innovation predicted by the filter (same units).
+    nis : (M,) array
+        Normalised innovation squared, χ² with k degrees of freedom when consistent.
+    status : (M,) uint8 array
+        ``STATUS_*`` code of each sample; see the ``accepted``, ``rejected``, ``reset`` and
+        ``too_old`` masks.
+    """
 
     t: FloatArray
     innovation: FloatArray
@@ -58,8 +74,16 @@ class AidingResult:
 
 @dataclass(frozen=True)
 class Resets:
-    """Every reset of a run: its time of validity [s] and why ("gps_rejected",
-    "compass_rejected" or "imu_gap")."""
+    """Every reset of a run.
+
+    Attributes
+    ----------
+    t : (R,) array
+        Time of validity of each reset [s].
+    kind : tuple of str
+        Why: "gps_rejected", "compass_rejected", "inclinometer_rejected", "imu_gap" or
+        "following_attitude".
+    """
 
     t: FloatArray
     kind: tuple[str, ...]
@@ -110,8 +134,43 @@ class Estimate:
     ``*_sigma``) are the filters' at their fusion horizon, ``covariance_t``, which trails the
     row by the largest configured sensor delay (equal to ``t`` when every delay is 0).
     Covariance-derived fields are 1σ; the ``*_3sigma`` properties give the usual bounds.
-    ``position_sigma`` and ``velocity_sigma`` are per NED axis. ``resets``, ``counters`` and
-    ``health`` say what the filters did beyond fusing.
+
+    Attributes
+    ----------
+    t : (N,) array
+        Time of each row [s]: the gyro samples' stamps.
+    quaternion : (N, 4) array
+        Attitude, body FRD → NED, scalar-last ``[x, y, z, w]`` with ``w >= 0``.
+    gyro_bias : (N, 3) array
+        Estimated gyro bias [rad/s], body axes.
+    attitude_sigma : (N, 3) array
+        1σ of the local attitude error δθ [rad], body axes (small angles: ≈ roll, pitch, yaw).
+    gyro_bias_sigma : (N, 3) array
+        1σ of the gyro-bias error [rad/s].
+    dead_reckoning_quaternion : (N, 4) array
+        Gyro integration alone from the filter's first attitude, for comparison.
+    position, velocity : (N, 3) arrays or None
+        NED position [m] about the first GPS fix and NED velocity [m/s]; ``None`` without GPS.
+    position_sigma, velocity_sigma : (N, 3) arrays or None
+        1σ of their errors per NED axis [m], [m/s].
+    accel_bias : (N, 3) array or None
+        Estimated accelerometer bias [m/s²] when ``estimate_accel_bias`` is on.
+    dead_reckoning_position, dead_reckoning_velocity : (N, 3) arrays or None
+        Accelerometer integration alone from the filter's first state.
+    inclinometer, compass, gps, gps_velocity : AidingResult
+        Per-sample outcome of each aiding stream (innovation, its σ, NIS, status).
+    first_index : int
+        Index of the first row in the input's gyro stream.
+    covariance_t : (N,) array
+        Time [s] the covariances of each row describe (the fusion horizon).
+    resets : Resets
+        Every reset, with its time and reason.
+    counters : dict
+        Per aiding sensor: accepted, rejected, skipped, resets, too_old.
+    health : dict
+        The navigator's forced releases, lost events, resets and IMU gaps.
+    attitude_covariance, position_covariance : arrays or None
+        Full covariances per row when ``estimate(..., full_covariance=True)``.
     """
 
     t: FloatArray

@@ -135,13 +135,29 @@ def log_gps_delay(log: FlightLog) -> tuple[float, str]:
 
 @dataclass(frozen=True)
 class ReplayResult:
-    """What a replay produced and how it compares."""
+    """What a replay produced and how it compares.
+
+    Attributes
+    ----------
+    log : FlightLog
+        The log as read (magnetometer calibrated where that fit was good).
+    sensors : SensorLog
+        What the filters were fed: IMU, GPS and the pseudo-inclinometers and compass.
+    estimate : Estimate
+        Both filters, from the first GPS fix (attitude only without GPS).
+    attitude : Estimate
+        The attitude filter alone over the whole log.
+    config : EstimatorConfig
+        The configuration the filters ran with (the log's GPS delay filled in).
+    metrics : dict
+        Everything ``replay.json`` holds: differences to the autopilot and truth, NIS,
+        delays, heading, resets, counters, health, warnings.
+    """
 
     log: FlightLog
     sensors: SensorLog
     estimate: Estimate
     attitude: Estimate
-    #: The configuration the filters ran with (the log's GPS delay filled in).
     config: EstimatorConfig
     metrics: dict[str, Any] = field(default_factory=dict)
 

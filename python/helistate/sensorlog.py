@@ -56,7 +56,7 @@ ANGLE_RANGES: dict[str, tuple[tuple[str, float], ...]] = {
 
 
 def _check_angles(name: str, v: FloatArray) -> None:
-    cols = v.reshape(len(v), -1)
+    cols = v.reshape(len(v), len(ANGLE_RANGES[name]))
     for j, (what, limit) in enumerate(ANGLE_RANGES[name]):
         bad = np.flatnonzero(np.abs(cols[:, j]) > limit * (1 + 1e-12))
         if bad.size:

@@ -43,19 +43,50 @@ class StateTrack:
 class SimResult:
     """A closed-loop run, sampled at the IMU rate (docs/DESIGN.md §6).
 
-    ``truth`` is the true state; ``estimate`` the two filters (rates: gyro minus estimated
-    bias); ``dead_reckoning`` unaided integration from the filters' first state; ``measured``
-    the raw sensors as the ``sensors`` feedback sees them (attitude from inclinometers and
-    compass, position from GPS, velocity from GPS differences, held). ``controls`` are
-    ``[θ0, θ1s, θ1c, θ0T]`` [rad], ``command`` the shaped ``[φ, θ, ψ, h]``, ``nees`` the
-    attitude filter's (6 dof) and the position filter's ``[δr, δu]`` (6 dof) NEES against
-    the truth, ``sigma`` the filters' standard deviations ``[δθ (3) rad, δr (3) m, δu (3)
-    m/s]``. ``sensors`` is what a flight log of this run would hold. ``estimate`` is the
-    filters' current-time output (what the controller reads); ``nees`` and ``sigma`` are at
-    their fusion horizon (behind by the largest ``scenario.estimator`` delay), against the
-    truth of that time, as is ``fusion_error`` (attitude angle [rad], position [m]).
-    ``resets``, ``counters`` and ``health`` say what the filters did
-    beyond fusing."""
+    ``estimate`` is the filters' current-time output (what the controller reads); ``nees``,
+    ``sigma`` and ``fusion_error`` are at their fusion horizon (behind by the largest
+    ``scenario.estimator`` delay), against the truth of that time.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        What was flown.
+    feedback : str
+        The state the controller was fed: "truth", "sensors", "dead_reckoning" or "filter".
+    seed : int
+        The sensor-noise seed.
+    t : (N,) array
+        Time of each row [s] (the IMU samples).
+    truth : StateTrack
+        The true state.
+    gyro_bias : (N, 3) array
+        The true gyro bias [rad/s].
+    estimate : StateTrack
+        The two filters (rates: gyro minus estimated bias).
+    dead_reckoning : StateTrack
+        Unaided integration from the filters' first state.
+    measured : StateTrack
+        The raw sensors as the ``sensors`` feedback sees them: attitude from inclinometers
+        and compass, position from GPS, velocity from GPS differences, held.
+    controls : (N, 4) array
+        ``[θ0, θ1s, θ1c, θ0T]`` [rad]: collective, longitudinal and lateral cyclic, tail.
+    command : (N, 4) array
+        The shaped command ``[φ, θ, ψ, h]`` [rad, rad, rad, m].
+    nees : (N, 2) array
+        NEES of the attitude filter (6 dof) and of the position filter's ``[δr, δu]`` (6 dof).
+    fusion_error : (N, 2) array
+        Attitude error angle [rad] and position error [m] at the fusion horizon.
+    sigma : (N, 9) array
+        The filters' 1σ: ``[δθ (3) rad, δr (3) m, δu (3) m/s]``.
+    sensors : SensorLog
+        What a flight log of this run would hold.
+    riccati_fallbacks : int
+        Controller frames that kept the last good gain (failed CARE solve).
+    control_frames : int
+        Controller frames run.
+    resets, counters, health
+        What the filters did beyond fusing (as in :class:`Estimate`).
+    """
 
     scenario: Scenario
     feedback: Feedback
