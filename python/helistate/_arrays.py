@@ -35,3 +35,9 @@ BoolArray = NDArray[np.bool_]
 def rms_norm(err: FloatArray) -> float:
     """Root mean square of the Euclidean norm of the rows of an ``(n, d)`` array."""
     return float(np.sqrt(np.mean(np.sum(err * err, axis=-1))))
+
+
+def every_kth(n: int, at_most: int) -> slice:
+    """A slice keeping every k-th of ``n`` samples, the smallest k that leaves ``at_most`` or
+    fewer: how long logs are drawn (a plot cannot show more points than it has pixels)."""
+    return slice(None, None, max(1, -(-n // at_most)))

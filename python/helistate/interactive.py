@@ -15,7 +15,7 @@ from bokeh.plotting import figure
 from bokeh.resources import Resources
 
 from helistate import _native, rotations
-from helistate._arrays import FloatArray
+from helistate._arrays import FloatArray, every_kth
 from helistate.estimate import AidingResult
 from helistate.replay import ReplayResult, aligned_reference_position, interpolate_quaternions
 
@@ -28,7 +28,7 @@ _TOOLS = "xpan,xwheel_zoom,box_zoom,reset,save,hover"
 
 
 def _thin(n: int) -> slice:
-    return slice(None, None, max(1, math.ceil(n / MAX_POINTS)))
+    return every_kth(n, MAX_POINTS)
 
 
 class _Plots:

@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from helistate import rotations
-from helistate._arrays import FloatArray
+from helistate._arrays import FloatArray, every_kth
 from helistate._io import atomic_binary
 from helistate.allan import BIAS_INSTABILITY_FACTOR, Characterisation, relative_uncertainty
 from helistate.montecarlo import MonteCarlo
@@ -240,27 +240,33 @@ def nees_figure(mc: MonteCarlo, path: str | os.PathLike[str]) -> None:
     _save(fig, path)
 
 
+#: Points per line at most in the replay figures (an hour at 250 Hz would be 900 000).
+REPLAY_POINTS = 5000
+
+
 def replay_attitude_figure(r: ReplayResult, path: str | os.PathLike[str]) -> None:
     """Roll, pitch and yaw: ours beside the autopilot's (and the truth, if logged), against
     time since the log's first IMU sample (logs stamp in boot or UNIX time)."""
+    k = every_kth(len(r.attitude.t), REPLAY_POINTS)
     est = r.attitude
     t0 = float(r.log.imu_t[0])
     fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
-    ours = np.degrees(est.euler)
-    bound = 3 * np.degrees(est.attitude_sigma)  # small-angle: δθ's body axes ≈ roll, pitch, yaw
+    ours = np.degrees(est.euler[k])
+    bound = 3 * np.degrees(est.attitude_sigma[k])  # small-angle: δθ's body axes ≈ roll, pitch, yaw
     refs = [(n, ref) for n, ref in (("autopilot", r.log.autopilot), ("truth", r.log.truth)) if ref]
     for i, (ax, name) in enumerate(zip(axes, ("roll", "pitch", "yaw"), strict=True)):
         for (label, ref), style in zip(refs, ("C3", "k:"), strict=False):
+            j = every_kth(len(ref.attitude_t), REPLAY_POINTS)
             ax.plot(
-                ref.attitude_t - t0,
-                np.degrees(rotations.to_euler(ref.quaternion)[:, i]),
+                ref.attitude_t[j] - t0,
+                np.degrees(rotations.to_euler(ref.quaternion[j])[:, i]),
                 style,
                 lw=1.0,
                 label=label,
             )
-        ax.plot(est.t - t0, ours[:, i], "C0", lw=1.0, label="helistate")
+        ax.plot(est.t[k] - t0, ours[:, i], "C0", lw=1.0, label="helistate")
         ax.fill_between(
-            est.t - t0,
+            est.t[k] - t0,
             ours[:, i] - bound[:, i],
             ours[:, i] + bound[:, i],
             color="C0",
@@ -282,6 +288,7 @@ def replay_position_figure(r: ReplayResult, path: str | os.PathLike[str]) -> Non
     aligned at our first sample), against time since the log's first IMU sample."""
     est = r.estimate
     assert est.position is not None and est.position_sigma is not None
+    k = every_kth(len(est.t), REPLAY_POINTS)
     t0 = float(r.log.imu_t[0])
     fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
     refs = {
@@ -293,13 +300,13 @@ def replay_position_figure(r: ReplayResult, path: str | os.PathLike[str]) -> Non
     for i, (ax, name) in enumerate(zip(axes, ("north", "east", "down"), strict=True)):
         ax.plot(r.log.gps_t - t0, r.log.gps[:, i], ".", ms=3, color="0.6", label="GPS")
         for (label, p), style in zip(refs.items(), ("C3", "k--"), strict=False):
-            ax.plot(est.t - t0, p[:, i], style, lw=1.0, label=label)
-        ax.plot(est.t - t0, est.position[:, i], "C0", lw=1.0, label="helistate")
-        bound = 3 * est.position_sigma[:, i]
+            ax.plot(est.t[k] - t0, p[k, i], style, lw=1.0, label=label)
+        ax.plot(est.t[k] - t0, est.position[k, i], "C0", lw=1.0, label="helistate")
+        bound = 3 * est.position_sigma[k, i]
         ax.fill_between(
-            est.t - t0,
-            est.position[:, i] - bound,
-            est.position[:, i] + bound,
+            est.t[k] - t0,
+            est.position[k, i] - bound,
+            est.position[k, i] + bound,
             color="C0",
             alpha=0.2,
             lw=0,
