@@ -222,6 +222,7 @@ def _simulate(args: argparse.Namespace) -> int:
 def _montecarlo(args: argparse.Namespace) -> int:
     from helistate.montecarlo import run_monte_carlo
     from helistate.plots import nees_figure
+    from helistate.report import metrics_tables, section
 
     sc = _scenario(args)
     print(f"{args.runs} runs of {sc.duration:g} s ({sc.vehicle}, {args.feedback} feedback)")
@@ -243,7 +244,21 @@ def _montecarlo(args: argparse.Namespace) -> int:
         sc,
         f"Closed-loop filter consistency over {args.runs} runs",
         [(fig, "seed-averaged NEES of both filters against their χ² interval")],
-        f"helistate montecarlo --scenario {{scenario}} --runs {args.runs} --seed {args.seed}",
+        f"helistate montecarlo --scenario {{scenario}} --runs {args.runs} --seed {args.seed}"
+        + f" --feedback {args.feedback}",
+        [
+            section(
+                "Consistency",
+                metrics_tables(
+                    {
+                        f"NEES from t = {mc.summary['settle_s']:g} s on": {
+                            k: mc.summary[k] for k in ("attitude", "position")
+                        }
+                    }
+                ),
+            )
+        ],
+        skip=["attitude", "position"],
     )
     for name in ("attitude", "position"):
         m = mc.summary[name]

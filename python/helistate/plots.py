@@ -231,6 +231,8 @@ def nees_figure(mc: MonteCarlo, path: str | os.PathLike[str]) -> None:
         ax.plot(mc.t, mc.anees[:, j], "C0", lw=1.0, label=f"NEES averaged over {runs} runs")
         ax.axhline(lo, color="k", ls=":", lw=1.0)
         ax.axhline(hi, color="k", ls=":", lw=1.0, label=f"{mc.summary['probability']:.0%} χ²")
+        settle = mc.summary["settle_s"]
+        ax.axvspan(mc.t[0], settle, color="0.85", alpha=0.6, label="start-up, left out of ANEES")
         ax.set_ylabel(f"{name} NEES ({mc.summary[name]['dof']} dof)")
         ax.grid(alpha=0.3)
         ax.legend(loc="best", fontsize=8)

@@ -26,7 +26,14 @@ _UNITS = {
     "_hz": "Hz",
     "_ns": "ns",
 }
-_NAMES = {"sensors": "raw sensors", "rms": "RMS", "nis": "NIS", "nees": "NEES", "gps": "GPS"}
+_NAMES = {
+    "sensors": "raw sensors",
+    "rms": "RMS",
+    "nis": "NIS",
+    "nees": "NEES",
+    "anees": "ANEES",
+    "gps": "GPS",
+}
 
 
 def label(key: str) -> str:
@@ -87,9 +94,14 @@ def _is_matrix(d: Mapping[str, Any]) -> bool:
     if len(d) < 2 or not all(isinstance(v, Mapping) and v for v in d.values()):
         return False
     keys = [tuple(v) for v in d.values()]
-    return len(set(keys)) == 1 and all(
-        not isinstance(x, Mapping | list) for v in d.values() for x in v.values()
-    )
+    return len(set(keys)) == 1 and all(_is_scalar(x) for v in d.values() for x in v.values())
+
+
+def _is_scalar(x: Any) -> bool:
+    """A table cell: a number, text, or a short list of numbers (e.g. an interval)."""
+    if isinstance(x, list | tuple):
+        return all(isinstance(y, int | float) for y in x)
+    return not isinstance(x, Mapping)
 
 
 def _comparison(d: Mapping[str, Mapping[str, Any]], caption: str) -> str:
