@@ -434,6 +434,37 @@ def _allan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _campaign(args: argparse.Namespace) -> int:
+    from helistate.campaign import CampaignSpec, load_campaign, run_campaign
+    from helistate.campaign_report import write_campaign_report
+
+    spec = CampaignSpec.from_toml(args.campaign)
+    runs = len(spec.runs())
+    where = "in this process" if args.serial else (args.scheduler or "a local Dask cluster")
+    print(
+        f"{runs} runs: {len(spec.points())} points × {len(spec.feedback)} feedback × "
+        f"{spec.seeds} seeds of {spec.base.duration:g} s, on {where}",
+        flush=True,
+    )
+    out = Path(args.out)
+    run_campaign(
+        spec,
+        out,
+        scheduler=args.scheduler,
+        serial=args.serial,
+        workers=args.workers,
+        batch_size=args.batch,
+        progress=not args.quiet,
+    )
+    df = load_campaign(out)
+    print(f"{len(df)} runs stored, {int(df['diverged'].sum())} diverged", flush=True)
+    command = f"helistate campaign {args.campaign} --out {args.out}"
+    for p in write_campaign_report(out, command):
+        print(f"wrote {p}")
+    print(f"results: {out / 'runs'} (helistate.load_campaign({str(out)!r}))")
+    return 0
+
+
 def _csv_options(args: argparse.Namespace) -> list[str]:
     opts = []
     for name in ("preset", "columns", "gyro_unit", "accel_unit", "time_unit", "frame"):
@@ -628,6 +659,19 @@ def build_parser() -> argparse.ArgumentParser:
         help="use only this static span [s since the record's start] (default: all of it)",
     )
     al.set_defaults(func=_allan)
+    cp = command("campaign", "Monte Carlo runs over parameter sweeps, on Dask, into Parquet")
+    cp.add_argument("campaign", type=_input_file("campaign"), help="campaign TOML")
+    cp.add_argument("--out", type=_out_dir, default="out/campaign", help="results store folder")
+    cp.add_argument(
+        "--scheduler", help="address of a running Dask scheduler (default: a local cluster)"
+    )
+    cp.add_argument("--serial", action="store_true", help="run in this process, no Dask")
+    cp.add_argument(
+        "--workers", type=_int_at_least(1), help="local cluster processes (default: one per core)"
+    )
+    cp.add_argument("--batch", type=_int_at_least(1), default=4, help="runs per Dask task")
+    cp.add_argument("--quiet", action="store_true", help="no progress bar")
+    cp.set_defaults(func=_campaign)
     return p
 
 
