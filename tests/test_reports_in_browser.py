@@ -55,6 +55,15 @@ def synthetic_bin(tmp_path: Path) -> Path:
     return path
 
 
+def campaign_file(tmp_path: Path) -> Path:
+    f = tmp_path / "campaign.toml"
+    f.write_text(
+        '[campaign]\nseeds = 2\n[scenario]\nvehicle = "xcell"\nduration = 2.0\n'
+        '[[sweep]]\nfield = "sensors.gps.sigma"\nvalues = [0.05, 0.2]\n'
+    )
+    return f
+
+
 CASES: dict[str, tuple[Callable[[Path], list[str]], int, int]] = {
     "paper": (lambda _: ["paper", "--duration", "4"], 4, 0),
     "simulate": (
@@ -80,6 +89,7 @@ CASES: dict[str, tuple[Callable[[Path], list[str]], int, int]] = {
         2,
         13,
     ),
+    "campaign": (lambda tmp: ["campaign", str(campaign_file(tmp)), "--serial", "--quiet"], 2, 0),
     "replay_bin": (lambda tmp: ["replay", str(synthetic_bin(tmp))], 2, 13),
     "allan_xio": (
         lambda _: [
