@@ -147,8 +147,10 @@ class ControllerSpec:
     """The SDRE controller's design: how ``A(x)`` is formed (``"frozen_jacobian"``, the
     Jacobian at the current state; ``"secant"``, the exact secant about the frame's reference
     by 3-point Gauss quadrature, about 2.5× the cost; or ``"hover_lqr"``, the fixed-gain
-    regulator of the hover trim, as a baseline) and the Bryson maxima that set its weights,
-    ``Q_ii = 1/max²``, ``R_jj = 1/max²`` (SI: m/s, rad/s, rad, m, rad·s, m·s)."""
+    regulator of the hover trim, as a baseline), the Bryson maxima that set its weights,
+    ``Q_ii = 1/max²``, ``R_jj = 1/max²`` (SI: m/s, rad/s, rad, m, rad·s, m·s), how many
+    control frames each Riccati solve serves (``gain_period``) and the relative residual it
+    is solved to (``riccati_tolerance``)."""
 
     factorisation: str = _CONTROLLER["factorisation"]
     max_vertical_speed: float = _CONTROLLER["max_vertical_speed"]
@@ -160,6 +162,8 @@ class ControllerSpec:
     max_collective: float = _CONTROLLER["max_collective"]
     max_cyclic: float = _CONTROLLER["max_cyclic"]
     max_tail_collective: float = _CONTROLLER["max_tail_collective"]
+    gain_period: int = _CONTROLLER["gain_period"]
+    riccati_tolerance: float = _CONTROLLER["riccati_tolerance"]
 
 
 @dataclass(frozen=True)

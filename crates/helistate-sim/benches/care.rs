@@ -5,7 +5,7 @@
 //! beside it for comparison with earlier figures.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use helistate_sim::care::{care, care_warm};
+use helistate_sim::care::{care, care_warm, care_warm_to};
 use helistate_sim::closed_loop::{Feedback, Scenario, simulate};
 use helistate_sim::heli::{Helicopter, State};
 use helistate_sim::sdre::Sdre;
@@ -49,6 +49,11 @@ fn bench(c: &mut Criterion) {
     });
     c.bench_function("care/sdre_warm_12x4", |bch| {
         bch.iter(|| care_warm(black_box(&a1), &b1, q, r, &x0).unwrap())
+    });
+    // As the controller solves it: to its `riccati_tolerance` (default 1e-4).
+    let tolerance = helistate_sim::sdre::SdreSpec::default().riccati_tolerance;
+    c.bench_function("care/sdre_warm_12x4_controller_tolerance", |bch| {
+        bch.iter(|| care_warm_to(black_box(&a1), &b1, q, r, &x0, tolerance).unwrap())
     });
     let mut x = 7u64;
     let mut next = || {

@@ -401,9 +401,46 @@ pub fn care(
     p.finish(x)
 }
 
+/// The SDRE controller's size, solved on the stack (`care_fixed`); `None` for any other size
+/// or wherever the general path must decide.
+fn warm_at_controller_size(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    previous: &DMatrix<f64>,
+    tolerance: f64,
+) -> Option<CareSolution> {
+    const N: usize = 12;
+    const M: usize = 4;
+    check_shapes(a, b, q, r).ok()?;
+    if a.shape() != (N, N) || b.ncols() != M || previous.shape() != (N, N) {
+        return None;
+    }
+    if previous.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let (x, k, relative_residual) = crate::care_fixed::warm::<N, M>(
+        &a.fixed_view::<N, N>(0, 0).into_owned(),
+        &b.fixed_view::<N, M>(0, 0).into_owned(),
+        &q.fixed_view::<N, N>(0, 0).into_owned(),
+        &r.fixed_view::<M, M>(0, 0).into_owned(),
+        &previous.fixed_view::<N, N>(0, 0).into_owned(),
+        tolerance,
+    )?;
+    Some(CareSolution {
+        x: DMatrix::from_column_slice(N, N, x.as_slice()),
+        k: DMatrix::from_column_slice(M, N, k.as_slice()),
+        relative_residual,
+    })
+}
+
+/// Where the warm path stops: a decade inside the 1e-8 acceptance of every solution.
+const WARM_STOP: f64 = 1e-9;
+
 /// Solves the CARE warm-started from `previous` (a stabilising solution of a nearby problem,
-/// e.g. the last control frame): Newton–Kleinman steps until the residual stops improving;
-/// falls back to [`care`] if `previous` does not stabilise this problem.
+/// e.g. the last control frame): Newton–Kleinman steps until the relative residual is below
+/// 1e-9; falls back to [`care`] if `previous` does not stabilise this problem.
 pub fn care_warm(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -411,6 +448,29 @@ pub fn care_warm(
     r: &DMatrix<f64>,
     previous: &DMatrix<f64>,
 ) -> Result<CareSolution, CareError> {
+    care_warm_to(a, b, q, r, previous, WARM_STOP)
+}
+
+/// [`care_warm`] stopping at a relative residual below `tolerance` (in (0, 0.01]) where the
+/// controller's 12×4 fast path applies; elsewhere, and whenever that path cannot decide, the
+/// general path's 1e-9 stop and 1e-8 acceptance (so a looser `tolerance` never loosens a
+/// solution of another size).
+pub fn care_warm_to(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    previous: &DMatrix<f64>,
+    tolerance: f64,
+) -> Result<CareSolution, CareError> {
+    if !(tolerance > 0.0 && tolerance <= 1e-2) {
+        return Err(CareError::Shape(format!(
+            "tolerance {tolerance} is out of range (allowed: (0, 0.01])"
+        )));
+    }
+    if let Some(sol) = warm_at_controller_size(a, b, q, r, previous, tolerance) {
+        return Ok(sol);
+    }
     let p = Problem::new(a, b, q, r)?;
     if previous.shape() != a.shape() {
         return care(a, b, q, r);
@@ -423,7 +483,7 @@ pub fn care_warm(
             return care(a, b, q, r);
         };
         // Stop a decade inside the 1e-8 acceptance of `finish`.
-        let done = p.residual(&next) < 1e-9;
+        let done = p.residual(&next) < WARM_STOP;
         x = next;
         if done {
             break;

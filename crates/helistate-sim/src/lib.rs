@@ -6,6 +6,7 @@
 #![warn(missing_docs)]
 
 pub mod care;
+mod care_fixed;
 pub mod closed_loop;
 pub mod error;
 pub mod heli;

@@ -21,7 +21,7 @@
 //! state the Riccati solution grew by three orders of magnitude within a frame wherever the
 //! speed mode was weakly controllable, and the gain switched between saturated extremes.
 
-use crate::care::{CareSolution, care, care_warm};
+use crate::care::{CareSolution, care, care_warm_to};
 use crate::closed_loop::CommandSpec;
 use crate::heli::trim::{coordinates, from_coordinates};
 use crate::heli::{Controls, Helicopter, State, Trim};
@@ -139,11 +139,23 @@ pub struct SdreSpec {
     pub max_cyclic: f64,
     /// Largest tail-rotor collective deflection from the feedforward [rad].
     pub max_tail_collective: f64,
+    /// Control frames per Riccati solve: the gain (and the linearisation it comes from) is
+    /// held for this many frames, the feedforward and the integrators still run every frame.
+    /// 1 solves every frame.
+    pub gain_period: u32,
+    /// Relative residual to which each frame's Riccati equation is solved (warm starts):
+    /// the frozen Jacobian of a noisy state estimate moves the solution by about 2e-3 from
+    /// one frame to the next, so digits beyond that describe the noise, not the aircraft.
+    pub riccati_tolerance: f64,
 }
 
 impl Default for SdreSpec {
     /// Frozen Jacobian; vertical velocity 5 m/s, rates 30 °/s, attitudes 5°, height 2 m,
-    /// integrals 1° s and 0.5 m s; collective 5°, cyclic 4°, tail-rotor collective 8°.
+    /// integrals 1° s and 0.5 m s; collective 5°, cyclic 4°, tail-rotor collective 8°; a
+    /// Riccati solve every third frame (16.7 Hz at the paper's 50 Hz), to a relative residual
+    /// of 1e-4: on the paper's manoeuvre the attitude stays within 0.0004° of solving every
+    /// frame to 1e-9 once the command has arrived (0.018° during the transient), at about half
+    /// the cost of a run.
     fn default() -> Self {
         let d = std::f64::consts::PI / 180.0;
         Self {
@@ -157,6 +169,8 @@ impl Default for SdreSpec {
             max_collective: 5.0 * d,
             max_cyclic: 4.0 * d,
             max_tail_collective: 8.0 * d,
+            gain_period: 3,
+            riccati_tolerance: 1e-4,
         }
     }
 }
@@ -177,6 +191,24 @@ impl SdreSpec {
         ] {
             crate::error::check_positive(&format!("controller.{name}"), v)?;
         }
+        if !(self.riccati_tolerance >= 1e-12 && self.riccati_tolerance <= 1e-2) {
+            return Err(crate::FieldError::new(
+                "controller.riccati_tolerance",
+                format!(
+                    "value {} is out of range (allowed: 1e-12 to 0.01)",
+                    self.riccati_tolerance
+                ),
+            ));
+        }
+        if !(1..=1000).contains(&self.gain_period) {
+            return Err(crate::FieldError::new(
+                "controller.gain_period",
+                format!(
+                    "value {} is out of range (allowed: 1 to 1000 frames)",
+                    self.gain_period
+                ),
+            ));
+        }
         Ok(())
     }
 }
@@ -191,6 +223,11 @@ pub struct Sdre {
     r: DMatrix<f64>,
     integrators: [f64; 4],
     last: Option<CareSolution>,
+    /// The solution before `last`, for the extrapolated warm start.
+    before_last: Option<DMatrix<f64>>,
+    gain_period: u32,
+    tolerance: f64,
+    frames_since_solve: u32,
     /// Frames whose Riccati solve failed and reused the last good gain.
     pub fallbacks: u32,
 }
@@ -233,6 +270,10 @@ impl Sdre {
             r,
             integrators: [0.0; 4],
             last: None,
+            before_last: None,
+            gain_period: spec.gain_period.max(1),
+            tolerance: spec.riccati_tolerance,
+            frames_since_solve: 0,
             fallbacks: 0,
         }
     }
@@ -370,22 +411,41 @@ impl Sdre {
             // The feedforward first: it is smooth in time, so linearising at it (rather than
             // at the last applied controls, which saturation can make jump) keeps A and B
             // smooth.
-            Factorisation::FrozenJacobian => {
+            Factorisation::FrozenJacobian | Factorisation::Secant => {
                 self.feedforward = Self::model_inverse(h, s, &reference, &self.feedforward);
-                Self::jacobians(h, s, &self.feedforward)
-            }
-            Factorisation::Secant => {
-                self.feedforward = Self::model_inverse(h, s, &reference, &self.feedforward);
-                Self::secant(h, s, &reference, &self.feedforward)
+                // Hold the gain between solves: neither A nor B is needed for it.
+                self.frames_since_solve += 1;
+                if self.last.is_some() && self.frames_since_solve < self.gain_period {
+                    return self.apply(h, &x);
+                }
+                self.frames_since_solve = 0;
+                if self.factorisation == Factorisation::Secant {
+                    Self::secant(h, s, &reference, &self.feedforward)
+                } else {
+                    Self::jacobians(h, s, &self.feedforward)
+                }
             }
         };
-        let solved = match &self.last {
-            Some(prev) => care_warm(&a, &b, &self.q, &self.r, &prev.x),
-            None => care(&a, &b, &self.q, &self.r),
+        let solved = match (&self.last, &self.before_last) {
+            // Newton–Kleinman converges quadratically: from the linear extrapolation of the
+            // last two solutions (error O(Δ²) rather than O(Δ)) one step usually suffices.
+            (Some(last), Some(before)) => {
+                let start = &last.x * 2.0 - before;
+                care_warm_to(&a, &b, &self.q, &self.r, &start, self.tolerance)
+                    .or_else(|_| care_warm_to(&a, &b, &self.q, &self.r, &last.x, self.tolerance))
+            }
+            (Some(last), None) => care_warm_to(&a, &b, &self.q, &self.r, &last.x, self.tolerance),
+            _ => care(&a, &b, &self.q, &self.r),
         };
         match solved {
-            Ok(sol) => self.last = Some(sol),
-            Err(_) => self.fallbacks += 1,
+            Ok(sol) => {
+                self.before_last = self.last.take().map(|l| l.x);
+                self.last = Some(sol);
+            }
+            Err(_) => {
+                self.fallbacks += 1;
+                self.before_last = None;
+            }
         }
         self.apply(h, &x)
     }

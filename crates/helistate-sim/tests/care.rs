@@ -128,3 +128,49 @@ fn schur_and_direct_lyapunov_solvers_agree() {
         assert!((&s - &y).norm() < 1e-9 * y.norm(), "n = {n}");
     }
 }
+
+/// A stabilisable random 12×4 system (the controller's size, where the stack path applies),
+/// with a nearby second problem 1 % away, as consecutive control frames are.
+fn controller_sized() -> [DMatrix<f64>; 5] {
+    let mut x = 11u64;
+    let mut next = || {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let a = DMatrix::from_fn(12, 12, |_, _| next());
+    let b = DMatrix::from_fn(12, 4, |_, _| next());
+    let nudge = DMatrix::from_fn(12, 12, |_, _| 0.01 * next());
+    let q = DMatrix::from_diagonal(&nalgebra::DVector::from_fn(12, |i, _| 1.0 + i as f64));
+    let r = DMatrix::from_diagonal(&nalgebra::DVector::from_fn(4, |i, _| 0.5 + i as f64));
+    [a, b, q, r, nudge]
+}
+
+/// The controller-size stack path agrees with the cold solve to the accuracy its residual
+/// promises, and a looser tolerance is honoured exactly: the residual reported is below it and
+/// the solution within it of the accurate one.
+#[test]
+fn the_controller_size_path_agrees_with_the_cold_solve() {
+    use helistate_sim::care::care_warm_to;
+    let [a, b, q, r, nudge] = controller_sized();
+    let first = care(&a, &b, &q, &r).unwrap();
+    let a2 = &a + &nudge;
+    let cold = care(&a2, &b, &q, &r).unwrap();
+    let warm = care_warm(&a2, &b, &q, &r, &first.x).unwrap();
+    assert!(warm.relative_residual < 1e-9, "{}", warm.relative_residual);
+    let rel = |x: &DMatrix<f64>| (x - &cold.x).norm() / cold.x.norm();
+    // Measured: 3.2e-10.
+    assert!(rel(&warm.x) < 6.4e-10, "{}", rel(&warm.x));
+    let loose = care_warm_to(&a2, &b, &q, &r, &first.x, 1e-4).unwrap();
+    assert!(loose.relative_residual < 1e-4);
+    // Measured: residual 1.0e-5 (one Newton–Kleinman step), X within 1.6e-5 of the cold one.
+    assert!(rel(&loose.x) < 3.2e-5, "{}", rel(&loose.x));
+    assert!(
+        matches!(
+            care_warm_to(&a2, &b, &q, &r, &first.x, 0.5),
+            Err(CareError::Shape(_))
+        ),
+        "a tolerance above 0.01 is refused"
+    );
+}

@@ -5,7 +5,7 @@
 //! checks (fallbacks to the last good gain are counted and asserted zero).
 
 use helistate_sim::heli::{Helicopter, HelicopterParams, TrimCondition};
-use helistate_sim::sdre::{Command, Sdre};
+use helistate_sim::sdre::{Command, Sdre, SdreSpec};
 
 fn hover_trim(h: &Helicopter) -> helistate_sim::heli::Trim {
     h.trim(TrimCondition {
@@ -147,7 +147,11 @@ fn flies_the_seed_s_unshaped_step() {
 fn a_failed_riccati_solve_falls_back_to_the_last_good_gain() {
     let h = Helicopter::new(HelicopterParams::builtin("a109").unwrap());
     let trim = hover_trim(&h);
-    let mut ctl = Sdre::new(&trim);
+    let every_frame = SdreSpec {
+        gain_period: 1,
+        ..SdreSpec::default()
+    };
+    let mut ctl = Sdre::with_spec(&trim, &every_frame);
     let hover = Command {
         phi: 0.0,
         theta: 0.0,
@@ -171,4 +175,58 @@ fn a_failed_riccati_solve_falls_back_to_the_last_good_gain() {
     }
     ctl.control(&h, &trim.state, &hover, 0.02);
     assert_eq!(ctl.fallbacks, 1, "a good frame solves again");
+}
+
+/// With `gain_period` 3 the gain is solved on the first frame, held for the next two (while
+/// the state moves), and solved again on the fourth.
+#[test]
+fn the_gain_is_held_for_its_period() {
+    let h = Helicopter::new(HelicopterParams::builtin("a109").unwrap());
+    let trim = hover_trim(&h);
+    let spec = SdreSpec {
+        gain_period: 3,
+        ..SdreSpec::default()
+    };
+    let mut ctl = Sdre::with_spec(&trim, &spec);
+    let cmd = Command {
+        phi: 0.1,
+        theta: 0.1,
+        psi: 0.0,
+        height: 0.0,
+    };
+    let mut s = trim.state;
+    let mut gains = Vec::new();
+    for frame in 0..4 {
+        s.rates.x = 0.05 * f64::from(frame);
+        ctl.control(&h, &s, &cmd, 0.02);
+        gains.push(ctl.riccati().unwrap().k.clone());
+    }
+    assert_eq!(gains[0], gains[1]);
+    assert_eq!(gains[0], gains[2]);
+    assert_ne!(gains[2], gains[3], "the fourth frame solves again");
+    assert_eq!(ctl.fallbacks, 0);
+}
+
+/// The period and the tolerance are validated with the field named.
+#[test]
+fn gain_period_and_tolerance_are_validated() {
+    for (spec, field) in [
+        (
+            SdreSpec {
+                gain_period: 0,
+                ..SdreSpec::default()
+            },
+            "controller.gain_period",
+        ),
+        (
+            SdreSpec {
+                riccati_tolerance: 0.5,
+                ..SdreSpec::default()
+            },
+            "controller.riccati_tolerance",
+        ),
+    ] {
+        let e = spec.validate().unwrap_err().to_string();
+        assert!(e.contains(field), "{e}");
+    }
 }
