@@ -14,7 +14,7 @@ import pytest
 import helistate
 from helistate import rotations
 from helistate.montecarlo import run_monte_carlo
-from helistate.paper import PaperRuns, run_paper
+from helistate.paper import PaperRuns, run_paper, tracking_metrics
 from helistate.scenario import AidingSpec, Faults, GpsSpec, Scenario
 
 
@@ -367,3 +367,27 @@ def test_figures_say_the_covariance_is_the_fusion_horizons() -> None:
     late = sc.replace(estimator=dataclasses.replace(sc.estimator, gps_delay=0.2))
     label = estimation_view(helistate.simulate(late, "filter", 0)).sigma_label
     assert label == "filter 3σ (fusion horizon, 0.2 s earlier)"
+
+
+@pytest.mark.parametrize(
+    ("feedback", "noise_free", "measured"), [("truth", True, 9.8e-5), ("filter", False, 3.6e-4)]
+)
+def test_held_gain_and_loose_riccati_tolerance_track_as_solving_every_frame(
+    feedback: str, noise_free: bool, measured: float
+) -> None:
+    # The default controller solves its Riccati equation every third frame to a relative
+    # residual of 1e-4 (half the cost of a run); against solving every frame to 1e-9 the
+    # aircraft's attitude differs by at most `measured` degrees once the command has arrived
+    # (0.018° during the transient), and every tracking maximum moves by under 1e-4°.
+    sc = Scenario.paper()
+    every_frame = sc.replace(
+        controller=dataclasses.replace(sc.controller, gain_period=1, riccati_tolerance=1e-9)
+    )
+    fast = helistate.simulate(sc, feedback, 0, noise_free=noise_free)  # type: ignore[arg-type]
+    ref = helistate.simulate(every_frame, feedback, 0, noise_free=noise_free)  # type: ignore[arg-type]
+    m_fast, m_ref = tracking_metrics(fast), tracking_metrics(ref)
+    after = fast.t >= m_fast["window_start_s"]
+    d = np.degrees(np.abs(rotations.wrap(fast.truth.euler - ref.truth.euler)))
+    assert d[after].max() < 2 * measured
+    for key in ("phi_max_deg", "theta_max_deg", "psi_max_deg"):
+        assert abs(m_fast[key] - m_ref[key]) < 2e-4, key

@@ -413,11 +413,10 @@ fn warm_at_controller_size(
 ) -> Option<CareSolution> {
     const N: usize = 12;
     const M: usize = 4;
-    check_shapes(a, b, q, r).ok()?;
-    if a.shape() != (N, N) || b.ncols() != M || previous.shape() != (N, N) {
-        return None;
-    }
-    if previous.iter().any(|v| !v.is_finite()) {
+    // Only the shapes: a non-finite entry makes the stack path fail (a NaN residual or a
+    // failed factorisation), and the general path then names it.
+    let shapes = a.shape() == (N, N) && b.shape() == (N, M) && q.shape() == (N, N);
+    if !shapes || r.shape() != (M, M) || previous.shape() != (N, N) {
         return None;
     }
     let (x, k, relative_residual) = crate::care_fixed::warm::<N, M>(

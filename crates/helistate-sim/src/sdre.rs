@@ -9,7 +9,7 @@
 //! baseline.
 //!
 //! Feedforward: the controls that, at the current velocity but the commanded attitude and zero
-//! rates, give zero angular acceleration and zero vertical acceleration — two Newton steps on
+//! rates, give zero angular acceleration and zero vertical acceleration — two chord-Newton steps on
 //! the nonlinear model each frame from the previous frame's value (the "model-inverse term"
 //! of Bogdanov & Wan, solved exactly instead of through `B⁺`). The feedback then only
 //! corrects the departure from that quasi-equilibrium.
@@ -223,8 +223,6 @@ pub struct Sdre {
     r: DMatrix<f64>,
     integrators: [f64; 4],
     last: Option<CareSolution>,
-    /// The solution before `last`, for the extrapolated warm start.
-    before_last: Option<DMatrix<f64>>,
     gain_period: u32,
     tolerance: f64,
     frames_since_solve: u32,
@@ -270,7 +268,6 @@ impl Sdre {
             r,
             integrators: [0.0; 4],
             last: None,
-            before_last: None,
             gain_period: spec.gain_period.max(1),
             tolerance: spec.riccati_tolerance,
             frames_since_solve: 0,
@@ -347,7 +344,7 @@ impl Sdre {
     }
 
     /// Controls giving zero angular and vertical acceleration at the frame's reference
-    /// attitude and rates with the current velocity `s.velocity`; Newton's method from
+    /// attitude and rates with the current velocity `s.velocity`; two chord-Newton steps from
     /// `guess` with a forward-difference Jacobian (the residual is smooth in the controls).
     fn model_inverse(h: &Helicopter, s: &State, reference: &State, guess: &Controls) -> Controls {
         let attitude = reference.attitude;
@@ -361,15 +358,21 @@ impl Sdre {
             Vector4::new(d.rates.x, d.rates.y, d.rates.z, a.z)
         };
         let mut u = *guess;
+        let mut lu = None;
         for _ in 0..2 {
             let r0 = residual(&u);
-            let mut jac = Matrix4::zeros();
-            for j in 0..4 {
-                let mut up = u;
-                up[j] += 1e-5;
-                jac.set_column(j, &((residual(&up) - r0) / 1e-5));
-            }
-            let Some(step) = jac.lu().solve(&r0) else {
+            // A chord step: the second iteration reuses the first one's Jacobian (the
+            // start, the last frame's value, is already close).
+            let lu = lu.get_or_insert_with(|| {
+                let mut jac = Matrix4::zeros();
+                for j in 0..4 {
+                    let mut up = u;
+                    up[j] += 1e-5;
+                    jac.set_column(j, &((residual(&up) - r0) / 1e-5));
+                }
+                jac.lu()
+            });
+            let Some(step) = lu.solve(&r0) else {
                 return *guess;
             };
             if !step.iter().all(|v| v.is_finite()) {
@@ -426,26 +429,13 @@ impl Sdre {
                 }
             }
         };
-        let solved = match (&self.last, &self.before_last) {
-            // Newton–Kleinman converges quadratically: from the linear extrapolation of the
-            // last two solutions (error O(Δ²) rather than O(Δ)) one step usually suffices.
-            (Some(last), Some(before)) => {
-                let start = &last.x * 2.0 - before;
-                care_warm_to(&a, &b, &self.q, &self.r, &start, self.tolerance)
-                    .or_else(|_| care_warm_to(&a, &b, &self.q, &self.r, &last.x, self.tolerance))
-            }
-            (Some(last), None) => care_warm_to(&a, &b, &self.q, &self.r, &last.x, self.tolerance),
-            _ => care(&a, &b, &self.q, &self.r),
+        let solved = match &self.last {
+            Some(last) => care_warm_to(&a, &b, &self.q, &self.r, &last.x, self.tolerance),
+            None => care(&a, &b, &self.q, &self.r),
         };
         match solved {
-            Ok(sol) => {
-                self.before_last = self.last.take().map(|l| l.x);
-                self.last = Some(sol);
-            }
-            Err(_) => {
-                self.fallbacks += 1;
-                self.before_last = None;
-            }
+            Ok(sol) => self.last = Some(sol),
+            Err(_) => self.fallbacks += 1,
         }
         self.apply(h, &x)
     }
