@@ -1,9 +1,9 @@
 """The controller's Riccati solve beside SciPy's, and the paper scenario in closed loop.
 
 Run: .venv/bin/python benchmarks/closed_loop.py [--repeats 200]
-Targets (issue: controller): one CARE solve of the controller's size (n = 12, m = 4) ≤ 50 µs
-(criterion: ``cargo bench --bench care``); the paper scenario in closed loop with SDRE at
-50 Hz ≥ 200× real time (criterion: ``cargo bench --bench closed_loop``).
+Targets (issue: campaigns): the warm CARE solve at the controller's size (n = 12, m = 4) and
+tolerance ≤ 15 µs (criterion: ``cargo bench --bench care``); the paper scenario in closed loop
+≥ 600× real time per core (criterion: ``cargo bench --bench closed_loop``).
 
 Here both are timed from Python in the same run, so ratios are fair: ``helistate.care``
 cold (sign function) and warm (Newton–Kleinman from the solution of a problem 1 % away, as
@@ -53,6 +53,10 @@ def main() -> None:
     x0 = helistate.care(a, b, q, r).x
     a2 = 1.01 * a  # the next frame's problem: A moved by 1 %
     warm = best_median(lambda: helistate.care(a2, b, q, r, initial=x0), args.repeats)
+    tol = helistate.Scenario.paper().controller.riccati_tolerance
+    warm_ctl = best_median(
+        lambda: helistate.care(a2, b, q, r, initial=x0, tolerance=tol), args.repeats
+    )
     theirs = best_median(lambda: scipy.linalg.solve_continuous_are(a, b, q, r), args.repeats)
     sc = helistate.Scenario.paper()
     run = best_median(lambda: helistate.simulate(sc, "filter", 0), 3)
@@ -60,8 +64,10 @@ def main() -> None:
         "care_cold_12x4_us": ours * 1e6,
         "scipy_care_12x4_us": theirs * 1e6,
         "care_warm_12x4_us": warm * 1e6,
+        "care_warm_12x4_controller_tolerance_us": warm_ctl * 1e6,
         "scipy_over_ours_cold": theirs / ours,
         "scipy_over_ours_warm": theirs / warm,
+        "scipy_over_ours_warm_controller_tolerance": theirs / warm_ctl,
         "paper_closed_loop_s": run,
         "paper_real_time_factor": sc.duration / run,
     }

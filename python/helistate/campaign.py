@@ -257,12 +257,12 @@ class RunSpec:
 _DIVERGED_AT = re.compile(r"at t = ([0-9.eE+-]+) s")
 
 
-def run_one(base: dict[str, Any], spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
-    """One run: its row of the results table and its NEES series (every
-    :data:`NEES_STRIDE`-th sample). A diverged run is a row with ``diverged`` and its time."""
+def run_one(sc: Scenario, spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
+    """One run of ``sc`` (its sweep point's scenario): its row of the results table and its
+    NEES series (every :data:`NEES_STRIDE`-th sample). A diverged run is a row with
+    ``diverged`` and its time."""
     from helistate.paper import estimation_metrics
 
-    sc = point_scenario(Scenario.from_dict(base), dict(spec.values))
     row: dict[str, Any] = {
         "run": spec.run,
         "point": spec.point,
@@ -317,8 +317,16 @@ def _empty_metrics() -> dict[str, float | int]:
 def run_batch(
     base: dict[str, Any], specs: Sequence[RunSpec]
 ) -> list[tuple[dict[str, Any], dict[str, Any]]]:
-    """Runs in one task (a Dask task costs about a millisecond; a run tens of them)."""
-    return [run_one(base, s) for s in specs]
+    """Runs in one task (a Dask task costs about a millisecond; a run tens of them), each
+    sweep point's scenario built once."""
+    root = Scenario.from_dict(base)
+    scenarios: dict[int, Scenario] = {}
+    out = []
+    for s in specs:
+        if s.point not in scenarios:
+            scenarios[s.point] = point_scenario(root, dict(s.values))
+        out.append(run_one(scenarios[s.point], s))
+    return out
 
 
 def batches(runs: Sequence[RunSpec], size: int) -> Iterator[list[RunSpec]]:

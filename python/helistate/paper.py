@@ -5,15 +5,17 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from helistate import rotations
 from helistate._arrays import rms_norm
-from helistate.plots import EstimationView
 from helistate.scenario import Scenario
 from helistate.simulate import FEEDBACKS, SimResult, simulate
+
+if TYPE_CHECKING:
+    from helistate.plots import EstimationView
 
 _DEG = float(np.degrees(1.0))
 
@@ -117,6 +119,10 @@ def run_paper(
 
 def estimation_view(r: SimResult) -> EstimationView:
     """Figs. 2 and 3 from a closed-loop run (the filter estimates the whole run)."""
+    # matplotlib loads with the figures, not with the metrics (campaign workers need only
+    # those).
+    from helistate.plots import EstimationView
+
     k = r.estimate.valid & r.dead_reckoning.valid
     log = r.sensors
     it = log.inclinometer[0]

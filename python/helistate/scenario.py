@@ -225,9 +225,19 @@ class Scenario:
 _T = typing.TypeVar("_T")
 
 
+_HINTS: dict[type, dict[str, Any]] = {}
+
+
+def _hints(cls: type) -> dict[str, Any]:
+    # Resolving the annotations compiles them each time: a campaign builds thousands.
+    if cls not in _HINTS:
+        _HINTS[cls] = typing.get_type_hints(cls)
+    return _HINTS[cls]
+
+
 def _build(cls: type[_T], doc: dict[str, Any]) -> _T:
     """The dataclass ``cls`` from a complete schema dict, nested dataclasses included."""
-    hints = typing.get_type_hints(cls)
+    hints = _hints(cls)
     kw: dict[str, Any] = {}
     for f in dataclasses.fields(cls):  # type: ignore[arg-type]
         v, t = doc[f.name], hints[f.name]

@@ -75,10 +75,11 @@ fn discrete_position_steady_state<'py>(
 }
 
 /// Solves `AᵀX + XA − X B R⁻¹ Bᵀ X + Q = 0` (pure Rust: sign function + Newton–Kleinman,
-/// or Newton–Kleinman from `initial`, a stabilising solution of a nearby problem); returns a
-/// dict with `x`, `k = R⁻¹BᵀX` and `relative_residual`.
+/// or Newton–Kleinman from `initial`, a stabilising solution of a nearby problem, to a relative
+/// residual below `tolerance` where the controller's 12×4 fast path applies, else 1e-9); returns
+/// a dict with `x`, `k = R⁻¹BᵀX` and `relative_residual`.
 #[pyfunction]
-#[pyo3(signature = (a, b, q, r, initial=None))]
+#[pyo3(signature = (a, b, q, r, initial=None, tolerance=1e-9))]
 fn care<'py>(
     py: Python<'py>,
     a: numpy::PyReadonlyArray2<'py, f64>,
@@ -86,6 +87,7 @@ fn care<'py>(
     q: numpy::PyReadonlyArray2<'py, f64>,
     r: numpy::PyReadonlyArray2<'py, f64>,
     initial: Option<numpy::PyReadonlyArray2<'py, f64>>,
+    tolerance: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let (a, b, q, r) = (
         convert::dmatrix("A", &a)?,
@@ -98,7 +100,7 @@ fn care<'py>(
         .transpose()?;
     let s = py
         .detach(|| match &initial {
-            Some(x0) => helistate_sim::care::care_warm(&a, &b, &q, &r, x0),
+            Some(x0) => helistate_sim::care::care_warm_to(&a, &b, &q, &r, x0, tolerance),
             None => helistate_sim::care::care(&a, &b, &q, &r),
         })
         .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))?;
