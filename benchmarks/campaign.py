@@ -42,7 +42,7 @@ def timed(spec: CampaignSpec, out: Path, **kw: object) -> tuple[float, float]:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--runs", type=int, default=200)
-    p.add_argument("--batch", type=int, default=4)
+    p.add_argument("--batch", type=int, default=None, help="runs per task (default: auto)")
     args = p.parse_args()
     spec = CampaignSpec(base=Scenario.paper(), seeds=args.runs, entropy=2026)
     with tempfile.TemporaryDirectory() as tmp:

@@ -39,6 +39,17 @@ def test_serial_and_a_two_worker_cluster_give_identical_rows(tmp_path: Path) -> 
     assert len(set(a["seed"])) == 20  # every run its own spawned seed
 
 
+def test_an_existing_cluster_by_its_address(tmp_path: Path) -> None:
+    from dask.distributed import LocalCluster
+
+    c = spec(seeds=2)
+    run_campaign(c, tmp_path / "serial", serial=True)
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False) as cluster:
+        # Threads in one process: the native run releases the GIL.
+        run_campaign(c, tmp_path / "remote", scheduler=cluster.scheduler_address)
+    pd.testing.assert_frame_equal(rows(tmp_path / "serial"), rows(tmp_path / "remote"))
+
+
 def test_an_interrupted_campaign_resumes_to_the_same_store(tmp_path: Path) -> None:
     c = spec(seeds=4)
     run_campaign(c, tmp_path / "whole", serial=True)
@@ -53,7 +64,7 @@ def test_an_interrupted_campaign_resumes_to_the_same_store(tmp_path: Path) -> No
     assert len(load_campaign(cut)) == 3
     assert not list(cut.rglob("*.tmp"))  # no half-written part
     seen: list[int] = []
-    run_campaign(c, cut, serial=True, progress=lambda done, _t: seen.append(done))
+    run_campaign(c, cut, serial=True, batch_size=4, progress=lambda done, _t: seen.append(done))
     assert seen[0] == 3 + 4 and seen[-1] == 8  # resumed after the 3 stored runs
     pd.testing.assert_frame_equal(rows(cut), rows(tmp_path / "whole"))
     assert load_campaign(cut)["run"].is_unique

@@ -57,3 +57,13 @@ def test_shell_command_runs(command: str, tmp_path: Path, monkeypatch: pytest.Mo
     if "--config" in argv:  # the README's config comes from the allan command before it
         assert main(["allan", str(EXAMPLES["static.csv"]), "--out", "out/allan"]) == 0
     assert main(argv) == 0, command
+
+
+@pytest.mark.parametrize("code", [c for c in blocks("toml") if "[campaign]" in c])
+def test_campaign_blocks_are_valid_campaigns(code: str) -> None:
+    import tomllib
+
+    from helistate.campaign import CampaignSpec
+
+    spec = CampaignSpec.from_dict(tomllib.loads(code))
+    assert spec.runs()

@@ -329,6 +329,11 @@ def run_batch(
     return out
 
 
+def auto_batch(runs: int, workers: int) -> int:
+    """Runs per task: about 25 tasks per worker, between 1 and 64 runs each."""
+    return max(1, min(64, math.ceil(runs / (25 * max(workers, 1)))))
+
+
 def batches(runs: Sequence[RunSpec], size: int) -> Iterator[list[RunSpec]]:
     """``runs`` in consecutive groups of ``size``."""
     for i in range(0, len(runs), size):
@@ -342,15 +347,16 @@ def run_campaign(
     scheduler: str | None = None,
     serial: bool = False,
     workers: int | None = None,
-    batch_size: int = 4,
+    batch_size: int | None = None,
     progress: bool | Callable[[int, int], None] = False,
 ) -> Path:
     """Runs every run of ``spec`` not yet in the store at ``out`` and returns ``out``.
 
     Default: a Dask ``LocalCluster`` of ``workers`` processes (default: one per core), one
     thread each; ``scheduler`` the address of an existing cluster; ``serial`` in this
-    process. Runs go in tasks of ``batch_size``; each finished task's rows are written at
-    once, so Ctrl-C (or a crash) keeps every finished run and a rerun skips them.
+    process. Runs go in tasks of ``batch_size`` (default: about 25 tasks per worker, 1 to 64
+    runs each: few enough files, and balanced to the end); each finished task's rows are
+    written at once, so Ctrl-C (or a crash) keeps every finished run and a rerun skips them.
     ``progress``: a tqdm bar (True) or a callback ``(done, total)``."""
     from helistate.campaign_store import ResultStore
 
@@ -363,7 +369,7 @@ def run_campaign(
     base = campaign.base.to_dict()
     try:
         if serial or not todo:
-            for group in batches(todo, batch_size):
+            for group in batches(todo, batch_size or auto_batch(len(todo), 1)):
                 store.write(run_batch(base, group))
                 report(len(group))
         else:
@@ -377,7 +383,7 @@ def _run_on_dask(
     store: Any,
     base: dict[str, Any],
     todo: list[RunSpec],
-    batch_size: int,
+    batch_size: int | None,
     scheduler: str | None,
     workers: int | None,
     report: Callable[[int], None],
@@ -392,8 +398,9 @@ def _run_on_dask(
         )
     client = Client(scheduler or cluster)
     try:
+        size = batch_size or auto_batch(len(todo), sum(client.nthreads().values()))
         futures = [
-            client.submit(run_batch, base, group, pure=False) for group in batches(todo, batch_size)
+            client.submit(run_batch, base, group, pure=False) for group in batches(todo, size)
         ]
         for future in as_completed(futures):
             results = future.result()

@@ -103,7 +103,8 @@ def nees_figure(df: pd.DataFrame, nees: pd.DataFrame, path: Path) -> int:
         return 0
     cols = min(3, len(keys))
     rows = math.ceil(len(keys) / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)
+    width = max(4.2 * cols, 8.0)  # room for the title over a single panel
+    fig, axes = plt.subplots(rows, cols, figsize=(width, 3.0 * rows + 0.4), squeeze=False)
     tail = (1.0 - BAND_PROBABILITY) / 2.0
     for ax, (point, fb) in zip(axes.flat, keys, strict=False):
         runs = ok[(ok["point"] == point) & (ok["feedback"] == fb)]

@@ -669,7 +669,11 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument(
         "--workers", type=_int_at_least(1), help="local cluster processes (default: one per core)"
     )
-    cp.add_argument("--batch", type=_int_at_least(1), default=4, help="runs per Dask task")
+    cp.add_argument(
+        "--batch",
+        type=_int_at_least(1),
+        help="runs per Dask task (default: about 25 tasks per worker, at most 64 runs)",
+    )
     cp.add_argument("--quiet", action="store_true", help="no progress bar")
     cp.set_defaults(func=_campaign)
     return p
