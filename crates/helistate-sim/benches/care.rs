@@ -1,7 +1,8 @@
 //! One CARE solve at the SDRE controller's size (n = 12, m = 4) on the controller's own
 //! problem: the A109's regulator model in the paper's manoeuvre (θ 20°, φ −30°), cold (sign
 //! function and refinement) and warm from the previous frame's solution (20 ms earlier).
-//! Target (issue: controller): ≤ 50 µs per solve. A random system of the same size is timed
+//! Target (issue: campaigns): ≤ 15 µs per warm solve as the controller runs it (to its
+//! `riccati_tolerance`). A random system of the same size is timed
 //! beside it for comparison with earlier figures.
 
 use criterion::{Criterion, criterion_group, criterion_main};

@@ -1,8 +1,8 @@
 //! The paper's scenario in closed loop (A109, 15 s, RK4 at 5 ms, IMU 100 Hz, SDRE at
-//! 50 Hz with a Riccati solve every frame, both filters): one whole run per iteration, with
+//! 50 Hz, both filters): one whole run per iteration, with
 //! truth feedback beside it, and with the secant factorisation (four linearisations per
-//! frame). Target (issue: controller): ≥ 200× real time on one core, i.e. ≤ 75 ms per 15 s
-//! run, for the default (frozen-Jacobian) controller.
+//! frame). Target (issue: campaigns): ≥ 600× real time on one core, i.e. ≤ 25 ms per 15 s
+//! run, for the default controller (frozen Jacobian, a solve every third frame to 1e-4).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use helistate_sim::closed_loop::{Feedback, Scenario, simulate};
