@@ -126,3 +126,13 @@ def test_campaign_command_writes_store_and_report(
     for name in ("report.html", "sweep_estimator_gps_sigma.png", "nees_per_point.png"):
         assert f"wrote {out / name}" in printed
     assert len(load_campaign(out)) == 4
+
+
+def test_montecarlo_runs_on_the_same_executor_with_the_same_result() -> None:
+    from helistate.montecarlo import run_monte_carlo
+
+    sc = Scenario.paper("xcell").replace(duration=2.0)
+    serial = run_monte_carlo(sc, runs=6)
+    dask = run_monte_carlo(sc, runs=6, serial=False, workers=2)
+    assert np.array_equal(serial.anees, dask.anees) and np.array_equal(serial.t, dask.t)
+    assert serial.summary == dask.summary

@@ -367,45 +367,57 @@ def run_campaign(
     total = len(done) + len(todo)
     report = _progress(progress, total, len(done))
     base = campaign.base.to_dict()
+    groups = list(batches(todo, batch_size or auto_batch(len(todo), _workers(serial, workers))))
     try:
-        if serial or not todo:
-            for group in batches(todo, batch_size or auto_batch(len(todo), 1)):
-                store.write(run_batch(base, group))
-                report(len(group))
-        else:
-            _run_on_dask(store, base, todo, batch_size, scheduler, workers, report)
+        for results in execute(
+            run_batch,
+            [(base, g) for g in groups],
+            serial=serial,
+            scheduler=scheduler,
+            workers=workers,
+        ):
+            store.write(results)
+            report(len(results))
     finally:
         report(-1)
     return Path(out)
 
 
-def _run_on_dask(
-    store: Any,
-    base: dict[str, Any],
-    todo: list[RunSpec],
-    batch_size: int | None,
-    scheduler: str | None,
-    workers: int | None,
-    report: Callable[[int], None],
-) -> None:
+def _workers(serial: bool, workers: int | None) -> int:
+    return 1 if serial else workers or os.cpu_count() or 1
+
+
+def execute(
+    fn: Callable[..., Any],
+    tasks: Sequence[tuple[Any, ...]],
+    *,
+    serial: bool = False,
+    scheduler: str | None = None,
+    workers: int | None = None,
+) -> Iterator[Any]:
+    """``fn(*task)`` for every task, yielded as each finishes: in this process (``serial``),
+    on the Dask scheduler at ``scheduler``, or on a ``LocalCluster`` of ``workers`` processes
+    (default one per core) with one thread each, closed when the iteration ends (an
+    interrupt included)."""
+    if serial or not tasks:
+        for task in tasks:
+            yield fn(*task)
+        return
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None
     if scheduler is None:
-        n = workers or os.cpu_count() or 1
         cluster = LocalCluster(
-            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
+            n_workers=_workers(False, workers),
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
         )
     client = Client(scheduler or cluster)
     try:
-        size = batch_size or auto_batch(len(todo), sum(client.nthreads().values()))
-        futures = [
-            client.submit(run_batch, base, group, pure=False) for group in batches(todo, size)
-        ]
+        futures = [client.submit(fn, *task, pure=False) for task in tasks]
         for future in as_completed(futures):
-            results = future.result()
-            store.write(results)
-            report(len(results))
+            yield future.result()
     finally:
         client.close()
         if cluster is not None:

@@ -225,13 +225,19 @@ def _montecarlo(args: argparse.Namespace) -> int:
     from helistate.report import metrics_tables, section
 
     sc = _scenario(args)
-    print(f"{args.runs} runs of {sc.duration:g} s ({sc.vehicle}, {args.feedback} feedback)")
+    where = "in this process" if args.serial else (args.scheduler or "a local Dask cluster")
+    print(
+        f"{args.runs} runs of {sc.duration:g} s ({sc.vehicle}, {args.feedback} feedback), {where}"
+    )
     mc = run_monte_carlo(
         sc,
         runs=args.runs,
         first_seed=args.seed,
         feedback=args.feedback,
         progress=lambda line: print(line, flush=True),
+        serial=args.serial,
+        scheduler=args.scheduler,
+        workers=args.workers,
     )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -558,6 +564,16 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"helistate: error: {message}\n")
 
 
+def _executor_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--scheduler", help="address of a running Dask scheduler (default: a local cluster)"
+    )
+    p.add_argument("--serial", action="store_true", help="run in this process, no Dask")
+    p.add_argument(
+        "--workers", type=_int_at_least(1), help="local cluster processes (default: one per core)"
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``helistate`` argument parser (one sub-command per job)."""
     p = _Parser(prog="helistate", description=__doc__, formatter_class=_Formatter)
@@ -606,6 +622,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--duration", type=_positive, help="override the scenario's length [s] (default: its own)"
     )
     mc.add_argument("--out", type=_out_dir, default="out/montecarlo", help="output folder")
+    _executor_options(mc)
     mc.set_defaults(func=_montecarlo)
     rp = command("replay", "run the filters on a real flight log and compare")
     rp.add_argument(
@@ -662,13 +679,7 @@ def build_parser() -> argparse.ArgumentParser:
     cp = command("campaign", "Monte Carlo runs over parameter sweeps, on Dask, into Parquet")
     cp.add_argument("campaign", type=_input_file("campaign"), help="campaign TOML")
     cp.add_argument("--out", type=_out_dir, default="out/campaign", help="results store folder")
-    cp.add_argument(
-        "--scheduler", help="address of a running Dask scheduler (default: a local cluster)"
-    )
-    cp.add_argument("--serial", action="store_true", help="run in this process, no Dask")
-    cp.add_argument(
-        "--workers", type=_int_at_least(1), help="local cluster processes (default: one per core)"
-    )
+    _executor_options(cp)
     cp.add_argument(
         "--batch",
         type=_int_at_least(1),

@@ -37,6 +37,22 @@ class MonteCarlo:
     summary: dict[str, Any]
 
 
+#: Seeds per executor task.
+_BATCH = 5
+
+
+def nees_of_seeds(
+    scenario: dict[str, Any], feedback: Feedback, seeds: list[int]
+) -> dict[int, tuple[FloatArray, FloatArray]]:
+    """``{seed: (t, nees)}`` of closed-loop runs of ``scenario`` (one executor task)."""
+    sc = Scenario.from_dict(scenario)
+    out = {}
+    for seed in seeds:
+        r = simulate(sc, feedback, seed)
+        out[seed] = (r.t, r.nees)
+    return out
+
+
 def run_monte_carlo(
     scenario: Scenario,
     runs: int = 30,
@@ -45,24 +61,39 @@ def run_monte_carlo(
     settle: float = 1.0,
     probability: float = 0.95,
     progress: Callable[[str], None] | None = None,
+    *,
+    serial: bool = True,
+    scheduler: str | None = None,
+    workers: int | None = None,
 ) -> MonteCarlo:
     """Runs ``scenario`` with seeds ``first_seed … first_seed + runs − 1``. Samples before
-    ``settle`` [s] are left out of the summary (the filters' initial transient)."""
+    ``settle`` [s] are left out of the summary (the filters' initial transient).
+
+    The runs go through the campaign executor (:func:`helistate.campaign.execute`): in this
+    process by default, on a local Dask cluster with ``serial=False`` (``workers``
+    processes), or on the cluster at ``scheduler``; every way gives the same result."""
     if runs < 2:
         raise ValueError(f"runs: value {runs} is out of range (allowed: >= 2)")
     if not 0.0 < probability < 1.0:
         raise ValueError(f"probability: value {probability} is out of range (allowed: (0, 1))")
+    from helistate.campaign import execute
+
     say = progress or (lambda _line: None)
-    nees = []
-    t: FloatArray | None = None
-    for i in range(runs):
-        if i % 10 == 0:
-            say(f"run {i + 1}/{runs} ...")
-        r = simulate(scenario, feedback, first_seed + i)
-        t = r.t
-        nees.append(r.nees)
-    assert t is not None
-    stacked = np.stack(nees)
+    seeds = [first_seed + i for i in range(runs)]
+    groups = [seeds[i : i + _BATCH] for i in range(0, runs, _BATCH)]
+    doc = scenario.to_dict()
+    by_seed: dict[int, tuple[FloatArray, FloatArray]] = {}
+    for done in execute(
+        nees_of_seeds,
+        [(doc, feedback, g) for g in groups],
+        serial=serial,
+        scheduler=scheduler,
+        workers=workers,
+    ):
+        by_seed.update(done)
+        say(f"{len(by_seed)}/{runs} runs done ...")
+    t = by_seed[first_seed][0]
+    stacked = np.stack([by_seed[seed][1] for seed in seeds])
     anees: FloatArray = np.mean(stacked, axis=0)
     tail = (1.0 - probability) / 2.0
     bands = tuple(
