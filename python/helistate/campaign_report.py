@@ -49,7 +49,7 @@ def _groups(df: pd.DataFrame, field: str, fields: list[str]) -> list[tuple[str, 
     for key, g in df.groupby(others, sort=True):
         keys = key if isinstance(key, tuple) else (key,)
         label = ", ".join(
-            str(k) if col == "feedback" else f"{col.removeprefix('value.')} = {k}"
+            f"{k} feedback" if col == "feedback" else f"{col.removeprefix('value.')} = {k}"
             for col, k in zip(others, keys, strict=True)
         )
         out.append((label, g))
