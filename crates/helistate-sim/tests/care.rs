@@ -4,6 +4,17 @@
 use helistate_sim::care::{CareError, care, care_warm};
 use nalgebra::DMatrix;
 
+/// A seeded uniform stream on [−0.5, 0.5) (a 64-bit LCG, Knuth's MMIX constants).
+fn uniform(seed: u64) -> impl FnMut() -> f64 {
+    let mut x = seed;
+    move || {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+}
+
 fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol
 }
@@ -105,13 +116,7 @@ fn schur_and_direct_lyapunov_solvers_agree() {
     let s = lyapunov_schur(&f, &c).unwrap();
     assert!((&s - &y).norm() < 1e-10 * y.norm(), "{s} vs {y}");
     // And on larger random stable matrices (shifted left of their spectral abscissa).
-    let mut x = 12345u64;
-    let mut rnd = || {
-        x = x
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    let mut rnd = uniform(12345);
     for n in [3usize, 7, 14] {
         let mut f = DMatrix::from_fn(n, n, |_, _| rnd() * 4.0);
         let shift = f
@@ -132,13 +137,7 @@ fn schur_and_direct_lyapunov_solvers_agree() {
 /// A stabilisable random 12×4 system (the controller's size, where the stack path applies),
 /// with a nearby second problem 1 % away, as consecutive control frames are.
 fn controller_sized() -> [DMatrix<f64>; 5] {
-    let mut x = 11u64;
-    let mut next = || {
-        x = x
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    let mut next = uniform(11);
     let a = DMatrix::from_fn(12, 12, |_, _| next());
     let b = DMatrix::from_fn(12, 4, |_, _| next());
     let nudge = DMatrix::from_fn(12, 12, |_, _| 0.01 * next());
