@@ -43,35 +43,42 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--runs", type=int, default=200)
     p.add_argument("--batch", type=int, default=None, help="runs per task (default: auto)")
+    p.add_argument("--repeats", type=int, default=3, help="alternated rounds; best kept")
     args = p.parse_args()
     spec = CampaignSpec(base=Scenario.paper(), seeds=args.runs, entropy=2026)
+    walls: dict[str, list[float]] = {"serial": [], "one": [], "two": []}
+    rates: dict[str, list[float]] = {"serial": [], "one": [], "two": []}
+    options = {
+        "serial": {"serial": True},
+        "one": {"workers": 1},
+        "two": {"workers": 2},
+    }
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
-        serial, serial_rate = timed(spec, root / "serial", serial=True, batch_size=args.batch)
-        one, one_rate = timed(spec, root / "one", workers=1, batch_size=args.batch)
-        two, two_rate = timed(spec, root / "two", workers=2, batch_size=args.batch)
-        stored = len(load_campaign(root / "two"))
-        run_wall = float(load_campaign(root / "serial")["wall_time_s"].mean())
-    rate_two = args.runs / two
+        # Alternated, and the best of each kept: the machine's noise hits all alike.
+        for k in range(args.repeats):
+            for name, kw in options.items():
+                wall, rate = timed(spec, root / f"{name}{k}", batch_size=args.batch, **kw)
+                walls[name].append(wall)
+                rates[name].append(rate)
+        stored = len(load_campaign(root / "two0"))
+        run_wall = float(load_campaign(root / "serial0")["wall_time_s"].min())
+    one, two = min(walls["one"]), min(walls["two"])
+    rate_two = max(rates["two"])
     result = {
         "runs": args.runs,
+        "repeats": args.repeats,
         "stored": stored,
-        "serial_s": serial,
-        "one_worker_s": one,
-        "two_workers_s": two,
+        "wall_s": walls,
+        "best_one_worker_s": one,
+        "best_two_workers_s": two,
         "two_over_one": one / two,
-        "steady_runs_per_s": {
-            "serial": serial_rate,
-            "one_worker": one_rate,
-            "two_workers": two_rate,
-        },
-        "steady_two_over_one": two_rate / one_rate,
-        "runs_per_s_serial": args.runs / serial,
-        "runs_per_s_one_worker": args.runs / one,
-        "runs_per_s_two_workers": rate_two,
-        "simulate_s_per_run": run_wall,
+        "steady_runs_per_s": rates,
+        "steady_two_over_one": max(rates["two"]) / max(rates["one"]),
+        "runs_per_s_two_workers": args.runs / two,
+        "fastest_simulate_s_per_run": run_wall,
         "real_time_factor_per_core": spec.base.duration / run_wall,
-        "projected_10k_runs_two_workers_min": (two - args.runs / two_rate + 1e4 / two_rate) / 60.0,
+        "projected_10k_runs_two_workers_min": (two - args.runs / rate_two + 1e4 / rate_two) / 60.0,
     }
     print(json.dumps(result, indent=2))
 
