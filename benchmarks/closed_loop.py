@@ -58,6 +58,15 @@ def main() -> None:
         lambda: helistate.care(a2, b, q, r, initial=x0, tolerance=tol), args.repeats
     )
     theirs = best_median(lambda: scipy.linalg.solve_continuous_are(a, b, q, r), args.repeats)
+    # A large cold solve (issue: no silent garbage): n = 200, m = 50, Q spanning 8 decades.
+    big = np.random.default_rng(0)
+    a_big = big.standard_normal((200, 200)) / np.sqrt(200)
+    b_big = big.standard_normal((200, 50)) / np.sqrt(200)
+    q_big, r_big = np.diag(np.logspace(-4, 4, 200)), np.eye(50)
+    ours_big = best_median(lambda: helistate.care(a_big, b_big, q_big, r_big), 1)
+    theirs_big = best_median(
+        lambda: scipy.linalg.solve_continuous_are(a_big, b_big, q_big, r_big), 1
+    )
     sc = helistate.Scenario.paper()
     run = best_median(lambda: helistate.simulate(sc, "filter", 0), 3)
     result = {
@@ -68,6 +77,9 @@ def main() -> None:
         "scipy_over_ours_cold": theirs / ours,
         "scipy_over_ours_warm": theirs / warm,
         "scipy_over_ours_warm_controller_tolerance": theirs / warm_ctl,
+        "care_cold_200x50_s": ours_big,
+        "scipy_care_200x50_s": theirs_big,
+        "ours_over_scipy_200x50": ours_big / theirs_big,
         "paper_closed_loop_s": run,
         "paper_real_time_factor": sc.duration / run,
     }

@@ -73,3 +73,41 @@ def test_warm_start_reaches_the_same_solution() -> None:
     assert np.allclose(warm.x, cold.x, rtol=1e-7, atol=1e-9 * np.abs(cold.x).max())
     with pytest.raises(ValueError, match="initial"):
         helistate.care(a2, b, q, r, initial=np.eye(3))
+
+
+@pytest.mark.parametrize(
+    ("n", "m", "seed"), [(40, 10, 1), (100, 25, 2), (200, 50, 0), (200, 50, 3)]
+)
+def test_large_systems_solve_like_scipy(n: int, m: int, seed: int) -> None:
+    """Sizes the controller never uses but users do: the cold path refines by Bartels–Stewart
+    above n = 16 (the Kronecker solve is n⁶: n = 200 once aborted the interpreter allocating
+    12.8 GB) and scales the sign iteration by log|det| (the determinant of the 400×400
+    Hamiltonian overflows; that had been reported as "not stabilisable"). Measured: residuals
+    4.3e-13 to 1.3e-12, SciPy's 4.5e-13 to 8.6e-13 (at most 1.8× theirs; the issue's bound is
+    10×); X within 1.0e-12 to 2.3e-12 of SciPy's (bound 1e-11: LAPACK builds differ)."""
+    rng = np.random.default_rng(seed)
+    a = rng.standard_normal((n, n)) / np.sqrt(n)
+    b = rng.standard_normal((n, m)) / np.sqrt(n)
+    q = np.diag(np.logspace(-4, 4, n))
+    r = np.eye(m)
+    ours = helistate.care(a, b, q, r)
+    ref = solve_continuous_are(a, b, q, r)
+    assert residual(a, b, q, r, ours.x) <= 10 * residual(a, b, q, r, ref)
+    assert np.linalg.norm(ours.x - ref) / np.linalg.norm(ref) < 1e-11
+    assert np.all(np.linalg.eigvals(a - b @ ours.k).real < 0)
+
+
+def test_non_symmetric_weights_are_refused() -> None:
+    a = -np.eye(2)
+    b = np.array([[0.0], [1.0]])
+    q = np.array([[1.0, 0.5], [0.0, 1.0]])
+    with pytest.raises(ValueError, match="Q must be symmetric"):
+        helistate.care(a, b, q, np.eye(1))
+    b2 = np.eye(2)
+    with pytest.raises(ValueError, match="R must be symmetric"):
+        helistate.care(a, b2, np.eye(2), np.array([[1.0, 0.3], [0.0, 1.0]]))
+    # Round-off asymmetry of a computed CᵀC is accepted.
+    c = np.random.default_rng(0).normal(size=(2, 2))
+    q_computed = c.T @ c
+    q_computed[0, 1] *= 1 + 1e-15
+    helistate.care(a, b, q_computed + np.eye(2), np.eye(1))

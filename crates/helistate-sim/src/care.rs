@@ -61,19 +61,29 @@ pub struct CareSolution {
 
 const MAX_ITER: usize = 100;
 
+/// Relative asymmetry of `Q` or `R` accepted (round-off of a symmetric matrix computed as
+/// `CᵀC`); above it the matrix is refused.
+const SYMMETRY_TOLERANCE: f64 = 1e-10;
+
+/// Largest size refined by the exact Kronecker Lyapunov solve (`n² × n²`: 65 536 entries at
+/// 16); larger problems are refined by Bartels–Stewart, O(n³) time and O(n²) memory.
+const DIRECT_LYAPUNOV_MAX: usize = 16;
+
 /// Newton sign iteration with determinant scaling on a square matrix; returns `sign(z)`.
 fn sign(mut z: DMatrix<f64>) -> Result<DMatrix<f64>, CareError> {
     let n = z.nrows() as f64;
     for k in 0..MAX_ITER {
         let lu = z.clone().lu();
-        let det = lu.determinant();
+        // |det|^(1/n) from the LU factor's diagonal in logarithms: the determinant itself
+        // overflows (or underflows) for large matrices, which is no sign of a singular one.
+        let log_det: f64 = lu.u().diagonal().iter().map(|d| d.abs().ln()).sum();
         let Some(inv) = lu.try_inverse() else {
             return Err(CareError::NotStabilisable);
         };
-        if !det.is_finite() || det == 0.0 {
+        if !log_det.is_finite() {
             return Err(CareError::NotStabilisable);
         }
-        let c = det.abs().powf(-1.0 / n);
+        let c = (-log_det / n).exp();
         let next = (&z * c + inv / c) * 0.5;
         let change = (&next - &z).norm() / next.norm();
         z = next;
@@ -263,6 +273,17 @@ fn check_shapes(
     {
         return Err(CareError::Shape("entries must be finite".into()));
     }
+    for (name, m) in [("Q", q), ("R", r)] {
+        // The equation holds only the symmetric part of Q and R: a non-symmetric one is a
+        // mistake, and symmetrising it silently would report a residual of another problem.
+        let asymmetry = (m - m.transpose()).norm();
+        if asymmetry > SYMMETRY_TOLERANCE * m.norm() {
+            return Err(CareError::Shape(format!(
+                "{name} must be symmetric (‖{name} − {name}ᵀ‖ / ‖{name}‖ = {:.2e})",
+                asymmetry / m.norm()
+            )));
+        }
+    }
     Ok(())
 }
 
@@ -307,12 +328,15 @@ impl Problem {
     }
 
     /// One Newton–Kleinman step from a stabilising `x`; `exact` solves the Lyapunov equation
-    /// directly rather than by the (faster) sign iteration.
+    /// directly (Kronecker up to `DIRECT_LYAPUNOV_MAX`, Bartels–Stewart above) rather than by
+    /// the (faster, iterative) Smith doubling.
     fn kleinman(&self, x: &DMatrix<f64>, exact: bool) -> Result<DMatrix<f64>, CareError> {
         let f = self.closed_loop(x);
         let c = &self.q + x * &self.g * x;
-        if exact {
+        if exact && f.nrows() <= DIRECT_LYAPUNOV_MAX {
             lyapunov_direct(&f, &c)
+        } else if exact {
+            lyapunov_schur(&f, &c)
         } else {
             // Smith's doubling is several times faster than a Schur decomposition at the
             // controller's size; Bartels–Stewart remains for the rare non-converging case.
