@@ -172,3 +172,22 @@ def test_help_explains_every_field(cls: type) -> None:
     documented = {n.strip() for head in heads for n in head.split(",")}
     missing = [f.name for f in dataclasses.fields(cls) if f.name not in documented]
     assert missing == []
+
+
+@pytest.mark.parametrize(
+    ("fault", "message"),
+    [("shuffle", r"t\[\d+\]: time .* does not follow"), ("absurd", r"t\[500\]: a gap of")],
+)
+def test_allan_refuses_broken_timestamps(fault: str, message: str) -> None:
+    # Shuffled rows or one absurd stamp made allan write a wrong estimator.toml (281 Hz for
+    # a 99.9 Hz record) with exit 0.
+    from helistate.allan import resample_uniform
+
+    rng = np.random.default_rng(4)
+    t = np.arange(2000) * 0.01
+    if fault == "shuffle":
+        t = t[rng.permutation(len(t))]
+    else:
+        t[500:] += 1e6  # one stamp jumps a million seconds ahead; the rest follow it
+    with pytest.raises(ValueError, match=message):
+        resample_uniform(t, rng.normal(size=(len(t), 3)))

@@ -23,15 +23,36 @@ from helistate.config import EstimatorConfig
 BIAS_INSTABILITY_FACTOR = 2.0 * math.log(2.0) / math.pi  # σ² of flicker noise, IEEE 952 C.1.3
 
 
+#: A step this many times the mean interval is a gap (or a corrupt stamp), not jitter: the
+#: bursty MPU6050 logger of ../shared/data reaches 50× (0.5 s at 99 Hz).
+MAX_GAP_STEPS = 100.0
+
+
 def resample_uniform(t: FloatArray, x: FloatArray) -> tuple[float, FloatArray]:
     """Samples on a uniform grid at the mean rate (linear interpolation), for records whose
     timestamps jitter; the mean, not the median, because jittery loggers stamp in bursts.
     Returns ``(rate_hz, samples)``."""
     if len(t) < 2:
         raise ValueError("t: need at least two samples")
+    steps = np.diff(t)
+    back = np.flatnonzero(~(steps > 0))
+    if back.size:
+        i = int(back[0]) + 1
+        raise ValueError(
+            f"t[{i}]: time {t[i]!r} does not follow t[{i - 1}] = {t[i - 1]!r}; "
+            "timestamps must increase (shuffled or repeated rows?)"
+        )
+    # The mean, not the median: loggers that stamp in bursts have a median far below it.
+    typical = float(t[-1] - t[0]) / (len(t) - 1)
+    jump = np.flatnonzero(steps > MAX_GAP_STEPS * typical)
+    if jump.size:
+        i = int(jump[0]) + 1
+        raise ValueError(
+            f"t[{i}]: a gap of {steps[i - 1]:.6g} s after t[{i - 1}] = {t[i - 1]!r}, "
+            f"{steps[i - 1] / typical:.0f}× the mean step {typical:.6g} s; an Allan record "
+            "must be one uninterrupted span (pick one with --window START:END)"
+        )
     dt = float(t[-1] - t[0]) / (len(t) - 1)
-    if not dt > 0:
-        raise ValueError("t: timestamps must increase")
     grid = np.arange(t[0], t[-1], dt)
     out = np.column_stack([np.interp(grid, t, x[:, i]) for i in range(x.shape[1])])
     return 1.0 / dt, out

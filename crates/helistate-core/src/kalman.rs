@@ -121,7 +121,7 @@ fn gated<const M: usize>(
     let mut report = UpdateReport::unprocessed(UpdateOutcome::Singular, M as u8);
     for i in 0..M.min(3) {
         report.innovation[i] = y[i];
-        report.innovation_sigma[i] = libm::sqrt(s[(i, i)].max(0.0));
+        report.innovation_sigma[i] = standard_deviation(s[(i, i)]);
     }
     let Some(chol) = s.cholesky() else {
         return Err(report);
@@ -269,6 +269,16 @@ impl SensorCounters {
             UpdateOutcome::Reset => self.resets += 1,
             UpdateOutcome::TooOld => self.too_old += 1,
         }
+    }
+}
+
+/// `√variance`, with round-off below zero read as 0 but a NaN kept NaN (`f64::max` would
+/// turn it into 0 and report a broken covariance as a certain one).
+pub fn standard_deviation(variance: f64) -> f64 {
+    if variance.is_nan() {
+        f64::NAN
+    } else {
+        libm::sqrt(variance.max(0.0))
     }
 }
 

@@ -87,3 +87,14 @@ fn sequential_equals_stacked_for_every_shape_the_filters_use() {
         agree::<9, 3>(seed);
     }
 }
+
+/// σ from a variance: round-off below zero is 0, a NaN stays NaN (it was reported as 0, a
+/// certain estimate, when a covariance broke).
+#[test]
+fn standard_deviation_keeps_nan() {
+    use helistate_core::kalman::standard_deviation;
+    assert_eq!(standard_deviation(4.0), 2.0);
+    assert_eq!(standard_deviation(-1e-18), 0.0);
+    assert!(standard_deviation(f64::NAN).is_nan());
+    assert_eq!(standard_deviation(f64::INFINITY), f64::INFINITY);
+}

@@ -3,7 +3,7 @@
 use crate::convert::{
     array, counters_dict, cube, health_dict, matrix, navigator_config, rows, value_error, vector,
 };
-use helistate_core::kalman::{ResetKind, UpdateOutcome, UpdateReport};
+use helistate_core::kalman::{ResetKind, UpdateOutcome, UpdateReport, standard_deviation};
 use helistate_core::navigator::batch::{
     self, AttitudeState, NavigationInputs, NavigationSink, PositionState, Stream,
 };
@@ -130,8 +130,12 @@ impl<const N: usize> NavigationSink<N> for Buffers {
         self.covariance_t.push(a.covariance_time);
         self.quaternion.extend_from_slice(&a.quaternion);
         self.gyro_bias.extend_from_slice(&a.gyro_bias);
-        self.attitude_sigma
-            .extend(a.covariance.diagonal().iter().map(|v| v.max(0.0).sqrt()));
+        self.attitude_sigma.extend(
+            a.covariance
+                .diagonal()
+                .iter()
+                .map(|&v| standard_deviation(v)),
+        );
         if self.full_covariance {
             // Symmetric, so nalgebra's column-major storage is also row-major.
             self.attitude_covariance
@@ -146,8 +150,12 @@ impl<const N: usize> NavigationSink<N> for Buffers {
                 self.position.extend_from_slice(&p.position);
                 self.velocity.extend_from_slice(&p.velocity);
                 self.accel_bias.extend_from_slice(&p.accel_bias);
-                self.position_sigma
-                    .extend(p.covariance.diagonal().iter().map(|v| v.max(0.0).sqrt()));
+                self.position_sigma.extend(
+                    p.covariance
+                        .diagonal()
+                        .iter()
+                        .map(|&v| standard_deviation(v)),
+                );
                 if self.full_covariance {
                     self.position_covariance
                         .extend_from_slice(p.covariance.as_slice());
