@@ -191,3 +191,38 @@ def test_allan_refuses_broken_timestamps(fault: str, message: str) -> None:
         t[500:] += 1e6  # one stamp jumps a million seconds ahead; the rest follow it
     with pytest.raises(ValueError, match=message):
         resample_uniform(t, rng.normal(size=(len(t), 3)))
+
+
+@pytest.mark.parametrize("reader", ["scenario", "estimator", "campaign"])
+def test_configuration_reads_are_bounded(reader: str, tmp_path: Path) -> None:
+    # Reading /dev/zero as a scenario used to run until memory ran out.
+    from helistate._io import MAX_CONFIG_BYTES
+    from helistate.campaign import CampaignSpec
+    from helistate.config import EstimatorConfig
+    from helistate.scenario import Scenario
+
+    read = {
+        "scenario": Scenario.from_toml,
+        "estimator": EstimatorConfig.from_toml,
+        "campaign": CampaignSpec.from_toml,
+    }[reader]
+    with pytest.raises(ValueError, match="not a regular file"):
+        read("/dev/zero")
+    big = tmp_path / "big.toml"
+    big.write_bytes(b"#" * (MAX_CONFIG_BYTES + 1))
+    with pytest.raises(ValueError, match="is not a configuration file"):
+        read(big)
+    binary = tmp_path / "log.toml"
+    binary.write_bytes(b"\xff\xfe\x00ULog")
+    with pytest.raises(ValueError, match="not UTF-8"):
+        read(binary)
+
+
+def test_a_comment_with_line_breaks_still_reads_back(tmp_path: Path) -> None:
+    from helistate.config import EstimatorConfig
+
+    cfg = EstimatorConfig.replay()
+    path = tmp_path / "e.toml"
+    cfg.to_toml(path, ["first line\nsecond line\n[not a table]"])
+    assert EstimatorConfig.from_toml(path) == cfg
+    assert "# second line" in path.read_text()

@@ -72,3 +72,29 @@ def write_json(path: str | os.PathLike[str], data: Any) -> None:
     with atomic_text(path) as f:
         json.dump(strict_json(data), f, indent=2, sort_keys=True, allow_nan=False)
         f.write("\n")
+
+
+#: Largest configuration file read (scenario, estimator, campaign TOML): far above any real
+#: one, and a bound on what a wrong path (a device, a log file) can make us read.
+MAX_CONFIG_BYTES = 16 << 20
+
+
+def read_config_bytes(path: str | os.PathLike[str]) -> bytes:
+    """A configuration file's bytes: a regular file of at most :data:`MAX_CONFIG_BYTES`
+    (``/dev/zero`` or a flight log given by mistake is refused, not read without bound)."""
+    p = Path(path)
+    try:
+        st = p.stat()
+    except OSError as e:
+        raise ValueError(f"{path}: cannot read ({e.strerror})") from None
+    if not p.is_file():
+        raise ValueError(f"{path}: not a regular file")
+    if st.st_size > MAX_CONFIG_BYTES:
+        raise ValueError(
+            f"{path}: {st.st_size} bytes is not a configuration file (limit {MAX_CONFIG_BYTES})"
+        )
+    with open(p, "rb") as f:
+        data = f.read(MAX_CONFIG_BYTES + 1)
+    if len(data) > MAX_CONFIG_BYTES:
+        raise ValueError(f"{path}: longer than the {MAX_CONFIG_BYTES}-byte configuration limit")
+    return data

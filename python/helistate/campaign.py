@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from helistate import _native
+from helistate._io import read_config_bytes
 from helistate.scenario import Scenario
 from helistate.simulate import FEEDBACKS, SimulationError, simulate
 
@@ -147,8 +148,9 @@ class CampaignSpec:
         """Reads a campaign file (module docstring)."""
         p = Path(path)
         try:
-            with open(p, "rb") as f:
-                doc = tomllib.load(f)
+            doc = tomllib.loads(read_config_bytes(p).decode("utf-8"))
+        except UnicodeDecodeError as e:
+            raise ValueError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
         except tomllib.TOMLDecodeError as e:
             raise ValueError(f"{path}: not valid TOML ({e})") from None
         return cls.from_dict(doc, p.parent)
