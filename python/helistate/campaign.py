@@ -28,6 +28,7 @@ are passed to each run explicitly, so serial, local and cluster campaigns give t
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import hashlib
 import itertools
@@ -37,7 +38,7 @@ import os
 import re
 import time
 import tomllib
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -370,18 +371,18 @@ def run_campaign(
     report = _progress(progress, total, len(done))
     base = campaign.base.to_dict()
     groups = list(batches(todo, batch_size or auto_batch(len(todo), _workers(serial, workers))))
-    try:
-        for results in execute(
-            run_batch,
-            [(base, g) for g in groups],
-            serial=serial,
-            scheduler=scheduler,
-            workers=workers,
-        ):
-            store.write(results)
-            report(len(results))
-    finally:
-        report(-1)
+    finished = execute(
+        run_batch, [(base, g) for g in groups], serial=serial, scheduler=scheduler, workers=workers
+    )
+    # closing: an exception here (Ctrl-C included) shuts the cluster down at once, not when
+    # the generator is collected.
+    with contextlib.closing(finished):
+        try:
+            for results in finished:
+                store.write(results)
+                report(len(results))
+        finally:
+            report(-1)
     return Path(out)
 
 
@@ -396,11 +397,11 @@ def execute(
     serial: bool = False,
     scheduler: str | None = None,
     workers: int | None = None,
-) -> Iterator[Any]:
+) -> Generator[Any, None, None]:
     """``fn(*task)`` for every task, yielded as each finishes: in this process (``serial``),
     on the Dask scheduler at ``scheduler``, or on a ``LocalCluster`` of ``workers`` processes
-    (default one per core) with one thread each, closed when the iteration ends (an
-    interrupt included)."""
+    (default one per core) with one thread each, shut down when the generator is closed
+    (use ``contextlib.closing`` so that an exception in the consumer closes it at once)."""
     if serial or not tasks:
         for task in tasks:
             yield fn(*task)

@@ -3,6 +3,7 @@ NEES averaged over the seeds at each IMU sample and compared with its χ² inter
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -83,15 +84,12 @@ def run_monte_carlo(
     groups = [seeds[i : i + _BATCH] for i in range(0, runs, _BATCH)]
     doc = scenario.to_dict()
     by_seed: dict[int, tuple[FloatArray, FloatArray]] = {}
-    for done in execute(
-        nees_of_seeds,
-        [(doc, feedback, g) for g in groups],
-        serial=serial,
-        scheduler=scheduler,
-        workers=workers,
-    ):
-        by_seed.update(done)
-        say(f"{len(by_seed)}/{runs} runs done ...")
+    tasks = [(doc, feedback, g) for g in groups]
+    finished = execute(nees_of_seeds, tasks, serial=serial, scheduler=scheduler, workers=workers)
+    with contextlib.closing(finished):
+        for done in finished:
+            by_seed.update(done)
+            say(f"{len(by_seed)}/{runs} runs done ...")
     t = by_seed[first_seed][0]
     stacked = np.stack([by_seed[seed][1] for seed in seeds])
     anees: FloatArray = np.mean(stacked, axis=0)
