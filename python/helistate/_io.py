@@ -8,6 +8,7 @@ import json
 import math
 import os
 import tempfile
+import tomllib
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
@@ -79,9 +80,24 @@ def write_json(path: str | os.PathLike[str], data: Any) -> None:
 MAX_CONFIG_BYTES = 16 << 20
 
 
-def read_config_bytes(path: str | os.PathLike[str]) -> bytes:
-    """A configuration file's bytes: a regular file of at most :data:`MAX_CONFIG_BYTES`
+def read_config_text(path: str | os.PathLike[str]) -> str:
+    """A configuration file's text: a regular UTF-8 file of at most :data:`MAX_CONFIG_BYTES`
     (``/dev/zero`` or a flight log given by mistake is refused, not read without bound)."""
+    try:
+        return _read_config_bytes(path).decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ValueError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+
+
+def read_config_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """A configuration file parsed as TOML (:func:`read_config_text`); errors name the file."""
+    try:
+        return tomllib.loads(read_config_text(path))
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"{path}: not valid TOML ({e})") from None
+
+
+def _read_config_bytes(path: str | os.PathLike[str]) -> bytes:
     p = Path(path)
     try:
         st = p.stat()

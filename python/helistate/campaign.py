@@ -37,7 +37,6 @@ import math
 import os
 import re
 import time
-import tomllib
 from collections.abc import Callable, Generator, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from helistate import _native
-from helistate._io import read_config_bytes
+from helistate._io import read_config_toml
 from helistate.scenario import Scenario
 from helistate.simulate import FEEDBACKS, SimulationError, simulate
 
@@ -147,14 +146,7 @@ class CampaignSpec:
     @classmethod
     def from_toml(cls, path: str | os.PathLike[str]) -> CampaignSpec:
         """Reads a campaign file (module docstring)."""
-        p = Path(path)
-        try:
-            doc = tomllib.loads(read_config_bytes(p).decode("utf-8"))
-        except UnicodeDecodeError as e:
-            raise ValueError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
-        except tomllib.TOMLDecodeError as e:
-            raise ValueError(f"{path}: not valid TOML ({e})") from None
-        return cls.from_dict(doc, p.parent)
+        return cls.from_dict(read_config_toml(path), Path(path).parent)
 
     @classmethod
     def from_dict(cls, doc: dict[str, Any], folder: Path | None = None) -> CampaignSpec:

@@ -8,13 +8,12 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
 from helistate import _native
-from helistate._io import atomic_text, read_config_bytes
+from helistate._io import atomic_text, read_config_toml
 
 Integrator = Literal["commutator", "exponential"]
 VelocitySource = Literal["aiding", "prior"]
@@ -156,12 +155,7 @@ class EstimatorConfig:
     @classmethod
     def from_toml(cls, path: str | os.PathLike[str]) -> EstimatorConfig:
         """Reads the ``[estimator]`` table of a TOML file (or the whole file if it has none)."""
-        try:
-            doc = tomllib.loads(read_config_bytes(path).decode("utf-8"))
-        except UnicodeDecodeError as e:
-            raise ValueError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
-        except tomllib.TOMLDecodeError as e:
-            raise ValueError(f"{path}: not valid TOML ({e})") from None
+        doc = read_config_toml(path)
         table = doc.get("estimator", doc)
         if not isinstance(table, dict):
             raise ValueError(f"{path}: [estimator] must be a table")

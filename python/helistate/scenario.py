@@ -55,7 +55,7 @@ from pathlib import Path
 from typing import Any
 
 from helistate import _native
-from helistate._io import atomic_text, read_config_bytes
+from helistate._io import atomic_text, read_config_text
 from helistate.config import EstimatorConfig
 
 #: The paper's scenario on the A109, from the native simulator: the source of every default.
@@ -210,10 +210,7 @@ class Scenario:
         """Reads a scenario; keys not given keep :meth:`paper`'s values for its vehicle. A
         vehicle parameter file named in it is found beside it."""
         p = Path(path)
-        try:
-            text = read_config_bytes(p).decode("utf-8")
-        except UnicodeDecodeError as e:
-            raise ValueError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+        text = read_config_text(p)
         return _build(cls, _native.scenario_from_toml(text, str(path), p.parent))
 
     @classmethod
