@@ -90,6 +90,7 @@ def test_a_diverging_point_is_recorded_and_the_campaign_goes_on(tmp_path: Path) 
     # Measured: 2.350 s and 2.385 s (the tilt passes 85° once the gyro bias has integrated).
     assert ((bad["diverged_at_s"] > 1.5) & (bad["diverged_at_s"] < 3.0)).all()
     assert bad["error"].str.contains("lost the aircraft").all()
+    assert (ok["riccati_fallbacks"] == 0).all()  # every frame's Riccati solve succeeded
 
 
 def test_the_sweep_reaches_the_runs(tmp_path: Path) -> None:

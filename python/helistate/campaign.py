@@ -138,7 +138,6 @@ class CampaignSpec:
             "entropy": self.entropy,
             "feedback": list(self.feedback),
             "combine": self.combine,
-            "schema": _native.__name__,
         }
         text = json.dumps(doc, sort_keys=True, default=list)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
@@ -291,6 +290,8 @@ def run_one(sc: Scenario, spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]
         )
     row["resets"] = len(r.resets)
     row["rejections"] = int(sum(c["rejected"] for c in r.counters.values()))
+    # Frames that kept the last good gain because a Riccati solve failed.
+    row["riccati_fallbacks"] = r.riccati_fallbacks
     row.update(diverged=False, diverged_at_s=math.nan, error="", wall_time_s=wall)
     s = slice(None, None, NEES_STRIDE)
     return row, {"run": spec.run, "t": r.t[s], "nees": r.nees[s]}
@@ -306,6 +307,7 @@ def _empty_metrics() -> dict[str, float | int]:
         out[f"{name}.in_band"] = math.nan
     out["resets"] = 0
     out["rejections"] = 0
+    out["riccati_fallbacks"] = 0
     return out
 
 

@@ -205,6 +205,12 @@ def write_campaign_report(out: str | Path, command: str) -> list[Path]:
     warnings = (
         [f"{diverged} of {len(df)} runs diverged (see the per-point table)"] if diverged else []
     )
+    fallbacks = int(df["riccati_fallbacks"].sum())
+    if fallbacks:
+        warnings.append(
+            f"{fallbacks} controller frames over {int((df['riccati_fallbacks'] > 0).sum())} runs "
+            "kept the last good gain because their Riccati solve failed"
+        )
     write_report(
         report,
         f"Campaign: {len(df)} runs over {manifest['points']} points",
