@@ -71,6 +71,10 @@ class EstimatorConfig:
             [s] (default 0.01: every sample at 100 Hz, every other at 200 Hz; 0: every
             sample), as PX4 EKF2 runs its covariance at 100 Hz.
 
+    Input limits (a sample beyond them is an error naming it, never a state run to NaN):
+        max_gyro_rate: largest gyro reading per axis [rad/s] (default 70, ±4000 °/s).
+        max_specific_force: largest accelerometer reading per axis [m/s²] (default ±32 g).
+
     ``gate_probability`` applies to every aiding sensor.
     """
 
@@ -102,10 +106,15 @@ class EstimatorConfig:
     inclinometer_delay: float = _PAPER["inclinometer_delay"]
     max_imu_gap: float = _PAPER["max_imu_gap"]
     covariance_period: float = _PAPER["covariance_period"]
+    max_gyro_rate: float = _PAPER["max_gyro_rate"]
+    max_specific_force: float = _PAPER["max_specific_force"]
 
     def __post_init__(self) -> None:
         for name in ("initial_bias", "initial_velocity"):
-            v = tuple(float(b) for b in getattr(self, name))
+            try:
+                v = tuple(float(b) for b in getattr(self, name))
+            except (TypeError, ValueError) as e:
+                raise ValueError(f"{name}: expected 3 numbers, got {getattr(self, name)!r}") from e
             if len(v) != 3:
                 raise ValueError(f"{name}: expected 3 values, got {len(v)}")
             object.__setattr__(self, name, v)

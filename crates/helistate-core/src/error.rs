@@ -39,7 +39,31 @@ pub enum ErrorKind {
     NotPositiveDefinite,
     /// A call needed an initialised filter.
     NotInitialised,
+    /// A sample exceeded an input limit of the configuration (a sensor's physical range).
+    AboveLimit {
+        /// The value found.
+        value: f64,
+        /// The configured limit.
+        limit: f64,
+        /// The configuration field that sets it.
+        setting: &'static str,
+    },
+    /// A time stamp lay beyond [`MAX_TIME`] s, where `f64` no longer resolves a microsecond.
+    TimeTooLarge {
+        /// The time found.
+        t: f64,
+    },
+    /// A step left a filter's state or covariance non-finite or with a negative variance.
+    NumericalFailure {
+        /// Which filter.
+        filter: &'static str,
+    },
 }
+
+/// Largest time stamp accepted [s]: 2³² s (136 years), the magnitude up to which an `f64`
+/// resolves 1 µs. Larger stamps (e.g. microseconds given as seconds) are refused rather than
+/// quantised.
+pub const MAX_TIME: f64 = 4_294_967_296.0;
 
 /// An input error: which field, which sample, and what was wrong.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -70,6 +94,21 @@ impl Error {
     }
 }
 
+/// A number as a person reads it: plain in the everyday range, in exponent form beyond it
+/// (`1e160`, not 161 digits).
+struct Num(f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let a = self.0.abs();
+        if a.is_finite() && a != 0.0 && !(1e-4..1e9).contains(&a) {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
+        }
+    }
+}
+
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self.index {
@@ -77,13 +116,15 @@ impl fmt::Display for Error {
             None => write!(f, "{}: ", self.field)?,
         }
         match self.kind {
-            ErrorKind::NotFinite { value } => write!(f, "value {value} is not finite"),
+            ErrorKind::NotFinite { value } => write!(f, "value {} is not finite", Num(value)),
             ErrorKind::OutOfRange { value, allowed } => {
-                write!(f, "value {value} is out of range (allowed: {allowed})")
+                write!(f, "value {} is out of range (allowed: {allowed})", Num(value))
             }
             ErrorKind::NonMonotonicTime { t, previous } => write!(
                 f,
-                "time {t} is before the previous time {previous}; timestamps must be non-decreasing"
+                "time {} is before the previous time {}; timestamps must be non-decreasing",
+                Num(t),
+                Num(previous)
             ),
             ErrorKind::LengthMismatch { found, expected } => write!(
                 f,
@@ -95,6 +136,29 @@ impl fmt::Display for Error {
             ErrorKind::NotInitialised => write!(
                 f,
                 "filter is not initialised (give q0 or feed inclinometer and compass first)"
+            ),
+            ErrorKind::AboveLimit {
+                value,
+                limit,
+                setting,
+            } => write!(
+                f,
+                "value {} exceeds {setting} = {} (a sample beyond the sensor's range is a \
+                 fault; raise {setting} in the estimator configuration if the sensor's range \
+                 is wider)",
+                Num(value),
+                Num(limit)
+            ),
+            ErrorKind::TimeTooLarge { t } => write!(
+                f,
+                "time {} s is beyond 2^32 s, where float64 no longer resolves 1 µs (are the \
+                 stamps in µs or ns? subtract an epoch or convert to seconds)",
+                Num(t)
+            ),
+            ErrorKind::NumericalFailure { filter } => write!(
+                f,
+                "the {filter} filter's state or covariance became non-finite or lost positive \
+                 variance at this sample; the estimate stops here rather than continue as NaN"
             ),
         }
     }
@@ -170,9 +234,55 @@ pub fn probability(field: &'static str, p: f64) -> Result<f64> {
     }
 }
 
-/// Checks that `t` is finite and not before `previous`.
-pub fn time_after(field: &'static str, t: f64, previous: f64) -> Result<f64> {
+/// Checks that `t` is finite and within ±[`MAX_TIME`].
+pub fn time(field: &'static str, t: f64) -> Result<f64> {
     finite(field, t)?;
+    if t.abs() <= MAX_TIME {
+        Ok(t)
+    } else {
+        Err(Error::new(field, ErrorKind::TimeTooLarge { t }))
+    }
+}
+
+/// `Ok(v)` if `v` is finite and `lo <= v <= hi`; `allowed` spells the range in the error.
+pub fn within(field: &'static str, v: f64, lo: f64, hi: f64, allowed: &'static str) -> Result<f64> {
+    finite(field, v)?;
+    if (lo..=hi).contains(&v) {
+        Ok(v)
+    } else {
+        Err(Error::new(
+            field,
+            ErrorKind::OutOfRange { value: v, allowed },
+        ))
+    }
+}
+
+/// Checks that every component of `v` lies within `±limit`, the configuration's `setting`.
+pub fn within_limit(
+    field: &'static str,
+    v: &[f64; 3],
+    limit: f64,
+    setting: &'static str,
+) -> Result<()> {
+    for &x in v {
+        finite(field, x)?;
+        if x.abs() > limit {
+            return Err(Error::new(
+                field,
+                ErrorKind::AboveLimit {
+                    value: x,
+                    limit,
+                    setting,
+                },
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Checks that `t` is finite, within ±[`MAX_TIME`] and not before `previous`.
+pub fn time_after(field: &'static str, t: f64, previous: f64) -> Result<f64> {
+    time(field, t)?;
     if t >= previous {
         Ok(t)
     } else {

@@ -8,7 +8,7 @@
 //! (2005), eq. 166, which come out identical for our Hamilton/local form; so do their closed
 //! forms of `Φ` (eqs. 186–187) and `Q_d` (eqs. 198–201), re-derived below with `x = |ω̂|Δt`.
 
-use crate::error::{Result, non_negative};
+use crate::error::{Result, within};
 use crate::rotation::skew;
 use nalgebra::{Matrix3, Matrix6, Vector3};
 
@@ -25,10 +25,21 @@ impl GyroNoise {
     /// Validated noise model; densities must be finite and non-negative.
     pub fn new(rate_noise_density: f64, rate_random_walk_density: f64) -> Result<Self> {
         Ok(Self {
-            rate_noise_density: non_negative("gyro_rate_noise_density", rate_noise_density)?,
-            rate_random_walk_density: non_negative(
+            // Upper bounds: 1 rad/s/√Hz is 57 °/s/√Hz, far beyond any gyro; beyond them the
+            // squared densities of the process noise leave the range the covariance resolves.
+            rate_noise_density: within(
+                "gyro_rate_noise_density",
+                rate_noise_density,
+                0.0,
+                1.0,
+                "0 <= density <= 1 rad/s/√Hz",
+            )?,
+            rate_random_walk_density: within(
                 "gyro_rate_random_walk_density",
                 rate_random_walk_density,
+                0.0,
+                1.0,
+                "0 <= density <= 1 rad/s²/√Hz",
             )?,
         })
     }

@@ -282,6 +282,31 @@ pub fn standard_deviation(variance: f64) -> f64 {
     }
 }
 
+/// A covariance fit to go on with: every element finite (one sum: a NaN or ∞ anywhere
+/// makes it non-finite, as does an overflow) and no negative variance beyond round-off.
+pub fn is_healthy_covariance<const N: usize>(p: &SMatrix<f64, N, N>) -> bool {
+    p.sum().is_finite() && (0..N).all(|i| p[(i, i)] >= -1e-12 * (1.0 + p[(i, i)].abs()))
+}
+
+/// Checks a covariance handed in by a caller: finite, symmetric to round-off and positive
+/// semidefinite (Cholesky succeeds once 1e-12 of its largest element is added to the
+/// diagonal); the error names `field`.
+pub fn validate_covariance<const N: usize>(
+    field: &'static str,
+    p: &SMatrix<f64, N, N>,
+) -> Result<()> {
+    for &x in p.iter() {
+        finite(field, x)?;
+    }
+    let scale = p.amax().max(f64::MIN_POSITIVE);
+    let asymmetry = (p - p.transpose()).amax();
+    let shifted = p + SMatrix::<f64, N, N>::identity() * (1e-12 * scale);
+    if asymmetry > 1e-9 * scale || nalgebra::Cholesky::new(shifted).is_none() {
+        return Err(Error::new(field, ErrorKind::NotPositiveDefinite));
+    }
+    Ok(())
+}
+
 /// Validates a gate probability: `0 < p <= 1` (1 disables the gate).
 pub fn gate_probability(field: &'static str, p: f64) -> Result<f64> {
     finite(field, p)?;

@@ -1,6 +1,8 @@
 //! Python face of the attitude filter: the streaming class and the batch call.
 
-use crate::convert::{counters_dict, matrix, navigator_config, outcome_name, rows, value_error};
+use crate::convert::{
+    counters_dict, healthy, matrix, navigator_config, outcome_name, rows, value_error,
+};
 use helistate_core::AttitudeFilter as CoreFilter;
 use helistate_core::rotation::{quat_from_xyzw, to_xyzw};
 use nalgebra::Matrix6;
@@ -13,6 +15,14 @@ use pyo3::types::PyDict;
 #[pyclass(module = "helistate._native", name = "AttitudeFilter")]
 pub struct PyAttitudeFilter {
     inner: CoreFilter,
+}
+
+impl PyAttitudeFilter {
+    /// The outcome's name once the filter is checked healthy after an aiding update.
+    fn checked(&self, outcome: helistate_core::kalman::UpdateOutcome) -> PyResult<&'static str> {
+        healthy(self.inner.is_healthy(), "aiding", "attitude")?;
+        Ok(outcome_name(outcome))
+    }
 }
 
 #[pymethods]
@@ -49,7 +59,8 @@ impl PyAttitudeFilter {
 
     /// Propagates with gyro rates [rad/s] sampled at time t [s].
     fn propagate(&mut self, t: f64, gyro: [f64; 3]) -> PyResult<()> {
-        self.inner.propagate(t, &gyro).map_err(value_error)
+        self.inner.propagate(t, &gyro).map_err(value_error)?;
+        healthy(self.inner.is_healthy(), "gyro", "attitude")
     }
 
     /// Stacked roll/pitch update; returns the outcome name.
@@ -58,25 +69,25 @@ impl PyAttitudeFilter {
             .inner
             .update_inclinometers(t, roll, pitch)
             .map_err(value_error)?;
-        Ok(outcome_name(r.outcome))
+        self.checked(r.outcome)
     }
 
     /// Roll-only update; returns the outcome name.
     fn update_roll(&mut self, t: f64, roll: f64) -> PyResult<&'static str> {
         let r = self.inner.update_roll(t, roll).map_err(value_error)?;
-        Ok(outcome_name(r.outcome))
+        self.checked(r.outcome)
     }
 
     /// Pitch-only update; returns the outcome name.
     fn update_pitch(&mut self, t: f64, pitch: f64) -> PyResult<&'static str> {
         let r = self.inner.update_pitch(t, pitch).map_err(value_error)?;
-        Ok(outcome_name(r.outcome))
+        self.checked(r.outcome)
     }
 
     /// Compass update; returns the outcome name.
     fn update_compass(&mut self, t: f64, yaw: f64) -> PyResult<&'static str> {
         let r = self.inner.update_compass(t, yaw).map_err(value_error)?;
-        Ok(outcome_name(r.outcome))
+        self.checked(r.outcome)
     }
 
     #[getter]

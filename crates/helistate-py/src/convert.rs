@@ -18,6 +18,19 @@ pub fn value_error(e: Error) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
 
+/// `Ok` if a streaming filter is still healthy after a call with `field`'s sample, else the
+/// core's numerical-failure error for it (the batch and the Navigator check the same).
+pub fn healthy(ok: bool, field: &'static str, filter: &'static str) -> PyResult<()> {
+    if ok {
+        Ok(())
+    } else {
+        Err(value_error(Error::new(
+            field,
+            helistate_core::ErrorKind::NumericalFailure { filter },
+        )))
+    }
+}
+
 /// Borrows a contiguous float64 array of shape `(n,)`.
 pub fn vector<'a>(field: &str, a: &'a PyReadonlyArray1<'_, f64>) -> PyResult<&'a [f64]> {
     a.as_slice()

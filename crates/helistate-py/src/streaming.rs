@@ -224,6 +224,13 @@ pub struct PyPositionFilter {
     inner: AnyPosition,
 }
 
+impl PyPositionFilter {
+    /// Refuses to go on from a non-finite state (the sample in `field` made it).
+    fn check(&self, field: &'static str) -> PyResult<()> {
+        crate::convert::healthy(with_pos!(&self.inner, f => f.is_healthy()), field, "position")
+    }
+}
+
 #[pymethods]
 impl PyPositionFilter {
     #[new]
@@ -257,10 +264,14 @@ impl PyPositionFilter {
                         "attitude_covariance: expected shape (3, 3)",
                     ));
                 }
-                Matrix3::from_fn(|i, j| r[i][j])
+                let p = Matrix3::from_fn(|i, j| r[i][j]);
+                helistate_core::kalman::validate_covariance("attitude_covariance", &p)
+                    .map_err(value_error)?;
+                p
             }
         };
-        with_pos!(&mut self.inner, f => f.propagate(t, &accel, &q, &p)).map_err(value_error)
+        with_pos!(&mut self.inner, f => f.propagate(t, &accel, &q, &p)).map_err(value_error)?;
+        self.check("accel")
     }
 
     /// GPS position, NED [m], with the current attitude; returns the outcome name.
@@ -272,6 +283,7 @@ impl PyPositionFilter {
     ) -> PyResult<&'static str> {
         let q = crate::convert::quaternion("quaternion", quaternion)?;
         let r = with_pos!(&mut self.inner, f => f.update_gps(t, &ned, &q)).map_err(value_error)?;
+        self.check("gps")?;
         Ok(outcome_name(r.outcome))
     }
 
@@ -285,6 +297,7 @@ impl PyPositionFilter {
         let q = crate::convert::quaternion("quaternion", quaternion)?;
         let r = with_pos!(&mut self.inner, f => f.update_gps_velocity(t, &velocity, &q))
             .map_err(value_error)?;
+        self.check("gps_velocity")?;
         Ok(outcome_name(r.outcome))
     }
 

@@ -1,6 +1,6 @@
 //! Configuration of the attitude filter.
 
-use crate::error::{Result, finite, non_negative, positive};
+use crate::error::{Result, non_negative, within};
 use crate::gyro::GyroNoise;
 use crate::integrator::Integrator;
 use crate::kalman::gate_probability;
@@ -33,7 +33,14 @@ pub struct AttitudeConfig {
     /// their mean rate): every sample at 100 Hz and below, every other at 200 Hz (0: every
     /// sample). Its time is [`super::AttitudeFilter::covariance_time`].
     pub covariance_period: f64,
+    /// Largest gyro reading accepted per axis [rad/s]: the sensor's range. A sample beyond it
+    /// is an error naming the sample, not a state run to NaN.
+    pub max_gyro_rate: f64,
 }
+
+/// Default [`AttitudeConfig::max_gyro_rate`]: ±4000 °/s, the widest range of common MEMS
+/// gyros (e.g. TDK ICM-42688-P, Bosch BMI088 reaches ±2000 °/s).
+pub const DEFAULT_MAX_GYRO_RATE: f64 = 70.0;
 
 impl AttitudeConfig {
     /// The paper's values ([`crate::paper`]): σr = 0.009 °/s/√Hz, σw = 0.005012 °/s²/√Hz, compass and
@@ -55,6 +62,7 @@ impl AttitudeConfig {
             compass_reset_timeout: 5.0,
             inclinometer_reset_timeout: 5.0,
             covariance_period: 0.01,
+            max_gyro_rate: DEFAULT_MAX_GYRO_RATE,
         }
     }
 
@@ -64,19 +72,40 @@ impl AttitudeConfig {
             self.gyro.rate_noise_density,
             self.gyro.rate_random_walk_density,
         )?;
-        positive("inclinometer_sigma", self.inclinometer_sigma)?;
-        positive("compass_sigma", self.compass_sigma)?;
+        within(
+            "max_gyro_rate",
+            self.max_gyro_rate,
+            f64::MIN_POSITIVE,
+            1000.0,
+            "0 < rate <= 1000 rad/s",
+        )?;
+        let angle = "0 < sigma <= pi rad";
+        within("inclinometer_sigma", self.inclinometer_sigma, f64::MIN_POSITIVE, core::f64::consts::PI, angle)?;
+        within("compass_sigma", self.compass_sigma, f64::MIN_POSITIVE, core::f64::consts::PI, angle)?;
         gate_probability("gate_probability", self.gate_probability)?;
+        let rate = self.max_gyro_rate;
         for &b in &self.initial_bias {
-            finite("initial_bias", b)?;
+            within("initial_bias", b, -rate, rate, "|bias| <= max_gyro_rate")?;
         }
-        positive("initial_bias_sigma", self.initial_bias_sigma)?;
+        within(
+            "initial_bias_sigma",
+            self.initial_bias_sigma,
+            f64::MIN_POSITIVE,
+            rate,
+            "0 < sigma <= max_gyro_rate",
+        )?;
         non_negative("compass_reset_timeout", self.compass_reset_timeout)?;
         non_negative(
             "inclinometer_reset_timeout",
             self.inclinometer_reset_timeout,
         )?;
-        non_negative("covariance_period", self.covariance_period)?;
+        within(
+            "covariance_period",
+            self.covariance_period,
+            0.0,
+            1.0,
+            "0 <= period <= 1 s",
+        )?;
         Ok(())
     }
 }

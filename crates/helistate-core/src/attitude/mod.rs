@@ -7,7 +7,7 @@ pub mod nominal;
 pub use config::AttitudeConfig;
 pub use nominal::NominalAttitude;
 
-use crate::error::{Error, ErrorKind, Result, finite, finite3, time_after};
+use crate::error::{Result, finite, finite3, time, time_after, within_limit};
 use crate::gyro::{GyroNoise, transition_blocks};
 use crate::kalman::{self, ResetKind, SensorCounters, UpdateOutcome, UpdateReport};
 use crate::rotation::{
@@ -87,15 +87,9 @@ impl AttitudeFilter {
         p0: Matrix6<f64>,
     ) -> Result<Self> {
         let mut f = Self::new(config)?;
-        finite("t0", t0)?;
-        for &v in p0.iter() {
-            finite("p0", v)?;
-        }
-        let sym = 0.5 * (p0 + p0.transpose());
-        if (p0 - sym).norm() > 1e-9 * p0.norm() || sym.cholesky().is_none() {
-            return Err(Error::new("p0", ErrorKind::NotPositiveDefinite));
-        }
-        f.p = sym;
+        time("t0", t0)?;
+        crate::kalman::validate_covariance("p0", &p0)?;
+        f.p = 0.5 * (p0 + p0.transpose());
         f.p_time = t0;
         f.nominal = Some(NominalAttitude::new(
             t0,
@@ -115,6 +109,15 @@ impl AttitudeFilter {
     /// Whether the filter has a state estimate yet.
     pub fn is_initialised(&self) -> bool {
         self.nominal.is_some()
+    }
+
+    /// Whether the state and covariance are finite with non-negative variances (true before
+    /// initialisation).
+    pub fn is_healthy(&self) -> bool {
+        let state_ok = self.nominal.as_ref().is_none_or(|n| {
+            (n.q.coords.sum() + n.bias.sum()).is_finite()
+        });
+        state_ok && crate::kalman::is_healthy_covariance(&self.p)
     }
 
     /// The nominal state (estimate), once initialised.
@@ -221,9 +224,9 @@ impl AttitudeFilter {
     /// Nominal state by paper eqs. 8–9; covariance `P = Φ P Φᵀ + Q_d` (paper eq. 10) with the
     /// closed-form `Φ`, `Q_d` of [`crate::gyro::error_transition`].
     pub fn propagate(&mut self, t: f64, gyro: &[f64; 3]) -> Result<()> {
+        time("gyro.t", t)?;
+        within_limit("gyro", gyro, self.config.max_gyro_rate, "max_gyro_rate")?;
         let Some(nominal) = self.nominal.as_mut() else {
-            finite("gyro.t", t)?;
-            finite3("gyro", gyro)?;
             if let Some((t_prev, _)) = self.last_gyro {
                 time_after("gyro.t", t, t_prev)?;
             }

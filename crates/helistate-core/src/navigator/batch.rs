@@ -301,7 +301,10 @@ fn emit<const N: usize>(
         quaternion: to_xyzw(&att.q),
         gyro_bias: att.bias.into(),
         covariance: nav.attitude().covariance(),
-        covariance_time: nav.attitude().covariance_time().unwrap_or(t),
+        covariance_time: nav
+            .attitude()
+            .covariance_time()
+            .map_or(t, |tc| tc + nav.epoch()),
         dead_reckoning: to_xyzw(&dra.q),
     };
     let position = match (out.position.as_ref(), nav.dead_reckoning_position()) {

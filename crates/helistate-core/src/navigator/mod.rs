@@ -20,7 +20,9 @@ pub mod output;
 pub mod schema;
 
 use crate::attitude::{AttitudeConfig, AttitudeFilter, NominalAttitude};
-use crate::error::{Error, ErrorKind, Result, finite, finite3, non_negative, positive, time_after};
+use crate::error::{
+    Error, ErrorKind, Result, finite, finite3, non_negative, time, time_after, within, within_limit,
+};
 use crate::kalman::{ResetKind, SensorCounters, UpdateOutcome, UpdateReport};
 use crate::position::{NominalPosition, PositionConfig, PositionFilter};
 use buffer::{Ordered, Ring, SortedQueue};
@@ -137,7 +139,14 @@ impl NavigatorConfig {
         self.attitude.validate()?;
         self.position.validate()?;
         self.delays.validate()?;
-        positive("max_imu_gap", self.max_imu_gap).map(|_| ())
+        within(
+            "max_imu_gap",
+            self.max_imu_gap,
+            f64::MIN_POSITIVE,
+            60.0,
+            "0 < gap <= 60 s",
+        )
+        .map(|_| ())
     }
 }
 
@@ -219,6 +228,10 @@ type Sample = (f64, [f64; 3]);
 #[derive(Debug, Clone)]
 pub struct Navigator<const N: usize, const B: usize = DEFAULT_IMU_CAPACITY> {
     config: NavigatorConfig,
+    /// Stamp of the first sample: every time inside is relative to it, so that stamps of a
+    /// large epoch (UNIX or GPS seconds) keep their full resolution in the differences and in
+    /// the [`TIME_EPSILON`] comparisons (`t − epoch` is exact for stamps within 2× of it).
+    epoch: Option<f64>,
     lag: f64,
     attitude: AttitudeFilter,
     position: PositionFilter<N>,
@@ -249,6 +262,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         config.validate()?;
         Ok(Self {
             config: *config,
+            epoch: None,
             lag: config.delays.max(),
             attitude: AttitudeFilter::new(config.attitude)?,
             position: PositionFilter::new(config.position)?,
@@ -292,7 +306,43 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
 
     /// Time of the fusion horizon: of the last sample released to the filters.
     pub fn fusion_time(&self) -> f64 {
-        self.released
+        self.released + self.epoch()
+    }
+
+    /// Stamp of the first sample (0 before any): the filters' own times
+    /// ([`Self::attitude`], [`Self::position`], [`Self::output`]) are relative to it.
+    pub fn epoch(&self) -> f64 {
+        self.epoch.unwrap_or(0.0)
+    }
+
+    /// The fusion horizon, the newest gyro time less the largest delay, relative. The delay
+    /// comes off in the caller's stamps, as from the aiding stamps (see
+    /// [`Self::aiding_sample`]), so that the horizon lands on their grid.
+    fn horizon(&self) -> f64 {
+        let epoch = self.epoch();
+        ((self.newest_gyro + epoch) - self.lag) - epoch
+    }
+
+    /// `t` relative to the epoch, which the first sample sets.
+    fn relative(&mut self, field: &'static str, t: f64) -> Result<f64> {
+        time(field, t)?;
+        Ok(t - *self.epoch.get_or_insert(t))
+    }
+
+    /// Checks that both filters are still finite with non-negative variances (Error kind
+    /// [`ErrorKind::NumericalFailure`], attributed by the caller to the sample that did it).
+    fn check_health(&self, field: &'static str) -> Result<()> {
+        let failed = if !self.attitude.is_healthy() {
+            "attitude"
+        } else if !self.position.is_healthy() {
+            "position"
+        } else {
+            return Ok(());
+        };
+        Err(Error::new(
+            field,
+            ErrorKind::NumericalFailure { filter: failed },
+        ))
     }
 
     /// What the navigator did beyond fusing (forced releases, lost events, resets, gaps).
@@ -330,22 +380,40 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         self.dead_reckoning_position.as_ref()
     }
 
-    /// The oldest event not yet taken.
+    /// The oldest event not yet taken (its time in the caller's stamps, not relative).
     pub fn next_event(&mut self) -> Option<Event> {
-        self.events.pop().flatten()
+        let epoch = self.epoch();
+        self.events.pop().flatten().map(|mut e| {
+            match &mut e {
+                Event::Fused { t, .. } | Event::Reset { t, .. } => *t += epoch,
+            }
+            e
+        })
     }
 
-    /// A gyro sample [rad/s] at `t`.
+    /// A gyro sample [rad/s] at `t`; an error if a component exceeds
+    /// [`AttitudeConfig::max_gyro_rate`] or the step leaves a filter non-finite.
     pub fn gyro(&mut self, t: f64, gyro: &[f64; 3]) -> Result<()> {
+        let t = self.relative("gyro.t", t)?;
         time_after("gyro.t", t, self.newest_gyro)?;
-        finite3("gyro", gyro)?;
+        let limit = self.config.attitude.max_gyro_rate;
+        within_limit("gyro", gyro, limit, "max_gyro_rate")?;
         self.newest_gyro = t;
+        let max_gap = self.config.max_imu_gap;
         if let Some(dr) = self.dead_reckoning_attitude.as_mut() {
-            dr.integrate_gyro(t, gyro)?;
+            // Across a gap there is nothing to integrate: dead reckoning holds, as the
+            // filters restart, rather than spin the last rate over it.
+            match dr.last_gyro() {
+                Some((tp, _)) if t - tp > max_gap => dr.skip_to(t, gyro),
+                _ => {
+                    dr.integrate_gyro(t, gyro)?;
+                }
+            }
         }
         if self.lag == 0.0 && self.nothing_waits_before(t) {
             // No delay and nothing buffered: straight to the filter (the common case).
             self.release_gyro(t, gyro)?;
+            self.check_health("gyro")?;
             // Nothing buffered: the output is the filters' own; the predictor re-seeds
             // when samples wait again.
             self.predictor.invalidate();
@@ -356,25 +424,36 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             self.release_next()?;
         }
         self.gyros.push((t, *gyro));
-        self.release(t - self.lag)?;
+        self.release(self.horizon())?;
+        self.check_health("gyro")?;
         self.predictor.gyro(t, gyro);
         self.after_arrival()
     }
 
     /// An accelerometer sample (body specific force [m/s²]) at `t`. It moves the position
-    /// filter once the attitude filter has an estimate to rotate it with.
+    /// filter once the attitude filter has an estimate to rotate it with; an error if a
+    /// component exceeds [`PositionConfig::max_specific_force`].
     pub fn accel(&mut self, t: f64, accel: &[f64; 3]) -> Result<()> {
+        let t = self.relative("accel.t", t)?;
         time_after("accel.t", t, self.newest_accel)?;
-        finite3("accel", accel)?;
+        let limit = self.config.position.max_specific_force;
+        within_limit("accel", accel, limit, "max_specific_force")?;
         self.newest_accel = t;
+        let max_gap = self.config.max_imu_gap;
         if let (Some(dr), Some(dra)) = (
             self.dead_reckoning_position.as_mut(),
             self.dead_reckoning_attitude.as_ref(),
         ) {
-            dr.integrate_accel(t, accel, &dra.q)?;
+            match dr.last_accel_time() {
+                Some(tp) if t - tp > max_gap => dr.skip_to(t, &(*accel).into(), &dra.q),
+                _ => {
+                    dr.integrate_accel(t, accel, &dra.q)?;
+                }
+            }
         }
-        if t <= self.newest_gyro - self.lag + TIME_EPSILON && self.nothing_waits_before(t) {
+        if t <= self.horizon() + TIME_EPSILON && self.nothing_waits_before(t) {
             self.release_accel(t, accel)?;
+            self.check_health("accel")?;
             self.predictor.invalidate();
             return self.after_arrival();
         }
@@ -383,7 +462,8 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             self.release_next()?;
         }
         self.accels.push((t, *accel));
-        self.release(self.newest_gyro - self.lag)?;
+        self.release(self.horizon())?;
+        self.check_health("accel")?;
         self.predictor.accel(t, accel);
         self.after_arrival()
     }
@@ -422,6 +502,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     /// Releases everything still buffered (the end of a recording).
     pub fn flush(&mut self) -> Result<()> {
         self.release(f64::INFINITY)?;
+        self.check_health("flush")?;
         self.after_arrival()
     }
 
@@ -432,11 +513,15 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         t: f64,
         value: [f64; 3],
     ) -> Result<u32> {
-        finite(field, t)?;
+        time(field, t)?;
         let slot = stream as usize - Stream::Inclinometer as usize;
         let index = self.indices[slot];
         self.indices[slot] += 1;
-        let valid = t - self.config.delays.of(stream);
+        // The delay comes off in the caller's stamps, before the epoch: the time of validity
+        // then falls on the same grid of representable times as the IMU stamps it describes
+        // (at a UNIX epoch the grid is 2.4e-7 s, coarser than TIME_EPSILON), so that a tie
+        // with them stays a tie.
+        let valid = self.relative(field, t - self.config.delays.of(stream))?;
         let sample = Pending {
             t: valid,
             stream,
@@ -448,10 +533,11 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             self.refuse(&sample, UpdateOutcome::TooOld);
             return Ok(index);
         }
-        if valid <= self.newest_gyro - self.lag + TIME_EPSILON && self.nothing_waits_before(valid) {
+        if valid <= self.horizon() + TIME_EPSILON && self.nothing_waits_before(valid) {
             // Due already and nothing before it waits: fused at once.
             self.released = self.released.max(valid);
             self.fuse(&sample)?;
+            self.check_health(field)?;
             self.predictor.invalidate();
             self.after_arrival()?;
             return Ok(index);
@@ -462,7 +548,8 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         }
         // Cannot fail: a slot was just freed if there was none.
         let _ = self.aiding.insert(sample);
-        self.release(self.newest_gyro - self.lag)?;
+        self.release(self.horizon())?;
+        self.check_health(field)?;
         self.after_arrival()?;
         Ok(index)
     }

@@ -73,6 +73,10 @@ pub struct EstimatorFields {
     pub max_imu_gap: f64,
     /// Both covariances step over IMU intervals of at least ¾ of this [s] (0: every sample).
     pub covariance_period: f64,
+    /// Largest gyro reading accepted per axis [rad/s] (the sensor's range).
+    pub max_gyro_rate: f64,
+    /// Largest accelerometer reading accepted per axis [m/s²] (the sensor's range).
+    pub max_specific_force: f64,
 }
 
 impl Default for EstimatorFields {
@@ -113,6 +117,8 @@ impl From<NavigatorConfig> for EstimatorFields {
             inclinometer_delay: d.inclinometer,
             max_imu_gap: c.max_imu_gap,
             covariance_period: a.covariance_period,
+            max_gyro_rate: a.max_gyro_rate,
+            max_specific_force: p.max_specific_force,
         }
     }
 }
@@ -137,6 +143,7 @@ impl TryFrom<EstimatorFields> for NavigatorConfig {
                 compass_reset_timeout: f.compass_reset_timeout,
                 inclinometer_reset_timeout: f.inclinometer_reset_timeout,
                 covariance_period: f.covariance_period,
+                max_gyro_rate: f.max_gyro_rate,
             },
             position: PositionConfig {
                 accel_noise_density: f.accel_noise_density,
@@ -153,6 +160,7 @@ impl TryFrom<EstimatorFields> for NavigatorConfig {
                 gate_probability: f.gate_probability,
                 attitude_coupling_time: f.attitude_coupling_time,
                 covariance_period: f.covariance_period,
+                max_specific_force: f.max_specific_force,
             },
             delays: SensorDelays {
                 gps: f.gps_delay,

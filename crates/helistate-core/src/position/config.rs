@@ -1,6 +1,6 @@
 //! Configuration of the position/velocity filter.
 
-use crate::error::{Error, ErrorKind, Result, finite, non_negative, positive};
+use crate::error::{Error, ErrorKind, Result, non_negative, within};
 use crate::kalman::gate_probability;
 use crate::paper;
 
@@ -41,7 +41,17 @@ pub struct PositionConfig {
     /// The covariance steps over accelerometer intervals of at least ¾ of this [s], as the
     /// attitude filter's ([`crate::AttitudeConfig::covariance_period`]).
     pub covariance_period: f64,
+    /// Largest accelerometer reading accepted per axis [m/s²]: the sensor's range.
+    pub max_specific_force: f64,
 }
+
+/// Default [`PositionConfig::max_specific_force`]: ±32 g, beyond the ±16–24 g of common
+/// navigation MEMS accelerometers (a sensor cannot report more than its range).
+pub const DEFAULT_MAX_SPECIFIC_FORCE: f64 = 32.0 * 9.80665;
+
+/// Shortest positive [`PositionConfig::attitude_coupling_time`] [s]: a faster Gauss–Markov
+/// model would inject `G P_θ Gᵀ · 2/τ` of process noise, unbounded as τ → 0.
+pub const MIN_ATTITUDE_COUPLING_TIME: f64 = 0.01;
 
 /// Where the position filter takes its initial velocity from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -86,28 +96,58 @@ impl PositionConfig {
             gate_probability: 0.9999,
             attitude_coupling_time: 10.0,
             covariance_period: 0.01,
+            max_specific_force: DEFAULT_MAX_SPECIFIC_FORCE,
         }
     }
 
     /// Checks every field; the error names the first bad one.
     pub fn validate(&self) -> Result<()> {
-        non_negative("accel_noise_density", self.accel_noise_density)?;
-        non_negative(
+        // Upper bounds keep every squared value well inside the covariance's range: σ of
+        // 10 km or 1 km/s, densities of 100 are beyond any real sensor.
+        let force = within(
+            "max_specific_force",
+            self.max_specific_force,
+            f64::MIN_POSITIVE,
+            10_000.0,
+            "0 < force <= 10000 m/s²",
+        )?;
+        within("accel_noise_density", self.accel_noise_density, 0.0, 100.0, "0 <= density <= 100 m/s²/√Hz")?;
+        within(
             "accel_bias_random_walk_density",
             self.accel_bias_random_walk_density,
+            0.0,
+            100.0,
+            "0 <= density <= 100 m/s³/√Hz",
         )?;
-        positive("initial_accel_bias_sigma", self.initial_accel_bias_sigma)?;
-        positive("gps_sigma", self.gps_sigma)?;
-        positive("gps_vertical_sigma", self.gps_vertical_sigma)?;
-        positive("gps_velocity_sigma", self.gps_velocity_sigma)?;
+        within(
+            "initial_accel_bias_sigma",
+            self.initial_accel_bias_sigma,
+            f64::MIN_POSITIVE,
+            force,
+            "0 < sigma <= max_specific_force",
+        )?;
+        let metres = "0 < sigma <= 10000 m";
+        within("gps_sigma", self.gps_sigma, f64::MIN_POSITIVE, 1e4, metres)?;
+        within("gps_vertical_sigma", self.gps_vertical_sigma, f64::MIN_POSITIVE, 1e4, metres)?;
+        let speed = "0 < sigma <= 1000 m/s";
+        within("gps_velocity_sigma", self.gps_velocity_sigma, f64::MIN_POSITIVE, 1e3, speed)?;
         for &v in &self.initial_velocity {
-            finite("initial_velocity", v)?;
+            within("initial_velocity", v, -1e4, 1e4, "|v| <= 10000 m/s")?;
         }
-        positive("initial_velocity_sigma", self.initial_velocity_sigma)?;
+        within("initial_velocity_sigma", self.initial_velocity_sigma, f64::MIN_POSITIVE, 1e4, "0 < sigma <= 10000 m/s")?;
         non_negative("gps_reset_timeout", self.gps_reset_timeout)?;
         gate_probability("gate_probability", self.gate_probability)?;
-        non_negative("attitude_coupling_time", self.attitude_coupling_time)?;
-        non_negative("covariance_period", self.covariance_period)?;
+        let tau = non_negative("attitude_coupling_time", self.attitude_coupling_time)?;
+        if tau > 0.0 {
+            within(
+                "attitude_coupling_time",
+                tau,
+                MIN_ATTITUDE_COUPLING_TIME,
+                1e6,
+                "0 (off) or 0.01 <= tau <= 1e6 s",
+            )?;
+        }
+        within("covariance_period", self.covariance_period, 0.0, 1.0, "0 <= period <= 1 s")?;
         if self.estimate_accel_bias && self.attitude_coupling_time > 0.0 {
             // Measured: with a real bias present the 12-state combination is inconsistent
             // (bias errors of 3σ), so it is refused rather than shipped.

@@ -13,7 +13,7 @@ pub use config::{PositionConfig, VelocitySource};
 pub use nominal::{GRAVITY_NED, Kinematics, NominalPosition};
 
 use crate::accel::{CouplingFactors, Driving, Layout, error_transition, propagate_kronecker};
-use crate::error::{Error, ErrorKind, Result, finite, finite3, time_after};
+use crate::error::{Error, ErrorKind, Result, finite, finite3, time, time_after, within_limit};
 use crate::kalman::{
     self, ResetKind, SensorCounters, UpdateOutcome, UpdateReport, gate_thresholds,
 };
@@ -132,6 +132,16 @@ impl<const N: usize> PositionFilter<N> {
         self.nominal.is_some()
     }
 
+    /// Whether the state and covariance are finite with non-negative variances (true before
+    /// initialisation).
+    pub fn is_healthy(&self) -> bool {
+        let state_ok = self.nominal.as_ref().is_none_or(|n| {
+            (n.position.sum() + n.velocity.sum() + n.accel_bias.sum() + n.accel_correction.sum())
+                .is_finite()
+        });
+        state_ok && crate::kalman::is_healthy_covariance(&self.p)
+    }
+
     /// The nominal state (estimate), once initialised.
     pub fn nominal(&self) -> Option<&NominalPosition> {
         self.nominal.as_ref()
@@ -215,9 +225,14 @@ impl<const N: usize> PositionFilter<N> {
         q: &Quat,
         attitude_covariance: &Matrix3<f64>,
     ) -> Result<()> {
+        time("accel.t", t)?;
+        within_limit(
+            "accel",
+            accel,
+            self.config.max_specific_force,
+            "max_specific_force",
+        )?;
         let Some(nominal) = self.nominal.as_mut() else {
-            finite("accel.t", t)?;
-            finite3("accel", accel)?;
             if let Some((t_prev, _)) = self.pending_accel {
                 time_after("accel.t", t, t_prev)?;
             }

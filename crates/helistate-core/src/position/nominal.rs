@@ -132,6 +132,11 @@ impl NominalPosition {
         }
     }
 
+    /// Time of the last accelerometer sample integrated.
+    pub fn last_accel_time(&self) -> Option<f64> {
+        self.last.map(|(t, _)| t)
+    }
+
     /// The kinematic acceleration held from the last accelerometer sample, NED [m/s²].
     pub fn held_acceleration(&self) -> Option<Vector3<f64>> {
         self.last.map(|(_, a)| a)
