@@ -25,6 +25,7 @@ import numpy as np
 from helistate._arrays import FloatArray
 from helistate.io.flightlog import FlightLog, Reference
 from helistate.io.geodesy import geodetic_to_ned
+from helistate.io.sanity import sanitise
 
 _US = 1e-6
 
@@ -49,27 +50,74 @@ def _sorted(t: FloatArray, *arrays: FloatArray) -> tuple[FloatArray, ...]:
 # ---------------------------------------------------------------- ULog
 
 
-def _ulog_ends_cleanly(path: str | os.PathLike[str]) -> bool:
+#: Message types of a ULog's definitions section, and those that end it (ULog spec:
+#: https://docs.px4.io/main/en/dev_log/ulog_file_format.html).
+_ULOG_DEFINITIONS = frozenset(b"BFIMPQ")
+_ULOG_DATA_START = frozenset(b"ALC")
+#: The largest ULog read [bytes]: a day of logging at PX4's high rate (~1 MB/min), far below
+#: what would exhaust memory; a device file such as /dev/zero is refused before reading.
+MAX_LOG_BYTES = 4 << 30
+
+
+def _read_log_bytes(path: str | os.PathLike[str]) -> bytes:
+    p = Path(path)
+    if not p.is_file():
+        raise LogError(f"{path}: not a regular file")
+    size = p.stat().st_size
+    if size > MAX_LOG_BYTES:
+        raise LogError(f"{path}: {size} bytes, more than the {MAX_LOG_BYTES} a log may have")
+    return p.read_bytes()
+
+
+def _ulog_framing_problem(path: str | os.PathLike[str]) -> str | None:
     """Walks the ULog message framing (16-byte header, then ``uint16 size, uint8 type``
-    headers): a file cut inside a message does not end on a message boundary."""
-    data = Path(path).read_bytes()
+    headers) and says what is wrong, or None: a file cut inside a message does not end on a
+    message boundary, and an unknown message type among the definitions is corruption that
+    sends pyulog's recovery into an endless loop (``damaged/pyulog_mutated_hang.ulg``)."""
+    data = _read_log_bytes(path)
     if len(data) < 16 or data[:7] != b"ULog\x01\x12\x35":
-        return False
-    pos = 16
+        return "not a ULog file (bad header)"
+    pos, in_definitions = 16, True
     while pos + 3 <= len(data):
         (size,) = struct.unpack_from("<H", data, pos)
+        kind = data[pos + 2]
+        if in_definitions and kind in _ULOG_DATA_START:
+            in_definitions = False
+        elif in_definitions and kind not in _ULOG_DEFINITIONS:
+            return f"corrupt definitions section (message type {kind:#04x} at byte {pos})"
         pos += 3 + size
-    return pos == len(data)
+    if pos != len(data):
+        return "truncated inside a message"
+    return None
 
 
+def _sane(
+    reader: Callable[[str | os.PathLike[str]], FlightLog],
+) -> Callable[[str | os.PathLike[str]], FlightLog]:
+    """``reader`` whose log has its corrupt samples and stamps repaired and stated
+    (:func:`helistate.io.sanity.sanitise`), and whose missing field is a :class:`LogError`."""
+
+    @functools.wraps(reader)
+    def read(path: str | os.PathLike[str]) -> FlightLog:
+        try:
+            log = reader(path)
+        except KeyError as e:  # a topic whose format lost a field we read
+            raise LogError(f"{path}: corrupt or unsupported log: field {e} missing") from None
+        return sanitise(log)
+
+    return read
+
+
+@_sane
 def read_ulog(path: str | os.PathLike[str]) -> FlightLog:
     """Reads ``sensor_combined`` (IMU), ``vehicle_magnetometer`` (or the magnetometer fields of
     ``sensor_combined``), ``vehicle_gps_position``/``sensor_gps`` (3-D fixes only), EKF2's
     ``vehicle_attitude``/``vehicle_local_position`` and, in SITL logs, the ground truth."""
     from pyulog import ULog
 
-    if not _ulog_ends_cleanly(path):
-        raise LogError(f"{path}: not a complete ULog file (bad header or truncated message)")
+    problem = _ulog_framing_problem(path)
+    if problem is not None:
+        raise LogError(f"{path}: not a complete ULog file: {problem}")
     try:
         ulog = ULog(str(path))
     except Exception as e:  # pyulog raises bare exceptions on corrupt input
@@ -210,6 +258,7 @@ def _quiet(
     return read
 
 
+@_sane
 @_quiet
 def read_px4log(path: str | os.PathLike[str]) -> FlightLog:
     """Reads ``IMU`` (accelerometer, gyro, magnetometer), ``GPS`` (3-D fixes), and the onboard
@@ -302,6 +351,7 @@ def _euler_deg_to_xyzw(roll: FloatArray, pitch: FloatArray, yaw: FloatArray) -> 
     return from_euler(np.radians(np.column_stack([roll, pitch, yaw])))
 
 
+@_sane
 @_quiet
 def read_dataflash(path: str | os.PathLike[str]) -> FlightLog:
     """Reads ArduPilot ``IMU`` (instance 0), ``MAG`` (instance 0), ``GPS`` (3-D fixes), the
