@@ -2,8 +2,9 @@
 
 The log is synthesised by tiling ``../shared/data/pyulog/sample.ulg`` (a real 69 s, 250 Hz
 PX4 log) 52 times, each copy's data messages shifted in time by the copies before it (every
-ULog data message starts with its uint64 timestamp). Target (issue: real data): under 10 s on
-one core, reading included.
+ULog data message starts with its uint64 timestamp). Target (issue 16): under 2 s end to end on
+one core, reading included. ``--baseline`` also times pyulog reading the same file, in the
+same invocation (the reader before issue 16), for a ratio.
 
 Run: .venv/bin/python benchmarks/replay.py [--copies 52]
 """
@@ -58,6 +59,7 @@ def tile_ulog(src: Path, dst: Path, copies: int) -> None:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--copies", type=int, default=52)
+    p.add_argument("--baseline", action="store_true", help="also time pyulog's read")
     args = p.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "hour.ulg"
@@ -70,14 +72,22 @@ def main() -> None:
         t2 = time.perf_counter()
         est = helistate.estimate(sensors, helistate.EstimatorConfig.replay())
         t3 = time.perf_counter()
+        if args.baseline:
+            from pyulog import ULog
+
+            b0 = time.perf_counter()
+            ULog(str(path))
+            baseline = time.perf_counter() - b0
     print(
         f"{size:.0f} MiB ULog, {log.duration / 60:.1f} min, {len(log.imu_t)} IMU samples "
         f"({len(log.imu_t) / log.duration:.0f} Hz), {len(est.t)} estimates"
     )
     print(
         f"read {t1 - t0:.2f} s + pseudo-measurements {t2 - t1:.2f} s + "
-        f"estimate {t3 - t2:.2f} s = {t3 - t0:.2f} s end to end (target < 10 s)"
+        f"estimate {t3 - t2:.2f} s = {t3 - t0:.2f} s end to end (target < 2 s)"
     )
+    if args.baseline:
+        print(f"pyulog alone reads it in {baseline:.2f} s: {baseline / (t1 - t0):.1f}x our read")
 
 
 if __name__ == "__main__":

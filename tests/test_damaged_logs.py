@@ -17,8 +17,8 @@ from helistate.io.readers import LogError, read_log
 from helistate.replay import replay
 
 sys.path.insert(0, str(Path(__file__).parent))
-from dataflash import write_synthetic  # noqa: E402
-from shared_data import shared_data  # noqa: E402
+from dataflash import write_synthetic
+from shared_data import shared_data
 
 DAMAGED = shared_data() / "damaged"
 
@@ -37,7 +37,7 @@ def test_the_log_that_sent_pyulog_into_an_endless_loop_is_refused_at_once(
     )
     elapsed = time.monotonic() - start
     assert r.returncode == 2, r.stderr
-    assert "corrupt definitions section (message type 0x74 at byte 9522)" in r.stderr
+    assert "not a complete ULog file: data message encountered before data section" in r.stderr
     assert "Traceback" not in r.stderr
     assert elapsed < 10.0
     assert not any(tmp_path.iterdir())

@@ -70,8 +70,9 @@ def test_dataflash_reader_round_trip_and_replay(tmp_path: Path) -> None:
     assert "driver default" in r.metrics["delays"]["gps_source"]
     cut = tmp_path / "cut.bin"
     cut.write_bytes(path.read_bytes()[:-5])  # every message is longer than 5 bytes
-    with pytest.raises(LogError, match="truncated DataFlash"):
-        read_log(cut)
+    short = read_log(cut)
+    assert any("truncated inside its last message" in w for w in short.warnings)
+    assert len(short.gps_t) == len(log.gps_t) - 1  # GPS messages come last
 
 
 @pytest.mark.parametrize(
@@ -96,3 +97,40 @@ def test_dataflash_gps_delay_parameters(
     assert log.firmware == "ardupilot" and log.parameters == pytest.approx(params)
     d, s = log_gps_delay(log)
     assert d == pytest.approx(delay) and s.startswith(source)
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "sample.ulg",
+        "sample_appended_multiple.ulg",
+        "sample_log_small.ulg",
+        "sample_logging_tagged_and_default_params.ulg",
+        "sample_px4_events.ulg",
+    ],
+)
+def test_ulog_reader_matches_pyulog(name: str) -> None:
+    # The native reader (px4-ulog) against pyulog, the reader it replaced, on every real ULog
+    # we have: the same IMU samples bit for bit, the same fixes, the same parameters.
+    from pyulog import ULog
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from shared_data import shared_data
+
+    path = shared_data() / "pyulog" / name
+    ours = read_log(path)
+    ref = ULog(str(path))
+    topics = {d.name: d.data for d in ref.data_list if d.multi_id == 0}
+    sc = topics["sensor_combined"]
+    stamps, first = np.unique(sc["timestamp"], return_index=True)
+    np.testing.assert_array_equal(ours.imu_t, stamps * 1e-6)
+    for i in range(3):
+        np.testing.assert_array_equal(ours.gyro[:, i], sc[f"gyro_rad[{i}]"][first])
+        np.testing.assert_array_equal(ours.accel[:, i], sc[f"accelerometer_m_s2[{i}]"][first])
+    gps = topics.get("vehicle_gps_position") or topics.get("sensor_gps")
+    fixes = 0 if gps is None else len(np.unique(gps["timestamp"][gps["fix_type"] >= 3]))
+    assert len(ours.gps_t) == fixes
+    assert ours.parameters == {k: float(v) for k, v in ref.initial_parameters.items()}
+    att = topics["vehicle_attitude"]
+    assert ours.autopilot is not None
+    assert len(ours.autopilot.attitude_t) == len(np.unique(att["timestamp"]))

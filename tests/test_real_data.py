@@ -169,15 +169,19 @@ def truncated(src: Path, tmp: Path, fraction: float) -> Path:
 
 
 @pytest.mark.parametrize(
-    ("name", "match"),
-    [
-        ("pyulog/sample_log_small.ulg", "not a complete ULog"),
-        ("trex550_sysid_px4log/2016-09-08_10_32_26.px4log", "truncated px4log"),
-    ],
+    "name",
+    ["pyulog/sample_log_small.ulg", "trex550_sysid_px4log/2016-09-08_10_32_26.px4log"],
 )
-def test_readers_reject_truncated_files(tmp_path: Path, name: str, match: str) -> None:
-    with pytest.raises(LogError, match=match):
-        read_log(truncated(DATA / name, tmp_path, 0.6137))
+def test_truncated_logs_are_read_up_to_the_cut(tmp_path: Path, name: str) -> None:
+    # Cut at 61 % as power lost while logging would: what precedes the cut is read, and the
+    # cut is said; a few bytes left of the header is an error.
+    whole = read_log(DATA / name)
+    cut = read_log(truncated(DATA / name, tmp_path, 0.6137))
+    assert any("truncated inside" in w for w in cut.warnings), cut.warnings
+    assert 0.4 * whole.duration < cut.duration < 0.8 * whole.duration
+    np.testing.assert_array_equal(cut.imu_t, whole.imu_t[: len(cut.imu_t)])
+    with pytest.raises(LogError):
+        read_log(truncated(DATA / name, tmp_path, 0.0005))
 
 
 def test_replay_cli_writes_outputs(tmp_path: Path) -> None:

@@ -22,6 +22,7 @@ __all__ = [
     "discrete_position_steady_state",
     "estimator_defaults",
     "estimator_to_toml",
+    "read_ulog_topics",
     "run_navigation",
     "scenario_defaults",
     "scenario_from_toml",
@@ -188,3 +189,6 @@ def continuous_position_covariance(q: float, r: float) -> _F: ...
 def discrete_position_steady_state(
     accel_noise_density: float, gps_sigma: float, gps_period: float
 ) -> dict[str, Any]: ...
+def read_ulog_topics(
+    path: str, topics: dict[str, list[str]]
+) -> tuple[dict[str, dict[str, _F]], dict[str, float], str, int]: ...

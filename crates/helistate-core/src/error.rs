@@ -118,7 +118,11 @@ impl fmt::Display for Error {
         match self.kind {
             ErrorKind::NotFinite { value } => write!(f, "value {} is not finite", Num(value)),
             ErrorKind::OutOfRange { value, allowed } => {
-                write!(f, "value {} is out of range (allowed: {allowed})", Num(value))
+                write!(
+                    f,
+                    "value {} is out of range (allowed: {allowed})",
+                    Num(value)
+                )
             }
             ErrorKind::NonMonotonicTime { t, previous } => write!(
                 f,

@@ -112,7 +112,10 @@ fn a_reading_beyond_the_sensor_range_is_an_error_naming_the_sample() {
         e.kind,
         ErrorKind::AboveLimit { setting: "max_gyro_rate", limit, .. } if limit == 70.0
     ));
-    assert!(e.to_string().contains("1e160 exceeds max_gyro_rate = 70"), "{e}");
+    assert!(
+        e.to_string().contains("1e160 exceeds max_gyro_rate = 70"),
+        "{e}"
+    );
 
     let mut h = hover(0.0);
     h.accel[321][2] = -1e200;
@@ -222,16 +225,25 @@ fn dead_reckoning_holds_across_an_imu_gap() {
 fn configuration_values_whose_squares_overflow_are_refused() {
     // The issue's: gps_sigma 1e200 (σ² = ∞, every fix "singular"), initial_bias_sigma 1e200,
     // initial_bias 1e300, attitude_coupling_time 1e-300 (position σ 4e145).
-    let cases: [(&str, fn(&mut NavigatorConfig)); 8] = [
+    type Case = (&'static str, fn(&mut NavigatorConfig));
+    let cases: [Case; 8] = [
         ("gps_sigma", |c| c.position.gps_sigma = 1e200),
-        ("gps_vertical_sigma", |c| c.position.gps_vertical_sigma = 2e4),
-        ("initial_bias_sigma", |c| c.attitude.initial_bias_sigma = 1e200),
+        ("gps_vertical_sigma", |c| {
+            c.position.gps_vertical_sigma = 2e4
+        }),
+        ("initial_bias_sigma", |c| {
+            c.attitude.initial_bias_sigma = 1e200
+        }),
         ("initial_bias", |c| c.attitude.initial_bias[1] = 1e300),
         ("attitude_coupling_time", |c| {
             c.position.attitude_coupling_time = 1e-300;
         }),
-        ("accel_noise_density", |c| c.position.accel_noise_density = 1e160),
-        ("gyro_rate_noise_density", |c| c.attitude.gyro.rate_noise_density = 2.0),
+        ("accel_noise_density", |c| {
+            c.position.accel_noise_density = 1e160
+        }),
+        ("gyro_rate_noise_density", |c| {
+            c.attitude.gyro.rate_noise_density = 2.0
+        }),
         ("max_imu_gap", |c| c.max_imu_gap = 1e300),
     ];
     for (field, set) in cases {

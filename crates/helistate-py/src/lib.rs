@@ -10,6 +10,7 @@ mod helicopter;
 mod navigation;
 mod streaming;
 mod synthetic;
+mod ulog;
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -141,5 +142,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     )?;
     m.add_function(wrap_pyfunction!(continuous_position_covariance, m)?)?;
     m.add_function(wrap_pyfunction!(discrete_position_steady_state, m)?)?;
+    m.add_function(wrap_pyfunction!(ulog::read_ulog_topics, m)?)?;
     Ok(())
 }

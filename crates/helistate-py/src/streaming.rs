@@ -227,7 +227,11 @@ pub struct PyPositionFilter {
 impl PyPositionFilter {
     /// Refuses to go on from a non-finite state (the sample in `field` made it).
     fn check(&self, field: &'static str) -> PyResult<()> {
-        crate::convert::healthy(with_pos!(&self.inner, f => f.is_healthy()), field, "position")
+        crate::convert::healthy(
+            with_pos!(&self.inner, f => f.is_healthy()),
+            field,
+            "position",
+        )
     }
 }
 

@@ -1,4 +1,5 @@
-"""Log readers: PX4 ULog (``pyulog``) and PX4's older sdlog2 ``.px4log`` (``pymavlink``).
+"""Log readers: PX4 ULog (PX4's Rust parser ``px4-ulog``, in the native module), PX4's older
+sdlog2 ``.px4log`` and ArduPilot DataFlash ``.bin`` (``pymavlink``).
 
 Frames: PX4 logs sensors in body FRD and estimates in NED with Hamilton quaternions
 ``[w, x, y, z]`` body → NED — the conventions of docs/DESIGN.md §3 — so only the quaternion storage
@@ -13,12 +14,10 @@ import dataclasses
 import functools
 import io
 import os
-import struct
 import sys
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -41,64 +40,84 @@ def _wxyz_to_xyzw(q: FloatArray) -> FloatArray:
 
 def _sorted(t: FloatArray, *arrays: FloatArray) -> tuple[FloatArray, ...]:
     """Stable sort by time and drop exact duplicate timestamps (logs repeat samples)."""
+    if len(t) < 2 or bool(np.all(t[1:] > t[:-1])):
+        return (t, *arrays)  # the usual case: already in order, nothing to copy
     order = np.argsort(t, kind="stable")
     t = t[order]
-    keep = np.concatenate([[True], np.diff(t) > 0]) if len(t) else np.zeros(0, bool)
-    return (t[keep], *(a[order][keep] for a in arrays))
+    keep = np.flatnonzero(np.concatenate([[True], np.diff(t) > 0]))
+    rows = order[keep]
+    return (t[keep], *(a[rows] for a in arrays))
 
 
 # ---------------------------------------------------------------- ULog
 
 
-#: Message types of a ULog's definitions section, and those that end it (ULog spec:
-#: https://docs.px4.io/main/en/dev_log/ulog_file_format.html).
-_ULOG_DEFINITIONS = frozenset(b"BFIMPQ")
-_ULOG_DATA_START = frozenset(b"ALC")
-#: The largest ULog read [bytes]: a day of logging at PX4's high rate (~1 MB/min), far below
+#: The largest log read [bytes]: a day of logging at PX4's high rate (~1 MB/min), far below
 #: what would exhaust memory; a device file such as /dev/zero is refused before reading.
 MAX_LOG_BYTES = 4 << 30
 
 
-def _read_log_bytes(path: str | os.PathLike[str]) -> bytes:
+def _check_log_file(path: str | os.PathLike[str]) -> None:
     p = Path(path)
     if not p.is_file():
         raise LogError(f"{path}: not a regular file")
     size = p.stat().st_size
     if size > MAX_LOG_BYTES:
         raise LogError(f"{path}: {size} bytes, more than the {MAX_LOG_BYTES} a log may have")
-    return p.read_bytes()
 
 
-def _ulog_framing_problem(path: str | os.PathLike[str]) -> str | None:
-    """Walks the ULog message framing (16-byte header, then ``uint16 size, uint8 type``
-    headers) and says what is wrong, or None: a file cut inside a message does not end on a
-    message boundary, and an unknown message type among the definitions is corruption that
-    sends pyulog's recovery into an endless loop (``damaged/pyulog_mutated_hang.ulg``)."""
-    data = _read_log_bytes(path)
-    if len(data) < 16 or data[:7] != b"ULog\x01\x12\x35":
-        return "not a ULog file (bad header)"
-    pos, in_definitions = 16, True
-    while pos + 3 <= len(data):
-        (size,) = struct.unpack_from("<H", data, pos)
-        kind = data[pos + 2]
-        if in_definitions and kind in _ULOG_DATA_START:
-            in_definitions = False
-        elif in_definitions and kind not in _ULOG_DEFINITIONS:
-            return f"corrupt definitions section (message type {kind:#04x} at byte {pos})"
-        pos += 3 + size
-    if pos != len(data):
-        return "truncated inside a message"
-    return None
+def _xyz(name: str) -> list[str]:
+    return [f"{name}[{i}]" for i in range(3)]
+
+
+#: The ULog topics read, and their fields as pyulog flattens them.
+_ULOG_TOPICS: dict[str, list[str]] = {
+    "sensor_combined": [
+        "timestamp",
+        *_xyz("gyro_rad"),
+        *_xyz("accelerometer_m_s2"),
+        *_xyz("magnetometer_ga"),
+    ],
+    "vehicle_magnetometer": ["timestamp", *_xyz("magnetometer_ga")],
+    **{
+        gps: [
+            "timestamp",
+            "fix_type",
+            "latitude_deg",
+            "longitude_deg",
+            "altitude_msl_m",
+            "lat",
+            "lon",
+            "alt",
+            "time_utc_usec",
+            "vel_n_m_s",
+            "vel_e_m_s",
+            "vel_d_m_s",
+            "vel_ned_valid",
+        ]
+        for gps in ("vehicle_gps_position", "sensor_gps")
+    },
+    **{
+        att: ["timestamp", *[f"q[{i}]" for i in range(4)]]
+        for att in ("vehicle_attitude", "vehicle_attitude_groundtruth")
+    },
+    **{
+        pos: ["timestamp", "x", "y", "z"]
+        for pos in ("vehicle_local_position", "vehicle_local_position_groundtruth")
+    },
+}
 
 
 def _sane(
     reader: Callable[[str | os.PathLike[str]], FlightLog],
 ) -> Callable[[str | os.PathLike[str]], FlightLog]:
-    """``reader`` whose log has its corrupt samples and stamps repaired and stated
-    (:func:`helistate.io.sanity.sanitise`), and whose missing field is a :class:`LogError`."""
+    """``reader`` on a regular file of bounded size, whose log has its corrupt samples and
+    stamps repaired and stated (:func:`helistate.io.sanity.sanitise`), and whose missing
+    field is a :class:`LogError`."""
 
     @functools.wraps(reader)
     def read(path: str | os.PathLike[str]) -> FlightLog:
+        _check_log_file(path)
         try:
             log = reader(path)
         except KeyError as e:  # a topic whose format lost a field we read
@@ -112,20 +131,20 @@ def _sane(
 def read_ulog(path: str | os.PathLike[str]) -> FlightLog:
     """Reads ``sensor_combined`` (IMU), ``vehicle_magnetometer`` (or the magnetometer fields of
     ``sensor_combined``), ``vehicle_gps_position``/``sensor_gps`` (3-D fixes only), EKF2's
-    ``vehicle_attitude``/``vehicle_local_position`` and, in SITL logs, the ground truth."""
-    from pyulog import ULog
+    ``vehicle_attitude``/``vehicle_local_position`` and, in SITL logs, the ground truth, with
+    PX4's own parser (crate ``px4-ulog``, in the native module). A log cut inside a message
+    (power lost while logging) is read up to the cut, with a warning."""
+    from helistate import _native
 
-    problem = _ulog_framing_problem(path)
-    if problem is not None:
-        raise LogError(f"{path}: not a complete ULog file: {problem}")
     try:
-        ulog = ULog(str(path))
-    except Exception as e:  # pyulog raises bare exceptions on corrupt input
-        raise LogError(f"{path}: cannot parse as ULog ({type(e).__name__}: {e})") from None
-    topics: dict[str, dict[str, Any]] = {}
-    for d in ulog.data_list:
-        if d.multi_id == 0:
-            topics.setdefault(d.name, d.data)
+        topics, parameters, problem, short = _native.read_ulog_topics(str(path), _ULOG_TOPICS)
+    except ValueError as e:
+        raise LogError(f"{path}: not a complete ULog file: {e}") from None
+    notes: list[str] = []
+    if problem:
+        notes.append(f"{Path(path).name}: {problem}; read what precedes it")
+    if short:
+        notes.append(f"{Path(path).name}: {short} records shorter than their format skipped")
     if "sensor_combined" not in topics:
         raise LogError(f"{path}: needs topic sensor_combined (IMU); found {sorted(topics)}")
     sc = topics["sensor_combined"]
@@ -197,13 +216,25 @@ def read_ulog(path: str | os.PathLike[str]) -> FlightLog:
         autopilot=reference("vehicle_attitude", "vehicle_local_position"),
         truth=reference("vehicle_attitude_groundtruth", "vehicle_local_position_groundtruth"),
         firmware="px4",
-        parameters={k: float(v) for k, v in ulog.initial_parameters.items()},
+        parameters=dict(parameters),
         origin=origin,
         utc=utc,
+        warnings=tuple(notes),
     )
 
 
 # ---------------------------------------------------------------- sdlog2 (.px4log)
+
+
+def _truncation(path: str | os.PathLike[str], trailing: int) -> tuple[str, ...]:
+    """The warning of a log cut inside its last message (power lost while logging): what
+    precedes the cut is read, as the ULog reader does."""
+    if not trailing:
+        return ()
+    return (
+        f"{Path(path).name}: truncated inside its last message ({trailing} trailing bytes); "
+        "read what precedes it",
+    )
 
 
 @contextlib.contextmanager
@@ -294,8 +325,7 @@ def read_px4log(path: str | os.PathLike[str]) -> FlightLog:
                 rows[kind].append((now, tuple(getattr(msg, f) for f in fields[kind])))
     except Exception as e:
         raise LogError(f"{path}: corrupt px4log ({type(e).__name__}: {e})") from None
-    if getattr(m, "remaining", 0):
-        raise LogError(f"{path}: truncated px4log ({m.remaining} trailing bytes of a message)")
+    notes = _truncation(path, getattr(m, "remaining", 0))
     if not rows["IMU"]:
         raise LogError(f"{path}: needs IMU and TIME messages; found {sorted(seen)}")
 
@@ -339,6 +369,7 @@ def read_px4log(path: str | os.PathLike[str]) -> FlightLog:
         parameters=params,
         origin=origin,
         utc=utc,
+        warnings=notes,
     )
 
 
@@ -389,8 +420,7 @@ def read_dataflash(path: str | os.PathLike[str]) -> FlightLog:
             rows[kind].append((msg.TimeUS * _US, *(getattr(msg, f) for f in wanted[kind])))
     except Exception as e:
         raise LogError(f"{path}: corrupt DataFlash log ({type(e).__name__}: {e})") from None
-    if getattr(m, "remaining", 0):
-        raise LogError(f"{path}: truncated DataFlash log ({m.remaining} trailing bytes)")
+    notes = _truncation(path, getattr(m, "remaining", 0))
     missing = [k for k in ("IMU", "MAG") if not rows[k]]
     if missing:
         raise LogError(f"{path}: needs messages {missing}; found {sorted(seen)}")
@@ -428,6 +458,7 @@ def read_dataflash(path: str | os.PathLike[str]) -> FlightLog:
         firmware="ardupilot",
         parameters=params,
         origin=origin,
+        warnings=notes,
     )
 
 

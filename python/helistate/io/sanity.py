@@ -63,17 +63,18 @@ def sanitise(log: FlightLog) -> FlightLog:
     notes: list[str] = []
     name = log.source.rsplit("/", 1)[-1]
 
-    imu_ok = _finite_rows(log.gyro, log.accel)
-    imu_ok &= np.abs(np.nan_to_num(log.gyro)).max(axis=1, initial=0.0) <= MAX_GYRO_RATE
-    imu_ok &= np.abs(np.nan_to_num(log.accel)).max(axis=1, initial=0.0) <= MAX_SPECIFIC_FORCE
+    # A NaN compares false and an infinity exceeds the limit: one test each.
+    imu_ok = np.abs(log.gyro).max(axis=1, initial=0.0) <= MAX_GYRO_RATE
+    imu_ok &= np.abs(log.accel).max(axis=1, initial=0.0) <= MAX_SPECIFIC_FORCE
     imu_ok &= np.isfinite(log.imu_t)
+    imu_t, gyro, accel = log.imu_t, log.gyro, log.accel
     if not imu_ok.all():
         notes.append(
             f"{name}: dropped {_count(int((~imu_ok).sum()), 'IMU sample')} that were not "
             f"finite or beyond the sensor range (gyro {MAX_GYRO_RATE:g} rad/s, accelerometer "
             f"{MAX_SPECIFIC_FORCE:g} m/s²)"
         )
-    imu_t, gyro, accel = log.imu_t[imu_ok], log.gyro[imu_ok], log.accel[imu_ok]
+        imu_t, gyro, accel = imu_t[imu_ok], gyro[imu_ok], accel[imu_ok]
 
     start, stop, gap = _segment(imu_t)
     if stop - start < len(imu_t):
@@ -90,8 +91,8 @@ def sanitise(log: FlightLog) -> FlightLog:
         out: NDArray[np.bool_] = (t >= lo) & (t <= hi)
         return out
 
-    mag_ok = _finite_rows(log.mag) & np.isfinite(log.mag_t)
-    strength = np.linalg.norm(np.nan_to_num(log.mag), axis=1)
+    strength = np.linalg.norm(log.mag, axis=1)
+    mag_ok = np.isfinite(strength) & np.isfinite(log.mag_t)
     if mag_ok.any():
         median = float(np.median(strength[mag_ok]))
         mag_ok &= strength <= MAX_FIELD_RATIO * max(median, 1e-12)
@@ -103,7 +104,9 @@ def sanitise(log: FlightLog) -> FlightLog:
     gps_ok = np.isfinite(log.gps_t) & _finite_rows(log.gps)
     if log.gps_velocity is not None:
         gps_ok &= _finite_rows(log.gps_velocity)
-    gps_ok &= np.linalg.norm(np.nan_to_num(log.gps), axis=1) <= MAX_GPS_DISTANCE
+    gps_ok &= (
+        np.linalg.norm(np.where(np.isfinite(log.gps), log.gps, 0.0), axis=1) <= MAX_GPS_DISTANCE
+    )
     bad_gps = int((~gps_ok).sum())
     gps_ok &= window(log.gps_t)
     if bad_gps:

@@ -80,8 +80,20 @@ impl AttitudeConfig {
             "0 < rate <= 1000 rad/s",
         )?;
         let angle = "0 < sigma <= pi rad";
-        within("inclinometer_sigma", self.inclinometer_sigma, f64::MIN_POSITIVE, core::f64::consts::PI, angle)?;
-        within("compass_sigma", self.compass_sigma, f64::MIN_POSITIVE, core::f64::consts::PI, angle)?;
+        within(
+            "inclinometer_sigma",
+            self.inclinometer_sigma,
+            f64::MIN_POSITIVE,
+            core::f64::consts::PI,
+            angle,
+        )?;
+        within(
+            "compass_sigma",
+            self.compass_sigma,
+            f64::MIN_POSITIVE,
+            core::f64::consts::PI,
+            angle,
+        )?;
         gate_probability("gate_probability", self.gate_probability)?;
         let rate = self.max_gyro_rate;
         for &b in &self.initial_bias {

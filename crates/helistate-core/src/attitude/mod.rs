@@ -114,9 +114,10 @@ impl AttitudeFilter {
     /// Whether the state and covariance are finite with non-negative variances (true before
     /// initialisation).
     pub fn is_healthy(&self) -> bool {
-        let state_ok = self.nominal.as_ref().is_none_or(|n| {
-            (n.q.coords.sum() + n.bias.sum()).is_finite()
-        });
+        let state_ok = self
+            .nominal
+            .as_ref()
+            .is_none_or(|n| (n.q.coords.sum() + n.bias.sum()).is_finite());
         state_ok && crate::kalman::is_healthy_covariance(&self.p)
     }
 

@@ -111,7 +111,13 @@ impl PositionConfig {
             10_000.0,
             "0 < force <= 10000 m/s²",
         )?;
-        within("accel_noise_density", self.accel_noise_density, 0.0, 100.0, "0 <= density <= 100 m/s²/√Hz")?;
+        within(
+            "accel_noise_density",
+            self.accel_noise_density,
+            0.0,
+            100.0,
+            "0 <= density <= 100 m/s²/√Hz",
+        )?;
         within(
             "accel_bias_random_walk_density",
             self.accel_bias_random_walk_density,
@@ -128,13 +134,31 @@ impl PositionConfig {
         )?;
         let metres = "0 < sigma <= 10000 m";
         within("gps_sigma", self.gps_sigma, f64::MIN_POSITIVE, 1e4, metres)?;
-        within("gps_vertical_sigma", self.gps_vertical_sigma, f64::MIN_POSITIVE, 1e4, metres)?;
+        within(
+            "gps_vertical_sigma",
+            self.gps_vertical_sigma,
+            f64::MIN_POSITIVE,
+            1e4,
+            metres,
+        )?;
         let speed = "0 < sigma <= 1000 m/s";
-        within("gps_velocity_sigma", self.gps_velocity_sigma, f64::MIN_POSITIVE, 1e3, speed)?;
+        within(
+            "gps_velocity_sigma",
+            self.gps_velocity_sigma,
+            f64::MIN_POSITIVE,
+            1e3,
+            speed,
+        )?;
         for &v in &self.initial_velocity {
             within("initial_velocity", v, -1e4, 1e4, "|v| <= 10000 m/s")?;
         }
-        within("initial_velocity_sigma", self.initial_velocity_sigma, f64::MIN_POSITIVE, 1e4, "0 < sigma <= 10000 m/s")?;
+        within(
+            "initial_velocity_sigma",
+            self.initial_velocity_sigma,
+            f64::MIN_POSITIVE,
+            1e4,
+            "0 < sigma <= 10000 m/s",
+        )?;
         non_negative("gps_reset_timeout", self.gps_reset_timeout)?;
         gate_probability("gate_probability", self.gate_probability)?;
         let tau = non_negative("attitude_coupling_time", self.attitude_coupling_time)?;
@@ -147,7 +171,13 @@ impl PositionConfig {
                 "0 (off) or 0.01 <= tau <= 1e6 s",
             )?;
         }
-        within("covariance_period", self.covariance_period, 0.0, 1.0, "0 <= period <= 1 s")?;
+        within(
+            "covariance_period",
+            self.covariance_period,
+            0.0,
+            1.0,
+            "0 <= period <= 1 s",
+        )?;
         if self.estimate_accel_bias && self.attitude_coupling_time > 0.0 {
             // Measured: with a real bias present the 12-state combination is inconsistent
             // (bias errors of 3σ), so it is refused rather than shipped.

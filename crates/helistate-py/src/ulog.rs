@@ -1,0 +1,239 @@
+//! ULog topics into NumPy arrays, read by PX4's own Rust parser (crate `px4-ulog`): one pass
+//! over the file that keeps only the requested fields of instance 0 of the requested topics.
+//! pyulog's pure-Python framing took 4.6 s of a one-hour replay's 5.1 s and looped for ever on
+//! a corrupt definitions section; this takes a fraction of a second and ends on any input.
+
+use numpy::PyArray1;
+use numpy::ndarray::Array1;
+use px4_ulog::stream_parser::model::{
+    Completeness, DataMessage, FlattenedFieldType, FlattenedFormat, ParameterMessage,
+};
+use px4_ulog::stream_parser::{Message, SimpleCallbackResult, read_file_with_simple_callback};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::collections::HashMap;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+/// Where one requested field sits in its topic's messages.
+#[derive(Clone, Copy)]
+struct Slot {
+    offset: usize,
+    kind: Kind,
+}
+
+#[derive(Clone, Copy)]
+enum Kind {
+    I8,
+    U8,
+    I16,
+    U16,
+    I32,
+    U32,
+    I64,
+    U64,
+    F32,
+    F64,
+    Bool,
+}
+
+impl Kind {
+    fn of(t: &FlattenedFieldType) -> Option<Self> {
+        Some(match t {
+            FlattenedFieldType::Int8 => Self::I8,
+            FlattenedFieldType::UInt8 => Self::U8,
+            FlattenedFieldType::Int16 => Self::I16,
+            FlattenedFieldType::UInt16 => Self::U16,
+            FlattenedFieldType::Int32 => Self::I32,
+            FlattenedFieldType::UInt32 => Self::U32,
+            FlattenedFieldType::Int64 => Self::I64,
+            FlattenedFieldType::UInt64 => Self::U64,
+            FlattenedFieldType::Float => Self::F32,
+            FlattenedFieldType::Double => Self::F64,
+            FlattenedFieldType::Bool => Self::Bool,
+            FlattenedFieldType::Char => return None,
+        })
+    }
+
+    /// The value at the start of `b` as f64 (integers up to 2⁵³ exactly: µs stamps are), or
+    /// None if `b` is too short (a record shorter than its format says).
+    fn read(self, b: &[u8]) -> Option<f64> {
+        fn take<const K: usize>(b: &[u8]) -> Option<[u8; K]> {
+            b.get(..K)?.try_into().ok()
+        }
+        Some(match self {
+            Self::I8 => f64::from(i8::from_le_bytes(take(b)?)),
+            Self::U8 => f64::from(take::<1>(b)?[0]),
+            Self::Bool => f64::from(u8::from(take::<1>(b)?[0] != 0)),
+            Self::I16 => f64::from(i16::from_le_bytes(take(b)?)),
+            Self::U16 => f64::from(u16::from_le_bytes(take(b)?)),
+            Self::I32 => f64::from(i32::from_le_bytes(take(b)?)),
+            Self::U32 => f64::from(u32::from_le_bytes(take(b)?)),
+            #[allow(clippy::cast_precision_loss)]
+            Self::I64 => i64::from_le_bytes(take(b)?) as f64,
+            #[allow(clippy::cast_precision_loss)]
+            Self::U64 => u64::from_le_bytes(take(b)?) as f64,
+            Self::F32 => f64::from(f32::from_le_bytes(take(b)?)),
+            Self::F64 => f64::from_le_bytes(take(b)?),
+        })
+    }
+}
+
+/// Columns being filled for one topic: the requested fields its format has.
+struct Columns {
+    slots: Vec<(String, Slot)>,
+    values: Vec<Vec<f64>>,
+}
+
+impl Columns {
+    fn new(format: &FlattenedFormat, wanted: &[String]) -> Self {
+        let slots: Vec<(String, Slot)> = wanted
+            .iter()
+            .filter_map(|name| {
+                let f = format
+                    .field_iter()
+                    .find(|f| f.flattened_field_name == *name)?;
+                let kind = Kind::of(&f.field_type)?;
+                Some((
+                    name.clone(),
+                    Slot {
+                        offset: usize::from(f.offset),
+                        kind,
+                    },
+                ))
+            })
+            .collect();
+        let values = vec![Vec::new(); slots.len()];
+        Self { slots, values }
+    }
+
+    /// Appends one record; a record too short for a field is dropped whole (counted).
+    fn push(&mut self, data: &[u8]) -> bool {
+        let mut row = [0.0; 64];
+        if self.slots.len() > row.len() {
+            return false;
+        }
+        for (k, (_, s)) in self.slots.iter().enumerate() {
+            match data.get(s.offset..).and_then(|b| s.kind.read(b)) {
+                Some(v) => row[k] = v,
+                None => return false,
+            }
+        }
+        for (column, v) in self.values.iter_mut().zip(row) {
+            column.push(v);
+        }
+        true
+    }
+}
+
+/// What one read found.
+#[derive(Default)]
+struct Found {
+    topics: HashMap<String, Columns>,
+    parameters: Vec<(String, f64)>,
+    short_records: u64,
+}
+
+fn collect(path: &str, wanted: &HashMap<String, Vec<String>>) -> Result<(Found, String), String> {
+    let mut found = Found::default();
+    let mut on_message = |m: &Message| {
+        match m {
+            Message::Data(d) => take_data(&mut found, wanted, d),
+            Message::ParameterMessage(p) => {
+                // The first value of each name is its initial one (in-flight changes come
+                // later), as pyulog's `initial_parameters`.
+                let (name, value) = match p {
+                    ParameterMessage::Float(n, v, _) => (*n, f64::from(*v)),
+                    ParameterMessage::Int32(n, v, _) => (*n, f64::from(*v)),
+                };
+                if !found.parameters.iter().any(|(k, _)| k == name) {
+                    found.parameters.push((name.to_string(), value));
+                }
+            }
+            _ => {}
+        }
+        SimpleCallbackResult::KeepReading
+    };
+    let completeness =
+        read_file_with_simple_callback(path, &mut on_message).map_err(|e| reason(&e))?;
+    let how = match completeness {
+        Completeness::Complete => String::new(),
+        Completeness::Truncated => "truncated inside a message".to_string(),
+        Completeness::MalformedRecord(why) => format!("malformed record ({why})"),
+    };
+    Ok((found, how))
+}
+
+/// The parser's reason in words: it reports a parse error as an I/O error whose text is the
+/// `Debug` form of its `UlogParseError`, whose `description` is what a user should read.
+fn reason(e: &std::io::Error) -> String {
+    let text = e.to_string();
+    let description = text
+        .split_once("description: \"")
+        .and_then(|(_, rest)| rest.rsplit_once('"'))
+        .map(|(d, _)| d.to_string());
+    description.unwrap_or(text)
+}
+
+fn take_data(found: &mut Found, wanted: &HashMap<String, Vec<String>>, d: &DataMessage<'_>) {
+    if d.multi_id.value() != 0 {
+        return;
+    }
+    let name = d.flattened_format.message_name();
+    let Some(fields) = wanted.get(name) else {
+        return;
+    };
+    let columns = found
+        .topics
+        .entry(name.to_string())
+        .or_insert_with(|| Columns::new(d.flattened_format, fields));
+    if !columns.push(d.data) {
+        found.short_records += 1;
+    }
+}
+
+/// Reads instance 0 of each topic of `topics` (name → field names, flattened as pyulog names
+/// them, e.g. `gyro_rad[0]`) from the ULog at `path`. Returns `(data, parameters, problem,
+/// short_records)`: `data[topic][field]` a float64 array for every topic present and every
+/// field its format has (a missing field is absent, for the caller to name), `parameters` the
+/// logged parameters, `problem` "" for a clean end or why the read stopped early (the valid
+/// prefix is kept), `short_records` how many records were too short for their format. A
+/// header or definitions section that cannot be parsed is a ValueError.
+#[pyfunction]
+pub fn read_ulog_topics<'py>(
+    py: Python<'py>,
+    path: &str,
+    topics: HashMap<String, Vec<String>>,
+) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>, String, u64)> {
+    // The parser slices by lengths the file states; on a corrupt file that may panic. It is
+    // caught here and becomes the same ValueError as any other corruption.
+    let result = py.detach(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(|_| {}));
+        let r = catch_unwind(AssertUnwindSafe(|| collect(path, &topics)));
+        std::panic::set_hook(previous);
+        r
+    });
+    let (found, problem) = match result {
+        Ok(Ok(r)) => r,
+        Ok(Err(why)) => return Err(PyValueError::new_err(why)),
+        Err(_) => {
+            return Err(PyValueError::new_err(
+                "corrupt ULog: a record's stated length runs past its data",
+            ));
+        }
+    };
+    let data = PyDict::new(py);
+    for (topic, columns) in found.topics {
+        let fields = PyDict::new(py);
+        for ((name, _), values) in columns.slots.into_iter().zip(columns.values) {
+            fields.set_item(name, PyArray1::from_owned_array(py, Array1::from(values)))?;
+        }
+        data.set_item(topic, fields)?;
+    }
+    let parameters = PyDict::new(py);
+    for (k, v) in found.parameters {
+        parameters.set_item(k, v)?;
+    }
+    Ok((data, parameters, problem, found.short_records))
+}
