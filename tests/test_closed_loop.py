@@ -141,6 +141,32 @@ def test_gps_dropout_and_outliers_are_survived() -> None:
     assert r.sigma[k, 3].max() > 3 * clean.sigma[k, 3].max()
 
 
+@pytest.mark.parametrize("feedback", ["filter", "dead_reckoning", "sensors"])
+def test_a_sensor_silent_for_the_whole_run_is_refused_before_it_starts(feedback: str) -> None:
+    # The compass in dropout throughout, in two windows that together cover the run: the
+    # filter never starts, and the run used to "succeed" with every estimate NaN while the
+    # aircraft flew on its trim controls. Now an error naming the field, before running.
+    base = Scenario.paper("xcell")
+    silent = base.replace(
+        sensors=dataclasses.replace(
+            base.sensors,
+            compass=AidingSpec(faults=Faults(dropouts=((4.0, 100.0), (0.0, 4.5)))),
+        )
+    )
+    with pytest.raises(ValueError, match=r"sensors\.compass\.faults\.dropouts: the dropouts cover"):
+        helistate.simulate(silent, feedback, 0)
+    # The truth needs no sensor; a gap in the cover leaves the filter a chance to start.
+    assert np.isfinite(helistate.simulate(silent, "truth", 0).truth.position).all()
+    gap = base.replace(
+        sensors=dataclasses.replace(
+            base.sensors,
+            compass=AidingSpec(faults=Faults(dropouts=((0.0, 4.0), (4.5, 100.0)))),
+        )
+    )
+    r = helistate.simulate(gap, "filter", 0)
+    assert r.estimate.valid.any()
+
+
 def test_divergence_is_a_clear_error() -> None:
     # Dead reckoning with a 20 °/s gyro bias loses the aircraft; the error names the time.
     sc = Scenario.paper("a109")

@@ -131,6 +131,7 @@ pub fn simulate_closed_loop<'py>(
             "feedback: unknown value {feedback:?} (allowed: \"truth\", \"sensors\", \"dead_reckoning\", \"filter\")"
         ))
     })?;
+    sc.check_feedback(fb).map_err(scenario_error)?;
     let out = py
         .detach(|| simulate(&sc, fb, seed))
         .map_err(|e| SimulationError::new_err(e.to_string()))?;

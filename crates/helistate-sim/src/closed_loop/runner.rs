@@ -9,6 +9,7 @@
 use super::record::{Estimated, Record, SensorRecord};
 use super::scenario::Scenario;
 use super::suite::SensorState;
+use crate::error::FieldError;
 use crate::heli::{Controls, Helicopter, Loads, State, TrimCondition};
 use crate::sdre::{CommandShaper, Sdre};
 use helistate_core::kalman::{ResetKind, SensorCounters};
@@ -53,6 +54,29 @@ impl Feedback {
     /// Parses a [`Feedback::name`].
     pub fn parse(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|f| f.name() == name)
+    }
+}
+
+impl Scenario {
+    /// Checks that `feedback` can ever be had: every source but the truth needs the
+    /// inclinometers, the compass and the GPS to say something, so a sensor in dropout for the
+    /// whole run would leave the aircraft on trim controls with an estimate of NaN throughout.
+    pub fn check_feedback(&self, feedback: Feedback) -> Result<(), FieldError> {
+        if feedback == Feedback::Truth {
+            return Ok(());
+        }
+        match self.sensors.silent_throughout(self.duration) {
+            None => Ok(()),
+            Some(field) => Err(FieldError::new(
+                field,
+                format!(
+                    "the dropouts cover the whole run (0–{} s): feedback \"{}\" would never have \
+                     an estimate and the aircraft would fly on its trim controls throughout",
+                    self.duration,
+                    feedback.name()
+                ),
+            )),
+        }
     }
 }
 
@@ -116,10 +140,13 @@ impl NavigationCounters {
 
 /// Runs `scenario` with the controller fed from `feedback`, noise drawn from `seed`.
 pub fn simulate(scenario: &Scenario, feedback: Feedback, seed: u64) -> Result<SimOutput, SimError> {
-    scenario.validate().map_err(|e| SimError {
-        time: 0.0,
-        message: format!("invalid scenario: {e}"),
-    })?;
+    scenario
+        .validate()
+        .and_then(|()| scenario.check_feedback(feedback))
+        .map_err(|e| SimError {
+            time: 0.0,
+            message: format!("invalid scenario: {e}"),
+        })?;
     let nav_error = |e: helistate_core::Error| SimError {
         time: 0.0,
         message: format!("estimator: {e}"),

@@ -48,6 +48,20 @@ impl Faults {
         )
     }
 
+    /// Whether the dropout windows together cover `[start, end)`: the sensor says nothing then.
+    pub fn covers(&self, start: f64, end: f64) -> bool {
+        let mut windows = self.dropouts.clone();
+        windows.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        let mut reached = start;
+        for w in windows {
+            if w[0] > reached {
+                break;
+            }
+            reached = reached.max(w[1]);
+        }
+        reached >= end
+    }
+
     fn dropped(&self, t: f64) -> bool {
         self.dropouts.iter().any(|w| t >= w[0] && t < w[1])
     }
@@ -128,6 +142,25 @@ pub struct SensorSuite {
     pub inclinometer: AidingSpec,
     /// GPS position.
     pub gps: GpsSpec,
+}
+
+impl SensorSuite {
+    /// The first aiding sensor that a filter needs to start (inclinometer and compass for the
+    /// attitude, GPS for the position) whose dropouts cover the whole of `[0, duration)`, as
+    /// its field name.
+    pub fn silent_throughout(&self, duration: f64) -> Option<&'static str> {
+        [
+            (
+                "sensors.inclinometer.faults.dropouts",
+                &self.inclinometer.faults,
+            ),
+            ("sensors.compass.faults.dropouts", &self.compass.faults),
+            ("sensors.gps.faults.dropouts", &self.gps.faults),
+        ]
+        .into_iter()
+        .find(|(_, f)| f.covers(0.0, duration))
+        .map(|(name, _)| name)
+    }
 }
 
 impl Default for ImuSpec {
