@@ -68,11 +68,10 @@ def test_interrupted_paper_leaves_no_half_written_files(
     monkeypatch.setattr(helistate.plots, "closed_loop_figure", interrupt)
     assert main(["paper", "--out", str(tmp_path / "p")]) == 130
     assert "interrupted" in capsys.readouterr().err
-    left = sorted(p.name for p in (tmp_path / "p").iterdir())
-    # Figures written before the interrupt are complete; nothing partial, no metrics claiming
-    # a finished run.
-    assert not any(n.endswith(".tmp") for n in left)
-    assert "metrics.json" not in left and "report.html" not in left
+    # The figures written before the interrupt were in the staging folder, which is gone: no
+    # output folder at all, nothing hidden beside it (tests/test_staged_outputs.py has the
+    # case of a folder with a previous run's outputs).
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_simulate_command_writes_arrays_and_figures(
@@ -101,7 +100,8 @@ def test_simulate_command_reports_divergence(
 ) -> None:
     sc = tmp_path / "s.toml"
     sc.write_text("[sensors.imu]\ngyro_bias = [0.35, -0.35, 0.35]\n")
-    assert main(["simulate", str(sc), "--feedback", "dead_reckoning", "--out", str(tmp_path)]) == 3
+    out = str(tmp_path / "out")
+    assert main(["simulate", str(sc), "--feedback", "dead_reckoning", "--out", out]) == 3
     assert "diverged at t = " in capsys.readouterr().err
 
 

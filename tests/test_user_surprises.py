@@ -104,8 +104,11 @@ def test_damaged_dataflash_chatter_becomes_one_warning(
     log = read_log(damaged)
     printed = capfd.readouterr()
     assert "bad header" not in printed.out + printed.err
-    [note] = log.warnings
+    # The chatter is one warning; the flips that landed in values and stamps are dropped, each
+    # kind said once (sanity.sanitise).
+    note, *repairs = log.warnings
     assert note.startswith("damaged.bin: ") and "corrupt bytes skipped" in note
+    assert all(w.startswith("damaged.bin: dropped") or "stamps jump" in w for w in repairs)
     assert read_log(path).warnings == ()
 
 

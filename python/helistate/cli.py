@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import re
+import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
@@ -13,6 +15,7 @@ import numpy as np
 
 from helistate import __version__
 from helistate._io import write_json
+from helistate._staging import staged_output
 from helistate.io.imu_csv import CSV_PRESETS
 
 if TYPE_CHECKING:
@@ -40,10 +43,12 @@ def _write_results(
     command: str,
     sections: Sequence[str] = (),
     skip: Sequence[str] = (),
+    shown: str | None = None,
 ) -> list[Path]:
     """``json_name``, ``scenario.toml`` and a self-contained ``report.html`` (figures, the
     metrics in tables, other ``sections``, the scenario in the footer) in ``out``, each
-    written atomically; returns their paths."""
+    written atomically; returns their paths. ``shown`` is the folder the user named, where
+    the files will be once the staging folder ``out`` takes its place."""
     from helistate.report import embedded_figure, metrics_tables, section, write_report
 
     path = out / json_name
@@ -59,10 +64,17 @@ def _write_results(
             section("Metrics", metrics_tables(data, skip=skip)),
             *sections,
         ],
-        command.format(scenario=scenario_path),
+        command.format(scenario=Path(shown or out) / "scenario.toml"),
         configuration=[("Scenario (scenario.toml)", scenario_path.read_text(encoding="utf-8"))],
     )
     return [path, scenario_path, report]
+
+
+def _announce(out: str, written: Sequence[Path]) -> None:
+    """Names each file where it is now: in the folder the user gave, the staging folder it
+    was written in having taken that folder's place."""
+    for p in written:
+        print(f"wrote {Path(out) / p.name}")
 
 
 def _resets(r: SimResult) -> tuple[list[float], list[str]]:
@@ -70,6 +82,13 @@ def _resets(r: SimResult) -> tuple[list[float], list[str]]:
 
 
 def _paper(args: argparse.Namespace) -> int:
+    with staged_output(args.out) as out:
+        written = _paper_into(args, out)
+    _announce(args.out, written)
+    return 0
+
+
+def _paper_into(args: argparse.Namespace, out: Path) -> list[Path]:
     from helistate.paper import estimation_view, run_paper
     from helistate.plots import (
         baseline_figure,
@@ -79,12 +98,10 @@ def _paper(args: argparse.Namespace) -> int:
     )
 
     sc = _scenario(args)
-    out = Path(args.out)
     # Everything is computed before anything is written, and every file is written to a
     # temporary name and renamed: an interrupted run leaves no half-written file.
     x = run_paper(sc, args.seed, progress=lambda line: print(line, flush=True))
     print("writing figures, metrics and report ...", flush=True)
-    out.mkdir(parents=True, exist_ok=True)
     figures = [
         out / "fig1_baseline.png",
         out / "fig2_quaternion.png",
@@ -122,6 +139,7 @@ def _paper(args: argparse.Namespace) -> int:
                 filt.health,
             )
         ],
+        shown=args.out,
     )
     e = x.metrics["estimation"]
     for key, unit in [
@@ -138,12 +156,17 @@ def _paper(args: argparse.Namespace) -> int:
         "closed loop, RMS deviation from the baseline θ/φ [deg]: "
         + ", ".join(f"{fb} {v['theta_rms_deg']:.3f}/{v['phi_rms_deg']:.3f}" for fb, v in cl.items())
     )
-    for p in [*figures, *written]:
-        print(f"wrote {p}")
-    return 0
+    return [*figures, *written]
 
 
 def _simulate(args: argparse.Namespace) -> int:
+    with staged_output(args.out) as out:
+        written = _simulate_into(args, out)
+    _announce(args.out, written)
+    return 0
+
+
+def _simulate_into(args: argparse.Namespace, out: Path) -> list[Path]:
     from helistate.paper import estimation_metrics, estimation_view, tracking_metrics
     from helistate.plots import baseline_figure, position_velocity_figure, quaternion_figure
     from helistate.simulate import simulate
@@ -151,8 +174,6 @@ def _simulate(args: argparse.Namespace) -> int:
     sc = _scenario(args)
     print(f"simulating {sc.duration:g} s of {sc.vehicle}, {args.feedback} feedback ...", flush=True)
     r = simulate(sc, args.feedback, args.seed, noise_free=args.noise_free)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     arrays = out / "simulation.npz"
     r.save_npz(arrays)
     figures = [out / "attitude_height_controls.png"]
@@ -213,13 +234,19 @@ def _simulate(args: argparse.Namespace) -> int:
         + (" --noise-free" if args.noise_free else ""),
         [filter_events(summary["filter"]["resets"], r.counters, r.health)],
         skip=["filter"],
+        shown=args.out,
     )
-    for p in [arrays, *figures, *written]:
-        print(f"wrote {p}")
-    return 0
+    return [arrays, *figures, *written]
 
 
 def _montecarlo(args: argparse.Namespace) -> int:
+    with staged_output(args.out) as out:
+        written = _montecarlo_into(args, out)
+    _announce(args.out, written)
+    return 0
+
+
+def _montecarlo_into(args: argparse.Namespace, out: Path) -> list[Path]:
     from helistate.montecarlo import run_monte_carlo
     from helistate.plots import nees_figure
     from helistate.report import metrics_tables, section
@@ -239,8 +266,6 @@ def _montecarlo(args: argparse.Namespace) -> int:
         scheduler=args.scheduler,
         workers=args.workers,
     )
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     fig = out / "nees.png"
     nees_figure(mc, fig)
     written = _write_results(
@@ -265,6 +290,7 @@ def _montecarlo(args: argparse.Namespace) -> int:
             )
         ],
         skip=["attitude", "position"],
+        shown=args.out,
     )
     for name in ("attitude", "position"):
         m = mc.summary[name]
@@ -274,12 +300,17 @@ def _montecarlo(args: argparse.Namespace) -> int:
             f"{m['fraction_inside']:.1%} of samples inside [{lo:.2f}, {hi:.2f}] "
             f"(from t = {mc.summary['settle_s']:g} s on: the filters' start-up is left out)"
         )
-    for p in (fig, *written):
-        print(f"wrote {p}")
-    return 0
+    return [fig, *written]
 
 
 def _replay(args: argparse.Namespace) -> int:
+    with staged_output(args.out) as out:
+        written = _replay_into(args, out)
+    _announce(args.out, written)
+    return 0
+
+
+def _replay_into(args: argparse.Namespace, out: Path) -> list[Path]:
     from helistate.config import EstimatorConfig
     from helistate.interactive import replay_plots
     from helistate.io import PseudoConfig, read_log
@@ -294,7 +325,6 @@ def _replay(args: argparse.Namespace) -> int:
         write_report,
     )
 
-    out = Path(args.out)
     print(f"[1/3] reading {args.log} ...", flush=True)
     log = read_log(args.log)
     cfg = EstimatorConfig.from_toml(args.config) if args.config else EstimatorConfig.replay()
@@ -325,7 +355,6 @@ def _replay(args: argparse.Namespace) -> int:
     for w in r.metrics["warnings"]:
         print(f"      warning: {w}", flush=True)
     print("[3/3] figures and report ...", flush=True)
-    out.mkdir(parents=True, exist_ok=True)
     figures = [(out / "replay_attitude.png", "roll, pitch and yaw: helistate, autopilot, truth")]
     replay_attitude_figure(r, figures[0][0])
     if r.estimate.position is not None:
@@ -354,12 +383,17 @@ def _replay(args: argparse.Namespace) -> int:
     if "vs_autopilot" in r.metrics:
         a = r.metrics["vs_autopilot"]["attitude_deg"]
         print("vs autopilot, RMS [deg]: " + ", ".join(f"{k} {v['rms']:.2f}" for k, v in a.items()))
-    for p in [*(f for f, _ in figures), path, report]:
-        print(f"wrote {p}")
-    return 0
+    return [*(f for f, _ in figures), path, report]
 
 
 def _allan(args: argparse.Namespace) -> int:
+    with staged_output(args.out) as out:
+        written = _allan_into(args, out)
+    _announce(args.out, written)
+    return 0
+
+
+def _allan_into(args: argparse.Namespace, out: Path) -> list[Path]:
     from helistate.allan import characterise, motion_check, select_window
     from helistate.io import read_log
     from helistate.io.imu_csv import read_imu_csv
@@ -389,8 +423,6 @@ def _allan(args: argparse.Namespace) -> int:
     print(f"[2/3] Allan deviation of {len(t)} samples ...", flush=True)
     c = characterise(t, gyro, accel, src.name)
     print(f"      resampled at {c.rate_hz:.1f} Hz, {c.duration_s:.0f} s", flush=True)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     print("[3/3] plot, results, estimator config and report ...", flush=True)
     fig = out / "allan.png"
     allan_figure(c, {"gyro": "rad/s", "accel": "m/s²"}, fig)
@@ -429,15 +461,13 @@ def _allan(args: argparse.Namespace) -> int:
             embedded_figure(fig, "overlapping Allan deviation per axis with 1σ bars and the fit"),
             section("Fit", fits + "<ul>" + "".join(f"<li>{n}</li>" for n in c.notes) + "</ul>"),
         ],
-        " ".join(["helistate allan", str(src), "--out", str(out), *_csv_options(args)]),
+        " ".join(["helistate allan", str(src), "--out", args.out, *_csv_options(args)]),
         configuration=[("Estimator configuration (estimator.toml)", c.config.toml_text(c.notes))],
         warnings=[*([moving] if moving else []), *(n for n in c.notes if "not identifiable" in n)],
     )
     for n in c.notes:
         print(n)
-    for p in (fig, path, toml, report):
-        print(f"wrote {p}")
-    return 0
+    return [fig, path, toml, report]
 
 
 def _campaign(args: argparse.Namespace) -> int:
@@ -693,25 +723,47 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``helistate`` command: 0 on success, 2 for a user error (bad
     argument, missing or unreadable file, invalid value; one line on stderr, no traceback
-    unless ``--debug``), 3 when a simulation diverged, 130 when interrupted."""
+    unless ``--debug``), 3 when a simulation diverged, 130 when interrupted (143 on
+    SIGTERM): an interrupted command leaves its output folder as it was."""
     args = build_parser().parse_args(argv)
     from helistate.simulate import SimulationError
 
+    # Only the main thread may set a handler (main() may be called from others, e.g. tests).
+    here = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminated) if here else None
     try:
         return int(args.func(args))
+    except _Terminated:
+        print("helistate: terminated; the output folder was left as it was", file=sys.stderr)
+        return 143
     except SimulationError as e:
         if args.debug:
             raise
         print(f"helistate: the simulation diverged {e}", file=sys.stderr)
         return 3
+    except BrokenPipeError:
+        # The reader of our output went away (``helistate paper | head``): nothing to say.
+        sys.stderr.close()
+        return 141
     except (ValueError, OSError) as e:
         if args.debug:
             raise
         print(f"helistate: error: {_describe(e)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("helistate: interrupted; finished outputs were kept whole", file=sys.stderr)
+        print("helistate: interrupted; the output folder was left as it was", file=sys.stderr)
         return 130
+    finally:
+        if here:
+            signal.signal(signal.SIGTERM, previous)
+
+
+class _Terminated(BaseException):
+    """SIGTERM, raised where the process is so that every cleanup (``finally``) runs."""
+
+
+def _terminated(signum: int, frame: object) -> None:
+    raise _Terminated
 
 
 def _describe(e: BaseException) -> str:

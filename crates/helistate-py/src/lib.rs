@@ -118,6 +118,10 @@ fn care<'py>(
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // NumPy's C API is fetched (a Python import) on first use; fetched here, at import, a
+    // later array conversion runs no Python code, so a signal handler that raises (the CLI's
+    // SIGTERM) cannot fire inside it and turn into a panic.
+    numpy::PyArray1::<f64>::zeros(m.py(), 0, false);
     m.add_class::<attitude::PyAttitudeFilter>()?;
     m.add_class::<streaming::PyNavigator>()?;
     m.add_class::<helicopter::PyHelicopter>()?;
