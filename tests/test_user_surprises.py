@@ -229,3 +229,19 @@ def test_a_comment_with_line_breaks_still_reads_back(tmp_path: Path) -> None:
     cfg.to_toml(path, ["first line\nsecond line\n[not a table]"])
     assert EstimatorConfig.from_toml(path) == cfg
     assert "# second line" in path.read_text()
+
+
+def test_a_device_is_not_a_vehicle_or_a_csv(tmp_path: Path) -> None:
+    # /dev/zero as a helicopter parameter file, in a scenario or a CSV used to be read until
+    # memory ran out.
+    from helistate.helicopter import Helicopter
+    from helistate.scenario import Scenario
+
+    with pytest.raises(ValueError, match="not a regular file"):
+        Helicopter.load("/dev/zero")
+    sc = tmp_path / "s.toml"
+    sc.write_text('vehicle = "/dev/zero"\n')
+    with pytest.raises(ValueError, match=r"vehicle: .*not a regular file"):
+        Scenario.from_toml(sc)
+    with pytest.raises(ValueError, match="not a regular file"):
+        read_imu_csv("/dev/zero")

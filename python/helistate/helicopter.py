@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike
 
 from helistate import _native
 from helistate._arrays import FloatArray, as_rows
+from helistate._io import read_config_text
 
 
 @dataclass(frozen=True)
@@ -52,7 +53,7 @@ class Helicopter:
         path = Path(s)
         if not path.exists():
             raise ValueError(f"{s}: neither a built-in helicopter (a109, xcell) nor a file")
-        return cls(_native.Helicopter(toml=path.read_text()))
+        return cls(_native.Helicopter(toml=read_config_text(path)))
 
     @property
     def name(self) -> str:

@@ -137,10 +137,10 @@ fn a_reading_beyond_the_sensor_range_is_an_error_naming_the_sample() {
 #[test]
 fn the_limits_are_the_configuration_s() {
     let mut cfg = NavigatorConfig::paper();
-    cfg.attitude.max_gyro_rate = 1.0;
+    cfg.attitude.max_gyro_rate = 2.2;
     let mut nav = Navigator::<9>::new(&cfg).unwrap();
-    nav.gyro(0.0, &[0.9, 0.0, 0.0]).unwrap();
-    let e = nav.gyro(0.01, &[0.0, -1.1, 0.0]).unwrap_err();
+    nav.gyro(0.0, &[2.1, 0.0, 0.0]).unwrap();
+    let e = nav.gyro(0.01, &[0.0, -2.3, 0.0]).unwrap_err();
     assert_eq!(e.field, "gyro");
     cfg.position.max_specific_force = 20.0;
     let mut nav = Navigator::<9>::new(&cfg).unwrap();
@@ -226,7 +226,7 @@ fn configuration_values_whose_squares_overflow_are_refused() {
     // The issue's: gps_sigma 1e200 (σ² = ∞, every fix "singular"), initial_bias_sigma 1e200,
     // initial_bias 1e300, attitude_coupling_time 1e-300 (position σ 4e145).
     type Case = (&'static str, fn(&mut NavigatorConfig));
-    let cases: [Case; 8] = [
+    let cases: [Case; 9] = [
         ("gps_sigma", |c| c.position.gps_sigma = 1e200),
         ("gps_vertical_sigma", |c| {
             c.position.gps_vertical_sigma = 2e4
@@ -245,6 +245,9 @@ fn configuration_values_whose_squares_overflow_are_refused() {
             c.attitude.gyro.rate_noise_density = 2.0
         }),
         ("max_imu_gap", |c| c.max_imu_gap = 1e300),
+        ("max_specific_force", |c| {
+            c.position.max_specific_force = 1.0
+        }),
     ];
     for (field, set) in cases {
         let mut c = NavigatorConfig::paper();

@@ -80,7 +80,7 @@ pub fn from_py<T: serde::de::DeserializeOwned>(what: &str, obj: &Bound<'_, PyAny
         let path = e.path().to_string();
         let inner = e.into_inner().to_string();
         let inner = inner.trim_end();
-        if path == "." {
+        if path == "." || path.is_empty() {
             PyValueError::new_err(format!("{what}: {inner}"))
         } else {
             PyValueError::new_err(format!("{path}: {inner}"))

@@ -104,7 +104,11 @@ def read_imu_csv(
     with any of ``columns``, units and ``frame`` overriding it; without a match and without
     ``columns`` the error lists the header and the options."""
     p = Path(path)
-    if p.is_file() and p.stat().st_size > MAX_CSV_BYTES:
+    if not p.exists():
+        raise ValueError(f"{path}: no such file")
+    if not p.is_file():
+        raise ValueError(f"{path}: not a regular file")
+    if p.stat().st_size > MAX_CSV_BYTES:
         raise ValueError(f"{path}: {p.stat().st_size} bytes is above the {MAX_CSV_BYTES} limit")
     header = _header(p)
     if preset is not None and preset not in CSV_PRESETS:

@@ -72,12 +72,13 @@ impl AttitudeConfig {
             self.gyro.rate_noise_density,
             self.gyro.rate_random_walk_density,
         )?;
+        // Below 2 rad/s no gyro exists (the narrowest MEMS range is ±125 °/s, 2.2 rad/s).
         within(
             "max_gyro_rate",
             self.max_gyro_rate,
-            f64::MIN_POSITIVE,
+            2.0,
             1000.0,
-            "0 < rate <= 1000 rad/s",
+            "2 <= rate <= 1000 rad/s",
         )?;
         let angle = "0 < sigma <= pi rad";
         within(

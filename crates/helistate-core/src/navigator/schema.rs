@@ -54,6 +54,7 @@ pub struct EstimatorFields {
     /// Position and velocity reset to GPS after this long of unbroken rejection [s] (0: never).
     pub gps_reset_timeout: f64,
     /// Add a 3-axis accelerometer-bias state.
+    #[serde(deserialize_with = "strict_bool")]
     pub estimate_accel_bias: bool,
     /// Its random walk [m/s³/√Hz].
     pub accel_bias_random_walk_density: f64,
@@ -173,4 +174,20 @@ impl TryFrom<EstimatorFields> for NavigatorConfig {
         c.validate()?;
         Ok(c)
     }
+}
+
+/// A boolean that must be written as one: some readers (pythonize) would otherwise take any
+/// value's truth, so that `"no"` or `2` read as `true`.
+fn strict_bool<'de, D: serde::Deserializer<'de>>(d: D) -> Result<bool, D::Error> {
+    struct Strict;
+    impl serde::de::Visitor<'_> for Strict {
+        type Value = bool;
+        fn expecting(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+            f.write_str("true or false")
+        }
+        fn visit_bool<E: serde::de::Error>(self, v: bool) -> Result<bool, E> {
+            Ok(v)
+        }
+    }
+    d.deserialize_any(Strict)
 }

@@ -104,12 +104,13 @@ impl PositionConfig {
     pub fn validate(&self) -> Result<()> {
         // Upper bounds keep every squared value well inside the covariance's range: σ of
         // 10 km or 1 km/s, densities of 100 are beyond any real sensor.
+        // Below 2 g no accelerometer exists (and gravity alone is 1 g).
         let force = within(
             "max_specific_force",
             self.max_specific_force,
-            f64::MIN_POSITIVE,
+            19.6,
             10_000.0,
-            "0 < force <= 10000 m/s²",
+            "19.6 (2 g) <= force <= 10000 m/s²",
         )?;
         within(
             "accel_noise_density",

@@ -228,21 +228,13 @@ impl ScenarioFile {
             .map_err(|e| FieldError::new("scenario", format!("cannot write TOML: {e}")))
     }
 
-    /// The runnable scenario: the vehicle loaded, everything validated.
+    /// The runnable scenario: the vehicle loaded (a parameter file is read only if it is a
+    /// regular file of at most [`MAX_VEHICLE_FILE_BYTES`]), everything validated.
     pub fn build(&self) -> Result<Scenario, FieldError> {
         let vehicle = if BUILTIN_VEHICLES.contains(&self.vehicle.as_str()) {
             HelicopterParams::builtin(&self.vehicle)
         } else {
-            let text = std::fs::read_to_string(&self.vehicle).map_err(|e| {
-                FieldError::new(
-                    "vehicle",
-                    format!(
-                        "{:?} is neither a built-in vehicle {BUILTIN_VEHICLES:?} nor a readable \
-                         parameter file ({e})",
-                        self.vehicle
-                    ),
-                )
-            })?;
+            let text = read_vehicle_file(&self.vehicle)?;
             HelicopterParams::from_toml(&text)
         }
         .map_err(|e| FieldError::new("vehicle", e.to_string()))?;
@@ -271,4 +263,34 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
             }
         }
     }
+}
+
+/// Largest helicopter parameter file read [bytes]: far above any real one, and a bound on
+/// what a wrong path (a device such as /dev/zero, a log) can make the reader take in.
+pub const MAX_VEHICLE_FILE_BYTES: u64 = 1 << 20;
+
+/// A helicopter parameter file's text, refusing what is not a small regular UTF-8 file.
+fn read_vehicle_file(path: &str) -> Result<String, FieldError> {
+    use std::io::Read;
+    let fail = |why: String| {
+        FieldError::new(
+            "vehicle",
+            format!(
+                "{path:?} is neither a built-in vehicle {BUILTIN_VEHICLES:?} nor a readable \
+                 parameter file ({why})"
+            ),
+        )
+    };
+    let meta = std::fs::metadata(path).map_err(|e| fail(e.to_string()))?;
+    if !meta.is_file() {
+        return Err(fail("not a regular file".into()));
+    }
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_VEHICLE_FILE_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(|e| fail(e.to_string()))?;
+    if bytes.len() as u64 > MAX_VEHICLE_FILE_BYTES {
+        return Err(fail(format!("larger than {MAX_VEHICLE_FILE_BYTES} bytes")));
+    }
+    String::from_utf8(bytes).map_err(|_| fail("not UTF-8 text".into()))
 }
