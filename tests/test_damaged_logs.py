@@ -124,3 +124,33 @@ def test_a_device_is_not_a_log(device: str, tmp_path: Path) -> None:
     target.symlink_to(device)
     with pytest.raises(LogError, match="not a regular file"):
         read_log(target)
+
+
+def test_mutated_dataflash_logs_replay_like_the_clean_one(tmp_path: Path) -> None:
+    # The mutated DataFlash logs replayed with RMS errors of 50–87° and exit 0. Thirty
+    # flipped bytes each, eight seeds: now every one replays within 2° of the clean log's
+    # answer per axis (measured: at most 1.3° apart over 30 seeds; this synthetic flight
+    # accelerates, so accelerometer tilt itself is poor: clean RMS roll 4.8°, pitch 14.6°), or
+    # is refused as corrupt.
+    import random
+
+    from test_fuzz import _mutate
+
+    path = tmp_path / "flight.bin"
+    write_synthetic(path, helistate.synthetic_recording(seed=2, duration=30.0))
+    clean = replay(read_log(path)).metrics["vs_autopilot"]["attitude_deg"]
+    rng = random.Random(5)
+    replayed = 0
+    for _ in range(8):
+        recipe = [[0, rng.randint(0, 2**31), rng.randint(1, 255)] for _ in range(30)]
+        damaged = tmp_path / "damaged.bin"
+        damaged.write_bytes(_mutate(path.read_bytes(), recipe))
+        try:
+            log = read_log(damaged)
+        except LogError:
+            continue
+        att = replay(log).metrics["vs_autopilot"]["attitude_deg"]
+        for axis in ("roll", "pitch", "yaw"):
+            assert abs(att[axis]["rms"] - clean[axis]["rms"]) < 2.0, (axis, att, clean)
+        replayed += 1
+    assert replayed >= 6

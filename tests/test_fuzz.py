@@ -161,6 +161,7 @@ config_values = st.one_of(
 @example({"gps_sigma": 1e200, "attitude_coupling_time": 1e-300})
 @example({"": None})  # found: the error began ": unknown field ``", naming nothing
 @example({":": None})
+@example({"initial_velocity": "000"})  # found: named initial_velocity[0], which is right
 @example({"max_specific_force": 20.0})  # found: a narrow range, refused at the sample
 @example({"estimate_accel_bias": "no"})  # found: read as true (any value's truth was taken)
 def test_fuzz_estimator_config(d: dict[str, Any]) -> None:
@@ -169,7 +170,10 @@ def test_fuzz_estimator_config(d: dict[str, Any]) -> None:
     except ValueError as e:
         # Names the key the user wrote (any string, even ":") or the table.
         message = str(e)
-        named = any(message.startswith(f"{k}: ") for k in d) or message.startswith("estimator: ")
+        named = message.startswith("estimator: ") or any(
+            message.startswith(k) and message[len(k) : len(k) + 2] in (": ", "[0", "[1", "[2")
+            for k in d
+        )
         assert named, message
         return
     for name, v in cfg.to_dict().items():
