@@ -45,9 +45,10 @@ def test_the_log_that_sent_pyulog_into_an_endless_loop_is_refused_at_once(
 
 def test_the_flipped_bytes_px4log_replays_like_the_clean_one() -> None:
     # 100 flipped bytes, one of them in a TIME stamp: the log used to last 1e13 s with roll
-    # 141° off the autopilot at worst (RMS 1.84°). The corrupt stamp is cut off, with a
-    # warning, and the replay matches the clean log's: measured roll RMS 0.08° (clean 0.06°),
-    # pitch 0.09°, roll at worst 2.5°.
+    # 141° off the autopilot at worst (RMS 1.84°). The corrupt stamp is cut off and the
+    # corrupt samples (two magnetometer readings, three autopilot quaternions off unit norm)
+    # dropped, each said; the replay then matches the clean log's: measured roll RMS 0.059°
+    # (clean 0.058°), at worst 0.173° (clean 0.172°), pitch RMS 0.070° (clean 0.070°).
     start = time.monotonic()
     log = read_log(DAMAGED / "trex550_flipped_bytes.px4log")
     clean = read_log(shared_data() / "trex550_sysid_px4log" / "2016-08-09_11_35_37.px4log")
@@ -56,8 +57,9 @@ def test_the_flipped_bytes_px4log_replays_like_the_clean_one() -> None:
     r = replay(log)
     assert time.monotonic() - start < 10.0
     att = r.metrics["vs_autopilot"]["attitude_deg"]
-    assert att["roll"]["rms"] < 0.16 and att["pitch"]["rms"] < 0.18, att
-    assert att["roll"]["max"] < 5.0, att
+    assert att["roll"]["rms"] < 0.12 and att["pitch"]["rms"] < 0.14, att
+    assert att["roll"]["max"] < 0.35, att
+    assert any("dropped 3 autopilot attitude samples" in w for w in log.warnings)
     assert any("stamps jump" in w for w in r.metrics["warnings"])
 
 

@@ -27,6 +27,10 @@ MAX_FIELD_RATIO = 100.0
 #: IMU stamps further apart than this [s], and than 1000 median steps, split the log: a
 #: corrupt time base (the flipped-bytes px4log stamps a group at 1e13 s) or a logger restart.
 MIN_SPLIT_GAP = 10.0
+#: A logged attitude quaternion whose norm is further than this from 1 is corrupt: logged
+#: float32 quaternions keep it to 1.5e-7 on every log of ../shared/data; a flipped byte in
+#: the flipped-bytes px4log left one at 0.99957, 2.2° from its neighbours.
+MAX_QUATERNION_NORM_ERROR = 1e-5
 
 
 def _finite_rows(*arrays: FloatArray) -> NDArray[np.bool_]:
@@ -115,10 +119,17 @@ def sanitise(log: FlightLog) -> FlightLog:
             f"{MAX_GPS_DISTANCE / 1e3:g} km from the first)"
         )
 
-    def reference(r: Reference | None) -> Reference | None:
+    def reference(r: Reference | None, who: str) -> Reference | None:
         if r is None:
             return None
-        a_ok = np.isfinite(r.attitude_t) & _finite_rows(r.quaternion) & window(r.attitude_t)
+        # A corrupt quaternion is no rotation: its norm leaves 1.
+        unit = np.abs(np.linalg.norm(r.quaternion, axis=1) - 1.0) < MAX_QUATERNION_NORM_ERROR
+        bad = int((~unit).sum())
+        if bad:
+            notes.append(
+                f"{name}: dropped {_count(bad, f'{who} attitude sample')} (not a rotation)"
+            )
+        a_ok = np.isfinite(r.attitude_t) & unit & window(r.attitude_t)
         if r.position_t is None or r.position is None:
             return Reference(r.attitude_t[a_ok], r.quaternion[a_ok])
         p_ok = np.isfinite(r.position_t) & _finite_rows(r.position) & window(r.position_t)
@@ -126,6 +137,7 @@ def sanitise(log: FlightLog) -> FlightLog:
             r.attitude_t[a_ok], r.quaternion[a_ok], r.position_t[p_ok], r.position[p_ok]
         )
 
+    autopilot, truth = reference(log.autopilot, "autopilot"), reference(log.truth, "truth")
     if not notes and window(log.mag_t).all() and window(log.gps_t).all():
         return log
     return dataclasses.replace(
@@ -138,7 +150,7 @@ def sanitise(log: FlightLog) -> FlightLog:
         gps_t=log.gps_t[gps_ok],
         gps=log.gps[gps_ok],
         gps_velocity=None if log.gps_velocity is None else log.gps_velocity[gps_ok],
-        autopilot=reference(log.autopilot),
-        truth=reference(log.truth),
+        autopilot=autopilot,
+        truth=truth,
         warnings=(*log.warnings, *notes),
     )
