@@ -239,13 +239,14 @@ pub fn probability(field: &'static str, p: f64) -> Result<f64> {
 }
 
 /// Checks that `t` is finite and within ±[`MAX_TIME`].
+#[inline]
 pub fn time(field: &'static str, t: f64) -> Result<f64> {
-    finite(field, t)?;
+    // One comparison on the path taken at every sample; NaN fails it too.
     if t.abs() <= MAX_TIME {
-        Ok(t)
-    } else {
-        Err(Error::new(field, ErrorKind::TimeTooLarge { t }))
+        return Ok(t);
     }
+    finite(field, t)?;
+    Err(Error::new(field, ErrorKind::TimeTooLarge { t }))
 }
 
 /// `Ok(v)` if `v` is finite and `lo <= v <= hi`; `allowed` spells the range in the error.
@@ -262,26 +263,36 @@ pub fn within(field: &'static str, v: f64, lo: f64, hi: f64, allowed: &'static s
 }
 
 /// Checks that every component of `v` lies within `±limit`, the configuration's `setting`.
+#[inline]
 pub fn within_limit(
     field: &'static str,
     v: &[f64; 3],
     limit: f64,
     setting: &'static str,
 ) -> Result<()> {
-    for &x in v {
-        finite(field, x)?;
-        if x.abs() > limit {
-            return Err(Error::new(
-                field,
-                ErrorKind::AboveLimit {
-                    value: x,
-                    limit,
-                    setting,
-                },
-            ));
-        }
+    // Three comparisons on the path taken at every IMU sample (NaN fails them too); the
+    // error is worked out only when one fails.
+    if v[0].abs() <= limit && v[1].abs() <= limit && v[2].abs() <= limit {
+        return Ok(());
     }
-    Ok(())
+    limit_error(field, v, limit, setting)
+}
+
+#[cold]
+fn limit_error(field: &'static str, v: &[f64; 3], limit: f64, setting: &'static str) -> Result<()> {
+    finite3(field, v)?;
+    let value = v
+        .iter()
+        .copied()
+        .fold(0.0, |m: f64, x| if x.abs() > m.abs() { x } else { m });
+    Err(Error::new(
+        field,
+        ErrorKind::AboveLimit {
+            value,
+            limit,
+            setting,
+        },
+    ))
 }
 
 /// Checks that `t` is finite, within ±[`MAX_TIME`] and not before `previous`.

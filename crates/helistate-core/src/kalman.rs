@@ -282,10 +282,19 @@ pub fn standard_deviation(variance: f64) -> f64 {
     }
 }
 
-/// A covariance fit to go on with: every element finite (one sum: a NaN or ∞ anywhere
-/// makes it non-finite, as does an overflow) and no negative variance beyond round-off.
+/// A covariance fit to go on with: a finite, non-negative diagonal. The diagonal is enough:
+/// a NaN or ∞ anywhere in `P` reaches every diagonal element at the next propagation (the
+/// dense `ΦPΦᵀ` multiplies it, and NaN·0 and ∞·0 are NaN), so it is caught within one step.
+/// One sum (NaN and ∞ make it non-finite) and one minimum: this runs at every IMU sample.
+#[inline]
 pub fn is_healthy_covariance<const N: usize>(p: &SMatrix<f64, N, N>) -> bool {
-    p.sum().is_finite() && (0..N).all(|i| p[(i, i)] >= -1e-12 * (1.0 + p[(i, i)].abs()))
+    let (mut sum, mut min) = (0.0, f64::INFINITY);
+    for i in 0..N {
+        let v = p[(i, i)];
+        sum += v;
+        min = min.min(v);
+    }
+    sum.is_finite() && min >= -1e-12
 }
 
 /// Checks a covariance handed in by a caller: finite, symmetric to round-off and positive

@@ -292,13 +292,22 @@ fn caller_covariances_must_be_finite_symmetric_and_semidefinite() {
 fn a_covariance_with_a_nan_an_infinity_or_a_negative_variance_is_unhealthy() {
     let p = Matrix6::<f64>::identity() * 1e-3;
     assert!(is_healthy_covariance(&p));
-    for (i, j, v) in [(2, 3, f64::NAN), (0, 5, f64::INFINITY), (4, 4, -1e-6)] {
+    for (i, v) in [(2, f64::NAN), (5, f64::INFINITY), (4, -1e-6)] {
         let mut q = p;
-        q[(i, j)] = v;
-        assert!(!is_healthy_covariance(&q), "({i},{j}) = {v}");
+        q[(i, i)] = v;
+        assert!(!is_healthy_covariance(&q), "({i},{i}) = {v}");
     }
     // Round-off below zero on a variance that is 0 is not a failure.
     let mut q = p;
     q[(1, 1)] = -1e-15;
     assert!(is_healthy_covariance(&q));
+    // Only the diagonal is looked at: an off-diagonal NaN reaches every diagonal element at
+    // the next propagation, even through a transition that is the identity (NaN·0 is NaN).
+    let mut q = p;
+    q[(0, 5)] = f64::NAN;
+    q[(5, 0)] = f64::NAN;
+    let phi = Matrix6::<f64>::identity();
+    let next = phi * q * phi.transpose();
+    assert!((0..6).all(|i| next[(i, i)].is_nan()));
+    assert!(!is_healthy_covariance(&next));
 }

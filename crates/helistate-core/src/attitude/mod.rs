@@ -112,13 +112,14 @@ impl AttitudeFilter {
     }
 
     /// Whether the state and covariance are finite with non-negative variances (true before
-    /// initialisation).
+    /// initialisation). The covariance is looked at only when it has just changed (no gyro
+    /// interval waits to be applied to it): in between it is what was last checked.
     pub fn is_healthy(&self) -> bool {
         let state_ok = self
             .nominal
             .as_ref()
             .is_none_or(|n| (n.q.coords.sum() + n.bias.sum()).is_finite());
-        state_ok && crate::kalman::is_healthy_covariance(&self.p)
+        state_ok && (self.pending.1 != 0.0 || crate::kalman::is_healthy_covariance(&self.p))
     }
 
     /// The nominal state (estimate), once initialised.

@@ -329,12 +329,15 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         Ok(t - *self.epoch.get_or_insert(t))
     }
 
-    /// Checks that both filters are still finite with non-negative variances (Error kind
-    /// [`ErrorKind::NumericalFailure`], attributed by the caller to the sample that did it).
-    fn check_health(&self, field: &'static str) -> Result<()> {
-        let failed = if !self.attitude.is_healthy() {
+    /// Checks that the filters a sample of `field` moved (`attitude`, `position`) are still
+    /// finite with non-negative variances (Error kind [`ErrorKind::NumericalFailure`],
+    /// attributed by the caller to the sample): a gyro sample released at once moves the
+    /// attitude filter alone, an accelerometer sample the position filter alone; a release
+    /// from the buffers or an aiding sample may move both.
+    fn check_health(&self, field: &'static str, attitude: bool, position: bool) -> Result<()> {
+        let failed = if attitude && !self.attitude.is_healthy() {
             "attitude"
-        } else if !self.position.is_healthy() {
+        } else if position && !self.position.is_healthy() {
             "position"
         } else {
             return Ok(());
@@ -413,7 +416,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         if self.lag == 0.0 && self.nothing_waits_before(t) {
             // No delay and nothing buffered: straight to the filter (the common case).
             self.release_gyro(t, gyro)?;
-            self.check_health("gyro")?;
+            self.check_health("gyro", true, false)?;
             // Nothing buffered: the output is the filters' own; the predictor re-seeds
             // when samples wait again.
             self.predictor.invalidate();
@@ -425,7 +428,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         }
         self.gyros.push((t, *gyro));
         self.release(self.horizon())?;
-        self.check_health("gyro")?;
+        self.check_health("gyro", true, true)?;
         self.predictor.gyro(t, gyro);
         self.after_arrival()
     }
@@ -453,7 +456,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         }
         if t <= self.horizon() + TIME_EPSILON && self.nothing_waits_before(t) {
             self.release_accel(t, accel)?;
-            self.check_health("accel")?;
+            self.check_health("accel", false, true)?;
             self.predictor.invalidate();
             return self.after_arrival();
         }
@@ -463,7 +466,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         }
         self.accels.push((t, *accel));
         self.release(self.horizon())?;
-        self.check_health("accel")?;
+        self.check_health("accel", true, true)?;
         self.predictor.accel(t, accel);
         self.after_arrival()
     }
@@ -502,7 +505,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     /// Releases everything still buffered (the end of a recording).
     pub fn flush(&mut self) -> Result<()> {
         self.release(f64::INFINITY)?;
-        self.check_health("flush")?;
+        self.check_health("flush", true, true)?;
         self.after_arrival()
     }
 
@@ -537,7 +540,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             // Due already and nothing before it waits: fused at once.
             self.released = self.released.max(valid);
             self.fuse(&sample)?;
-            self.check_health(field)?;
+            self.check_health(field, true, true)?;
             self.predictor.invalidate();
             self.after_arrival()?;
             return Ok(index);
@@ -549,7 +552,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         // Cannot fail: a slot was just freed if there was none.
         let _ = self.aiding.insert(sample);
         self.release(self.horizon())?;
-        self.check_health(field)?;
+        self.check_health(field, true, true)?;
         self.after_arrival()?;
         Ok(index)
     }

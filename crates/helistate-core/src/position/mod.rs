@@ -133,13 +133,15 @@ impl<const N: usize> PositionFilter<N> {
     }
 
     /// Whether the state and covariance are finite with non-negative variances (true before
-    /// initialisation).
+    /// initialisation); the covariance only when it has just changed, as the attitude
+    /// filter's [`crate::AttitudeFilter::is_healthy`].
     pub fn is_healthy(&self) -> bool {
         let state_ok = self.nominal.as_ref().is_none_or(|n| {
-            (n.position.sum() + n.velocity.sum() + n.accel_bias.sum() + n.accel_correction.sum())
+            (n.position + n.velocity + n.accel_bias + n.accel_correction)
+                .sum()
                 .is_finite()
         });
-        state_ok && crate::kalman::is_healthy_covariance(&self.p)
+        state_ok && (self.pending_dt != 0.0 || crate::kalman::is_healthy_covariance(&self.p))
     }
 
     /// The nominal state (estimate), once initialised.
