@@ -63,11 +63,14 @@ def test_an_interrupted_campaign_resumes_to_the_same_store(tmp_path: Path) -> No
     cut = tmp_path / "cut"
     assert len(load_campaign(cut)) == 3
     assert not list(cut.rglob("*.tmp"))  # no half-written part
+    # What a SIGKILL in the middle of a write leaves (no cleanup runs): removed on resume.
+    (cut / "runs" / ".part-0000003-0000003.parquet.abc.tmp").write_bytes(b"half")
     seen: list[int] = []
     run_campaign(c, cut, serial=True, batch_size=4, progress=lambda done, _t: seen.append(done))
     assert seen[0] == 3 + 4 and seen[-1] == 8  # resumed after the 3 stored runs
     pd.testing.assert_frame_equal(rows(cut), rows(tmp_path / "whole"))
     assert load_campaign(cut)["run"].is_unique
+    assert not list(cut.rglob("*.tmp"))
 
 
 def test_a_store_of_another_campaign_is_refused(tmp_path: Path) -> None:

@@ -64,6 +64,10 @@ class ResultStore:
                 },
             )
             campaign.base.to_toml(path / "scenario.toml")
+        # A part being written when the process was killed (SIGKILL runs no cleanup) is left
+        # under its temporary name; it was never a part, and the resume rewrites its runs.
+        for stale in [*path.glob("runs/.*.tmp"), *path.glob("nees/.*.tmp")]:
+            stale.unlink(missing_ok=True)
         return cls(path)
 
     def manifest(self) -> dict[str, Any]:
