@@ -417,3 +417,30 @@ def test_held_gain_and_loose_riccati_tolerance_track_as_solving_every_frame(
     assert d[after].max() < 2 * measured
     for key in ("phi_max_deg", "theta_max_deg", "psi_max_deg"):
         assert abs(m_fast[key] - m_ref[key]) < 2e-4, key
+
+
+def test_rotor_vibration_and_clipping_reach_the_sensor_log() -> None:
+    # X-Cell, 40 m/s² of main-rotor 1/rev on the accelerometer's z over gravity, a ±8 g
+    # range: the peaks clip (about half the samples at this amplitude), each flagged on its
+    # axis and only there, and the clipped reading is the range itself (issue 12; the
+    # spectrum and aliasing are crates/helistate-sim/tests/vibration.rs).
+    from helistate.scenario import VibrationSpec
+
+    base = Scenario.paper("xcell").replace(duration=3.0)
+    imu = dataclasses.replace(
+        base.sensors.imu,
+        accel_range=8 * 9.80665,
+        vibration=VibrationSpec(accel_main_1p=(0.0, 0.0, 80.0)),
+    )
+    r = helistate.simulate(
+        base.replace(sensors=dataclasses.replace(base.sensors, imu=imu)), "truth", 0
+    )
+    _, accel = r.sensors.accel
+    flagged = r.imu_clipped[:, 2]
+    assert 0.05 < flagged.mean() < 0.5
+    np.testing.assert_array_equal(np.abs(accel[flagged, 2]), 8 * 9.80665)
+    assert np.all(np.abs(accel[~flagged, 2]) < 8 * 9.80665)
+    assert not r.imu_clipped[:, [0, 1, 3, 4, 5]].any()
+    # Without vibration nothing clips and the run is the paper's.
+    clean = helistate.simulate(base, "truth", 0)
+    assert not clean.imu_clipped.any()

@@ -27,6 +27,11 @@ Python object::
     rate = 100.0
     gyro_rate_noise_density = 0.000157
     ...
+    accel_range = 78.45         # m/s² (±8 g): readings beyond clip, flagged; 0: no limit
+    [sensors.imu.vibration]     # rotor harmonics from the vehicle's rotor speeds (none here)
+    accel_main_1p = [0.0, 0.0, 5.0]     # m/s² per body axis at main-rotor 1/rev
+    accel_main_np = [0.0, 0.0, 10.0]    # at N/rev (N blades); accel_tail_1p, gyro_* alike
+    anti_alias_cutoff = 0.0     # Hz, second-order low-pass before sampling; 0: none
     [sensors.compass]           # also [sensors.inclinometer]; sigma and bias in rad
     rate = 10.0
     sigma = 0.01
@@ -80,9 +85,33 @@ class Faults:
     outlier_sigmas: float = _FAULTS["outlier_sigmas"]
 
 
+_VIBRATION = _IMU["vibration"]
+
+
+@dataclass(frozen=True)
+class VibrationSpec:
+    """Rotor vibration on the IMU (none by default): amplitudes per body axis of the specific
+    force [m/s²] and the rates [rad/s] at main-rotor 1/rev, N/rev (N blades) and tail-rotor
+    1/rev, from the vehicle's rotor speeds; broadband densities [m/s²/√Hz], [rad/s/√Hz]; the
+    IMU's anti-alias low-pass cut-off [Hz] (second order; 0: none, so that lines above half
+    the IMU rate alias, as they do on a real IMU without one)."""
+
+    accel_main_1p: tuple[float, float, float] = _t(_VIBRATION["accel_main_1p"])
+    accel_main_np: tuple[float, float, float] = _t(_VIBRATION["accel_main_np"])
+    accel_tail_1p: tuple[float, float, float] = _t(_VIBRATION["accel_tail_1p"])
+    gyro_main_1p: tuple[float, float, float] = _t(_VIBRATION["gyro_main_1p"])
+    gyro_main_np: tuple[float, float, float] = _t(_VIBRATION["gyro_main_np"])
+    gyro_tail_1p: tuple[float, float, float] = _t(_VIBRATION["gyro_tail_1p"])
+    accel_broadband_density: float = _VIBRATION["accel_broadband_density"]
+    gyro_broadband_density: float = _VIBRATION["gyro_broadband_density"]
+    anti_alias_cutoff: float = _VIBRATION["anti_alias_cutoff"]
+
+
 @dataclass(frozen=True)
 class ImuSpec:
-    """Three gyros and three accelerometers sampled together."""
+    """Three gyros and three accelerometers sampled together; readings beyond ``gyro_range``
+    [rad/s] or ``accel_range`` [m/s²] clip per axis (0: no limit; ``SimResult.imu_clipped``
+    says where)."""
 
     rate: float = _IMU["rate"]
     gyro_rate_noise_density: float = _IMU["gyro_rate_noise_density"]
@@ -90,6 +119,9 @@ class ImuSpec:
     gyro_bias: tuple[float, float, float] = _t(_IMU["gyro_bias"])
     accel_noise_density: float = _IMU["accel_noise_density"]
     accel_bias: tuple[float, float, float] = _t(_IMU["accel_bias"])
+    gyro_range: float = _IMU["gyro_range"]
+    accel_range: float = _IMU["accel_range"]
+    vibration: VibrationSpec = VibrationSpec()
 
 
 @dataclass(frozen=True)

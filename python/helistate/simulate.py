@@ -80,6 +80,9 @@ class SimResult:
         The filters' 1σ: ``[δθ (3) rad, δr (3) m, δu (3) m/s]``.
     sensors : SensorLog
         What a flight log of this run would hold.
+    imu_clipped : (M, 6) bool array
+        Per IMU sample of ``sensors``, which axes clipped at the IMU's range: accelerometer
+        x, y, z, then gyro x, y, z (``scenario.sensors.imu.accel_range``, ``gyro_range``).
     riccati_fallbacks : int
         Controller frames that kept the last good gain (failed CARE solve).
     control_frames : int
@@ -103,6 +106,7 @@ class SimResult:
     fusion_error: FloatArray
     sigma: FloatArray
     sensors: SensorLog
+    imu_clipped: BoolArray
     riccati_fallbacks: int
     control_frames: int
     resets: Resets
@@ -125,6 +129,7 @@ class SimResult:
             track: StateTrack = getattr(self, name)
             for k in ("valid", "position", "velocity", "quaternion", "rates"):
                 arrays[f"{name}.{k}"] = getattr(track, k)
+        arrays["imu_clipped"] = self.imu_clipped
         for stream in ("gyro", "accel", "inclinometer", "compass", "gps"):
             t, v = getattr(self.sensors, stream)
             arrays[f"sensors.{stream}_t"] = t
@@ -191,6 +196,7 @@ def simulate(
         fusion_error=d["fusion_error"],
         sigma=d["sigma"],
         sensors=log,
+        imu_clipped=((d["imu_clipped"][:, None] >> np.arange(6, dtype=np.uint8)) & 1).astype(bool),
         riccati_fallbacks=int(d["fallbacks"]),
         control_frames=int(d["frames"]),
         resets=Resets.from_native(d["resets"]),

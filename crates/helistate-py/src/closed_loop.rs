@@ -155,6 +155,7 @@ pub fn simulate_closed_loop<'py>(
     d.set_item("imu_t", array(py, s.imu_t.clone()))?;
     d.set_item("gyro", matrix(py, flat(&s.gyro), 3)?)?;
     d.set_item("accel", matrix(py, flat(&s.accel), 3)?)?;
+    d.set_item("imu_clipped", array(py, s.clipped.clone()))?;
     d.set_item("inclinometer_t", array(py, s.inclinometer_t.clone()))?;
     d.set_item("inclinometer", matrix(py, flat(&s.inclinometer), 2)?)?;
     d.set_item("compass_t", array(py, s.compass_t.clone()))?;

@@ -14,6 +14,7 @@ pub mod kinematic;
 pub mod sdre;
 pub mod sensors;
 pub mod synthetic;
+pub mod vibration;
 
 pub use error::{Error, FieldError};
 pub use helistate_core::paper::GRAVITY_NED;

@@ -111,6 +111,8 @@ pub struct SensorRecord {
     pub gyro: Vec<[f64; 3]>,
     /// Accelerometer specific force [m/s²].
     pub accel: Vec<[f64; 3]>,
+    /// Which axes clipped, per IMU sample (bits 0–2 accelerometer x, y, z; 3–5 gyro).
+    pub clipped: Vec<u8>,
     /// Inclinometer times [s].
     pub inclinometer_t: Vec<f64>,
     /// Roll and pitch [rad].
@@ -126,10 +128,11 @@ pub struct SensorRecord {
 }
 
 impl SensorRecord {
-    pub(crate) fn push_imu(&mut self, t: f64, w: [f64; 3], f: [f64; 3]) {
+    pub(crate) fn push_imu(&mut self, t: f64, w: [f64; 3], f: [f64; 3], clipped: u8) {
         self.imu_t.push(t);
         self.gyro.push(w);
         self.accel.push(f);
+        self.clipped.push(clipped);
     }
     pub(crate) fn push_inclinometer(&mut self, t: f64, m: [f64; 2]) {
         self.inclinometer_t.push(t);

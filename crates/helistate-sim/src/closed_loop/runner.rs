@@ -232,7 +232,12 @@ fn run<const N: usize>(
     let mut history =
         TruthHistory::new(incl_lag.max(compass_lag).max(gps_lag).max(horizon_lag) + 1);
     let mut resets = Vec::new();
-    let mut sensors = SensorState::new(&sc.sensors, seed);
+    let mut sensors = SensorState::new(
+        &sc.sensors,
+        seed,
+        crate::vibration::Rotors::of(&sc.vehicle),
+        1.0 / sc.dynamics_step,
+    );
     let mut ctl = Sdre::with_spec(&trim, &sc.controller);
     let mut s = trim.state;
     let mut u: Controls = trim.controls;
@@ -263,11 +268,11 @@ fn run<const N: usize>(
             let gravity_body = s.attitude.inverse()
                 * Vector3::new(0.0, 0.0, sc.vehicle.body.mass * crate::heli::model::G);
             let specific_force = (loads.force - gravity_body) / sc.vehicle.body.mass;
-            let (w, f) = sensors.imu(&sc.sensors, t, &s.rates, &specific_force);
+            let (w, f, clipped) = sensors.imu(&sc.sensors, t, &s.rates, &specific_force);
             nav.gyro(t, &w.into()).map_err(nav_err(t))?;
             nav.accel(t, &f.into()).map_err(nav_err(t))?;
             held.gyro = Some(w);
-            raw.push_imu(t, w.into(), f.into());
+            raw.push_imu(t, w.into(), f.into(), clipped);
             history.push(Past {
                 t,
                 euler: [phi, theta, psi],

@@ -6,6 +6,7 @@
 
 use crate::error::{FieldError, check_range, steps_per};
 use crate::sensors::{Gyro, Noise};
+use crate::vibration::{Rotors, Vibration, VibrationSpec, clip};
 use helistate_core::paper;
 use helistate_core::rotation::wrap_angle;
 use nalgebra::Vector3;
@@ -93,6 +94,12 @@ pub struct ImuSpec {
     pub accel_noise_density: f64,
     /// Constant accelerometer bias [m/s²].
     pub accel_bias: [f64; 3],
+    /// Gyro range [rad/s]: readings beyond ±range clip, per axis (0: no limit).
+    pub gyro_range: f64,
+    /// Accelerometer range [m/s²], as `gyro_range` (e.g. 78.45 for ±8 g).
+    pub accel_range: f64,
+    /// Rotor and broadband vibration, and the anti-alias filter (none by default).
+    pub vibration: VibrationSpec,
 }
 
 /// A scalar-noise aiding sensor (compass; the two inclinometers share one spec).
@@ -210,6 +217,9 @@ impl SensorSuite {
                 gyro_bias: [0.5 * d, -0.3 * d, 0.2 * d],
                 accel_noise_density: paper::ACCEL_NOISE_DENSITY,
                 accel_bias: [0.0; 3],
+                gyro_range: 0.0,
+                accel_range: 0.0,
+                vibration: VibrationSpec::default(),
             },
             compass: aiding(paper::AIDING_RATE, paper::COMPASS_SIGMA),
             inclinometer: aiding(paper::AIDING_RATE, paper::INCLINOMETER_SIGMA),
@@ -233,6 +243,7 @@ impl SensorSuite {
         i.gyro_bias = [0.0; 3];
         i.accel_noise_density = 0.0;
         i.accel_bias = [0.0; 3];
+        i.vibration = VibrationSpec::default();
         for a in [&mut s.compass, &mut s.inclinometer] {
             a.sigma = 0.0;
             a.bias = 0.0;
@@ -283,6 +294,9 @@ impl SensorSuite {
                 5.0,
             )?;
         }
+        check_range("sensors.imu.gyro_range", i.gyro_range, 0.0, 1000.0)?;
+        check_range("sensors.imu.accel_range", i.accel_range, 0.0, 10_000.0)?;
+        i.vibration.validate("sensors.imu.vibration")?;
         for (name, a) in [
             ("compass", &self.compass),
             ("inclinometer", &self.inclinometer),
@@ -346,12 +360,17 @@ pub struct SensorState {
     compass_noise: Noise,
     inclinometer_noise: Noise,
     gps_noise: Noise,
+    vibration: Option<Vibration>,
     last_imu: Option<f64>,
 }
 
+/// Which IMU axes clipped in one sample: bits 0–2 accelerometer x, y, z; 3–5 gyro x, y, z.
+pub type ClipFlags = u8;
+
 impl SensorState {
-    /// Generators for `seed`, one stream per sensor.
-    pub fn new(suite: &SensorSuite, seed: u64) -> Self {
+    /// Generators for `seed`, one stream per sensor; the vibration's lines at the harmonics
+    /// of `rotors`, its broadband noise up to the Nyquist frequency of `dynamics_rate` [Hz].
+    pub fn new(suite: &SensorSuite, seed: u64, rotors: Rotors, dynamics_rate: f64) -> Self {
         let stream = |k: u64| Noise::new(seed ^ k.wrapping_mul(0x9E37_79B9_7F4A_7C15));
         Self {
             gyro: Gyro {
@@ -364,6 +383,11 @@ impl SensorState {
             compass_noise: stream(3),
             inclinometer_noise: stream(4),
             gps_noise: stream(5),
+            vibration: suite
+                .imu
+                .vibration
+                .is_active()
+                .then(|| Vibration::new(&suite.imu.vibration, rotors, dynamics_rate, stream(6))),
             last_imu: None,
         }
     }
@@ -373,22 +397,33 @@ impl SensorState {
         self.gyro.bias
     }
 
-    /// Gyro and accelerometer samples at `t` from the true rates and specific force.
+    /// Gyro and accelerometer samples at `t` from the true rates and specific force, with
+    /// vibration, clipped to the ranges; and which axes clipped.
     pub fn imu(
         &mut self,
         suite: &SensorSuite,
         t: f64,
         rates: &Vector3<f64>,
         specific_force: &Vector3<f64>,
-    ) -> (Vector3<f64>, Vector3<f64>) {
+    ) -> (Vector3<f64>, Vector3<f64>, ClipFlags) {
         let dt = self.last_imu.map_or(0.0, |t0| t - t0);
         self.last_imu = Some(t);
-        let w = self.gyro.sample(&mut self.gyro_noise, rates, dt);
+        let mut w = self.gyro.sample(&mut self.gyro_noise, rates, dt);
         let white = self.accel_noise.white(suite.imu.accel_noise_density, dt);
-        (
-            w,
-            specific_force + Vector3::from(suite.imu.accel_bias) + white,
-        )
+        let mut f = specific_force + Vector3::from(suite.imu.accel_bias) + white;
+        if let Some(v) = self.vibration.as_mut() {
+            let (vw, vf) = v.at(t);
+            w += vw;
+            f += vf;
+        }
+        let (f, accel_clipped) = clip(f, suite.imu.accel_range);
+        let (w, gyro_clipped) = clip(w, suite.imu.gyro_range);
+        let flags = accel_clipped
+            .iter()
+            .chain(&gyro_clipped)
+            .enumerate()
+            .fold(0, |bits, (k, &c)| bits | (u8::from(c) << k));
+        (w, f, flags)
     }
 
     /// Compass heading at `t`, or `None` in a dropout.
