@@ -444,3 +444,46 @@ def test_rotor_vibration_and_clipping_reach_the_sensor_log() -> None:
     # Without vibration nothing clips and the run is the paper's.
     clean = helistate.simulate(base, "truth", 0)
     assert not clean.imu_clipped.any()
+
+
+def _vibrating(base: Scenario, z_1p: float, z_tail: float = 0.0) -> Scenario:
+    from helistate.scenario import VibrationSpec
+
+    imu = dataclasses.replace(
+        base.sensors.imu,
+        accel_range=8 * 9.80665,
+        vibration=VibrationSpec(accel_main_1p=(0.0, 0.0, z_1p), accel_tail_1p=(0.0, 0.0, z_tail)),
+    )
+    return base.replace(sensors=dataclasses.replace(base.sensors, imu=imu))
+
+
+def test_clip_flags_keep_the_filter_honest_and_the_aircraft_flying() -> None:
+    # Part of issue 12 (without its adaptive noise, which is to come): the X-Cell with vertical
+    # vibration at main-rotor 1/rev and tail-rotor 1/rev (aliased to 23.9 Hz) on a ±8 g
+    # accelerometer. The filter inflates a clipped axis's noise (0.5 g per sample, PX4 EKF2's)
+    # on the NED axes it maps to. Measured over seeds 0–5:
+    # - 60 + 20 m/s²: position NEES 33.9–38.2 ignoring the flags, 13.8–15.2 with them (still
+    #   above 6: the unclipped vibration is unmodelled), RMS 0.098–0.108 m either way;
+    # - 80 m/s²: ignoring the flags every seed loses the aircraft (7.0–8.7 s), with them every
+    #   seed flies the manoeuvre (NEES 19.5–22.3, RMS 0.17–0.20 m).
+    base = Scenario.paper("xcell")
+    ignored = dataclasses.replace(base.estimator, clipped_accel_sigma=0.0)
+    moderate = _vibrating(base, 60.0, 20.0)
+    for seed in (0, 1):
+        handled = helistate.simulate(moderate, "filter", seed)
+        blind = helistate.simulate(moderate.replace(estimator=ignored), "filter", seed)
+        k = handled.t > 3.0
+        nees_handled = float(np.mean(handled.nees[k, 1]))
+        nees_blind = float(np.mean(blind.nees[k, 1]))
+        assert nees_handled < 0.5 * nees_blind, (nees_handled, nees_blind)
+        rms = [
+            float(np.sqrt(np.mean(np.sum((x.estimate.position - x.truth.position) ** 2, 1))))
+            for x in (handled, blind)
+        ]
+        assert rms[0] <= 1.02 * rms[1], rms
+    strong = _vibrating(base, 80.0)
+    flown = helistate.simulate(strong, "filter", 0)
+    assert flown.imu_clipped[:, 2].mean() > 0.1  # measured 0.17
+    assert np.isfinite(flown.estimate.position).all()
+    with pytest.raises(helistate.SimulationError, match=r"at t = [78]\."):
+        helistate.simulate(strong.replace(estimator=ignored), "filter", 0)

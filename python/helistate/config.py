@@ -74,6 +74,8 @@ class EstimatorConfig:
     Input limits (a sample beyond them is an error naming it, never a state run to NaN):
         max_gyro_rate: largest gyro reading per axis [rad/s] (default 70, ±4000 °/s).
         max_specific_force: largest accelerometer reading per axis [m/s²] (default ±32 g).
+        clipped_accel_sigma: acceleration noise per sample [m/s²] of an axis the log flags as
+            clipped (``SensorLog.accel_clipped``; default 0.5 g as PX4 EKF2; 0 ignores flags).
 
     ``gate_probability`` applies to every aiding sensor.
     """
@@ -108,6 +110,7 @@ class EstimatorConfig:
     covariance_period: float = _PAPER["covariance_period"]
     max_gyro_rate: float = _PAPER["max_gyro_rate"]
     max_specific_force: float = _PAPER["max_specific_force"]
+    clipped_accel_sigma: float = _PAPER["clipped_accel_sigma"]
 
     def __post_init__(self) -> None:
         for name in ("initial_bias", "initial_velocity"):

@@ -102,6 +102,10 @@ def run_native(
 ) -> dict[str, Any]:
     """The raw native call: every stream of ``sensors`` in, a dict of arrays out."""
     s = sensors
+    clipped = None
+    if s.accel_clipped is not None:
+        bits = s.accel_clipped.astype(np.uint8) << np.arange(3, dtype=np.uint8)
+        clipped = np.ascontiguousarray(bits.sum(axis=1, dtype=np.uint8))
     r: dict[str, Any] = _native.run_navigation(
         *s.gyro,
         *s.accel,
@@ -111,6 +115,7 @@ def run_native(
         *s.gps_velocity,
         config.to_dict(),
         full_covariance,
+        clipped,
     )
     return r
 

@@ -3,7 +3,10 @@
 Every stream is ``(t, values)``: ``t`` of shape ``(n,)`` in seconds, non-decreasing, finite;
 ``values`` finite, of shape ``(n, 3)`` for gyro [rad/s], accel [m/s², body specific force],
 gps [m, NED] and gps_velocity [m/s, NED], ``(n, 2)`` for inclinometer (roll, pitch) [rad] and
-``(n,)`` for compass (yaw) [rad]. Frames and units as docs/DESIGN.md §3.
+``(n,)`` for compass (yaw) [rad]. Frames and units as docs/DESIGN.md §3. ``accel_clipped``,
+optional, flags per accelerometer sample the body axes that clipped at the sensor's range,
+shape ``(n, 3)`` bool (the filter then inflates that axis's noise,
+``EstimatorConfig.clipped_accel_sigma``); the CSV form does not hold it.
 
 CSV layout (one sample per row, any order of rows; written sorted by stream then time)::
 
@@ -28,6 +31,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from helistate._arrays import FloatArray
 from helistate._io import atomic_text
@@ -65,6 +69,18 @@ def _check_angles(name: str, v: FloatArray) -> None:
                 f"{name}[{i}]: {what} {cols[i, j]:g} rad is outside [-{limit:.4g}, {limit:.4g}] "
                 "(angles are in radians)"
             )
+
+
+def _clip_flags(flags: Any, n: int) -> NDArray[np.bool_] | None:
+    if flags is None:
+        return None
+    a = np.asarray(flags)
+    if a.shape != (n, 3):
+        raise ValueError(f"accel_clipped: expected shape ({n}, 3) like accel, got {a.shape}")
+    if a.dtype != np.bool_:
+        raise ValueError(f"accel_clipped: expected booleans, got {a.dtype}")
+    out: NDArray[np.bool_] = np.ascontiguousarray(a)
+    return out
 
 
 def _empty(name: str) -> Stream:
@@ -120,6 +136,7 @@ class SensorLog:
     compass: Stream
     gps: Stream
     gps_velocity: Stream
+    accel_clipped: NDArray[np.bool_] | None
 
     def __init__(
         self,
@@ -129,6 +146,7 @@ class SensorLog:
         compass: Any = None,
         gps: Any = None,
         gps_velocity: Any = None,
+        accel_clipped: Any = None,
     ) -> None:
         given = {
             "gyro": gyro,
@@ -140,6 +158,7 @@ class SensorLog:
         }
         for name, stream in given.items():
             object.__setattr__(self, name, _empty(name) if stream is None else _check(name, stream))
+        object.__setattr__(self, "accel_clipped", _clip_flags(accel_clipped, len(self.accel[0])))
 
     def streams(self) -> Iterator[tuple[str, Stream]]:
         """``(name, (t, values))`` for every stream, empty ones included."""
@@ -156,7 +175,10 @@ class SensorLog:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, SensorLog):
             return NotImplemented
-        return all(
+        same_flags = (self.accel_clipped is None) == (other.accel_clipped is None) and (
+            self.accel_clipped is None or np.array_equal(self.accel_clipped, other.accel_clipped)  # type: ignore[arg-type]
+        )
+        return same_flags and all(
             np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
             for (_, a), (_, b) in zip(self.streams(), other.streams(), strict=True)
         )

@@ -173,9 +173,11 @@ def simulate(
     truth = StateTrack(
         np.ones(n, dtype=bool), d["position"], d["velocity"], d["quaternion"], d["rates"]
     )
+    clipped = ((d["imu_clipped"][:, None] >> np.arange(6, dtype=np.uint8)) & 1).astype(bool)
     log = SensorLog(
         gyro=(d["imu_t"], d["gyro"]),
         accel=(d["imu_t"], d["accel"]),
+        accel_clipped=clipped[:, :3] if clipped[:, :3].any() else None,
         inclinometer=(d["inclinometer_t"], d["inclinometer"]),
         compass=(d["compass_t"], d["compass"]),
         gps=(d["gps_t"], d["gps"]),
@@ -196,7 +198,7 @@ def simulate(
         fusion_error=d["fusion_error"],
         sigma=d["sigma"],
         sensors=log,
-        imu_clipped=((d["imu_clipped"][:, None] >> np.arange(6, dtype=np.uint8)) & 1).astype(bool),
+        imu_clipped=clipped,
         riccati_fallbacks=int(d["fallbacks"]),
         control_frames=int(d["frames"]),
         resets=Resets.from_native(d["resets"]),

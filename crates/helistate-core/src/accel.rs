@@ -208,7 +208,8 @@ pub fn propagate_kronecker<const N: usize>(
         // Exactly symmetric, so that the diagonal blocks below stay so.
         w = (sigma + sigma.transpose()) * (1.0 / tau);
     }
-    let s_a = driving.accel_psd[(0, 0)];
+    // The acceleration noise density as a matrix: `σ_a² I`, or anisotropic when an axis clips.
+    let s_a = driving.accel_psd;
     // With Φ_m = [[1, Δt, φ_rc], [0, 1, φ_uc], [0, 0, d]] and P = [[A, B, C], [·, D, E],
     // [·, ·, F]] in 3×3 blocks, Φ P Φᵀ by blocks (the diagonal ones exactly symmetric):
     // A' = A + Δt(B + Bᵀ) + φ_rc(C + Cᵀ) + Δt²D + Δtφ_rc(E + Eᵀ) + φ_rc²F,
@@ -217,7 +218,6 @@ pub fn propagate_kronecker<const N: usize>(
     let blk = |p: &SMatrix<f64, N, N>, i: usize, j: usize| -> Matrix3<f64> {
         p.fixed_view::<3, 3>(3 * i, 3 * j).into_owned()
     };
-    let i3 = Matrix3::identity();
     let (a0, b0, d0) = (blk(p, 0, 0), blk(p, 0, 1), blk(p, 1, 1));
     let (mut a1, mut b1, mut d1) = (a0 + (b0 + b0.transpose()) * dt + d0 * dt2, b0 + d0 * dt, d0);
     if m == 3 {
@@ -238,9 +238,9 @@ pub fn propagate_kronecker<const N: usize>(
         p.fixed_view_mut::<3, 3>(6, 3).copy_from(&e1.transpose());
         p.fixed_view_mut::<3, 3>(6, 6).copy_from(&f1);
     }
-    a1 += i3 * (a[0][0] * s_a) + w * b[0][0];
-    b1 += i3 * (a[0][1] * s_a) + w * b[0][1];
-    d1 += i3 * (a[1][1] * s_a) + w * b[1][1];
+    a1 += s_a * a[0][0] + w * b[0][0];
+    b1 += s_a * a[0][1] + w * b[0][1];
+    d1 += s_a * a[1][1] + w * b[1][1];
     p.fixed_view_mut::<3, 3>(0, 0).copy_from(&a1);
     p.fixed_view_mut::<3, 3>(0, 3).copy_from(&b1);
     p.fixed_view_mut::<3, 3>(3, 0).copy_from(&b1.transpose());
@@ -329,5 +329,18 @@ mod tests {
                 ..base
             },
         );
+        // An axis that clips makes the density anisotropic (a full symmetric matrix in NED).
+        let clipped = Driving {
+            accel_psd: Matrix3::new(0.3, 0.1, -0.05, 0.1, 0.2, 0.02, -0.05, 0.02, 0.0025),
+            ..coupled
+        };
+        check::<6>(
+            Layout::new(false, false),
+            Driving {
+                coupling: None,
+                ..clipped
+            },
+        );
+        check::<9>(Layout::new(false, true), clipped);
     }
 }

@@ -276,3 +276,50 @@ fn a_gps_fix_between_imu_samples_meets_the_extrapolated_state() {
         f.covariance()[(0, 0)]
     );
 }
+
+#[test]
+fn a_clipped_axis_gets_the_clipped_noise_on_its_own_ned_axis() {
+    // Two filters through the same 10 samples at 100 Hz, one told that body x clipped on
+    // each. Yawed 90°: body x is NED east, so east velocity variance alone grows by the
+    // clipped noise, σ² Δt_sample per unit time: 10 × 0.01 s × 4.9² × 0.01 = 0.024 m²/s² (to
+    // first order; the position block follows it), and north and down are unchanged.
+    let cfg = distinct(0.0);
+    let yawed = from_euler(0.0, 0.0, core::f64::consts::FRAC_PI_2);
+    let run = |clipped: u8| {
+        let mut f = PositionFilter::<6>::new(cfg).unwrap();
+        f.update_gps(0.0, &[0.0; 3], &yawed).unwrap();
+        for k in 1..=10 {
+            let t = f64::from(k) * 0.01;
+            f.propagate_clipped(t, &AT_REST, clipped, &yawed, &Matrix3::zeros())
+                .unwrap();
+        }
+        *f.covariance()
+    };
+    let (plain, clipped) = (run(0), run(0b001));
+    let sigma = cfg.clipped_accel_sigma;
+    let want = 10.0 * 0.01 * sigma * sigma * 0.01;
+    let d = clipped - plain;
+    assert!(
+        (d[(4, 4)] - want).abs() < 1e-12 * want.max(1.0),
+        "{}",
+        d[(4, 4)]
+    );
+    assert!(d[(3, 3)].abs() < 1e-15 && d[(5, 5)].abs() < 1e-15, "{d}");
+    assert!(d[(1, 1)] > 0.0 && d[(0, 0)].abs() < 1e-15);
+    // Ignored when the configuration says so.
+    let mut off = cfg;
+    off.clipped_accel_sigma = 0.0;
+    let mut f = PositionFilter::<6>::new(off).unwrap();
+    f.update_gps(0.0, &[0.0; 3], &yawed).unwrap();
+    for k in 1..=10 {
+        f.propagate_clipped(
+            f64::from(k) * 0.01,
+            &AT_REST,
+            0b111,
+            &yawed,
+            &Matrix3::zeros(),
+        )
+        .unwrap();
+    }
+    assert!((f.covariance() - plain).abs().max() < 1e-15);
+}

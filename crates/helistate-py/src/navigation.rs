@@ -206,7 +206,7 @@ impl<const N: usize> NavigationSink<N> for Buffers {
 /// Runs both filters and dead reckoning over a whole recording in one call. Streams may be
 /// empty (e.g. no accelerometer or GPS: attitude only).
 #[pyfunction]
-#[pyo3(signature = (gyro_t, gyro, accel_t, accel, inclinometer_t, inclinometer, compass_t, compass, gps_t, gps, gps_velocity_t, gps_velocity, config=None, full_covariance=false))]
+#[pyo3(signature = (gyro_t, gyro, accel_t, accel, inclinometer_t, inclinometer, compass_t, compass, gps_t, gps, gps_velocity_t, gps_velocity, config=None, full_covariance=false, accel_clipped=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn run_navigation<'py>(
     py: Python<'py>,
@@ -224,9 +224,19 @@ pub fn run_navigation<'py>(
     gps_velocity: PyReadonlyArray2<'py, f64>,
     config: Option<&Bound<'py, PyDict>>,
     full_covariance: bool,
+    accel_clipped: Option<numpy::PyReadonlyArray1<'py, u8>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let cfg = navigator_config(config)?;
+    let clipped = match accel_clipped.as_ref() {
+        Some(a) => a.as_slice().map_err(|_| {
+            pyo3::exceptions::PyValueError::new_err(
+                "accel_clipped: array must be C-contiguous uint8",
+            )
+        })?,
+        None => &[],
+    };
     let inputs = NavigationInputs {
+        accel_clipped: clipped,
         gyro_t: vector("gyro_t", &gyro_t)?,
         gyro: rows::<3>("gyro", &gyro)?,
         accel_t: vector("accel_t", &accel_t)?,

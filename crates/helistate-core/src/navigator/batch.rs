@@ -19,6 +19,8 @@ pub struct NavigationInputs<'a> {
     pub accel_t: &'a [f64],
     /// Specific force [m/s²], body.
     pub accel: &'a [[f64; 3]],
+    /// Per accelerometer sample, the axes that clipped (bits 0–2: x, y, z); empty: none.
+    pub accel_clipped: &'a [u8],
     /// Inclinometer timestamps [s].
     pub inclinometer_t: &'a [f64],
     /// Roll and pitch [rad].
@@ -62,6 +64,15 @@ impl NavigationInputs<'_> {
     pub fn validate(&self) -> Result<()> {
         validate_stream("gyro_t", "gyro", self.gyro_t, self.gyro)?;
         validate_stream("accel_t", "accel", self.accel_t, self.accel)?;
+        if !self.accel_clipped.is_empty() && self.accel_clipped.len() != self.accel.len() {
+            return Err(Error::new(
+                "accel_clipped",
+                ErrorKind::LengthMismatch {
+                    found: self.accel_clipped.len(),
+                    expected: self.accel.len(),
+                },
+            ));
+        }
         validate_stream(
             "inclinometer_t",
             "inclinometer",
@@ -243,7 +254,11 @@ pub fn run<const N: usize>(
                 nav.gyro(t, &inputs.gyro[j]).map_err(at)?;
                 pending_row = Some(j);
             }
-            Stream::Accel => nav.accel(t, &inputs.accel[j]).map_err(at)?,
+            Stream::Accel => {
+                let clipped = inputs.accel_clipped.get(j).copied().unwrap_or(0);
+                nav.accel_clipped(t, &inputs.accel[j], clipped)
+                    .map_err(at)?;
+            }
             Stream::Inclinometer => {
                 let [roll, pitch] = inputs.inclinometer[j];
                 nav.inclinometers(t, roll, pitch).map_err(at)?;

@@ -239,6 +239,8 @@ pub struct Navigator<const N: usize, const B: usize = DEFAULT_IMU_CAPACITY> {
     dead_reckoning_position: Option<NominalPosition>,
     gyros: Ring<Sample, B>,
     accels: Ring<Sample, B>,
+    /// Clip flags of the buffered accelerometer samples, in step with `accels`.
+    accel_clips: Ring<u8, B>,
     aiding: SortedQueue<Pending, AIDING_CAPACITY>,
     events: Ring<Option<Event>, EVENT_CAPACITY>,
     /// Newest IMU times as they arrived.
@@ -270,6 +272,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             dead_reckoning_position: None,
             gyros: Ring::default(),
             accels: Ring::default(),
+            accel_clips: Ring::default(),
             aiding: SortedQueue::default(),
             events: Ring::default(),
             newest_gyro: f64::NEG_INFINITY,
@@ -437,6 +440,14 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     /// filter once the attitude filter has an estimate to rotate it with; an error if a
     /// component exceeds [`PositionConfig::max_specific_force`].
     pub fn accel(&mut self, t: f64, accel: &[f64; 3]) -> Result<()> {
+        self.accel_clipped(t, accel, 0)
+    }
+
+    /// [`Self::accel`] with the axes the sensor flagged as clipped (bits 0–2: x, y, z, as PX4
+    /// logs them): the position filter's noise of a clipped axis is inflated while it clips
+    /// ([`PositionConfig::clipped_accel_sigma`]), since its reading says only that the
+    /// specific force was at least the range.
+    pub fn accel_clipped(&mut self, t: f64, accel: &[f64; 3], clipped: u8) -> Result<()> {
         let t = self.relative("accel.t", t)?;
         time_after("accel.t", t, self.newest_accel)?;
         let limit = self.config.position.max_specific_force;
@@ -455,7 +466,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             }
         }
         if t <= self.horizon() + TIME_EPSILON && self.nothing_waits_before(t) {
-            self.release_accel(t, accel)?;
+            self.release_accel(t, accel, clipped)?;
             self.check_health("accel", false, true)?;
             self.predictor.invalidate();
             return self.after_arrival();
@@ -465,6 +476,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             self.release_next()?;
         }
         self.accels.push((t, *accel));
+        self.accel_clips.push(clipped);
         self.release(self.horizon())?;
         self.check_health("accel", true, true)?;
         self.predictor.accel(t, accel);
@@ -634,7 +646,10 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
                 None => Ok(()),
             },
             Stream::Accel => match self.accels.pop() {
-                Some((t, f)) => self.release_accel(t, &f),
+                Some((t, f)) => {
+                    let clipped = self.accel_clips.pop().unwrap_or(0);
+                    self.release_accel(t, &f, clipped)
+                }
                 None => Ok(()),
             },
             _ => match self.aiding.pop_first() {
@@ -678,7 +693,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
 
     /// An accelerometer sample to the position filter, rotated with the attitude of the
     /// horizon (restarting it after a gap).
-    fn release_accel(&mut self, t: f64, f: &[f64; 3]) -> Result<()> {
+    fn release_accel(&mut self, t: f64, f: &[f64; 3], clipped: u8) -> Result<()> {
         self.released = self.released.max(t);
         let gap = self
             .last_released_accel
@@ -696,7 +711,8 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             .covariance()
             .fixed_view::<3, 3>(0, 0)
             .into_owned();
-        self.position.propagate(t, f, &q, &p_theta)?;
+        self.position
+            .propagate_clipped(t, f, clipped, &q, &p_theta)?;
         if let Some(p) = self.position.nominal() {
             self.predictor.accel_released(t, p);
         }

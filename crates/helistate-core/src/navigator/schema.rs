@@ -78,6 +78,8 @@ pub struct EstimatorFields {
     pub max_gyro_rate: f64,
     /// Largest accelerometer reading accepted per axis [m/s²] (the sensor's range).
     pub max_specific_force: f64,
+    /// Acceleration noise per sample [m/s²] of an axis flagged as clipped (0: flags ignored).
+    pub clipped_accel_sigma: f64,
 }
 
 impl Default for EstimatorFields {
@@ -120,6 +122,7 @@ impl From<NavigatorConfig> for EstimatorFields {
             covariance_period: a.covariance_period,
             max_gyro_rate: a.max_gyro_rate,
             max_specific_force: p.max_specific_force,
+            clipped_accel_sigma: p.clipped_accel_sigma,
         }
     }
 }
@@ -162,6 +165,7 @@ impl TryFrom<EstimatorFields> for NavigatorConfig {
                 attitude_coupling_time: f.attitude_coupling_time,
                 covariance_period: f.covariance_period,
                 max_specific_force: f.max_specific_force,
+                clipped_accel_sigma: f.clipped_accel_sigma,
             },
             delays: SensorDelays {
                 gps: f.gps_delay,

@@ -43,6 +43,9 @@ pub struct PositionConfig {
     pub covariance_period: f64,
     /// Largest accelerometer reading accepted per axis [m/s²]: the sensor's range.
     pub max_specific_force: f64,
+    /// Acceleration noise per sample [m/s²] of an axis the accelerometer flags as clipped
+    /// (0: clip flags ignored); default [`super::CLIPPED_ACCEL_SIGMA`], 0.5 g.
+    pub clipped_accel_sigma: f64,
 }
 
 /// Default [`PositionConfig::max_specific_force`]: ±32 g, beyond the ±16–24 g of common
@@ -97,6 +100,7 @@ impl PositionConfig {
             attitude_coupling_time: 10.0,
             covariance_period: 0.01,
             max_specific_force: DEFAULT_MAX_SPECIFIC_FORCE,
+            clipped_accel_sigma: super::CLIPPED_ACCEL_SIGMA,
         }
     }
 

@@ -42,6 +42,12 @@ struct Start {
     p_rv: Matrix3<f64>,
 }
 
+/// Default standard deviation per sample of the acceleration error of a clipped accelerometer axis
+/// [m/s²]: its reading only says the specific force was at least the range. 0.5 g, PX4
+/// EKF2's `BADACC_BIAS_PNOISE` (4.9 m/s²), the delta-velocity noise it uses for an axis that
+/// clips.
+pub const CLIPPED_ACCEL_SIGMA: f64 = 0.5 * 9.806_65;
+
 /// Position filter with `N` error states (6 or 9; see the module docs).
 #[derive(Debug, Clone)]
 pub struct PositionFilter<const N: usize> {
@@ -60,6 +66,9 @@ pub struct PositionFilter<const N: usize> {
     /// Accelerometer time not yet applied to the covariance, and the rotation to apply it
     /// with (see [`Self::propagate`]).
     pending_dt: f64,
+    /// Accelerometer samples in `pending_dt`, and the body axes that clipped in it.
+    pending_samples: u32,
+    pending_clipped: u8,
     rotation: Matrix3<f64>,
     /// Latest GPS position fix and latest GPS velocity (time, value), whatever their outcome.
     last_fix: Option<(f64, Vector3<f64>)>,
@@ -103,6 +112,8 @@ impl<const N: usize> PositionFilter<N> {
             layout: config.layout(),
             factors: None,
             pending_dt: 0.0,
+            pending_samples: 0,
+            pending_clipped: 0,
             rotation: Matrix3::identity(),
             driving: Driving {
                 accel_psd: Matrix3::identity()
@@ -227,6 +238,21 @@ impl<const N: usize> PositionFilter<N> {
         q: &Quat,
         attitude_covariance: &Matrix3<f64>,
     ) -> Result<()> {
+        self.propagate_clipped(t, accel, 0, q, attitude_covariance)
+    }
+
+    /// [`Self::propagate`] with the axes that clipped (bits 0–2: body x, y, z): the
+    /// acceleration noise of those axes is inflated to
+    /// [`PositionConfig::clipped_accel_sigma`] per sample over the covariance step they fall
+    /// in (PX4 EKF2 does the same with a clipped axis).
+    pub fn propagate_clipped(
+        &mut self,
+        t: f64,
+        accel: &[f64; 3],
+        clipped: u8,
+        q: &Quat,
+        attitude_covariance: &Matrix3<f64>,
+    ) -> Result<()> {
         time("accel.t", t)?;
         within_limit(
             "accel",
@@ -246,6 +272,8 @@ impl<const N: usize> PositionFilter<N> {
         };
         let dt = nominal.integrate_accel(t, accel, q)?;
         self.pending_dt += dt;
+        self.pending_samples += 1;
+        self.pending_clipped |= clipped & 0b111;
         // As the attitude filter: the covariance steps over intervals of at least ¾ of
         // `covariance_period`, with the rotation and coupling noise of the latest sample.
         if self.pending_dt >= 0.75 * self.config.covariance_period {
@@ -262,8 +290,29 @@ impl<const N: usize> PositionFilter<N> {
     pub fn flush_covariance(&mut self) {
         let dt = self.pending_dt;
         self.pending_dt = 0.0;
-        let (l, d) = (&self.layout, &self.driving);
-        propagate_covariance(l, d, &mut self.factors, &mut self.p, &self.rotation, dt);
+        let (clipped, samples) = (self.pending_clipped, self.pending_samples.max(1));
+        self.pending_clipped = 0;
+        self.pending_samples = 0;
+        let l = &self.layout;
+        let sigma = self.config.clipped_accel_sigma;
+        if clipped == 0 || sigma == 0.0 {
+            let d = &self.driving;
+            propagate_covariance(l, d, &mut self.factors, &mut self.p, &self.rotation, dt);
+            return;
+        }
+        // A clipped axis: white acceleration noise of σ per sample (density σ²·Δt_sample) on
+        // that body axis, rotated into NED beside the configured noise.
+        let sample_dt = dt / f64::from(samples);
+        let extra = Matrix3::from_diagonal(&Vector3::from_fn(|k, _| {
+            if clipped & (1 << k) != 0 {
+                sigma * sigma * sample_dt
+            } else {
+                0.0
+            }
+        }));
+        let mut d = self.driving;
+        d.accel_psd += self.rotation * extra * self.rotation.transpose();
+        propagate_covariance(l, &d, &mut self.factors, &mut self.p, &self.rotation, dt);
     }
 
     /// Moves the state and covariance ahead to `t` holding the last acceleration, as an update

@@ -270,7 +270,9 @@ fn run<const N: usize>(
             let specific_force = (loads.force - gravity_body) / sc.vehicle.body.mass;
             let (w, f, clipped) = sensors.imu(&sc.sensors, t, &s.rates, &specific_force);
             nav.gyro(t, &w.into()).map_err(nav_err(t))?;
-            nav.accel(t, &f.into()).map_err(nav_err(t))?;
+            // The IMU reports which axes clipped, as real ones do (PX4 logs it per axis).
+            nav.accel_clipped(t, &f.into(), clipped & 0b111)
+                .map_err(nav_err(t))?;
             held.gyro = Some(w);
             raw.push_imu(t, w.into(), f.into(), clipped);
             history.push(Past {
