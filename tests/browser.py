@@ -5,6 +5,7 @@ plots that did not render, console errors; and saves a full-page screenshot."""
 from __future__ import annotations
 
 import shutil
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -51,15 +52,38 @@ def chromium_available() -> bool:
     return shutil.which("chromium") is not None and shutil.which("chromedriver") is not None
 
 
+def _start_browser(scratch: Path) -> webdriver.Chrome:
+    """Headless Chromium with its own profile folder (no lock shared with another instance)
+    and without /dev/shm (small in containers); a start that fails (seen once here: "Chrome
+    instance exited") is tried once more, since it says nothing of the page."""
+    from selenium.common.exceptions import SessionNotCreatedException
+
+    for attempt in range(2):
+        options = webdriver.ChromeOptions()
+        options.binary_location = shutil.which("chromium") or "chromium"
+        profile = tempfile.mkdtemp(prefix="chromium-", dir=scratch)
+        for arg in (
+            "--headless=new",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-dev-shm-usage",
+            f"--user-data-dir={profile}",
+            "--window-size=1280,900",
+        ):
+            options.add_argument(arg)
+        options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+        service = Service(executable_path=shutil.which("chromedriver"))
+        try:
+            return webdriver.Chrome(options=options, service=service)
+        except SessionNotCreatedException:
+            if attempt == 1:
+                raise
+    raise AssertionError("unreachable")
+
+
 def open_report(page: Path, screenshot: Path) -> Rendered:
     """Loads ``page`` from disk, waits for its scripts, and measures it."""
-    options = webdriver.ChromeOptions()
-    options.binary_location = shutil.which("chromium") or "chromium"
-    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1280,900"):
-        options.add_argument(arg)
-    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    service = Service(executable_path=shutil.which("chromedriver"))
-    driver = webdriver.Chrome(options=options, service=service)
+    driver = _start_browser(screenshot.parent)
     try:
         driver.get(page.resolve().as_uri())
         driver.execute_async_script(

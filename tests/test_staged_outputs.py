@@ -25,6 +25,15 @@ def _snapshot(folder: Path) -> dict[str, str]:
     }
 
 
+def _copy(previous: Path, tmp_path: Path) -> Path:
+    """A folder holding a copy of the previous run's outputs."""
+    out = tmp_path / "out"
+    out.mkdir()
+    for p in previous.iterdir():
+        (out / p.name).write_bytes(p.read_bytes())
+    return out
+
+
 def _leftovers(folder: Path) -> list[str]:
     return sorted(p.name for p in folder.parent.iterdir() if p.name.startswith("."))
 
@@ -41,10 +50,7 @@ def previous(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_a_signal_during_paper_leaves_the_previous_outputs(
     previous: Path, tmp_path: Path, sig: signal.Signals
 ) -> None:
-    out = tmp_path / "out"
-    out.mkdir()
-    for p in previous.iterdir():
-        (out / p.name).write_bytes(p.read_bytes())
+    out = _copy(previous, tmp_path)
     before = _snapshot(out)
     proc = subprocess.Popen(
         [sys.executable, "-m", "helistate.cli", "paper", "--out", str(out), "--duration", "28"],
@@ -68,10 +74,7 @@ def test_an_interrupt_while_writing_leaves_the_previous_outputs(
 ) -> None:
     # The last file of the run (the report) fails after the figures and metrics are written:
     # none of them may appear beside the previous run's.
-    out = tmp_path / "out"
-    out.mkdir()
-    for p in previous.iterdir():
-        (out / p.name).write_bytes(p.read_bytes())
+    out = _copy(previous, tmp_path)
     before = _snapshot(out)
     import helistate.report
 

@@ -112,15 +112,14 @@ impl AttitudeConfig {
             "inclinometer_reset_timeout",
             self.inclinometer_reset_timeout,
         )?;
-        within(
-            "covariance_period",
-            self.covariance_period,
-            0.0,
-            1.0,
-            "0 <= period <= 1 s",
-        )?;
+        covariance_period(self.covariance_period)?;
         Ok(())
     }
+}
+
+/// Checks a `covariance_period` (both filters have one, set from one schema field).
+pub(crate) fn covariance_period(v: f64) -> Result<f64> {
+    within("covariance_period", v, 0.0, 1.0, "0 <= period <= 1 s")
 }
 
 impl Default for AttitudeConfig {

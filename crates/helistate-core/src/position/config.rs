@@ -176,13 +176,7 @@ impl PositionConfig {
                 "0 (off) or 0.01 <= tau <= 1e6 s",
             )?;
         }
-        within(
-            "covariance_period",
-            self.covariance_period,
-            0.0,
-            1.0,
-            "0 <= period <= 1 s",
-        )?;
+        crate::attitude::config::covariance_period(self.covariance_period)?;
         if self.estimate_accel_bias && self.attitude_coupling_time > 0.0 {
             // Measured: with a real bias present the 12-state combination is inconsistent
             // (bias errors of 3σ), so it is refused rather than shipped.
