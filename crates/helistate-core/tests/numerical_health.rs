@@ -311,3 +311,57 @@ fn a_covariance_with_a_nan_an_infinity_or_a_negative_variance_is_unhealthy() {
     assert!((0..6).all(|i| next[(i, i)].is_nan()));
     assert!(!is_healthy_covariance(&next));
 }
+
+#[test]
+fn a_filter_whose_covariance_overflowed_is_unhealthy() {
+    // Validated inputs and configurations keep the filters finite, so the per-step check is a
+    // guard; here it is shown to fire: a caller's p0 of 1e308 per variance is finite and
+    // positive definite, but its diagonal sums past f64::MAX, which a real covariance never
+    // does. A fresh filter (no gyro interval pending) looks at its covariance at once.
+    use helistate_core::rotation::Quat;
+    use helistate_core::{AttitudeConfig, AttitudeFilter};
+    let cfg = AttitudeConfig::paper();
+    let q = Quat::identity();
+    let ok = AttitudeFilter::with_initial_state(cfg, 0.0, q, Matrix6::identity() * 1e-4).unwrap();
+    assert!(ok.is_healthy());
+    let huge =
+        AttitudeFilter::with_initial_state(cfg, 0.0, q, Matrix6::identity() * 1e308).unwrap();
+    assert!(!huge.is_healthy());
+}
+
+#[test]
+fn times_given_back_are_in_the_caller_s_stamps() {
+    // Inside, times are relative to the first stamp; what the navigator reports (the fusion
+    // horizon, its events) is in the caller's stamps again.
+    let t0 = 1.7e9;
+    let mut nav = Navigator::<9>::new(&NavigatorConfig::paper()).unwrap();
+    for k in 0..5 {
+        let t = t0 + f64::from(k) * 0.01;
+        nav.gyro(t, &[0.0; 3]).unwrap();
+        nav.accel(t, &[0.0, 0.0, -G]).unwrap();
+    }
+    assert_eq!(nav.epoch(), t0);
+    assert_eq!(nav.fusion_time(), t0 + 0.04);
+    nav.inclinometers(t0 + 0.04, 0.0, 0.0).unwrap();
+    nav.compass(t0 + 0.04, 0.0).unwrap();
+    let mut times = vec![];
+    while let Some(e) = nav.next_event() {
+        if let helistate_core::navigator::Event::Fused { t, .. } = e {
+            times.push(t);
+        }
+    }
+    assert_eq!(times, vec![t0 + 0.04, t0 + 0.04]);
+    // The limit error names the largest reading, the first of equal ones.
+    let e = nav.gyro(t0 + 0.05, &[-80.0, 80.0, 0.0]).unwrap_err();
+    assert!(matches!(e.kind, ErrorKind::AboveLimit { value, .. } if value == -80.0));
+}
+
+#[test]
+fn a_computed_rank_deficient_covariance_is_accepted() {
+    // C Cᵀ of a 3×2 C at a scale of 1e4: rank 2, its zero eigenvalue a round-off away from
+    // zero, either side. Semidefinite is what a covariance of a perfectly known direction is;
+    // the check allows round-off relative to the matrix's scale.
+    let c = nalgebra::Matrix3x2::new(70.0, 10.0, -30.0, 55.0, 20.0, -45.0);
+    let p = c * c.transpose();
+    assert!(validate_covariance("p", &p).is_ok());
+}
