@@ -17,6 +17,7 @@ struct Rows {
     quaternion: Vec<[f64; 4]>,
     dead_reckoning: Vec<[f64; 4]>,
     position: Vec<[f64; 3]>,
+    dead_reckoning_position: Vec<[f64; 3]>,
 }
 
 impl NavigationSink<9> for Rows {
@@ -31,6 +32,7 @@ impl NavigationSink<9> for Rows {
         self.dead_reckoning.push(a.dead_reckoning);
         if let Some(p) = p {
             self.position.push(p.position);
+            self.dead_reckoning_position.push(p.dead_reckoning_position);
         }
     }
     fn aiding(&mut self, _stream: Stream, _j: usize, _r: &UpdateReport) {}
@@ -208,7 +210,25 @@ fn dead_reckoning_holds_across_an_imu_gap() {
     for t in &mut h.imu_t[500..] {
         *t += 2.0;
     }
+    // And a steady 0.5 m/s² forward, which dead reckoning would carry 1 m over the gap.
+    for a in &mut h.accel {
+        a[0] = 0.5;
+    }
     let rows = run(&h).unwrap();
+    let dr = &rows.dead_reckoning_position;
+    let k = rows.position.len() - (1000 - 500); // the first row after the gap
+    let across = (0..3)
+        .map(|i| (dr[k][i] - dr[k - 1][i]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let before = (0..3)
+        .map(|i| (dr[k - 1][i] - dr[k - 2][i]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(
+        across < 2.0 * before + 1e-9,
+        "moved {across} m across the gap, {before} m a step before"
+    );
     let yaw = |q: &[f64; 4]| 2.0 * q[2].atan2(q[3]);
     let first = yaw(&rows.dead_reckoning[0]);
     let last = yaw(rows.dead_reckoning.last().unwrap());
