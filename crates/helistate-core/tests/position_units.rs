@@ -306,6 +306,24 @@ fn a_clipped_axis_gets_the_clipped_noise_on_its_own_ned_axis() {
     );
     assert!(d[(3, 3)].abs() < 1e-15 && d[(5, 5)].abs() < 1e-15, "{d}");
     assert!(d[(1, 1)] > 0.0 && d[(0, 0)].abs() < 1e-15);
+    // At 200 Hz each covariance step holds two samples: the density is per sample, so over the
+    // same 0.1 s the growth halves (σ² × 0.005 s × 0.1 s).
+    let fast = |clipped: u8| {
+        let mut f = PositionFilter::<6>::new(cfg).unwrap();
+        f.update_gps(0.0, &[0.0; 3], &yawed).unwrap();
+        for k in 1..=20 {
+            let t = f64::from(k) * 0.005;
+            f.propagate_clipped(t, &AT_REST, clipped, &yawed, &Matrix3::zeros())
+                .unwrap();
+        }
+        *f.covariance()
+    };
+    let d200 = fast(0b001) - fast(0);
+    assert!(
+        (d200[(4, 4)] - want / 2.0).abs() < 1e-12,
+        "{}",
+        d200[(4, 4)]
+    );
     // Ignored when the configuration says so.
     let mut off = cfg;
     off.clipped_accel_sigma = 0.0;
