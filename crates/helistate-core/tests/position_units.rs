@@ -306,6 +306,11 @@ fn a_clipped_axis_gets_the_clipped_noise_on_its_own_ned_axis() {
     );
     assert!(d[(3, 3)].abs() < 1e-15 && d[(5, 5)].abs() < 1e-15, "{d}");
     assert!(d[(1, 1)] > 0.0 && d[(0, 0)].abs() < 1e-15);
+    // Body z (bit 2) is NED down, whatever the yaw.
+    let dz = run(0b100) - plain;
+    assert!(
+        (dz[(5, 5)] - want).abs() < 1e-12 && dz[(3, 3)].abs() < 1e-15 && dz[(4, 4)].abs() < 1e-15
+    );
     // At 200 Hz each covariance step holds two samples: the density is per sample, so over the
     // same 0.1 s the growth halves (σ² × 0.005 s × 0.1 s).
     let fast = |clipped: u8| {
