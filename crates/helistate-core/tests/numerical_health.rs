@@ -229,6 +229,10 @@ fn dead_reckoning_holds_across_an_imu_gap() {
         across < 2.0 * before + 1e-9,
         "moved {across} m across the gap, {before} m a step before"
     );
+    assert!(
+        before > 0.01,
+        "dead reckoning must integrate between the gaps: {before} m"
+    );
     let yaw = |q: &[f64; 4]| 2.0 * q[2].atan2(q[3]);
     let first = yaw(&rows.dead_reckoning[0]);
     let last = yaw(rows.dead_reckoning.last().unwrap());
