@@ -285,16 +285,18 @@ fn a_clipped_axis_gets_the_clipped_noise_on_its_own_ned_axis() {
     // first order; the position block follows it), and north and down are unchanged.
     let cfg = distinct(0.0);
     let yawed = from_euler(0.0, 0.0, core::f64::consts::FRAC_PI_2);
-    let run = |clipped: u8| {
+    // The covariance after 0.1 s at `rate` Hz, every sample flagged `clipped`, under `cfg`.
+    let after = |cfg: PositionConfig, rate: u32, clipped: u8| {
         let mut f = PositionFilter::<6>::new(cfg).unwrap();
         f.update_gps(0.0, &[0.0; 3], &yawed).unwrap();
-        for k in 1..=10 {
-            let t = f64::from(k) * 0.01;
+        for k in 1..=rate / 10 {
+            let t = f64::from(k) / f64::from(rate);
             f.propagate_clipped(t, &AT_REST, clipped, &yawed, &Matrix3::zeros())
                 .unwrap();
         }
         *f.covariance()
     };
+    let run = |clipped: u8| after(cfg, 100, clipped);
     let (plain, clipped) = (run(0), run(0b001));
     let sigma = cfg.clipped_accel_sigma;
     let want = 10.0 * 0.01 * sigma * sigma * 0.01;
@@ -313,17 +315,7 @@ fn a_clipped_axis_gets_the_clipped_noise_on_its_own_ned_axis() {
     );
     // At 200 Hz each covariance step holds two samples: the density is per sample, so over the
     // same 0.1 s the growth halves (σ² × 0.005 s × 0.1 s).
-    let fast = |clipped: u8| {
-        let mut f = PositionFilter::<6>::new(cfg).unwrap();
-        f.update_gps(0.0, &[0.0; 3], &yawed).unwrap();
-        for k in 1..=20 {
-            let t = f64::from(k) * 0.005;
-            f.propagate_clipped(t, &AT_REST, clipped, &yawed, &Matrix3::zeros())
-                .unwrap();
-        }
-        *f.covariance()
-    };
-    let d200 = fast(0b001) - fast(0);
+    let d200 = after(cfg, 200, 0b001) - after(cfg, 200, 0);
     assert!(
         (d200[(4, 4)] - want / 2.0).abs() < 1e-12,
         "{}",
@@ -332,17 +324,5 @@ fn a_clipped_axis_gets_the_clipped_noise_on_its_own_ned_axis() {
     // Ignored when the configuration says so.
     let mut off = cfg;
     off.clipped_accel_sigma = 0.0;
-    let mut f = PositionFilter::<6>::new(off).unwrap();
-    f.update_gps(0.0, &[0.0; 3], &yawed).unwrap();
-    for k in 1..=10 {
-        f.propagate_clipped(
-            f64::from(k) * 0.01,
-            &AT_REST,
-            0b111,
-            &yawed,
-            &Matrix3::zeros(),
-        )
-        .unwrap();
-    }
-    assert!((f.covariance() - plain).abs().max() < 1e-15);
+    assert!((after(off, 100, 0b111) - plain).abs().max() < 1e-15);
 }
