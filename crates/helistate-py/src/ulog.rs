@@ -126,6 +126,28 @@ impl Columns {
     }
 }
 
+thread_local! {
+    /// Set while this thread parses a log: its panic is a corrupt file, reported as a
+    /// ValueError, not a crash report on stderr.
+    static QUIET: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Installs, once per process, a panic hook that stays silent on a thread parsing a log and
+/// defers to the previous hook everywhere else. Swapping the global hook around each read
+/// instead would race between threads (Dask workers read logs in parallel) and could leave
+/// every later panic silent.
+fn install_quiet_hook() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !QUIET.with(std::cell::Cell::get) {
+                previous(info);
+            }
+        }));
+    });
+}
+
 /// What one read found.
 #[derive(Default)]
 struct Found {
@@ -208,10 +230,10 @@ pub fn read_ulog_topics<'py>(
     // The parser slices by lengths the file states; on a corrupt file that may panic. It is
     // caught here and becomes the same ValueError as any other corruption.
     let result = py.detach(|| {
-        let previous = std::panic::take_hook();
-        std::panic::set_hook(Box::new(|_| {}));
+        install_quiet_hook();
+        QUIET.with(|q| q.set(true));
         let r = catch_unwind(AssertUnwindSafe(|| collect(path, &topics)));
-        std::panic::set_hook(previous);
+        QUIET.with(|q| q.set(false));
         r
     });
     let (found, problem) = match result {
