@@ -76,6 +76,16 @@ class EstimatorConfig:
         max_specific_force: largest accelerometer reading per axis [m/s²] (default ±32 g).
         clipped_accel_sigma: acceleration noise per sample [m/s²] of an axis the log flags as
             clipped (``SensorLog.accel_clipped``; default 0.5 g as PX4 EKF2; 0 ignores flags).
+            A clipped axis's accelerometer bias (with ``estimate_accel_bias``) is not learnt
+            from the GPS updates after it.
+
+    Vibration:
+        adaptive_accel_noise: measure the vibration jitter of the integrated accelerometer
+            (high-passed at ``vibration_cutoff``, leaky-integrated to velocity and position,
+            averaged over 2 s) and count it as an error of the estimate: in the output
+            covariance and in the GPS innovations (docs/DESIGN.md §5.3). Off by default
+            (the paper's filters).
+        vibration_cutoff: acceleration faster than this [Hz] counts as vibration (default 1).
 
     ``gate_probability`` applies to every aiding sensor.
     """
@@ -111,6 +121,8 @@ class EstimatorConfig:
     max_gyro_rate: float = _PAPER["max_gyro_rate"]
     max_specific_force: float = _PAPER["max_specific_force"]
     clipped_accel_sigma: float = _PAPER["clipped_accel_sigma"]
+    adaptive_accel_noise: bool = _PAPER["adaptive_accel_noise"]
+    vibration_cutoff: float = _PAPER["vibration_cutoff"]
 
     def __post_init__(self) -> None:
         for name in ("initial_bias", "initial_velocity"):

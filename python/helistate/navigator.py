@@ -116,8 +116,15 @@ class Navigator:
 
     @property
     def position_covariance(self) -> FloatArray:
-        """Covariance of ``[δr, δu, (δb_a | δc)]``."""
+        """Covariance of the error of ``[r, u, (b_a | c)]``: the filter's, with the vibration
+        jitter added to the position and velocity blocks (``adaptive_accel_noise``)."""
         return self._n.position_covariance
+
+    @property
+    def vibration_jitter(self) -> tuple[FloatArray, FloatArray]:
+        """Measured vibration jitter of velocity [(m/s)²] and position [m²], NED 3×3
+        covariances (zeros without ``adaptive_accel_noise``)."""
+        return self._n.vibration_jitter
 
     @property
     def dead_reckoning_quaternion(self) -> FloatArray | None:
@@ -188,8 +195,15 @@ class PositionFilter:
 
     @property
     def covariance(self) -> FloatArray:
-        """Error-state covariance."""
+        """Error-state covariance, with the vibration jitter added to the position and
+        velocity blocks (``adaptive_accel_noise``)."""
         return self._f.covariance
+
+    @property
+    def vibration_jitter(self) -> tuple[FloatArray, FloatArray]:
+        """Measured vibration jitter of velocity [(m/s)²] and position [m²], NED 3×3
+        covariances (zeros without ``adaptive_accel_noise``)."""
+        return self._f.vibration_jitter
 
     @property
     def last_nis(self) -> float:

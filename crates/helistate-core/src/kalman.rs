@@ -201,6 +201,21 @@ pub fn update_sequential_block<const N: usize, const M: usize, const K: usize>(
     y: &SVector<f64, M>,
     gate: f64,
 ) -> Correction<N> {
+    update_sequential_block_frozen(p, h, offset, r_diag, y, gate, 0)
+}
+
+/// [`update_sequential_block`] with the states of the bits of `frozen` not corrected (their
+/// gain zero; the covariance exact for that gain, as the Joseph form gives it). The frozen
+/// states must lie outside the measured block.
+pub fn update_sequential_block_frozen<const N: usize, const M: usize, const K: usize>(
+    p: &mut SMatrix<f64, N, N>,
+    h: &SMatrix<f64, M, K>,
+    offset: usize,
+    r_diag: &SVector<f64, M>,
+    y: &SVector<f64, M>,
+    gate: f64,
+    frozen: u32,
+) -> Correction<N> {
     debug_assert!(offset + K <= N);
     let mut u: SMatrix<f64, N, M> = p.fixed_view::<N, K>(0, offset) * h.transpose();
     let mut s: SMatrix<f64, M, M> = h * u.fixed_view::<K, M>(offset, 0);
@@ -223,12 +238,33 @@ pub fn update_sequential_block<const N: usize, const M: usize, const K: usize>(
         let k = ui / si;
         // Innovation of component i after the components before it have been applied.
         let yi = y[i] - (hi * dx.fixed_rows::<K>(offset))[0];
-        dx += k * yi;
-        for c in 0..N {
-            for r in 0..=c {
-                let v = p[(r, c)] - ui[r] * k[c];
-                p[(r, c)] = v;
-                p[(c, r)] = v;
+        if frozen == 0 {
+            dx += k * yi;
+            for c in 0..N {
+                for r in 0..=c {
+                    let v = p[(r, c)] - ui[r] * k[c];
+                    p[(r, c)] = v;
+                    p[(c, r)] = v;
+                }
+            }
+        } else {
+            // The gain of frozen states is zero: Joseph form with that gain,
+            // `(I − K'H)P(I − K'H)ᵀ + K' r K'ᵀ`, is `P − u uᵀ/s` except on the frozen block,
+            // which keeps its covariance (the update's other states are not frozen).
+            let is_frozen = |j: usize| frozen & (1 << j) != 0;
+            for j in 0..N {
+                if !is_frozen(j) {
+                    dx[j] += k[j] * yi;
+                }
+            }
+            for c in 0..N {
+                for r in 0..=c {
+                    if !(is_frozen(r) && is_frozen(c)) {
+                        let v = p[(r, c)] - ui[r] * k[c];
+                        p[(r, c)] = v;
+                        p[(c, r)] = v;
+                    }
+                }
             }
         }
         for j in (i + 1)..M {

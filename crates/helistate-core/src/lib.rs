@@ -26,6 +26,7 @@ pub mod paper;
 pub mod position;
 pub mod rotation;
 pub mod steady_state;
+pub mod vibration;
 
 pub use attitude::{AttitudeConfig, AttitudeFilter};
 pub use error::{Error, ErrorKind, Result};

@@ -326,3 +326,126 @@ fn a_clipped_axis_gets_the_clipped_noise_on_its_own_ned_axis() {
     off.clipped_accel_sigma = 0.0;
     assert!((after(off, 100, 0b111) - plain).abs().max() < 1e-15);
 }
+
+#[test]
+fn a_clipped_axis_learns_no_bias_and_keeps_its_bias_variance() {
+    // With the bias state, 10 s at rest with a GPS fix every 0.1 s, body x flagged clipped
+    // throughout: x's bias estimate stays 0 and its variance at its initial value (the
+    // frozen state's covariance is that of the Joseph form with a zero gain: the initial
+    // variance plus the bias random walk's σ²T), while y and z,
+    // which feel the same 0.2 m/s² error, learn theirs.
+    let cfg = PositionConfig {
+        estimate_accel_bias: true,
+        attitude_coupling_time: 0.0,
+        clipped_accel_sigma: 0.0,
+        ..distinct(0.0)
+    };
+    let run = |clipped: u8| {
+        let mut f = PositionFilter::<9>::new(cfg).unwrap();
+        f.update_gps(0.0, &[0.0; 3], &level()).unwrap();
+        let biased = [AT_REST[0] + 0.2, AT_REST[1] + 0.2, AT_REST[2] + 0.2];
+        for k in 1..=1000 {
+            let t = f64::from(k) / 100.0;
+            f.propagate_clipped(t, &biased, clipped, &level(), &Matrix3::zeros())
+                .unwrap();
+            if k % 10 == 0 {
+                f.update_gps(t, &[0.0; 3], &level()).unwrap();
+            }
+        }
+        f
+    };
+    let (free, frozen) = (run(0), run(0b001));
+    let b_free = free.nominal().unwrap().accel_bias;
+    let b_frozen = frozen.nominal().unwrap().accel_bias;
+    let s0 = cfg.initial_accel_bias_sigma * cfg.initial_accel_bias_sigma;
+    assert!(b_free.x > 0.01, "{b_free}");
+    assert_eq!(b_frozen.x, 0.0);
+    let walk = cfg.accel_bias_random_walk_density.powi(2) * 10.0;
+    assert!((frozen.covariance()[(6, 6)] - (s0 + walk)).abs() < 1e-15);
+    assert!(free.covariance()[(6, 6)] < 0.9 * s0);
+    // The other axes learn as if nothing clipped.
+    assert!((b_frozen.y - b_free.y).abs() < 1e-12 && (b_frozen.z - b_free.z).abs() < 1e-12);
+    // Still a covariance: symmetric, positive definite.
+    let p = frozen.covariance();
+    assert!((p - p.transpose()).abs().max() == 0.0);
+    assert!(p.cholesky().is_some());
+}
+
+#[test]
+fn the_attitude_coupling_sees_the_mean_force_not_the_vibration() {
+    // 40 m/s² of 26.6 Hz on body z over gravity, a 0.1 rad attitude σ: the coupling noise
+    // `G P_θ Gᵀ` is that of the mean force (g), not of the peaks (up to 5 g). After 10 s the
+    // horizontal velocity variances with the line are 6.7 % above those without (the 3 m/s²
+    // the first-order low-pass leaves of the line); with the instantaneous force, as before,
+    // they were 8.75× larger.
+    let cfg = distinct(10.0);
+    let p_theta = Matrix3::identity() * 1e-2;
+    let run = |amplitude: f64| {
+        let mut f = PositionFilter::<9>::new(cfg).unwrap();
+        f.update_gps(0.0, &[0.0; 3], &level()).unwrap();
+        for k in 1..=1000 {
+            let t = f64::from(k) / 100.0;
+            let z = AT_REST[2] + amplitude * (2.0 * core::f64::consts::PI * 26.6 * t).sin();
+            f.propagate(t, &[AT_REST[0], AT_REST[1], z], &level(), &p_theta)
+                .unwrap();
+        }
+        f.flush_covariance();
+        *f.covariance()
+    };
+    let (quiet, shaken) = (run(0.0), run(40.0));
+    for i in 3..6 {
+        let ratio = shaken[(i, i)] / quiet[(i, i)];
+        assert!((1.0..1.14).contains(&ratio), "axis {i}: {ratio}");
+    }
+}
+
+#[test]
+fn vibration_jitter_enters_the_output_covariance_and_the_gps_innovation() {
+    // 30 m/s² of 26.6 Hz on body z, 3 s at 100 Hz, then one GPS fix. With
+    // adaptive_accel_noise the output covariance is the filter's plus the measured jitter on
+    // the velocity and position blocks, the fix's innovation covariance holds the position
+    // jitter (its NIS is that of S = P + R + J_r), and without the option nothing changes.
+    let run = |adaptive: bool| {
+        let cfg = PositionConfig {
+            adaptive_accel_noise: adaptive,
+            ..distinct(0.0)
+        };
+        let mut f = PositionFilter::<6>::new(cfg).unwrap();
+        f.update_gps(0.0, &[0.0; 3], &level()).unwrap();
+        for k in 1..=300 {
+            let t = f64::from(k) / 100.0;
+            let z = AT_REST[2] + 30.0 * (2.0 * core::f64::consts::PI * 26.6 * t).sin();
+            f.propagate(t, &[AT_REST[0], AT_REST[1], z], &level(), &Matrix3::zeros())
+                .unwrap();
+        }
+        f
+    };
+    let (plain, adaptive) = (run(false), run(true));
+    let (jv, jr) = adaptive.vibration_jitter();
+    // Trapezoidal gain at 26.6 Hz sampled at 100 Hz, 0.76/ω: variance ≈ 0.0093 (m/s)².
+    assert!((jv[(2, 2)] / 0.0092 - 1.0).abs() < 0.05, "{jv}");
+    assert!(jr[(2, 2)] > 0.0 && jr[(2, 2)] < 1e-5, "{jr}");
+    assert_eq!(plain.vibration_jitter().0, Matrix3::zeros());
+    assert_eq!(plain.output_covariance(), *plain.covariance());
+    let d = adaptive.output_covariance() - adaptive.covariance();
+    // Exact but for the rounding of P + J.
+    let rounding = 4.0 * f64::EPSILON * adaptive.covariance().abs().max();
+    assert!((d.fixed_view::<3, 3>(3, 3) - jv).abs().max() < rounding);
+    assert!((d.fixed_view::<3, 3>(0, 0) - jr).abs().max() < rounding);
+    assert_eq!(d.fixed_view::<3, 3>(0, 3).into_owned(), Matrix3::zeros());
+    // The fix: NIS with the jitter in S.
+    let mut f = adaptive.clone();
+    f.advance_to(3.01, &level());
+    let y = Vector3::new(0.05, -0.03, 0.04) - f.nominal().unwrap().position;
+    let (_, jr) = f.vibration_jitter();
+    let s = f.covariance().fixed_view::<3, 3>(0, 0).into_owned()
+        + Matrix3::from_diagonal(&Vector3::new(0.09, 0.09, 0.64))
+        + Matrix3::from_diagonal(&jr.diagonal());
+    let want = y.dot(&(s.try_inverse().unwrap() * y));
+    let report = f.update_gps(3.01, &[0.05, -0.03, 0.04], &level()).unwrap();
+    assert!(
+        (report.nis / want - 1.0).abs() < 1e-9,
+        "{} vs {want}",
+        report.nis
+    );
+}

@@ -172,10 +172,20 @@ impl PyNavigator {
     #[getter]
     fn position_covariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let p = with_nav!(&self.inner, n => {
-            let c = n.position().covariance();
+            let c = n.position().output_covariance();
             DMatrix::from_column_slice(c.nrows(), c.ncols(), c.as_slice())
         });
         square(py, p)
+    }
+
+    /// Measured vibration jitter (velocity, position) covariances, NED.
+    #[getter]
+    fn vibration_jitter<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<JitterPair<'py>> {
+        let (v, r) = with_nav!(&self.inner, n => n.position().vibration_jitter());
+        jitter_pair(py, &v, &r)
     }
 
     #[getter]
@@ -325,10 +335,20 @@ impl PyPositionFilter {
     #[getter]
     fn covariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let p = with_pos!(&self.inner, f => {
-            let c = f.covariance();
+            let c = f.output_covariance();
             DMatrix::from_column_slice(c.nrows(), c.ncols(), c.as_slice())
         });
         square(py, p)
+    }
+
+    /// Measured vibration jitter (velocity, position) covariances, NED.
+    #[getter]
+    fn vibration_jitter<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<JitterPair<'py>> {
+        let (v, r) = with_pos!(&self.inner, f => f.vibration_jitter());
+        jitter_pair(py, &v, &r)
     }
 
     #[getter]
@@ -342,4 +362,17 @@ impl PyPositionFilter {
         let items = with_pos!(&self.inner, f => [("gps", f.gps_counters), ("gps_velocity", f.gps_velocity_counters)]);
         counters_dict(py, &items)
     }
+}
+
+/// Velocity and position jitter covariances, 3×3 arrays.
+type JitterPair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+
+/// The two 3×3 jitter covariances as arrays.
+fn jitter_pair<'py>(
+    py: Python<'py>,
+    v: &nalgebra::Matrix3<f64>,
+    r: &nalgebra::Matrix3<f64>,
+) -> PyResult<JitterPair<'py>> {
+    let m = |c: &nalgebra::Matrix3<f64>| DMatrix::from_column_slice(3, 3, c.as_slice());
+    Ok((square(py, m(v))?, square(py, m(r))?))
 }

@@ -322,6 +322,14 @@ fn emit<const N: usize>(
             .map_or(t, |tc| tc + nav.epoch()),
         dead_reckoning: to_xyzw(&dra.q),
     };
+    // The vibration jitter only exists with adaptive_accel_noise: no copy of P without it.
+    let with_jitter;
+    let covariance = if nav.position().config().adaptive_accel_noise {
+        with_jitter = nav.position().output_covariance();
+        &with_jitter
+    } else {
+        nav.position().covariance()
+    };
     let position = match (out.position.as_ref(), nav.dead_reckoning_position()) {
         (Some(p), Some(dr)) => {
             summary.first_position = summary.first_position.min(k);
@@ -329,7 +337,7 @@ fn emit<const N: usize>(
                 position: p.position.into(),
                 velocity: p.velocity.into(),
                 accel_bias: p.accel_bias.into(),
-                covariance: nav.position().covariance(),
+                covariance,
                 dead_reckoning_position: dr.position.into(),
                 dead_reckoning_velocity: dr.velocity.into(),
             })

@@ -80,6 +80,11 @@ pub struct EstimatorFields {
     pub max_specific_force: f64,
     /// Acceleration noise per sample [m/s²] of an axis flagged as clipped (0: flags ignored).
     pub clipped_accel_sigma: f64,
+    /// Count the measured vibration jitter as velocity and position error.
+    #[serde(deserialize_with = "strict_bool")]
+    pub adaptive_accel_noise: bool,
+    /// High-pass cut-off [Hz] above which acceleration counts as vibration.
+    pub vibration_cutoff: f64,
 }
 
 impl Default for EstimatorFields {
@@ -123,6 +128,8 @@ impl From<NavigatorConfig> for EstimatorFields {
             max_gyro_rate: a.max_gyro_rate,
             max_specific_force: p.max_specific_force,
             clipped_accel_sigma: p.clipped_accel_sigma,
+            adaptive_accel_noise: p.adaptive_accel_noise,
+            vibration_cutoff: p.vibration_cutoff,
         }
     }
 }
@@ -166,6 +173,8 @@ impl TryFrom<EstimatorFields> for NavigatorConfig {
                 covariance_period: f.covariance_period,
                 max_specific_force: f.max_specific_force,
                 clipped_accel_sigma: f.clipped_accel_sigma,
+                adaptive_accel_noise: f.adaptive_accel_noise,
+                vibration_cutoff: f.vibration_cutoff,
             },
             delays: SensorDelays {
                 gps: f.gps_delay,

@@ -46,6 +46,13 @@ pub struct PositionConfig {
     /// Acceleration noise per sample [m/s²] of an axis the accelerometer flags as clipped
     /// (0: clip flags ignored); default [`super::CLIPPED_ACCEL_SIGMA`], 0.5 g.
     pub clipped_accel_sigma: f64,
+    /// Measure the vibration jitter of the integrated accelerometer
+    /// ([`crate::vibration::VibrationMonitor`]) and count it as an error of the nominal
+    /// velocity and position: in the output covariance and in the GPS innovations' covariance.
+    pub adaptive_accel_noise: bool,
+    /// High-pass cut-off [Hz] of that measurement: acceleration faster than this is taken as
+    /// vibration (default [`crate::vibration::DEFAULT_VIBRATION_CUTOFF`], 1 Hz).
+    pub vibration_cutoff: f64,
 }
 
 /// Default [`PositionConfig::max_specific_force`]: ±32 g, beyond the ±16–24 g of common
@@ -101,6 +108,8 @@ impl PositionConfig {
             covariance_period: 0.01,
             max_specific_force: DEFAULT_MAX_SPECIFIC_FORCE,
             clipped_accel_sigma: super::CLIPPED_ACCEL_SIGMA,
+            adaptive_accel_noise: false,
+            vibration_cutoff: crate::vibration::DEFAULT_VIBRATION_CUTOFF,
         }
     }
 
@@ -177,6 +186,13 @@ impl PositionConfig {
             )?;
         }
         crate::attitude::config::covariance_period(self.covariance_period)?;
+        within(
+            "vibration_cutoff",
+            self.vibration_cutoff,
+            0.01,
+            100.0,
+            "0.01 <= cutoff <= 100 Hz",
+        )?;
         if self.estimate_accel_bias && self.attitude_coupling_time > 0.0 {
             // Measured: with a real bias present the 12-state combination is inconsistent
             // (bias errors of 3σ), so it is refused rather than shipped.

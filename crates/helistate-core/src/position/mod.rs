@@ -18,6 +18,7 @@ use crate::kalman::{
     self, ResetKind, SensorCounters, UpdateOutcome, UpdateReport, gate_thresholds,
 };
 use crate::rotation::{Quat, skew};
+use crate::vibration::VibrationMonitor;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 /// Which block a direct GPS measurement observes.
@@ -69,6 +70,16 @@ pub struct PositionFilter<const N: usize> {
     /// Accelerometer samples in `pending_dt`, and the body axes that clipped in it.
     pending_samples: u32,
     pending_clipped: u8,
+    /// Body axes that clipped since the last GPS update: their bias is not learnt from it.
+    clipped_since_update: u8,
+    /// Vibration jitter of the integrated accelerometer (with `adaptive_accel_noise`), and
+    /// the time of its last sample.
+    vibration: Option<(VibrationMonitor, f64)>,
+    /// Specific force low-passed at `vibration_cutoff` and the time of its last sample: the
+    /// attitude coupling's `[f×]`. A rotor line's instantaneous force times the tilt error
+    /// averages out within its period; counting its peaks would inflate the coupling noise
+    /// (by (1 + A/g)², 25× with 40 m/s² of 1/rev).
+    mean_force: Option<(Vector3<f64>, f64)>,
     rotation: Matrix3<f64>,
     /// Latest GPS position fix and latest GPS velocity (time, value), whatever their outcome.
     last_fix: Option<(f64, Vector3<f64>)>,
@@ -114,6 +125,12 @@ impl<const N: usize> PositionFilter<N> {
             pending_dt: 0.0,
             pending_samples: 0,
             pending_clipped: 0,
+            clipped_since_update: 0,
+            vibration: config.adaptive_accel_noise.then(|| {
+                let m = VibrationMonitor::new(config.vibration_cutoff, config.accel_noise_density);
+                (m, f64::NAN)
+            }),
+            mean_force: None,
             rotation: Matrix3::identity(),
             driving: Driving {
                 accel_psd: Matrix3::identity()
@@ -171,6 +188,30 @@ impl<const N: usize> PositionFilter<N> {
     /// Covariance of the error state `[δr, δu(, δb_a)]`.
     pub fn covariance(&self) -> &SMatrix<f64, N, N> {
         &self.p
+    }
+
+    /// The measured vibration jitter of velocity and position [(m/s)², m²], NED, that the
+    /// state does not model (zero without `adaptive_accel_noise`; see
+    /// [`crate::vibration`]).
+    pub fn vibration_jitter(&self) -> (Matrix3<f64>, Matrix3<f64>) {
+        match &self.vibration {
+            Some((m, _)) => m.jitter_ned(&self.rotation),
+            None => (Matrix3::zeros(), Matrix3::zeros()),
+        }
+    }
+
+    /// The covariance of the estimate's error: [`Self::covariance`] with the vibration jitter
+    /// added to the position and velocity blocks.
+    pub fn output_covariance(&self) -> SMatrix<f64, N, N> {
+        let mut p = self.p;
+        if self.vibration.is_some() {
+            let (v, r) = self.vibration_jitter();
+            let mut rr = p.fixed_view_mut::<3, 3>(0, 0);
+            rr += r;
+            let mut vv = p.fixed_view_mut::<3, 3>(3, 3);
+            vv += v;
+        }
+        p
     }
 
     /// Report of the most recent update.
@@ -260,6 +301,7 @@ impl<const N: usize> PositionFilter<N> {
             self.config.max_specific_force,
             "max_specific_force",
         )?;
+        let force = self.low_passed_force(t, accel);
         let Some(nominal) = self.nominal.as_mut() else {
             if let Some((t_prev, _)) = self.pending_accel {
                 time_after("accel.t", t, t_prev)?;
@@ -267,22 +309,43 @@ impl<const N: usize> PositionFilter<N> {
             self.pending_accel = Some((t, q * Vector3::from(*accel) + GRAVITY_NED));
             let r = *q.to_rotation_matrix().matrix();
             let rest = NominalPosition::new(t, Vector3::zeros(), Vector3::zeros(), None);
-            self.driving.coupling = coupling(&self.config, &r, accel, &rest, attitude_covariance);
+            self.driving.coupling = coupling(&self.config, &r, &force, &rest, attitude_covariance);
             return Ok(());
         };
         let dt = nominal.integrate_accel(t, accel, q)?;
+        if let Some((monitor, t_last)) = self.vibration.as_mut() {
+            monitor.update(&Vector3::from(*accel), t - *t_last);
+            *t_last = t;
+        }
         self.pending_dt += dt;
         self.pending_samples += 1;
         self.pending_clipped |= clipped & 0b111;
+        self.clipped_since_update |= clipped & 0b111;
         // As the attitude filter: the covariance steps over intervals of at least ¾ of
         // `covariance_period`, with the rotation and coupling noise of the latest sample.
         if self.pending_dt >= 0.75 * self.config.covariance_period {
             let r = *q.to_rotation_matrix().matrix();
-            self.driving.coupling = coupling(&self.config, &r, accel, nominal, attitude_covariance);
+            self.driving.coupling =
+                coupling(&self.config, &r, &force, nominal, attitude_covariance);
             self.rotation = r;
             self.flush_covariance();
         }
         Ok(())
+    }
+
+    /// The specific force low-passed (first order) at `vibration_cutoff`, with the sample
+    /// `accel` at `t` (the sample itself when there is no coupling, which alone uses it).
+    fn low_passed_force(&mut self, t: f64, accel: &[f64; 3]) -> Vector3<f64> {
+        let f = Vector3::from(*accel);
+        if self.config.attitude_coupling_time <= 0.0 {
+            return f;
+        }
+        let tau = 1.0 / (2.0 * core::f64::consts::PI * self.config.vibration_cutoff);
+        let (mean, t_last) = self.mean_force.get_or_insert((f, t));
+        let a = ((t - *t_last) / tau).clamp(0.0, 1.0);
+        *mean += (f - *mean) * a;
+        *t_last = t;
+        *mean
     }
 
     /// Applies the accelerometer intervals accumulated since the last covariance step
@@ -365,11 +428,14 @@ impl<const N: usize> PositionFilter<N> {
                     Direct::Position => z - nominal.position,
                     Direct::Velocity => z - nominal.velocity,
                 };
+                let (jitter_v, jitter_r) = self.vibration_jitter();
+                // The jitter is an error of the nominal state the filter does not model: to
+                // the measurement it is noise (diagonal, as the sequential update takes it).
                 let noise = match kind {
-                    Direct::Position => self.gps_noise(),
+                    Direct::Position => self.gps_noise() + jitter_r,
                     Direct::Velocity => {
                         let s = self.config.gps_velocity_sigma;
-                        Matrix3::identity() * (s * s)
+                        Matrix3::identity() * (s * s) + jitter_v
                     }
                 };
                 let report = self.update_block(offset, &y, &noise);
@@ -544,13 +610,20 @@ impl<const N: usize> PositionFilter<N> {
     fn update_block(&mut self, offset: usize, y: &Vector3<f64>, r: &Matrix3<f64>) -> UpdateReport {
         // GPS noise is diagonal: the sequential form of the same update, `H = [0 … I … 0]`.
         let h = Matrix3::identity();
-        let correction = kalman::update_sequential_block(
+        // A clipped axis's reading is the range, not the force: its bias is not learnt from
+        // the innovations it caused (PX4 EKF2 inhibits the bias of a clipping axis alike).
+        let frozen = match self.layout.bias {
+            Some(b) => u32::from(core::mem::take(&mut self.clipped_since_update)) << b,
+            None => 0,
+        };
+        let correction = kalman::update_sequential_block_frozen(
             &mut self.p,
             &h,
             offset,
             &r.diagonal(),
             y,
             self.gates[2],
+            frozen,
         );
         if let (Some(dx), Some(nominal)) = (correction.dx, self.nominal.as_mut()) {
             inject(&self.layout, nominal, &dx);
@@ -565,13 +638,13 @@ impl<const N: usize> PositionFilter<N> {
 fn coupling(
     c: &PositionConfig,
     r: &Matrix3<f64>,
-    accel: &[f64; 3],
+    force: &Vector3<f64>,
     nominal: &NominalPosition,
     attitude_covariance: &Matrix3<f64>,
 ) -> Option<(f64, Matrix3<f64>)> {
     let tau = c.attitude_coupling_time;
     (tau > 0.0).then(|| {
-        let g = r * skew(&(Vector3::from(*accel) - nominal.accel_bias));
+        let g = r * skew(&(force - nominal.accel_bias));
         (tau, g * attitude_covariance * g.transpose())
     })
 }

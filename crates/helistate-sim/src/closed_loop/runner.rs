@@ -557,14 +557,18 @@ fn nees<const N: usize>(nav: &Navigator<N>, history: &TruthHistory) -> ([f64; 2]
         let dr = truth.position - p.position;
         let dv = truth.velocity_ned - p.velocity;
         let e = Vector6::new(dr.x, dr.y, dr.z, dv.x, dv.y, dv.z);
-        let cov: Matrix6<f64> = position.covariance().fixed_view::<6, 6>(0, 0).into_owned();
+        let cov: Matrix6<f64> = position
+            .output_covariance()
+            .fixed_view::<6, 6>(0, 0)
+            .into_owned();
         out[1] = quadratic(&cov, &e);
         error[1] = dr.norm();
     }
     (out, error)
 }
 
-/// Standard deviations of `δθ`, `δr`, `δu` from the filters' covariance diagonals.
+/// Standard deviations of `δθ`, `δr`, `δu` from the filters' covariance diagonals (the
+/// position filter's with its vibration jitter).
 fn sigmas<const N: usize>(nav: &Navigator<N>) -> [f64; 9] {
     let mut out = [f64::NAN; 9];
     if nav.attitude().is_initialised() {
@@ -574,7 +578,7 @@ fn sigmas<const N: usize>(nav: &Navigator<N>) -> [f64; 9] {
         }
     }
     if nav.position().is_initialised() {
-        let p = nav.position().covariance();
+        let p = nav.position().output_covariance();
         for i in 0..6 {
             out[3 + i] = p[(i, i)].sqrt();
         }

@@ -1,0 +1,147 @@
+//! Vibration jitter: the part of the integrated accelerometer signal that is faster than the
+//! vehicle's motion, measured from the accelerometer itself (issue 12, docs/DESIGN.md §5.3).
+//!
+//! Rotor vibration shakes the IMU at 1/rev, N/rev and the tail rotor's harmonics (aliased
+//! where they lie above half the sample rate). The position filter integrates those lines
+//! into its velocity and position like any acceleration: a line of amplitude `A` at `ω` adds
+//! a velocity oscillation of amplitude `A/ω` and a position one of `A/ω²`. They are bounded
+//! (no random walk), and far too fast for GPS to correct, so inflating the white-noise
+//! density for them would make the filter over-cautious by orders of magnitude; ignoring them
+//! makes it over-confident (position NEES 14 instead of 6 in the closed loop with 60 m/s² of
+//! 1/rev). What they are is an error of the nominal velocity and position that the state does
+//! not model, of known size: the monitor measures it.
+//!
+//! Per body axis, the specific force is high-passed (first order, cut-off `f_c`) and
+//! leaky-integrated twice with the same time constant `τ = 1/(2π f_c)`: the velocity and
+//! position jitter, `H_v(s) = s/(s + 1/τ)²` and `H_r(s) = s/(s + 1/τ)³` from acceleration.
+//! Their covariances are exponential averages over [`AVERAGING_TIME`]. Of white noise of
+//! density `σ_a` (which the filter's covariance already carries) they would measure
+//! `σ_a² τ/4` and `σ_a² τ³/16` per axis (`(1/2π)∫|H|² dω`); that much of their trace is taken
+//! off. Lines below `f_c` (an alias close to a multiple of the sample rate, say) look like
+//! motion to this monitor, as to any: only a model of the rotor's spectrum would tell them
+//! apart.
+
+use nalgebra::{Matrix3, Vector3};
+
+/// Time constant [s] of the exponential averages of the jitter covariances: a few hundred
+/// periods of the slowest rotor line (5–10 Hz), short against a manoeuvre's changes of
+/// vibration.
+pub const AVERAGING_TIME: f64 = 2.0;
+
+/// Time constants the sections run before the averages start: the low-pass, a running mean
+/// until then, has converged on the mean force and the integrators have forgotten their start
+/// (a first sample on a 30 m/s² peak would otherwise leave a 1 m/s transient in the average).
+pub const WARM_UP: f64 = 5.0;
+
+/// Default [`crate::PositionConfig::vibration_cutoff`] [Hz]: below the 1/rev of any
+/// helicopter (6.4 Hz on an A109, 27 Hz on an X-Cell) and above most of a manoeuvre's
+/// acceleration content.
+pub const DEFAULT_VIBRATION_CUTOFF: f64 = 2.0;
+
+/// The jitter monitor of one accelerometer triad (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VibrationMonitor {
+    tau: f64,
+    /// Expected velocity and position jitter variance of the modelled white noise, per axis.
+    white: [f64; 2],
+    low: Vector3<f64>,
+    high: Vector3<f64>,
+    velocity: Vector3<f64>,
+    position: Vector3<f64>,
+    velocity_covariance: Matrix3<f64>,
+    position_covariance: Matrix3<f64>,
+    /// Time since the first sample; the averages start after [`WARM_UP`] time constants, as
+    /// running means (not from zero).
+    elapsed: f64,
+    started: bool,
+}
+
+impl VibrationMonitor {
+    /// A monitor with high-pass cut-off `cutoff` [Hz] (> 0) for an accelerometer whose white
+    /// noise density `accel_noise_density` [m/s²/√Hz] the filter models.
+    pub fn new(cutoff: f64, accel_noise_density: f64) -> Self {
+        let tau = 1.0 / (2.0 * core::f64::consts::PI * cutoff);
+        let q = accel_noise_density * accel_noise_density;
+        Self {
+            tau,
+            white: [q * tau / 4.0, q * tau * tau * tau / 16.0],
+            low: Vector3::zeros(),
+            high: Vector3::zeros(),
+            velocity: Vector3::zeros(),
+            position: Vector3::zeros(),
+            velocity_covariance: Matrix3::zeros(),
+            position_covariance: Matrix3::zeros(),
+            elapsed: 0.0,
+            started: false,
+        }
+    }
+
+    /// Takes a body specific-force sample `f` [m/s²] that follows the previous one by `dt` [s].
+    pub fn update(&mut self, f: &Vector3<f64>, dt: f64) {
+        if !self.started {
+            // The first sample is the low-pass's start: no step into the high-pass.
+            self.low = *f;
+            self.started = true;
+            return;
+        }
+        if dt <= 0.0 {
+            return;
+        }
+        // The leak and the low-pass are forward Euler, exact enough for dt ≪ τ (0.16 s at
+        // 1 Hz). The integrations are trapezoidal, as the filter's nominal (paper eq. 1): at
+        // a line near the sample rate their gain differs from 1/ω — 0.76/ω at 0.27 f_s, 0.1/ω
+        // at 0.47 f_s — and the jitter measured must be the one the nominal state has.
+        let a = (dt / self.tau).min(1.0);
+        self.elapsed += dt;
+        let warm_up = WARM_UP * self.tau;
+        self.low += (f - self.low) * a.max(dt / self.elapsed).min(1.0);
+        let high = f - self.low;
+        let velocity = self.velocity * (1.0 - a) + (high + self.high) * (0.5 * dt);
+        self.position = self.position * (1.0 - a) + (velocity + self.velocity) * (0.5 * dt);
+        self.high = high;
+        self.velocity = velocity;
+        let averaged = self.elapsed - warm_up;
+        if averaged <= 0.0 {
+            return;
+        }
+        let w = (dt / averaged.min(AVERAGING_TIME)).min(1.0);
+        average(&mut self.velocity_covariance, &self.velocity, w);
+        average(&mut self.position_covariance, &self.position, w);
+    }
+
+    /// Velocity and position jitter covariances [(m/s)², m²] in the body frame, beyond what
+    /// the modelled white noise gives.
+    pub fn jitter(&self) -> (Matrix3<f64>, Matrix3<f64>) {
+        (
+            beyond_white(&self.velocity_covariance, self.white[0]),
+            beyond_white(&self.position_covariance, self.white[1]),
+        )
+    }
+
+    /// The same in NED, through the body-to-NED rotation `r`.
+    pub fn jitter_ned(&self, r: &Matrix3<f64>) -> (Matrix3<f64>, Matrix3<f64>) {
+        let (v, p) = self.jitter();
+        (r * v * r.transpose(), r * p * r.transpose())
+    }
+}
+
+/// `c ← c + w (x xᵀ − c)`, on the upper triangle mirrored (symmetric by construction).
+fn average(c: &mut Matrix3<f64>, x: &Vector3<f64>, w: f64) {
+    for j in 0..3 {
+        for i in 0..=j {
+            let v = c[(i, j)] + w * (x[i] * x[j] - c[(i, j)]);
+            c[(i, j)] = v;
+            c[(j, i)] = v;
+        }
+    }
+}
+
+/// `c` scaled so that its trace loses `3 white` (zero if it has less): positive
+/// semi-definite whenever `c` is, unlike subtracting `white · I`.
+fn beyond_white(c: &Matrix3<f64>, white: f64) -> Matrix3<f64> {
+    let trace = c.trace();
+    if trace <= 3.0 * white {
+        return Matrix3::zeros();
+    }
+    c * (1.0 - 3.0 * white / trace)
+}
