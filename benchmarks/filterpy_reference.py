@@ -160,13 +160,25 @@ class CoupledPositionReference(PositionReference):
     ``φ_uc = τ(1 − e^{−Δt/τ})``, ``φ_rc = τ(Δt − φ_uc)``; ``Q_d`` adds to the accelerometer
     terms ``W Δt⁵/20, W Δt⁴/8, W Δt³/3`` (rr, ru, uu), ``W Δt³/6, W Δt²/2`` (rc, uc) and
     ``W Δt`` (cc) with ``W = 2Σ/τ``. The nominal adds its estimate ``ĉ``, decaying as
-    ``e^{−Δt/τ}``, to the kinematic acceleration at both ends of each step."""
+    ``e^{−Δt/τ}``, to the kinematic acceleration at both ends of each step. The ``f`` of
+    ``G`` is the specific force low-passed (first order, forward Euler, from the first sample)
+    at ``cutoff`` Hz, so that vibration peaks do not inflate ``Σ``."""
 
     def __init__(
-        self, sa: float, gps_sigma: float, v0_sigma: float, gate_3: float, tau: float, c0: float
+        self,
+        sa: float,
+        gps_sigma: float,
+        v0_sigma: float,
+        gate_3: float,
+        tau: float,
+        c0: float,
+        cutoff: float,
     ) -> None:
         super().__init__(sa, gps_sigma, v0_sigma, gate_3)
         self.tau, self.c0_sigma = tau, c0
+        self.force_tau = 1.0 / (2.0 * math.pi * cutoff)
+        self.f_mean: Array | None = None
+        self.f_t = 0.0
         self.kf = KalmanFilter(dim_x=9, dim_z=3)
         self.kf.H = np.hstack([np.eye(3), np.zeros((3, 6))])
         self.kf.R = gps_sigma**2 * np.eye(3)
@@ -174,6 +186,12 @@ class CoupledPositionReference(PositionReference):
 
     def accel_coupled(self, t: float, f: Array, q: Array, p_theta: Array) -> None:
         a = _rotate(q, f) + np.array([0.0, 0.0, 9.80665])
+        if self.f_mean is None:
+            self.f_mean = np.array(f, dtype=float)
+        else:
+            w = min(max((t - self.f_t) / self.force_tau, 0.0), 1.0)
+            self.f_mean = self.f_mean + (f - self.f_mean) * w
+        self.f_t = t
         if self.r is not None:
             a0 = a if self.a_prev is None else self.a_prev
             dt = t - self.t_prev
@@ -183,7 +201,7 @@ class CoupledPositionReference(PositionReference):
             self.u = self.u + ((a0 + c0) + (a + c1)) * dt / 2
             self.c = c1
             r_mat = np.column_stack([_rotate(q, e) for e in np.eye(3)])
-            g = r_mat @ skew(f)
+            g = r_mat @ skew(self.f_mean)
             w = 2.0 * (g @ p_theta @ g.T) / self.tau
             i3 = np.eye(3)
             phi_uc = self.tau * (1.0 - decay)
@@ -268,6 +286,7 @@ def run_navigation(rec: Any, cfg: Any, gates: tuple[float, float, float]) -> tup
             gates[2],
             tau,
             cfg.initial_accel_bias_sigma,
+            cfg.vibration_cutoff,
         )
     else:
         pos = PositionReference(

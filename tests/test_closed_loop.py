@@ -458,14 +458,15 @@ def _vibrating(base: Scenario, z_1p: float, z_tail: float = 0.0) -> Scenario:
 
 
 def test_clip_flags_keep_the_filter_honest_and_the_aircraft_flying() -> None:
-    # Part of issue 12 (without its adaptive noise, which is to come): the X-Cell with vertical
-    # vibration at main-rotor 1/rev and tail-rotor 1/rev (aliased to 23.9 Hz) on a ±8 g
-    # accelerometer. The filter inflates a clipped axis's noise (0.5 g per sample, PX4 EKF2's)
-    # on the NED axes it maps to. Measured over seeds 0–5:
-    # - 60 + 20 m/s²: position NEES 33.9–38.2 ignoring the flags, 13.8–15.2 with them (still
-    #   above 6: the unclipped vibration is unmodelled), RMS 0.098–0.108 m either way;
+    # Part of issue 12, the clip flags alone (adaptive noise off; tests/test_vibration.py has
+    # both): the X-Cell with vertical vibration at main-rotor 1/rev and tail-rotor 1/rev
+    # (aliased to 23.9 Hz) on a ±8 g accelerometer. The filter inflates a clipped axis's noise
+    # (0.5 g per sample, PX4 EKF2's) on the NED axes it maps to. Measured over seeds 0–5:
+    # - 60 + 20 m/s²: position NEES 35.7–41.9 ignoring the flags, 14.7–18.2 with them (still
+    #   above 6: the jitter of the unclipped vibration is what adaptive noise adds), RMS
+    #   0.097–0.112 m either way;
     # - 80 m/s²: ignoring the flags every seed loses the aircraft (7.0–8.7 s), with them every
-    #   seed flies the manoeuvre (NEES 19.5–22.3, RMS 0.17–0.20 m).
+    #   seed flies the manoeuvre (NEES 22.2–28.4, RMS 0.17–0.21 m).
     base = Scenario.paper("xcell")
     ignored = dataclasses.replace(base.estimator, clipped_accel_sigma=0.0)
     moderate = _vibrating(base, 60.0, 20.0)

@@ -83,7 +83,7 @@ class EstimatorConfig:
         adaptive_accel_noise: measure the vibration jitter of the integrated accelerometer
             (high-passed at ``vibration_cutoff``, leaky-integrated to velocity and position,
             averaged over 2 s) and count it as an error of the estimate: in the output
-            covariance and in the GPS innovations (docs/DESIGN.md §5.3). Off by default
+            covariance and in the GPS innovations (docs/DESIGN.md §4). Off by default
             (the paper's filters).
         vibration_cutoff: acceleration faster than this [Hz] counts as vibration (default 1).
 

@@ -3,11 +3,12 @@
 //! reckoning, f64) per IMU sample on the peers' input shapes — 200 Hz IMU for 600 s, GPS
 //! position and velocity at 5 Hz, compass and inclinometers at 50 Hz.
 //!
-//! `cargo run --release -p helistate-core --example peers_shape -- [coupled|seed|delayed]`:
+//! `cargo run --release -p helistate-core --example peers_shape -- [coupled|seed|delayed|adaptive]`:
 //! `coupled` is the default configuration (9 position states), `seed` the decoupled 6-state
 //! position filter, `delayed` the default with GPS position and velocity stamped 0.2 s after
 //! their time of validity and the filter told so (fusion horizon 0.2 s behind, output
-//! predictor). Prints ns per IMU sample and the navigator's size in bytes, buffers included.
+//! predictor), `adaptive` the default with `adaptive_accel_noise` (the vibration monitor).
+//! Prints ns per IMU sample and the navigator's size in bytes, buffers included.
 use helistate_core::navigator::{Navigator, NavigatorConfig};
 use std::time::Instant;
 
@@ -88,6 +89,10 @@ fn main() {
         "seed" => {
             cfg.position.attitude_coupling_time = 0.0;
             (run::<6>(&cfg, seconds), Navigator::<6>::buffer_bytes())
+        }
+        "adaptive" => {
+            cfg.position.adaptive_accel_noise = true;
+            (run::<9>(&cfg, seconds), Navigator::<9>::buffer_bytes())
         }
         "delayed" => {
             cfg.delays.gps = 0.2;

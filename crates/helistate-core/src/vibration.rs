@@ -1,5 +1,5 @@
 //! Vibration jitter: the part of the integrated accelerometer signal that is faster than the
-//! vehicle's motion, measured from the accelerometer itself (issue 12, docs/DESIGN.md §5.3).
+//! vehicle's motion, measured from the accelerometer itself (issue 12, docs/DESIGN.md §4).
 //!
 //! Rotor vibration shakes the IMU at 1/rev, N/rev and the tail rotor's harmonics (aliased
 //! where they lie above half the sample rate). The position filter integrates those lines

@@ -180,10 +180,7 @@ impl PyNavigator {
 
     /// Measured vibration jitter (velocity, position) covariances, NED.
     #[getter]
-    fn vibration_jitter<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<JitterPair<'py>> {
+    fn vibration_jitter<'py>(&self, py: Python<'py>) -> PyResult<JitterPair<'py>> {
         let (v, r) = with_nav!(&self.inner, n => n.position().vibration_jitter());
         jitter_pair(py, &v, &r)
     }
@@ -343,10 +340,7 @@ impl PyPositionFilter {
 
     /// Measured vibration jitter (velocity, position) covariances, NED.
     #[getter]
-    fn vibration_jitter<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<JitterPair<'py>> {
+    fn vibration_jitter<'py>(&self, py: Python<'py>) -> PyResult<JitterPair<'py>> {
         let (v, r) = with_pos!(&self.inner, f => f.vibration_jitter());
         jitter_pair(py, &v, &r)
     }

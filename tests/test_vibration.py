@@ -1,0 +1,106 @@
+"""Rotor vibration in the closed loop: with clip handling and adaptive accelerometer noise the
+position filter stays consistent (issue 12).
+
+The X-Cell flies the paper's manoeuvre with filter feedback and an IMU (100 Hz, ±8 g) shaken at
+main-rotor 1/rev (26.6 Hz), 2/rev (53.2 Hz: above the Nyquist frequency, sampled at its alias
+46.8 Hz) and tail-rotor 1/rev (123.9 Hz: aliased to 23.9 Hz), mostly vertically. Three
+amplitudes: ×1 (z: 20, 5, 5 m/s²), ×2, ×2.5, which clips the accelerometer's z (0.9 % of
+samples). Measured over seeds 0–99, position-filter ANEES after 3 s, ± its standard error:
+
+========  ======================  =====================  ====================
+case      clip flags + adaptive   neither                position RMS (both)
+========  ======================  =====================  ====================
+none      6.12 ± 0.12 (without)   —                      0.089 m
+×1        6.01 ± 0.13             9.11 ± 0.14            0.089 m
+×2        6.03 ± 0.12             18.06 ± 0.14           0.090 m
+×2.5      6.00 ± 0.12             24.90 ± 0.15           0.090 m
+========  ======================  =====================  ====================
+
+Without the adaptive noise the filter is over-confident by the velocity jitter of the lines
+(up to 0.14 m/s at ×2.5): its ANEES is 1.5–4× the state dimension, while its estimate (and so
+the RMS) is the same; the monitor only changes what the filter says about its error. Larger
+vibration (×3: 60 m/s² of 1/rev) loses the aircraft on some seeds whatever the filter does
+(the controller flies on the jittering estimate), so it is not part of the test.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import helistate
+from helistate.scenario import Scenario, VibrationSpec
+
+SEEDS = range(100)
+SETTLE = 3.0
+#: Per-unit line amplitudes [m/s²] (body x, y, z): main 1/rev, main 2/rev, tail 1/rev.
+UNIT = np.array([[2.0, 2.0, 20.0], [1.0, 1.0, 5.0], [1.0, 1.0, 5.0]])
+T_975_99 = 1.984217
+
+
+def _shaken(base: Scenario, scale: float) -> Scenario:
+    u = UNIT * scale
+    spec = VibrationSpec(
+        accel_main_1p=tuple(u[0]), accel_main_np=tuple(u[1]), accel_tail_1p=tuple(u[2])
+    )
+    imu = dataclasses.replace(base.sensors.imu, accel_range=8 * 9.80665, vibration=spec)
+    return base.replace(sensors=dataclasses.replace(base.sensors, imu=imu))
+
+
+def _runs(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, float]:
+    """Per-seed position ANEES and position RMS, and the fraction of clipped z samples."""
+    anees, rms, clipped = [], [], []
+    for seed in SEEDS:
+        r = helistate.simulate(scenario, "filter", seed)
+        k = r.t > SETTLE
+        anees.append(np.mean(r.nees[k, 1]))
+        e = r.estimate.position - r.truth.position
+        rms.append(np.sqrt(np.mean(np.sum(e * e, axis=1))))
+        clipped.append(np.mean(r.imu_clipped[:, 2]))
+    return np.array(anees), np.array(rms), float(np.mean(clipped))
+
+
+def _consistent(anees: np.ndarray) -> bool:
+    # As the paper Monte Carlo test (tests/test_closed_loop.py): a consistent filter's ANEES
+    # lies within t(0.975, 99)·SE of 6, with a 2 % model tolerance.
+    se = np.std(anees, ddof=1) / np.sqrt(len(anees))
+    return bool(abs(np.mean(anees) - 6.0) <= 0.02 * 6 + T_975_99 * se)
+
+
+@pytest.fixture(scope="module")
+def quiet() -> tuple[np.ndarray, np.ndarray]:
+    """The vibration-free runs with adaptive noise on: per-seed ANEES and RMS."""
+    base = Scenario.paper("xcell")
+    adaptive = dataclasses.replace(base.estimator, adaptive_accel_noise=True)
+    anees, rms, _ = _runs(base.replace(estimator=adaptive))
+    return anees, rms
+
+
+@pytest.mark.parametrize("scale", [1.0, 2.0, 2.5])
+def test_vibration_with_clip_flags_and_adaptive_noise_stays_consistent(
+    scale: float, quiet: tuple[np.ndarray, np.ndarray]
+) -> None:
+    quiet_rms = float(np.mean(quiet[1]))
+    base = Scenario.paper("xcell")
+    adaptive = dataclasses.replace(base.estimator, adaptive_accel_noise=True)
+    anees, rms, clipped = _runs(_shaken(base, scale).replace(estimator=adaptive))
+    assert _consistent(anees), (np.mean(anees), np.std(anees, ddof=1) / 10)
+    assert np.mean(rms) <= 2.0 * quiet_rms, (np.mean(rms), quiet_rms)
+    # The largest case does clip (measured 0.9 % of z samples), the others do not.
+    assert (clipped > 0.004) == (scale == 2.5), clipped
+    # Without either, the same runs are over-confident (measured 9.1, 18.1, 24.9): the
+    # test would see a filter that ignored the vibration.
+    blind = dataclasses.replace(base.estimator, clipped_accel_sigma=0.0)
+    anees_blind, _, _ = _runs(_shaken(base, scale).replace(estimator=blind))
+    assert np.mean(anees_blind) > 1.4 * 6.0, np.mean(anees_blind)
+
+
+def test_adaptive_noise_leaves_a_vibration_free_run_consistent(
+    quiet: tuple[np.ndarray, np.ndarray],
+) -> None:
+    # Manoeuvre accelerations above the 2 Hz cut-off count as jitter too, so the option makes
+    # a quiet run a little more cautious (measured ANEES 6.12 without, 5.94 with); it stays
+    # consistent.
+    assert _consistent(quiet[0]), np.mean(quiet[0])
