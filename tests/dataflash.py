@@ -56,9 +56,11 @@ def write_synthetic(
     lat0: float = 47.4,
     lon0: float = 8.5,
     params: dict[str, float] | None = None,
+    vibe: list[tuple[float, float, float, float, int]] | None = None,
 ) -> None:
     """A DataFlash log of a synthetic recording: PARM (``params``), IMU, MAG (a field with
-    dip), GPS, ATT."""
+    dip), GPS, ATT, and ``vibe`` rows (t [s], VibeX, VibeY, VibeZ, Clip) as VIBE of IMU 0
+    beside a VIBE of IMU 1 that the reader must skip."""
     from helistate import rotations
 
     w = Writer()
@@ -69,6 +71,11 @@ def write_synthetic(
     w.define("MAG", "QBfff", "TimeUS,I,MagX,MagY,MagZ")
     w.define("GPS", "QBBIHBfLLf", "TimeUS,I,Status,GMS,GWk,NSats,HDop,Lat,Lng,Alt")
     w.define("ATT", "Qfff", "TimeUS,Roll,Pitch,Yaw")
+    w.define("VIBE", "QBfffI", "TimeUS,IMU,VibeX,VibeY,VibeZ,Clip")
+    for t, x, y, z, clip in vibe or []:
+        us = round(t * 1e6) + 1_000_000
+        w.write("VIBE", us, 0, x, y, z, clip)
+        w.write("VIBE", us, 1, 99.0, 99.0, 99.0, 12345)
     field_ned = np.array([0.21, 0.0, 0.43])  # gauss, declination 0
     q = rec.truth_quaternion  # type: ignore[attr-defined]
     euler = np.degrees(rotations.to_euler(q))

@@ -303,6 +303,17 @@ def _montecarlo_into(args: argparse.Namespace, out: Path) -> list[Path]:
     return [fig, *written]
 
 
+def _notch(text: str) -> str:
+    """``--notch`` checked at parse time (argparse reports the ValueError as usage)."""
+    from helistate.io.notch import Notch
+
+    try:
+        Notch.parse(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return text
+
+
 def _replay(args: argparse.Namespace) -> int:
     with staged_output(args.out) as out:
         written = _replay_into(args, out)
@@ -314,7 +325,12 @@ def _replay_into(args: argparse.Namespace, out: Path) -> list[Path]:
     from helistate.config import EstimatorConfig
     from helistate.interactive import replay_plots
     from helistate.io import PseudoConfig, read_log
-    from helistate.plots import replay_attitude_figure, replay_position_figure
+    from helistate.io.notch import Notch
+    from helistate.plots import (
+        replay_attitude_figure,
+        replay_position_figure,
+        replay_vibration_figure,
+    )
     from helistate.replay import replay
     from helistate.report import (
         embedded_figure,
@@ -335,6 +351,7 @@ def _replay_into(args: argparse.Namespace, out: Path) -> list[Path]:
         PseudoConfig(declination_deg=args.declination),
         settle=args.settle,
         gps_delay=args.gps_delay,
+        notch=Notch.parse(args.notch) if args.notch else None,
     )
     d = r.metrics["delays"]
     print(f"      GPS delay {d['gps_s'] * 1e3:.0f} ms ({d['gps_source']})", flush=True)
@@ -360,6 +377,11 @@ def _replay_into(args: argparse.Namespace, out: Path) -> list[Path]:
     if r.estimate.position is not None:
         figures.append((out / "replay_position.png", "NED position: helistate, GPS, autopilot"))
         replay_position_figure(r, figures[-1][0])
+    if r.vibration is not None:
+        figures.append(
+            (out / "replay_vibration.png", "vibration and clipping of the raw IMU (ArduPilot VIBE)")
+        )
+        replay_vibration_figure(r, figures[-1][0])
     path = out / "replay.json"
     write_json(path, r.metrics)
     report = out / "report.html"
@@ -675,6 +697,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--gps-delay",
         type=_non_negative,
         help="GPS delay [s] (default: the log's own, e.g. EKF2_GPS_DELAY or GPS_DELAY_MS)",
+    )
+    rp.add_argument(
+        "--notch",
+        type=_notch,
+        metavar="HZ[:HARMONICS]",
+        help="notch gyro and accelerometer at HZ and its harmonics before the filters "
+        "(e.g. the rotor's 1/rev: 25:4 notches 25, 50, 75, 100 Hz, at their aliases)",
     )
     rp.set_defaults(func=_replay)
     al = command("allan", "Allan deviation of a static IMU recording, noise fit, config")

@@ -323,6 +323,58 @@ def replay_position_figure(r: ReplayResult, path: str | os.PathLike[str]) -> Non
     _save(fig, path)
 
 
+def replay_vibration_figure(r: ReplayResult, path: str | os.PathLike[str]) -> None:
+    """ArduPilot-style VIBE per body axis of the raw IMU with the guide's 30 and 60 m/s²
+    lines, and below it the clipped samples per axis (from the log's flags) or the
+    autopilot's clip counter, against time since the log's first IMU sample."""
+    from helistate.io.vibration import VIBE_FINE, VIBE_TROUBLE
+
+    m = r.vibration
+    assert m is not None
+    t0 = float(r.log.imu_t[0])
+    k = every_kth(len(m.t), REPLAY_POINTS)
+    fig, (top, bottom) = plt.subplots(
+        2, 1, figsize=(9, 6), sharex=True, gridspec_kw={"height_ratios": [2, 1]}
+    )
+    for i, axis in enumerate("xyz"):
+        top.plot(m.t[k] - t0, m.vibe[k, i], f"C{i}", lw=1.0, label=f"VIBE {axis}")
+    peak = float(m.vibe.max())
+    for level, style, words in (
+        (VIBE_FINE, "C1--", "fine below"),
+        (VIBE_TROUBLE, "C3--", "trouble above"),
+    ):
+        if peak > 0.3 * level:
+            top.axhline(level, color=style[:2], ls="--", lw=1.0, label=f"{words} {level:g} m/s²")
+    top.set_ylabel("VIBE [m/s²]")
+    top.grid(alpha=0.3)
+    top.legend(loc="upper right", fontsize=8)
+    clipped = r.log.accel_clipped
+    logged = r.log.vibration
+    if clipped is not None:
+        for i, axis in enumerate("xyz"):
+            bottom.plot(r.log.imu_t - t0, np.cumsum(clipped[:, i]), f"C{i}", lw=1.0, label=axis)
+        bottom.set_ylabel("clipped samples\n(cumulative)")
+        bottom.legend(loc="upper left", fontsize=8)
+    elif logged is not None and len(logged.t):
+        bottom.plot(logged.t - t0, logged.clips - logged.clips[0], "k", lw=1.0)
+        bottom.set_ylabel(f"clips\n({logged.source})")
+    else:
+        bottom.text(
+            0.5,
+            0.5,
+            "the log records no clipping",
+            ha="center",
+            va="center",
+            transform=bottom.transAxes,
+        )
+        bottom.set_yticks([])
+    bottom.grid(alpha=0.3)
+    bottom.set_xlabel("time since the log's first IMU sample [s]")
+    fig.suptitle(f"Replay: {os.path.basename(r.log.source)}, vibration (raw IMU)")
+    fig.tight_layout()
+    _save(fig, path)
+
+
 def allan_figure(c: Characterisation, unit: dict[str, str], path: str | os.PathLike[str]) -> None:
     """Log-log Allan deviation per axis with 1σ error bars (Lesage & Audoin), the fitted
     three-term model (dashed), the slope guides of its terms for the first axis of each

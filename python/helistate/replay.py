@@ -16,7 +16,14 @@ from helistate.estimate import Estimate, estimate
 from helistate.io.flightlog import FlightLog, Reference
 from helistate.io.magcal import fit_calibration
 from helistate.io.magnetic import Declination, field_check, log_declination
+from helistate.io.notch import Notch, notched
 from helistate.io.pseudo import PseudoConfig, pseudo_measurements_reported
+from helistate.io.vibration import (
+    VibrationMetrics,
+    vibration_metrics,
+    vibration_summary,
+    vibration_warnings,
+)
 from helistate.sensorlog import SensorLog
 
 
@@ -151,7 +158,9 @@ class ReplayResult:
         The configuration the filters ran with (the log's GPS delay filled in).
     metrics : dict
         Everything ``replay.json`` holds: differences to the autopilot and truth, NIS,
-        delays, heading, resets, counters, health, warnings.
+        delays, heading, vibration, resets, counters, health, warnings.
+    vibration : VibrationMetrics or None
+        Vibration of the raw IMU over time (before any notch).
     """
 
     log: FlightLog
@@ -160,6 +169,7 @@ class ReplayResult:
     attitude: Estimate
     config: EstimatorConfig
     metrics: dict[str, Any] = field(default_factory=dict)
+    vibration: VibrationMetrics | None = None
 
 
 #: Mean NIS this far from its degrees of freedom (either way) is worth a warning.
@@ -208,6 +218,7 @@ def replay(
     pseudo: PseudoConfig | None = None,
     settle: float = 2.0,
     gps_delay: float | None = None,
+    notch: Notch | None = None,
 ) -> ReplayResult:
     """Runs :func:`helistate.estimate` on the log's sensors (inclinometer and compass derived
     by :func:`pseudo_measurements`) and compares with the autopilot's estimate after
@@ -219,8 +230,12 @@ def replay(
     (:func:`helistate.io.magnetic.log_declination`), from the magnetometer calibrated against
     the log's own data where that fit is good (:func:`helistate.io.magcal.fit_calibration`).
     The metrics say which were used (``delays``, ``heading``: declination, calibration and
-    the field check, with the compass windows dropped), and what the filters did beyond
-    fusing (``resets``, ``counters``, ``health``)."""
+    the field check, with the compass windows dropped), what the IMU went through
+    (``vibration``: :func:`helistate.io.vibration.vibration_summary` of the raw IMU, with the
+    inclinometer windows its clipping cost), and what the filters did beyond fusing
+    (``resets``, ``counters``, ``health``). The log's clip flags reach the filter
+    (``SensorLog.accel_clipped``). With ``notch``, gyro and accelerometer are notched first
+    (:func:`helistate.io.notch.notched`)."""
     cfg = config or EstimatorConfig.replay()
     if gps_delay is None:
         delay, source = log_gps_delay(log)
@@ -228,6 +243,9 @@ def replay(
         delay, source = float(gps_delay), "given (--gps-delay)"
     cfg = dataclasses.replace(cfg, gps_delay=delay, gps_velocity_delay=delay)
     pseudo = pseudo or PseudoConfig()
+    shaking = vibration_metrics(log.imu_t, log.accel, log.gyro) if len(log.imu_t) > 1 else None
+    if notch is not None:
+        log = notched(log, notch)
     calibration = fit_calibration(log.mag) if pseudo.calibrate_magnetometer else None
     if calibration is not None and calibration.applied:
         log = dataclasses.replace(log, mag=calibration.apply(log.mag))
@@ -238,6 +256,7 @@ def replay(
     else:
         declination = Declination(pseudo.declination_deg, "given (--declination)")
     sensors, windows = pseudo_measurements_reported(log, pseudo)
+    clipped_windows = windows.pop("inclinometer_windows_clipped")
     if len(sensors.inclinometer[0]) == 0 or len(sensors.compass[0]) == 0:
         raise ValueError(
             f"{log.source}: no usable inclinometer/compass pseudo-measurements "
@@ -265,6 +284,13 @@ def replay(
             "field": {**field_check(log), **windows},
             "calibration": None if calibration is None else calibration.summary(),
         },
+        "vibration": None
+        if shaking is None
+        else {
+            **vibration_summary(log, shaking),
+            "inclinometer_windows_clipped": clipped_windows,
+            "notch_hz": None if notch is None else [*notch.sampled(_imu_rate(log))],
+        },
         "resets": [
             {"t": float(t), "kind": k} for t, k in zip(est.resets.t, est.resets.kind, strict=True)
         ],
@@ -272,6 +298,8 @@ def replay(
         "health": est.health,
     }
     metrics["warnings"] = [*log.warnings, *replay_warnings(metrics, len(log.gps_t))]
+    if metrics["vibration"] is not None:
+        metrics["warnings"] += vibration_warnings(metrics["vibration"])
     for name, ref in (("autopilot", log.autopilot), ("truth", log.truth)):
         if ref is None:
             continue
@@ -297,4 +325,8 @@ def replay(
             metrics["autopilot_vs_truth"]["position"] = position_difference(
                 a.position_t, a.position, log.truth, t0 + min(settle, 0.5 * span)
             )
-    return ReplayResult(log, sensors, est, att, cfg, metrics)
+    return ReplayResult(log, sensors, est, att, cfg, metrics, shaking)
+
+
+def _imu_rate(log: FlightLog) -> float:
+    return 1.0 / float(np.median(np.diff(log.imu_t)))

@@ -5,6 +5,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+from numpy.typing import NDArray
+
 from helistate._arrays import FloatArray
 
 
@@ -16,6 +19,21 @@ class Reference:
     quaternion: FloatArray  # [x, y, z, w], body → NED
     position_t: FloatArray | None = None
     position: FloatArray | None = None  # NED [m], about that estimator's own origin
+
+
+@dataclass(frozen=True)
+class LoggedVibration:
+    """The autopilot's own vibration and clipping record, as it logged it.
+
+    ``metric`` is ArduPilot's ``VIBE`` (``VibeX``, ``VibeY``, ``VibeZ``: the standard deviation
+    of the high-passed specific force, m/s², 3 columns) or PX4's ``vehicle_imu_status``
+    ``accel_vibration_metric`` (m/s², 1 column); ``clips`` the accelerometer clip count the
+    autopilot has accumulated by each sample, all axes together."""
+
+    t: FloatArray
+    metric: FloatArray
+    clips: FloatArray
+    source: str
 
 
 @dataclass(frozen=True)
@@ -45,6 +63,11 @@ class FlightLog:
     utc: float | None = None
     #: What the reader had to repair or skip, one sentence each (e.g. corrupt bytes).
     warnings: tuple[str, ...] = ()
+    #: Per IMU sample and body axis, whether the accelerometer clipped (PX4
+    #: ``sensor_combined.accelerometer_clipping``); ``None`` where the log does not say.
+    accel_clipped: NDArray[np.bool_] | None = None
+    #: The autopilot's vibration metric and clip counter, where it logged them.
+    vibration: LoggedVibration | None = None
 
     @property
     def duration(self) -> float:

@@ -5,7 +5,8 @@ magnetometer.
   vehicle that is not accelerating is ``f = Rᵀ(−g) = g [sin θ, −sin φ cos θ, −cos φ cos θ]``,
   so ``φ = atan2(−f_y, −f_z)`` and ``θ = atan2(f_x, √(f_y² + f_z²))``. Windows whose mean
   specific force departs from g by more than ``accel_gate`` (manoeuvres, vibration bursts) give
-  no sample.
+  no sample, and so does a window holding a sample the log flags as clipped (its mean is not
+  the force, whatever its norm).
 * Heading from the magnetometer, tilt-compensated with the same window's roll and pitch:
   ``m_level = R_y(θ) R_x(φ) m_body``, ``ψ = atan2(−m_level,y, m_level,x) + declination``,
   the declination given, else the one the log's autopilot used (:mod:`helistate.io.magnetic`),
@@ -104,7 +105,8 @@ def pseudo_measurements(log: FlightLog, config: PseudoConfig | None = None) -> S
 def pseudo_measurements_reported(
     log: FlightLog, config: PseudoConfig | None = None
 ) -> tuple[SensorLog, dict[str, int]]:
-    """:func:`pseudo_measurements` and how many compass windows it dropped as disturbed.
+    """:func:`pseudo_measurements` and how many compass windows it dropped as disturbed (and
+    inclinometer windows as clipped).
 
     Where the log has a fix and its magnetometer's dip agrees with the magnetic model's
     inclination overall (within ``DIP_TOLERANCE_DEG``), a window whose dip departs from the
@@ -123,6 +125,13 @@ def pseudo_measurements_reported(
     t0 = float(log.imu_t[0])
     win, wt, f = _window_means(log.imu_t, log.accel, t0, c.rate_hz)
     ok = np.abs(np.linalg.norm(f, axis=1) - G) < c.accel_gate
+    # A window with a clipped sample: its mean force is not the force, whatever its norm.
+    clipped_windows = 0
+    if log.accel_clipped is not None and log.accel_clipped.any():
+        hit = np.floor((log.imu_t[log.accel_clipped.any(axis=1)] - t0) * c.rate_hz)
+        bad = np.isin(win, hit.astype(np.int64))
+        clipped_windows = int(np.sum(bad & ok))
+        ok &= ~bad
     tilt = tilt_from_specific_force(f)
     incl_t, incl = wt[ok], tilt[ok]
     compass_t, compass = np.zeros(0), np.zeros(0)
@@ -150,9 +159,14 @@ def pseudo_measurements_reported(
     sensors = SensorLog(
         gyro=(log.imu_t, log.gyro),
         accel=(log.imu_t, log.accel),
+        accel_clipped=log.accel_clipped,
         inclinometer=(incl_t, incl),
         compass=(compass_t, compass),
         gps=(log.gps_t, log.gps) if len(log.gps_t) else None,
         gps_velocity=gps_vel,
     )
-    return sensors, {"compass_windows_dropped": dropped, "compass_windows": len(compass_t)}
+    return sensors, {
+        "compass_windows_dropped": dropped,
+        "compass_windows": len(compass_t),
+        "inclinometer_windows_clipped": clipped_windows,
+    }

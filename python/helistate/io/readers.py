@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from helistate._arrays import FloatArray
-from helistate.io.flightlog import FlightLog, Reference
+from helistate.io.flightlog import FlightLog, LoggedVibration, Reference
 from helistate.io.geodesy import geodetic_to_ned
 from helistate.io.sanity import sanitise
 
@@ -77,6 +77,12 @@ _ULOG_TOPICS: dict[str, list[str]] = {
         *_xyz("gyro_rad"),
         *_xyz("accelerometer_m_s2"),
         *_xyz("magnetometer_ga"),
+        "accelerometer_clipping",
+    ],
+    "vehicle_imu_status": [
+        "timestamp",
+        "accel_vibration_metric",
+        *[f"accel_clipping[{i}]" for i in range(3)],
     ],
     "vehicle_magnetometer": ["timestamp", *_xyz("magnetometer_ga")],
     **{
@@ -151,7 +157,21 @@ def read_ulog(path: str | os.PathLike[str]) -> FlightLog:
     t = sc["timestamp"] * _US
     gyro = np.column_stack([sc[f"gyro_rad[{i}]"] for i in range(3)])
     accel = np.column_stack([sc[f"accelerometer_m_s2[{i}]"] for i in range(3)])
-    t, gyro, accel = _sorted(t, gyro, accel)
+    # PX4's bits: 1 x, 2 y, 4 z (sensor_combined.msg ACCELEROMETER_CLIPPING_*), body axes.
+    bits = sc.get("accelerometer_clipping", np.zeros(len(t))).astype(np.int64)
+    flags = np.column_stack([(bits >> i) & 1 for i in range(3)]).astype(np.float64)
+    t, gyro, accel, flags = _sorted(t, gyro, accel, flags)
+    clipped = flags > 0 if "accelerometer_clipping" in sc else None
+    vibration = None
+    if "vehicle_imu_status" in topics and "accel_vibration_metric" in topics["vehicle_imu_status"]:
+        st = topics["vehicle_imu_status"]
+        counts = sum(
+            st.get(f"accel_clipping[{i}]", np.zeros(len(st["timestamp"]))) for i in range(3)
+        )
+        vt, metric, counts = _sorted(
+            st["timestamp"] * _US, st["accel_vibration_metric"][:, None], np.asarray(counts)
+        )
+        vibration = LoggedVibration(vt, metric, counts, "PX4 vehicle_imu_status")
 
     if "vehicle_magnetometer" in topics:
         vm = topics["vehicle_magnetometer"]
@@ -220,6 +240,8 @@ def read_ulog(path: str | os.PathLike[str]) -> FlightLog:
         origin=origin,
         utc=utc,
         warnings=tuple(notes),
+        accel_clipped=clipped,
+        vibration=vibration,
     )
 
 
@@ -403,6 +425,7 @@ def read_dataflash(path: str | os.PathLike[str]) -> FlightLog:
         "XKF1": ("PN", "PE", "PD"),
     }
     rows: dict[str, list[tuple[float, ...]]] = {k: [] for k in wanted}
+    vibe: list[tuple[float, ...]] = []
     seen: set[str] = set()
     params: dict[str, float] = {}
     try:
@@ -411,6 +434,14 @@ def read_dataflash(path: str | os.PathLike[str]) -> FlightLog:
             seen.add(kind)
             if kind == "PARM":
                 params[str(msg.Name)] = float(msg.Value)
+                continue
+            if kind == "VIBE":
+                # ArduPilot ≥ 4.1 logs one VIBE per IMU (field IMU) with one Clip counter;
+                # older ones a single VIBE with Clip0..Clip2, one per IMU.
+                if getattr(msg, "IMU", 0) != 0:
+                    continue
+                clips = getattr(msg, "Clip", getattr(msg, "Clip0", 0))
+                vibe.append((msg.TimeUS * _US, msg.VibeX, msg.VibeY, msg.VibeZ, clips))
                 continue
             if kind not in wanted:
                 continue
@@ -444,11 +475,17 @@ def read_dataflash(path: str | os.PathLike[str]) -> FlightLog:
         at, q = _sorted(att[:, 0], _euler_deg_to_xyzw(att[:, 1], att[:, 2], att[:, 3]))
         pt, pn = _sorted(pos[:, 0], pos[:, 1:]) if len(pos) else (None, None)
         autopilot = Reference(at, q, pt, pn)
+    vibration = None
+    if vibe:
+        v = np.array(vibe, dtype=np.float64)
+        vt, metric, clips = _sorted(v[:, 0], v[:, 1:4], v[:, 4])
+        vibration = LoggedVibration(vt, metric, clips, "ArduPilot VIBE")
     return FlightLog(
         source=str(path),
         imu_t=imu_t,
         gyro=imu_v[:, 0:3],
         accel=imu_v[:, 3:6],
+        vibration=vibration,
         mag_t=mag_t,
         mag=mag_v,
         gps_t=gps_t,

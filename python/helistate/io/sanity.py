@@ -71,7 +71,7 @@ def sanitise(log: FlightLog) -> FlightLog:
     imu_ok = np.abs(log.gyro).max(axis=1, initial=0.0) <= MAX_GYRO_RATE
     imu_ok &= np.abs(log.accel).max(axis=1, initial=0.0) <= MAX_SPECIFIC_FORCE
     imu_ok &= np.isfinite(log.imu_t)
-    imu_t, gyro, accel = log.imu_t, log.gyro, log.accel
+    imu_t, gyro, accel, clipped = log.imu_t, log.gyro, log.accel, log.accel_clipped
     if not imu_ok.all():
         notes.append(
             f"{name}: dropped {_count(int((~imu_ok).sum()), 'IMU sample')} that were not "
@@ -79,6 +79,7 @@ def sanitise(log: FlightLog) -> FlightLog:
             f"{MAX_SPECIFIC_FORCE:g} m/s²)"
         )
         imu_t, gyro, accel = imu_t[imu_ok], gyro[imu_ok], accel[imu_ok]
+        clipped = None if clipped is None else clipped[imu_ok]
 
     start, stop, gap = _segment(imu_t)
     if stop - start < len(imu_t):
@@ -89,6 +90,7 @@ def sanitise(log: FlightLog) -> FlightLog:
             f"s, and dropped {_count(dropped, 'IMU sample')} outside it"
         )
         imu_t, gyro, accel = imu_t[start:stop], gyro[start:stop], accel[start:stop]
+        clipped = None if clipped is None else clipped[start:stop]
     lo, hi = (imu_t[0] - 1.0, imu_t[-1] + 1.0) if len(imu_t) else (np.inf, -np.inf)
 
     def window(t: FloatArray) -> NDArray[np.bool_]:
@@ -145,6 +147,7 @@ def sanitise(log: FlightLog) -> FlightLog:
         imu_t=imu_t,
         gyro=gyro,
         accel=accel,
+        accel_clipped=clipped,
         mag_t=log.mag_t[mag_ok],
         mag=log.mag[mag_ok],
         gps_t=log.gps_t[gps_ok],
