@@ -250,3 +250,34 @@ def test_read_sensor_log() -> None:
     assert helistate.read_sensor_log is read_sensor_log
     e = helistate.estimate(a, helistate.EstimatorConfig.replay())
     assert e.position is not None
+
+
+#: Covariance matching on the real logs (issue 12), measured: mean NIS / dof after matching
+#: 0.42–1.6 (before: 0.0004–3.2), and the roll/pitch RMS difference to the autopilot after /
+#: before, per log.
+MATCHING = {
+    "pyulog/sample.ulg": 2.04,  # 0.083° → 0.116°, 0.055° → 0.112°: the gate now rejects 18
+    # inclinometer windows of hand-held acceleration
+    "pyulog/sample_px4_events.ulg": 1.13,  # 0.034° → 0.038°, 0.053° → 0.055°
+    "trex550_sysid_px4log/2016-09-08_10_32_26.px4log": 1.02,  # 0.461° → 0.466°, 0.273° → 0.268°
+    "trex550_sysid_px4log/sess005_log001.px4log": 1.06,  # 1.971° → 2.071°, 1.987° → 1.789°
+}
+
+
+@pytest.mark.parametrize("name", sorted(MATCHING))
+def test_covariance_matching_brings_the_nis_to_its_dof(name: str) -> None:
+    # Not yet the issue's "without worsening the tilt": on quiet logs the tilt moves by a few
+    # hundredths of a degree, on sample.ulg it doubles (to 0.11°). Bounds: NIS within a factor
+    # 2.5 of the dof (measured 2.4 at worst, GPS of sample_px4_events), tilt ratio 1.1× the
+    # measured one.
+    log = read_log(DATA / name)
+    plain, matched = replay(log), replay(log, adapt_noise=True)
+    for sensor, s in matched.metrics["nis"].items():
+        ratio = s["nis_mean"] / s["dof"]
+        assert 1 / 2.5 <= ratio <= 2.5, (sensor, ratio)
+    worst = max(
+        rms(matched.metrics["vs_autopilot"], a) / rms(plain.metrics["vs_autopilot"], a)
+        for a in ("roll", "pitch")
+    )
+    assert worst <= 1.1 * MATCHING[name], worst
+    assert matched.metrics["adapted_noise"]["runs"] >= 2

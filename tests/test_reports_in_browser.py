@@ -86,11 +86,11 @@ CASES: dict[str, tuple[Callable[[Path], list[str]], int, int]] = {
             "replay",
             str(shared_data() / "pyulog" / "sample_logging_tagged_and_default_params.ulg"),
         ],
-        2,
+        3,  # attitude, position, vibration
         13,
     ),
     "campaign": (lambda tmp: ["campaign", str(campaign_file(tmp)), "--serial", "--quiet"], 2, 0),
-    "replay_bin": (lambda tmp: ["replay", str(synthetic_bin(tmp))], 2, 13),
+    "replay_bin": (lambda tmp: ["replay", str(synthetic_bin(tmp))], 3, 13),
     "allan_xio": (
         lambda _: [
             "allan",

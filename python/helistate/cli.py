@@ -352,6 +352,7 @@ def _replay_into(args: argparse.Namespace, out: Path) -> list[Path]:
         settle=args.settle,
         gps_delay=args.gps_delay,
         notch=Notch.parse(args.notch) if args.notch else None,
+        adapt_noise=args.adapt_noise,
     )
     d = r.metrics["delays"]
     print(f"      GPS delay {d['gps_s'] * 1e3:.0f} ms ({d['gps_source']})", flush=True)
@@ -397,7 +398,9 @@ def _replay_into(args: argparse.Namespace, out: Path) -> list[Path]:
             *(embedded_figure(f, c) for f, c in figures),
         ],
         f"helistate replay {args.log} --out {args.out}"
-        + (f" --config {args.config}" if args.config else ""),
+        + (f" --config {args.config}" if args.config else "")
+        + (f" --notch {args.notch}" if args.notch else "")
+        + (" --adapt-noise" if args.adapt_noise else ""),
         configuration=[("Estimator configuration", r.config.toml_text())],
         head=head,
         warnings=r.metrics["warnings"],
@@ -704,6 +707,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="HZ[:HARMONICS]",
         help="notch gyro and accelerometer at HZ and its harmonics before the filters "
         "(e.g. the rotor's 1/rev: 25:4 notches 25, 50, 75, 100 Hz, at their aliases)",
+    )
+    rp.add_argument(
+        "--adapt-noise",
+        action="store_true",
+        help="match each filter's noise to its innovations (mean NIS to its dof) by rerunning "
+        "(replay.json's adapted_noise gives the settings found)",
     )
     rp.set_defaults(func=_replay)
     al = command("allan", "Allan deviation of a static IMU recording, noise fit, config")

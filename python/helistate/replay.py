@@ -212,6 +212,79 @@ def replay_warnings(metrics: dict[str, Any], gps_fixes: int) -> list[str]:
     return out
 
 
+#: Per filter: its process-noise densities, and its aiding sensors (of
+#: :func:`nis_statistics`) with their noise settings.
+MATCHED_FILTERS: dict[str, tuple[tuple[str, ...], dict[str, tuple[str, ...]]]] = {
+    "attitude": (
+        ("gyro_rate_noise_density", "gyro_rate_random_walk_density"),
+        {"inclinometer": ("inclinometer_sigma",), "compass": ("compass_sigma",)},
+    ),
+    "position": (
+        ("accel_noise_density", "accel_bias_random_walk_density"),
+        {"gps": ("gps_sigma", "gps_vertical_sigma"), "gps_velocity": ("gps_velocity_sigma",)},
+    ),
+}
+#: Covariance matching stops once every mean NIS is within this factor of its dof.
+MATCHED = 1.25
+#: The sensors of one filter are brought within this factor of each other by their own σ.
+SPREAD = 1.5
+#: At most this many runs, and variances change by at most this factor per run.
+MATCHING_RUNS = 10
+MAX_STEP = 100.0
+
+
+def matched_noise(
+    cfg: EstimatorConfig, nis: dict[str, dict[str, float]], damping: float = 1.0
+) -> tuple[EstimatorConfig, dict[str, float]]:
+    """One step of innovation-based covariance matching (Mehra 1970; Mohamed & Schwarz 1999,
+    *J. Geodesy* 73) that keeps the estimate: per filter, its process noise and all its
+    aiding noise are scaled by one factor λ, the samples-weighted geometric mean of its
+    sensors' mean NIS / dof. Scaling Q and R together scales P and S alike and leaves the
+    gains, and so the estimate, as they were (but for the initial covariance's transient),
+    while the NIS comes to its dof. Only a sensor whose own factor is more than ``SPREAD``
+    from λ has its σ moved, as far as that band. Each step is taken to the power
+    ``damping`` (1: the whole step). Returns the configuration and each
+    sensor's mean NIS / dof it was computed from (sensors with fewer than 10 samples or no
+    finite NIS are left out)."""
+    changes: dict[str, float] = {}
+    factors: dict[str, float] = {}
+    for process, sensors in MATCHED_FILTERS.values():
+        own = {
+            n: (nis[n]["nis_mean"] / nis[n]["dof"], nis[n]["samples"])
+            for n in sensors
+            if n in nis and nis[n]["samples"] >= 10 and np.isfinite(nis[n]["nis_mean"])
+        }
+        if not own:
+            continue
+        weights = np.array([w for _, w in own.values()], dtype=float)
+        logs = np.log(np.clip([f for f, _ in own.values()], 1 / MAX_STEP, MAX_STEP))
+        lam = float(np.exp(damping * np.sum(weights * logs) / np.sum(weights)))
+        for f in process:
+            changes[f] = getattr(cfg, f) * np.sqrt(lam)
+        for n, (factor, _) in own.items():
+            factors[n] = factor
+            rest = float(np.clip(factor, 1 / MAX_STEP, MAX_STEP)) ** damping / lam
+            extra = rest / float(np.clip(rest, 1 / SPREAD, SPREAD))
+            for f in sensors[n]:
+                changes[f] = getattr(cfg, f) * np.sqrt(lam * extra)
+    return dataclasses.replace(cfg, **changes), factors
+
+
+def _matched(factors: dict[str, float]) -> bool:
+    """Whether every filter's sensors are matched: their geometric mean within ``MATCHED``
+    of 1 and each within ``SPREAD`` of it (2 % of slack for the last step's rounding)."""
+    for _, sensors in MATCHED_FILTERS.values():
+        own = [factors[n] for n in sensors if n in factors]
+        if not own:
+            continue
+        lam = float(np.exp(np.mean(np.log(own))))
+        if not 1 / MATCHED <= lam <= MATCHED:
+            return False
+        if any(not 1 / (1.02 * SPREAD) <= f / lam <= 1.02 * SPREAD for f in own):
+            return False
+    return True
+
+
 def replay(
     log: FlightLog,
     config: EstimatorConfig | None = None,
@@ -219,6 +292,7 @@ def replay(
     settle: float = 2.0,
     gps_delay: float | None = None,
     notch: Notch | None = None,
+    adapt_noise: bool = False,
 ) -> ReplayResult:
     """Runs :func:`helistate.estimate` on the log's sensors (inclinometer and compass derived
     by :func:`pseudo_measurements`) and compares with the autopilot's estimate after
@@ -235,7 +309,10 @@ def replay(
     inclinometer windows its clipping cost), and what the filters did beyond fusing
     (``resets``, ``counters``, ``health``). The log's clip flags reach the filter
     (``SensorLog.accel_clipped``). With ``notch``, gyro and accelerometer are notched first
-    (:func:`helistate.io.notch.notched`)."""
+    (:func:`helistate.io.notch.notched`). With ``adapt_noise``, the filters' noise is matched
+    to their innovations (:func:`matched_noise`, repeated until every mean NIS is within
+    ``MATCHED`` of its dof, at most ``MATCHING_RUNS`` runs); ``adapted_noise`` in the metrics
+    gives the settings before and after."""
     cfg = config or EstimatorConfig.replay()
     if gps_delay is None:
         delay, source = log_gps_delay(log)
@@ -262,13 +339,49 @@ def replay(
             f"{log.source}: no usable inclinometer/compass pseudo-measurements "
             "(the specific force never came within accel_gate of g)"
         )
+    attitude_only = SensorLog(
+        gyro=sensors.gyro, inclinometer=sensors.inclinometer, compass=sensors.compass
+    )
     est = estimate(sensors, cfg)
     # Attitude over the whole log: the attitude filter never sees GPS, so running it without
     # the position streams gives the same attitude, from its own (earlier) start.
-    att = estimate(
-        SensorLog(gyro=sensors.gyro, inclinometer=sensors.inclinometer, compass=sensors.compass),
-        cfg,
-    )
+    att = estimate(attitude_only, cfg)
+    adapted: dict[str, Any] | None = None
+    if adapt_noise:
+        before = {
+            f: getattr(cfg, f)
+            for process, sensors in MATCHED_FILTERS.values()
+            for f in (*process, *(g for fields in sensors.values() for g in fields))
+        }
+        passes, damping, side = 1, 1.0, 0.0
+        while passes < MATCHING_RUNS:
+            nis = nis_statistics(est if est.position is not None else att)
+            # The NIS of a sensor whose error is not white (a GPS or accelerometer bias) is
+            # not proportional to its σ: a step that overshoots is halved, as a bisection.
+            total = float(
+                sum(
+                    np.log(x["nis_mean"] / x["dof"])
+                    for x in nis.values()
+                    if x["samples"] >= 10 and np.isfinite(x["nis_mean"])
+                )
+            )
+            if side * total < 0:
+                damping *= 0.5
+            side = total
+            candidate, factors = matched_noise(cfg, nis, damping)
+            if _matched(factors):
+                break
+            cfg = candidate
+            est, att = estimate(sensors, cfg), estimate(attitude_only, cfg)
+            passes += 1
+        adapted = {
+            "runs": passes,
+            "settings": {
+                f: {"configured": v, "matched": getattr(cfg, f)}
+                for f, v in before.items()
+                if getattr(cfg, f) != v
+            },
+        }
     since = float(att.t[0]) + settle
     metrics: dict[str, Any] = {
         "source": log.source,
@@ -278,6 +391,7 @@ def replay(
         "nis": nis_statistics(est if est.position is not None else att),
         "has_position": est.position is not None,
         "delays": {"gps_s": delay, "gps_source": source},
+        "adapted_noise": adapted,
         "heading": {
             "declination_deg": declination.degrees,
             "declination_source": declination.source,
