@@ -246,7 +246,7 @@ def matched_noise(
     ``damping`` (1: the whole step). Returns the configuration and each
     sensor's mean NIS / dof it was computed from (sensors with fewer than 10 samples or no
     finite NIS are left out)."""
-    changes: dict[str, float] = {}
+    changes: dict[str, Any] = {}
     factors: dict[str, float] = {}
     for process, sensors in MATCHED_FILTERS.values():
         own = {
@@ -260,13 +260,13 @@ def matched_noise(
         logs = np.log(np.clip([f for f, _ in own.values()], 1 / MAX_STEP, MAX_STEP))
         lam = float(np.exp(damping * np.sum(weights * logs) / np.sum(weights)))
         for f in process:
-            changes[f] = getattr(cfg, f) * np.sqrt(lam)
+            changes[f] = getattr(cfg, f) * float(np.sqrt(lam))
         for n, (factor, _) in own.items():
             factors[n] = factor
             rest = float(np.clip(factor, 1 / MAX_STEP, MAX_STEP)) ** damping / lam
             extra = rest / float(np.clip(rest, 1 / SPREAD, SPREAD))
             for f in sensors[n]:
-                changes[f] = getattr(cfg, f) * np.sqrt(lam * extra)
+                changes[f] = getattr(cfg, f) * float(np.sqrt(lam * extra))
     return dataclasses.replace(cfg, **changes), factors
 
 
