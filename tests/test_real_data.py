@@ -253,31 +253,51 @@ def test_read_sensor_log() -> None:
 
 
 #: Covariance matching on the real logs (issue 12), measured: mean NIS / dof after matching
-#: 0.42–1.6 (before: 0.0004–3.2), and the roll/pitch RMS difference to the autopilot after /
-#: before, per log.
+#: 0.39–1.04 (before: 0.0004–3.2), and the worse of the roll and pitch RMS differences to the
+#: autopilot after / before, per log.
 MATCHING = {
-    "pyulog/sample.ulg": 2.04,  # 0.083° → 0.116°, 0.055° → 0.112°: the gate now rejects 18
-    # inclinometer windows of hand-held acceleration
-    "pyulog/sample_px4_events.ulg": 1.13,  # 0.034° → 0.038°, 0.053° → 0.055°
-    "trex550_sysid_px4log/2016-09-08_10_32_26.px4log": 1.02,  # 0.461° → 0.466°, 0.273° → 0.268°
-    "trex550_sysid_px4log/sess005_log001.px4log": 1.06,  # 1.971° → 2.071°, 1.987° → 1.789°
+    # 0.083° → 0.116°, 0.055° → 0.112°: with honest noise the 99.99 % gate rejects 18
+    # inclinometer windows of hand-held acceleration (with the gate off the tilt is the
+    # unmatched one to the last digit, 0.083°, 0.055°).
+    "pyulog/sample.ulg": 2.04,
+    "pyulog/sample_px4_events.ulg": 1.00,  # 0.034°, 0.053° both ways
+    "trex550_sysid_px4log/2016-09-08_10_32_26.px4log": 0.98,  # 0.461° → 0.450°, 0.273° → 0.247°
+    "trex550_sysid_px4log/sess005_log001.px4log": 1.044,  # 1.971° → 2.057°, 1.987° → 1.717°
 }
 
 
 @pytest.mark.parametrize("name", sorted(MATCHING))
 def test_covariance_matching_brings_the_nis_to_its_dof(name: str) -> None:
-    # Not yet the issue's "without worsening the tilt": on quiet logs the tilt moves by a few
-    # hundredths of a degree, on sample.ulg it doubles (to 0.11°). Bounds: NIS within a factor
-    # 2.5 of the dof (measured 2.4 at worst, GPS of sample_px4_events), tilt ratio 1.1× the
-    # measured one.
+    # Bounds: NIS within a factor 2.7 of the dof (measured 0.39 at worst: the GPS of
+    # sample_px4_events, whose NIS jumps from 0.46 to 16 between σ 25.5 and 23.2 mm as the
+    # gate starts rejecting; every other sensor 0.87–1.04), the tilt ratio 1.05× the measured
+    # one. The issue's "without worsening the tilt" holds on three of these four, not on
+    # sample.ulg.
     log = read_log(DATA / name)
     plain, matched = replay(log), replay(log, adapt_noise=True)
     for sensor, s in matched.metrics["nis"].items():
         ratio = s["nis_mean"] / s["dof"]
-        assert 1 / 2.5 <= ratio <= 2.5, (sensor, ratio)
+        assert 1 / 2.7 <= ratio <= 2.7, (sensor, ratio)
+        if sensor != "gps":
+            assert 0.8 <= ratio <= 1.25, (sensor, ratio)
     worst = max(
         rms(matched.metrics["vs_autopilot"], a) / rms(plain.metrics["vs_autopilot"], a)
         for a in ("roll", "pitch")
     )
-    assert worst <= 1.1 * MATCHING[name], worst
+    assert worst <= 1.05 * MATCHING[name], worst
     assert matched.metrics["adapted_noise"]["runs"] >= 2
+
+
+def test_matched_noise_leaves_the_tilt_where_the_gate_does_not_intervene() -> None:
+    # The property the matching rests on: the tilt channel's process and aiding noise scaled
+    # together give the same tilt. sample.ulg with the gate off: identical to 1e-9 rad.
+    import dataclasses
+
+    cfg = dataclasses.replace(helistate.EstimatorConfig.replay(), gate_probability=1.0)
+    log = read_log(DATA / "pyulog/sample.ulg")
+    plain, matched = replay(log, cfg), replay(log, cfg, adapt_noise=True)
+    assert matched.metrics["nis"]["inclinometer"]["nis_mean"] / 2 == pytest.approx(1.0, abs=0.1)
+    for a in ("roll", "pitch"):
+        assert rms(matched.metrics["vs_autopilot"], a) == pytest.approx(
+            rms(plain.metrics["vs_autopilot"], a), rel=0.02
+        )

@@ -228,41 +228,41 @@ def test_replay_passes_the_logs_clip_flags_to_the_filter() -> None:
 
 
 def test_covariance_matching_scales_each_filters_noise_together() -> None:
-    # Attitude: inclinometer NIS 0.032 of its dof, compass 0.05 (geometric mean, weighted by
-    # 100 and 100 samples: λ = 0.04): gyro densities and both σ scale by √λ = 0.2, and as the
-    # two are within SPREAD of λ nothing else moves. Position: GPS 4× its dof, alone: λ = 4.
+    # Attitude: inclinometer NIS 0.04 of its dof sets λ: gyro densities and inclinometer σ
+    # scale by √λ = 0.2; the compass, at 0.09, has its σ scaled by √0.09 = 0.3. Position: GPS
+    # 4× its dof, λ = 4. GPS velocity has too few samples: unchanged.
     from helistate.replay import matched_noise
 
     cfg = helistate.EstimatorConfig.replay()
     nis = {
-        "inclinometer": {"samples": 100, "nis_mean": 0.064, "dof": 2},
-        "compass": {"samples": 100, "nis_mean": 0.05, "dof": 1},
+        "inclinometer": {"samples": 100, "nis_mean": 0.08, "dof": 2},
+        "compass": {"samples": 100, "nis_mean": 0.09, "dof": 1},
         "gps": {"samples": 50, "nis_mean": 12.0, "dof": 3},
-        "gps_velocity": {"samples": 5, "nis_mean": 100.0, "dof": 3},  # too few: ignored
+        "gps_velocity": {"samples": 5, "nis_mean": 100.0, "dof": 3},
     }
     out, factors = matched_noise(cfg, nis)
-    assert factors == pytest.approx({"inclinometer": 0.032, "compass": 0.05, "gps": 4.0})
+    assert factors == pytest.approx({"inclinometer": 0.04, "compass": 0.09, "gps": 4.0})
     for name, scale in (
         ("gyro_rate_noise_density", 0.2),
         ("gyro_rate_random_walk_density", 0.2),
         ("inclinometer_sigma", 0.2),
-        ("compass_sigma", 0.2),
+        ("compass_sigma", 0.3),
         ("accel_noise_density", 2.0),
+        ("accel_bias_random_walk_density", 2.0),
         ("gps_sigma", 2.0),
         ("gps_vertical_sigma", 2.0),
         ("gps_velocity_sigma", 1.0),
     ):
         assert getattr(out, name) == pytest.approx(getattr(cfg, name) * scale), name
-    # A sensor far from its filter's λ also moves its own σ, to within SPREAD of λ: compass
-    # 0.5 against inclinometer 0.02 (λ = 0.1, ratios 5 and 0.2): compass σ × √(λ·5/1.5).
-    nis["compass"]["nis_mean"] = 0.5
-    nis["inclinometer"]["nis_mean"] = 0.04
-    out, _ = matched_noise(cfg, nis)
-    assert out.gyro_rate_noise_density == pytest.approx(cfg.gyro_rate_noise_density * 0.1**0.5)
-    assert out.compass_sigma == pytest.approx(cfg.compass_sigma * (0.1 * 5 / 1.5) ** 0.5)
-    assert out.inclinometer_sigma == pytest.approx(
-        cfg.inclinometer_sigma * (0.1 * 0.2 * 1.5) ** 0.5
-    )
-    # Half a step (damping 0.5) is the square root of the whole one.
-    half, _ = matched_noise(cfg, nis, damping=0.5)
-    assert half.gyro_rate_noise_density == pytest.approx(cfg.gyro_rate_noise_density * 0.1**0.25)
+    # Half a step (damping 0.5) is the square root of the whole one; a step is at most 100×
+    # in variance.
+    half, _ = matched_noise(cfg, nis, {"inclinometer": 0.5})
+    assert half.gyro_rate_noise_density == pytest.approx(cfg.gyro_rate_noise_density * 0.2**0.5)
+    assert half.compass_sigma == pytest.approx(cfg.compass_sigma * 0.3)
+    nis["inclinometer"]["nis_mean"] = 1e-6
+    far, _ = matched_noise(cfg, nis)
+    assert far.inclinometer_sigma == pytest.approx(cfg.inclinometer_sigma * 0.1)
+    # Without an inclinometer the compass sets λ.
+    del nis["inclinometer"]
+    alone, _ = matched_noise(cfg, nis)
+    assert alone.gyro_rate_noise_density == pytest.approx(cfg.gyro_rate_noise_density * 0.3)

@@ -368,6 +368,28 @@ def _replay_into(args: argparse.Namespace, out: Path) -> list[Path]:
             "the magnetometer's dip left the Earth's field's",
             flush=True,
         )
+    vib = r.metrics["vibration"]
+    if vib is not None:
+        axis, peak = max(vib["vibe_peak_m_s2"].items(), key=lambda kv: kv[1])
+        clips = (
+            f"{sum(vib['clipped_samples'].values())} clipped samples"
+            if "clipped_samples" in vib
+            else "clipping not flagged in this log"
+        )
+        print(
+            f"      vibration: VIBE peak {peak:.2g} m/s² on {axis} ({vib['verdict']}), {clips}",
+            flush=True,
+        )
+    adapted = r.metrics["adapted_noise"]
+    if adapted is not None:
+        changes = ", ".join(
+            f"{k} {v['configured']:.3g} → {v['matched']:.3g}"
+            for k, v in adapted["settings"].items()
+        )
+        print(
+            f"      noise matched to the innovations in {adapted['runs']} runs: {changes}",
+            flush=True,
+        )
     for reset in r.metrics["resets"]:
         print(f"      reset at {reset['t']:.2f} s: {reset['kind']}", flush=True)
     for w in r.metrics["warnings"]:

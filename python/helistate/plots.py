@@ -339,35 +339,43 @@ def replay_vibration_figure(r: ReplayResult, path: str | os.PathLike[str]) -> No
     for i, axis in enumerate("xyz"):
         top.plot(m.t[k] - t0, m.vibe[k, i], f"C{i}", lw=1.0, label=f"VIBE {axis}")
     peak = float(m.vibe.max())
-    for level, style, words in (
-        (VIBE_FINE, "C1--", "fine below"),
-        (VIBE_TROUBLE, "C3--", "trouble above"),
+    for level, color, words in (
+        (VIBE_FINE, "C1", "fine below"),
+        (VIBE_TROUBLE, "C3", "trouble above"),
     ):
         if peak > 0.3 * level:
-            top.axhline(level, color=style[:2], ls="--", lw=1.0, label=f"{words} {level:g} m/s²")
+            top.axhline(level, color=color, ls="--", lw=1.0, label=f"{words} {level:g} m/s²")
+    if peak <= 0.3 * VIBE_FINE:
+        top.set_title(
+            f"peak {peak:.2g} m/s²: far below ArduPilot's guide's {VIBE_FINE:g} m/s² (fine) "
+            f"and {VIBE_TROUBLE:g} m/s² (trouble)",
+            fontsize=9,
+        )
     top.set_ylabel("VIBE [m/s²]")
+    top.set_ylim(bottom=0.0)
     top.grid(alpha=0.3)
     top.legend(loc="upper right", fontsize=8)
     clipped = r.log.accel_clipped
     logged = r.log.vibration
-    if clipped is not None:
+
+    def say(text: str) -> None:
+        bottom.text(0.5, 0.5, text, ha="center", va="center", transform=bottom.transAxes)
+        bottom.set_yticks([])
+
+    if clipped is not None and clipped.any():
         for i, axis in enumerate("xyz"):
             bottom.plot(r.log.imu_t - t0, np.cumsum(clipped[:, i]), f"C{i}", lw=1.0, label=axis)
         bottom.set_ylabel("clipped samples\n(cumulative)")
+        bottom.set_ylim(bottom=0.0)
         bottom.legend(loc="upper left", fontsize=8)
-    elif logged is not None and len(logged.t):
+    elif logged is not None and len(logged.t) and logged.clips[-1] > logged.clips[0]:
         bottom.plot(logged.t - t0, logged.clips - logged.clips[0], "k", lw=1.0)
         bottom.set_ylabel(f"clips\n({logged.source})")
+        bottom.set_ylim(bottom=0.0)
+    elif clipped is not None or logged is not None:
+        say("no clipping: the log flags or counts it, and it never happened")
     else:
-        bottom.text(
-            0.5,
-            0.5,
-            "the log records no clipping",
-            ha="center",
-            va="center",
-            transform=bottom.transAxes,
-        )
-        bottom.set_yticks([])
+        say("the log records no clipping")
     bottom.grid(alpha=0.3)
     bottom.set_xlabel("time since the log's first IMU sample [s]")
     fig.suptitle(f"Replay: {os.path.basename(r.log.source)}, vibration (raw IMU)")

@@ -213,7 +213,7 @@ def replay_warnings(metrics: dict[str, Any], gps_fixes: int) -> list[str]:
 
 
 #: Per filter: its process-noise densities, and its aiding sensors (of
-#: :func:`nis_statistics`) with their noise settings.
+#: :func:`nis_statistics`) with their noise settings, the first the one that sets λ.
 MATCHED_FILTERS: dict[str, tuple[tuple[str, ...], dict[str, tuple[str, ...]]]] = {
     "attitude": (
         ("gyro_rate_noise_density", "gyro_rate_random_walk_density"),
@@ -226,63 +226,53 @@ MATCHED_FILTERS: dict[str, tuple[tuple[str, ...], dict[str, tuple[str, ...]]]] =
 }
 #: Covariance matching stops once every mean NIS is within this factor of its dof.
 MATCHED = 1.25
-#: The sensors of one filter are brought within this factor of each other by their own σ.
-SPREAD = 1.5
 #: At most this many runs, and variances change by at most this factor per run.
 MATCHING_RUNS = 10
 MAX_STEP = 100.0
 
 
 def matched_noise(
-    cfg: EstimatorConfig, nis: dict[str, dict[str, float]], damping: float = 1.0
+    cfg: EstimatorConfig,
+    nis: dict[str, dict[str, float]],
+    damping: dict[str, float] | None = None,
 ) -> tuple[EstimatorConfig, dict[str, float]]:
     """One step of innovation-based covariance matching (Mehra 1970; Mohamed & Schwarz 1999,
-    *J. Geodesy* 73) that keeps the estimate: per filter, its process noise and all its
-    aiding noise are scaled by one factor λ, the samples-weighted geometric mean of its
-    sensors' mean NIS / dof. Scaling Q and R together scales P and S alike and leaves the
-    gains, and so the estimate, as they were (but for the initial covariance's transient),
-    while the NIS comes to its dof. Only a sensor whose own factor is more than ``SPREAD``
-    from λ has its σ moved, as far as that band. Each step is taken to the power
-    ``damping`` (1: the whole step). Returns the configuration and each
-    sensor's mean NIS / dof it was computed from (sensors with fewer than 10 samples or no
-    finite NIS are left out)."""
+    *J. Geodesy* 73) that keeps the estimate where it can: per filter, its process noise and
+    all its aiding noise are scaled by one factor λ, the mean NIS / dof of its first sensor
+    (the inclinometers for the attitude filter, GPS position for the position filter).
+    Scaling Q and R together scales P and S alike and leaves the gains, and so the estimate
+    of that channel (tilt; position), as they were but for the initial covariance's
+    transient, while its NIS comes to its dof. Each other sensor then has its σ scaled to
+    its own factor (heading; GPS velocity). A sensor's step is taken to the power
+    ``damping[sensor]`` (default 1: the whole step), at most ``MAX_STEP``. Returns the
+    configuration and each sensor's mean NIS / dof it was computed from (sensors with fewer
+    than 10 samples or no finite NIS are left out; a filter whose first sensor is left out
+    takes λ from the next)."""
     changes: dict[str, Any] = {}
     factors: dict[str, float] = {}
     for process, sensors in MATCHED_FILTERS.values():
         own = {
-            n: (nis[n]["nis_mean"] / nis[n]["dof"], nis[n]["samples"])
+            n: float(np.clip(nis[n]["nis_mean"] / nis[n]["dof"], 1 / MAX_STEP, MAX_STEP))
             for n in sensors
             if n in nis and nis[n]["samples"] >= 10 and np.isfinite(nis[n]["nis_mean"])
         }
         if not own:
             continue
-        weights = np.array([w for _, w in own.values()], dtype=float)
-        logs = np.log(np.clip([f for f, _ in own.values()], 1 / MAX_STEP, MAX_STEP))
-        lam = float(np.exp(damping * np.sum(weights * logs) / np.sum(weights)))
+        factors.update({n: nis[n]["nis_mean"] / nis[n]["dof"] for n in own})
+        power = {n: (damping or {}).get(n, 1.0) for n in own}
+        first = next(iter(own))
+        lam = own[first] ** power[first]
         for f in process:
             changes[f] = getattr(cfg, f) * float(np.sqrt(lam))
-        for n, (factor, _) in own.items():
-            factors[n] = factor
-            rest = float(np.clip(factor, 1 / MAX_STEP, MAX_STEP)) ** damping / lam
-            extra = rest / float(np.clip(rest, 1 / SPREAD, SPREAD))
+        for n, factor in own.items():
             for f in sensors[n]:
-                changes[f] = getattr(cfg, f) * float(np.sqrt(lam * extra))
+                changes[f] = getattr(cfg, f) * float(np.sqrt(factor ** power[n]))
     return dataclasses.replace(cfg, **changes), factors
 
 
 def _matched(factors: dict[str, float]) -> bool:
-    """Whether every filter's sensors are matched: their geometric mean within ``MATCHED``
-    of 1 and each within ``SPREAD`` of it (2 % of slack for the last step's rounding)."""
-    for _, sensors in MATCHED_FILTERS.values():
-        own = [factors[n] for n in sensors if n in factors]
-        if not own:
-            continue
-        lam = float(np.exp(np.mean(np.log(own))))
-        if not 1 / MATCHED <= lam <= MATCHED:
-            return False
-        if any(not 1 / (1.02 * SPREAD) <= f / lam <= 1.02 * SPREAD for f in own):
-            return False
-    return True
+    """Whether every sensor's mean NIS is within ``MATCHED`` of its dof."""
+    return all(1 / MATCHED <= f <= MATCHED for f in factors.values())
 
 
 def replay(
@@ -353,21 +343,19 @@ def replay(
             for process, sensors in MATCHED_FILTERS.values()
             for f in (*process, *(g for fields in sensors.values() for g in fields))
         }
-        passes, damping, side = 1, 1.0, 0.0
+        passes = 1
+        damping: dict[str, float] = {}
+        side: dict[str, float] = {}
         while passes < MATCHING_RUNS:
             nis = nis_statistics(est if est.position is not None else att)
             # The NIS of a sensor whose error is not white (a GPS or accelerometer bias) is
-            # not proportional to its σ: a step that overshoots is halved, as a bisection.
-            total = float(
-                sum(
-                    np.log(x["nis_mean"] / x["dof"])
-                    for x in nis.values()
-                    if x["samples"] >= 10 and np.isfinite(x["nis_mean"])
-                )
-            )
-            if side * total < 0:
-                damping *= 0.5
-            side = total
+            # not proportional to its σ: a sensor whose step overshot has its next halved,
+            # as a bisection.
+            for name, x in nis.items():
+                now = float(np.log(max(x["nis_mean"], 1e-300) / x["dof"]))
+                if side.get(name, 0.0) * now < 0:
+                    damping[name] = 0.5 * damping.get(name, 1.0)
+                side[name] = now
             candidate, factors = matched_noise(cfg, nis, damping)
             if _matched(factors):
                 break
