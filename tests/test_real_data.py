@@ -14,7 +14,9 @@ verification table; re-measure with `python -m pytest tests/test_real_data.py -s
   0.033 m, 0.020 m.
 * trex550 2016-09-08 (real, large hand rotations, no GPS): roll, pitch vs onboard ATT 0.461°,
   0.273° → 0.89°, 0.54°.
-* sess005 (motors running, vibration): roll, pitch vs ATT 1.93°, 1.94° → 3.9°; inclinometer NIS
+* sess005 (motors running, vibration): roll, pitch vs ATT 1.93°, 1.94° → 3.9° (where the
+  vehicle is still the onboard pitch is 1.1–2.2° off gravity, ours within 0.6°: see
+  test_where_the_helicopter_is_still…); inclinometer NIS
   mean 5.1 for 2 dof (vibration the replay configuration does not model) → below 10.3, with
   93 % accepted → at least 86 %.
 
@@ -159,6 +161,31 @@ def test_motors_running_px4log_runs_and_reports_nis() -> None:
     )
     m = r.metrics["vs_autopilot"]
     assert rms(m, "roll") <= 3.9 and rms(m, "pitch") <= 3.9, m["attitude_deg"]
+
+
+def test_where_the_helicopter_is_still_the_onboard_attitude_is_off_gravity() -> None:
+    # Issue 12's evidence for sess005 (tilt 1.97°, 1.99° RMS off the onboard ATT): in its two
+    # quiet windows (25.1–28.9 s and 37.2–47.3 s, motors stopped: VIBE < 0.1 m/s²) the
+    # onboard pitch is 2.21° and 1.09° off the gravity direction, ours 0.58° and 0.42°
+    # (roll: onboard 0.42°, 0.08°; ours 0.45°, 0.48°). The onboard offset moves by 1.12°
+    # between the windows, which no constant accelerometer bias does. Bounds: onboard pitch
+    # off by more than 0.9° in both (half the smaller), ours within 0.65° on both axes
+    # (measured 0.58°), the onboard offset's change over 0.55° (half of it).
+    r = replay(read_log(DATA / "trex550_sysid_px4log/sess005_log001.px4log"))
+    windows = r.metrics["quiet_windows"]
+    assert [round(w["from_s"]) for w in windows] == [25, 37]
+    onboard = np.array([w["autopilot_minus_gravity_deg"] for w in windows])
+    ours = np.array([w["ours_minus_gravity_deg"] for w in windows])
+    assert np.all(np.abs(onboard[:, 1]) > 0.9), onboard
+    assert np.all(np.abs(ours) < 0.65), ours
+    assert abs(onboard[0, 1] - onboard[1, 1]) > 0.55, onboard
+    assert sum("off the gravity direction" in w for w in r.metrics["warnings"]) == 2
+    # On the quiet logs both estimates sit on gravity: the diagnostic is not a bias of ours
+    # (sample_px4_events: both within 0.17°, measured 0.16°).
+    quiet = replay(read_log(DATA / "pyulog/sample_px4_events.ulg")).metrics["quiet_windows"]
+    assert len(quiet) == 2
+    for w in quiet:
+        assert max(map(abs, w["ours_minus_gravity_deg"] + w["autopilot_minus_gravity_deg"])) < 0.2
 
 
 def truncated(src: Path, tmp: Path, fraction: float) -> Path:

@@ -248,7 +248,8 @@ REPLAY_POINTS = 5000
 
 def replay_attitude_figure(r: ReplayResult, path: str | os.PathLike[str]) -> None:
     """Roll, pitch and yaw: ours beside the autopilot's (and the truth, if logged), against
-    time since the log's first IMU sample (logs stamp in boot or UNIX time)."""
+    time since the log's first IMU sample (logs stamp in boot or UNIX time); quiet windows
+    shaded, with the gravity direction's roll and pitch over their second half."""
     k = every_kth(len(r.attitude.t), REPLAY_POINTS)
     est = r.attitude
     t0 = float(r.log.imu_t[0])
@@ -276,6 +277,18 @@ def replay_attitude_figure(r: ReplayResult, path: str | os.PathLike[str]) -> Non
             lw=0,
             label="helistate ±3σ",
         )
+        if i < 2:
+            # Where the vehicle is still, the gravity direction is the tilt (helistate.io.quiet).
+            for j, w in enumerate(r.metrics.get("quiet_windows", [])):
+                ax.axvspan(w["from_s"], w["to_s"], color="0.85", lw=0, zorder=0)
+                ax.hlines(
+                    w["gravity_roll_pitch_deg"][i],
+                    0.5 * (w["from_s"] + w["to_s"]),
+                    w["to_s"],
+                    colors="k",
+                    lw=2.0,
+                    label="gravity, vehicle still" if j == 0 else None,
+                )
         ax.set_ylabel(f"{name} [deg]")
         ax.grid(alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)

@@ -18,6 +18,7 @@ from helistate.io.magcal import fit_calibration
 from helistate.io.magnetic import Declination, field_check, log_declination
 from helistate.io.notch import Notch, notched
 from helistate.io.pseudo import PseudoConfig, pseudo_measurements_reported
+from helistate.io.quiet import quiet_windows
 from helistate.io.vibration import (
     VibrationMetrics,
     vibration_metrics,
@@ -172,6 +173,9 @@ class ReplayResult:
     vibration: VibrationMetrics | None = None
 
 
+#: An autopilot tilt this far [deg] from the gravity direction in a quiet window is worth a
+#: warning (an accelerometer bias alone tilts gravity by 0.6° per 0.1 m/s²).
+QUIET_TILT_WARNING = 1.0
 #: Mean NIS this far from its degrees of freedom (either way) is worth a warning.
 NIS_WARNING_FACTOR = 3.0
 
@@ -179,8 +183,18 @@ NIS_WARNING_FACTOR = 3.0
 def replay_warnings(metrics: dict[str, Any], gps_fixes: int) -> list[str]:
     """What a user should know before trusting the replay: no GPS, aiding noise far off
     the innovations it produced (mean NIS vs its dof), a magnetometer whose dip is not the
-    Earth's."""
+    Earth's, an autopilot attitude off the gravity direction where the vehicle was still."""
     out = []
+    for w in metrics.get("quiet_windows", []):
+        off = w.get("autopilot_minus_gravity_deg")
+        if off is not None and max(abs(x) for x in off) > QUIET_TILT_WARNING:
+            ours = w.get("ours_minus_gravity_deg", [float("nan")] * 2)
+            out.append(
+                f"still from {w['from_s']:.1f} to {w['to_s']:.1f} s, the autopilot's roll, "
+                f"pitch are {off[0]:+.2f}°, {off[1]:+.2f}° off the gravity direction (ours "
+                f"{ours[0]:+.2f}°, {ours[1]:+.2f}°); where the vehicle is still, gravity is the "
+                "reference"
+            )
     if gps_fixes == 0:
         out.append("the log has no GPS fixes: position and velocity were not estimated")
     for name, s in metrics["nis"].items():
@@ -399,6 +413,8 @@ def replay(
         "counters": est.counters,
         "health": est.health,
     }
+    if shaking is not None:
+        metrics["quiet_windows"] = quiet_windows(log, shaking, att.t, att.quaternion, log.autopilot)
     metrics["warnings"] = [*log.warnings, *replay_warnings(metrics, len(log.gps_t))]
     if metrics["vibration"] is not None:
         metrics["warnings"] += vibration_warnings(metrics["vibration"])
