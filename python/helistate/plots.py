@@ -279,7 +279,7 @@ def replay_attitude_figure(r: ReplayResult, path: str | os.PathLike[str]) -> Non
         )
         if i < 2:
             # Where the vehicle is still, the gravity direction is the tilt (helistate.io.quiet).
-            for j, w in enumerate(r.metrics.get("quiet_windows", [])):
+            for n_w, w in enumerate(r.metrics.get("quiet_windows", [])):
                 ax.axvspan(w["from_s"], w["to_s"], color="0.85", lw=0, zorder=0)
                 ax.hlines(
                     w["gravity_roll_pitch_deg"][i],
@@ -287,7 +287,7 @@ def replay_attitude_figure(r: ReplayResult, path: str | os.PathLike[str]) -> Non
                     w["to_s"],
                     colors="k",
                     lw=2.0,
-                    label="gravity, vehicle still" if j == 0 else None,
+                    label="gravity, vehicle still" if n_w == 0 else None,
                 )
         ax.set_ylabel(f"{name} [deg]")
         ax.grid(alpha=0.3)
