@@ -104,3 +104,42 @@ def test_adaptive_noise_leaves_a_vibration_free_run_consistent(
     # a quiet run a little more cautious (measured ANEES 6.12 without, 5.94 with); it stays
     # consistent.
     assert _consistent(quiet[0]), np.mean(quiet[0])
+
+
+def test_gyro_vibration_with_adaptive_gyro_noise_is_far_less_over_confident() -> None:
+    # Gyro lines too (rad/s, body x, y, z: 1/rev 0.6, 0.6, 0.3; 2/rev and tail 1/rev 0.3,
+    # 0.3, 0.15) beside the ×2 accelerometer lines, seeds 0–99. The attitude filter's ANEES
+    # is 18.61 ± 0.66 without adaptive gyro noise and 7.74 ± 0.39 with it at a 5 Hz cut-off
+    # (position unchanged, 6.08–6.11): far better, not yet consistent. What is left grows
+    # with the amplitude (×2.5: 30.1 → 10.4) and is not jitter: lines of different
+    # frequencies on different axes beat into coning, a real low-frequency attitude error
+    # the monitor does not see. At the default 2 Hz cut-off the manoeuvre's own rotation
+    # counts as jitter (ANEES 4.27 at ×1), hence 5 Hz here; without vibration either cut-off
+    # keeps the paper run consistent (5.64 at 2 Hz is the cautious edge, 6.30 at 5 Hz).
+    base = Scenario.paper("xcell")
+    shaken = _shaken(base, 2.0)
+    imu = dataclasses.replace(
+        shaken.sensors.imu,
+        vibration=dataclasses.replace(
+            shaken.sensors.imu.vibration,
+            gyro_main_1p=(0.6, 0.6, 0.3),
+            gyro_main_np=(0.3, 0.3, 0.15),
+            gyro_tail_1p=(0.3, 0.3, 0.15),
+        ),
+    )
+    shaken = shaken.replace(sensors=dataclasses.replace(shaken.sensors, imu=imu))
+
+    def attitude_anees(scenario: Scenario, gyro: bool) -> np.ndarray:
+        est = dataclasses.replace(
+            base.estimator,
+            adaptive_accel_noise=True,
+            adaptive_gyro_noise=gyro,
+            vibration_cutoff=5.0,
+        )
+        runs = [helistate.simulate(scenario.replace(estimator=est), "filter", s) for s in SEEDS]
+        return np.array([np.mean(r.nees[r.t > SETTLE, 0]) for r in runs])
+
+    blind, adaptive = attitude_anees(shaken, False), attitude_anees(shaken, True)
+    assert np.mean(adaptive) <= 0.5 * np.mean(blind), (np.mean(adaptive), np.mean(blind))
+    assert np.mean(adaptive) < 9.0, np.mean(adaptive)  # measured 7.74: a regression guard
+    assert _consistent(attitude_anees(base, True)), "vibration-free, adaptive gyro noise"

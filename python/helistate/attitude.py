@@ -86,8 +86,15 @@ class AttitudeFilter:
 
     @property
     def covariance(self) -> FloatArray:
-        """6×6 covariance of ``[δθ, δb]`` (true minus estimate)."""
+        """6×6 covariance of ``[δθ, δb]`` (true minus estimate), with the vibration jitter
+        added to the attitude block (``adaptive_gyro_noise``)."""
         return self._f.covariance
+
+    @property
+    def vibration_jitter(self) -> FloatArray:
+        """Measured vibration jitter of the attitude [rad²], body axes, 3×3 (zeros without
+        ``adaptive_gyro_noise``)."""
+        return self._f.vibration_jitter
 
     @property
     def last_nis(self) -> float:

@@ -85,7 +85,11 @@ class EstimatorConfig:
             averaged over 2 s) and count it as an error of the estimate: in the output
             covariance and in the GPS innovations (docs/DESIGN.md §4). Off by default
             (the paper's filters).
-        vibration_cutoff: acceleration faster than this [Hz] counts as vibration (default 1).
+        adaptive_gyro_noise: the same for the gyro: the attitude jitter of its integrated
+            vibration counts in the attitude covariance and the inclinometer and compass
+            innovations. Off by default.
+        vibration_cutoff: acceleration and rotation faster than this [Hz] count as vibration
+            (default 2).
 
     ``gate_probability`` applies to every aiding sensor.
     """
@@ -122,6 +126,7 @@ class EstimatorConfig:
     max_specific_force: float = _PAPER["max_specific_force"]
     clipped_accel_sigma: float = _PAPER["clipped_accel_sigma"]
     adaptive_accel_noise: bool = _PAPER["adaptive_accel_noise"]
+    adaptive_gyro_noise: bool = _PAPER["adaptive_gyro_noise"]
     vibration_cutoff: float = _PAPER["vibration_cutoff"]
 
     def __post_init__(self) -> None:

@@ -121,9 +121,10 @@ class Navigator:
         return self._n.position_covariance
 
     @property
-    def vibration_jitter(self) -> tuple[FloatArray, FloatArray]:
-        """Measured vibration jitter of velocity [(m/s)²] and position [m²], NED 3×3
-        covariances (zeros without ``adaptive_accel_noise``)."""
+    def vibration_jitter(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Measured vibration jitter: attitude [rad²] (body axes; zeros without
+        ``adaptive_gyro_noise``), velocity [(m/s)²] and position [m²] (NED; zeros without
+        ``adaptive_accel_noise``), 3×3 covariances."""
         return self._n.vibration_jitter
 
     @property

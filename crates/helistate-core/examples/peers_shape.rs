@@ -7,7 +7,8 @@
 //! `coupled` is the default configuration (9 position states), `seed` the decoupled 6-state
 //! position filter, `delayed` the default with GPS position and velocity stamped 0.2 s after
 //! their time of validity and the filter told so (fusion horizon 0.2 s behind, output
-//! predictor), `adaptive` the default with `adaptive_accel_noise` (the vibration monitor).
+//! predictor), `adaptive` the default with `adaptive_accel_noise` and `adaptive_gyro_noise` (both
+//! vibration monitors).
 //! Prints ns per IMU sample and the navigator's size in bytes, buffers included.
 use helistate_core::navigator::{Navigator, NavigatorConfig};
 use std::time::Instant;
@@ -92,6 +93,7 @@ fn main() {
         }
         "adaptive" => {
             cfg.position.adaptive_accel_noise = true;
+            cfg.attitude.adaptive_gyro_noise = true;
             (run::<9>(&cfg, seconds), Navigator::<9>::buffer_bytes())
         }
         "delayed" => {

@@ -323,3 +323,57 @@ fn only_a_newer_announced_sample_ahead_of_the_reading_is_interpolated_towards() 
     assert!(start(1.004).abs() < 1e-12, "{}", start(1.004));
     assert!(start(1.0).abs() < 1e-12, "{}", start(1.0));
 }
+
+#[test]
+fn gyro_vibration_jitter_enters_the_output_covariance_and_the_inclinometer_innovation() {
+    // 0.3 rad/s of 26.6 Hz on the body-x gyro, 3 s at 100 Hz, level: with
+    // adaptive_gyro_noise the attitude jitter is the line's trapezoidal (0.3·0.76/ω)²/2 ≈
+    // 1.5e-6 rad² on x alone, the output covariance is P plus it, and a roll reading's NIS is
+    // that of S = W P Wᵀ + σ² + (W J Wᵀ)₀₀; without the option nothing changes.
+    let run = |adaptive: bool| {
+        let cfg = AttitudeConfig {
+            adaptive_gyro_noise: adaptive,
+            vibration_cutoff: 2.0,
+            ..AttitudeConfig::paper()
+        };
+        let q0 = from_euler(0.0, 0.0, 0.0);
+        let mut f =
+            AttitudeFilter::with_initial_state(cfg, 0.0, q0, Matrix6::identity() * 1e-4).unwrap();
+        for k in 1..=300 {
+            let t = f64::from(k) / 100.0;
+            let x = 0.3 * (2.0 * core::f64::consts::PI * 26.6 * t).sin();
+            f.propagate(t, &[x, 0.0, 0.0]).unwrap();
+        }
+        f
+    };
+    let (plain, adaptive) = (run(false), run(true));
+    let j = adaptive.vibration_jitter();
+    let w = 2.0 * core::f64::consts::PI * 26.6;
+    let gain = 0.005 / (w * 0.005).tan();
+    let want =
+        (0.3 * gain).powi(2) / 2.0 * (w * w / (w * w + (4.0 * core::f64::consts::PI).powi(2)));
+    assert!(
+        (j[(0, 0)] / want - 1.0).abs() < 0.03,
+        "{} vs {want}",
+        j[(0, 0)]
+    );
+    assert!(j[(1, 1)] == 0.0 && j[(2, 2)] == 0.0, "{j}");
+    assert_eq!(plain.vibration_jitter(), Matrix3::zeros());
+    assert_eq!(plain.output_covariance(), *plain.covariance());
+    let d = adaptive.output_covariance() - adaptive.covariance();
+    assert!((d.fixed_view::<3, 3>(0, 0) - j).abs().max() < 1e-18);
+    assert_eq!(d.fixed_view::<3, 3>(3, 3).into_owned(), Matrix3::zeros());
+    // Roll reading at 3.01 s: level, so W = I and S = P₀₀ + σ² + J₀₀.
+    let mut f = adaptive.clone();
+    f.advance_to(3.01);
+    let roll = 0.004;
+    let y = roll - to_euler(&f.quaternion().unwrap())[0];
+    let s = f.covariance()[(0, 0)] + 0.01f64.powi(2) + f.vibration_jitter()[(0, 0)];
+    let report = f.update_roll(3.01, roll).unwrap();
+    assert!(
+        (report.nis / (y * y / s) - 1.0).abs() < 1e-6,
+        "{} vs {}",
+        report.nis,
+        y * y / s
+    );
+}

@@ -117,8 +117,15 @@ impl PyAttitudeFilter {
 
     #[getter]
     fn covariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let p = self.inner.covariance();
+        let p = self.inner.output_covariance();
         matrix(py, p.transpose().as_slice().to_vec(), 6)
+    }
+
+    /// Measured vibration jitter of the attitude [rad²], body axes.
+    #[getter]
+    fn vibration_jitter<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let j = self.inner.vibration_jitter();
+        matrix(py, j.transpose().as_slice().to_vec(), 3)
     }
 
     #[getter]

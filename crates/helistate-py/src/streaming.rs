@@ -146,7 +146,7 @@ impl PyNavigator {
 
     #[getter]
     fn attitude_covariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let p = with_nav!(&self.inner, n => DMatrix::from_column_slice(6, 6, n.attitude().covariance().as_slice()));
+        let p = with_nav!(&self.inner, n => DMatrix::from_column_slice(6, 6, n.attitude().output_covariance().as_slice()));
         square(py, p)
     }
 
@@ -178,11 +178,17 @@ impl PyNavigator {
         square(py, p)
     }
 
-    /// Measured vibration jitter (velocity, position) covariances, NED.
+    /// Measured vibration jitter covariances: attitude (body axes), velocity and position
+    /// (NED).
     #[getter]
-    fn vibration_jitter<'py>(&self, py: Python<'py>) -> PyResult<JitterPair<'py>> {
-        let (v, r) = with_nav!(&self.inner, n => n.position().vibration_jitter());
-        jitter_pair(py, &v, &r)
+    fn vibration_jitter<'py>(&self, py: Python<'py>) -> PyResult<JitterTriple<'py>> {
+        let (a, (v, r)) = with_nav!(&self.inner, n => (n.attitude().vibration_jitter(), n.position().vibration_jitter()));
+        let (v, r) = jitter_pair(py, &v, &r)?;
+        Ok((
+            square(py, DMatrix::from_column_slice(3, 3, a.as_slice()))?,
+            v,
+            r,
+        ))
     }
 
     #[getter]
@@ -360,6 +366,12 @@ impl PyPositionFilter {
 
 /// Velocity and position jitter covariances, 3×3 arrays.
 type JitterPair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+/// Attitude, velocity and position jitter covariances, 3×3 arrays.
+type JitterTriple<'py> = (
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+);
 
 /// The two 3×3 jitter covariances as arrays.
 fn jitter_pair<'py>(

@@ -36,6 +36,13 @@ pub struct AttitudeConfig {
     /// Largest gyro reading accepted per axis [rad/s]: the sensor's range. A sample beyond it
     /// is an error naming the sample, not a state run to NaN.
     pub max_gyro_rate: f64,
+    /// Measure the vibration jitter of the integrated gyro
+    /// ([`crate::vibration::VibrationMonitor`]) and count it as an error of the attitude: in
+    /// the output covariance and in the inclinometer and compass innovations' covariance.
+    pub adaptive_gyro_noise: bool,
+    /// High-pass cut-off [Hz] of that measurement (shared with the position filter's,
+    /// [`crate::PositionConfig::vibration_cutoff`]).
+    pub vibration_cutoff: f64,
 }
 
 /// Default [`AttitudeConfig::max_gyro_rate`]: ±4000 °/s, the widest range of common MEMS
@@ -63,6 +70,8 @@ impl AttitudeConfig {
             inclinometer_reset_timeout: 5.0,
             covariance_period: 0.01,
             max_gyro_rate: DEFAULT_MAX_GYRO_RATE,
+            adaptive_gyro_noise: false,
+            vibration_cutoff: crate::vibration::DEFAULT_VIBRATION_CUTOFF,
         }
     }
 
@@ -113,8 +122,20 @@ impl AttitudeConfig {
             self.inclinometer_reset_timeout,
         )?;
         covariance_period(self.covariance_period)?;
+        vibration_cutoff(self.vibration_cutoff)?;
         Ok(())
     }
+}
+
+/// Checks a `vibration_cutoff` (both filters have one, set from one schema field).
+pub(crate) fn vibration_cutoff(v: f64) -> Result<f64> {
+    within(
+        "vibration_cutoff",
+        v,
+        0.01,
+        100.0,
+        "0.01 <= cutoff <= 100 Hz",
+    )
 }
 
 /// Checks a `covariance_period` (both filters have one, set from one schema field).

@@ -14,6 +14,7 @@ use crate::rotation::{
     Quat, euler_jacobian, euler_jacobian_inverse, euler_with_jacobian, exp_local, from_euler, skew,
     to_euler, wrap_angle,
 };
+use crate::vibration::VibrationMonitor;
 use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
 
 /// Which aiding sensor a measurement came from.
@@ -47,6 +48,9 @@ pub struct AttitudeFilter {
     /// After an IMU gap: the next inclinometer and compass readings re-initialise the attitude.
     awaiting_aiding: bool,
     last_reset: Option<(ResetKind, f64)>,
+    /// Vibration jitter of the integrated gyro (with `adaptive_gyro_noise`), and the time
+    /// of its last sample.
+    vibration: Option<(VibrationMonitor, f64)>,
     /// Counters of the inclinometer updates.
     pub inclinometer_counters: SensorCounters,
     /// Counters of the compass updates.
@@ -72,6 +76,13 @@ impl AttitudeFilter {
             rejected_since: [None; 2],
             awaiting_aiding: false,
             last_reset: None,
+            vibration: config.adaptive_gyro_noise.then(|| {
+                let density = config.gyro.rate_noise_density;
+                (
+                    VibrationMonitor::new(config.vibration_cutoff, density),
+                    f64::NAN,
+                )
+            }),
             inclinometer_counters: SensorCounters::default(),
             compass_counters: SensorCounters::default(),
             last_report: UpdateReport::default(),
@@ -120,6 +131,25 @@ impl AttitudeFilter {
             .as_ref()
             .is_none_or(|n| (n.q.coords.sum() + n.bias.sum()).is_finite());
         state_ok && (self.pending.1 != 0.0 || crate::kalman::is_healthy_covariance(&self.p))
+    }
+
+    /// The measured vibration jitter of the attitude [rad²], local (body) axes, that the state
+    /// does not model (zero without `adaptive_gyro_noise`; see [`crate::vibration`]).
+    pub fn vibration_jitter(&self) -> Matrix3<f64> {
+        self.vibration
+            .as_ref()
+            .map_or_else(Matrix3::zeros, |(m, _)| m.jitter().0)
+    }
+
+    /// The covariance of the estimate's error: [`Self::covariance`] with the vibration jitter
+    /// added to the attitude block.
+    pub fn output_covariance(&self) -> Matrix6<f64> {
+        let mut p = self.p;
+        if self.vibration.is_some() {
+            let mut pa = p.fixed_view_mut::<3, 3>(0, 0);
+            pa += self.vibration_jitter();
+        }
+        p
     }
 
     /// The nominal state (estimate), once initialised.
@@ -236,6 +266,10 @@ impl AttitudeFilter {
             return Ok(());
         };
         let (omega, dt) = nominal.integrate_gyro(t, gyro)?;
+        if let Some((monitor, t_last)) = self.vibration.as_mut() {
+            monitor.update(&Vector3::from(*gyro), t - *t_last);
+            *t_last = t;
+        }
         // The covariance steps over intervals of at least ¾ of `covariance_period` (PX4 EKF2
         // runs its covariance at 100 Hz the same way): every sample at 100 Hz, every other at
         // 200 Hz. Φ and Q_d over the sum at the mean rate are exact for a constant rate.
@@ -520,6 +554,14 @@ impl AttitudeFilter {
                 }
                 y[i] = wrap_angle(z[i] - euler[axis]);
                 r[i] = sigma[i] * sigma[i];
+            }
+            if let Some((monitor, _)) = &self.vibration {
+                // The jitter is an error of the nominal attitude the filter does not model: to
+                // the measurement it is noise, `h J hᵀ` (its diagonal, as the update takes R).
+                let hjh = h * monitor.jitter().0 * h.transpose();
+                for i in 0..M {
+                    r[i] += hjh[(i, i)];
+                }
             }
             let correction =
                 kalman::update_sequential_block(&mut self.p, &h, 0, &r, &y, self.gates[M - 1]);

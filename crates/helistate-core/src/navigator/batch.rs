@@ -312,10 +312,18 @@ fn emit<const N: usize>(
     };
     summary.first_attitude = summary.first_attitude.min(k);
     let att = out.attitude;
+    // The jitter only exists with adaptive_gyro_noise: no copy of P without it.
+    let attitude_with_jitter;
+    let attitude_covariance = if nav.attitude().config().adaptive_gyro_noise {
+        attitude_with_jitter = nav.attitude().output_covariance();
+        &attitude_with_jitter
+    } else {
+        nav.attitude().covariance()
+    };
     let attitude = AttitudeState {
         quaternion: to_xyzw(&att.q),
         gyro_bias: att.bias.into(),
-        covariance: nav.attitude().covariance(),
+        covariance: attitude_covariance,
         covariance_time: nav
             .attitude()
             .covariance_time()

@@ -83,7 +83,10 @@ pub struct EstimatorFields {
     /// Count the measured vibration jitter as velocity and position error.
     #[serde(deserialize_with = "strict_bool")]
     pub adaptive_accel_noise: bool,
-    /// High-pass cut-off [Hz] above which acceleration counts as vibration.
+    /// Count the measured vibration jitter of the integrated gyro as attitude error.
+    #[serde(deserialize_with = "strict_bool")]
+    pub adaptive_gyro_noise: bool,
+    /// High-pass cut-off [Hz] above which acceleration and rotation count as vibration.
     pub vibration_cutoff: f64,
 }
 
@@ -129,6 +132,7 @@ impl From<NavigatorConfig> for EstimatorFields {
             max_specific_force: p.max_specific_force,
             clipped_accel_sigma: p.clipped_accel_sigma,
             adaptive_accel_noise: p.adaptive_accel_noise,
+            adaptive_gyro_noise: a.adaptive_gyro_noise,
             vibration_cutoff: p.vibration_cutoff,
         }
     }
@@ -155,6 +159,8 @@ impl TryFrom<EstimatorFields> for NavigatorConfig {
                 inclinometer_reset_timeout: f.inclinometer_reset_timeout,
                 covariance_period: f.covariance_period,
                 max_gyro_rate: f.max_gyro_rate,
+                adaptive_gyro_noise: f.adaptive_gyro_noise,
+                vibration_cutoff: f.vibration_cutoff,
             },
             position: PositionConfig {
                 accel_noise_density: f.accel_noise_density,

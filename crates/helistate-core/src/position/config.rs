@@ -186,13 +186,7 @@ impl PositionConfig {
             )?;
         }
         crate::attitude::config::covariance_period(self.covariance_period)?;
-        within(
-            "vibration_cutoff",
-            self.vibration_cutoff,
-            0.01,
-            100.0,
-            "0.01 <= cutoff <= 100 Hz",
-        )?;
+        crate::attitude::config::vibration_cutoff(self.vibration_cutoff)?;
         if self.estimate_accel_bias && self.attitude_coupling_time > 0.0 {
             // Measured: with a real bias present the 12-state combination is inconsistent
             // (bias errors of 3σ), so it is refused rather than shipped.

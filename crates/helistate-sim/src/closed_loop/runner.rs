@@ -549,7 +549,7 @@ fn nees<const N: usize>(nav: &Navigator<N>, history: &TruthHistory) -> ([f64; 2]
         let d = attitude_error(&truth.attitude, &a.q);
         let db = truth.gyro_bias - a.bias;
         let e = Vector6::new(d.x, d.y, d.z, db.x, db.y, db.z);
-        out[0] = quadratic(attitude.covariance(), &e);
+        out[0] = quadratic(&attitude.output_covariance(), &e);
         error[0] = d.norm();
     }
     if let Some(p) = position.nominal() {
@@ -567,12 +567,12 @@ fn nees<const N: usize>(nav: &Navigator<N>, history: &TruthHistory) -> ([f64; 2]
     (out, error)
 }
 
-/// Standard deviations of `δθ`, `δr`, `δu` from the filters' covariance diagonals (the
-/// position filter's with its vibration jitter).
+/// Standard deviations of `δθ`, `δr`, `δu` from the filters' covariance diagonals (with
+/// their vibration jitter).
 fn sigmas<const N: usize>(nav: &Navigator<N>) -> [f64; 9] {
     let mut out = [f64::NAN; 9];
     if nav.attitude().is_initialised() {
-        let p = nav.attitude().covariance();
+        let p = nav.attitude().output_covariance();
         for i in 0..3 {
             out[i] = p[(i, i)].sqrt();
         }
