@@ -143,3 +143,30 @@ def test_gyro_vibration_with_adaptive_gyro_noise_is_far_less_over_confident() ->
     assert np.mean(adaptive) <= 0.5 * np.mean(blind), (np.mean(adaptive), np.mean(blind))
     assert np.mean(adaptive) < 9.0, np.mean(adaptive)  # measured 7.74: a regression guard
     assert _consistent(attitude_anees(base, True)), "vibration-free, adaptive gyro noise"
+
+
+def test_heavy_clipping_flies_with_the_overshoot_scaled_clip_noise() -> None:
+    # 80 m/s² of 1/rev on z (16 % of the z samples clip on ±8 g). With the fixed 0.5 g per
+    # clipped sample, the rectified error (always on the same side) outgrows the covariance,
+    # the GPS gate rejects fixes, and 37 of 100 seeds lose the aircraft (12 of seeds 0–39).
+    # With the monitor on, a clipped axis's noise is the overshoot (amplitude + mean − range)
+    # × √(clipped samples in 0.5 s): every seed flies, ANEES 5.98 ± 0.15, RMS 0.125 m
+    # (vibration-free 0.089 m).
+    base = Scenario.paper("xcell")
+    spec = VibrationSpec(
+        accel_main_1p=(2.0, 2.0, 80.0), accel_main_np=(1.0, 1.0, 5.0), accel_tail_1p=(1.0, 1.0, 5.0)
+    )
+    imu = dataclasses.replace(base.sensors.imu, accel_range=8 * 9.80665, vibration=spec)
+    shaken = base.replace(sensors=dataclasses.replace(base.sensors, imu=imu))
+    adaptive = dataclasses.replace(base.estimator, adaptive_accel_noise=True)
+    anees, rms, clipped = _runs(shaken.replace(estimator=adaptive))
+    assert clipped > 0.12, clipped  # measured 0.16
+    assert _consistent(anees), (np.mean(anees), np.std(anees, ddof=1) / 10)
+    assert np.mean(rms) <= 2.0 * 0.089, np.mean(rms)
+    lost = 0
+    for seed in range(40):
+        try:
+            helistate.simulate(shaken, "filter", seed)
+        except helistate.SimulationError:
+            lost += 1
+    assert lost >= 6, lost  # measured 12 of 40 with the fixed 0.5 g

@@ -50,6 +50,8 @@ pub struct VibrationMonitor {
     position: Vector3<f64>,
     velocity_covariance: Matrix3<f64>,
     position_covariance: Matrix3<f64>,
+    /// Mean square of the high-passed force per axis (averaged as the covariances).
+    force_power: Vector3<f64>,
     /// Time since the first sample; the averages start after [`WARM_UP`] time constants, as
     /// running means (not from zero).
     elapsed: f64,
@@ -71,6 +73,7 @@ impl VibrationMonitor {
             position: Vector3::zeros(),
             velocity_covariance: Matrix3::zeros(),
             position_covariance: Matrix3::zeros(),
+            force_power: Vector3::zeros(),
             elapsed: 0.0,
             started: false,
         }
@@ -107,6 +110,13 @@ impl VibrationMonitor {
         let w = (dt / averaged.min(AVERAGING_TIME)).min(1.0);
         average(&mut self.velocity_covariance, &self.velocity, w);
         average(&mut self.position_covariance, &self.position, w);
+        self.force_power += (high.component_mul(&high) - self.force_power) * w;
+    }
+
+    /// Per axis, the low-passed (mean) force and the amplitude of the vibration about it,
+    /// `√2 ×` the RMS of the high-passed force (a sinusoid's peak), in the input's frame.
+    pub fn force(&self) -> (Vector3<f64>, Vector3<f64>) {
+        (self.low, self.force_power.map(|p| libm::sqrt(2.0 * p)))
     }
 
     /// Velocity and position jitter covariances [(m/s)², m²] in the body frame, beyond what

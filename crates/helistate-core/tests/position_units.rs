@@ -5,7 +5,7 @@
 //! computed here independently of the filter's code.
 
 use helistate_core::kalman::UpdateOutcome;
-use helistate_core::position::{GRAVITY_NED, VelocitySource};
+use helistate_core::position::{CLIPPED_ACCEL_SIGMA, GRAVITY_NED, VelocitySource};
 use helistate_core::rotation::{Quat, from_euler};
 use helistate_core::{Navigator, NavigatorConfig, PositionConfig, PositionFilter};
 use nalgebra::{Matrix3, Vector3};
@@ -447,5 +447,54 @@ fn vibration_jitter_enters_the_output_covariance_and_the_gps_innovation() {
         (report.nis / want - 1.0).abs() < 1e-9,
         "{} vs {want}",
         report.nis
+    );
+}
+
+#[test]
+fn clipped_noise_grows_with_the_overshoot_when_the_monitor_runs() {
+    // 2 s of a 26.6 Hz line on body z at 100 Hz, read through a ±78.45 m/s² range with the
+    // clip flags set where it clips. With the monitor (adaptive_accel_noise), a clipped
+    // axis's noise is max(0.5 g, overshoot·√(clipped samples in 0.5 s)): for 80 m/s²
+    // (overshoot 11.4 m/s², ~8 clipped samples per 0.5 s) the down-velocity variance the clip
+    // flags add is about 11× what the fixed 0.5 g adds.
+    let range = 8.0 * 9.806_65;
+    let run = |adaptive: bool, sigma: f64| {
+        let cfg = PositionConfig {
+            adaptive_accel_noise: adaptive,
+            clipped_accel_sigma: sigma,
+            ..distinct(0.0)
+        };
+        let mut f = PositionFilter::<6>::new(cfg).unwrap();
+        f.update_gps(0.0, &[0.0; 3], &level()).unwrap();
+        for k in 1..=200 {
+            let t = f64::from(k) / 100.0;
+            let z = AT_REST[2] + 80.0 * (2.0 * core::f64::consts::PI * 26.6 * t).sin();
+            let clipped = if z.abs() > range { 0b100 } else { 0 };
+            let read = z.clamp(-range, range);
+            f.propagate_clipped(t, &[0.0, 0.0, read], clipped, &level(), &Matrix3::zeros())
+                .unwrap();
+        }
+        f.flush_covariance();
+        f.covariance()[(5, 5)]
+    };
+    let s = CLIPPED_ACCEL_SIGMA;
+    let fixed = run(false, s) - run(false, 0.0);
+    let adaptive = run(true, s) - run(true, 0.0);
+    // 2 s × 16 % × 100 Hz ≈ 34 clipped samples: fixed adds 34 × (4.9 × 0.01)² ≈ 0.08.
+    assert!(
+        (fixed / (34.0 * (s * 0.01).powi(2)) - 1.0).abs() < 0.06,
+        "{fixed}"
+    );
+    // Measured 11.3× (the rule's σ ≈ 3.4 × 4.9 m/s²), 0.97 of the fixed estimate.
+    assert!(
+        adaptive > 6.0 * fixed && adaptive < 20.0 * fixed,
+        "{adaptive} vs {fixed}"
+    );
+    // A configured σ larger than the rule's keeps its own.
+    let large = run(true, 200.0) - run(true, 0.0);
+    let large_fixed = run(false, 200.0) - run(false, 0.0);
+    assert!(
+        (large / large_fixed - 1.0).abs() < 1e-9,
+        "{large} vs {large_fixed}"
     );
 }

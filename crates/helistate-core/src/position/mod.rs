@@ -49,6 +49,13 @@ struct Start {
 /// clips.
 pub const CLIPPED_ACCEL_SIGMA: f64 = 0.5 * 9.806_65;
 
+/// Time constant [s] of the per-axis clip rate ([`PositionFilter`]'s adaptive clipped noise).
+pub const CLIP_RATE_TIME: f64 = 1.0;
+/// How long [s] the one-sided errors of clipped samples are taken to add up before the GPS
+/// corrects them. Measured (X-Cell, 80 m/s² of 1/rev on ±8 g, 100 seeds): position ANEES
+/// 5.53 with 1 s, 5.98 ± 0.15 with 0.5 s, 6.54 with 0.3 s.
+pub const CLIP_PERSISTENCE: f64 = 0.5;
+
 /// Position filter with `N` error states (6 or 9; see the module docs).
 #[derive(Debug, Clone)]
 pub struct PositionFilter<const N: usize> {
@@ -72,6 +79,10 @@ pub struct PositionFilter<const N: usize> {
     pending_clipped: u8,
     /// Body axes that clipped since the last GPS update: their bias is not learnt from it.
     clipped_since_update: u8,
+    /// Per body axis: clipped samples per second (averaged over [`CLIP_RATE_TIME`]) and the
+    /// magnitude of the last clipped reading, the sensor's range.
+    clip_rate: Vector3<f64>,
+    clip_level: Vector3<f64>,
     /// Vibration jitter of the integrated accelerometer (with `adaptive_accel_noise`), and
     /// the time of its last sample.
     vibration: Option<(VibrationMonitor, f64)>,
@@ -126,6 +137,8 @@ impl<const N: usize> PositionFilter<N> {
             pending_samples: 0,
             pending_clipped: 0,
             clipped_since_update: 0,
+            clip_rate: Vector3::zeros(),
+            clip_level: Vector3::zeros(),
             vibration: config.adaptive_accel_noise.then(|| {
                 let m = VibrationMonitor::new(config.vibration_cutoff, config.accel_noise_density);
                 (m, f64::NAN)
@@ -314,8 +327,20 @@ impl<const N: usize> PositionFilter<N> {
         };
         let dt = nominal.integrate_accel(t, accel, q)?;
         if let Some((monitor, t_last)) = self.vibration.as_mut() {
-            monitor.update(&Vector3::from(*accel), t - *t_last);
+            let step = t - *t_last;
+            monitor.update(&Vector3::from(*accel), step);
             *t_last = t;
+            if step > 0.0 {
+                let w = (step / CLIP_RATE_TIME).min(1.0);
+                for k in 0..3 {
+                    let hit = clipped & (1 << k) != 0;
+                    if hit {
+                        self.clip_level[k] = libm::fabs(accel[k]);
+                    }
+                    let rate = if hit { 1.0 / step } else { 0.0 };
+                    self.clip_rate[k] += (rate - self.clip_rate[k]) * w;
+                }
+            }
         }
         self.pending_dt += dt;
         self.pending_samples += 1;
@@ -366,9 +391,10 @@ impl<const N: usize> PositionFilter<N> {
         // A clipped axis: white acceleration noise of σ per sample (density σ²·Δt_sample) on
         // that body axis, rotated into NED beside the configured noise.
         let sample_dt = dt / f64::from(samples);
+        let sigmas = self.clipped_sigmas(sigma);
         let extra = Matrix3::from_diagonal(&Vector3::from_fn(|k, _| {
             if clipped & (1 << k) != 0 {
-                sigma * sigma * sample_dt
+                sigmas[k] * sigmas[k] * sample_dt
             } else {
                 0.0
             }
@@ -376,6 +402,27 @@ impl<const N: usize> PositionFilter<N> {
         let mut d = self.driving;
         d.accel_psd += self.rotation * extra * self.rotation.transpose();
         propagate_covariance(l, &d, &mut self.factors, &mut self.p, &self.rotation, dt);
+    }
+
+    /// Acceleration noise per sample of each clipped body axis: `clipped_accel_sigma`, or with
+    /// the vibration monitor more where the vibration overshoots the range by more. A clipped
+    /// reading is short of the force by up to the overshoot `A + |f̄| − range` (amplitude,
+    /// mean force, the clipped reading's magnitude), always on the same side, so the errors
+    /// of successive clipped samples add up like a bias rather than averaging out; as white
+    /// noise over the `n` clipped samples of [`CLIP_PERSISTENCE`] it needs `overshoot·√n`.
+    /// Measured on the X-Cell with 80 m/s² of 1/rev on a ±8 g accelerometer (16 % of samples
+    /// clipped): the fixed 0.5 g lets the GPS gate reject fixes until the aircraft is lost on
+    /// 37 of 100 seeds; this rule flies all of them, ANEES 5.98 ± 0.15.
+    fn clipped_sigmas(&self, sigma: f64) -> Vector3<f64> {
+        let Some((monitor, _)) = &self.vibration else {
+            return Vector3::repeat(sigma);
+        };
+        let (mean, amplitude) = monitor.force();
+        Vector3::from_fn(|k, _| {
+            let overshoot = amplitude[k] + libm::fabs(mean[k]) - self.clip_level[k];
+            let persisting = libm::sqrt((self.clip_rate[k] * CLIP_PERSISTENCE).max(1.0));
+            sigma.max(overshoot * persisting)
+        })
     }
 
     /// Moves the state and covariance ahead to `t` holding the last acceleration, as an update
