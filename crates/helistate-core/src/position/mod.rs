@@ -332,10 +332,10 @@ impl<const N: usize> PositionFilter<N> {
             *t_last = t;
             if step > 0.0 {
                 let w = (step / CLIP_RATE_TIME).min(1.0);
-                for k in 0..3 {
+                for (k, &a) in accel.iter().enumerate() {
                     let hit = clipped & (1 << k) != 0;
                     if hit {
-                        self.clip_level[k] = libm::fabs(accel[k]);
+                        self.clip_level[k] = libm::fabs(a);
                     }
                     let rate = if hit { 1.0 / step } else { 0.0 };
                     self.clip_rate[k] += (rate - self.clip_rate[k]) * w;
