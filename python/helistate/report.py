@@ -18,6 +18,9 @@ from helistate import __version__
 from helistate._io import atomic_text
 
 _UNITS = {
+    # Longest first: "_m_s2" and "_rad_s" before "_s".
+    "_m_s2": "m/s²",
+    "_rad_s": "rad/s",
     "_deg": "deg",
     "_rad": "rad",
     "_mps": "m/s",
@@ -33,6 +36,8 @@ _NAMES = {
     "nees": "NEES",
     "anees": "ANEES",
     "gps": "GPS",
+    "vibe": "VIBE",
+    "px4": "PX4",
 }
 
 
@@ -65,7 +70,7 @@ def table(headers: Sequence[str], rows: Sequence[Sequence[Any]], caption: str = 
         "<tr>"
         + "".join(
             (
-                f'<th scope="row">{html.escape(str(c))}</th>'
+                f'<th scope="row">{html.escape(c if isinstance(c, str) else _value(c))}</th>'
                 if i == 0
                 else f"<td>{html.escape(_value(c))}</td>"
             )
