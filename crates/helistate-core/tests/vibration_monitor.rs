@@ -137,3 +137,29 @@ fn the_ned_jitter_is_the_body_jitter_rotated() {
     let (ned, _) = m.jitter_ned(&r);
     assert!((ned[(0, 0)] - body[(2, 2)]).abs() < 1e-15 && ned[(2, 2)].abs() < 1e-15);
 }
+
+#[test]
+fn the_white_noise_share_comes_off_the_trace_and_keeps_the_shape() {
+    // A pure line measured by a monitor told of a white density σ: what it reports is the
+    // line's covariance scaled so that its trace loses exactly 3 σ²τ/4, the white noise's
+    // share (scaling, unlike subtracting σ²τ/4 · I, keeps it positive semi-definite: the
+    // unshaken axes stay zero).
+    let sigma = 0.2; // 3σ²τ/4 = 0.0024 of the line's 0.0090 (m/s)²
+    let feed = |density: f64| {
+        let mut m = VibrationMonitor::new(CUTOFF, density);
+        for k in 0..1000 {
+            let t = f64::from(k) / 100.0;
+            let z = -G + 30.0 * (2.0 * PI * 26.6 * t + 0.3).sin();
+            m.update(&Vector3::new(0.0, 0.0, z), 0.01);
+        }
+        m.jitter().0
+    };
+    let (all, told) = (feed(0.0), feed(sigma));
+    let tau = 1.0 / (2.0 * PI * CUTOFF);
+    let white = sigma * sigma * tau / 4.0;
+    assert!(
+        (told.trace() - (all.trace() - 3.0 * white)).abs() < 1e-12,
+        "{told} {all}"
+    );
+    assert!(told[(0, 0)] == 0.0 && told[(1, 1)] == 0.0);
+}
