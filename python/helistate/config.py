@@ -83,7 +83,8 @@ class EstimatorConfig:
         adaptive_accel_noise: measure the vibration jitter of the integrated accelerometer
             (high-passed at ``vibration_cutoff``, leaky-integrated to velocity and position,
             averaged over 2 s) and count it as an error of the estimate: in the output
-            covariance and in the GPS innovations (docs/DESIGN.md §4). Off by default
+            covariance and in the GPS innovations (docs/DESIGN.md §4); a clipped axis's noise
+            then also grows with how far the vibration overshoots the range. Off by default
             (the paper's filters).
         adaptive_gyro_noise: the same for the gyro: the attitude jitter of its integrated
             vibration counts in the attitude covariance and the inclinometer and compass

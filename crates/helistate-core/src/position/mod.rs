@@ -417,6 +417,9 @@ impl<const N: usize> PositionFilter<N> {
         let Some((monitor, _)) = &self.vibration else {
             return Vector3::repeat(sigma);
         };
+        // The monitor sees the clipped readings, so its amplitude falls short of the force's
+        // by the clipped peaks: the overshoot is a lower bound, which the measured 0.5 s
+        // persistence was fitted with.
         let (mean, amplitude) = monitor.force();
         Vector3::from_fn(|k, _| {
             let overshoot = amplitude[k] + libm::fabs(mean[k]) - self.clip_level[k];
