@@ -163,10 +163,13 @@ def test_heavy_clipping_flies_with_the_overshoot_scaled_clip_noise() -> None:
     assert clipped > 0.12, clipped  # measured 0.16
     assert _consistent(anees), (np.mean(anees), np.std(anees, ddof=1) / 10)
     assert np.mean(rms) <= 2.0 * 0.089, np.mean(rms)
-    lost = 0
+    lost = []
     for seed in range(40):
         try:
             helistate.simulate(shaken, "filter", seed)
-        except helistate.SimulationError:
-            lost += 1
-    assert lost >= 6, lost  # measured 12 of 40 with the fixed 0.5 g
+        except helistate.SimulationError as e:
+            lost.append(str(e))
+    assert len(lost) >= 6, lost  # measured 12 of 40 with the fixed 0.5 g
+    # Each loss names the estimator's lock-out behind it (measured: GPS rejected for 3.9–6.1
+    # s before the aircraft went, short of the 7 s reset timeout).
+    assert all("the estimator had rejected every GPS fix since" in m for m in lost), lost

@@ -152,6 +152,12 @@ impl AttitudeFilter {
         p
     }
 
+    /// Time of the first rejection of the current unbroken run of rejections of the
+    /// inclinometers and of the compass (`None` while that sensor is accepted).
+    pub fn rejected_since(&self) -> [Option<f64>; 2] {
+        self.rejected_since
+    }
+
     /// The nominal state (estimate), once initialised.
     pub fn nominal(&self) -> Option<&NominalAttitude> {
         self.nominal.as_ref()

@@ -237,6 +237,12 @@ impl<const N: usize> PositionFilter<N> {
         self.last_reset
     }
 
+    /// Time of the first GPS rejection of the current unbroken run of rejections (`None` while
+    /// fixes are accepted): how long the position has gone uncorrected.
+    pub fn gps_rejected_since(&self) -> Option<f64> {
+        self.gps_rejected_since
+    }
+
     /// Whether the filter waits for GPS to reset (after an IMU gap or a yaw reset).
     pub fn is_awaiting_reset(&self) -> bool {
         self.awaiting_reset.is_some()

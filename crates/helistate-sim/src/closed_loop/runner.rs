@@ -261,10 +261,10 @@ fn run<const N: usize>(
     for k in 0..=total {
         let t = k as f64 * dt;
         let (phi, theta, psi) = s.attitude.euler_angles();
-        check_state(&s, t)?;
+        check_state(&s, t).map_err(|e| lockouts(e, &nav, t))?;
         if k % imu_n == 0 {
             let (_, loads) = heli.derivative(&s, &u);
-            check_rotor(&loads, t)?;
+            check_rotor(&loads, t).map_err(|e| lockouts(e, &nav, t))?;
             let gravity_body = s.attitude.inverse()
                 * Vector3::new(0.0, 0.0, sc.vehicle.body.mass * crate::heli::model::G);
             let specific_force = (loads.force - gravity_body) / sc.vehicle.body.mass;
@@ -371,6 +371,33 @@ fn run<const N: usize>(
         resets,
         counters: NavigationCounters::of(&nav),
     })
+}
+
+/// `e` with what the estimator had stopped fusing when the aircraft was lost: a rejection
+/// streak of GPS, inclinometers or compass of more than a second, which the filter would
+/// have resolved by a reset only later (a loss the estimate caused names its cause).
+fn lockouts<const N: usize>(mut e: SimError, nav: &Navigator<N>, t: f64) -> SimError {
+    let epoch = nav.epoch();
+    let streams = [
+        ("GPS fix", nav.position().gps_rejected_since()),
+        ("inclinometer reading", nav.attitude().rejected_since()[0]),
+        ("compass reading", nav.attitude().rejected_since()[1]),
+    ];
+    let streaks: Vec<String> = streams
+        .iter()
+        .filter_map(|(what, since)| {
+            let since = (*since)? + epoch;
+            (t - since > 1.0).then(|| format!("every {what} since t = {since:.2} s"))
+        })
+        .collect();
+    if !streaks.is_empty() {
+        e.message = format!(
+            "{} (the estimator had rejected {})",
+            e.message,
+            streaks.join(", ")
+        );
+    }
+    e
 }
 
 /// A divergence: a non-finite state or a tilt the controller cannot come back from.
