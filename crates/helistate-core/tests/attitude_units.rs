@@ -377,3 +377,31 @@ fn gyro_vibration_jitter_enters_the_output_covariance_and_the_inclinometer_innov
         y * y / s
     );
 }
+
+#[test]
+fn a_reset_by_rejection_reports_reset_and_clears_the_streak() {
+    // Compass readings 90° off the estimate are rejected; once they have been for the 5 s
+    // timeout, the reading that resets yaw is reported as Reset (not RejectedByGate), the
+    // streak ends and the estimate takes the reading's yaw.
+    let cfg = AttitudeConfig::paper();
+    let q0 = from_euler(0.0, 0.0, 0.0);
+    let mut f =
+        AttitudeFilter::with_initial_state(cfg, 0.0, q0, Matrix6::identity() * 1e-6).unwrap();
+    let yaw = core::f64::consts::FRAC_PI_2;
+    let mut outcomes = Vec::new();
+    for k in 1..=60 {
+        let t = 0.1 * f64::from(k);
+        f.propagate(t, &[0.0; 3]).unwrap();
+        outcomes.push(f.update_compass(t, yaw).unwrap().outcome);
+        if outcomes.last() == Some(&UpdateOutcome::Reset) {
+            break;
+        }
+    }
+    assert_eq!(outcomes.first(), Some(&UpdateOutcome::RejectedByGate));
+    assert_eq!(outcomes.last(), Some(&UpdateOutcome::Reset), "{outcomes:?}");
+    // Rejected from 0.1 s, reset at the first reading at least 5 s later.
+    assert_eq!(outcomes.len(), 51);
+    assert_eq!(f.rejected_since(), [None, None]);
+    assert!((to_euler(&f.quaternion().unwrap())[2] - yaw).abs() < 1e-12);
+    assert_eq!(f.last_report().outcome, UpdateOutcome::Reset);
+}

@@ -498,3 +498,37 @@ fn clipped_noise_grows_with_the_overshoot_when_the_monitor_runs() {
         "{large} vs {large_fixed}"
     );
 }
+
+#[test]
+fn a_gps_reset_by_rejection_reports_reset_and_clears_the_streak() {
+    // Fixes 50 m off a confident filter are rejected; the one that comes 7 s after the first
+    // rejection resets position to itself and is reported as Reset.
+    let cfg = distinct(0.0);
+    let mut f = PositionFilter::<6>::new(cfg).unwrap();
+    f.update_gps(0.0, &[0.0; 3], &level()).unwrap();
+    let mut outcomes = Vec::new();
+    for k in 1..=100 {
+        let t = 0.1 * f64::from(k);
+        f.propagate(t, &AT_REST, &level(), &Matrix3::zeros())
+            .unwrap();
+        if k >= 10 {
+            outcomes.push(
+                f.update_gps(t, &[50.0, 0.0, 0.0], &level())
+                    .unwrap()
+                    .outcome,
+            );
+            if outcomes.last() == Some(&UpdateOutcome::Reset) {
+                break;
+            }
+        } else {
+            f.update_gps(t, &[0.0; 3], &level()).unwrap();
+        }
+    }
+    assert_eq!(outcomes.first(), Some(&UpdateOutcome::RejectedByGate));
+    assert_eq!(outcomes.last(), Some(&UpdateOutcome::Reset), "{outcomes:?}");
+    assert_eq!(f.gps_rejected_since(), None);
+    assert_eq!(f.last_report().outcome, UpdateOutcome::Reset);
+    assert!((f.nominal().unwrap().position.x - 50.0).abs() < 1e-9);
+    // 1.0 s to 8.0 s: 71 fixes, the last the reset.
+    assert_eq!(outcomes.len(), 71);
+}
