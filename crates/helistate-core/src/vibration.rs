@@ -52,6 +52,8 @@ pub struct VibrationMonitor {
     position_covariance: Matrix3<f64>,
     /// Mean square of the high-passed force per axis (averaged as the covariances).
     force_power: Vector3<f64>,
+    /// Whether the second integration (position) runs: the gyro's monitor needs only one.
+    twice: bool,
     /// Time since the first sample; the averages start after [`WARM_UP`] time constants, as
     /// running means (not from zero).
     elapsed: f64,
@@ -74,8 +76,18 @@ impl VibrationMonitor {
             velocity_covariance: Matrix3::zeros(),
             position_covariance: Matrix3::zeros(),
             force_power: Vector3::zeros(),
+            twice: true,
             elapsed: 0.0,
             started: false,
+        }
+    }
+
+    /// A monitor of the one integration only (the gyro's: angle jitter), with cut-off `cutoff`
+    /// [Hz] and modelled white density `noise_density`; its position jitter stays zero.
+    pub fn once(cutoff: f64, noise_density: f64) -> Self {
+        Self {
+            twice: false,
+            ..Self::new(cutoff, noise_density)
         }
     }
 
@@ -100,7 +112,9 @@ impl VibrationMonitor {
         self.low += (f - self.low) * a.max(dt / self.elapsed).min(1.0);
         let high = f - self.low;
         let velocity = self.velocity * (1.0 - a) + (high + self.high) * (0.5 * dt);
-        self.position = self.position * (1.0 - a) + (velocity + self.velocity) * (0.5 * dt);
+        if self.twice {
+            self.position = self.position * (1.0 - a) + (velocity + self.velocity) * (0.5 * dt);
+        }
         self.high = high;
         self.velocity = velocity;
         let averaged = self.elapsed - warm_up;
@@ -109,7 +123,9 @@ impl VibrationMonitor {
         }
         let w = (dt / averaged.min(AVERAGING_TIME)).min(1.0);
         average(&mut self.velocity_covariance, &self.velocity, w);
-        average(&mut self.position_covariance, &self.position, w);
+        if self.twice {
+            average(&mut self.position_covariance, &self.position, w);
+        }
         self.force_power += (high.component_mul(&high) - self.force_power) * w;
     }
 

@@ -163,3 +163,22 @@ fn the_white_noise_share_comes_off_the_trace_and_keeps_the_shape() {
     );
     assert!(told[(0, 0)] == 0.0 && told[(1, 1)] == 0.0);
 }
+
+#[test]
+fn the_one_integration_monitor_measures_the_same_first_jitter_and_no_second() {
+    let feed = |mut m: VibrationMonitor| {
+        for k in 0..500 {
+            let t = f64::from(k) / 100.0;
+            let z = -G + 30.0 * (2.0 * PI * 26.6 * t).sin();
+            m.update(&Vector3::new(0.0, 0.0, z), 0.01);
+        }
+        m.jitter()
+    };
+    let (both, once) = (
+        feed(VibrationMonitor::new(CUTOFF, 0.0)),
+        feed(VibrationMonitor::once(CUTOFF, 0.0)),
+    );
+    assert_eq!(both.0, once.0);
+    assert!(both.1.trace() > 0.0);
+    assert_eq!(once.1.trace(), 0.0);
+}

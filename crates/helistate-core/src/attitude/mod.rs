@@ -79,7 +79,7 @@ impl AttitudeFilter {
             vibration: config.adaptive_gyro_noise.then(|| {
                 let density = config.gyro.rate_noise_density;
                 (
-                    VibrationMonitor::new(config.vibration_cutoff, density),
+                    VibrationMonitor::once(config.vibration_cutoff, density),
                     f64::NAN,
                 )
             }),
