@@ -36,6 +36,7 @@ import pytest
 from shared_data import shared_data
 
 import helistate
+from helistate import _native
 from helistate.allan import resample_uniform
 from helistate.cli import main
 from helistate.io import read_log
@@ -280,39 +281,66 @@ def test_read_sensor_log() -> None:
 
 
 #: Covariance matching on the real logs (issue 12), measured: mean NIS / dof after matching
-#: 0.39–1.04 (before: 0.0004–3.2), and the worse of the roll and pitch RMS differences to the
-#: autopilot after / before, per log.
+#: 0.91–1.06 (before: 0.0012–3.2), in 2 or 3 runs, and the worse of the roll and pitch RMS
+#: differences to the autopilot after / before, per log. Each sensor's gate stays where the
+#: configured noise put it (:func:`helistate.replay.kept_gates`), so the tilt channel is the
+#: unmatched one but for the initial transient.
 MATCHING = {
-    # 0.083° → 0.116°, 0.055° → 0.112°: with honest noise the 99.99 % gate rejects 18
-    # inclinometer windows of hand-held acceleration (with the gate off the tilt is the
-    # unmatched one to the last digit, 0.083°, 0.055°).
-    "pyulog/sample.ulg": 2.04,
-    "pyulog/sample_px4_events.ulg": 1.00,  # 0.034°, 0.053° both ways
-    "trex550_sysid_px4log/2016-09-08_10_32_26.px4log": 0.98,  # 0.461° → 0.450°, 0.273° → 0.247°
-    "trex550_sysid_px4log/sess005_log001.px4log": 1.044,  # 1.971° → 2.057°, 1.987° → 1.717°
+    "pyulog/sample.ulg": 1.0009,  # 0.0828°, 0.0549° both ways
+    "pyulog/sample_px4_events.ulg": 1.0010,  # 0.0342°, 0.0531°; GPS NIS 0.0012 → 0.999
+    "trex550_sysid_px4log/2016-09-08_10_32_26.px4log": 0.9575,  # 0.461° → 0.438°, 0.273° → 0.261°
+    # 1.971° → 1.991°, 1.987° → 1.987°: the onboard attitude is 1–2° off gravity here
+    # (test_where_the_helicopter_is_still_the_onboard_attitude_is_off_gravity); against gravity the
+    # matched tilt is closer in both quiet windows, both axes.
+    "trex550_sysid_px4log/sess005_log001.px4log": 1.0103,
 }
 
 
 @pytest.mark.parametrize("name", sorted(MATCHING))
 def test_covariance_matching_brings_the_nis_to_its_dof(name: str) -> None:
-    # Bounds: NIS within a factor 2.7 of the dof (measured 0.39 at worst: the GPS of
-    # sample_px4_events, whose NIS jumps from 0.46 to 16 between σ 25.5 and 23.2 mm as the
-    # gate starts rejecting; every other sensor 0.87–1.04), the tilt ratio 1.05× the measured
-    # one. The issue's "without worsening the tilt" holds on three of these four, not on
-    # sample.ulg.
+    # Bounds: every sensor's NIS within MATCHED (1.25) of its dof, the matching's own stopping
+    # rule (the issue asks for a factor 2); the tilt ratio within 0.2 % of the measured one.
+    from helistate.replay import MATCHED
+
     log = read_log(DATA / name)
     plain, matched = replay(log), replay(log, adapt_noise=True)
     for sensor, s in matched.metrics["nis"].items():
         ratio = s["nis_mean"] / s["dof"]
-        assert 1 / 2.7 <= ratio <= 2.7, (sensor, ratio)
-        if sensor != "gps":
-            assert 0.8 <= ratio <= 1.25, (sensor, ratio)
+        assert 1 / MATCHED <= ratio <= MATCHED, (sensor, ratio)
     worst = max(
         rms(matched.metrics["vs_autopilot"], a) / rms(plain.metrics["vs_autopilot"], a)
         for a in ("roll", "pitch")
     )
-    assert worst <= 1.05 * MATCHING[name], worst
+    assert worst <= MATCHING[name] + 0.002, worst
     assert matched.metrics["adapted_noise"]["runs"] >= 2
+    if "sess005" in name:
+        for p, m in zip(
+            plain.metrics["quiet_windows"], matched.metrics["quiet_windows"], strict=True
+        ):
+            for a, b in zip(p["ours_minus_gravity_deg"], m["ours_minus_gravity_deg"], strict=True):
+                assert abs(b) <= abs(a), (p, m)
+
+
+def test_kept_gates_keeps_each_gate_in_innovation_units() -> None:
+    import dataclasses
+
+    from helistate.replay import kept_gates
+
+    configured = dataclasses.replace(helistate.EstimatorConfig.replay(), compass_gate=9.0)
+    matched = dataclasses.replace(
+        configured,
+        inclinometer_sigma=configured.inclinometer_sigma / 2,  # λ = 1/4
+        compass_sigma=configured.compass_sigma * 3,  # λ = 9
+        gps_velocity_sigma=configured.gps_velocity_sigma * 0.1,
+    )
+    kept = kept_gates(configured, matched)
+    assert kept.inclinometer_gate == pytest.approx(4 * _native.chi2_quantile(0.9999, 2))
+    assert kept.compass_gate == pytest.approx(1.0)  # its own 9, over λ = 9
+    assert kept.gps_gate == 0.0  # unscaled: still the gate probability's
+    assert kept.gps_velocity_gate == pytest.approx(100 * _native.chi2_quantile(0.9999, 3))
+    assert kept.inclinometer_sigma == matched.inclinometer_sigma
+    ungated = dataclasses.replace(configured, gate_probability=1.0)
+    assert kept_gates(ungated, matched).inclinometer_gate == math.inf
 
 
 def test_matched_noise_leaves_the_tilt_where_the_gate_does_not_intervene() -> None:

@@ -733,7 +733,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument(
         "--adapt-noise",
         action="store_true",
-        help="match each filter's noise to its innovations (mean NIS to its dof) by rerunning "
+        help="match each filter's noise to its innovations (mean NIS to its dof) by rerunning, "
+        "each gate kept where the configured noise put it "
         "(replay.json's adapted_noise gives the settings found)",
     )
     rp.set_defaults(func=_replay)

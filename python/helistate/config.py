@@ -37,7 +37,6 @@ class EstimatorConfig:
         gyro_rate_random_walk_density: σw, rate random walk [rad/s²/√Hz].
         inclinometer_sigma: roll and pitch reading noise [rad].
         compass_sigma: heading reading noise [rad].
-        gate_probability: probability inside the χ² innovation gate (1.0 disables it).
         initial_bias: initial gyro-bias estimate [rad/s].
         initial_bias_sigma: its standard deviation [rad/s].
         integrator: "commutator" (paper eq. 9) or "exponential" (mean rate only).
@@ -92,7 +91,13 @@ class EstimatorConfig:
         vibration_cutoff: acceleration and rotation faster than this [Hz] count as vibration
             (default 2).
 
-    ``gate_probability`` applies to every aiding sensor.
+    Gates:
+        gate_probability: probability inside every aiding sensor's χ² gate (1.0: no gate).
+        inclinometer_gate, compass_gate, gps_gate, gps_velocity_gate: that sensor's own gate
+            as a NIS threshold, as PX4 EKF2 gives each aiding source its own (0, the default:
+            the ``gate_probability`` quantile for its degrees of freedom; ``math.inf``: no
+            gate). Covariance matching in :func:`helistate.replay` sets them so that matched
+            noise never tightens a gate.
     """
 
     gyro_rate_noise_density: float = _PAPER["gyro_rate_noise_density"]
@@ -100,6 +105,10 @@ class EstimatorConfig:
     inclinometer_sigma: float = _PAPER["inclinometer_sigma"]
     compass_sigma: float = _PAPER["compass_sigma"]
     gate_probability: float = _PAPER["gate_probability"]
+    inclinometer_gate: float = _PAPER["inclinometer_gate"]
+    compass_gate: float = _PAPER["compass_gate"]
+    gps_gate: float = _PAPER["gps_gate"]
+    gps_velocity_gate: float = _PAPER["gps_velocity_gate"]
     initial_bias: tuple[float, float, float] = tuple(_PAPER["initial_bias"])
     initial_bias_sigma: float = _PAPER["initial_bias_sigma"]
     integrator: Integrator = _PAPER["integrator"]

@@ -4,6 +4,7 @@ estimate (and with ground truth where a simulator logged it)."""
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -11,6 +12,7 @@ import numpy as np
 
 from helistate import rotations
 from helistate._arrays import FloatArray
+from helistate._native import chi2_quantile
 from helistate.config import EstimatorConfig
 from helistate.estimate import Estimate, estimate
 from helistate.io.flightlog import FlightLog, Reference
@@ -238,6 +240,13 @@ MATCHED_FILTERS: dict[str, tuple[tuple[str, ...], dict[str, tuple[str, ...]]]] =
         {"gps": ("gps_sigma", "gps_vertical_sigma"), "gps_velocity": ("gps_velocity_sigma",)},
     ),
 }
+#: Per aiding sensor: its own gate field and its degrees of freedom.
+SENSOR_GATES: dict[str, tuple[str, int]] = {
+    "inclinometer": ("inclinometer_gate", 2),
+    "compass": ("compass_gate", 1),
+    "gps": ("gps_gate", 3),
+    "gps_velocity": ("gps_velocity_gate", 3),
+}
 #: Covariance matching stops once every mean NIS is within this factor of its dof.
 MATCHED = 1.25
 #: At most this many runs, and variances change by at most this factor per run.
@@ -284,6 +293,37 @@ def matched_noise(
     return dataclasses.replace(cfg, **changes), factors
 
 
+def kept_gates(configured: EstimatorConfig, matched: EstimatorConfig) -> EstimatorConfig:
+    """``matched`` with each sensor's gate kept where the ``configured`` noise put it, in
+    innovation units: a sensor whose variance was scaled by λ has its NIS threshold divided
+    by λ. Matching then changes the uncertainty the filters report, not which samples they
+    trust; with the tilt channel's Q and R scaled together (:func:`matched_noise`) the tilt
+    is the configured run's but for the initial transient. A mean taken over a whole log
+    says little of its worst seconds: with the gate probability kept instead, a tightened
+    gate refused 18 inclinometer windows of a hand-held turn on ``sample.ulg`` (the tilt
+    difference to the autopilot doubled) and made GPS reject fixes and diverge on
+    ``sample_px4_events`` before its NIS reached its dof; a widened one let more vibrating
+    windows in on ``sess005`` (roll 4 % further from the autopilot)."""
+    changes: dict[str, Any] = {}
+    for _, sensors in MATCHED_FILTERS.values():
+        for name, fields in sensors.items():
+            gate = SENSOR_GATES[name][0]
+            lam = (getattr(matched, fields[0]) / getattr(configured, fields[0])) ** 2
+            if lam == 1.0:
+                continue
+            changes[gate] = effective_gate(configured, name) / lam
+    return dataclasses.replace(matched, **changes)
+
+
+def effective_gate(cfg: EstimatorConfig, sensor: str) -> float:
+    """The NIS threshold ``sensor``'s gate applies under ``cfg``: its own, else the
+    ``gate_probability`` quantile for its degrees of freedom (``inf``: no gate)."""
+    gate, dof = SENSOR_GATES[sensor]
+    own: float = getattr(cfg, gate)
+    p = cfg.gate_probability
+    return own if own > 0 else (math.inf if p >= 1 else chi2_quantile(p, dof))
+
+
 def _matched(factors: dict[str, float]) -> bool:
     """Whether every sensor's mean NIS is within ``MATCHED`` of its dof."""
     return all(1 / MATCHED <= f <= MATCHED for f in factors.values())
@@ -315,8 +355,9 @@ def replay(
     (``SensorLog.accel_clipped``). With ``notch``, gyro and accelerometer are notched first
     (:func:`helistate.io.notch.notched`). With ``adapt_noise``, the filters' noise is matched
     to their innovations (:func:`matched_noise`, repeated until every mean NIS is within
-    ``MATCHED`` of its dof, at most ``MATCHING_RUNS`` runs); ``adapted_noise`` in the metrics
-    gives the settings before and after."""
+    ``MATCHED`` of its dof, at most ``MATCHING_RUNS`` runs, each sensor's gate kept in
+    innovation units by :func:`kept_gates`); ``adapted_noise`` in the metrics gives the
+    settings before and after (gates as NIS thresholds)."""
     cfg = config or EstimatorConfig.replay()
     if gps_delay is None:
         delay, source = log_gps_delay(log)
@@ -352,11 +393,17 @@ def replay(
     att = estimate(attitude_only, cfg)
     adapted: dict[str, Any] | None = None
     if adapt_noise:
-        before = {
-            f: getattr(cfg, f)
-            for process, sensors in MATCHED_FILTERS.values()
-            for f in (*process, *(g for fields in sensors.values() for g in fields))
-        }
+        configured = cfg
+
+        def settings(c: EstimatorConfig) -> dict[str, float]:
+            noise = {
+                f: getattr(c, f)
+                for process, sensors in MATCHED_FILTERS.values()
+                for f in (*process, *(g for fields in sensors.values() for g in fields))
+            }
+            gates = {gate: effective_gate(c, name) for name, (gate, _) in SENSOR_GATES.items()}
+            return noise | gates
+
         passes = 1
         damping: dict[str, float] = {}
         side: dict[str, float] = {}
@@ -373,15 +420,16 @@ def replay(
             candidate, factors = matched_noise(cfg, nis, damping)
             if _matched(factors):
                 break
-            cfg = candidate
+            cfg = kept_gates(configured, candidate)
             est, att = estimate(sensors, cfg), estimate(attitude_only, cfg)
             passes += 1
+        before, after = settings(configured), settings(cfg)
         adapted = {
             "runs": passes,
             "settings": {
-                f: {"configured": v, "matched": getattr(cfg, f)}
+                f: {"configured": v, "matched": after[f]}
                 for f, v in before.items()
-                if getattr(cfg, f) != v
+                if after[f] != v
             },
         }
     since = float(att.t[0]) + settle

@@ -368,6 +368,32 @@ pub fn gate_probability(field: &'static str, p: f64) -> Result<f64> {
     }
 }
 
+/// Validates one sensor's gate threshold: a NIS `>= 0` (0: from the gate probability;
+/// `inf`: no gate).
+pub fn gate_threshold(field: &'static str, nis: f64) -> Result<f64> {
+    if nis >= 0.0 {
+        Ok(nis)
+    } else {
+        Err(Error::new(
+            field,
+            ErrorKind::OutOfRange {
+                value: nis,
+                allowed: "a NIS >= 0 (0: the gate_probability quantile; inf: no gate)",
+            },
+        ))
+    }
+}
+
+/// One sensor's gate: its own NIS threshold if set (`> 0`), else the χ² quantile of `p`
+/// for `dof` degrees of freedom (`inf` at `p = 1`).
+pub fn sensor_gate(threshold: f64, p: f64, dof: u8) -> f64 {
+    if threshold > 0.0 {
+        threshold
+    } else {
+        gate_thresholds(p)[usize::from(dof) - 1]
+    }
+}
+
 /// χ² gate thresholds for 1, 2 and 3 degrees of freedom at probability `p`.
 pub fn gate_thresholds(p: f64) -> [f64; 3] {
     if p >= 1.0 {

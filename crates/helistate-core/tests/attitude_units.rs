@@ -168,7 +168,11 @@ fn outcome_codes_are_the_documented_ones() {
 /// A filter at zero attitude with `P_θ = s² I` and a reading whose innovation gives NIS `nis`
 /// on the compass (1 dof) or on both inclinometers (2 dof, split equally).
 fn gate_probe(dof: usize, nis: f64) -> UpdateOutcome {
-    let c = AttitudeConfig::paper();
+    gate_probe_with(AttitudeConfig::paper(), dof, nis)
+}
+
+/// [`gate_probe`] with configuration `c` (its σ the paper's).
+fn gate_probe_with(c: AttitudeConfig, dof: usize, nis: f64) -> UpdateOutcome {
     let s2 = 1e-4;
     let p0 = Matrix6::from_diagonal(&nalgebra::Vector6::new(s2, s2, s2, 1e-8, 1e-8, 1e-8));
     let mut f = AttitudeFilter::with_initial_state(c, 0.0, from_euler(0.0, 0.0, 0.0), p0).unwrap();
@@ -189,6 +193,40 @@ fn each_measurement_is_gated_at_its_own_degrees_of_freedom() {
     assert_eq!(gate_probe(1, 16.5), UpdateOutcome::RejectedByGate);
     assert_eq!(gate_probe(2, 18.2), UpdateOutcome::Accepted);
     assert_eq!(gate_probe(2, 19.5), UpdateOutcome::RejectedByGate);
+}
+
+#[test]
+fn a_sensor_with_its_own_gate_is_gated_there_and_the_other_at_the_probability() {
+    use UpdateOutcome::{Accepted, RejectedByGate};
+    let own = AttitudeConfig {
+        inclinometer_gate: 30.0,
+        ..AttitudeConfig::paper()
+    };
+    assert_eq!(gate_probe_with(own, 2, 29.0), Accepted);
+    assert_eq!(gate_probe_with(own, 2, 31.0), RejectedByGate);
+    assert_eq!(gate_probe_with(own, 1, 16.5), RejectedByGate);
+    let open = AttitudeConfig {
+        compass_gate: f64::INFINITY,
+        inclinometer_gate: 5.0,
+        ..AttitudeConfig::paper()
+    };
+    assert_eq!(gate_probe_with(open, 1, 1e6), Accepted);
+    assert_eq!(gate_probe_with(open, 2, 5.5), RejectedByGate);
+    for (nis, ok) in [
+        (-1.0, false),
+        (f64::NAN, false),
+        (0.0, true),
+        (f64::INFINITY, true),
+    ] {
+        let c = AttitudeConfig {
+            compass_gate: nis,
+            ..AttitudeConfig::paper()
+        };
+        assert_eq!(c.validate().is_ok(), ok, "{nis}");
+        if let Err(e) = c.validate() {
+            assert_eq!(e.field, "compass_gate");
+        }
+    }
 }
 
 #[test]

@@ -70,6 +70,38 @@ fn gps_update_uses_horizontal_and_vertical_noise() {
 }
 
 #[test]
+fn gps_position_and_velocity_have_their_own_gates() {
+    // The velocity innovation [1.1, −0.3, 0.1] m/s on S = (1.5² + 0.25²) I has NIS 0.57;
+    // a 100 m position outlier is far outside the 99.99 % gate (21.1).
+    let probe = |c: PositionConfig| {
+        let mut f = PositionFilter::<6>::new(c).unwrap();
+        f.update_gps(0.0, &[0.0; 3], &level()).unwrap();
+        let v = f
+            .update_gps_velocity(0.0, &[1.5, -0.5, 0.2], &level())
+            .unwrap();
+        let p = f.update_gps(0.0, &[100.0, 0.0, 0.0], &level()).unwrap();
+        (v.outcome, p.outcome)
+    };
+    use UpdateOutcome::{Accepted, RejectedByGate};
+    assert_eq!(probe(distinct(0.0)), (Accepted, RejectedByGate));
+    let own = PositionConfig {
+        gps_gate: f64::INFINITY,
+        gps_velocity_gate: 0.5,
+        ..distinct(0.0)
+    };
+    assert_eq!(probe(own), (RejectedByGate, Accepted));
+    for field in ["gps_gate", "gps_velocity_gate"] {
+        let mut c = distinct(0.0);
+        *if field == "gps_gate" {
+            &mut c.gps_gate
+        } else {
+            &mut c.gps_velocity_gate
+        } = -0.5;
+        assert_eq!(c.validate().unwrap_err().field, field);
+    }
+}
+
+#[test]
 fn gps_velocity_corrects_the_velocity() {
     let c = distinct(0.0);
     let mut f = PositionFilter::<6>::new(c).unwrap();

@@ -3,7 +3,7 @@
 use crate::error::{Result, non_negative, within};
 use crate::gyro::GyroNoise;
 use crate::integrator::Integrator;
-use crate::kalman::gate_probability;
+use crate::kalman::{gate_probability, gate_threshold};
 use crate::paper;
 
 /// Everything the attitude filter needs to know, in SI units.
@@ -17,6 +17,12 @@ pub struct AttitudeConfig {
     pub compass_sigma: f64,
     /// Probability mass inside the χ² innovation gate; `1.0` disables gating.
     pub gate_probability: f64,
+    /// The inclinometers' own gate, a NIS threshold (0: the `gate_probability` quantile for
+    /// 2 degrees of freedom; `inf`: no gate).
+    pub inclinometer_gate: f64,
+    /// The compass's own gate, a NIS threshold (0: the `gate_probability` quantile for 1
+    /// degree of freedom; `inf`: no gate).
+    pub compass_gate: f64,
     /// Initial gyro-bias estimate [rad/s] per axis.
     pub initial_bias: [f64; 3],
     /// Initial gyro-bias standard deviation [rad/s] per axis.
@@ -63,6 +69,8 @@ impl AttitudeConfig {
             inclinometer_sigma: paper::INCLINOMETER_SIGMA,
             compass_sigma: paper::COMPASS_SIGMA,
             gate_probability: 0.9999,
+            inclinometer_gate: 0.0,
+            compass_gate: 0.0,
             initial_bias: [0.0; 3],
             initial_bias_sigma: 1.0 * deg,
             integrator: Integrator::FirstOrderCommutator,
@@ -105,6 +113,8 @@ impl AttitudeConfig {
             angle,
         )?;
         gate_probability("gate_probability", self.gate_probability)?;
+        gate_threshold("inclinometer_gate", self.inclinometer_gate)?;
+        gate_threshold("compass_gate", self.compass_gate)?;
         let rate = self.max_gyro_rate;
         for &b in &self.initial_bias {
             within("initial_bias", b, -rate, rate, "|bias| <= max_gyro_rate")?;

@@ -31,7 +31,8 @@ const MIN_COS_PITCH: f64 = 1e-3;
 #[derive(Debug, Clone)]
 pub struct AttitudeFilter {
     config: AttitudeConfig,
-    gates: [f64; 3],
+    /// NIS thresholds of the inclinometer and compass gates.
+    gates: [f64; 2],
     nominal: Option<NominalAttitude>,
     /// Covariance of `[δθ, δb]` (true minus estimate, docs/DESIGN.md §3), at `p_time`.
     p: Matrix6<f64>,
@@ -63,7 +64,10 @@ impl AttitudeFilter {
     pub fn new(config: AttitudeConfig) -> Result<Self> {
         config.validate()?;
         Ok(Self {
-            gates: kalman::gate_thresholds(config.gate_probability),
+            gates: [
+                kalman::sensor_gate(config.inclinometer_gate, config.gate_probability, 2),
+                kalman::sensor_gate(config.compass_gate, config.gate_probability, 1),
+            ],
             config,
             nominal: None,
             p: Matrix6::zeros(),
@@ -569,8 +573,14 @@ impl AttitudeFilter {
                     r[i] += hjh[(i, i)];
                 }
             }
-            let correction =
-                kalman::update_sequential_block(&mut self.p, &h, 0, &r, &y, self.gates[M - 1]);
+            let correction = kalman::update_sequential_block(
+                &mut self.p,
+                &h,
+                0,
+                &r,
+                &y,
+                self.gates[sensor as usize],
+            );
             if let Some(dx) = correction.dx {
                 inject(nominal, &mut self.p, &dx);
             }

@@ -12,7 +12,7 @@ use crate::position::{PositionConfig, VelocitySource};
 use serde::{Deserialize, Serialize};
 
 /// Flat form of [`NavigatorConfig`]; see the field docs of [`AttitudeConfig`] and
-/// [`PositionConfig`] for units. `gate_probability` applies to every aiding sensor.
+/// [`PositionConfig`] for units. `gate_probability` applies to every aiding sensor without a gate of its own.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct EstimatorFields {
@@ -26,6 +26,14 @@ pub struct EstimatorFields {
     pub compass_sigma: f64,
     /// Probability inside the χ² innovation gates (1 disables them).
     pub gate_probability: f64,
+    /// The inclinometers' gate as a NIS threshold (0: from `gate_probability`; inf: none).
+    pub inclinometer_gate: f64,
+    /// The compass's gate as a NIS threshold (0: from `gate_probability`; inf: none).
+    pub compass_gate: f64,
+    /// GPS position's gate as a NIS threshold (0: from `gate_probability`; inf: none).
+    pub gps_gate: f64,
+    /// GPS velocity's gate as a NIS threshold (0: from `gate_probability`; inf: none).
+    pub gps_velocity_gate: f64,
     /// Initial gyro-bias estimate [rad/s].
     pub initial_bias: [f64; 3],
     /// Its standard deviation [rad/s].
@@ -105,6 +113,10 @@ impl From<NavigatorConfig> for EstimatorFields {
             inclinometer_sigma: a.inclinometer_sigma,
             compass_sigma: a.compass_sigma,
             gate_probability: a.gate_probability,
+            inclinometer_gate: a.inclinometer_gate,
+            compass_gate: a.compass_gate,
+            gps_gate: p.gps_gate,
+            gps_velocity_gate: p.gps_velocity_gate,
             initial_bias: a.initial_bias,
             initial_bias_sigma: a.initial_bias_sigma,
             integrator: a.integrator,
@@ -152,6 +164,8 @@ impl TryFrom<EstimatorFields> for NavigatorConfig {
                 inclinometer_sigma: f.inclinometer_sigma,
                 compass_sigma: f.compass_sigma,
                 gate_probability: f.gate_probability,
+                inclinometer_gate: f.inclinometer_gate,
+                compass_gate: f.compass_gate,
                 initial_bias: f.initial_bias,
                 initial_bias_sigma: f.initial_bias_sigma,
                 integrator: f.integrator,
@@ -175,6 +189,8 @@ impl TryFrom<EstimatorFields> for NavigatorConfig {
                 initial_velocity_sigma: f.initial_velocity_sigma,
                 gps_reset_timeout: f.gps_reset_timeout,
                 gate_probability: f.gate_probability,
+                gps_gate: f.gps_gate,
+                gps_velocity_gate: f.gps_velocity_gate,
                 attitude_coupling_time: f.attitude_coupling_time,
                 covariance_period: f.covariance_period,
                 max_specific_force: f.max_specific_force,

@@ -1,7 +1,7 @@
 //! Configuration of the position/velocity filter.
 
 use crate::error::{Error, ErrorKind, Result, non_negative, within};
-use crate::kalman::gate_probability;
+use crate::kalman::{gate_probability, gate_threshold};
 use crate::paper;
 
 /// Everything the position filter needs to know, in SI units.
@@ -32,6 +32,11 @@ pub struct PositionConfig {
     pub gps_reset_timeout: f64,
     /// Probability inside the χ² gate of GPS updates; `1.0` disables it.
     pub gate_probability: f64,
+    /// GPS position's own gate, a NIS threshold (0: the `gate_probability` quantile for 3
+    /// degrees of freedom; `inf`: no gate).
+    pub gps_gate: f64,
+    /// GPS velocity's own gate, likewise.
+    pub gps_velocity_gate: f64,
     /// Correlation time τ [s] of the attitude-induced acceleration error `δc ≈ −R̂[f×]δθ`.
     /// When positive, three states model it as a Gauss–Markov process whose stationary
     /// covariance is the attitude filter's `G P_θ Gᵀ`, so the position covariance accounts for
@@ -104,6 +109,8 @@ impl PositionConfig {
             initial_velocity_sigma: 1.0,
             gps_reset_timeout: 7.0,
             gate_probability: 0.9999,
+            gps_gate: 0.0,
+            gps_velocity_gate: 0.0,
             attitude_coupling_time: 10.0,
             covariance_period: 0.01,
             max_specific_force: DEFAULT_MAX_SPECIFIC_FORCE,
@@ -175,6 +182,8 @@ impl PositionConfig {
         )?;
         non_negative("gps_reset_timeout", self.gps_reset_timeout)?;
         gate_probability("gate_probability", self.gate_probability)?;
+        gate_threshold("gps_gate", self.gps_gate)?;
+        gate_threshold("gps_velocity_gate", self.gps_velocity_gate)?;
         let tau = non_negative("attitude_coupling_time", self.attitude_coupling_time)?;
         if tau > 0.0 {
             within(

@@ -14,9 +14,7 @@ pub use nominal::{GRAVITY_NED, Kinematics, NominalPosition};
 
 use crate::accel::{CouplingFactors, Driving, Layout, error_transition, propagate_kronecker};
 use crate::error::{Error, ErrorKind, Result, finite, finite3, time, time_after, within_limit};
-use crate::kalman::{
-    self, ResetKind, SensorCounters, UpdateOutcome, UpdateReport, gate_thresholds,
-};
+use crate::kalman::{self, ResetKind, SensorCounters, UpdateOutcome, UpdateReport, sensor_gate};
 use crate::rotation::{Quat, skew};
 use crate::vibration::VibrationMonitor;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
@@ -60,7 +58,8 @@ pub const CLIP_PERSISTENCE: f64 = 0.5;
 #[derive(Debug, Clone)]
 pub struct PositionFilter<const N: usize> {
     config: PositionConfig,
-    gates: [f64; 3],
+    /// NIS thresholds of the GPS position and velocity gates.
+    gates: [f64; 2],
     nominal: Option<NominalPosition>,
     p: SMatrix<f64, N, N>,
     /// Last accelerometer sample before initialisation: time and NED acceleration.
@@ -125,7 +124,10 @@ impl<const N: usize> PositionFilter<N> {
             ));
         }
         Ok(Self {
-            gates: gate_thresholds(config.gate_probability),
+            gates: [
+                sensor_gate(config.gps_gate, config.gate_probability, 3),
+                sensor_gate(config.gps_velocity_gate, config.gate_probability, 3),
+            ],
             config,
             nominal: None,
             p: SMatrix::zeros(),
@@ -494,7 +496,7 @@ impl<const N: usize> PositionFilter<N> {
                         Matrix3::identity() * (s * s) + jitter_v
                     }
                 };
-                let report = self.update_block(offset, &y, &noise);
+                let report = self.update_block(offset, &y, &noise, self.gates[kind as usize]);
                 self.counters(kind).count(report.outcome);
                 match kind {
                     Direct::Position => self.gps_recovery(t, z, report),
@@ -663,7 +665,13 @@ impl<const N: usize> PositionFilter<N> {
     }
 
     /// Update with a direct measurement of the 3-vector block starting at state `offset`.
-    fn update_block(&mut self, offset: usize, y: &Vector3<f64>, r: &Matrix3<f64>) -> UpdateReport {
+    fn update_block(
+        &mut self,
+        offset: usize,
+        y: &Vector3<f64>,
+        r: &Matrix3<f64>,
+        gate: f64,
+    ) -> UpdateReport {
         // GPS noise is diagonal: the sequential form of the same update, `H = [0 … I … 0]`.
         let h = Matrix3::identity();
         // A clipped axis's reading is the range, not the force: its bias is not learnt from
@@ -678,7 +686,7 @@ impl<const N: usize> PositionFilter<N> {
             offset,
             &r.diagonal(),
             y,
-            self.gates[2],
+            gate,
             frozen,
         );
         if let (Some(dx), Some(nominal)) = (correction.dx, self.nominal.as_mut()) {
