@@ -7,6 +7,8 @@
 //!   two inclinometers.
 //! * [`position`]: position and velocity from three accelerometers rotated with the estimated
 //!   attitude, corrected by GPS.
+//! * [`coupled`]: the two in one 15-state filter (attitude, velocity, position, both biases),
+//!   beside the paper's cascade.
 //!
 //! `#![no_std]` and heap-free: every matrix is fixed-size (nalgebra), every function returns
 //! a [`Result`](error::Result) instead of panicking on bad input. Conventions (frames,
@@ -17,6 +19,7 @@
 pub mod accel;
 pub mod attitude;
 pub mod chi2;
+pub mod coupled;
 pub mod error;
 pub mod gyro;
 pub mod integrator;
@@ -29,6 +32,7 @@ pub mod steady_state;
 pub mod vibration;
 
 pub use attitude::{AttitudeConfig, AttitudeFilter};
+pub use coupled::CoupledFilter;
 pub use error::{Error, ErrorKind, Result};
 pub use navigator::{Navigator, NavigatorConfig};
 pub use position::{PositionConfig, PositionFilter};

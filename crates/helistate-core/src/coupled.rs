@@ -1,0 +1,815 @@
+//! One coupled error-state filter of attitude, velocity, position, gyro bias and
+//! accelerometer bias (15 states), beside the paper's cascade (issue 14).
+//!
+//! The cascade runs an attitude filter and, behind it, a position filter that takes the
+//! estimated attitude as exact (or, with attitude coupling, as a Gauss–Markov disturbance).
+//! Here one covariance holds every correlation: GPS corrects the attitude through the
+//! accelerometers' lever `−R̂[f×]`, and the accelerometer bias is observable once the vehicle
+//! rotates. The nominal state integrates exactly as the cascade's (paper eqs. 8–9 and the
+//! trapezoidal eq. 1: [`NominalAttitude`], [`NominalPosition`]); measurements, gates,
+//! outcomes, counters and resets are the cascade's.
+//!
+//! Error state `x = [δθ, δv, δp, δb_g, δb_a]` (true minus estimate; `δθ` local, docs/DESIGN.md
+//! §3), with `ω̂ = ω_m − b̂_g`, `f̂ = f_m − b̂_a` (Solà 2017, *Quaternion kinematics for the
+//! error-state Kalman filter*, eqs. 237 and 269, in our signs):
+//! `δθ̇ = −[ω̂×]δθ − δb_g − n_r`, `δv̇ = −R̂[f̂×]δθ − R̂δb_a − R̂n_a`, `δṗ = δv`,
+//! `δḃ_g = n_w`, `δḃ_a = n_ba`.
+
+use crate::attitude::{AttitudeConfig, NominalAttitude, initial_covariance};
+use crate::error::{Result, finite, finite3, time, time_after, within_limit};
+use crate::gyro::transition_blocks;
+use crate::kalman::{
+    self, ResetKind, SensorCounters, UpdateOutcome, UpdateReport, is_healthy_covariance,
+    sensor_gate,
+};
+use crate::paper::GRAVITY_NED;
+use crate::position::{NominalPosition, PositionConfig, UNKNOWN_VELOCITY_SIGMA, VelocitySource};
+use crate::rotation::{
+    Quat, euler_jacobian, euler_jacobian_inverse, euler_with_jacobian, exp_local, from_euler, skew,
+    to_euler, wrap_angle,
+};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+
+/// Number of error states.
+pub const STATES: usize = 15;
+/// Offsets of the blocks of the error state.
+const TH: usize = 0;
+const V: usize = 3;
+const P: usize = 6;
+const BG: usize = 9;
+const BA: usize = 12;
+/// A GPS velocity within this much time of a fix [s] is taken as the fix's velocity.
+const MAX_PAIRING: f64 = 0.1;
+/// Below this |cos(pitch)| the roll and yaw measurement models are singular.
+const MIN_COS_PITCH: f64 = 1e-3;
+
+type Cov = SMatrix<f64, STATES, STATES>;
+type State = SVector<f64, STATES>;
+
+/// Which aiding sensor a measurement came from (index into the per-sensor arrays).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Aiding {
+    Inclinometer,
+    Compass,
+    Gps,
+    GpsVelocity,
+}
+
+/// The coupled 15-state filter. Configured by the cascade's two configurations: every noise,
+/// gate, timeout and initial uncertainty means the same here (the accelerometer bias is
+/// always estimated; `attitude_coupling_time` has no meaning, the coupling being exact).
+#[derive(Debug, Clone)]
+pub struct CoupledFilter {
+    attitude_config: AttitudeConfig,
+    position_config: PositionConfig,
+    /// NIS thresholds per [`Aiding`].
+    gates: [f64; 4],
+    attitude: Option<NominalAttitude>,
+    position: Option<NominalPosition>,
+    /// Covariance of `x`; the `δv, δp, δb_a` rows and columns are zero until the first fix.
+    p: Cov,
+    p_time: f64,
+    /// Gyro intervals not yet applied to `p`: `(Σ ω̄ Δt, Σ Δt)`.
+    pending: (Vector3<f64>, f64),
+    /// Bias-corrected specific force of the accelerometer samples since the last covariance
+    /// step, summed, and their count; the clipped axes among them (bits 0–2).
+    force: (Vector3<f64>, u32, u8),
+    /// The latest accelerometer sample's bias-corrected force (held across empty steps).
+    held_force: Vector3<f64>,
+    last_gyro: Option<(f64, Vector3<f64>)>,
+    last_accel: Option<(f64, Vector3<f64>)>,
+    pending_tilt: Option<(f64, f64, f64)>,
+    pending_yaw: Option<(f64, f64)>,
+    last_velocity: Option<(f64, Vector3<f64>)>,
+    last_aiding_t: [f64; 4],
+    rejected_since: [Option<f64>; 4],
+    /// The next fix resets position and velocity (after an attitude reset), reported so.
+    awaiting_reset: Option<ResetKind>,
+    clipped_since_update: u8,
+    last_reset: Option<(ResetKind, f64)>,
+    last_report: UpdateReport,
+    /// Counters of the inclinometer updates.
+    pub inclinometer_counters: SensorCounters,
+    /// Counters of the compass updates.
+    pub compass_counters: SensorCounters,
+    /// Counters of the GPS position updates.
+    pub gps_counters: SensorCounters,
+    /// Counters of the GPS velocity updates.
+    pub gps_velocity_counters: SensorCounters,
+}
+
+impl CoupledFilter {
+    /// A filter that initialises its attitude from the first inclinometer and compass
+    /// readings and its position and velocity from the first GPS fix after that.
+    pub fn new(attitude: AttitudeConfig, position: PositionConfig) -> Result<Self> {
+        attitude.validate()?;
+        position.validate()?;
+        let p = attitude.gate_probability;
+        let q = position.gate_probability;
+        Ok(Self {
+            gates: [
+                sensor_gate(attitude.inclinometer_gate, p, 2),
+                sensor_gate(attitude.compass_gate, p, 1),
+                sensor_gate(position.gps_gate, q, 3),
+                sensor_gate(position.gps_velocity_gate, q, 3),
+            ],
+            attitude_config: attitude,
+            position_config: position,
+            attitude: None,
+            position: None,
+            p: Cov::zeros(),
+            p_time: f64::NEG_INFINITY,
+            pending: (Vector3::zeros(), 0.0),
+            force: (Vector3::zeros(), 0, 0),
+            held_force: Vector3::zeros(),
+            last_gyro: None,
+            last_accel: None,
+            pending_tilt: None,
+            pending_yaw: None,
+            last_velocity: None,
+            last_aiding_t: [f64::NEG_INFINITY; 4],
+            rejected_since: [None; 4],
+            awaiting_reset: None,
+            clipped_since_update: 0,
+            last_reset: None,
+            last_report: UpdateReport::default(),
+            inclinometer_counters: SensorCounters::default(),
+            compass_counters: SensorCounters::default(),
+            gps_counters: SensorCounters::default(),
+            gps_velocity_counters: SensorCounters::default(),
+        })
+    }
+
+    /// The nominal attitude and gyro bias, once initialised.
+    pub fn attitude(&self) -> Option<&NominalAttitude> {
+        self.attitude.as_ref()
+    }
+
+    /// The nominal velocity, position and accelerometer bias, once the first fix arrived.
+    pub fn position(&self) -> Option<&NominalPosition> {
+        self.position.as_ref()
+    }
+
+    /// Covariance of `[δθ, δv, δp, δb_g, δb_a]`, at [`Self::covariance_time`].
+    pub fn covariance(&self) -> &Cov {
+        &self.p
+    }
+
+    /// Time the covariance describes [s]: the attitude's, or up to one covariance period
+    /// before it.
+    pub fn covariance_time(&self) -> Option<f64> {
+        self.attitude.map(|_| self.p_time)
+    }
+
+    /// Whether state and covariance are finite with non-negative variances.
+    pub fn is_healthy(&self) -> bool {
+        let attitude = self
+            .attitude
+            .is_none_or(|n| (n.q.coords.sum() + n.bias.sum()).is_finite());
+        let position = self
+            .position
+            .is_none_or(|n| (n.position + n.velocity + n.accel_bias).sum().is_finite());
+        attitude && position && is_healthy_covariance(&self.p)
+    }
+
+    /// The most recent reset: why, and the time of the measurement that made it.
+    pub fn last_reset(&self) -> Option<(ResetKind, f64)> {
+        self.last_reset
+    }
+
+    /// Report of the most recent measurement update.
+    pub fn last_report(&self) -> &UpdateReport {
+        &self.last_report
+    }
+
+    /// Time of the first rejection of the current unbroken run of rejections, per sensor
+    /// (inclinometers, compass, GPS position, GPS velocity).
+    pub fn rejected_since(&self) -> [Option<f64>; 4] {
+        self.rejected_since
+    }
+
+    /// Propagates the attitude with a gyro sample [rad/s] at `t` (paper eqs. 8–9); the
+    /// covariance steps once `covariance_period` has been gathered, as the cascade's.
+    pub fn propagate_gyro(&mut self, t: f64, gyro: &[f64; 3]) -> Result<()> {
+        time("gyro.t", t)?;
+        within_limit(
+            "gyro",
+            gyro,
+            self.attitude_config.max_gyro_rate,
+            "max_gyro_rate",
+        )?;
+        let Some(nominal) = self.attitude.as_mut() else {
+            if let Some((t_prev, _)) = self.last_gyro {
+                time_after("gyro.t", t, t_prev)?;
+            }
+            self.last_gyro = Some((t, Vector3::from(*gyro)));
+            return Ok(());
+        };
+        let (omega, dt) = nominal.integrate_gyro(t, gyro)?;
+        self.pending.0 += omega * dt;
+        self.pending.1 += dt;
+        if self.pending.1 >= 0.75 * self.attitude_config.covariance_period {
+            self.flush_covariance();
+        }
+        Ok(())
+    }
+
+    /// Propagates velocity and position with a body specific-force sample [m/s²] at `t`,
+    /// rotated with the current attitude; `clipped` flags the axes that clipped (bits 0–2):
+    /// their noise is [`PositionConfig::clipped_accel_sigma`] per sample over the covariance
+    /// step, and their bias is not learnt from the next GPS update (as the cascade).
+    pub fn propagate_accel(&mut self, t: f64, accel: &[f64; 3], clipped: u8) -> Result<()> {
+        time("accel.t", t)?;
+        let limit = self.position_config.max_specific_force;
+        within_limit("accel", accel, limit, "max_specific_force")?;
+        if let Some((t_prev, _)) = self.last_accel {
+            time_after("accel.t", t, t_prev)?;
+        }
+        let f = Vector3::from(*accel);
+        self.last_accel = Some((t, f));
+        let Some(q) = self.attitude.map(|a| a.q) else {
+            return Ok(());
+        };
+        let Some(nominal) = self.position.as_mut() else {
+            self.held_force = f;
+            return Ok(());
+        };
+        nominal.integrate_accel(t, accel, &q)?;
+        let fb = f - nominal.accel_bias;
+        self.held_force = fb;
+        self.force.0 += fb;
+        self.force.1 += 1;
+        self.force.2 |= clipped & 0b111;
+        self.clipped_since_update |= clipped & 0b111;
+        Ok(())
+    }
+
+    /// Moves state and covariance to `t` as an update at `t` would: the rate interpolated
+    /// towards an announced next gyro sample, else held; the acceleration held.
+    pub fn advance_to(&mut self, t: f64) {
+        if let Some(a) = self.attitude.as_mut() {
+            let (omega, dt) = a.extrapolate_to(t);
+            self.pending.0 += omega * dt;
+            self.pending.1 += dt;
+            if let Some(n) = self.position.as_mut() {
+                n.extrapolate_to(t);
+            }
+            self.flush_covariance();
+        }
+    }
+
+    /// Announces the next gyro sample, as [`crate::AttitudeFilter::set_next_gyro`].
+    pub fn set_next_gyro(&mut self, t: f64, gyro: &[f64; 3]) {
+        if let Some(a) = self.attitude.as_mut() {
+            a.set_next_gyro(t, gyro);
+        }
+    }
+
+    /// `P ← Φ P Φᵀ + Q_d` over the gathered interval, at its mean rate and force.
+    pub fn flush_covariance(&mut self) {
+        let (omega_dt, dt) = self.pending;
+        self.pending = (Vector3::zeros(), 0.0);
+        let Some(a) = self.attitude else {
+            return;
+        };
+        if dt > 0.0 {
+            let (sum, n, clipped) = core::mem::take(&mut self.force);
+            let force = if n > 0 {
+                sum / f64::from(n)
+            } else {
+                self.held_force
+            };
+            let r = *a.q.to_rotation_matrix().matrix();
+            let step = Step {
+                omega: omega_dt / dt,
+                force,
+                rotation: r,
+                dt,
+                clipped,
+                samples: n.max(1),
+            };
+            self.propagate_covariance(&step);
+        }
+        self.p_time = a.t;
+    }
+
+    fn propagate_covariance(&mut self, s: &Step) {
+        let ac = &self.attitude_config;
+        let pc = &self.position_config;
+        let dt = s.dt;
+        let blocks = transition_blocks(&ac.gyro, &s.omega, dt);
+        if self.position.is_none() {
+            // Attitude and gyro bias only: the other blocks are not yet defined.
+            let mut pa = SMatrix::<f64, 6, 6>::zeros();
+            copy_attitude_blocks(&self.p, &mut pa);
+            crate::gyro::propagate_covariance(&mut pa, &blocks);
+            paste_attitude_blocks(&pa, &mut self.p);
+            return;
+        }
+        let r = &s.rotation;
+        let rf = r * skew(&s.force);
+        let (dt2, dt3) = (dt * dt, dt * dt * dt);
+        let mut phi = Cov::identity();
+        set(&mut phi, TH, TH, &blocks.theta);
+        set(&mut phi, TH, BG, &blocks.psi);
+        set(&mut phi, V, TH, &(-rf * dt));
+        set(&mut phi, V, BG, &(rf * (0.5 * dt2)));
+        set(&mut phi, V, BA, &(-r * dt));
+        set(&mut phi, P, TH, &(-rf * (0.5 * dt2)));
+        set(&mut phi, P, V, &(Matrix3::identity() * dt));
+        set(&mut phi, P, BG, &(rf * (dt3 / 6.0)));
+        set(&mut phi, P, BA, &(-r * (0.5 * dt2)));
+
+        // Q_d: the gyro's closed form (Trawny & Roumeliotis 2005, eqs. 198–201); the
+        // accelerometer's white noise `S` (clipped axes added, as the cascade) and bias random
+        // walk through the double integrator, exact for a constant rotation; the gyro's white
+        // noise through the lever `−R̂[f×]` into δv and δp, to its leading order in Δt (the
+        // rate random walk's share there, of order σw²Δt³|f|, is dropped).
+        let mut q = Cov::zeros();
+        set(&mut q, TH, TH, &blocks.q11);
+        set(&mut q, TH, BG, &blocks.q12);
+        set(&mut q, BG, TH, &blocks.q12.transpose());
+        set(&mut q, BG, BG, &(Matrix3::identity() * blocks.q22));
+        let mut sa = Matrix3::identity() * (pc.accel_noise_density * pc.accel_noise_density);
+        if s.clipped != 0 && pc.clipped_accel_sigma > 0.0 {
+            let sample_dt = dt / f64::from(s.samples);
+            let sc = pc.clipped_accel_sigma * pc.clipped_accel_sigma * sample_dt;
+            let extra = Matrix3::from_diagonal(&Vector3::from_fn(|k, _| {
+                if s.clipped & (1 << k) != 0 { sc } else { 0.0 }
+            }));
+            sa += r * extra * r.transpose();
+        }
+        let sb = pc.accel_bias_random_walk_density * pc.accel_bias_random_walk_density;
+        let sr = ac.gyro.rate_noise_density * ac.gyro.rate_noise_density;
+        let lever = rf * rf.transpose() * sr;
+        let i3 = Matrix3::identity();
+        let (dt4, dt5) = (dt2 * dt2, dt2 * dt3);
+        set(
+            &mut q,
+            V,
+            V,
+            &(sa * dt + i3 * (sb * dt3 / 3.0) + lever * (dt3 / 3.0)),
+        );
+        let qvp = sa * (0.5 * dt2) + i3 * (sb * dt4 / 8.0) + lever * (dt4 / 8.0);
+        set(&mut q, V, P, &qvp);
+        set(&mut q, P, V, &qvp.transpose());
+        set(
+            &mut q,
+            P,
+            P,
+            &(sa * (dt3 / 3.0) + i3 * (sb * dt5 / 20.0) + lever * (dt5 / 20.0)),
+        );
+        set(&mut q, BA, BA, &(i3 * (sb * dt)));
+        let qvb = -r * (sb * 0.5 * dt2);
+        set(&mut q, V, BA, &qvb);
+        set(&mut q, BA, V, &qvb.transpose());
+        let qpb = -r * (sb * dt3 / 6.0);
+        set(&mut q, P, BA, &qpb);
+        set(&mut q, BA, P, &qpb.transpose());
+        let lever_t = skew(&s.force) * r.transpose() * sr;
+        let qtv = lever_t * (0.5 * dt2);
+        set(&mut q, TH, V, &qtv);
+        set(&mut q, V, TH, &qtv.transpose());
+        let qtp = lever_t * (dt3 / 6.0);
+        set(&mut q, TH, P, &qtp);
+        set(&mut q, P, TH, &qtp.transpose());
+
+        let next = phi * self.p * phi.transpose() + q;
+        self.p = 0.5 * (next + next.transpose());
+    }
+
+    /// Inclinometer update with roll and pitch [rad] at `t` (2 dof).
+    pub fn update_inclinometers(&mut self, t: f64, roll: f64, pitch: f64) -> Result<UpdateReport> {
+        self.aiding_time(Aiding::Inclinometer, "inclinometer.t", t)?;
+        finite("inclinometer.roll", roll)?;
+        finite("inclinometer.pitch", pitch)?;
+        if self.attitude.is_none() {
+            self.pending_tilt = Some((t, roll, pitch));
+            return Ok(self.try_initialise(Aiding::Inclinometer, 2));
+        }
+        let s = self.attitude_config.inclinometer_sigma;
+        let report = self.update_euler::<2>(Aiding::Inclinometer, t, [0, 1], [roll, pitch], s);
+        Ok(self.recovery(Aiding::Inclinometer, t, &[roll, pitch], report))
+    }
+
+    /// Compass update with heading `yaw` [rad] at `t` (1 dof).
+    pub fn update_compass(&mut self, t: f64, yaw: f64) -> Result<UpdateReport> {
+        self.aiding_time(Aiding::Compass, "compass.t", t)?;
+        finite("compass.yaw", yaw)?;
+        if self.attitude.is_none() {
+            self.pending_yaw = Some((t, yaw));
+            return Ok(self.try_initialise(Aiding::Compass, 1));
+        }
+        let s = self.attitude_config.compass_sigma;
+        let report = self.update_euler::<1>(Aiding::Compass, t, [2], [yaw], s);
+        Ok(self.recovery(Aiding::Compass, t, &[yaw], report))
+    }
+
+    /// GPS position update, NED [m] at `t` (3 dof); the first after the attitude starts the
+    /// position and velocity.
+    pub fn update_gps(&mut self, t: f64, ned: &[f64; 3]) -> Result<UpdateReport> {
+        self.aiding_time(Aiding::Gps, "gps.t", t)?;
+        finite3("gps", ned)?;
+        let z = Vector3::from(*ned);
+        if self.attitude.is_none() {
+            return Ok(self.unprocessed(Aiding::Gps, UpdateOutcome::NotInitialised, 3));
+        }
+        if self.position.is_none() || self.awaiting_reset.is_some() {
+            let reset = self.position.is_some().then(|| self.awaiting_reset.take());
+            self.start_position(t, z);
+            let outcome = match reset.flatten() {
+                Some(kind) => {
+                    self.last_reset = Some((kind, t));
+                    UpdateOutcome::Reset
+                }
+                None => UpdateOutcome::NotInitialised,
+            };
+            return Ok(self.unprocessed(Aiding::Gps, outcome, 3));
+        }
+        self.advance_to(t);
+        let y = z - self.position.map_or(z, |n| n.position);
+        let c = &self.position_config;
+        let (h2, v2) = (
+            c.gps_sigma * c.gps_sigma,
+            c.gps_vertical_sigma * c.gps_vertical_sigma,
+        );
+        let r = Vector3::new(h2, h2, v2);
+        let report = self.update_direct(Aiding::Gps, P, &y, &r);
+        Ok(self.gps_recovery(t, z, report))
+    }
+
+    /// GPS velocity update, NED [m/s] at `t` (3 dof); remembered before the first fix.
+    pub fn update_gps_velocity(&mut self, t: f64, velocity: &[f64; 3]) -> Result<UpdateReport> {
+        self.aiding_time(Aiding::GpsVelocity, "gps_velocity.t", t)?;
+        finite3("gps_velocity", velocity)?;
+        let z = Vector3::from(*velocity);
+        self.last_velocity = Some((t, z));
+        if self.position.is_none() || self.awaiting_reset.is_some() {
+            return Ok(self.unprocessed(Aiding::GpsVelocity, UpdateOutcome::NotInitialised, 3));
+        }
+        self.advance_to(t);
+        let y = z - self.position.map_or(z, |n| n.velocity);
+        let s = self.position_config.gps_velocity_sigma;
+        let report = self.update_direct(Aiding::GpsVelocity, V, &y, &Vector3::repeat(s * s));
+        let report = match report.outcome {
+            UpdateOutcome::Accepted => {
+                self.rejected_since[Aiding::GpsVelocity as usize] = None;
+                report
+            }
+            UpdateOutcome::RejectedByGate => {
+                self.rejected_since[Aiding::GpsVelocity as usize].get_or_insert(t);
+                report
+            }
+            _ => report,
+        };
+        Ok(report)
+    }
+
+    fn unprocessed(&mut self, sensor: Aiding, outcome: UpdateOutcome, dof: u8) -> UpdateReport {
+        self.counters(sensor).count(outcome);
+        self.last_report = UpdateReport::unprocessed(outcome, dof);
+        self.last_report
+    }
+
+    fn counters(&mut self, sensor: Aiding) -> &mut SensorCounters {
+        match sensor {
+            Aiding::Inclinometer => &mut self.inclinometer_counters,
+            Aiding::Compass => &mut self.compass_counters,
+            Aiding::Gps => &mut self.gps_counters,
+            Aiding::GpsVelocity => &mut self.gps_velocity_counters,
+        }
+    }
+
+    fn aiding_time(&mut self, sensor: Aiding, field: &'static str, t: f64) -> Result<()> {
+        time(field, t)?;
+        let slot = &mut self.last_aiding_t[sensor as usize];
+        time_after(field, t, *slot)?;
+        *slot = t;
+        Ok(())
+    }
+
+    /// Update with `M` of the Euler angles selected by `axes`: `H = [W rows, 0, …]`, the
+    /// Euler-rate matrix `W(φ, θ)` on `δθ` (as the cascade's attitude filter).
+    fn update_euler<const M: usize>(
+        &mut self,
+        sensor: Aiding,
+        t: f64,
+        axes: [usize; M],
+        z: [f64; M],
+        sigma: f64,
+    ) -> UpdateReport {
+        self.advance_to(t);
+        let Some(a) = self.attitude else {
+            return self.unprocessed(sensor, UpdateOutcome::NotInitialised, M as u8);
+        };
+        let (euler, cos_pitch, w) = euler_with_jacobian(&a.q);
+        let report = if cos_pitch < MIN_COS_PITCH {
+            UpdateReport::unprocessed(UpdateOutcome::Singular, M as u8)
+        } else {
+            let mut h = SMatrix::<f64, M, 3>::zeros();
+            let mut y = SVector::<f64, M>::zeros();
+            for (i, &axis) in axes.iter().enumerate() {
+                for j in 0..3 {
+                    h[(i, j)] = w[(axis, j)];
+                }
+                y[i] = wrap_angle(z[i] - euler[axis]);
+            }
+            let r = SVector::<f64, M>::repeat(sigma * sigma);
+            let gate = self.gates[sensor as usize];
+            let correction = kalman::update_sequential_block(&mut self.p, &h, TH, &r, &y, gate);
+            if let Some(dx) = correction.dx {
+                self.inject(&dx);
+            }
+            correction.report
+        };
+        self.counters(sensor).count(report.outcome);
+        self.last_report = report;
+        report
+    }
+
+    /// Update with a direct measurement of the 3-block at `offset` (`H = [0 … I … 0]`).
+    fn update_direct(
+        &mut self,
+        sensor: Aiding,
+        offset: usize,
+        y: &Vector3<f64>,
+        r: &Vector3<f64>,
+    ) -> UpdateReport {
+        let h = Matrix3::identity();
+        // A clipped axis's bias is not learnt from the innovations it caused (as the cascade).
+        let frozen = u32::from(core::mem::take(&mut self.clipped_since_update)) << BA;
+        let gate = self.gates[sensor as usize];
+        let correction =
+            kalman::update_sequential_block_frozen(&mut self.p, &h, offset, r, y, gate, frozen);
+        if let Some(dx) = correction.dx {
+            self.inject(&dx);
+        }
+        self.counters(sensor).count(correction.report.outcome);
+        self.last_report = correction.report;
+        correction.report
+    }
+
+    /// Injects `δx` into the nominal state and resets the error: `P ← G P Gᵀ` with
+    /// `G = I − ½[δθ×]` on the attitude block (Solà 2017 eq. 287), identity elsewhere. The
+    /// held acceleration is re-rotated with the attitude correction.
+    fn inject(&mut self, dx: &State) {
+        let dtheta = dx.fixed_rows::<3>(TH).into_owned();
+        if let Some(a) = self.attitude.as_mut() {
+            let before = a.q;
+            a.q = Quat::new_normalize(*(a.q * exp_local(&dtheta)).quaternion());
+            a.bias += dx.fixed_rows::<3>(BG);
+            if let Some(n) = self.position.as_mut() {
+                n.velocity += dx.fixed_rows::<3>(V);
+                n.position += dx.fixed_rows::<3>(P);
+                n.accel_bias += dx.fixed_rows::<3>(BA);
+                n.rotate_held_acceleration(&(a.q * before.inverse()));
+            }
+        }
+        let g = Matrix3::identity() - 0.5 * skew(&dtheta);
+        let rows = g * self.p.fixed_view::<3, STATES>(TH, 0);
+        self.p.fixed_view_mut::<3, STATES>(TH, 0).copy_from(&rows);
+        let cols = self.p.fixed_view::<STATES, 3>(0, TH) * g.transpose();
+        self.p.fixed_view_mut::<STATES, 3>(0, TH).copy_from(&cols);
+        self.p = 0.5 * (self.p + self.p.transpose());
+    }
+
+    /// Starts the attitude from the latest roll/pitch and yaw once both have arrived, as the
+    /// cascade's attitude filter (the older reading carried to the newer one's time with the
+    /// Euler rates of the latest gyro sample; `P_θ = W⁻¹ diag(σ²) W⁻ᵀ`).
+    fn try_initialise(&mut self, sensor: Aiding, dof: u8) -> UpdateReport {
+        let (Some((t_tilt, roll, pitch)), Some((t_yaw, yaw))) =
+            (self.pending_tilt, self.pending_yaw)
+        else {
+            return self.unprocessed(sensor, UpdateOutcome::NotInitialised, dof);
+        };
+        let t0 = t_tilt.max(t_yaw);
+        let bias = Vector3::from(self.attitude_config.initial_bias);
+        let mut euler = Vector3::new(roll, pitch, yaw);
+        if let Some((_, w)) = self.last_gyro {
+            let rates = euler_jacobian(roll, pitch) * (w - bias);
+            for axis in 0..3 {
+                let t_axis = if axis < 2 { t_tilt } else { t_yaw };
+                euler[axis] += rates[axis] * (t0 - t_axis);
+            }
+        }
+        let q0 = from_euler(euler[0], euler[1], euler[2]);
+        let pa = initial_covariance(&self.attitude_config, &q0);
+        self.p = Cov::zeros();
+        paste_attitude_blocks(&pa, &mut self.p);
+        self.p_time = t0;
+        self.attitude = Some(NominalAttitude::new(
+            t0,
+            q0,
+            bias,
+            self.last_gyro,
+            self.attitude_config.integrator,
+        ));
+        self.unprocessed(sensor, UpdateOutcome::NotInitialised, dof)
+    }
+
+    /// Position from the fix `z` at `t`, velocity from a GPS velocity of the same time, else
+    /// the configured prior at a first start, else unknown ([`UNKNOWN_VELOCITY_SIGMA`]: the
+    /// next fixes set it); their covariance blocks from those sources, uncorrelated with the
+    /// rest. A restart keeps the other states and their variances.
+    fn start_position(&mut self, t: f64, z: Vector3<f64>) {
+        let c = self.position_config;
+        let first = self.position.is_none();
+        let (velocity, sigma) = match self
+            .last_velocity
+            .filter(|(tv, _)| libm::fabs(t - tv) <= MAX_PAIRING)
+        {
+            Some((_, v)) => (v, c.gps_velocity_sigma),
+            None if first && c.initial_velocity_source == VelocitySource::Prior => {
+                (Vector3::from(c.initial_velocity), c.initial_velocity_sigma)
+            }
+            None => (Vector3::zeros(), UNKNOWN_VELOCITY_SIGMA),
+        };
+        self.advance_to(t);
+        let q = self.attitude.map_or(Quat::identity(), |a| a.q);
+        match self.position.as_mut() {
+            Some(n) => {
+                n.position = z;
+                n.velocity = velocity;
+            }
+            None => {
+                let held = self.last_accel.map(|(ta, f)| (ta, q * f + GRAVITY_NED));
+                self.position = Some(NominalPosition::new(t, z, velocity, held));
+                let sb = c.initial_accel_bias_sigma * c.initial_accel_bias_sigma;
+                clear(&mut self.p, BA);
+                set(&mut self.p, BA, BA, &(Matrix3::identity() * sb));
+            }
+        }
+        clear(&mut self.p, V);
+        clear(&mut self.p, P);
+        let (h2, v2) = (
+            c.gps_sigma * c.gps_sigma,
+            c.gps_vertical_sigma * c.gps_vertical_sigma,
+        );
+        set(
+            &mut self.p,
+            P,
+            P,
+            &Matrix3::from_diagonal(&Vector3::new(h2, h2, v2)),
+        );
+        set(&mut self.p, V, V, &(Matrix3::identity() * (sigma * sigma)));
+        self.force = (Vector3::zeros(), 0, 0);
+        self.rejected_since[Aiding::Gps as usize] = None;
+    }
+
+    /// Tracks unbroken GPS rejection; after `gps_reset_timeout` resets position and velocity
+    /// to GPS (as the cascade).
+    fn gps_recovery(&mut self, t: f64, z: Vector3<f64>, report: UpdateReport) -> UpdateReport {
+        let slot = Aiding::Gps as usize;
+        match report.outcome {
+            UpdateOutcome::Accepted => {
+                self.rejected_since[slot] = None;
+                return report;
+            }
+            UpdateOutcome::RejectedByGate => {}
+            _ => return report,
+        }
+        let since = *self.rejected_since[slot].get_or_insert(t);
+        let timeout = self.position_config.gps_reset_timeout;
+        if timeout <= 0.0 || t - since < timeout {
+            return report;
+        }
+        self.start_position(t, z);
+        self.last_reset = Some((ResetKind::GpsRejected, t));
+        self.gps_counters.rejected -= 1;
+        self.gps_counters.count(UpdateOutcome::Reset);
+        self.last_report = UpdateReport {
+            outcome: UpdateOutcome::Reset,
+            ..report
+        };
+        self.last_report
+    }
+
+    /// Tracks unbroken rejection of an attitude sensor; after its timeout resets the angles
+    /// it measures to the reading (as the cascade), and has the next fix reset position and
+    /// velocity, which were integrated with the wrong attitude.
+    fn recovery(
+        &mut self,
+        sensor: Aiding,
+        t: f64,
+        z: &[f64],
+        report: UpdateReport,
+    ) -> UpdateReport {
+        let slot = sensor as usize;
+        if report.outcome != UpdateOutcome::RejectedByGate {
+            if report.outcome == UpdateOutcome::Accepted {
+                self.rejected_since[slot] = None;
+            }
+            return report;
+        }
+        let since = *self.rejected_since[slot].get_or_insert(t);
+        let (timeout, kind) = match sensor {
+            Aiding::Compass => (
+                self.attitude_config.compass_reset_timeout,
+                ResetKind::CompassRejected,
+            ),
+            _ => (
+                self.attitude_config.inclinometer_reset_timeout,
+                ResetKind::InclinometerRejected,
+            ),
+        };
+        if timeout <= 0.0 || t - since < timeout {
+            return report;
+        }
+        match sensor {
+            Aiding::Compass => self.reset_angles(&[(2, z[0])]),
+            _ => self.reset_angles(&[(0, z[0]), (1, z[1])]),
+        }
+        self.rejected_since[slot] = None;
+        self.last_reset = Some((kind, t));
+        if self.position.is_some() {
+            self.awaiting_reset = Some(ResetKind::FollowingAttitude);
+        }
+        let counters = self.counters(sensor);
+        counters.rejected -= 1;
+        counters.count(UpdateOutcome::Reset);
+        self.last_report = UpdateReport {
+            outcome: UpdateOutcome::Reset,
+            ..report
+        };
+        self.last_report
+    }
+
+    /// Sets the Euler angles `(axis, value)` given and gives each its sensor's variance,
+    /// uncorrelated with everything else: in Euler coordinates `e = W δθ` those rows and
+    /// columns of `E P Eᵀ` are replaced, then mapped back with `W⁻¹` (as the cascade).
+    fn reset_angles(&mut self, set_angles: &[(usize, f64)]) {
+        let Some(a) = self.attitude.as_mut() else {
+            return;
+        };
+        let mut euler = to_euler(&a.q);
+        for &(axis, value) in set_angles {
+            euler[axis] = value;
+        }
+        a.q = from_euler(euler[0], euler[1], euler[2]);
+        let w = euler_jacobian(euler[0], euler[1]);
+        let wi = euler_jacobian_inverse(euler[0], euler[1]);
+        let mut e = Cov::identity();
+        set(&mut e, TH, TH, &w);
+        let mut pe = e * self.p * e.transpose();
+        for &(axis, _) in set_angles {
+            for j in 0..STATES {
+                pe[(axis, j)] = 0.0;
+                pe[(j, axis)] = 0.0;
+            }
+            let s = if axis == 2 {
+                self.attitude_config.compass_sigma
+            } else {
+                self.attitude_config.inclinometer_sigma
+            };
+            pe[(axis, axis)] = s * s;
+        }
+        let mut ei = Cov::identity();
+        set(&mut ei, TH, TH, &wi);
+        let p = ei * pe * ei.transpose();
+        self.p = 0.5 * (p + p.transpose());
+    }
+}
+
+/// One covariance step's inputs.
+struct Step {
+    omega: Vector3<f64>,
+    force: Vector3<f64>,
+    rotation: Matrix3<f64>,
+    dt: f64,
+    clipped: u8,
+    samples: u32,
+}
+
+fn set(m: &mut Cov, i: usize, j: usize, b: &Matrix3<f64>) {
+    m.fixed_view_mut::<3, 3>(i, j).copy_from(b);
+}
+
+/// Zeroes the rows and columns of the 3-block at `i`.
+fn clear(m: &mut Cov, i: usize) {
+    for k in i..i + 3 {
+        for j in 0..STATES {
+            m[(k, j)] = 0.0;
+            m[(j, k)] = 0.0;
+        }
+    }
+}
+
+/// The `[δθ, δb_g]` covariance out of the 15-state one.
+fn copy_attitude_blocks(p: &Cov, pa: &mut SMatrix<f64, 6, 6>) {
+    for (i, &a) in [TH, BG].iter().enumerate() {
+        for (j, &b) in [TH, BG].iter().enumerate() {
+            pa.fixed_view_mut::<3, 3>(3 * i, 3 * j)
+                .copy_from(&p.fixed_view::<3, 3>(a, b));
+        }
+    }
+}
+
+/// The `[δθ, δb_g]` covariance into the 15-state one.
+fn paste_attitude_blocks(pa: &SMatrix<f64, 6, 6>, p: &mut Cov) {
+    for (i, &a) in [TH, BG].iter().enumerate() {
+        for (j, &b) in [TH, BG].iter().enumerate() {
+            p.fixed_view_mut::<3, 3>(a, b)
+                .copy_from(&pa.fixed_view::<3, 3>(3 * i, 3 * j));
+        }
+    }
+}
