@@ -17,6 +17,7 @@ from helistate._io import atomic_text, read_config_toml
 
 Integrator = Literal["commutator", "exponential"]
 VelocitySource = Literal["aiding", "prior"]
+Structure = Literal["cascade", "coupled"]
 
 _DEG = math.pi / 180.0
 
@@ -91,6 +92,14 @@ class EstimatorConfig:
         vibration_cutoff: acceleration and rotation faster than this [Hz] count as vibration
             (default 2).
 
+    Structure:
+        structure: "cascade" (default: the paper's attitude filter, and a position filter
+            behind it that takes the estimated attitude as given) or "coupled" (one 15-state
+            error-state filter of attitude, velocity, position, gyro and accelerometer bias:
+            GPS corrects the attitude and the accelerometer bias is estimated;
+            ``estimate_accel_bias`` and ``attitude_coupling_time`` do not apply, and it does
+            not measure vibration).
+
     Gates:
         gate_probability: probability inside every aiding sensor's χ² gate (1.0: no gate).
         inclinometer_gate, compass_gate, gps_gate, gps_velocity_gate: that sensor's own gate
@@ -138,6 +147,7 @@ class EstimatorConfig:
     adaptive_accel_noise: bool = _PAPER["adaptive_accel_noise"]
     adaptive_gyro_noise: bool = _PAPER["adaptive_gyro_noise"]
     vibration_cutoff: float = _PAPER["vibration_cutoff"]
+    structure: Structure = _PAPER["structure"]
 
     def __post_init__(self) -> None:
         for name in ("initial_bias", "initial_velocity"):

@@ -159,7 +159,8 @@ class Estimate:
     position_sigma, velocity_sigma : (N, 3) arrays or None
         1σ of their errors per NED axis [m], [m/s].
     accel_bias : (N, 3) array or None
-        Estimated accelerometer bias [m/s²] when ``estimate_accel_bias`` is on.
+        Estimated accelerometer bias [m/s²] when ``estimate_accel_bias`` is on or the
+        structure is "coupled".
     dead_reckoning_position, dead_reckoning_velocity : (N, 3) arrays or None
         Accelerometer integration alone from the filter's first state.
     inclinometer, compass, gps, gps_velocity : AidingResult
@@ -281,7 +282,9 @@ def estimate(
         velocity=pos("velocity"),
         position_sigma=None if psig is None else psig[:, :3],
         velocity_sigma=None if psig is None else psig[:, 3:6],
-        accel_bias=pos("accel_bias") if cfg.estimate_accel_bias else None,
+        accel_bias=pos("accel_bias")
+        if cfg.estimate_accel_bias or cfg.structure == "coupled"
+        else None,
         dead_reckoning_position=pos("dead_reckoning_position"),
         dead_reckoning_velocity=pos("dead_reckoning_velocity"),
         inclinometer=aiding["inclinometer"],

@@ -83,8 +83,11 @@ pub struct CoupledFilter {
     last_velocity: Option<(f64, Vector3<f64>)>,
     last_aiding_t: [f64; 4],
     rejected_since: [Option<f64>; 4],
-    /// The next fix resets position and velocity (after an attitude reset), reported so.
+    /// The next fix resets position and velocity (after an attitude reset or an IMU gap),
+    /// reported so.
     awaiting_reset: Option<ResetKind>,
+    /// After an IMU gap: the next inclinometer and compass readings re-initialise the attitude.
+    awaiting_aiding: bool,
     clipped_since_update: u8,
     last_reset: Option<(ResetKind, f64)>,
     last_report: UpdateReport,
@@ -130,6 +133,7 @@ impl CoupledFilter {
             last_aiding_t: [f64::NEG_INFINITY; 4],
             rejected_since: [None; 4],
             awaiting_reset: None,
+            awaiting_aiding: false,
             clipped_since_update: 0,
             last_reset: None,
             last_report: UpdateReport::default(),
@@ -138,6 +142,11 @@ impl CoupledFilter {
             gps_counters: SensorCounters::default(),
             gps_velocity_counters: SensorCounters::default(),
         })
+    }
+
+    /// Whether the attitude has been initialised.
+    pub fn is_initialised(&self) -> bool {
+        self.attitude.is_some()
     }
 
     /// The nominal attitude and gyro bias, once initialised.
@@ -186,6 +195,50 @@ impl CoupledFilter {
     /// (inclinometers, compass, GPS position, GPS velocity).
     pub fn rejected_since(&self) -> [Option<f64>; 4] {
         self.rejected_since
+    }
+
+    /// Restarts after an IMU gap ending with the gyro sample `gyro` at `t`, as the cascade:
+    /// nothing is integrated across the gap; the attitude becomes uninformative (π² rad² per
+    /// axis, uncorrelated) until the next inclinometer and compass readings re-initialise it
+    /// ([`ResetKind::ImuGap`]), and the next fix after that resets position and velocity.
+    pub fn restart_after_gap_gyro(&mut self, t: f64, gyro: &[f64; 3]) -> Result<()> {
+        finite("gyro.t", t)?;
+        finite3("gyro", gyro)?;
+        let Some(a) = self.attitude.as_mut() else {
+            return self.propagate_gyro(t, gyro);
+        };
+        a.skip_to(t, gyro);
+        self.pending = (Vector3::zeros(), 0.0);
+        self.force = (Vector3::zeros(), 0, 0);
+        self.p_time = t;
+        clear(&mut self.p, TH);
+        let pi2 = core::f64::consts::PI * core::f64::consts::PI;
+        set(&mut self.p, TH, TH, &(Matrix3::identity() * pi2));
+        self.awaiting_aiding = true;
+        self.pending_tilt = None;
+        self.pending_yaw = None;
+        if self.position.is_some() && self.awaiting_reset.is_none() {
+            self.awaiting_reset = Some(ResetKind::ImuGap);
+        }
+        Ok(())
+    }
+
+    /// Restarts the velocity and position integration after an IMU gap ending with the
+    /// accelerometer sample `accel` at `t`: not integrated across the gap; the next fix
+    /// resets them ([`ResetKind::ImuGap`]).
+    pub fn restart_after_gap_accel(&mut self, t: f64, accel: &[f64; 3]) -> Result<()> {
+        finite("accel.t", t)?;
+        finite3("accel", accel)?;
+        let (Some(n), Some(a)) = (self.position.as_mut(), self.attitude) else {
+            return self.propagate_accel(t, accel, 0);
+        };
+        let f = Vector3::from(*accel);
+        n.skip_to(t, &f, &a.q);
+        self.last_accel = Some((t, f));
+        if self.awaiting_reset.is_none() {
+            self.awaiting_reset = Some(ResetKind::ImuGap);
+        }
+        Ok(())
     }
 
     /// Propagates the attitude with a gyro sample [rad/s] at `t` (paper eqs. 8–9); the
@@ -383,7 +436,7 @@ impl CoupledFilter {
         self.aiding_time(Aiding::Inclinometer, "inclinometer.t", t)?;
         finite("inclinometer.roll", roll)?;
         finite("inclinometer.pitch", pitch)?;
-        if self.attitude.is_none() {
+        if self.attitude.is_none() || self.awaiting_aiding {
             self.pending_tilt = Some((t, roll, pitch));
             return Ok(self.try_initialise(Aiding::Inclinometer, 2));
         }
@@ -396,7 +449,7 @@ impl CoupledFilter {
     pub fn update_compass(&mut self, t: f64, yaw: f64) -> Result<UpdateReport> {
         self.aiding_time(Aiding::Compass, "compass.t", t)?;
         finite("compass.yaw", yaw)?;
-        if self.attitude.is_none() {
+        if self.attitude.is_none() || self.awaiting_aiding {
             self.pending_yaw = Some((t, yaw));
             return Ok(self.try_initialise(Aiding::Compass, 1));
         }
@@ -411,7 +464,7 @@ impl CoupledFilter {
         self.aiding_time(Aiding::Gps, "gps.t", t)?;
         finite3("gps", ned)?;
         let z = Vector3::from(*ned);
-        if self.attitude.is_none() {
+        if self.attitude.is_none() || self.awaiting_aiding {
             return Ok(self.unprocessed(Aiding::Gps, UpdateOutcome::NotInitialised, 3));
         }
         if self.position.is_none() || self.awaiting_reset.is_some() {
@@ -583,9 +636,13 @@ impl CoupledFilter {
             return self.unprocessed(sensor, UpdateOutcome::NotInitialised, dof);
         };
         let t0 = t_tilt.max(t_yaw);
-        let bias = Vector3::from(self.attitude_config.initial_bias);
+        let bias = self.attitude.map_or_else(
+            || Vector3::from(self.attitude_config.initial_bias),
+            |a| a.bias,
+        );
+        let held = self.attitude.and_then(|a| a.last_gyro()).or(self.last_gyro);
         let mut euler = Vector3::new(roll, pitch, yaw);
-        if let Some((_, w)) = self.last_gyro {
+        if let Some((_, w)) = held {
             let rates = euler_jacobian(roll, pitch) * (w - bias);
             for axis in 0..3 {
                 let t_axis = if axis < 2 { t_tilt } else { t_yaw };
@@ -594,6 +651,21 @@ impl CoupledFilter {
         }
         let q0 = from_euler(euler[0], euler[1], euler[2]);
         let pa = initial_covariance(&self.attitude_config, &q0);
+        if let Some(a) = self.attitude.as_mut() {
+            // Re-initialisation after an IMU gap: the biases and their covariance carry on.
+            a.extrapolate_to(t0);
+            a.q = q0;
+            clear(&mut self.p, TH);
+            set(
+                &mut self.p,
+                TH,
+                TH,
+                &pa.fixed_view::<3, 3>(0, 0).into_owned(),
+            );
+            self.awaiting_aiding = false;
+            self.last_reset = Some((ResetKind::ImuGap, t0));
+            return self.unprocessed(sensor, UpdateOutcome::Reset, dof);
+        }
         self.p = Cov::zeros();
         paste_attitude_blocks(&pa, &mut self.p);
         self.p_time = t0;

@@ -34,5 +34,5 @@ pub mod vibration;
 pub use attitude::{AttitudeConfig, AttitudeFilter};
 pub use coupled::CoupledFilter;
 pub use error::{Error, ErrorKind, Result};
-pub use navigator::{Navigator, NavigatorConfig};
+pub use navigator::{Navigator, NavigatorConfig, Structure};
 pub use position::{PositionConfig, PositionFilter};

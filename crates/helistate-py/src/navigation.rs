@@ -250,7 +250,7 @@ pub fn run_navigation<'py>(
         gps_velocity_t: vector("gps_velocity_t", &gps_velocity_t)?,
         gps_velocity: rows::<3>("gps_velocity", &gps_velocity)?,
     };
-    let states = cfg.position.states();
+    let states = cfg.states();
     let mut out = Buffers::new(&inputs, states, full_covariance);
     let summary = py
         .detach(|| match states {

@@ -4,7 +4,7 @@ use crate::convert::{
     counters_dict, health_dict, navigator_config, outcome_name, square, stream_name, value_error,
     vec3,
 };
-use helistate_core::navigator::{Event, Navigator};
+use helistate_core::navigator::{Event, Navigator, Stream};
 use helistate_core::position::{NominalPosition, PositionFilter};
 use helistate_core::rotation::to_euler;
 use helistate_core::rotation::to_xyzw;
@@ -43,7 +43,7 @@ impl PyNavigator {
     #[pyo3(signature = (config=None))]
     fn new(config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let cfg = navigator_config(config)?;
-        let inner = match cfg.position.states() {
+        let inner = match cfg.states() {
             6 => AnyNavigator::S6(Navigator::new(&cfg).map_err(value_error)?),
             _ => AnyNavigator::S9(Navigator::new(&cfg).map_err(value_error)?),
         };
@@ -146,7 +146,7 @@ impl PyNavigator {
 
     #[getter]
     fn attitude_covariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let p = with_nav!(&self.inner, n => DMatrix::from_column_slice(6, 6, n.attitude().output_covariance().as_slice()));
+        let p = with_nav!(&self.inner, n => DMatrix::from_column_slice(6, 6, n.attitude_covariance().as_slice()));
         square(py, p)
     }
 
@@ -172,7 +172,7 @@ impl PyNavigator {
     #[getter]
     fn position_covariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let p = with_nav!(&self.inner, n => {
-            let c = n.position().output_covariance();
+            let c = n.position_covariance();
             DMatrix::from_column_slice(c.nrows(), c.ncols(), c.as_slice())
         });
         square(py, p)
@@ -182,7 +182,7 @@ impl PyNavigator {
     /// (NED).
     #[getter]
     fn vibration_jitter<'py>(&self, py: Python<'py>) -> PyResult<JitterTriple<'py>> {
-        let (a, (v, r)) = with_nav!(&self.inner, n => (n.attitude().vibration_jitter(), n.position().vibration_jitter()));
+        let (a, (v, r)) = with_nav!(&self.inner, n => n.vibration_jitter());
         let (v, r) = jitter_pair(py, &v, &r)?;
         Ok((
             square(py, DMatrix::from_column_slice(3, 3, a.as_slice()))?,
@@ -207,10 +207,10 @@ impl PyNavigator {
     #[getter]
     fn counters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let items = with_nav!(&self.inner, n => [
-            ("inclinometer", n.attitude().inclinometer_counters),
-            ("compass", n.attitude().compass_counters),
-            ("gps", n.position().gps_counters),
-            ("gps_velocity", n.position().gps_velocity_counters),
+            ("inclinometer", n.sensor_counters(Stream::Inclinometer)),
+            ("compass", n.sensor_counters(Stream::Compass)),
+            ("gps", n.sensor_counters(Stream::Gps)),
+            ("gps_velocity", n.sensor_counters(Stream::GpsVelocity)),
         ]);
         counters_dict(py, &items)
     }

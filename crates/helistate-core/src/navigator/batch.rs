@@ -277,10 +277,10 @@ pub fn run<const N: usize>(
     }
     nav.flush()?;
     drain(&mut nav, sink);
-    summary.inclinometer = nav.attitude().inclinometer_counters;
-    summary.compass = nav.attitude().compass_counters;
-    summary.gps = nav.position().gps_counters;
-    summary.gps_velocity = nav.position().gps_velocity_counters;
+    summary.inclinometer = nav.sensor_counters(Stream::Inclinometer);
+    summary.compass = nav.sensor_counters(Stream::Compass);
+    summary.gps = nav.sensor_counters(Stream::Gps);
+    summary.gps_velocity = nav.sensor_counters(Stream::GpsVelocity);
     summary.health = *nav.health();
     Ok(summary)
 }
@@ -312,32 +312,18 @@ fn emit<const N: usize>(
     };
     summary.first_attitude = summary.first_attitude.min(k);
     let att = out.attitude;
-    // The jitter only exists with adaptive_gyro_noise: no copy of P without it.
-    let attitude_with_jitter;
-    let attitude_covariance = if nav.attitude().config().adaptive_gyro_noise {
-        attitude_with_jitter = nav.attitude().output_covariance();
-        &attitude_with_jitter
-    } else {
-        nav.attitude().covariance()
-    };
+    let attitude_covariance = nav.attitude_covariance();
     let attitude = AttitudeState {
         quaternion: to_xyzw(&att.q),
         gyro_bias: att.bias.into(),
-        covariance: attitude_covariance,
+        covariance: &attitude_covariance,
         covariance_time: nav
-            .attitude()
-            .covariance_time()
+            .attitude_covariance_time()
             .map_or(t, |tc| tc + nav.epoch()),
         dead_reckoning: to_xyzw(&dra.q),
     };
-    // The vibration jitter only exists with adaptive_accel_noise: no copy of P without it.
-    let with_jitter;
-    let covariance = if nav.position().config().adaptive_accel_noise {
-        with_jitter = nav.position().output_covariance();
-        &with_jitter
-    } else {
-        nav.position().covariance()
-    };
+    let covariance = nav.position_covariance();
+    let covariance = &covariance;
     let position = match (out.position.as_ref(), nav.dead_reckoning_position()) {
         (Some(p), Some(dr)) => {
             summary.first_position = summary.first_position.min(k);

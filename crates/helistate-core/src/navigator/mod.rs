@@ -20,12 +20,14 @@ pub mod output;
 pub mod schema;
 
 use crate::attitude::{AttitudeConfig, AttitudeFilter, NominalAttitude};
+use crate::coupled::CoupledFilter;
 use crate::error::{
     Error, ErrorKind, Result, finite, finite3, non_negative, time, time_after, within, within_limit,
 };
 use crate::kalman::{ResetKind, SensorCounters, UpdateOutcome, UpdateReport};
 use crate::position::{NominalPosition, PositionConfig, PositionFilter};
 use buffer::{Ordered, Ring, SortedQueue};
+use nalgebra::{Matrix3, Matrix6, SMatrix};
 pub use output::Output;
 use output::Predictor;
 
@@ -97,6 +99,23 @@ impl SensorDelays {
     }
 }
 
+/// How the estimator is built from its states.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
+pub enum Structure {
+    /// The paper's: an attitude filter, and a position filter behind it that takes the
+    /// estimated attitude as given ([`AttitudeFilter`], [`PositionFilter`]).
+    #[default]
+    Cascade,
+    /// One 15-state filter of attitude, velocity, position and both biases
+    /// ([`CoupledFilter`]): GPS corrects the attitude, the accelerometer bias is observable.
+    Coupled,
+}
+
 /// Configuration of both filters. With the `serde` feature it reads and writes the flat
 /// table of [`schema::EstimatorFields`], validated on reading.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -115,6 +134,8 @@ pub struct NavigatorConfig {
     /// An IMU interval longer than this [s] is a gap: the filters restart from aiding rather
     /// than integrate across it.
     pub max_imu_gap: f64,
+    /// Cascade (the paper's) or one coupled filter.
+    pub structure: Structure,
 }
 
 impl Default for NavigatorConfig {
@@ -131,13 +152,37 @@ impl NavigatorConfig {
             position: PositionConfig::paper(),
             delays: SensorDelays::default(),
             max_imu_gap: 0.25,
+            structure: Structure::Cascade,
+        }
+    }
+
+    /// Position error states of the navigator this configuration needs: the cascade's
+    /// position filter's ([`PositionConfig::states`]), or 9 for the coupled filter (its
+    /// velocity, position and accelerometer-bias marginal is reported in that shape).
+    pub fn states(&self) -> usize {
+        match self.structure {
+            Structure::Cascade => self.position.states(),
+            Structure::Coupled => 9,
+        }
+    }
+
+    /// The cascade's position configuration, or for the coupled filter one the 9-state
+    /// position filter accepts (that filter is then never fed).
+    fn cascade_position(&self) -> PositionConfig {
+        match self.structure {
+            Structure::Cascade => self.position,
+            Structure::Coupled => PositionConfig {
+                estimate_accel_bias: true,
+                attitude_coupling_time: 0.0,
+                ..self.position
+            },
         }
     }
 
     /// Checks every field of both filters.
     pub fn validate(&self) -> Result<()> {
         self.attitude.validate()?;
-        self.position.validate()?;
+        self.cascade_position().validate()?;
         self.delays.validate()?;
         within(
             "max_imu_gap",
@@ -204,6 +249,29 @@ pub struct NavigatorHealth {
     pub imu_gaps: u64,
 }
 
+/// A horizon state with its covariance flushed to the state's time
+/// ([`Navigator::flushed_horizon`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlushedHorizon<const N: usize> {
+    /// Attitude and gyro bias, with the covariance of `[δθ, δb_g]`.
+    pub attitude: Option<(NominalAttitude, Matrix6<f64>)>,
+    /// Position, velocity and accelerometer bias, with the covariance of `[δr, δu, …]`.
+    pub position: Option<(NominalPosition, SMatrix<f64, N, N>)>,
+}
+
+/// The `[δθ, δb_g]` marginal of the coupled filter's covariance.
+fn attitude_marginal(p: &SMatrix<f64, 15, 15>) -> Matrix6<f64> {
+    let blocks = [0, 9];
+    Matrix6::from_fn(|i, j| p[(blocks[i / 3] + i % 3, blocks[j / 3] + j % 3)])
+}
+
+/// The `[δp, δv, δb_a]` marginal of the coupled filter's covariance, in the position filter's
+/// order (`N` = 9; a smaller `N` takes its leading part).
+fn position_marginal<const N: usize>(p: &SMatrix<f64, 15, 15>) -> SMatrix<f64, N, N> {
+    let blocks = [6, 3, 12];
+    SMatrix::from_fn(|i, j| p[(blocks[i / 3] + i % 3, blocks[j / 3] + j % 3)])
+}
+
 /// An aiding sample waiting for the fusion horizon.
 #[derive(Debug, Clone, Copy, Default)]
 struct Pending {
@@ -235,6 +303,8 @@ pub struct Navigator<const N: usize, const B: usize = DEFAULT_IMU_CAPACITY> {
     lag: f64,
     attitude: AttitudeFilter,
     position: PositionFilter<N>,
+    /// The coupled filter, with [`Structure::Coupled`] (the cascade's two are then unused).
+    coupled: Option<CoupledFilter>,
     dead_reckoning_attitude: Option<NominalAttitude>,
     dead_reckoning_position: Option<NominalPosition>,
     gyros: Ring<Sample, B>,
@@ -262,12 +332,29 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     /// A navigator that initialises from its first aiding samples.
     pub fn new(config: &NavigatorConfig) -> Result<Self> {
         config.validate()?;
+        let coupled = match config.structure {
+            Structure::Cascade => None,
+            Structure::Coupled if N == 9 => Some(CoupledFilter::new(
+                config.attitude,
+                config.cascade_position(),
+            )?),
+            Structure::Coupled => {
+                return Err(Error::new(
+                    "structure",
+                    ErrorKind::OutOfRange {
+                        value: N as f64,
+                        allowed: "the coupled filter reports 9 position states: Navigator<9>",
+                    },
+                ));
+            }
+        };
         Ok(Self {
+            coupled,
             config: *config,
             epoch: None,
             lag: config.delays.max(),
             attitude: AttitudeFilter::new(config.attitude)?,
-            position: PositionFilter::new(config.position)?,
+            position: PositionFilter::new(config.cascade_position())?,
             dead_reckoning_attitude: None,
             dead_reckoning_position: None,
             gyros: Ring::default(),
@@ -297,14 +384,157 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         core::mem::size_of::<Self>()
     }
 
-    /// The attitude filter, at the fusion horizon.
+    /// The cascade's attitude filter, at the fusion horizon (never fed with
+    /// [`Structure::Coupled`]; the views below serve both structures).
     pub fn attitude(&self) -> &AttitudeFilter {
         &self.attitude
     }
 
-    /// The position filter, at the fusion horizon.
+    /// The cascade's position filter, at the fusion horizon (never fed with
+    /// [`Structure::Coupled`]).
     pub fn position(&self) -> &PositionFilter<N> {
         &self.position
+    }
+
+    /// The coupled filter, at the fusion horizon, with [`Structure::Coupled`].
+    pub fn coupled(&self) -> Option<&CoupledFilter> {
+        self.coupled.as_ref()
+    }
+
+    /// The attitude and gyro bias at the fusion horizon, once initialised.
+    pub fn attitude_nominal(&self) -> Option<&NominalAttitude> {
+        match &self.coupled {
+            Some(c) => c.attitude(),
+            None => self.attitude.nominal(),
+        }
+    }
+
+    /// Position, velocity and accelerometer bias at the fusion horizon, once initialised.
+    pub fn position_nominal(&self) -> Option<&NominalPosition> {
+        match &self.coupled {
+            Some(c) => c.position(),
+            None => self.position.nominal(),
+        }
+    }
+
+    /// Covariance of `[δθ, δb_g]` at [`Self::attitude_covariance_time`], with the vibration
+    /// jitter the cascade measures when `adaptive_gyro_noise` is on (for the coupled filter,
+    /// the marginal of its covariance).
+    pub fn attitude_covariance(&self) -> Matrix6<f64> {
+        match &self.coupled {
+            Some(c) => attitude_marginal(c.covariance()),
+            None if self.attitude.config().adaptive_gyro_noise => self.attitude.output_covariance(),
+            None => *self.attitude.covariance(),
+        }
+    }
+
+    /// Time the attitude covariance describes (relative, as [`Self::epoch`] says).
+    pub fn attitude_covariance_time(&self) -> Option<f64> {
+        match &self.coupled {
+            Some(c) => c.covariance_time(),
+            None => self.attitude.covariance_time(),
+        }
+    }
+
+    /// Covariance of the position filter's error state `[δr, δu, …]` (with the vibration
+    /// jitter when `adaptive_accel_noise` is on); for the coupled filter the marginal of
+    /// `[δp, δv, δb_a]` in that order.
+    pub fn position_covariance(&self) -> SMatrix<f64, N, N> {
+        match &self.coupled {
+            Some(c) => position_marginal(c.covariance()),
+            None if self.position.config().adaptive_accel_noise => {
+                self.position.output_covariance()
+            }
+            None => *self.position.covariance(),
+        }
+    }
+
+    /// The counters of one aiding stream (zero for the IMU streams).
+    pub fn sensor_counters(&self, stream: Stream) -> SensorCounters {
+        match (&self.coupled, stream) {
+            (Some(c), Stream::Inclinometer) => c.inclinometer_counters,
+            (Some(c), Stream::Compass) => c.compass_counters,
+            (Some(c), Stream::Gps) => c.gps_counters,
+            (Some(c), Stream::GpsVelocity) => c.gps_velocity_counters,
+            (None, Stream::Inclinometer) => self.attitude.inclinometer_counters,
+            (None, Stream::Compass) => self.attitude.compass_counters,
+            (None, Stream::Gps) => self.position.gps_counters,
+            (None, Stream::GpsVelocity) => self.position.gps_velocity_counters,
+            (_, Stream::Gyro | Stream::Accel) => SensorCounters::default(),
+        }
+    }
+
+    /// Time (relative) of the first rejection of the current unbroken run of rejections of
+    /// the inclinometers, the compass or GPS position (`None` while accepted, and for the
+    /// other streams).
+    pub fn rejected_since(&self, stream: Stream) -> Option<f64> {
+        match (&self.coupled, stream) {
+            (Some(c), Stream::Inclinometer) => c.rejected_since()[0],
+            (Some(c), Stream::Compass) => c.rejected_since()[1],
+            (Some(c), Stream::Gps) => c.rejected_since()[2],
+            (None, Stream::Inclinometer) => self.attitude.rejected_since()[0],
+            (None, Stream::Compass) => self.attitude.rejected_since()[1],
+            (None, Stream::Gps) => self.position.gps_rejected_since(),
+            _ => None,
+        }
+    }
+
+    /// The horizon state with each covariance flushed to its state's time (on copies: the
+    /// navigator is left alone), for scoring a state against the truth of its instant:
+    /// attitude with [`Self::attitude_covariance`], position with
+    /// [`Self::position_covariance`].
+    pub fn flushed_horizon(&self) -> FlushedHorizon<N> {
+        if let Some(c) = &self.coupled {
+            let mut c = c.clone();
+            c.flush_covariance();
+            let p = c.covariance();
+            return FlushedHorizon {
+                attitude: c.attitude().map(|a| (*a, attitude_marginal(p))),
+                position: c.position().map(|n| (*n, position_marginal(p))),
+            };
+        }
+        let mut attitude = self.attitude.clone();
+        attitude.flush_covariance();
+        let mut position = self.position.clone();
+        position.flush_covariance();
+        FlushedHorizon {
+            attitude: attitude
+                .nominal()
+                .map(|a| (*a, attitude.output_covariance())),
+            position: position
+                .nominal()
+                .map(|p| (*p, position.output_covariance())),
+        }
+    }
+
+    /// The measured vibration jitter: attitude [rad²] (body), velocity [(m/s)²] and position
+    /// [m²] (NED); zero for the coupled filter, which does not measure it.
+    pub fn vibration_jitter(&self) -> (Matrix3<f64>, (Matrix3<f64>, Matrix3<f64>)) {
+        if self.coupled.is_some() {
+            return (Matrix3::zeros(), (Matrix3::zeros(), Matrix3::zeros()));
+        }
+        (
+            self.attitude.vibration_jitter(),
+            self.position.vibration_jitter(),
+        )
+    }
+
+    /// The filters' own state at the horizon.
+    fn horizon_output(&self) -> Option<Output> {
+        match &self.coupled {
+            Some(c) => Some(Output {
+                attitude: *c.attitude()?,
+                position: c.position().copied(),
+            }),
+            None => Output::of_filters(&self.attitude, &self.position),
+        }
+    }
+
+    fn is_attitude_initialised(&self) -> bool {
+        match &self.coupled {
+            Some(c) => c.is_initialised(),
+            None => self.attitude.is_initialised(),
+        }
     }
 
     /// Time of the fusion horizon: of the last sample released to the filters.
@@ -338,7 +568,12 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     /// attitude filter alone, an accelerometer sample the position filter alone; a release
     /// from the buffers or an aiding sample may move both.
     fn check_health(&self, field: &'static str, attitude: bool, position: bool) -> Result<()> {
-        let failed = if attitude && !self.attitude.is_healthy() {
+        let failed = if let Some(c) = &self.coupled {
+            if c.is_healthy() {
+                return Ok(());
+            }
+            "coupled"
+        } else if attitude && !self.attitude.is_healthy() {
             "attitude"
         } else if position && !self.position.is_healthy() {
             "position"
@@ -360,7 +595,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     /// IMU sample waits in the buffer (every delay 0), else the output predictor's.
     pub fn output(&self) -> Option<Output> {
         if self.gyros.is_empty() && self.accels.is_empty() {
-            return Output::of_filters(&self.attitude, &self.position);
+            return self.horizon_output();
         }
         self.predictor.output()
     }
@@ -370,7 +605,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     /// predictor (its cost is one nominal step per buffered sample).
     pub fn reintegrated_output(&self) -> Result<Option<Output>> {
         let mut p = Predictor::<B>::default();
-        p.resync(&self.attitude, &self.position, &self.gyros, &self.accels)?;
+        p.resync(self.horizon_output(), &self.gyros, &self.accels)?;
         Ok(p.output())
     }
 
@@ -570,6 +805,14 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     }
 
     fn counters(&mut self, stream: Stream) -> &mut SensorCounters {
+        if let Some(c) = self.coupled.as_mut() {
+            return match stream {
+                Stream::Inclinometer => &mut c.inclinometer_counters,
+                Stream::Compass => &mut c.compass_counters,
+                Stream::Gps => &mut c.gps_counters,
+                _ => &mut c.gps_velocity_counters,
+            };
+        }
         match stream {
             Stream::Inclinometer => &mut self.attitude.inclinometer_counters,
             Stream::Compass => &mut self.attitude.compass_counters,
@@ -678,6 +921,18 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
                 .is_some_and(|tp| t - tp > self.config.max_imu_gap);
         self.last_released_gyro = Some(t);
         self.in_gap = false;
+        if let Some(c) = self.coupled.as_mut() {
+            if gap && c.is_initialised() {
+                self.health.imu_gaps += 1;
+                self.predictor.invalidate();
+                return c.restart_after_gap_gyro(t, w);
+            }
+            c.propagate_gyro(t, w)?;
+            if let Some(a) = c.attitude() {
+                self.predictor.gyro_released(t, a);
+            }
+            return Ok(());
+        }
         if gap && self.attitude.is_initialised() {
             self.health.imu_gaps += 1;
             self.predictor.invalidate();
@@ -699,6 +954,17 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             .last_released_accel
             .is_some_and(|tp| t - tp > self.config.max_imu_gap);
         self.last_released_accel = Some(t);
+        if let Some(c) = self.coupled.as_mut() {
+            if gap && c.position().is_some() {
+                self.predictor.invalidate();
+                return c.restart_after_gap_accel(t, f);
+            }
+            c.propagate_accel(t, f, clipped)?;
+            if let Some(p) = c.position() {
+                self.predictor.accel_released(t, p);
+            }
+            return Ok(());
+        }
         let Some(q) = self.attitude.quaternion() else {
             return Ok(());
         };
@@ -725,7 +991,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         // without assuming the last rate held, so nothing is fused until the IMU resumes
         // (which restarts the filters from aiding).
         if self.in_gap
-            || (self.attitude.is_initialised()
+            || (self.is_attitude_initialised()
                 && self
                     .last_released_gyro
                     .is_some_and(|tg| p.t - tg > self.config.max_imu_gap))
@@ -733,6 +999,9 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
             self.in_gap = true;
             self.refuse(p, UpdateOutcome::NotInitialised);
             return Ok(());
+        }
+        if self.coupled.is_some() {
+            return self.fuse_coupled(p);
         }
         // Batch and delayed runs know the next gyro sample: the attitude filter interpolates
         // the rate towards it rather than holding the last one.
@@ -811,13 +1080,61 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         Ok(())
     }
 
+    /// [`Self::fuse`] for the coupled filter: one filter takes every sensor, and carries the
+    /// held acceleration through its own attitude corrections.
+    fn fuse_coupled(&mut self, p: &Pending) -> Result<()> {
+        let Some(c) = self.coupled.as_mut() else {
+            return Ok(());
+        };
+        if let Some(&(tg, g)) = self.gyros.front()
+            && tg > p.t
+        {
+            c.set_next_gyro(tg, &g);
+        }
+        c.advance_to(p.t);
+        let attitude_before = c.attitude().copied();
+        let position_before = c.position().copied();
+        let report = match p.stream {
+            Stream::Inclinometer => c.update_inclinometers(p.t, p.value[0], p.value[1])?,
+            Stream::Compass => c.update_compass(p.t, p.value[0])?,
+            Stream::Gps => c.update_gps(p.t, &p.value)?,
+            Stream::GpsVelocity => c.update_gps_velocity(p.t, &p.value)?,
+            Stream::Gyro | Stream::Accel => return Ok(()),
+        };
+        let after = (c.attitude().copied(), c.position().copied(), c.last_reset());
+        self.emit(Event::Fused {
+            stream: p.stream,
+            index: p.index,
+            t: p.t,
+            report,
+        });
+        match report.outcome {
+            UpdateOutcome::Accepted => {
+                if let (Some(b), Some(a)) = (attitude_before, after.0) {
+                    self.predictor
+                        .corrected((&b, position_before.as_ref()), (&a, after.1.as_ref()));
+                }
+            }
+            UpdateOutcome::Reset => {
+                if let Some((kind, t)) = after.2 {
+                    self.health.resets += 1;
+                    self.emit(Event::Reset { kind, t });
+                }
+                self.predictor.invalidate();
+            }
+            UpdateOutcome::NotInitialised => self.predictor.invalidate(),
+            _ => {}
+        }
+        Ok(())
+    }
+
     /// After a sample has arrived and been released as far as the horizon: re-seed the
     /// output predictor if it needs it, fork dead reckoning once the filters start.
     fn after_arrival(&mut self) -> Result<()> {
         let waiting = !(self.gyros.is_empty() && self.accels.is_empty());
         if waiting && self.predictor.needs_resync() {
             self.predictor
-                .resync(&self.attitude, &self.position, &self.gyros, &self.accels)?;
+                .resync(self.horizon_output(), &self.gyros, &self.accels)?;
         }
         if self.dead_reckoning_attitude.is_none()
             && let Some(o) = self.output()

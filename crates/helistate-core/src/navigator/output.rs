@@ -162,15 +162,14 @@ impl<const B: usize> Predictor<B> {
 
     /// Re-seeds the raw state from the filters' horizon state and integrates every buffered
     /// IMU sample, marking each.
-    pub(crate) fn resync<const N: usize>(
+    pub(crate) fn resync(
         &mut self,
-        attitude: &AttitudeFilter,
-        position: &PositionFilter<N>,
+        horizon: Option<Output>,
         gyros: &Ring<(f64, [f64; 3]), B>,
         accels: &Ring<(f64, [f64; 3]), B>,
     ) -> Result<()> {
         // Field by field: the rings are large, and only their indices need resetting.
-        self.raw = Output::of_filters(attitude, position);
+        self.raw = horizon;
         self.attitude_marks.clear();
         self.position_marks.clear();
         // The identity map, anchored at the horizon state itself: `carry` works on the

@@ -4,7 +4,7 @@
 //! reads them into a validated [`NavigatorConfig`] and writes them back. Missing keys keep
 //! the paper's values ([`NavigatorConfig::paper`]); unknown keys are refused.
 
-use super::{NavigatorConfig, SensorDelays};
+use super::{NavigatorConfig, SensorDelays, Structure};
 use crate::attitude::AttitudeConfig;
 use crate::gyro::GyroNoise;
 use crate::integrator::Integrator;
@@ -96,6 +96,9 @@ pub struct EstimatorFields {
     pub adaptive_gyro_noise: bool,
     /// High-pass cut-off [Hz] above which acceleration and rotation count as vibration.
     pub vibration_cutoff: f64,
+    /// "cascade" (the paper's attitude filter, then position filter) or "coupled" (one
+    /// 15-state filter; `estimate_accel_bias` and `attitude_coupling_time` do not apply).
+    pub structure: Structure,
 }
 
 impl Default for EstimatorFields {
@@ -146,6 +149,7 @@ impl From<NavigatorConfig> for EstimatorFields {
             adaptive_accel_noise: p.adaptive_accel_noise,
             adaptive_gyro_noise: a.adaptive_gyro_noise,
             vibration_cutoff: p.vibration_cutoff,
+            structure: c.structure,
         }
     }
 }
@@ -205,6 +209,7 @@ impl TryFrom<EstimatorFields> for NavigatorConfig {
                 inclinometer: f.inclinometer_delay,
             },
             max_imu_gap: f.max_imu_gap,
+            structure: f.structure,
         };
         c.validate()?;
         Ok(c)

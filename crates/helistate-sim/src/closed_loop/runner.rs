@@ -13,7 +13,7 @@ use crate::error::FieldError;
 use crate::heli::{Controls, Helicopter, Loads, State, TrimCondition};
 use crate::sdre::{CommandShaper, Sdre};
 use helistate_core::kalman::{ResetKind, SensorCounters};
-use helistate_core::navigator::{Event, Navigator, NavigatorHealth};
+use helistate_core::navigator::{Event, Navigator, NavigatorHealth, Stream};
 use helistate_core::rotation::attitude_error;
 use nalgebra::{Matrix6, UnitQuaternion, Vector3, Vector6};
 use std::collections::VecDeque;
@@ -130,9 +130,9 @@ pub struct NavigationCounters {
 impl NavigationCounters {
     fn of<const N: usize>(nav: &Navigator<N>) -> Self {
         Self {
-            inclinometer: nav.attitude().inclinometer_counters,
-            compass: nav.attitude().compass_counters,
-            gps: nav.position().gps_counters,
+            inclinometer: nav.sensor_counters(Stream::Inclinometer),
+            compass: nav.sensor_counters(Stream::Compass),
+            gps: nav.sensor_counters(Stream::Gps),
             health: *nav.health(),
         }
     }
@@ -151,7 +151,7 @@ pub fn simulate(scenario: &Scenario, feedback: Feedback, seed: u64) -> Result<Si
         time: 0.0,
         message: format!("estimator: {e}"),
     };
-    match scenario.estimator.position.states() {
+    match scenario.estimator.states() {
         6 => run::<6>(
             scenario,
             feedback,
@@ -379,9 +379,12 @@ fn run<const N: usize>(
 fn lockouts<const N: usize>(mut e: SimError, nav: &Navigator<N>, t: f64) -> SimError {
     let epoch = nav.epoch();
     let streams = [
-        ("GPS fix", nav.position().gps_rejected_since()),
-        ("inclinometer reading", nav.attitude().rejected_since()[0]),
-        ("compass reading", nav.attitude().rejected_since()[1]),
+        ("GPS fix", nav.rejected_since(Stream::Gps)),
+        (
+            "inclinometer reading",
+            nav.rejected_since(Stream::Inclinometer),
+        ),
+        ("compass reading", nav.rejected_since(Stream::Compass)),
     ];
     let streaks: Vec<String> = streams
         .iter()
@@ -567,27 +570,21 @@ fn sensor_estimate(held: &Held) -> Option<Estimated> {
 fn nees<const N: usize>(nav: &Navigator<N>, history: &TruthHistory) -> ([f64; 2], [f64; 2]) {
     let mut out = [f64::NAN; 2];
     let mut error = [f64::NAN; 2];
-    let mut attitude = nav.attitude().clone();
-    attitude.flush_covariance();
-    let mut position = nav.position().clone();
-    position.flush_covariance();
-    if let Some(a) = attitude.nominal() {
+    let horizon = nav.flushed_horizon();
+    if let Some((a, cov)) = horizon.attitude {
         let truth = history.at(a.t);
         let d = attitude_error(&truth.attitude, &a.q);
         let db = truth.gyro_bias - a.bias;
         let e = Vector6::new(d.x, d.y, d.z, db.x, db.y, db.z);
-        out[0] = quadratic(&attitude.output_covariance(), &e);
+        out[0] = quadratic(&cov, &e);
         error[0] = d.norm();
     }
-    if let Some(p) = position.nominal() {
+    if let Some((p, cov)) = horizon.position {
         let truth = history.at(p.t);
         let dr = truth.position - p.position;
         let dv = truth.velocity_ned - p.velocity;
         let e = Vector6::new(dr.x, dr.y, dr.z, dv.x, dv.y, dv.z);
-        let cov: Matrix6<f64> = position
-            .output_covariance()
-            .fixed_view::<6, 6>(0, 0)
-            .into_owned();
+        let cov: Matrix6<f64> = cov.fixed_view::<6, 6>(0, 0).into_owned();
         out[1] = quadratic(&cov, &e);
         error[1] = dr.norm();
     }
@@ -598,14 +595,14 @@ fn nees<const N: usize>(nav: &Navigator<N>, history: &TruthHistory) -> ([f64; 2]
 /// their vibration jitter).
 fn sigmas<const N: usize>(nav: &Navigator<N>) -> [f64; 9] {
     let mut out = [f64::NAN; 9];
-    if nav.attitude().is_initialised() {
-        let p = nav.attitude().output_covariance();
+    if nav.attitude_nominal().is_some() {
+        let p = nav.attitude_covariance();
         for i in 0..3 {
             out[i] = p[(i, i)].sqrt();
         }
     }
-    if nav.position().is_initialised() {
-        let p = nav.position().output_covariance();
+    if nav.position_nominal().is_some() {
+        let p = nav.position_covariance();
         for i in 0..6 {
             out[3 + i] = p[(i, i)].sqrt();
         }
