@@ -16,7 +16,7 @@ fi
 cargo build -q --release -p helistate-core --example peers_shape
 ours=target/release/examples/peers_shape
 for _ in $(seq "$rounds"); do
-  for mode in coupled delayed seed; do "$ours" "$mode"; done
+  for mode in cascade delayed seed coupled; do "$ours" "$mode"; done
   [ -x "$b/target/fusion_nav_bench/release/fusion_nav_bench" ] && "$b/target/fusion_nav_bench/release/fusion_nav_bench"
   [ -x "$b/target/ekf2_bench/release/ekf2_bench" ] && "$b/target/ekf2_bench/release/ekf2_bench" 2>/dev/null | cut -c1-120
 done

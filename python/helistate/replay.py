@@ -254,6 +254,33 @@ MATCHING_RUNS = 10
 MAX_STEP = 100.0
 
 
+#: The per-row attitude fields of an :class:`Estimate`.
+_ATTITUDE_ROWS = (
+    "t",
+    "quaternion",
+    "gyro_bias",
+    "attitude_sigma",
+    "gyro_bias_sigma",
+    "dead_reckoning_quaternion",
+    "covariance_t",
+)
+
+
+def attitude_over_log(attitude_only: Estimate, full: Estimate, cfg: EstimatorConfig) -> Estimate:
+    """The attitude over the whole log: the attitude-only run, which the cascade's attitude
+    filter gives whatever GPS does. The coupled filter's attitude sees GPS from the first
+    fix on, and is the attitude-only run's exactly until then (its position blocks are
+    empty): its rows from the first fix come from ``full``."""
+    if cfg.structure != "coupled" or full.position is None or len(full.t) == 0:
+        return attitude_only
+    head = attitude_only.t < full.t[0]
+    rows = {
+        f: np.concatenate([getattr(attitude_only, f)[head], getattr(full, f)])
+        for f in _ATTITUDE_ROWS
+    }
+    return dataclasses.replace(attitude_only, **rows)
+
+
 def matched_noise(
     cfg: EstimatorConfig,
     nis: dict[str, dict[str, float]],
@@ -390,7 +417,7 @@ def replay(
     est = estimate(sensors, cfg)
     # Attitude over the whole log: the attitude filter never sees GPS, so running it without
     # the position streams gives the same attitude, from its own (earlier) start.
-    att = estimate(attitude_only, cfg)
+    att = attitude_over_log(estimate(attitude_only, cfg), est, cfg)
     adapted: dict[str, Any] | None = None
     if adapt_noise:
         configured = cfg
@@ -421,7 +448,8 @@ def replay(
             if _matched(factors):
                 break
             cfg = kept_gates(configured, candidate)
-            est, att = estimate(sensors, cfg), estimate(attitude_only, cfg)
+            est = estimate(sensors, cfg)
+            att = attitude_over_log(estimate(attitude_only, cfg), est, cfg)
             passes += 1
         before, after = settings(configured), settings(cfg)
         adapted = {

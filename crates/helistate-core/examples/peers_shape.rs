@@ -3,14 +3,15 @@
 //! reckoning, f64) per IMU sample on the peers' input shapes — 200 Hz IMU for 600 s, GPS
 //! position and velocity at 5 Hz, compass and inclinometers at 50 Hz.
 //!
-//! `cargo run --release -p helistate-core --example peers_shape -- [coupled|seed|delayed|adaptive]`:
-//! `coupled` is the default configuration (9 position states), `seed` the decoupled 6-state
+//! `cargo run --release -p helistate-core --example peers_shape -- [cascade|seed|delayed|adaptive|coupled|coupled_delayed]`:
+//! `cascade` is the default configuration (9 position states), `seed` the decoupled 6-state
 //! position filter, `delayed` the default with GPS position and velocity stamped 0.2 s after
 //! their time of validity and the filter told so (fusion horizon 0.2 s behind, output
 //! predictor), `adaptive` the default with `adaptive_accel_noise` and `adaptive_gyro_noise` (both
-//! vibration monitors).
+//! vibration monitors), `coupled` the 15-state coupled filter (`structure = "coupled"`) and
+//! `coupled_delayed` it with the GPS delays of `delayed`.
 //! Prints ns per IMU sample and the navigator's size in bytes, buffers included.
-use helistate_core::navigator::{Navigator, NavigatorConfig};
+use helistate_core::navigator::{Navigator, NavigatorConfig, Structure};
 use std::time::Instant;
 
 const IMU_HZ: u32 = 200;
@@ -79,7 +80,7 @@ fn run<const N: usize>(cfg: &NavigatorConfig, seconds: u32) -> (f64, u32, u64) {
 }
 
 fn main() {
-    let mode = std::env::args().nth(1).unwrap_or_else(|| "coupled".into());
+    let mode = std::env::args().nth(1).unwrap_or_else(|| "cascade".into());
     // A shorter run for instruction counting (`valgrind --tool=callgrind`).
     let seconds: u32 = std::env::args()
         .nth(2)
@@ -97,6 +98,16 @@ fn main() {
             (run::<9>(&cfg, seconds), Navigator::<9>::buffer_bytes())
         }
         "delayed" => {
+            cfg.delays.gps = 0.2;
+            cfg.delays.gps_velocity = 0.2;
+            (run::<9>(&cfg, seconds), Navigator::<9>::buffer_bytes())
+        }
+        "coupled" => {
+            cfg.structure = Structure::Coupled;
+            (run::<9>(&cfg, seconds), Navigator::<9>::buffer_bytes())
+        }
+        "coupled_delayed" => {
+            cfg.structure = Structure::Coupled;
             cfg.delays.gps = 0.2;
             cfg.delays.gps_velocity = 0.2;
             (run::<9>(&cfg, seconds), Navigator::<9>::buffer_bytes())

@@ -347,10 +347,7 @@ impl CoupledFilter {
     }
 
     fn propagate_covariance(&mut self, s: &Step) {
-        let ac = &self.attitude_config;
-        let pc = &self.position_config;
-        let dt = s.dt;
-        let blocks = transition_blocks(&ac.gyro, &s.omega, dt);
+        let blocks = transition_blocks(&self.attitude_config.gyro, &s.omega, s.dt);
         if self.position.is_none() {
             // Attitude and gyro bias only: the other blocks are not yet defined.
             let mut pa = SMatrix::<f64, 6, 6>::zeros();
@@ -359,76 +356,8 @@ impl CoupledFilter {
             paste_attitude_blocks(&pa, &mut self.p);
             return;
         }
-        let r = &s.rotation;
-        let rf = r * skew(&s.force);
-        let (dt2, dt3) = (dt * dt, dt * dt * dt);
-        let mut phi = Cov::identity();
-        set(&mut phi, TH, TH, &blocks.theta);
-        set(&mut phi, TH, BG, &blocks.psi);
-        set(&mut phi, V, TH, &(-rf * dt));
-        set(&mut phi, V, BG, &(rf * (0.5 * dt2)));
-        set(&mut phi, V, BA, &(-r * dt));
-        set(&mut phi, P, TH, &(-rf * (0.5 * dt2)));
-        set(&mut phi, P, V, &(Matrix3::identity() * dt));
-        set(&mut phi, P, BG, &(rf * (dt3 / 6.0)));
-        set(&mut phi, P, BA, &(-r * (0.5 * dt2)));
-
-        // Q_d: the gyro's closed form (Trawny & Roumeliotis 2005, eqs. 198–201); the
-        // accelerometer's white noise `S` (clipped axes added, as the cascade) and bias random
-        // walk through the double integrator, exact for a constant rotation; the gyro's white
-        // noise through the lever `−R̂[f×]` into δv and δp, to its leading order in Δt (the
-        // rate random walk's share there, of order σw²Δt³|f|, is dropped).
-        let mut q = Cov::zeros();
-        set(&mut q, TH, TH, &blocks.q11);
-        set(&mut q, TH, BG, &blocks.q12);
-        set(&mut q, BG, TH, &blocks.q12.transpose());
-        set(&mut q, BG, BG, &(Matrix3::identity() * blocks.q22));
-        let mut sa = Matrix3::identity() * (pc.accel_noise_density * pc.accel_noise_density);
-        if s.clipped != 0 && pc.clipped_accel_sigma > 0.0 {
-            let sample_dt = dt / f64::from(s.samples);
-            let sc = pc.clipped_accel_sigma * pc.clipped_accel_sigma * sample_dt;
-            let extra = Matrix3::from_diagonal(&Vector3::from_fn(|k, _| {
-                if s.clipped & (1 << k) != 0 { sc } else { 0.0 }
-            }));
-            sa += r * extra * r.transpose();
-        }
-        let sb = pc.accel_bias_random_walk_density * pc.accel_bias_random_walk_density;
-        let sr = ac.gyro.rate_noise_density * ac.gyro.rate_noise_density;
-        let lever = rf * rf.transpose() * sr;
-        let i3 = Matrix3::identity();
-        let (dt4, dt5) = (dt2 * dt2, dt2 * dt3);
-        set(
-            &mut q,
-            V,
-            V,
-            &(sa * dt + i3 * (sb * dt3 / 3.0) + lever * (dt3 / 3.0)),
-        );
-        let qvp = sa * (0.5 * dt2) + i3 * (sb * dt4 / 8.0) + lever * (dt4 / 8.0);
-        set(&mut q, V, P, &qvp);
-        set(&mut q, P, V, &qvp.transpose());
-        set(
-            &mut q,
-            P,
-            P,
-            &(sa * (dt3 / 3.0) + i3 * (sb * dt5 / 20.0) + lever * (dt5 / 20.0)),
-        );
-        set(&mut q, BA, BA, &(i3 * (sb * dt)));
-        let qvb = -r * (sb * 0.5 * dt2);
-        set(&mut q, V, BA, &qvb);
-        set(&mut q, BA, V, &qvb.transpose());
-        let qpb = -r * (sb * dt3 / 6.0);
-        set(&mut q, P, BA, &qpb);
-        set(&mut q, BA, P, &qpb.transpose());
-        let lever_t = skew(&s.force) * r.transpose() * sr;
-        let qtv = lever_t * (0.5 * dt2);
-        set(&mut q, TH, V, &qtv);
-        set(&mut q, V, TH, &qtv.transpose());
-        let qtp = lever_t * (dt3 / 6.0);
-        set(&mut q, TH, P, &qtp);
-        set(&mut q, P, TH, &qtp.transpose());
-
-        let next = phi * self.p * phi.transpose() + q;
-        self.p = 0.5 * (next + next.transpose());
+        let d = Discrete::new(&self.attitude_config, &self.position_config, s, &blocks);
+        d.propagate(&mut self.p);
     }
 
     /// Inclinometer update with roll and pitch [rad] at `t` (2 dof).
@@ -852,6 +781,195 @@ struct Step {
     samples: u32,
 }
 
+/// The non-trivial blocks of `Φ` and `Q_d` of one covariance step (the bias rows of `Φ` are
+/// the identity's; `Q_d` blocks not named are zero).
+///
+/// `Φ`: `θθ = Θ`, `θb_g = Ψ` (the gyro's closed form, Trawny & Roumeliotis 2005 eqs. 186–187);
+/// `vθ = −R̂[f×]Δt`, `vb_g = R̂[f×]Δt²/2`, `vb_a = −R̂Δt`; `pθ = −R̂[f×]Δt²/2`, `pv = IΔt`,
+/// `pb_g = R̂[f×]Δt³/6`, `pb_a = −R̂Δt²/2` (the double integrator of `δv̇`, exact to the first
+/// order in the rotation over the step).
+///
+/// `Q_d`: the gyro's closed form (Trawny eqs. 198–201); the accelerometer's white noise `S`
+/// (clipped axes added, as the cascade) and bias random walk `σ_ba` through the double
+/// integrator, exact for a constant rotation (`vv = SΔt + σ_ba²Δt³/3`, `vp = SΔt²/2 +
+/// σ_ba²Δt⁴/8`, `pp = SΔt³/3 + σ_ba²Δt⁵/20`, `b_ab_a = σ_ba²Δt`, `vb_a = −R̂σ_ba²Δt²/2`,
+/// `pb_a = −R̂σ_ba²Δt³/6`); the gyro's white noise through the lever `L = R̂[f×]` into δv and
+/// δp (`θv = σ_r²[f×]R̂ᵀΔt²/2`, `θp = σ_r²[f×]R̂ᵀΔt³/6`, and `σ_r² L Lᵀ` times `Δt³/3`,
+/// `Δt⁴/8`, `Δt⁵/20` in `vv`, `vp`, `pp`). The rate random walk's share there, of order
+/// `σ_w²Δt³|f|`, is dropped.
+struct Discrete {
+    dt: f64,
+    theta: Matrix3<f64>,
+    psi: Matrix3<f64>,
+    v_th: Matrix3<f64>,
+    v_bg: Matrix3<f64>,
+    v_ba: Matrix3<f64>,
+    p_th: Matrix3<f64>,
+    p_bg: Matrix3<f64>,
+    p_ba: Matrix3<f64>,
+    q_tt: Matrix3<f64>,
+    q_tbg: Matrix3<f64>,
+    q_bgbg: f64,
+    q_tv: Matrix3<f64>,
+    q_tp: Matrix3<f64>,
+    q_vv: Matrix3<f64>,
+    q_vp: Matrix3<f64>,
+    q_pp: Matrix3<f64>,
+    q_vba: Matrix3<f64>,
+    q_pba: Matrix3<f64>,
+    q_baba: f64,
+}
+
+impl Discrete {
+    fn new(
+        ac: &AttitudeConfig,
+        pc: &PositionConfig,
+        s: &Step,
+        blocks: &crate::gyro::TransitionBlocks,
+    ) -> Self {
+        let dt = s.dt;
+        let r = &s.rotation;
+        let fx = skew(&s.force);
+        let rf = r * fx;
+        let (dt2, dt3) = (dt * dt, dt * dt * dt);
+        let (dt4, dt5) = (dt2 * dt2, dt2 * dt3);
+        let mut sa = Matrix3::identity() * (pc.accel_noise_density * pc.accel_noise_density);
+        if s.clipped != 0 && pc.clipped_accel_sigma > 0.0 {
+            let sample_dt = dt / f64::from(s.samples);
+            let sc = pc.clipped_accel_sigma * pc.clipped_accel_sigma * sample_dt;
+            let extra = Matrix3::from_diagonal(&Vector3::from_fn(|k, _| {
+                if s.clipped & (1 << k) != 0 { sc } else { 0.0 }
+            }));
+            sa += r * extra * r.transpose();
+        }
+        let sb = pc.accel_bias_random_walk_density * pc.accel_bias_random_walk_density;
+        let sr = ac.gyro.rate_noise_density * ac.gyro.rate_noise_density;
+        let lever = rf * rf.transpose() * sr;
+        let lever_t = fx * r.transpose() * sr;
+        let i3 = Matrix3::identity();
+        Self {
+            dt,
+            theta: blocks.theta,
+            psi: blocks.psi,
+            v_th: -rf * dt,
+            v_bg: rf * (0.5 * dt2),
+            v_ba: -r * dt,
+            p_th: -rf * (0.5 * dt2),
+            p_bg: rf * (dt3 / 6.0),
+            p_ba: -r * (0.5 * dt2),
+            q_tt: blocks.q11,
+            q_tbg: blocks.q12,
+            q_bgbg: blocks.q22,
+            q_tv: lever_t * (0.5 * dt2),
+            q_tp: lever_t * (dt3 / 6.0),
+            q_vv: sa * dt + i3 * (sb * dt3 / 3.0) + lever * (dt3 / 3.0),
+            q_vp: sa * (0.5 * dt2) + i3 * (sb * dt4 / 8.0) + lever * (dt4 / 8.0),
+            q_pp: sa * (dt3 / 3.0) + i3 * (sb * dt5 / 20.0) + lever * (dt5 / 20.0),
+            q_vba: -r * (sb * 0.5 * dt2),
+            q_pba: -r * (sb * dt3 / 6.0),
+            q_baba: sb * dt,
+        }
+    }
+
+    /// `Q_d` block `(i, k)` (block indices: θ 0, v 1, p 2, b_g 3, b_a 4).
+    fn q(&self, i: usize, k: usize) -> Matrix3<f64> {
+        let i3 = Matrix3::identity();
+        match (i.min(k), i.max(k)) {
+            (0, 0) => self.q_tt,
+            (0, 1) => self.oriented(i, k, &self.q_tv),
+            (0, 2) => self.oriented(i, k, &self.q_tp),
+            (0, 3) => self.oriented(i, k, &self.q_tbg),
+            (1, 1) => self.q_vv,
+            (1, 2) => self.oriented(i, k, &self.q_vp),
+            (1, 4) => self.oriented(i, k, &self.q_vba),
+            (2, 2) => self.q_pp,
+            (2, 4) => self.oriented(i, k, &self.q_pba),
+            (3, 3) => i3 * self.q_bgbg,
+            (4, 4) => i3 * self.q_baba,
+            _ => Matrix3::zeros(),
+        }
+    }
+
+    /// An upper block `b` = `(min, max)`, transposed for the lower triangle.
+    fn oriented(&self, i: usize, k: usize, b: &Matrix3<f64>) -> Matrix3<f64> {
+        if i <= k { *b } else { b.transpose() }
+    }
+
+    /// `Φ` and `Q_d` as dense matrices: the reference [`Self::propagate`] is tested against.
+    #[cfg(test)]
+    fn dense(&self) -> (Cov, Cov) {
+        let mut phi = Cov::identity();
+        set(&mut phi, TH, TH, &self.theta);
+        set(&mut phi, TH, BG, &self.psi);
+        set(&mut phi, V, TH, &self.v_th);
+        set(&mut phi, V, BG, &self.v_bg);
+        set(&mut phi, V, BA, &self.v_ba);
+        set(&mut phi, P, TH, &self.p_th);
+        set(&mut phi, P, V, &(Matrix3::identity() * self.dt));
+        set(&mut phi, P, BG, &self.p_bg);
+        set(&mut phi, P, BA, &self.p_ba);
+        let mut q = Cov::zeros();
+        for i in 0..5 {
+            for k in 0..5 {
+                set(&mut q, 3 * i, 3 * k, &self.q(i, k));
+            }
+        }
+        (phi, q)
+    }
+
+    /// `P ← Φ P Φᵀ + Q_d` by 3×3 blocks: `M = ΦP` needs only the θ, v and p rows (the bias
+    /// rows of `Φ` are the identity's), and `MΦᵀ` only its upper block triangle; about a
+    /// quarter of the dense products.
+    fn propagate(&self, p: &mut Cov) {
+        let b = |p: &Cov, i: usize, j: usize| p.fixed_view::<3, 3>(3 * i, 3 * j).into_owned();
+        let mut m = [[Matrix3::zeros(); 5]; 3];
+        for j in 0..5 {
+            let (pt, pv, pp, pg, pa) = (b(p, 0, j), b(p, 1, j), b(p, 2, j), b(p, 3, j), b(p, 4, j));
+            m[0][j] = self.theta * pt + self.psi * pg;
+            m[1][j] = self.v_th * pt + pv + self.v_bg * pg + self.v_ba * pa;
+            m[2][j] = self.p_th * pt + pv * self.dt + pp + self.p_bg * pg + self.p_ba * pa;
+        }
+        let column = |mi: &[Matrix3<f64>; 5], k: usize| match k {
+            0 => mi[0] * self.theta.transpose() + mi[3] * self.psi.transpose(),
+            1 => {
+                mi[0] * self.v_th.transpose()
+                    + mi[1]
+                    + mi[3] * self.v_bg.transpose()
+                    + mi[4] * self.v_ba.transpose()
+            }
+            2 => {
+                mi[0] * self.p_th.transpose()
+                    + mi[1] * self.dt
+                    + mi[2]
+                    + mi[3] * self.p_bg.transpose()
+                    + mi[4] * self.p_ba.transpose()
+            }
+            _ => mi[k],
+        };
+        let write = |p: &mut Cov, i: usize, k: usize, n: Matrix3<f64>| {
+            if i == k {
+                let n = 0.5 * (n + n.transpose());
+                p.fixed_view_mut::<3, 3>(3 * i, 3 * i).copy_from(&n);
+            } else {
+                p.fixed_view_mut::<3, 3>(3 * i, 3 * k).copy_from(&n);
+                p.fixed_view_mut::<3, 3>(3 * k, 3 * i)
+                    .copy_from(&n.transpose());
+            }
+        };
+        // The bias blocks first: they read P's bias rows, which the rows below do not change.
+        for (i, k) in [(3, 3), (3, 4), (4, 4)] {
+            let n = b(p, i, k) + self.q(i, k);
+            write(p, i, k, n);
+        }
+        for i in 0..3 {
+            for k in i..5 {
+                let n = column(&m[i], k) + self.q(i, k);
+                write(p, i, k, n);
+            }
+        }
+    }
+}
+
 fn set(m: &mut Cov, i: usize, j: usize, b: &Matrix3<f64>) {
     m.fixed_view_mut::<3, 3>(i, j).copy_from(b);
 }
@@ -882,6 +1000,47 @@ fn paste_attitude_blocks(pa: &SMatrix<f64, 6, 6>, p: &mut Cov) {
         for (j, &b) in [TH, BG].iter().enumerate() {
             p.fixed_view_mut::<3, 3>(a, b)
                 .copy_from(&pa.fixed_view::<3, 3>(3 * i, 3 * j));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn block_propagation_equals_the_dense_product() {
+        let ac = AttitudeConfig::paper();
+        let pc = PositionConfig {
+            accel_bias_random_walk_density: 0.02,
+            ..PositionConfig::paper()
+        };
+        let l = Cov::from_fn(|i, j| {
+            ((i * 7 + j * 3) % 5) as f64 * 0.1 + if i == j { 1.0 } else { 0.0 }
+        });
+        let p0 = l * l.transpose();
+        let q = from_euler(0.3, -0.2, 1.1);
+        for (clipped, dt) in [(0, 0.01), (0b101, 0.02)] {
+            let step = Step {
+                omega: Vector3::new(0.3, -0.8, 0.52),
+                force: Vector3::new(1.5, -0.7, -9.6),
+                rotation: *q.to_rotation_matrix().matrix(),
+                dt,
+                clipped,
+                samples: 2,
+            };
+            let blocks = transition_blocks(&ac.gyro, &step.omega, dt);
+            let d = Discrete::new(&ac, &pc, &step, &blocks);
+            let (phi, qd) = d.dense();
+            let dense = phi * p0 * phi.transpose() + qd;
+            let mut fast = p0;
+            d.propagate(&mut fast);
+            assert!(
+                (fast - dense).norm() < 1e-13 * dense.norm(),
+                "{}",
+                (fast - dense).norm()
+            );
+            assert!((qd - qd.transpose()).norm() < 1e-15 * qd.norm());
         }
     }
 }
