@@ -178,7 +178,9 @@ impl CoupledFilter {
         let position = self
             .position
             .is_none_or(|n| (n.position + n.velocity + n.accel_bias).sum().is_finite());
-        attitude && position && is_healthy_covariance(&self.p)
+        // The covariance only when it has just changed (no interval waits to be applied to
+        // it), as the cascade's filters: in between it is what was last checked.
+        attitude && position && (self.pending.1 != 0.0 || is_healthy_covariance(&self.p))
     }
 
     /// The most recent reset: why, and the time of the measurement that made it.
@@ -297,8 +299,12 @@ impl CoupledFilter {
         Ok(())
     }
 
-    /// Moves state and covariance to `t` as an update at `t` would: the rate interpolated
-    /// towards an announced next gyro sample, else held; the acceleration held.
+    /// Moves the state to `t` as an update at `t` would: the rate interpolated towards an
+    /// announced next gyro sample, else held; the acceleration held. The covariance steps
+    /// only once a covariance period has gathered (as at a gyro sample): an update meets the
+    /// covariance of up to that long before, as PX4 EKF2's fusion meets the covariance of its
+    /// last prediction. Stepping it at every update would double the filter's cost at 50 Hz
+    /// aiding on a 200 Hz IMU, for a reordering of under 10 ms of propagation.
     pub fn advance_to(&mut self, t: f64) {
         if let Some(a) = self.attitude.as_mut() {
             let (omega, dt) = a.extrapolate_to(t);
@@ -307,7 +313,9 @@ impl CoupledFilter {
             if let Some(n) = self.position.as_mut() {
                 n.extrapolate_to(t);
             }
-            self.flush_covariance();
+            if self.pending.1 >= 0.75 * self.attitude_config.covariance_period {
+                self.flush_covariance();
+            }
         }
     }
 
@@ -519,7 +527,20 @@ impl CoupledFilter {
     ) -> UpdateReport {
         let h = Matrix3::identity();
         // A clipped axis's bias is not learnt from the innovations it caused (as the cascade).
-        let frozen = u32::from(core::mem::take(&mut self.clipped_since_update)) << BA;
+        let mut frozen = u32::from(core::mem::take(&mut self.clipped_since_update)) << BA;
+        // While the inclinometers or the compass are being rejected the attitude is contested
+        // and its error may be far beyond the linearisation GPS would correct it through
+        // (`δv̇ = −R̂[f×]δθ` holds for small δθ): GPS then corrects neither the attitude nor
+        // the biases (the accelerometer's is seen only through the attitude), until the
+        // attitude sensor is accepted again or resets it. Without this a first compass
+        // reading 0.3 rad off let GPS drag the tilt until the inclinometers were rejected
+        // too, and one 90° off left a corrupt accelerometer bias after the yaw reset
+        // (recovery_coupled.rs).
+        let contested = self.rejected_since[Aiding::Inclinometer as usize].is_some()
+            || self.rejected_since[Aiding::Compass as usize].is_some();
+        if contested && matches!(sensor, Aiding::Gps | Aiding::GpsVelocity) {
+            frozen |= (0b111 << TH) | (0b111 << BG) | (0b111 << BA);
+        }
         let gate = self.gates[sensor as usize];
         let correction =
             kalman::update_sequential_block_frozen(&mut self.p, &h, offset, r, y, gate, frozen);
@@ -547,12 +568,18 @@ impl CoupledFilter {
                 n.rotate_held_acceleration(&(a.q * before.inverse()));
             }
         }
+        // G is the identity but for its attitude block: `A ← G A Gᵀ` for that block, `B ← G B`
+        // for its rows (and their transposes), nothing else changes.
         let g = Matrix3::identity() - 0.5 * skew(&dtheta);
-        let rows = g * self.p.fixed_view::<3, STATES>(TH, 0);
-        self.p.fixed_view_mut::<3, STATES>(TH, 0).copy_from(&rows);
-        let cols = self.p.fixed_view::<STATES, 3>(0, TH) * g.transpose();
-        self.p.fixed_view_mut::<STATES, 3>(0, TH).copy_from(&cols);
-        self.p = 0.5 * (self.p + self.p.transpose());
+        let a = g * self.p.fixed_view::<3, 3>(TH, TH) * g.transpose();
+        let rest = g * self.p.fixed_view::<3, 12>(TH, 3);
+        self.p
+            .fixed_view_mut::<3, 3>(TH, TH)
+            .copy_from(&(0.5 * (a + a.transpose())));
+        self.p.fixed_view_mut::<3, 12>(TH, 3).copy_from(&rest);
+        self.p
+            .fixed_view_mut::<12, 3>(3, TH)
+            .copy_from(&rest.transpose());
     }
 
     /// Starts the attitude from the latest roll/pitch and yaw once both have arrived, as the
@@ -799,14 +826,15 @@ struct Step {
 /// `σ_w²Δt³|f|`, is dropped.
 struct Discrete {
     dt: f64,
+    #[cfg(test)]
+    rotation: Matrix3<f64>,
+    #[cfg(test)]
+    force: Vector3<f64>,
     theta: Matrix3<f64>,
     psi: Matrix3<f64>,
     v_th: Matrix3<f64>,
     v_bg: Matrix3<f64>,
     v_ba: Matrix3<f64>,
-    p_th: Matrix3<f64>,
-    p_bg: Matrix3<f64>,
-    p_ba: Matrix3<f64>,
     q_tt: Matrix3<f64>,
     q_tbg: Matrix3<f64>,
     q_bgbg: f64,
@@ -849,14 +877,15 @@ impl Discrete {
         let i3 = Matrix3::identity();
         Self {
             dt,
+            #[cfg(test)]
+            rotation: *r,
+            #[cfg(test)]
+            force: s.force,
             theta: blocks.theta,
             psi: blocks.psi,
             v_th: -rf * dt,
             v_bg: rf * (0.5 * dt2),
             v_ba: -r * dt,
-            p_th: -rf * (0.5 * dt2),
-            p_bg: rf * (dt3 / 6.0),
-            p_ba: -r * (0.5 * dt2),
             q_tt: blocks.q11,
             q_tbg: blocks.q12,
             q_bgbg: blocks.q22,
@@ -904,10 +933,13 @@ impl Discrete {
         set(&mut phi, V, TH, &self.v_th);
         set(&mut phi, V, BG, &self.v_bg);
         set(&mut phi, V, BA, &self.v_ba);
-        set(&mut phi, P, TH, &self.p_th);
+        // The p row as the paragraph above writes it, not as `propagate` shares its products.
+        let s = self.rotation * skew(&self.force);
+        let (dt2, dt3) = (self.dt * self.dt, self.dt * self.dt * self.dt);
+        set(&mut phi, P, TH, &(-s * (0.5 * dt2)));
         set(&mut phi, P, V, &(Matrix3::identity() * self.dt));
-        set(&mut phi, P, BG, &self.p_bg);
-        set(&mut phi, P, BA, &self.p_ba);
+        set(&mut phi, P, BG, &(s * (dt3 / 6.0)));
+        set(&mut phi, P, BA, &(-self.rotation * (0.5 * dt2)));
         let mut q = Cov::zeros();
         for i in 0..5 {
             for k in 0..5 {
@@ -918,34 +950,27 @@ impl Discrete {
     }
 
     /// `P ← Φ P Φᵀ + Q_d` by 3×3 blocks: `M = ΦP` needs only the θ, v and p rows (the bias
-    /// rows of `Φ` are the identity's), and `MΦᵀ` only its upper block triangle; about a
-    /// quarter of the dense products.
+    /// rows of `Φ` are the identity's), and `MΦᵀ` only its upper block triangle. The p row
+    /// of `Φ` is `Δt` times the v row's terms, halved or thirded (`pθ = vθΔt/2`,
+    /// `pb_g = vb_gΔt/3`, `pb_a = vb_aΔt/2`), so the two share their products: 40 3×3
+    /// products instead of the dense form's 250.
     fn propagate(&self, p: &mut Cov) {
         let b = |p: &Cov, i: usize, j: usize| p.fixed_view::<3, 3>(3 * i, 3 * j).into_owned();
+        let dt = self.dt;
         let mut m = [[Matrix3::zeros(); 5]; 3];
         for j in 0..5 {
             let (pt, pv, pp, pg, pa) = (b(p, 0, j), b(p, 1, j), b(p, 2, j), b(p, 3, j), b(p, 4, j));
+            let (x, y, z) = (self.v_th * pt, self.v_bg * pg, self.v_ba * pa);
             m[0][j] = self.theta * pt + self.psi * pg;
-            m[1][j] = self.v_th * pt + pv + self.v_bg * pg + self.v_ba * pa;
-            m[2][j] = self.p_th * pt + pv * self.dt + pp + self.p_bg * pg + self.p_ba * pa;
+            m[1][j] = x + pv + y + z;
+            m[2][j] = pp + (pv + (x + z) * 0.5 + y * (1.0 / 3.0)) * dt;
         }
-        let column = |mi: &[Matrix3<f64>; 5], k: usize| match k {
-            0 => mi[0] * self.theta.transpose() + mi[3] * self.psi.transpose(),
-            1 => {
-                mi[0] * self.v_th.transpose()
-                    + mi[1]
-                    + mi[3] * self.v_bg.transpose()
-                    + mi[4] * self.v_ba.transpose()
-            }
-            2 => {
-                mi[0] * self.p_th.transpose()
-                    + mi[1] * self.dt
-                    + mi[2]
-                    + mi[3] * self.p_bg.transpose()
-                    + mi[4] * self.p_ba.transpose()
-            }
-            _ => mi[k],
-        };
+        let (theta_t, psi_t) = (self.theta.transpose(), self.psi.transpose());
+        let (v_th_t, v_bg_t, v_ba_t) = (
+            self.v_th.transpose(),
+            self.v_bg.transpose(),
+            self.v_ba.transpose(),
+        );
         let write = |p: &mut Cov, i: usize, k: usize, n: Matrix3<f64>| {
             if i == k {
                 let n = 0.5 * (n + n.transpose());
@@ -961,10 +986,17 @@ impl Discrete {
             let n = b(p, i, k) + self.q(i, k);
             write(p, i, k, n);
         }
-        for i in 0..3 {
-            for k in i..5 {
-                let n = column(&m[i], k) + self.q(i, k);
-                write(p, i, k, n);
+        for (i, mi) in m.iter().enumerate() {
+            let (x, y, z) = (mi[0] * v_th_t, mi[3] * v_bg_t, mi[4] * v_ba_t);
+            let columns = [
+                mi[0] * theta_t + mi[3] * psi_t,
+                x + mi[1] + y + z,
+                mi[2] + (mi[1] + (x + z) * 0.5 + y * (1.0 / 3.0)) * dt,
+                mi[3],
+                mi[4],
+            ];
+            for (k, n) in columns.iter().enumerate().skip(i) {
+                write(p, i, k, n + self.q(i, k));
             }
         }
     }
