@@ -957,13 +957,16 @@ impl Discrete {
     fn propagate(&self, p: &mut Cov) {
         let b = |p: &Cov, i: usize, j: usize| p.fixed_view::<3, 3>(3 * i, 3 * j).into_owned();
         let dt = self.dt;
+        // Rows θ, v, p of M, one column block j at a time.
         let mut m = [[Matrix3::zeros(); 5]; 3];
-        for j in 0..5 {
+        let [mt, mv, mp] = &mut m;
+        let rows = mt.iter_mut().zip(mv.iter_mut()).zip(mp.iter_mut());
+        for (j, ((mt, mv), mp)) in rows.enumerate() {
             let (pt, pv, pp, pg, pa) = (b(p, 0, j), b(p, 1, j), b(p, 2, j), b(p, 3, j), b(p, 4, j));
             let (x, y, z) = (self.v_th * pt, self.v_bg * pg, self.v_ba * pa);
-            m[0][j] = self.theta * pt + self.psi * pg;
-            m[1][j] = x + pv + y + z;
-            m[2][j] = pp + (pv + (x + z) * 0.5 + y * (1.0 / 3.0)) * dt;
+            *mt = self.theta * pt + self.psi * pg;
+            *mv = x + pv + y + z;
+            *mp = pp + (pv + (x + z) * 0.5 + y * (1.0 / 3.0)) * dt;
         }
         let (theta_t, psi_t) = (self.theta.transpose(), self.psi.transpose());
         let (v_th_t, v_bg_t, v_ba_t) = (
