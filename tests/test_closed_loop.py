@@ -95,6 +95,21 @@ def test_filter_consistency_in_closed_loop_monte_carlo() -> None:
         assert m["anees_standard_error"] == pytest.approx(se, rel=1e-12)
 
 
+def test_coupled_filter_consistency_in_closed_loop_monte_carlo() -> None:
+    # The same 100 seeds and bounds with the coupled 15-state filter feeding the controller
+    # (issue 14). Measured (seeds 0–99): attitude 6.266 ± 0.231, position 5.824 ± 0.086
+    # (cascade: 6.226 ± 0.241, 5.981 ± 0.090); above the band at 4.6 % and 1.1 % of samples.
+    sc = Scenario.paper("a109")
+    sc = sc.replace(estimator=dataclasses.replace(sc.estimator, structure="coupled"))
+    mc = run_monte_carlo(sc, runs=100)
+    t_975_99 = 1.984217
+    for name in ("attitude", "position"):
+        m = mc.summary[name]
+        allowed = 0.02 * 6 + t_975_99 * m["anees_standard_error"]
+        assert abs(m["anees"] - 6.0) <= allowed, (name, m)
+        assert m["fraction_above"] <= 0.07, (name, m)
+
+
 def test_same_seed_same_run_different_seed_differs() -> None:
     sc = Scenario.paper("xcell").replace(duration=4.0)
     a, b, c = (helistate.simulate(sc, "filter", s) for s in (7, 7, 8))
@@ -116,8 +131,10 @@ def test_sim_result_shapes_and_sensor_log(a109: PaperRuns) -> None:
     assert np.allclose(est.quaternion, r.estimate.quaternion[k], atol=1e-9)
 
 
-def test_gps_dropout_and_outliers_are_survived() -> None:
+@pytest.mark.parametrize("structure", ["cascade", "coupled"])
+def test_gps_dropout_and_outliers_are_survived(structure: str) -> None:
     base = Scenario.paper("xcell")
+    base = base.replace(estimator=dataclasses.replace(base.estimator, structure=structure))
     faulty = base.replace(
         sensors=dataclasses.replace(
             base.sensors,

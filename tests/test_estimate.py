@@ -54,6 +54,24 @@ def test_decoupled_and_bias_variants_run(rec: helistate.SyntheticRecording) -> N
         EstimatorConfig(estimate_accel_bias=True)
 
 
+def test_the_coupled_filter_estimates_the_accelerometer_bias() -> None:
+    # The same bias as crates/helistate-sim/tests/coupled_consistency.rs, one seed: the
+    # coupled filter's bias ends within 3σ per axis; the cascade reports none.
+    bias = (0.2, -0.15, 0.1)
+    rec = helistate.synthetic_recording(seed=1, duration=60.0, accel_bias=bias)
+    cfg = EstimatorConfig(structure="coupled", accel_bias_random_walk_density=1e-6)
+    e = helistate.estimate(rec.sensor_log(), cfg, full_covariance=True)
+    assert e.accel_bias is not None and e.position_covariance is not None
+    sigma = np.sqrt(np.diag(e.position_covariance[-1])[6:9])
+    assert np.all(np.abs(e.accel_bias[-1] - bias) <= 3 * sigma), (e.accel_bias[-1], sigma)
+    assert np.all(sigma < 0.01)
+    assert helistate.estimate(rec.sensor_log()).accel_bias is None
+    # Structure and the cascade-only options: the coupled filter always has the bias state.
+    assert EstimatorConfig(structure="coupled", estimate_accel_bias=True).structure == "coupled"
+    with pytest.raises(ValueError, match="structure"):
+        EstimatorConfig(structure="tightly")  # type: ignore[arg-type]
+
+
 def test_full_covariance(rec: helistate.SyntheticRecording) -> None:
     log = helistate.synthetic_recording(seed=1, duration=5.0).sensor_log()
     e = helistate.estimate(log, full_covariance=True)
@@ -90,10 +108,12 @@ def test_rows_start_when_both_filters_run() -> None:
     assert e2.position is None and len(e2.t) == len(rec.gyro_t)
 
 
-def test_streaming_navigator_reproduces_the_batch() -> None:
+@pytest.mark.parametrize("structure", ["cascade", "coupled"])
+def test_streaming_navigator_reproduces_the_batch(structure: str) -> None:
     rec = helistate.synthetic_recording(seed=4, duration=4.0)
-    batch = helistate.estimate(rec.sensor_log())
-    nav = helistate.Navigator()
+    cfg = EstimatorConfig(structure=structure)  # type: ignore[arg-type]
+    batch = helistate.estimate(rec.sensor_log(), cfg)
+    nav = helistate.Navigator(cfg)
     i = c = g = 0
     pos = []
     for k, t in enumerate(rec.gyro_t):
