@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, NoReturn
 import numpy as np
 
 from helistate import __version__
-from helistate._io import write_json
+from helistate._io import atomic_text, write_json
 from helistate._staging import staged_output
 from helistate.io.imu_csv import CSV_PRESETS
 
@@ -237,6 +237,50 @@ def _simulate_into(args: argparse.Namespace, out: Path) -> list[Path]:
         shown=args.out,
     )
     return [arrays, *figures, *written]
+
+
+#: The recorded logs beside the repository (../shared/data), found from the working folder.
+_SHARED_DATA = Path("../shared/data")
+
+
+def _compare(args: argparse.Namespace) -> int:
+    with staged_output(args.out) as out:
+        written = _compare_into(args, out)
+    _announce(args.out, written)
+    return 0
+
+
+def _compare_into(args: argparse.Namespace, out: Path) -> list[Path]:
+    from helistate.compare import figure, markdown, run_compare, tables
+    from helistate.report import embedded_figure, section, table, write_report
+
+    data: Path | None = args.data
+    if data is not None and not data.is_dir():
+        raise ValueError(f"--data: {data} is not a folder")
+    if data is None and _SHARED_DATA.is_dir():
+        data = _SHARED_DATA
+    where = "no real logs (no ../shared/data; --data DIR gives one)" if data is None else data
+    print(f"cascade against coupled: {args.runs} seeds per case; real logs from {where}")
+    result = run_compare(args.runs, data, progress=lambda line: print(f"  {line}", flush=True))
+    json_path, md_path, fig = out / "compare.json", out / "compare.md", out / "compare.png"
+    write_json(json_path, {"version": __version__, **result})
+    with atomic_text(md_path) as f:
+        f.write(markdown(result))
+    figure(result, fig)
+    report = out / "report.html"
+    command = f"helistate compare --out {args.out} --runs {args.runs}"
+    if args.data is not None:
+        command += f" --data {args.data}"
+    write_report(
+        report,
+        "Cascade against coupled",
+        [
+            embedded_figure(fig, "position RMS, attitude RMS and position ANEES per case"),
+            *(section(t.caption, table(t.headers, t.rows)) for t in tables(result)),
+        ],
+        command,
+    )
+    return [json_path, md_path, fig, report]
 
 
 def _montecarlo(args: argparse.Namespace) -> int:
@@ -701,6 +745,21 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--out", type=_out_dir, default="out/montecarlo", help="output folder")
     _executor_options(mc)
     mc.set_defaults(func=_montecarlo)
+    cmp = command(
+        "compare",
+        "the paper's cascade against the coupled 15-state filter: closed-loop cases, real "
+        "logs, speed",
+    )
+    cmp.add_argument("--out", type=_out_dir, default="out/compare", help="output folder")
+    cmp.add_argument(
+        "--runs", type=_int_at_least(2), default=20, help="seeds per case and structure (>= 2)"
+    )
+    cmp.add_argument(
+        "--data",
+        type=Path,
+        help="folder of recorded logs (default: ../shared/data when it exists)",
+    )
+    cmp.set_defaults(func=_compare)
     rp = command("replay", "run the filters on a real flight log and compare")
     rp.add_argument(
         "log", type=_input_file("log"), help="flight log: PX4 .ulg or .px4log, ArduPilot .bin"

@@ -17,12 +17,12 @@ from typing import Any
 import numpy as np
 
 from helistate import _native
-from helistate.config import EstimatorConfig
+from helistate.config import EstimatorConfig, Structure
 from helistate.estimate import estimate
 from helistate.scenario import Faults, Scenario
 from helistate.simulate import SimResult, SimulationError, simulate
 
-STRUCTURES = ("cascade", "coupled")
+STRUCTURES: tuple[Structure, ...] = ("cascade", "coupled")
 #: Samples before this [s] are left out of ANEES and the in-band fraction (as campaigns).
 SETTLE_S = 1.0
 #: Probability of the per-sample NEES band whose in-band fraction is reported.
@@ -89,7 +89,7 @@ def cases() -> list[Case]:
     ]
 
 
-def with_structure(sc: Scenario, structure: str) -> Scenario:
+def with_structure(sc: Scenario, structure: Structure) -> Scenario:
     """``sc`` with its estimator's structure set."""
     return sc.replace(estimator=dataclasses.replace(sc.estimator, structure=structure))
 
@@ -127,7 +127,7 @@ def _run_metrics(r: SimResult, sc: Scenario) -> dict[str, float]:
     return out
 
 
-def run_case(case: Case, structure: str, runs: int, first_seed: int = 0) -> dict[str, Any]:
+def run_case(case: Case, structure: Structure, runs: int, first_seed: int = 0) -> dict[str, Any]:
     """``runs`` seeds of ``case`` (with its feedback): every score's mean over the runs (and
     the standard error of the ANEES), and how many runs lost the aircraft."""
     sc = with_structure(case.scenario, structure)
@@ -196,7 +196,7 @@ def speed(duration: float = 120.0, repeats: int = 3) -> dict[str, float]:
     best = dict.fromkeys(STRUCTURES, math.inf)
     for _ in range(repeats):
         for structure in STRUCTURES:
-            cfg = EstimatorConfig(structure=structure)  # type: ignore[arg-type]
+            cfg = EstimatorConfig(structure=structure)
             start = time.perf_counter()
             estimate(log, cfg)
             best[structure] = min(best[structure], time.perf_counter() - start)
@@ -240,63 +240,111 @@ def _f(x: Any, digits: int = 3) -> str:
     return f"{x:.{digits}f}"
 
 
-def markdown(result: dict[str, Any]) -> str:
-    """The study's tables."""
-    lines = [
-        "# Cascade against coupled",
-        "",
-        f"Closed loop, filter feedback, {result['runs']} seeds per case; means over the runs "
-        f"(ANEES ± its standard error; in band: the fraction of samples inside the 95 % χ²(6) "
-        f"band, after {SETTLE_S:g} s).",
-        "",
-        "| case | structure | attitude RMS [°] | position RMS [m] | velocity RMS [m/s] "
-        "| attitude ANEES | position ANEES | in band (att, pos) | φ, θ tracking RMS [°] "
-        "| bias x [m/s²] | lost |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
+@dataclass(frozen=True)
+class Table:
+    """One table of the study, for the Markdown and the HTML report alike."""
+
+    caption: str
+    headers: tuple[str, ...]
+    rows: tuple[tuple[str, ...], ...]
+
+
+def tables(result: dict[str, Any]) -> list[Table]:
+    """The study's tables: the closed-loop cases, the real logs, the speed."""
+    cases_rows = []
     for name, case in result["cases"].items():
         for s in STRUCTURES:
             c = case[s]
-            lines.append(
-                f"| {name} | {s} | {_f(c.get('attitude_rms_deg'))} "
-                f"| {_f(c.get('position_rms_m'))} | {_f(c.get('velocity_rms_mps'))} "
-                f"| {_f(c.get('attitude_anees'), 2)} ± {_f(c.get('attitude_anees_se'), 2)} "
-                f"| {_f(c.get('position_anees'), 2)} ± {_f(c.get('position_anees_se'), 2)} "
-                f"| {_f(c.get('attitude_in_band'), 2)}, {_f(c.get('position_in_band'), 2)} "
-                f"| {_f(c.get('tracking_phi_rms_deg'))}, {_f(c.get('tracking_theta_rms_deg'))} "
-                f"| {_f(c.get('accel_bias_x'))} | {c['lost']} |"
+            cases_rows.append(
+                (
+                    name,
+                    s,
+                    _f(c.get("attitude_rms_deg")),
+                    _f(c.get("position_rms_m")),
+                    _f(c.get("velocity_rms_mps")),
+                    f"{_f(c.get('attitude_anees'), 2)} ± {_f(c.get('attitude_anees_se'), 2)}",
+                    f"{_f(c.get('position_anees'), 2)} ± {_f(c.get('position_anees_se'), 2)}",
+                    f"{_f(c.get('attitude_in_band'), 2)}, {_f(c.get('position_in_band'), 2)}",
+                    f"{_f(c.get('tracking_phi_rms_deg'))}, {_f(c.get('tracking_theta_rms_deg'))}",
+                    _f(c.get("accel_bias_x")),
+                    f"{c['lost']} of {c['runs']}",
+                )
             )
-    lines += ["", "Cases:", ""]
-    lines += [f"- **{n}**: {c['description']}" for n, c in result["cases"].items()]
+    out = [
+        Table(
+            f"Closed loop, {result['runs']} seeds per case: means over the runs (ANEES ± its "
+            f"standard error; in band: the fraction of samples inside the 95 % χ²(6) band, "
+            f"after {SETTLE_S:g} s; bias x: the final accelerometer-bias estimate, true 0.2 "
+            "m/s² in accel_bias, 0 elsewhere)",
+            (
+                "case",
+                "structure",
+                "attitude RMS [°]",
+                "position RMS [m]",
+                "velocity RMS [m/s]",
+                "attitude ANEES (6)",
+                "position ANEES (6)",
+                "in band (att, pos)",
+                "φ, θ tracking RMS [°]",
+                "bias x [m/s²]",
+                "lost",
+            ),
+            tuple(cases_rows),
+        )
+    ]
     if result["logs"]:
-        lines += [
-            "",
-            "Real logs (`replay`, `EstimatorConfig.replay()`), against the autopilot:",
-            "",
-            "| log | s | roll RMS [°] cascade / coupled | pitch RMS [°] cascade / coupled "
-            "| horizontal [m] cascade / coupled | coupled accel bias [m/s²] |",
-            "|---|---|---|---|---|---|",
-        ]
+        log_rows = []
         for name, log in result["logs"].items():
             a, b = log["cascade"], log["coupled"]
-            bias = "–" if b["accel_bias"] is None else ", ".join(f"{v:.3f}" for v in b["accel_bias"])
-            lines.append(
-                f"| {name} | {log['duration_s']:.0f} "
-                f"| {_f(a['roll_rms_deg'])} / {_f(b['roll_rms_deg'])} "
-                f"| {_f(a['pitch_rms_deg'])} / {_f(b['pitch_rms_deg'])} "
-                f"| {_f(a['horizontal_rms_m'], 2)} / {_f(b['horizontal_rms_m'], 2)} | {bias} |"
+            bias = b["accel_bias"]
+            log_rows.append(
+                (
+                    name,
+                    f"{log['duration_s']:.0f}",
+                    f"{_f(a['roll_rms_deg'])} / {_f(b['roll_rms_deg'])}",
+                    f"{_f(a['pitch_rms_deg'])} / {_f(b['pitch_rms_deg'])}",
+                    f"{_f(a['horizontal_rms_m'], 2)} / {_f(b['horizontal_rms_m'], 2)}",
+                    "–" if bias is None else ", ".join(f"{v:.3f}" for v in bias),
+                )
             )
-    for name, why in result["skipped_logs"].items():
-        lines.append(f"\nSkipped {name}: {why}")
+        out.append(
+            Table(
+                "Real logs (replay with EstimatorConfig.replay()), against the autopilot",
+                (
+                    "log",
+                    "length [s]",
+                    "roll RMS [°] cascade / coupled",
+                    "pitch RMS [°] cascade / coupled",
+                    "horizontal [m] cascade / coupled",
+                    "coupled accel bias [m/s²]",
+                ),
+                tuple(log_rows),
+            )
+        )
     ns = result["ns_per_imu_sample"]
-    lines += [
-        "",
-        "Speed, one `helistate.estimate` call (arrays in and out) on a 200 Hz IMU with 50 Hz "
-        f"attitude aiding and 5 Hz GPS: cascade {ns['cascade']:.0f} ns, coupled "
-        f"{ns['coupled']:.0f} ns per IMU sample ({ns['coupled'] / ns['cascade']:.2f}×).",
-        "",
-    ]
-    return "\n".join(lines)
+    out.append(
+        Table(
+            "Speed: one helistate.estimate call (arrays in and out), 200 Hz IMU, 50 Hz "
+            "inclinometers and compass, 5 Hz GPS",
+            ("structure", "ns per IMU sample", "× cascade"),
+            tuple((s, f"{ns[s]:.0f}", f"{ns[s] / ns['cascade']:.2f}") for s in STRUCTURES),
+        )
+    )
+    return out
+
+
+def markdown(result: dict[str, Any]) -> str:
+    """The study as Markdown: its tables, the cases and the logs it skipped."""
+    lines = ["# Cascade against coupled", ""]
+    for t in tables(result):
+        lines += [f"{t.caption}.", "", "| " + " | ".join(t.headers) + " |"]
+        lines.append("|" + "---|" * len(t.headers))
+        lines += ["| " + " | ".join(r) + " |" for r in t.rows]
+        lines.append("")
+    lines += ["Cases:", ""]
+    lines += [f"- **{n}**: {c['description']}" for n, c in result["cases"].items()]
+    lines += [f"- skipped {n}: {why}" for n, why in result["skipped_logs"].items()]
+    return "\n".join(lines) + "\n"
 
 
 def figure(result: dict[str, Any], path: str | Path) -> None:
@@ -319,6 +367,9 @@ def figure(result: dict[str, Any], path: str | Path) -> None:
             ax.bar(x + (i - 0.5) * 0.38, v, 0.38, label=s)
         if key.endswith("anees"):
             ax.axhline(6.0, color="k", lw=0.8, ls="--")
+        if key == "position_rms_m":
+            # The outage drifts metres, the others centimetres.
+            ax.set_yscale("log")
         ax.set_xticks(x, names, rotation=20)
         ax.set_ylabel(label)
         ax.grid(axis="y", alpha=0.3)

@@ -274,7 +274,7 @@ def attitude_over_log(attitude_only: Estimate, full: Estimate, cfg: EstimatorCon
     if cfg.structure != "coupled" or full.position is None or len(full.t) == 0:
         return attitude_only
     head = attitude_only.t < full.t[0]
-    rows = {
+    rows: dict[str, Any] = {
         f: np.concatenate([getattr(attitude_only, f)[head], getattr(full, f)])
         for f in _ATTITUDE_ROWS
     }
