@@ -4,7 +4,6 @@ closed-loop cases and the real logs; its outputs and what they must show."""
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 from shared_data import shared_data

@@ -91,6 +91,8 @@ CASES: dict[str, tuple[Callable[[Path], list[str]], int, int]] = {
     ),
     "campaign": (lambda tmp: ["campaign", str(campaign_file(tmp)), "--serial", "--quiet"], 2, 0),
     "replay_bin": (lambda tmp: ["replay", str(synthetic_bin(tmp))], 3, 13),
+    # Two seeds, no real logs (the folder given holds none): the figure and the tables.
+    "compare": (lambda tmp: ["compare", "--runs", "2", "--data", str(tmp)], 1, 0),
     "allan_xio": (
         lambda _: [
             "allan",

@@ -276,7 +276,7 @@ def _compare_into(args: argparse.Namespace, out: Path) -> list[Path]:
         "Cascade against coupled",
         [
             embedded_figure(fig, "position RMS, attitude RMS and position ANEES per case"),
-            *(section(t.caption, table(t.headers, t.rows)) for t in tables(result)),
+            *(section(t.title, table(t.headers, t.rows, t.caption)) for t in tables(result)),
         ],
         command,
     )

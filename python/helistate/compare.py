@@ -237,13 +237,14 @@ def run_compare(
 def _f(x: Any, digits: int = 3) -> str:
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "–"
-    return f"{x:.{digits}f}"
+    return f"{round(x, digits) + 0.0:.{digits}f}"  # + 0.0: no "-0.000"
 
 
 @dataclass(frozen=True)
 class Table:
     """One table of the study, for the Markdown and the HTML report alike."""
 
+    title: str
     caption: str
     headers: tuple[str, ...]
     rows: tuple[tuple[str, ...], ...]
@@ -272,7 +273,8 @@ def tables(result: dict[str, Any]) -> list[Table]:
             )
     out = [
         Table(
-            f"Closed loop, {result['runs']} seeds per case: means over the runs (ANEES ± its "
+            "Closed loop",
+            f"{result['runs']} seeds per case: means over the runs (ANEES ± its "
             f"standard error; in band: the fraction of samples inside the 95 % χ²(6) band, "
             f"after {SETTLE_S:g} s; bias x: the final accelerometer-bias estimate, true 0.2 "
             "m/s² in accel_bias, 0 elsewhere)",
@@ -304,12 +306,13 @@ def tables(result: dict[str, Any]) -> list[Table]:
                     f"{_f(a['roll_rms_deg'])} / {_f(b['roll_rms_deg'])}",
                     f"{_f(a['pitch_rms_deg'])} / {_f(b['pitch_rms_deg'])}",
                     f"{_f(a['horizontal_rms_m'], 2)} / {_f(b['horizontal_rms_m'], 2)}",
-                    "–" if bias is None else ", ".join(f"{v:.3f}" for v in bias),
+                    "–" if bias is None else ", ".join(_f(v) for v in bias),
                 )
             )
         out.append(
             Table(
-                "Real logs (replay with EstimatorConfig.replay()), against the autopilot",
+                "Real logs",
+                "replay with EstimatorConfig.replay(), against the autopilot",
                 (
                     "log",
                     "length [s]",
@@ -324,8 +327,9 @@ def tables(result: dict[str, Any]) -> list[Table]:
     ns = result["ns_per_imu_sample"]
     out.append(
         Table(
-            "Speed: one helistate.estimate call (arrays in and out), 200 Hz IMU, 50 Hz "
-            "inclinometers and compass, 5 Hz GPS",
+            "Speed",
+            "one helistate.estimate call (arrays in and out), 200 Hz IMU, 50 Hz "
+            "inclinometers and compass, 5 Hz GPS; this machine, one run",
             ("structure", "ns per IMU sample", "× cascade"),
             tuple((s, f"{ns[s]:.0f}", f"{ns[s] / ns['cascade']:.2f}") for s in STRUCTURES),
         )
@@ -337,7 +341,8 @@ def markdown(result: dict[str, Any]) -> str:
     """The study as Markdown: its tables, the cases and the logs it skipped."""
     lines = ["# Cascade against coupled", ""]
     for t in tables(result):
-        lines += [f"{t.caption}.", "", "| " + " | ".join(t.headers) + " |"]
+        lines += [f"## {t.title}", "", f"{t.caption[0].upper()}{t.caption[1:]}.", ""]
+        lines.append("| " + " | ".join(t.headers) + " |")
         lines.append("|" + "---|" * len(t.headers))
         lines += ["| " + " | ".join(r) + " |" for r in t.rows]
         lines.append("")
