@@ -990,17 +990,18 @@ impl Discrete {
             write(p, i, k, n);
         }
         for (i, mi) in m.iter().enumerate() {
-            let (x, y, z) = (mi[0] * v_th_t, mi[3] * v_bg_t, mi[4] * v_ba_t);
-            let columns = [
-                mi[0] * theta_t + mi[3] * psi_t,
-                x + mi[1] + y + z,
-                mi[2] + (mi[1] + (x + z) * 0.5 + y * (1.0 / 3.0)) * dt,
-                mi[3],
-                mi[4],
-            ];
-            for (k, n) in columns.iter().enumerate().skip(i) {
-                write(p, i, k, n + self.q(i, k));
+            // Only the upper block triangle (k ≥ i): the θ column for the θ row alone.
+            if i == 0 {
+                write(p, 0, 0, mi[0] * theta_t + mi[3] * psi_t + self.q(0, 0));
             }
+            let (x, y, z) = (mi[0] * v_th_t, mi[3] * v_bg_t, mi[4] * v_ba_t);
+            if i <= 1 {
+                write(p, i, 1, x + mi[1] + y + z + self.q(i, 1));
+            }
+            let column_p = mi[2] + (mi[1] + (x + z) * 0.5 + y * (1.0 / 3.0)) * dt;
+            write(p, i, 2, column_p + self.q(i, 2));
+            write(p, i, 3, mi[3] + self.q(i, 3));
+            write(p, i, 4, mi[4] + self.q(i, 4));
         }
     }
 }
