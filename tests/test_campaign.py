@@ -105,6 +105,18 @@ def test_the_sweep_reaches_the_runs(tmp_path: Path) -> None:
     assert 0.04 < rms[0.05] < 0.16 and rms[0.5] > 60 * rms[0.05]
 
 
+def test_a_campaign_sweeps_the_estimator_structure(tmp_path: Path) -> None:
+    # Issue 14: the structure is a schema field like any other, so campaigns sweep it.
+    c = spec(seeds=2, sweeps=(Sweep("estimator.structure", ("cascade", "coupled")),))
+    run_campaign(c, tmp_path / "s", serial=True)
+    df = load_campaign(tmp_path / "s")
+    by = df.groupby("value.estimator.structure")
+    assert set(by.groups) == {"cascade", "coupled"} and not df["diverged"].any()
+    assert (by["filter.position_rms_m"].mean() < 0.2).all()
+    a, b = (df[df["value.estimator.structure"] == s] for s in ("cascade", "coupled"))
+    assert not np.allclose(a["position.anees"], b["position.anees"])
+
+
 def test_campaign_file_errors_name_the_field(tmp_path: Path) -> None:
     f = tmp_path / "c.toml"
     f.write_text('[campaign]\nseeds = 2\n[[sweep]]\nfield = "sensors.gps.sigmaa"\nvalues = [1.0]\n')
