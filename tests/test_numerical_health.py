@@ -36,36 +36,40 @@ def _with(stream: tuple[np.ndarray, np.ndarray], k: int, axis: int, v: float) ->
         ("accel", 1e200, r"accel\[500\]: value 1e200 exceeds max_specific_force = 313.8"),
     ],
 )
+@pytest.mark.parametrize("structure", ["cascade", "coupled"])
 def test_a_reading_beyond_the_sensor_range_names_the_sample(
-    stream: str, value: float, message: str
+    stream: str, value: float, message: str, structure: str
 ) -> None:
     log = _log()
+    cfg = EstimatorConfig(structure=structure)  # type: ignore[arg-type]
     bad = _log(**{stream: _with(getattr(log, stream), 500, 0, value)})
     with pytest.raises(ValueError, match=message):
-        helistate.estimate(bad)
+        helistate.estimate(bad, cfg)
     # A wider sensor is a configuration away.
     if stream == "gyro":
-        wide = EstimatorConfig(max_gyro_rate=1000.0)
+        wide = EstimatorConfig(max_gyro_rate=1000.0, structure=structure)  # type: ignore[arg-type]
         bad = _log(gyro=_with(log.gyro, 500, 0, 500.0))
         assert np.isfinite(helistate.estimate(bad, wide).quaternion).all()
 
 
-def test_stamps_of_a_large_epoch_or_jumping_far_are_refused_or_kept_exact() -> None:
+@pytest.mark.parametrize("structure", ["cascade", "coupled"])
+def test_stamps_of_a_large_epoch_or_jumping_far_are_refused_or_kept_exact(structure: str) -> None:
+    cfg = EstimatorConfig(structure=structure)  # type: ignore[arg-type]
     log = _log()
     t, g = log.gyro
     jumped = t.copy()
     jumped[600:] += 1e100
     with pytest.raises(ValueError, match=r"gyro_t\[600\]: time 1e100 s is beyond 2\^32 s"):
-        helistate.estimate(_log(gyro=(jumped, g)))
+        helistate.estimate(_log(gyro=(jumped, g)), cfg)
 
     def shifted(offset: float) -> SensorLog:
         return SensorLog(**{n: (s[0] + offset, s[1]) for n, s in log.streams() if len(s[0])})
 
     with pytest.raises(ValueError, match=r"gyro_t\[0\]: time 1e16 s"):
-        helistate.estimate(shifted(1e16))
+        helistate.estimate(shifted(1e16), cfg)
     # UNIX seconds: the same fixes accepted and the same estimates as stamps from 0, to what
     # the 2.4e-7 s the stamps resolve there does at up to 10 m/s (2.4e-6 m; measured 1.05e-6).
-    a, b = helistate.estimate(log), helistate.estimate(shifted(1.7e9))
+    a, b = helistate.estimate(log, cfg), helistate.estimate(shifted(1.7e9), cfg)
     assert a.gps.accepted.sum() == b.gps.accepted.sum() == 100
     assert np.abs(a.position - b.position).max() < 2.4e-6
 
