@@ -95,11 +95,21 @@ def test_filter_consistency_in_closed_loop_monte_carlo() -> None:
         assert m["anees_standard_error"] == pytest.approx(se, rel=1e-12)
 
 
-def test_coupled_filter_consistency_in_closed_loop_monte_carlo() -> None:
+@pytest.mark.parametrize("delayed", [False, True], ids=["paper", "gps_latency_0.2s"])
+def test_coupled_filter_consistency_in_closed_loop_monte_carlo(delayed: bool) -> None:
     # The same 100 seeds and bounds with the coupled 15-state filter feeding the controller
-    # (issue 14). Measured (seeds 0–99): attitude 6.266 ± 0.231, position 5.824 ± 0.086
-    # (cascade: 6.226 ± 0.241, 5.981 ± 0.090); above the band at 4.6 % and 1.1 % of samples.
-    sc = Scenario.paper("a109")
+    # (issue 14), on the paper's run and with 0.2 s of GPS latency told to the filter
+    # (scenarios/gps_latency_compensated.toml: fused at the time of validity through the
+    # same Navigator). Measured (seeds 0–99): paper attitude 6.266 ± 0.231, position
+    # 5.824 ± 0.086 (cascade: 6.226 ± 0.241, 5.981 ± 0.090), above the band at 4.6 % and
+    # 1.1 % of samples; with the latency 6.208 ± 0.228, 5.792 ± 0.088 (cascade 6.213 ±
+    # 0.241, 5.950 ± 0.092).
+    root = Path(__file__).parents[1]
+    sc = (
+        Scenario.from_toml(root / "scenarios" / "gps_latency_compensated.toml")
+        if delayed
+        else Scenario.paper("a109")
+    )
     sc = sc.replace(estimator=dataclasses.replace(sc.estimator, structure="coupled"))
     mc = run_monte_carlo(sc, runs=100)
     t_975_99 = 1.984217
