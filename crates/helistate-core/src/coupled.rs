@@ -15,7 +15,9 @@
 //! `δθ̇ = −[ω̂×]δθ − δb_g − n_r`, `δv̇ = −R̂[f̂×]δθ − R̂δb_a − R̂n_a`, `δṗ = δv`,
 //! `δḃ_g = n_w`, `δḃ_a = n_ba`.
 
-use crate::attitude::{AttitudeConfig, NominalAttitude, initial_covariance};
+use crate::attitude::{
+    AttitudeConfig, NominalAttitude, initial_attitude, initial_covariance, reset_euler_angles,
+};
 use crate::error::{Result, finite, finite3, time, time_after, within_limit};
 use crate::gyro::transition_blocks;
 use crate::kalman::{
@@ -24,10 +26,7 @@ use crate::kalman::{
 };
 use crate::paper::GRAVITY_NED;
 use crate::position::{NominalPosition, PositionConfig, UNKNOWN_VELOCITY_SIGMA, VelocitySource};
-use crate::rotation::{
-    Quat, euler_jacobian, euler_jacobian_inverse, euler_with_jacobian, exp_local, from_euler, skew,
-    to_euler, wrap_angle,
-};
+use crate::rotation::{Quat, euler_with_jacobian, exp_local, skew, wrap_angle};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 /// Number of error states.
@@ -591,21 +590,14 @@ impl CoupledFilter {
         else {
             return self.unprocessed(sensor, UpdateOutcome::NotInitialised, dof);
         };
-        let t0 = t_tilt.max(t_yaw);
         let bias = self.attitude.map_or_else(
             || Vector3::from(self.attitude_config.initial_bias),
             |a| a.bias,
         );
-        let held = self.attitude.and_then(|a| a.last_gyro()).or(self.last_gyro);
-        let mut euler = Vector3::new(roll, pitch, yaw);
-        if let Some((_, w)) = held {
-            let rates = euler_jacobian(roll, pitch) * (w - bias);
-            for axis in 0..3 {
-                let t_axis = if axis < 2 { t_tilt } else { t_yaw };
-                euler[axis] += rates[axis] * (t0 - t_axis);
-            }
-        }
-        let q0 = from_euler(euler[0], euler[1], euler[2]);
+        let held = (self.attitude.and_then(|a| a.last_gyro()))
+            .or(self.last_gyro)
+            .map(|(_, w)| w - bias);
+        let (t0, q0) = initial_attitude((t_tilt, roll, pitch), (t_yaw, yaw), held);
         let pa = initial_covariance(&self.attitude_config, &q0);
         if let Some(a) = self.attitude.as_mut() {
             // Re-initialisation after an IMU gap: the biases and their covariance carry on.
@@ -762,39 +754,12 @@ impl CoupledFilter {
         self.last_report
     }
 
-    /// Sets the Euler angles `(axis, value)` given and gives each its sensor's variance,
-    /// uncorrelated with everything else: in Euler coordinates `e = W δθ` those rows and
-    /// columns of `E P Eᵀ` are replaced, then mapped back with `W⁻¹` (as the cascade).
+    /// Sets the Euler angles `(axis, value)` given, each with its sensor's variance and no
+    /// correlation to the rest, as the cascade's attitude filter does.
     fn reset_angles(&mut self, set_angles: &[(usize, f64)]) {
-        let Some(a) = self.attitude.as_mut() else {
-            return;
-        };
-        let mut euler = to_euler(&a.q);
-        for &(axis, value) in set_angles {
-            euler[axis] = value;
+        if let Some(a) = self.attitude.as_mut() {
+            reset_euler_angles(&self.attitude_config, &mut a.q, &mut self.p, set_angles);
         }
-        a.q = from_euler(euler[0], euler[1], euler[2]);
-        let w = euler_jacobian(euler[0], euler[1]);
-        let wi = euler_jacobian_inverse(euler[0], euler[1]);
-        let mut e = Cov::identity();
-        set(&mut e, TH, TH, &w);
-        let mut pe = e * self.p * e.transpose();
-        for &(axis, _) in set_angles {
-            for j in 0..STATES {
-                pe[(axis, j)] = 0.0;
-                pe[(j, axis)] = 0.0;
-            }
-            let s = if axis == 2 {
-                self.attitude_config.compass_sigma
-            } else {
-                self.attitude_config.inclinometer_sigma
-            };
-            pe[(axis, axis)] = s * s;
-        }
-        let mut ei = Cov::identity();
-        set(&mut ei, TH, TH, &wi);
-        let p = ei * pe * ei.transpose();
-        self.p = 0.5 * (p + p.transpose());
     }
 }
 
@@ -1043,6 +1008,7 @@ fn paste_attitude_blocks(pa: &SMatrix<f64, 6, 6>, p: &mut Cov) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rotation::from_euler;
 
     #[test]
     fn block_propagation_equals_the_dense_product() {

@@ -412,35 +412,9 @@ impl AttitudeFilter {
     /// coordinates `e = W δθ`, those rows and columns of `W P Wᵀ` (and of `W P_θb`) are
     /// replaced, then mapped back with `W⁻¹`.
     fn reset_angles(&mut self, set: &[(usize, f64)]) {
-        let Some(nominal) = self.nominal.as_mut() else {
-            return;
-        };
-        let mut euler = to_euler(&nominal.q);
-        for &(axis, value) in set {
-            euler[axis] = value;
+        if let Some(nominal) = self.nominal.as_mut() {
+            reset_euler_angles(&self.config, &mut nominal.q, &mut self.p, set);
         }
-        nominal.q = from_euler(euler[0], euler[1], euler[2]);
-        let w = euler_jacobian(euler[0], euler[1]);
-        let wi = euler_jacobian_inverse(euler[0], euler[1]);
-        let mut e = Matrix6::identity();
-        e.fixed_view_mut::<3, 3>(0, 0).copy_from(&w);
-        let mut pe = e * self.p * e.transpose();
-        for &(axis, _) in set {
-            for j in 0..6 {
-                pe[(axis, j)] = 0.0;
-                pe[(j, axis)] = 0.0;
-            }
-            let s = if axis == 2 {
-                self.config.compass_sigma
-            } else {
-                self.config.inclinometer_sigma
-            };
-            pe[(axis, axis)] = s * s;
-        }
-        let mut ei = Matrix6::identity();
-        ei.fixed_view_mut::<3, 3>(0, 0).copy_from(&wi);
-        let p = ei * pe * ei.transpose();
-        self.p = 0.5 * (p + p.transpose());
     }
 
     fn aiding_time(&mut self, sensor: Aiding, field: &'static str, t: f64) -> Result<()> {
@@ -474,7 +448,6 @@ impl AttitudeFilter {
             self.last_report = UpdateReport::unprocessed(UpdateOutcome::NotInitialised, dof);
             return self.last_report;
         };
-        let t0 = t_tilt.max(t_yaw);
         let bias = self
             .nominal
             .map_or_else(|| Vector3::from(self.config.initial_bias), |n| n.bias);
@@ -483,15 +456,7 @@ impl AttitudeFilter {
             .and_then(|n| n.last_gyro())
             .or(self.last_gyro)
             .map(|(_, w)| w - bias);
-        let mut euler = Vector3::new(roll, pitch, yaw);
-        if let Some(omega) = held {
-            let rates = euler_jacobian(roll, pitch) * omega;
-            for axis in 0..3 {
-                let t_axis = if axis < 2 { t_tilt } else { t_yaw };
-                euler[axis] += rates[axis] * (t0 - t_axis);
-            }
-        }
-        let q0 = from_euler(euler[0], euler[1], euler[2]);
+        let (t0, q0) = initial_attitude((t_tilt, roll, pitch), (t_yaw, yaw), held);
         let mut p = initial_covariance(&self.config, &q0);
         let outcome = match self.nominal.as_mut() {
             Some(n) => {
@@ -590,6 +555,66 @@ impl AttitudeFilter {
         self.last_report = report;
         report
     }
+}
+
+/// The attitude at the newer of an inclinometer reading `(t, roll, pitch)` and a compass
+/// reading `(t, yaw)`: the older carried forward to the newer one's time with the Euler rates
+/// `ė = W ω` of the latest bias-corrected gyro rate `held`, so a vehicle that is already
+/// turning starts without the lag between them. Returns that time and the attitude.
+pub(crate) fn initial_attitude(
+    (t_tilt, roll, pitch): (f64, f64, f64),
+    (t_yaw, yaw): (f64, f64),
+    held: Option<Vector3<f64>>,
+) -> (f64, Quat) {
+    let t0 = t_tilt.max(t_yaw);
+    let mut euler = Vector3::new(roll, pitch, yaw);
+    if let Some(omega) = held {
+        let rates = euler_jacobian(roll, pitch) * omega;
+        for axis in 0..3 {
+            let t_axis = if axis < 2 { t_tilt } else { t_yaw };
+            euler[axis] += rates[axis] * (t0 - t_axis);
+        }
+    }
+    (t0, from_euler(euler[0], euler[1], euler[2]))
+}
+
+/// Sets the 3-2-1 Euler angles `(axis, value)` of `q`, keeping the others, and gives each its
+/// sensor's variance with its correlations to everything else removed, in the covariance `p`
+/// of an error state whose first three components are `δθ`: in Euler coordinates `e = W δθ`
+/// those rows and columns of `E P Eᵀ` (`E = blockdiag(W, I)`) are replaced, then mapped back
+/// with `W⁻¹`.
+pub(crate) fn reset_euler_angles<const N: usize>(
+    config: &AttitudeConfig,
+    q: &mut Quat,
+    p: &mut SMatrix<f64, N, N>,
+    set: &[(usize, f64)],
+) {
+    let mut euler = to_euler(q);
+    for &(axis, value) in set {
+        euler[axis] = value;
+    }
+    *q = from_euler(euler[0], euler[1], euler[2]);
+    let w = euler_jacobian(euler[0], euler[1]);
+    let wi = euler_jacobian_inverse(euler[0], euler[1]);
+    let mut e = SMatrix::<f64, N, N>::identity();
+    e.fixed_view_mut::<3, 3>(0, 0).copy_from(&w);
+    let mut pe = e * *p * e.transpose();
+    for &(axis, _) in set {
+        for j in 0..N {
+            pe[(axis, j)] = 0.0;
+            pe[(j, axis)] = 0.0;
+        }
+        let s = if axis == 2 {
+            config.compass_sigma
+        } else {
+            config.inclinometer_sigma
+        };
+        pe[(axis, axis)] = s * s;
+    }
+    let mut ei = SMatrix::<f64, N, N>::identity();
+    ei.fixed_view_mut::<3, 3>(0, 0).copy_from(&wi);
+    let back = ei * pe * ei.transpose();
+    *p = 0.5 * (back + back.transpose());
 }
 
 /// The covariance of `[δθ, δb]` of a filter started at attitude `q0` from one inclinometer and
