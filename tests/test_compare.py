@@ -47,23 +47,32 @@ def test_an_accelerometer_bias_is_what_the_coupled_filter_is_for(study: dict) ->
     assert c["coupled"]["accel_bias_x"] == pytest.approx(0.2, abs=0.02)
 
 
-#: Real logs where the coupled filter's tilt difference to the autopilot is larger than the
-#: cascade's, with the measured excess [deg]: the 6 s of sample_log_small, whose pitch the
-#: coupled filter's GPS-driven tilt moves 0.006° further from EKF2 (the pseudo-inclinometers
-#: are the accelerometer's own gravity direction, which it takes as independent of the
-#: accelerometer bias it estimates; modelling that dependence halves the difference there
-#: but adds 0.03° on sample_px4_events). Issue 14's criterion fails there.
+#: With EstimatorConfig.replay()'s cautious noise, logs where the coupled filter's tilt
+#: difference to the autopilot is larger than the cascade's, with the measured excess [deg]:
+#: the 6 s of sample_log_small, whose inclinometer σ (0.03 rad) is about 60× what its NIS
+#: says (0.0003 of its dof), so that the coupled filter hands the tilt to GPS and the
+#: accelerometers, 0.006° further from EKF2 in pitch.
 TILT_EXCESS = {"pyulog/sample_log_small.ulg": 0.0066}
-#: Elsewhere the two agree to this [deg]: even without GPS they differ by up to 1.6e-4°
-#: (sample.ulg pitch), the coupled filter's updates meeting the covariance of up to one
-#: covariance period before them where the cascade's attitude filter steps it to each
-#: update first.
+#: Elsewhere, and everywhere with the noise matched to the log, the coupled filter's tilt is
+#: the cascade's to this [deg] or closer to the autopilot: even without GPS the two differ by
+#: up to 1.6e-4° (sample.ulg pitch), the coupled filter's updates meeting the covariance of up
+#: to one covariance period before them where the cascade's attitude filter steps it to each
+#: update first. Measured with matched noise, coupled minus cascade: +0.00002° to +0.00016°
+#: where they agree, −0.0007° on sample_log_small, −0.010° / −0.009° on the 2016-08-09 trex.
 SAME = 2e-4
 
 
 @pytest.mark.parametrize("name", LOGS)
 def test_coupled_tilt_against_the_autopilot(name: str) -> None:
+    # Issue 14: the coupled filter's tilt difference to the autopilot ≤ the cascade's on each
+    # log, with each filter's noise matched to the log; with the cautious default noise too,
+    # but for the excess above.
     r = run_log(DATA / name)
     for axis in ("roll_rms_deg", "pitch_rms_deg"):
-        excess = r["coupled"][axis] - r["cascade"][axis]
-        assert excess <= TILT_EXCESS.get(name, 0.0) + SAME, (axis, r)
+        matched = r["coupled"]["matched"][axis] - r["cascade"]["matched"][axis]
+        assert matched <= SAME, (axis, r)
+        default = r["coupled"]["default"][axis] - r["cascade"]["default"][axis]
+        assert default <= TILT_EXCESS.get(name, 0.0) + SAME, (axis, r)
+    for s in ("cascade", "coupled"):
+        for sensor, ratio in r[s]["matched"]["nis_per_dof"].items():
+            assert 0.8 <= ratio <= 1.25, (s, sensor, ratio)

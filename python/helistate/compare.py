@@ -152,9 +152,10 @@ def run_case(case: Case, structure: Structure, runs: int, first_seed: int = 0) -
 
 
 def run_log(path: Path) -> dict[str, Any]:
-    """A real log replayed by both structures: roll and pitch RMS against the autopilot,
-    horizontal position against it, the mean NIS per dof of each aiding sensor, and the
-    coupled filter's final accelerometer bias."""
+    """A real log replayed by both structures, with the replay's default noise and with the
+    noise matched to the log (``adapt_noise``: each sensor's mean NIS at its dof): roll and
+    pitch RMS against the autopilot, horizontal position against it, the mean NIS per dof of
+    each aiding sensor, and the coupled filter's final accelerometer bias."""
     from helistate.io import read_log
     from helistate.replay import replay
 
@@ -162,18 +163,19 @@ def run_log(path: Path) -> dict[str, Any]:
     out: dict[str, Any] = {"duration_s": log.duration}
     for structure in STRUCTURES:
         cfg = dataclasses.replace(EstimatorConfig.replay(), structure=structure)
-        r = replay(log, cfg)
-        m = r.metrics["vs_autopilot"]
-        position = m.get("position")
-        out[structure] = {
-            "roll_rms_deg": m["attitude_deg"]["roll"]["rms"],
-            "pitch_rms_deg": m["attitude_deg"]["pitch"]["rms"],
-            "horizontal_rms_m": None if position is None else position["horizontal_rms_m"],
-            "nis_per_dof": {k: v["nis_mean"] / v["dof"] for k, v in r.metrics["nis"].items()},
-            "accel_bias": None
-            if r.estimate.accel_bias is None
-            else [float(b) for b in r.estimate.accel_bias[-1]],
-        }
+        for noise, adapt in (("default", False), ("matched", True)):
+            r = replay(log, cfg, adapt_noise=adapt)
+            m = r.metrics["vs_autopilot"]
+            position = m.get("position")
+            out.setdefault(structure, {})[noise] = {
+                "roll_rms_deg": m["attitude_deg"]["roll"]["rms"],
+                "pitch_rms_deg": m["attitude_deg"]["pitch"]["rms"],
+                "horizontal_rms_m": None if position is None else position["horizontal_rms_m"],
+                "nis_per_dof": {k: v["nis_mean"] / v["dof"] for k, v in r.metrics["nis"].items()},
+                "accel_bias": None
+                if r.estimate.accel_bias is None
+                else [float(b) for b in r.estimate.accel_bias[-1]],
+            }
     return out
 
 
@@ -297,28 +299,35 @@ def tables(result: dict[str, Any]) -> list[Table]:
     if result["logs"]:
         log_rows = []
         for name, log in result["logs"].items():
-            a, b = log["cascade"], log["coupled"]
-            bias = b["accel_bias"]
-            log_rows.append(
-                (
-                    name,
-                    f"{log['duration_s']:.0f}",
+            row = [name, f"{log['duration_s']:.0f}"]
+            for noise in ("default", "matched"):
+                a, b = log["cascade"][noise], log["coupled"][noise]
+                row += [
                     f"{_f(a['roll_rms_deg'])} / {_f(b['roll_rms_deg'])}",
                     f"{_f(a['pitch_rms_deg'])} / {_f(b['pitch_rms_deg'])}",
-                    f"{_f(a['horizontal_rms_m'], 2)} / {_f(b['horizontal_rms_m'], 2)}",
-                    "–" if bias is None else ", ".join(_f(v) for v in bias),
-                )
-            )
+                ]
+            a, b = log["cascade"]["default"], log["coupled"]["default"]
+            bias = b["accel_bias"]
+            row += [
+                f"{_f(a['horizontal_rms_m'], 2)} / {_f(b['horizontal_rms_m'], 2)}",
+                "–" if bias is None else ", ".join(_f(v) for v in bias),
+            ]
+            log_rows.append(tuple(row))
         out.append(
             Table(
                 "Real logs",
-                "replay with EstimatorConfig.replay(), against the autopilot",
+                "replay against the autopilot, cascade / coupled, with EstimatorConfig.replay()'s "
+                "cautious noise (default) and with the noise matched to each log (--adapt-noise: "
+                "every sensor's mean NIS at its dof); horizontal position and bias with the "
+                "default noise",
                 (
                     "log",
                     "length [s]",
-                    "roll RMS [°] cascade / coupled",
-                    "pitch RMS [°] cascade / coupled",
-                    "horizontal [m] cascade / coupled",
+                    "roll RMS [°], default",
+                    "pitch RMS [°], default",
+                    "roll RMS [°], matched",
+                    "pitch RMS [°], matched",
+                    "horizontal [m]",
                     "coupled accel bias [m/s²]",
                 ),
                 tuple(log_rows),
