@@ -316,3 +316,92 @@ fn bad_input_is_an_error_naming_the_field() {
     assert_eq!(f.update_gps(0.1, &[0.0; 3]).unwrap_err().field, "gps.t");
     assert!(f.is_healthy());
 }
+
+/// Van Loan's discretisation of the continuous error model (docs/EQUATIONS.md C1) over `dt`
+/// at constant `ω`, `f` and `R`: `Φ = exp(FΔt)`, `Q_d = ∫ Φ(s) G Q Gᵀ Φ(s)ᵀ ds`, from
+/// `exp([[−F, GQGᵀ], [0, Fᵀ]]Δt)` (Van Loan 1978), independent of the filter's closed forms.
+fn van_loan(
+    omega: &Vector3<f64>,
+    f: &Vector3<f64>,
+    r: &nalgebra::Matrix3<f64>,
+    dt: f64,
+) -> (Cov, Cov) {
+    let (ac, pc) = (AttitudeConfig::paper(), PositionConfig::paper());
+    let mut a = SMatrix::<f64, 15, 15>::zeros();
+    let i3 = nalgebra::Matrix3::identity();
+    a.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&(-omega.cross_matrix()));
+    a.fixed_view_mut::<3, 3>(0, 9).copy_from(&(-i3));
+    a.fixed_view_mut::<3, 3>(3, 0)
+        .copy_from(&(-r * f.cross_matrix()));
+    a.fixed_view_mut::<3, 3>(3, 12).copy_from(&(-r));
+    a.fixed_view_mut::<3, 3>(6, 3).copy_from(&i3);
+    let mut q = SMatrix::<f64, 15, 15>::zeros();
+    let densities = [
+        (0, ac.gyro.rate_noise_density),
+        (3, pc.accel_noise_density),
+        (9, ac.gyro.rate_random_walk_density),
+        (12, pc.accel_bias_random_walk_density),
+    ];
+    for (o, d) in densities {
+        q.fixed_view_mut::<3, 3>(o, o).copy_from(&(i3 * (d * d)));
+    }
+    let mut m = SMatrix::<f64, 30, 30>::zeros();
+    m.fixed_view_mut::<15, 15>(0, 0).copy_from(&(-a * dt));
+    m.fixed_view_mut::<15, 15>(0, 15).copy_from(&(q * dt));
+    m.fixed_view_mut::<15, 15>(15, 15)
+        .copy_from(&(a.transpose() * dt));
+    let e = m.exp();
+    let phi = e.fixed_view::<15, 15>(15, 15).transpose();
+    let qd = phi * e.fixed_view::<15, 15>(0, 15);
+    (phi, qd)
+}
+
+#[test]
+fn a_covariance_step_is_van_loans_discretisation_of_the_error_model() {
+    // One gyro interval at constant rate and force: the filter's step against Van Loan's of
+    // the continuous model. They differ by what the filter's Φ leaves out, the rotation over
+    // the step in the lever (`ωΔt` = 1.2e-3 relative) and R at the step's end against its
+    // start; a wrong sign or factor anywhere is O(1) of the increment.
+    let mut f = running(3.0);
+    let p0 = *f.covariance();
+    let (a0, n0) = (*f.attitude().unwrap(), *f.position().unwrap());
+    let omega = Vector3::from(GYRO) - a0.bias;
+    let force_b = Vector3::from(force()) - n0.accel_bias;
+    f.propagate_gyro(3.01, &GYRO).unwrap();
+    assert_eq!(f.covariance_time(), Some(3.01));
+    let p1 = *f.covariance();
+    let r = *f.attitude().unwrap().q.to_rotation_matrix().matrix();
+    let (phi, qd) = van_loan(&omega, &force_b, &r, 0.01);
+    let want = phi * p0 * phi.transpose() + qd;
+    let (got_step, want_step) = (p1 - p0, want - p0);
+    let err = (got_step - want_step).norm() / want_step.norm();
+    assert!(err < 1.6e-5, "relative error of the increment {err:.2e}");
+    // Block by block, so that a small block's error is not hidden by a large one's; bounds
+    // twice the measured relative errors: θθ and θb_g exact (the same closed form), vθ and θv
+    // 4.0e-4 (the rotation within the step), vv 5.5e-6, vp 7.8e-6, pp 7.8e-9, vb_a 2.2e-5,
+    // pb_a 5.8e-8, pθ 2.3e-6, the bias blocks exact.
+    let bounds = [
+        ((0, 0), 1e-13),
+        ((0, 9), 1e-13),
+        ((0, 3), 8e-4),
+        ((3, 0), 8e-4),
+        ((3, 3), 1.1e-5),
+        ((3, 6), 1.6e-5),
+        ((6, 6), 1.6e-8),
+        ((3, 12), 4.5e-5),
+        ((6, 12), 1.2e-7),
+        ((6, 0), 4.6e-6),
+        ((9, 9), 1e-14),
+        ((12, 12), 1e-14),
+    ];
+    for ((i, j), bound) in bounds {
+        let g = got_step.fixed_view::<3, 3>(i, j).into_owned();
+        let w = want_step.fixed_view::<3, 3>(i, j).into_owned();
+        let rel = (g - w).norm() / w.norm();
+        assert!(
+            rel <= bound,
+            "block ({i}, {j}): {rel:.3e} against {bound:.1e}"
+        );
+    }
+}
