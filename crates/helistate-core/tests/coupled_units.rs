@@ -271,8 +271,13 @@ fn persistent_gps_rejection_resets_position_once_after_the_timeout() {
 fn an_imu_gap_restarts_the_attitude_from_the_readings_and_the_position_from_the_next_fix() {
     let mut f = running(3.0);
     let bias_var = f.covariance()[(9, 9)];
+    let v0 = f.position().unwrap().velocity;
     f.restart_after_gap_gyro(4.0, &GYRO).unwrap();
     f.restart_after_gap_accel(4.0, &force()).unwrap();
+    // Nothing integrated across the gap: the next sample moves velocity by its own 10 ms.
+    f.propagate_gyro(4.01, &GYRO).unwrap();
+    f.propagate_accel(4.01, &force(), 0).unwrap();
+    assert!((f.position().unwrap().velocity - v0).norm() < 0.05);
     let pi2 = std::f64::consts::PI.powi(2);
     assert!((f.covariance()[(0, 0)] - pi2).abs() < 1e-12);
     assert_eq!(f.covariance().fixed_view::<3, 12>(0, 3).norm(), 0.0);
@@ -403,5 +408,309 @@ fn a_covariance_step_is_van_loans_discretisation_of_the_error_model() {
             rel <= bound,
             "block ({i}, {j}): {rel:.3e} against {bound:.1e}"
         );
+    }
+}
+
+/// [`running`] at `rate` Hz with the accelerometer alternating `force() ± wobble` on body x.
+fn running_at(rate: f64, until: f64, wobble: f64) -> CoupledFilter {
+    let mut f = filter();
+    let mut k = 0u32;
+    loop {
+        let t = f64::from(k) / rate;
+        if t > until + 1e-9 {
+            break f;
+        }
+        let mut a = force();
+        a[0] += if k % 2 == 0 { wobble } else { -wobble };
+        f.propagate_gyro(t, &GYRO).unwrap();
+        f.propagate_accel(t, &a, 0).unwrap();
+        let every = (rate / 10.0).round() as u32;
+        if k % every == 0 {
+            let q = f.attitude().map_or(from_euler(ROLL, PITCH, YAW), |a| a.q);
+            let [roll, pitch, yaw] = to_euler(&q);
+            f.update_inclinometers(t, roll, pitch).unwrap();
+            f.update_compass(t, yaw).unwrap();
+        }
+        if k % (2 * every) == 2 {
+            let p = f.position().map_or([0.0; 3], |n| n.position.into());
+            f.update_gps(t, &p).unwrap();
+        }
+        k += 1;
+    }
+}
+
+#[test]
+fn at_200_hz_a_step_spans_two_samples_at_their_mean_force() {
+    // Two accelerometer samples per 10 ms step, 0.3 m/s² either side of their mean on body x:
+    // the step is Van Loan's at the mean force, to the bounds of the 100 Hz test.
+    let mut f = running_at(200.0, 3.0, 0.3);
+    let p0 = *f.covariance();
+    assert_eq!(f.covariance_time(), Some(3.0));
+    let (a0, n0) = (*f.attitude().unwrap(), *f.position().unwrap());
+    // The sample at 3.0 is in (+0.3 at even k = 600); the one at 3.005 comes next.
+    let mut second = force();
+    second[0] -= 0.3;
+    f.propagate_gyro(3.005, &GYRO).unwrap();
+    assert_eq!(
+        f.covariance_time(),
+        Some(3.0),
+        "half a covariance period: no step yet"
+    );
+    f.propagate_accel(3.005, &second, 0).unwrap();
+    f.propagate_gyro(3.01, &GYRO).unwrap();
+    assert_eq!(f.covariance_time(), Some(3.01));
+    let p1 = *f.covariance();
+    let omega = Vector3::from(GYRO) - a0.bias;
+    let mean = Vector3::from(force()) - n0.accel_bias;
+    let r = *f.attitude().unwrap().q.to_rotation_matrix().matrix();
+    let (phi, qd) = van_loan(&omega, &mean, &r, 0.01);
+    let (got, want) = (p1 - p0, phi * p0 * phi.transpose() + qd - p0);
+    let err = (got - want).norm() / want.norm();
+    assert!(err < 1.6e-5, "relative error of the increment {err:.2e}");
+    let lever = |m: &Cov| m.fixed_view::<3, 3>(3, 0).into_owned();
+    let rel = (lever(&got) - lever(&want)).norm() / lever(&want).norm();
+    assert!(rel < 8e-4, "vθ block {rel:.2e}");
+}
+
+#[test]
+fn a_clipped_sample_inflates_the_velocity_variance_on_its_axis() {
+    // One clipped body-z sample in a 10 ms step (two samples at 200 Hz): the velocity
+    // covariance grows by R diag(0, 0, σ_clip² Δt_sample) Rᵀ Δt beyond the unclipped step.
+    let step = |clipped: u8| {
+        let mut f = running_at(200.0, 3.0, 0.0);
+        let p0 = *f.covariance();
+        f.propagate_gyro(3.005, &GYRO).unwrap();
+        f.propagate_accel(3.005, &force(), clipped).unwrap();
+        f.propagate_gyro(3.01, &GYRO).unwrap();
+        (
+            *f.covariance() - p0,
+            *f.attitude().unwrap().q.to_rotation_matrix().matrix(),
+        )
+    };
+    let ((plain, _), (clipped, r)) = (step(0), step(0b100));
+    let sc = PositionConfig::paper().clipped_accel_sigma;
+    let extra = nalgebra::Matrix3::from_diagonal(&Vector3::new(0.0, 0.0, sc * sc * 0.005));
+    let want = r * extra * r.transpose() * 0.01;
+    let got = (clipped - plain).fixed_view::<3, 3>(3, 3).into_owned();
+    assert!((got - want).norm() < 1e-9 * want.norm(), "{got} vs {want}");
+}
+
+#[test]
+fn an_update_between_samples_meets_the_extrapolated_state() {
+    let mut f = running(3.0);
+    let (a0, n0) = (*f.attitude().unwrap(), *f.position().unwrap());
+    let held = n0.held_acceleration().unwrap();
+    // 4 ms ahead: both nominals moved (rate and acceleration held), the covariance not yet.
+    f.advance_to(3.004);
+    let (a, n) = (*f.attitude().unwrap(), *f.position().unwrap());
+    assert!((a.t - 3.004).abs() < 1e-12 && (n.t - 3.004).abs() < 1e-12);
+    let turned = helistate_core::rotation::attitude_error(&a.q, &a0.q);
+    let rate = Vector3::from(GYRO) - a0.bias;
+    assert!((turned - rate * 0.004).norm() < 1e-9, "{turned}");
+    assert!((n.velocity - n0.velocity - held * 0.004).norm() < 1e-12);
+    let dp = n.position - n0.position - n0.velocity * 0.004 - held * (0.5 * 0.004 * 0.004);
+    assert!(dp.norm() < 1e-12);
+    assert_eq!(f.covariance_time(), Some(3.0));
+    // 8 ms: three quarters of a covariance period gathered, the covariance steps.
+    f.advance_to(3.008);
+    assert_eq!(f.covariance_time(), Some(3.008));
+}
+
+#[test]
+fn an_attitude_correction_re_rotates_the_held_acceleration() {
+    let mut f = running(3.0);
+    let (a0, n0) = (*f.attitude().unwrap(), *f.position().unwrap());
+    let [roll, pitch, _] = to_euler(&a0.q);
+    f.update_inclinometers(3.0, roll + 0.004, pitch - 0.003)
+        .unwrap();
+    let (a, n) = (f.attitude().unwrap(), f.position().unwrap());
+    let dr = a.q * a0.q.inverse();
+    let g = Vector3::new(0.0, 0.0, G);
+    let want = dr * (n0.held_acceleration().unwrap() - g) + g;
+    assert!((n.held_acceleration().unwrap() - want).norm() < 1e-12);
+    assert!((dr.angle()) > 1e-4);
+}
+
+#[test]
+fn gps_velocity_is_remembered_for_the_first_fix_and_then_a_dense_update() {
+    let mut f = filter();
+    f.propagate_gyro(0.0, &GYRO).unwrap();
+    f.propagate_accel(0.0, &force(), 0).unwrap();
+    f.update_inclinometers(0.0, ROLL, PITCH).unwrap();
+    f.update_compass(0.0, YAW).unwrap();
+    let v = [3.0, -1.0, 0.5];
+    let r = f.update_gps_velocity(0.0, &v).unwrap();
+    assert_eq!(r.outcome, UpdateOutcome::NotInitialised);
+    // A fix 0.05 s later pairs with it (within 0.1 s): velocity and its σ from GPS.
+    f.propagate_gyro(0.05, &GYRO).unwrap();
+    f.propagate_accel(0.05, &force(), 0).unwrap();
+    f.update_gps(0.05, &[0.0; 3]).unwrap();
+    let sv = PositionConfig::paper().gps_velocity_sigma;
+    assert_eq!(f.position().unwrap().velocity, Vector3::from(v));
+    assert!((f.covariance()[(3, 3)] - sv * sv).abs() < 1e-15);
+    // The next accelerometer sample starts its trapezoid from the acceleration held at the
+    // fix: R f + g, here 1 m/s² north.
+    f.propagate_gyro(0.06, &GYRO).unwrap();
+    f.propagate_accel(0.06, &force(), 0).unwrap();
+    let dv = f.position().unwrap().velocity - Vector3::from(v);
+    let q0 = f.attitude().unwrap().q;
+    // To 1e-3: the attitude has turned since the readings (0.1 rad/s for 0.06 s); a sign
+    // error in the held acceleration would be 2g·Δt/2 = 0.1 m/s.
+    assert!(
+        (dv - Vector3::new(0.01, 0.0, 0.0)).norm() < 1e-3,
+        "{dv} ({q0:?})"
+    );
+    // Then each GPS velocity is the dense update of the velocity block.
+    f.advance_to(0.06);
+    f.flush_covariance();
+    let p0 = *f.covariance();
+    let v0 = f.position().unwrap().velocity;
+    let z = v0 + Vector3::new(0.05, -0.02, 0.01);
+    assert_eq!(
+        f.update_gps_velocity(0.06, &z.into()).unwrap().outcome,
+        UpdateOutcome::Accepted
+    );
+    let mut h = SMatrix::<f64, 3, 15>::zeros();
+    h.fixed_view_mut::<3, 3>(0, 3)
+        .copy_from(&nalgebra::Matrix3::identity());
+    let rn = SMatrix::<f64, 3, 3>::identity() * (sv * sv);
+    let (dx, _) = dense_update(&p0, &h, &rn, &(z - v0));
+    assert!((f.position().unwrap().velocity - v0 - dx.fixed_rows::<3>(3)).norm() < 1e-12);
+    // An outlier starts a rejection streak, an acceptance ends it.
+    let far = f.position().unwrap().velocity + Vector3::new(30.0, 0.0, 0.0);
+    let r = f.update_gps_velocity(0.07, &far.into()).unwrap();
+    assert_eq!(r.outcome, UpdateOutcome::RejectedByGate);
+    assert_eq!(f.rejected_since()[3], Some(0.07));
+    let near = f.position().unwrap().velocity;
+    f.update_gps_velocity(0.08, &near.into()).unwrap();
+    assert_eq!(f.rejected_since()[3], None);
+    assert_eq!(f.gps_velocity_counters.accepted, 2);
+    assert_eq!(f.gps_velocity_counters.rejected, 1);
+}
+
+#[test]
+fn a_gps_velocity_too_far_from_the_fix_or_a_prior_sets_the_start_velocity() {
+    let start = |config: PositionConfig, tv: f64| {
+        let mut f = CoupledFilter::new(AttitudeConfig::paper(), config).unwrap();
+        f.propagate_gyro(0.0, &GYRO).unwrap();
+        f.update_inclinometers(0.0, ROLL, PITCH).unwrap();
+        f.update_compass(0.0, YAW).unwrap();
+        f.update_gps_velocity(tv, &[3.0, -1.0, 0.5]).unwrap();
+        f.update_gps(0.2, &[0.0; 3]).unwrap();
+        (f.position().unwrap().velocity, f.covariance()[(3, 3)])
+    };
+    let c = PositionConfig::paper();
+    // 0.11 s apart: not paired; the velocity is unknown.
+    let (v, var) = start(c, 0.09);
+    assert_eq!(v, Vector3::zeros());
+    assert!((var - 1e4).abs() < 1e-9);
+    // 0.1 s apart: paired.
+    assert_eq!(start(c, 0.1).0, Vector3::new(3.0, -1.0, 0.5));
+    // A prior, without a paired GPS velocity.
+    let prior = PositionConfig {
+        initial_velocity_source: helistate_core::position::VelocitySource::Prior,
+        initial_velocity: [1.0, 2.0, 0.0],
+        initial_velocity_sigma: 0.5,
+        ..c
+    };
+    let (v, var) = start(prior, 0.0);
+    assert_eq!(v, Vector3::new(1.0, 2.0, 0.0));
+    assert!((var - 0.25).abs() < 1e-15);
+}
+
+#[test]
+fn a_gps_rejection_streak_is_broken_by_an_acceptance() {
+    let mut f = running(3.0);
+    let timeout = PositionConfig::paper().gps_reset_timeout;
+    let off = |f: &mut CoupledFilter, t: f64, d: f64| {
+        f.advance_to(t);
+        let p: [f64; 3] = (f.position().unwrap().position + Vector3::new(d, 0.0, 0.0)).into();
+        f.update_gps(t, &p).unwrap().outcome
+    };
+    assert_eq!(off(&mut f, 3.0, 50.0), UpdateOutcome::RejectedByGate);
+    assert_eq!(off(&mut f, 3.2, 0.0), UpdateOutcome::Accepted);
+    assert_eq!(f.rejected_since()[2], None);
+    // Rejected again from 3.4 s: the timeout counts from there, so at 3.0 s + timeout (and
+    // 0.2 s after) nothing resets yet.
+    let mut outcomes = Vec::new();
+    let mut t = 3.4;
+    while t <= 3.0 + timeout + 0.2 + 1e-9 {
+        outcomes.push(off(&mut f, t, 50.0));
+        t += 0.2;
+    }
+    assert!(
+        outcomes.iter().all(|o| *o == UpdateOutcome::RejectedByGate),
+        "{outcomes:?}"
+    );
+    assert_eq!(f.gps_counters.rejected as usize, 1 + outcomes.len());
+    assert_eq!(f.gps_counters.resets, 0);
+    assert_eq!(f.rejected_since()[2], Some(3.4));
+}
+
+#[test]
+fn persistent_attitude_sensor_rejection_resets_its_angles_after_the_timeout() {
+    for (sensor, axes) in [("compass", vec![2]), ("inclinometer", vec![0, 1])] {
+        let mut f = running(3.0);
+        let timeout = AttitudeConfig::paper().compass_reset_timeout;
+        let mut resets = Vec::new();
+        let mut k = 0;
+        let truth = to_euler(&f.attitude().unwrap().q);
+        let wrong = [truth[0] + 0.3, truth[1] - 0.3, truth[2] + 1.0];
+        loop {
+            let t = 3.0 + f64::from(k) * 0.1;
+            if t > 3.0 + timeout + 0.05 {
+                break;
+            }
+            let r = if sensor == "compass" {
+                f.update_compass(t, wrong[2]).unwrap()
+            } else {
+                f.update_inclinometers(t, wrong[0], wrong[1]).unwrap()
+            };
+            if r.outcome == UpdateOutcome::Reset {
+                resets.push(t);
+            }
+            k += 1;
+        }
+        assert_eq!(resets.len(), 1, "{sensor}: {resets:?}");
+        assert!(
+            (resets[0] - (3.0 + timeout)).abs() < 1e-9,
+            "{sensor}: {resets:?}"
+        );
+        let kind = if sensor == "compass" {
+            ResetKind::CompassRejected
+        } else {
+            ResetKind::InclinometerRejected
+        };
+        assert_eq!(f.last_reset(), Some((kind, resets[0])));
+        let e = to_euler(&f.attitude().unwrap().q);
+        for axis in axes {
+            assert!((e[axis] - wrong[axis]).abs() < 1e-9, "{sensor} axis {axis}");
+        }
+        let c = if sensor == "compass" {
+            f.compass_counters
+        } else {
+            f.inclinometer_counters
+        };
+        assert_eq!((c.resets, c.rejected), (1, k as u64 - 1));
+        // The next fix resets position and velocity, which the wrong attitude had moved.
+        let r = f.update_gps(3.0 + timeout + 0.1, &[0.0; 3]).unwrap();
+        assert_eq!(r.outcome, UpdateOutcome::Reset);
+        assert_eq!(
+            f.last_reset().map(|r| r.0),
+            Some(ResetKind::FollowingAttitude)
+        );
+    }
+    // A timeout of 0 never resets.
+    let config = AttitudeConfig {
+        compass_reset_timeout: 0.0,
+        ..AttitudeConfig::paper()
+    };
+    let mut f = CoupledFilter::new(config, PositionConfig::paper()).unwrap();
+    f.propagate_gyro(0.0, &[0.0; 3]).unwrap();
+    f.update_inclinometers(0.0, 0.0, 0.0).unwrap();
+    f.update_compass(0.0, 0.0).unwrap();
+    for k in 1..100 {
+        let r = f.update_compass(f64::from(k) * 0.1, 1.0).unwrap();
+        assert_eq!(r.outcome, UpdateOutcome::RejectedByGate);
     }
 }
