@@ -270,17 +270,17 @@ fn persistent_gps_rejection_resets_position_once_after_the_timeout() {
 #[test]
 fn an_imu_gap_restarts_the_attitude_from_the_readings_and_the_position_from_the_next_fix() {
     let mut f = running(3.0);
-    let bias_var = f.covariance()[(9, 9)];
     let v0 = f.position().unwrap().velocity;
     f.restart_after_gap_gyro(4.0, &GYRO).unwrap();
     f.restart_after_gap_accel(4.0, &force()).unwrap();
+    let pi2 = std::f64::consts::PI.powi(2);
+    assert!((f.covariance()[(0, 0)] - pi2).abs() < 1e-12);
+    assert_eq!(f.covariance().fixed_view::<3, 12>(0, 3).norm(), 0.0);
     // Nothing integrated across the gap: the next sample moves velocity by its own 10 ms.
     f.propagate_gyro(4.01, &GYRO).unwrap();
     f.propagate_accel(4.01, &force(), 0).unwrap();
     assert!((f.position().unwrap().velocity - v0).norm() < 0.05);
-    let pi2 = std::f64::consts::PI.powi(2);
-    assert!((f.covariance()[(0, 0)] - pi2).abs() < 1e-12);
-    assert_eq!(f.covariance().fixed_view::<3, 12>(0, 3).norm(), 0.0);
+    let bias_var = f.covariance()[(9, 9)];
     // GPS waits for the attitude.
     let z = [0.0; 3];
     assert_eq!(
@@ -421,11 +421,11 @@ fn running_at(rate: f64, until: f64, wobble: f64) -> CoupledFilter {
             break f;
         }
         let mut a = force();
-        a[0] += if k % 2 == 0 { wobble } else { -wobble };
+        a[0] += if k.is_multiple_of(2) { wobble } else { -wobble };
         f.propagate_gyro(t, &GYRO).unwrap();
         f.propagate_accel(t, &a, 0).unwrap();
         let every = (rate / 10.0).round() as u32;
-        if k % every == 0 {
+        if k.is_multiple_of(every) {
             let q = f.attitude().map_or(from_euler(ROLL, PITCH, YAW), |a| a.q);
             let [roll, pitch, yaw] = to_euler(&q);
             f.update_inclinometers(t, roll, pitch).unwrap();
