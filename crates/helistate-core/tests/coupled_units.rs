@@ -265,6 +265,9 @@ fn persistent_gps_rejection_resets_position_once_after_the_timeout() {
     assert!((resets[0] - (3.0 + timeout)).abs() < 1e-9);
     assert_eq!(f.last_reset(), Some((ResetKind::GpsRejected, resets[0])));
     assert_eq!(f.gps_counters.resets, 1);
+    // The resetting fix counts as a reset, not as a rejection too; the two after it are
+    // accepted (the reset velocity is unknown, so 50 m in 0.2 s is inside the gate).
+    assert_eq!(f.gps_counters.rejected as i64, i64::from(k) - 3);
 }
 
 #[test]
@@ -295,6 +298,55 @@ fn an_imu_gap_restarts_the_attitude_from_the_readings_and_the_position_from_the_
     let r = f.update_gps(4.02, &[7.0, 8.0, 9.0]).unwrap();
     assert_eq!(r.outcome, UpdateOutcome::Reset);
     assert_eq!(f.position().unwrap().position, Vector3::new(7.0, 8.0, 9.0));
+}
+
+#[test]
+fn a_gap_before_the_first_fix_leaves_the_first_fixes_alone() {
+    let mut f = filter();
+    f.propagate_gyro(0.0, &GYRO).unwrap();
+    f.update_inclinometers(0.0, ROLL, PITCH).unwrap();
+    f.update_compass(0.0, YAW).unwrap();
+    f.restart_after_gap_gyro(1.0, &GYRO).unwrap();
+    f.update_inclinometers(1.0, ROLL, PITCH).unwrap();
+    f.update_compass(1.0, YAW).unwrap();
+    f.propagate_accel(1.0, &force(), 0).unwrap();
+    assert_eq!(
+        f.update_gps(1.0, &[0.0; 3]).unwrap().outcome,
+        UpdateOutcome::NotInitialised
+    );
+    f.propagate_gyro(1.01, &GYRO).unwrap();
+    f.propagate_accel(1.01, &force(), 0).unwrap();
+    let p = f.position().unwrap().position;
+    assert_eq!(
+        f.update_gps(1.01, &p.into()).unwrap().outcome,
+        UpdateOutcome::Accepted
+    );
+}
+
+#[test]
+fn a_re_initialisation_carries_the_older_reading_with_the_bias_corrected_rate() {
+    // After a gap, the tilt read at 4.00 s and the heading at 4.05 s: the attitude starts at
+    // 4.05 s with the tilt carried by the Euler rates W(ω − b̂) of the held gyro sample.
+    let config = AttitudeConfig {
+        initial_bias: [0.01, -0.02, 0.005],
+        ..AttitudeConfig::paper()
+    };
+    let mut f = CoupledFilter::new(config, PositionConfig::paper()).unwrap();
+    f.propagate_gyro(3.0, &GYRO).unwrap();
+    f.update_inclinometers(3.0, ROLL, PITCH).unwrap();
+    f.update_compass(3.0, YAW).unwrap();
+    f.propagate_gyro(3.01, &GYRO).unwrap();
+    f.restart_after_gap_gyro(4.0, &GYRO).unwrap();
+    let b = f.attitude().unwrap().bias;
+    assert!(b.norm() > 1e-3, "a bias to tell ω from ω − b̂: {b}");
+    f.update_inclinometers(4.0, ROLL, PITCH).unwrap();
+    let r = f.update_compass(4.05, YAW).unwrap();
+    assert_eq!(r.outcome, UpdateOutcome::Reset);
+    let e = to_euler(&f.attitude().unwrap().q);
+    let rates = euler_jacobian(ROLL, PITCH) * (Vector3::from(GYRO) - b);
+    assert!((e[0] - (ROLL + rates[0] * 0.05)).abs() < 1e-12, "{e:?}");
+    assert!((e[1] - (PITCH + rates[1] * 0.05)).abs() < 1e-12);
+    assert!((e[2] - YAW).abs() < 1e-12);
 }
 
 #[test]
@@ -511,9 +563,17 @@ fn an_update_between_samples_meets_the_extrapolated_state() {
     let dp = n.position - n0.position - n0.velocity * 0.004 - held * (0.5 * 0.004 * 0.004);
     assert!(dp.norm() < 1e-12);
     assert_eq!(f.covariance_time(), Some(3.0));
-    // 8 ms: three quarters of a covariance period gathered, the covariance steps.
+    // 8 ms: three quarters of a covariance period gathered, the covariance steps, over the
+    // 8 ms at the held rate and force (Van Loan's, to the 100 Hz test's bound).
+    let p0 = *f.covariance();
+    let force_b = Vector3::from(force()) - n0.accel_bias;
     f.advance_to(3.008);
     assert_eq!(f.covariance_time(), Some(3.008));
+    let r = *f.attitude().unwrap().q.to_rotation_matrix().matrix();
+    let (phi, qd) = van_loan(&rate, &force_b, &r, 0.008);
+    let (got, want) = (*f.covariance() - p0, phi * p0 * phi.transpose() + qd - p0);
+    let err = (got - want).norm() / want.norm();
+    assert!(err < 1.6e-5, "relative error of the increment {err:.2e}");
 }
 
 #[test]
