@@ -20,6 +20,18 @@ fn filter() -> CoupledFilter {
     CoupledFilter::new(AttitudeConfig::paper(), PositionConfig::paper()).unwrap()
 }
 
+/// Noisy sensors, so that the gyro noise through the accelerometers' lever and the
+/// accelerometer-bias random walk are a visible share of a step's increment.
+fn noisy() -> (AttitudeConfig, PositionConfig) {
+    let mut ac = AttitudeConfig::paper();
+    ac.gyro.rate_noise_density = 0.05;
+    let pc = PositionConfig {
+        accel_bias_random_walk_density: 0.05,
+        ..PositionConfig::paper()
+    };
+    (ac, pc)
+}
+
 /// The specific force of a vehicle at the test's attitude accelerating 1 m/s² north.
 fn force() -> [f64; 3] {
     let q = from_euler(ROLL, PITCH, YAW);
@@ -31,7 +43,11 @@ fn force() -> [f64; 3] {
 /// `until` at 100 Hz with the attitude aided at 10 Hz and GPS at 5 Hz (all on their truth,
 /// roughly: the checks here are of the algebra, not of accuracy).
 fn running(until: f64) -> CoupledFilter {
-    let mut f = filter();
+    running_with(filter(), until)
+}
+
+/// [`running`] from the filter `f`.
+fn running_with(mut f: CoupledFilter, until: f64) -> CoupledFilter {
     let mut k = 0;
     loop {
         let t = f64::from(k) * 0.01;
@@ -91,6 +107,7 @@ fn it_starts_from_the_readings_and_the_first_fix() {
     f.update_inclinometers(0.0, ROLL, PITCH).unwrap();
     assert!(!f.is_initialised());
     f.update_compass(0.0, YAW).unwrap();
+    assert!(f.is_initialised());
     let a = *f.attitude().unwrap();
     let e = to_euler(&a.q);
     assert!((e[0] - ROLL).abs() < 1e-12 && (e[1] - PITCH).abs() < 1e-12);
@@ -383,7 +400,25 @@ fn van_loan(
     r: &nalgebra::Matrix3<f64>,
     dt: f64,
 ) -> (Cov, Cov) {
-    let (ac, pc) = (AttitudeConfig::paper(), PositionConfig::paper());
+    van_loan_with(
+        &AttitudeConfig::paper(),
+        &PositionConfig::paper(),
+        omega,
+        f,
+        r,
+        dt,
+    )
+}
+
+/// [`van_loan`] with the noise of `ac` and `pc`.
+fn van_loan_with(
+    ac: &AttitudeConfig,
+    pc: &PositionConfig,
+    omega: &Vector3<f64>,
+    f: &Vector3<f64>,
+    r: &nalgebra::Matrix3<f64>,
+    dt: f64,
+) -> (Cov, Cov) {
     let mut a = SMatrix::<f64, 15, 15>::zeros();
     let i3 = nalgebra::Matrix3::identity();
     a.fixed_view_mut::<3, 3>(0, 0)
@@ -773,4 +808,69 @@ fn persistent_attitude_sensor_rejection_resets_its_angles_after_the_timeout() {
         let r = f.update_compass(f64::from(k) * 0.1, 1.0).unwrap();
         assert_eq!(r.outcome, UpdateOutcome::RejectedByGate);
     }
+}
+
+#[test]
+fn with_noisy_sensors_the_noise_cross_blocks_are_van_loans_too() {
+    // σr = 0.05 rad/s/√Hz and σba = 0.05 m/s³/√Hz make the gyro noise through the lever
+    // (θv, θp) and the bias random walk's cross terms (vb_a, pb_a) a visible part of the step.
+    let (ac, pc) = noisy();
+    let mut f = running_with(CoupledFilter::new(ac, pc).unwrap(), 3.0);
+    let p0 = *f.covariance();
+    let (a0, n0) = (*f.attitude().unwrap(), *f.position().unwrap());
+    f.propagate_gyro(3.01, &GYRO).unwrap();
+    let r = *f.attitude().unwrap().q.to_rotation_matrix().matrix();
+    let omega = Vector3::from(GYRO) - a0.bias;
+    let force_b = Vector3::from(force()) - n0.accel_bias;
+    let (phi, qd) = van_loan_with(&ac, &pc, &omega, &force_b, &r, 0.01);
+    let (got, want) = (*f.covariance() - p0, phi * p0 * phi.transpose() + qd - p0);
+    for (i, j) in [(0, 3), (0, 6), (3, 12), (6, 12)] {
+        let g = got.fixed_view::<3, 3>(i, j).into_owned();
+        let w = want.fixed_view::<3, 3>(i, j).into_owned();
+        let q = qd.fixed_view::<3, 3>(i, j).norm();
+        let rel = (g - w).norm() / w.norm();
+        eprintln!(
+            "block ({i}, {j}): {rel:.3e}, Q_d share {:.3e}",
+            q / w.norm()
+        );
+        assert!(rel < 0.25 * q / w.norm(), "block ({i}, {j}): {rel:.3e}");
+    }
+}
+
+#[test]
+fn an_announced_gyro_sample_is_interpolated_towards() {
+    // Batch runs announce the next gyro sample: an update between two samples meets the
+    // attitude integrated at the linearly interpolated rate, not the held one.
+    let mut f = running(3.0);
+    let a0 = *f.attitude().unwrap();
+    let next = [GYRO[0] + 0.4, GYRO[1], GYRO[2]];
+    f.set_next_gyro(3.01, &next);
+    f.advance_to(3.005);
+    let turned = helistate_core::rotation::attitude_error(&f.attitude().unwrap().q, &a0.q);
+    // Mean of the rate over the first half: the start plus a quarter of the change.
+    let want = (Vector3::from(GYRO) - a0.bias + Vector3::new(0.1, 0.0, 0.0)) * 0.005;
+    // To 1e-6, the rotation's second order over 5 ms; the held rate is 5e-4 off.
+    assert!((turned - want).norm() < 1e-6, "{turned} vs {want}");
+}
+
+#[test]
+fn at_gimbal_lock_the_attitude_sensors_are_singular() {
+    let mut f = filter();
+    let lock = std::f64::consts::FRAC_PI_2;
+    f.propagate_gyro(0.0, &[0.0; 3]).unwrap();
+    f.update_inclinometers(0.0, 0.0, lock).unwrap();
+    f.update_compass(0.0, 0.0).unwrap();
+    let r = f.update_compass(0.01, 0.0).unwrap();
+    assert_eq!(r.outcome, UpdateOutcome::Singular);
+    // Skipped: the reading that started the filter, and this one.
+    assert_eq!(f.compass_counters.skipped, 2);
+    // Just off it, the update runs.
+    let mut g = filter();
+    g.propagate_gyro(0.0, &[0.0; 3]).unwrap();
+    g.update_inclinometers(0.0, 0.0, lock - 0.01).unwrap();
+    g.update_compass(0.0, 0.0).unwrap();
+    assert_eq!(
+        g.update_compass(0.01, 0.0).unwrap().outcome,
+        UpdateOutcome::Accepted
+    );
 }
