@@ -440,17 +440,9 @@ impl CoupledFilter {
         let y = z - self.position.map_or(z, |n| n.velocity);
         let s = self.position_config.gps_velocity_sigma;
         let report = self.update_direct(Aiding::GpsVelocity, V, &y, &Vector3::repeat(s * s));
-        let report = match report.outcome {
-            UpdateOutcome::Accepted => {
-                self.rejected_since[Aiding::GpsVelocity as usize] = None;
-                report
-            }
-            UpdateOutcome::RejectedByGate => {
-                self.rejected_since[Aiding::GpsVelocity as usize].get_or_insert(t);
-                report
-            }
-            _ => report,
-        };
+        // Its rejection streak is tracked and reported; GPS velocity alone never resets.
+        let since = &mut self.rejected_since[Aiding::GpsVelocity as usize];
+        kalman::rejection_streak_expired(since, report.outcome, t, 0.0);
         Ok(report)
     }
 
@@ -679,24 +671,14 @@ impl CoupledFilter {
     /// Tracks unbroken GPS rejection; after `gps_reset_timeout` resets position and velocity
     /// to GPS (as the cascade).
     fn gps_recovery(&mut self, t: f64, z: Vector3<f64>, report: UpdateReport) -> UpdateReport {
-        let slot = Aiding::Gps as usize;
-        match report.outcome {
-            UpdateOutcome::Accepted => {
-                self.rejected_since[slot] = None;
-                return report;
-            }
-            UpdateOutcome::RejectedByGate => {}
-            _ => return report,
-        }
-        let since = *self.rejected_since[slot].get_or_insert(t);
         let timeout = self.position_config.gps_reset_timeout;
-        if timeout <= 0.0 || t - since < timeout {
+        let since = &mut self.rejected_since[Aiding::Gps as usize];
+        if !kalman::rejection_streak_expired(since, report.outcome, t, timeout) {
             return report;
         }
         self.start_position(t, z);
         self.last_reset = Some((ResetKind::GpsRejected, t));
-        self.gps_counters.rejected -= 1;
-        self.gps_counters.count(UpdateOutcome::Reset);
+        self.gps_counters.rejection_became_reset();
         self.last_report = UpdateReport {
             outcome: UpdateOutcome::Reset,
             ..report
@@ -714,14 +696,6 @@ impl CoupledFilter {
         z: &[f64],
         report: UpdateReport,
     ) -> UpdateReport {
-        let slot = sensor as usize;
-        if report.outcome != UpdateOutcome::RejectedByGate {
-            if report.outcome == UpdateOutcome::Accepted {
-                self.rejected_since[slot] = None;
-            }
-            return report;
-        }
-        let since = *self.rejected_since[slot].get_or_insert(t);
         let (timeout, kind) = match sensor {
             Aiding::Compass => (
                 self.attitude_config.compass_reset_timeout,
@@ -732,21 +706,19 @@ impl CoupledFilter {
                 ResetKind::InclinometerRejected,
             ),
         };
-        if timeout <= 0.0 || t - since < timeout {
+        let since = &mut self.rejected_since[sensor as usize];
+        if !kalman::rejection_streak_expired(since, report.outcome, t, timeout) {
             return report;
         }
         match sensor {
             Aiding::Compass => self.reset_angles(&[(2, z[0])]),
             _ => self.reset_angles(&[(0, z[0]), (1, z[1])]),
         }
-        self.rejected_since[slot] = None;
         self.last_reset = Some((kind, t));
         if self.position.is_some() {
             self.awaiting_reset = Some(ResetKind::FollowingAttitude);
         }
-        let counters = self.counters(sensor);
-        counters.rejected -= 1;
-        counters.count(UpdateOutcome::Reset);
+        self.counters(sensor).rejection_became_reset();
         self.last_report = UpdateReport {
             outcome: UpdateOutcome::Reset,
             ..report

@@ -295,7 +295,41 @@ pub struct SensorCounters {
     pub too_old: u64,
 }
 
+/// Tracks one aiding sensor's unbroken run of gate rejections, `since` the time of its first
+/// (`None` while the sensor is accepted), with this update's `outcome` at `t`. Returns whether
+/// the run has lasted `timeout` (0: never), which the filter answers by resetting what the
+/// sensor measures to it; the run then ends. Every filter's recovery (PX4 EKF2 resets to a
+/// persistently rejected sensor alike) is this rule.
+pub(crate) fn rejection_streak_expired(
+    since: &mut Option<f64>,
+    outcome: UpdateOutcome,
+    t: f64,
+    timeout: f64,
+) -> bool {
+    match outcome {
+        UpdateOutcome::Accepted => {
+            *since = None;
+            false
+        }
+        UpdateOutcome::RejectedByGate => {
+            let first = *since.get_or_insert(t);
+            let expired = timeout > 0.0 && t - first >= timeout;
+            if expired {
+                *since = None;
+            }
+            expired
+        }
+        _ => false,
+    }
+}
+
 impl SensorCounters {
+    /// The last rejection counted turned into a reset (the update that reset the state).
+    pub(crate) fn rejection_became_reset(&mut self) {
+        self.rejected -= 1;
+        self.resets += 1;
+    }
+
     /// Counts one outcome.
     pub fn count(&mut self, outcome: UpdateOutcome) {
         match outcome {

@@ -370,14 +370,6 @@ impl AttitudeFilter {
         z: &[f64],
         report: UpdateReport,
     ) -> UpdateReport {
-        let slot = sensor as usize;
-        if report.outcome != UpdateOutcome::RejectedByGate {
-            if report.outcome == UpdateOutcome::Accepted {
-                self.rejected_since[slot] = None;
-            }
-            return report;
-        }
-        let since = *self.rejected_since[slot].get_or_insert(t);
         let (timeout, kind) = match sensor {
             Aiding::Compass => (
                 self.config.compass_reset_timeout,
@@ -388,18 +380,16 @@ impl AttitudeFilter {
                 ResetKind::InclinometerRejected,
             ),
         };
-        if timeout <= 0.0 || t - since < timeout {
+        let since = &mut self.rejected_since[sensor as usize];
+        if !kalman::rejection_streak_expired(since, report.outcome, t, timeout) {
             return report;
         }
         match sensor {
             Aiding::Compass => self.reset_angles(&[(2, z[0])]),
             Aiding::Inclinometer => self.reset_angles(&[(0, z[0]), (1, z[1])]),
         }
-        self.rejected_since[slot] = None;
         self.last_reset = Some((kind, t));
-        let counters = self.counters(sensor);
-        counters.rejected -= 1;
-        counters.count(UpdateOutcome::Reset);
+        self.counters(sensor).rejection_became_reset();
         self.last_report = UpdateReport {
             outcome: UpdateOutcome::Reset,
             ..report

@@ -525,24 +525,14 @@ impl<const N: usize> PositionFilter<N> {
     /// Tracks unbroken GPS rejection; once it has lasted `gps_reset_timeout`, resets position
     /// and velocity to GPS (PX4 EKF2 does the same after `EKF2_RESET_TOUT`-like timeouts).
     fn gps_recovery(&mut self, t: f64, z: Vector3<f64>, report: UpdateReport) -> UpdateReport {
-        match report.outcome {
-            UpdateOutcome::Accepted => {
-                self.gps_rejected_since = None;
-                return report;
-            }
-            UpdateOutcome::RejectedByGate => {}
-            _ => return report,
-        }
-        let since = *self.gps_rejected_since.get_or_insert(t);
         let timeout = self.config.gps_reset_timeout;
-        if timeout <= 0.0 || t - since < timeout {
+        let since = &mut self.gps_rejected_since;
+        if !kalman::rejection_streak_expired(since, report.outcome, t, timeout) {
             return report;
         }
         let start = self.start_from_fix(t, z, false);
         self.apply_start(t, start, Some(ResetKind::GpsRejected));
-        self.gps_rejected_since = None;
-        self.gps_counters.rejected -= 1;
-        self.gps_counters.count(UpdateOutcome::Reset);
+        self.gps_counters.rejection_became_reset();
         UpdateReport {
             outcome: UpdateOutcome::Reset,
             ..report
