@@ -13,7 +13,7 @@ import pytest
 
 import helistate
 from helistate import rotations
-from helistate.montecarlo import run_monte_carlo
+from helistate.montecarlo import MonteCarlo, run_monte_carlo
 from helistate.paper import PaperRuns, run_paper, tracking_metrics
 from helistate.scenario import AidingSpec, Faults, GpsSpec, Scenario
 
@@ -70,6 +70,17 @@ def test_baseline_tracks_the_commands(vehicle: str, a109: PaperRuns, xcell: Pape
     assert speed.max() / tip < 0.3
 
 
+def assert_consistent(mc: MonteCarlo) -> None:
+    """Both ANEES within 2 % + t(0.975, 99)·SE of 6 over 100 seeds, and at most 7 % of
+    samples above the band (the bounds the test below derives)."""
+    t_975_99 = 1.984217
+    for name in ("attitude", "position"):
+        m = mc.summary[name]
+        allowed = 0.02 * 6 + t_975_99 * m["anees_standard_error"]
+        assert abs(m["anees"] - 6.0) <= allowed, (name, m)
+        assert m["fraction_above"] <= 0.07, (name, m)
+
+
 def test_filter_consistency_in_closed_loop_monte_carlo() -> None:
     # 100 seeds of the paper run with filter feedback. One run's NEES is correlated over
     # seconds, so neither the per-sample χ² band of the seed average ([5.34, 6.70]) nor the
@@ -84,12 +95,9 @@ def test_filter_consistency_in_closed_loop_monte_carlo() -> None:
     # seed average is above the band at 3.4 % (attitude) and 1.4 % (position) of samples;
     # bound 7 % (2× the larger).
     mc = run_monte_carlo(Scenario.paper("a109"), runs=100)
-    t_975_99 = 1.984217
+    assert_consistent(mc)
     for name in ("attitude", "position"):
         m = mc.summary[name]
-        allowed = 0.02 * 6 + t_975_99 * m["anees_standard_error"]
-        assert abs(m["anees"] - 6.0) <= allowed, (name, m)
-        assert m["fraction_above"] <= 0.07, (name, m)
         # The summary's standard error is that of the per-run averages it returns.
         se = np.std(mc.run_anees[:, 0 if name == "attitude" else 1], ddof=1) / 10.0
         assert m["anees_standard_error"] == pytest.approx(se, rel=1e-12)
@@ -111,13 +119,7 @@ def test_coupled_filter_consistency_in_closed_loop_monte_carlo(delayed: bool) ->
         else Scenario.paper("a109")
     )
     sc = sc.replace(estimator=dataclasses.replace(sc.estimator, structure="coupled"))
-    mc = run_monte_carlo(sc, runs=100)
-    t_975_99 = 1.984217
-    for name in ("attitude", "position"):
-        m = mc.summary[name]
-        allowed = 0.02 * 6 + t_975_99 * m["anees_standard_error"]
-        assert abs(m["anees"] - 6.0) <= allowed, (name, m)
-        assert m["fraction_above"] <= 0.07, (name, m)
+    assert_consistent(run_monte_carlo(sc, runs=100))
 
 
 def test_same_seed_same_run_different_seed_differs() -> None:
