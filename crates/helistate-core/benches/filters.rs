@@ -14,7 +14,7 @@ const T_END: f64 = 60.0;
 const GYRO: [f64; 3] = [0.1, -0.2, 0.05];
 
 fn attitude_at_operating_point() -> AttitudeFilter {
-    let mut f = AttitudeFilter::new(AttitudeConfig::paper()).unwrap();
+    let mut f = AttitudeFilter::<f64>::new(AttitudeConfig::paper()).unwrap();
     f.update_inclinometers(0.0, 0.1, -0.05).unwrap();
     f.update_compass(0.0, 0.3).unwrap();
     for k in 1..=6000 {

@@ -8,6 +8,7 @@
 //! first-order Gauss–Markov process `δċ = −δc/τ + w_c` whose stationary covariance is the
 //! attitude filter's `G P_θ Gᵀ` (so `w_c` has density `2 G P_θ Gᵀ / τ`).
 
+use crate::scalar::{Real, exp, expm1, lit};
 use nalgebra::{Matrix3, SMatrix};
 
 /// Where the optional blocks sit in the error state `[δr, δu, (δb_a), (δc)]`.
@@ -42,16 +43,21 @@ impl Layout {
 
 /// Noise densities driving the error state.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Driving {
+pub struct Driving<T: Real = f64> {
     /// NED acceleration white-noise density `σ_a² I` [m²/s⁴/Hz].
-    pub accel_psd: Matrix3<f64>,
+    pub accel_psd: Matrix3<T>,
     /// Bias random-walk density `σ_ba²`.
-    pub bias_psd: f64,
+    pub bias_psd: T,
     /// Attitude coupling: correlation time τ [s] and stationary covariance `G P_θ Gᵀ`.
-    pub coupling: Option<(f64, Matrix3<f64>)>,
+    pub coupling: Option<(T, Matrix3<T>)>,
 }
 
-fn add_block<const N: usize>(m: &mut SMatrix<f64, N, N>, i: usize, j: usize, b: &Matrix3<f64>) {
+fn add_block<const N: usize, T: Real>(
+    m: &mut SMatrix<T, N, N>,
+    i: usize,
+    j: usize,
+    b: &Matrix3<T>,
+) {
     let cur = m.fixed_view::<3, 3>(i, j).into_owned();
     m.fixed_view_mut::<3, 3>(i, j).copy_from(&(cur + b));
     if i != j {
@@ -64,20 +70,25 @@ fn add_block<const N: usize>(m: &mut SMatrix<f64, N, N>, i: usize, j: usize, b: 
 /// Adds the noise of a block `x` driven by white noise of density `w`, which enters the
 /// velocity through `u̇ = M x`: the integrated / doubly integrated random walk of Van Loan
 /// (1978) to leading order in Δt.
-fn add_driven_block<const N: usize>(
-    q: &mut SMatrix<f64, N, N>,
+fn add_driven_block<const N: usize, T: Real>(
+    q: &mut SMatrix<T, N, N>,
     off: usize,
-    m: &Matrix3<f64>,
-    w: &Matrix3<f64>,
-    dt: f64,
+    m: &Matrix3<T>,
+    w: &Matrix3<T>,
+    dt: T,
 ) {
     let (dt2, dt3) = (dt * dt, dt * dt * dt);
     let mw = m * w;
-    add_block(q, 0, 0, &(mw * m.transpose() * (dt3 * dt2 / 20.0)));
-    add_block(q, 0, 3, &(mw * m.transpose() * (dt2 * dt2 / 8.0)));
-    add_block(q, 3, 3, &(mw * m.transpose() * (dt3 / 3.0)));
-    add_block(q, 0, off, &(mw * (dt3 / 6.0)));
-    add_block(q, 3, off, &(mw * (dt2 / 2.0)));
+    add_block(
+        q,
+        0,
+        0,
+        &(mw * m.transpose() * (dt3 * dt2 / lit::<T>(20.0))),
+    );
+    add_block(q, 0, 3, &(mw * m.transpose() * (dt2 * dt2 / lit::<T>(8.0))));
+    add_block(q, 3, 3, &(mw * m.transpose() * (dt3 / lit::<T>(3.0))));
+    add_block(q, 0, off, &(mw * (dt3 / lit::<T>(6.0))));
+    add_block(q, 3, off, &(mw * (dt2 / lit::<T>(2.0))));
     add_block(q, off, off, &(w * dt));
 }
 
@@ -89,34 +100,34 @@ pub const SAME_STEP: f64 = 1e-8;
 /// The Gauss–Markov transition terms of the coupling block over `dt`:
 /// `decay = e^{−Δt/τ}`, `φ_uc = τ(1 − e^{−Δt/τ})`, `φ_rc = τ(Δt − φ_uc)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CouplingFactors {
+pub struct CouplingFactors<T: Real = f64> {
     /// Step [s].
-    pub dt: f64,
+    pub dt: T,
     /// Correlation time [s].
-    pub tau: f64,
+    pub tau: T,
     /// `e^{−Δt/τ}`.
-    pub decay: f64,
+    pub decay: T,
     /// Velocity response to the coupling state.
-    pub phi_uc: f64,
+    pub phi_uc: T,
     /// Position response to the coupling state.
-    pub phi_rc: f64,
+    pub phi_rc: T,
 }
 
-impl CouplingFactors {
+impl<T: Real> CouplingFactors<T> {
     /// Factors for step `dt` and correlation time `tau`.
-    pub fn new(dt: f64, tau: f64) -> Self {
+    pub fn new(dt: T, tau: T) -> Self {
         let x = dt / tau;
-        let phi_uc = -tau * libm::expm1(-x);
+        let phi_uc = -tau * expm1(-x);
         // τ(Δt − φ_uc) cancels for small Δt/τ; its series is Δt²/2 (1 − x/3 + x²/12).
-        let phi_rc = if x < 1e-3 {
-            0.5 * dt * dt * (1.0 - x / 3.0 + x * x / 12.0)
+        let phi_rc = if x < lit::<T>(1e-3) {
+            lit::<T>(0.5) * dt * dt * (T::one() - x / lit::<T>(3.0) + x * x / lit::<T>(12.0))
         } else {
             tau * (dt - phi_uc)
         };
         Self {
             dt,
             tau,
-            decay: libm::exp(-x),
+            decay: exp(-x),
             phi_uc,
             phi_rc,
         }
@@ -131,26 +142,29 @@ impl CouplingFactors {
 /// the bias random walk: `σ_ba² [[Δt⁵/20 I, Δt⁴/8 I, −Δt³/6 R], [·, Δt³/3 I, −Δt²/2 R],
 /// [·, ·, Δt I]]` (exact); from the coupling, the same form with `M = I` and density
 /// `2 G P_θ Gᵀ/τ`, exact to a relative O(Δt/τ).
-pub fn error_transition<const N: usize>(
+pub fn error_transition<const N: usize, T: Real>(
     layout: &Layout,
-    driving: &Driving,
-    r: &Matrix3<f64>,
-    dt: f64,
-) -> (SMatrix<f64, N, N>, SMatrix<f64, N, N>) {
+    driving: &Driving<T>,
+    r: &Matrix3<T>,
+    dt: T,
+) -> (SMatrix<T, N, N>, SMatrix<T, N, N>) {
     let i3 = Matrix3::identity();
     let dt2 = dt * dt;
     let dt3 = dt2 * dt;
-    let mut phi = SMatrix::<f64, N, N>::identity();
+    let mut phi = SMatrix::<T, N, N>::identity();
     phi.fixed_view_mut::<3, 3>(0, 3).copy_from(&(i3 * dt));
     let s = &driving.accel_psd;
-    let mut q = SMatrix::<f64, N, N>::zeros();
-    q.fixed_view_mut::<3, 3>(0, 0).copy_from(&(s * (dt3 / 3.0)));
-    q.fixed_view_mut::<3, 3>(0, 3).copy_from(&(s * (dt2 / 2.0)));
-    q.fixed_view_mut::<3, 3>(3, 0).copy_from(&(s * (dt2 / 2.0)));
+    let mut q = SMatrix::<T, N, N>::zeros();
+    q.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&(s * (dt3 / lit::<T>(3.0))));
+    q.fixed_view_mut::<3, 3>(0, 3)
+        .copy_from(&(s * (dt2 / lit::<T>(2.0))));
+    q.fixed_view_mut::<3, 3>(3, 0)
+        .copy_from(&(s * (dt2 / lit::<T>(2.0))));
     q.fixed_view_mut::<3, 3>(3, 3).copy_from(&(s * dt));
     if let Some(b) = layout.bias {
         phi.fixed_view_mut::<3, 3>(0, b)
-            .copy_from(&(-r * (dt2 / 2.0)));
+            .copy_from(&(-r * (dt2 / lit::<T>(2.0))));
         phi.fixed_view_mut::<3, 3>(3, b).copy_from(&(-r * dt));
         add_driven_block(&mut q, b, &(-r), &(i3 * driving.bias_psd), dt);
     }
@@ -160,7 +174,7 @@ pub fn error_transition<const N: usize>(
         phi.fixed_view_mut::<3, 3>(0, c).copy_from(&(i3 * phi_rc));
         phi.fixed_view_mut::<3, 3>(3, c).copy_from(&(i3 * phi_uc));
         phi.fixed_view_mut::<3, 3>(c, c).copy_from(&(i3 * decay));
-        add_driven_block(&mut q, c, &i3, &(sigma * (2.0 / tau)), dt);
+        add_driven_block(&mut q, c, &i3, &(sigma * (lit::<T>(2.0) / tau)), dt);
     }
     (phi, q)
 }
@@ -168,32 +182,32 @@ pub fn error_transition<const N: usize>(
 /// `P ← Φ P Φᵀ + Q_d` for layouts without the bias block, where `Φ = Φ_m ⊗ I₃` and
 /// `Q_d = A ⊗ σ_a² I + B ⊗ W` (`m` = 2 or 3 blocks): the same result as the dense product
 /// with [`error_transition`], in about a third of the operations (this runs at the IMU rate).
-pub fn propagate_kronecker<const N: usize>(
+pub fn propagate_kronecker<const N: usize, T: Real>(
     layout: &Layout,
-    driving: &Driving,
-    p: &mut SMatrix<f64, N, N>,
-    dt: f64,
-    cache: &mut Option<CouplingFactors>,
+    driving: &Driving<T>,
+    p: &mut SMatrix<T, N, N>,
+    dt: T,
+    cache: &mut Option<CouplingFactors<T>>,
 ) {
     debug_assert!(layout.bias.is_none());
     let m = N / 3;
     let (dt2, dt3) = (dt * dt, dt * dt * dt);
     // Φ_m and the scalar noise patterns A (accelerometer) and B (coupling process).
-    let mut phi = [[0.0; 3]; 3];
-    let mut a = [[0.0; 3]; 3];
-    let mut b = [[0.0; 3]; 3];
-    phi[0][0] = 1.0;
+    let mut phi = [[T::zero(); 3]; 3];
+    let mut a = [[T::zero(); 3]; 3];
+    let mut b = [[T::zero(); 3]; 3];
+    phi[0][0] = T::one();
     phi[0][1] = dt;
-    phi[1][1] = 1.0;
+    phi[1][1] = T::one();
     // A and B are symmetric; only their upper triangles are read below.
-    a[0][0] = dt3 / 3.0;
-    a[0][1] = dt2 / 2.0;
+    a[0][0] = dt3 / lit::<T>(3.0);
+    a[0][1] = dt2 / lit::<T>(2.0);
     a[1][1] = dt;
     let mut w = Matrix3::zeros();
     if let (Some(_), Some((tau, sigma))) = (layout.coupling, driving.coupling) {
         let f = match cache {
             // IMU steps repeat up to the rounding of the time stamps' differences.
-            Some(f) if (f.dt - dt).abs() <= SAME_STEP * dt && f.tau == tau => *f,
+            Some(f) if (f.dt - dt).abs() <= lit::<T>(SAME_STEP) * dt && f.tau == tau => *f,
             _ => CouplingFactors::new(dt, tau),
         };
         *cache = Some(f);
@@ -201,12 +215,16 @@ pub fn propagate_kronecker<const N: usize>(
         phi[1][2] = f.phi_uc;
         phi[2][2] = f.decay;
         b = [
-            [dt3 * dt2 / 20.0, dt2 * dt2 / 8.0, dt3 / 6.0],
-            [0.0, dt3 / 3.0, dt2 / 2.0],
-            [0.0, 0.0, dt],
+            [
+                dt3 * dt2 / lit::<T>(20.0),
+                dt2 * dt2 / lit::<T>(8.0),
+                dt3 / lit::<T>(6.0),
+            ],
+            [T::zero(), dt3 / lit::<T>(3.0), dt2 / lit::<T>(2.0)],
+            [T::zero(), T::zero(), dt],
         ];
         // Exactly symmetric, so that the diagonal blocks below stay so.
-        w = (sigma + sigma.transpose()) * (1.0 / tau);
+        w = (sigma + sigma.transpose()) * (T::one() / tau);
     }
     // The acceleration noise density as a matrix: `σ_a² I`, or anisotropic when an axis clips.
     let s_a = driving.accel_psd;
@@ -215,7 +233,7 @@ pub fn propagate_kronecker<const N: usize>(
     // A' = A + Δt(B + Bᵀ) + φ_rc(C + Cᵀ) + Δt²D + Δtφ_rc(E + Eᵀ) + φ_rc²F,
     // B' = B + ΔtD + φ_rc Eᵀ + φ_uc(C + ΔtE + φ_rc F), C' = d(C + ΔtE + φ_rc F),
     // D' = D + φ_uc(E + Eᵀ) + φ_uc²F, E' = d(E + φ_uc F), F' = d²F.
-    let blk = |p: &SMatrix<f64, N, N>, i: usize, j: usize| -> Matrix3<f64> {
+    let blk = |p: &SMatrix<T, N, N>, i: usize, j: usize| -> Matrix3<T> {
         p.fixed_view::<3, 3>(3 * i, 3 * j).into_owned()
     };
     let (a0, b0, d0) = (blk(p, 0, 0), blk(p, 0, 1), blk(p, 1, 1));
@@ -267,7 +285,7 @@ mod tests {
         let r = Matrix3::new(0.36, 0.48, -0.8, -0.8, 0.6, 0.0, 0.48, 0.64, 0.6);
         for &dt in &[0.004, 0.01, 0.2] {
             let p0 = spd::<N>(7);
-            let (phi, q) = error_transition::<N>(&layout, &driving, &r, dt);
+            let (phi, q) = error_transition::<N, f64>(&layout, &driving, &r, dt);
             let dense = phi * p0 * phi.transpose() + q;
             let mut fast = p0;
             propagate_kronecker(&layout, &driving, &mut fast, dt, &mut None);
@@ -296,7 +314,7 @@ mod tests {
                 coupling: Some((tau, w)),
             };
             let p0 = spd::<9>(3);
-            let (phi, q) = error_transition::<9>(&layout, &driving, &r, dt);
+            let (phi, q) = error_transition::<9, f64>(&layout, &driving, &r, dt);
             let dense = phi * p0 * phi.transpose() + q;
             let mut fast = p0;
             propagate_kronecker(&layout, &driving, &mut fast, dt, &mut cache);

@@ -183,9 +183,11 @@ pub fn finite(field: &'static str, v: f64) -> Result<f64> {
 }
 
 /// Checks that every component of `v` is finite.
-pub fn finite3(field: &'static str, v: &[f64; 3]) -> Result<()> {
+pub fn finite3<T: crate::scalar::Real>(field: &'static str, v: &[T; 3]) -> Result<()> {
     for &x in v {
-        finite(field, x)?;
+        if !x.is_finite() {
+            finite(field, x.to_f64())?;
+        }
     }
     Ok(())
 }
@@ -264,10 +266,10 @@ pub fn within(field: &'static str, v: f64, lo: f64, hi: f64, allowed: &'static s
 
 /// Checks that every component of `v` lies within `±limit`, the configuration's `setting`.
 #[inline]
-pub fn within_limit(
+pub fn within_limit<T: crate::scalar::Real>(
     field: &'static str,
-    v: &[f64; 3],
-    limit: f64,
+    v: &[T; 3],
+    limit: T,
     setting: &'static str,
 ) -> Result<()> {
     // Three comparisons on the path taken at every IMU sample (NaN fails them too); the
@@ -275,7 +277,7 @@ pub fn within_limit(
     if v[0].abs() <= limit && v[1].abs() <= limit && v[2].abs() <= limit {
         return Ok(());
     }
-    limit_error(field, v, limit, setting)
+    limit_error(field, &crate::scalar::widen3(v), limit.to_f64(), setting)
 }
 
 #[cold]

@@ -10,6 +10,7 @@
 
 use crate::error::{Result, within};
 use crate::rotation::skew;
+use crate::scalar::{Real, cos, lit, sin};
 use nalgebra::{Matrix3, Matrix6, Vector3};
 
 /// Densities of the two gyro noise terms, SI units.
@@ -47,7 +48,7 @@ impl GyroNoise {
 
 /// `Σ_{k≥0} (−1)^k x^{2k} / (2k + first)!` — the well-conditioned form of the trigonometric
 /// quotients below; used when `x` is small enough that the direct form cancels.
-fn alternating_series(x: f64, first: u32) -> f64 {
+fn alternating_series<T: Real>(x: T, first: u32) -> T {
     // Coefficients (−1)^k/(2k + first)! for first = 1…5, k = 0…6, as constants: no divisions
     // on the gyro-rate path.
     const fn coefficients(first: u64) -> [f64; 7] {
@@ -77,7 +78,9 @@ fn alternating_series(x: f64, first: u32) -> f64 {
     ];
     let c = &TABLE[(first as usize).clamp(1, 5) - 1];
     let x2 = x * x;
-    c.iter().rev().fold(0.0, |acc, &ci| acc * x2 + ci)
+    c.iter()
+        .rev()
+        .fold(T::zero(), |acc, &ci| acc * x2 + lit(ci))
 }
 
 /// Threshold on `x = |ω|Δt` under which the series replace the direct quotients. At 0.5 the
@@ -85,54 +88,54 @@ fn alternating_series(x: f64, first: u32) -> f64 {
 const SERIES_BELOW: f64 = 0.5;
 
 /// `(1 − cos x) / x²`
-fn c2(x: f64) -> f64 {
-    if x < SERIES_BELOW {
+fn c2<T: Real>(x: T) -> T {
+    if x < lit(SERIES_BELOW) {
         alternating_series(x, 2)
     } else {
-        (1.0 - libm::cos(x)) / (x * x)
+        (T::one() - cos(x)) / (x * x)
     }
 }
 
 /// `(x − sin x) / x³`
-fn c3(x: f64) -> f64 {
-    if x < SERIES_BELOW {
+fn c3<T: Real>(x: T) -> T {
+    if x < lit(SERIES_BELOW) {
         alternating_series(x, 3)
     } else {
-        (x - libm::sin(x)) / (x * x * x)
+        (x - sin(x)) / (x * x * x)
     }
 }
 
 /// `(x²/2 + cos x − 1) / x⁴`
-fn c4(x: f64) -> f64 {
-    if x < SERIES_BELOW {
+fn c4<T: Real>(x: T) -> T {
+    if x < lit(SERIES_BELOW) {
         alternating_series(x, 4)
     } else {
-        (0.5 * x * x + libm::cos(x) - 1.0) / (x * x * x * x)
+        (lit::<T>(0.5) * x * x + cos(x) - T::one()) / (x * x * x * x)
     }
 }
 
 /// `(x³/3 + 2 sin x − 2x) / x⁵`
-fn c5(x: f64) -> f64 {
-    if x < SERIES_BELOW {
-        2.0 * alternating_series(x, 5)
+fn c5<T: Real>(x: T) -> T {
+    if x < lit(SERIES_BELOW) {
+        lit::<T>(2.0) * alternating_series(x, 5)
     } else {
-        (x * x * x / 3.0 + 2.0 * libm::sin(x) - 2.0 * x) / (x * x * x * x * x)
+        (x * x * x / lit(3.0) + lit::<T>(2.0) * sin(x) - lit::<T>(2.0) * x) / (x * x * x * x * x)
     }
 }
 
 /// The 3×3 blocks of `Φ = [[Θ, Ψ], [0, I]]` and `Q_d = [[Q11, Q12], [Q12ᵀ, Q22]]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TransitionBlocks {
+pub struct TransitionBlocks<T: Real = f64> {
     /// `Θ = exp(−[ω̂×]Δt)`.
-    pub theta: Matrix3<f64>,
+    pub theta: Matrix3<T>,
     /// `Ψ = −∫₀^Δt exp(−[ω̂×]s) ds`.
-    pub psi: Matrix3<f64>,
+    pub psi: Matrix3<T>,
     /// Attitude block of `Q_d`.
-    pub q11: Matrix3<f64>,
+    pub q11: Matrix3<T>,
     /// Attitude–bias block of `Q_d`.
-    pub q12: Matrix3<f64>,
+    pub q12: Matrix3<T>,
     /// Bias block of `Q_d` (a multiple of the identity).
-    pub q22: f64,
+    pub q22: T,
 }
 
 /// Blocks of the state transition and discrete process noise of `[δθ, δb]` over `dt` at
@@ -143,7 +146,11 @@ pub struct TransitionBlocks {
 ///   (Trawny eqs. 186–187);
 /// * `Q11 = σr²Δt I + σw² (Δt³/3 I + Δt⁵ c5(x) K²)`,
 ///   `Q12 = σw² (−Δt²/2 I + Δt³ c3(x) K − Δt⁴ c4(x) K²)`, `Q22 = σw² Δt I` (Trawny eqs. 198–201).
-pub fn transition_blocks(noise: &GyroNoise, omega: &Vector3<f64>, dt: f64) -> TransitionBlocks {
+pub fn transition_blocks<T: Real>(
+    noise: &GyroNoise,
+    omega: &Vector3<T>,
+    dt: T,
+) -> TransitionBlocks<T> {
     let k = skew(omega);
     // [ω×]² = ωωᵀ − |ω|² I, without the matrix product.
     let k2 = omega * omega.transpose() - Matrix3::identity() * omega.norm_squared();
@@ -153,30 +160,30 @@ pub fn transition_blocks(noise: &GyroNoise, omega: &Vector3<f64>, dt: f64) -> Tr
     let dt3 = dt2 * dt;
     // sin(x)/x, by its series where the others use theirs.
     let sin_over = dt
-        * if x < SERIES_BELOW {
+        * if x < lit(SERIES_BELOW) {
             alternating_series(x, 1)
         } else {
-            libm::sin(x) / x
+            sin(x) / x
         };
     let (f2, f3) = (c2(x), c3(x));
-    let sr2 = noise.rate_noise_density * noise.rate_noise_density;
-    let sw2 = noise.rate_random_walk_density * noise.rate_random_walk_density;
+    let sr2 = lit::<T>(noise.rate_noise_density * noise.rate_noise_density);
+    let sw2 = lit::<T>(noise.rate_random_walk_density * noise.rate_random_walk_density);
     TransitionBlocks {
         theta: i3 - k * sin_over + k2 * (dt2 * f2),
         psi: -i3 * dt + k * (dt2 * f2) - k2 * (dt3 * f3),
-        q11: i3 * (sr2 * dt + sw2 * dt3 / 3.0) + k2 * (sw2 * dt3 * dt2 * c5(x)),
-        q12: (-i3 * (0.5 * dt2) + k * (dt3 * f3) - k2 * (dt2 * dt2 * c4(x))) * sw2,
+        q11: i3 * (sr2 * dt + sw2 * dt3 / lit(3.0)) + k2 * (sw2 * dt3 * dt2 * c5(x)),
+        q12: (-i3 * (lit::<T>(0.5) * dt2) + k * (dt3 * f3) - k2 * (dt2 * dt2 * c4(x))) * sw2,
         q22: sw2 * dt,
     }
 }
 
 /// State transition `Φ` and discrete process noise `Q_d` of the error state `[δθ, δb]` over
 /// `dt` at constant bias-corrected rate `omega`, assembled from [`transition_blocks`].
-pub fn error_transition(
+pub fn error_transition<T: Real>(
     noise: &GyroNoise,
-    omega: &Vector3<f64>,
-    dt: f64,
-) -> (Matrix6<f64>, Matrix6<f64>) {
+    omega: &Vector3<T>,
+    dt: T,
+) -> (Matrix6<T>, Matrix6<T>) {
     let b = transition_blocks(noise, omega, dt);
     let mut phi = Matrix6::identity();
     phi.fixed_view_mut::<3, 3>(0, 0).copy_from(&b.theta);
@@ -194,7 +201,7 @@ pub fn error_transition(
 /// `P ← Φ P Φᵀ + Q_d` (paper eq. 10) by blocks: with `P = [[A, B], [Bᵀ, C]]`,
 /// `Y = ΘB + ΨC`, `A' = (ΘA + ΨBᵀ)Θᵀ + YΨᵀ + Q11`, `B' = Y + Q12`, `C' = C + Q22` — six 3×3
 /// products instead of two 6×6 ones (this runs at the gyro rate).
-pub fn propagate_covariance(p: &mut Matrix6<f64>, blocks: &TransitionBlocks) {
+pub fn propagate_covariance<T: Real>(p: &mut Matrix6<T>, blocks: &TransitionBlocks<T>) {
     let a = p.fixed_view::<3, 3>(0, 0).into_owned();
     let b = p.fixed_view::<3, 3>(0, 3).into_owned();
     let c = p.fixed_view::<3, 3>(3, 3).into_owned();
@@ -202,7 +209,7 @@ pub fn propagate_covariance(p: &mut Matrix6<f64>, blocks: &TransitionBlocks) {
     let x = theta * a + psi * b.transpose();
     let y = theta * b + psi * c;
     let a_new = x * theta.transpose() + y * psi.transpose() + blocks.q11;
-    let a_sym = 0.5 * (a_new + a_new.transpose());
+    let a_sym = (a_new + a_new.transpose()) * lit::<T>(0.5);
     let b_new = y + blocks.q12;
     let c_new = c + Matrix3::identity() * blocks.q22;
     p.fixed_view_mut::<3, 3>(0, 0).copy_from(&a_sym);
@@ -227,8 +234,8 @@ mod tests {
             assert!((alternating_series(x, 4) - d4).abs() < 1e-9 * d4);
             assert!((2.0 * alternating_series(x, 5) - d5).abs() < 1e-7 * d5);
         }
-        assert!((c2(0.0) - 0.5).abs() < 1e-16);
-        assert!((c5(0.0) - 1.0 / 60.0).abs() < 1e-16);
+        assert!((c2(0.0_f64) - 0.5).abs() < 1e-16);
+        assert!((c5(0.0_f64) - 1.0 / 60.0).abs() < 1e-16);
     }
 
     #[test]

@@ -12,6 +12,7 @@
 //! does the step.
 
 use crate::rotation::{Quat, exp_local};
+use crate::scalar::{Real, lit};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 /// Which integrator propagates the nominal quaternion.
@@ -30,19 +31,19 @@ pub enum Integrator {
 /// Propagates `q` over `dt` given bias-corrected rates at the interval's start and end.
 ///
 /// The result is renormalised: the commutator term leaves the unit sphere by O(Δt⁴).
-pub fn propagate(
-    q: &Quat,
-    omega_start: &Vector3<f64>,
-    omega_end: &Vector3<f64>,
-    dt: f64,
+pub fn propagate<T: Real>(
+    q: &Quat<T>,
+    omega_start: &Vector3<T>,
+    omega_end: &Vector3<T>,
+    dt: T,
     integrator: Integrator,
-) -> Quat {
-    let mean = 0.5 * (omega_start + omega_end);
+) -> Quat<T> {
+    let mean = (omega_start + omega_end) * lit::<T>(0.5);
     let dq = exp_local(&(mean * dt));
     match integrator {
         Integrator::MeanRateExponential => renormalised(q.quaternion() * dq.quaternion()),
         Integrator::FirstOrderCommutator => {
-            let c = omega_start.cross(omega_end) * (dt * dt / 24.0);
+            let c = omega_start.cross(omega_end) * (dt * dt / lit(24.0));
             let step = dq.quaternion() + Quaternion::from_imag(c);
             renormalised(q.quaternion() * step)
         }
@@ -53,10 +54,10 @@ pub fn propagate(
 /// first-order Newton step `q (3 − |q|²)/2` restores `|q|` to O(ε²) without a square root or
 /// a division (this runs twice per gyro sample); larger ε falls back to exact normalisation.
 #[inline]
-fn renormalised(q: Quaternion<f64>) -> Quat {
+fn renormalised<T: Real>(q: Quaternion<T>) -> Quat<T> {
     let n2 = q.norm_squared();
-    if (n2 - 1.0).abs() < 1e-6 {
-        UnitQuaternion::new_unchecked(q * (1.5 - 0.5 * n2))
+    if (n2 - T::one()).abs() < lit(1e-6) {
+        UnitQuaternion::new_unchecked(q * (lit::<T>(1.5) - lit::<T>(0.5) * n2))
     } else {
         UnitQuaternion::new_normalize(q)
     }

@@ -3,6 +3,7 @@
 
 use crate::chi2;
 use crate::error::{Error, ErrorKind, Result, finite};
+use crate::scalar::{Real, lit};
 use nalgebra::{SMatrix, SVector};
 
 /// What happened to one measurement.
@@ -102,9 +103,9 @@ impl UpdateReport {
 }
 
 /// Error-state correction and report of one update.
-pub struct Correction<const N: usize> {
+pub struct Correction<const N: usize, T: Real = f64> {
     /// `δx = K y` when accepted.
-    pub dx: Option<SVector<f64, N>>,
+    pub dx: Option<SVector<T, N>>,
     /// What happened and the innovation statistics.
     pub report: UpdateReport,
 }
@@ -112,22 +113,21 @@ pub struct Correction<const N: usize> {
 /// The innovation report and χ² gate of a measurement with innovation `y` and innovation
 /// covariance `s`: `Ok` with its Cholesky factor if it passes, else the report that says why
 /// not (singular `S`, non-finite NIS, or rejected by the gate).
-fn gated<const M: usize>(
-    s: &SMatrix<f64, M, M>,
-    y: &SVector<f64, M>,
-    gate: f64,
-) -> core::result::Result<(nalgebra::Cholesky<f64, nalgebra::Const<M>>, UpdateReport), UpdateReport>
-{
+fn gated<const M: usize, T: Real>(
+    s: &SMatrix<T, M, M>,
+    y: &SVector<T, M>,
+    gate: T,
+) -> core::result::Result<(nalgebra::Cholesky<T, nalgebra::Const<M>>, UpdateReport), UpdateReport> {
     let mut report = UpdateReport::unprocessed(UpdateOutcome::Singular, M as u8);
     for i in 0..M.min(3) {
-        report.innovation[i] = y[i];
-        report.innovation_sigma[i] = standard_deviation(s[(i, i)]);
+        report.innovation[i] = y[i].to_f64();
+        report.innovation_sigma[i] = standard_deviation(s[(i, i)].to_f64());
     }
     let Some(chol) = s.cholesky() else {
         return Err(report);
     };
     let nis = y.dot(&chol.solve(y));
-    report.nis = nis;
+    report.nis = nis.to_f64();
     if !nis.is_finite() {
         return Err(report);
     }
@@ -144,13 +144,13 @@ fn gated<const M: usize>(
 /// Gain `K = P Hᵀ S⁻¹` (paper eq. 11); covariance in Joseph form
 /// `P⁺ = (I − KH) P (I − KH)ᵀ + K R Kᵀ`, the numerically safe form of paper eq. 12
 /// (Bucy & Joseph 1968), which stays symmetric positive semidefinite for any gain.
-pub fn update<const N: usize, const M: usize>(
-    p: &mut SMatrix<f64, N, N>,
-    h: &SMatrix<f64, M, N>,
-    r: &SMatrix<f64, M, M>,
-    y: &SVector<f64, M>,
-    gate: f64,
-) -> Correction<N> {
+pub fn update<const N: usize, const M: usize, T: Real>(
+    p: &mut SMatrix<T, N, N>,
+    h: &SMatrix<T, M, N>,
+    r: &SMatrix<T, M, M>,
+    y: &SVector<T, M>,
+    gate: T,
+) -> Correction<N, T> {
     let ph_t = *p * h.transpose();
     let s = h * ph_t + r;
     let (chol, mut report) = match gated(&s, y, gate) {
@@ -158,10 +158,10 @@ pub fn update<const N: usize, const M: usize>(
         Err(report) => return Correction { dx: None, report },
     };
     // K = P Hᵀ S⁻¹, computed as (S⁻¹ (P Hᵀ)ᵀ)ᵀ since S is symmetric.
-    let k: SMatrix<f64, N, M> = chol.solve(&ph_t.transpose()).transpose();
-    let ikh = SMatrix::<f64, N, N>::identity() - k * h;
+    let k: SMatrix<T, N, M> = chol.solve(&ph_t.transpose()).transpose();
+    let ikh = SMatrix::<T, N, N>::identity() - k * h;
     let joseph = ikh * *p * ikh.transpose() + k * r * k.transpose();
-    *p = 0.5 * (joseph + joseph.transpose());
+    *p = (joseph + joseph.transpose()) * lit::<T>(0.5);
     report.outcome = UpdateOutcome::Accepted;
     Correction {
         dx: Some(k * y),
@@ -179,46 +179,46 @@ pub fn update<const N: usize, const M: usize>(
 /// `(I − k hᵢᵀ) P (I − k hᵢᵀ)ᵀ + k rᵢ kᵀ` reduces to exactly this (Bierman 1977, ch. II), and
 /// forming it from one triangle keeps `P` symmetric to the last bit. The columns of `U = P Hᵀ`
 /// still to be used are downdated alongside, so `P` is multiplied once, not `M` times.
-pub fn update_sequential<const N: usize, const M: usize>(
-    p: &mut SMatrix<f64, N, N>,
-    h: &SMatrix<f64, M, N>,
-    r_diag: &SVector<f64, M>,
-    y: &SVector<f64, M>,
-    gate: f64,
-) -> Correction<N> {
-    update_sequential_block::<N, M, N>(p, h, 0, r_diag, y, gate)
+pub fn update_sequential<const N: usize, const M: usize, T: Real>(
+    p: &mut SMatrix<T, N, N>,
+    h: &SMatrix<T, M, N>,
+    r_diag: &SVector<T, M>,
+    y: &SVector<T, M>,
+    gate: T,
+) -> Correction<N, T> {
+    update_sequential_block::<N, M, N, T>(p, h, 0, r_diag, y, gate)
 }
 
 /// [`update_sequential`] for a model that is zero outside the `K` columns from `offset`:
 /// `H = [0, h, 0]`, which is how every aiding sensor here sees the error state (the attitude
 /// sensors see `δθ` only, GPS position or velocity one 3-block). `P Hᵀ` then reads only those
 /// columns of `P`: for the 3-dof GPS update on 9 states a third of the dense product.
-pub fn update_sequential_block<const N: usize, const M: usize, const K: usize>(
-    p: &mut SMatrix<f64, N, N>,
-    h: &SMatrix<f64, M, K>,
+pub fn update_sequential_block<const N: usize, const M: usize, const K: usize, T: Real>(
+    p: &mut SMatrix<T, N, N>,
+    h: &SMatrix<T, M, K>,
     offset: usize,
-    r_diag: &SVector<f64, M>,
-    y: &SVector<f64, M>,
-    gate: f64,
-) -> Correction<N> {
+    r_diag: &SVector<T, M>,
+    y: &SVector<T, M>,
+    gate: T,
+) -> Correction<N, T> {
     update_sequential_block_frozen(p, h, offset, r_diag, y, gate, 0)
 }
 
 /// [`update_sequential_block`] with the states of the bits of `frozen` not corrected (their
 /// gain zero; the covariance exact for that gain, as the Joseph form gives it). The frozen
 /// states must lie outside the measured block.
-pub fn update_sequential_block_frozen<const N: usize, const M: usize, const K: usize>(
-    p: &mut SMatrix<f64, N, N>,
-    h: &SMatrix<f64, M, K>,
+pub fn update_sequential_block_frozen<const N: usize, const M: usize, const K: usize, T: Real>(
+    p: &mut SMatrix<T, N, N>,
+    h: &SMatrix<T, M, K>,
     offset: usize,
-    r_diag: &SVector<f64, M>,
-    y: &SVector<f64, M>,
-    gate: f64,
+    r_diag: &SVector<T, M>,
+    y: &SVector<T, M>,
+    gate: T,
     frozen: u32,
-) -> Correction<N> {
+) -> Correction<N, T> {
     debug_assert!(offset + K <= N);
-    let mut u: SMatrix<f64, N, M> = p.fixed_view::<N, K>(0, offset) * h.transpose();
-    let mut s: SMatrix<f64, M, M> = h * u.fixed_view::<K, M>(offset, 0);
+    let mut u: SMatrix<T, N, M> = p.fixed_view::<N, K>(0, offset) * h.transpose();
+    let mut s: SMatrix<T, M, M> = h * u.fixed_view::<K, M>(offset, 0);
     for i in 0..M {
         s[(i, i)] += r_diag[i];
     }
@@ -226,12 +226,12 @@ pub fn update_sequential_block_frozen<const N: usize, const M: usize, const K: u
         Ok((_, report)) => report,
         Err(report) => return Correction { dx: None, report },
     };
-    let mut dx = SVector::<f64, N>::zeros();
+    let mut dx = SVector::<T, N>::zeros();
     for i in 0..M {
         let ui = u.column(i).into_owned();
         let hi = h.row(i);
         let si = (hi * ui.fixed_rows::<K>(offset))[0] + r_diag[i];
-        if !(si > 0.0 && si.is_finite()) {
+        if !(si > T::zero() && si.is_finite()) {
             report.outcome = UpdateOutcome::Singular;
             return Correction { dx: None, report };
         }
@@ -357,30 +357,30 @@ pub fn standard_deviation(variance: f64) -> f64 {
 /// dense `ΦPΦᵀ` multiplies it, and NaN·0 and ∞·0 are NaN), so it is caught within one step.
 /// One sum (NaN and ∞ make it non-finite) and one minimum: this runs at every IMU sample.
 #[inline]
-pub fn is_healthy_covariance<const N: usize>(p: &SMatrix<f64, N, N>) -> bool {
-    let (mut sum, mut min) = (0.0, f64::INFINITY);
+pub fn is_healthy_covariance<const N: usize, T: Real>(p: &SMatrix<T, N, N>) -> bool {
+    let (mut sum, mut min) = (T::zero(), T::of(f64::INFINITY));
     for i in 0..N {
         let v = p[(i, i)];
         sum += v;
         min = min.min(v);
     }
-    sum.is_finite() && min >= -1e-12
+    sum.is_finite() && min >= -lit::<T>(1e-12)
 }
 
 /// Checks a covariance handed in by a caller: finite, symmetric to round-off and positive
 /// semidefinite (Cholesky succeeds once 1e-12 of its largest element is added to the
 /// diagonal); the error names `field`.
-pub fn validate_covariance<const N: usize>(
+pub fn validate_covariance<const N: usize, T: Real>(
     field: &'static str,
-    p: &SMatrix<f64, N, N>,
+    p: &SMatrix<T, N, N>,
 ) -> Result<()> {
     for &x in p.iter() {
-        finite(field, x)?;
+        finite(field, x.to_f64())?;
     }
-    let scale = p.amax().max(f64::MIN_POSITIVE);
+    let scale = p.amax().max(T::min_positive());
     let asymmetry = (p - p.transpose()).amax();
-    let shifted = p + SMatrix::<f64, N, N>::identity() * (1e-12 * scale);
-    if asymmetry > 1e-9 * scale || nalgebra::Cholesky::new(shifted).is_none() {
+    let shifted = p + SMatrix::<T, N, N>::identity() * (lit::<T>(1e-12) * scale);
+    if asymmetry > lit::<T>(1e-9) * scale || nalgebra::Cholesky::new(shifted).is_none() {
         return Err(Error::new(field, ErrorKind::NotPositiveDefinite));
     }
     Ok(())

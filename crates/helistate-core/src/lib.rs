@@ -28,6 +28,7 @@ pub mod navigator;
 pub mod paper;
 pub mod position;
 pub mod rotation;
+pub mod scalar;
 pub mod steady_state;
 pub mod vibration;
 
@@ -36,3 +37,4 @@ pub use coupled::CoupledFilter;
 pub use error::{Error, ErrorKind, Result};
 pub use navigator::{Navigator, NavigatorConfig, Structure};
 pub use position::{PositionConfig, PositionFilter};
+pub use scalar::Real;

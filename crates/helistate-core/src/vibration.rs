@@ -21,6 +21,7 @@
 //! motion to this monitor, as to any: only a model of the rotor's spectrum would tell them
 //! apart.
 
+use crate::scalar::{Real, lit, sqrt};
 use nalgebra::{Matrix3, Vector3};
 
 /// Time constant [s] of the exponential averages of the jitter covariances: a few hundred
@@ -40,35 +41,35 @@ pub const DEFAULT_VIBRATION_CUTOFF: f64 = 2.0;
 
 /// The jitter monitor of one accelerometer triad (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct VibrationMonitor {
-    tau: f64,
+pub struct VibrationMonitor<T: Real = f64> {
+    tau: T,
     /// Expected velocity and position jitter variance of the modelled white noise, per axis.
-    white: [f64; 2],
-    low: Vector3<f64>,
-    high: Vector3<f64>,
-    velocity: Vector3<f64>,
-    position: Vector3<f64>,
-    velocity_covariance: Matrix3<f64>,
-    position_covariance: Matrix3<f64>,
+    white: [T; 2],
+    low: Vector3<T>,
+    high: Vector3<T>,
+    velocity: Vector3<T>,
+    position: Vector3<T>,
+    velocity_covariance: Matrix3<T>,
+    position_covariance: Matrix3<T>,
     /// Mean square of the high-passed force per axis (averaged as the covariances).
-    force_power: Vector3<f64>,
+    force_power: Vector3<T>,
     /// Whether the second integration (position) runs: the gyro's monitor needs only one.
     twice: bool,
     /// Time since the first sample; the averages start after [`WARM_UP`] time constants, as
     /// running means (not from zero).
-    elapsed: f64,
+    elapsed: T,
     started: bool,
 }
 
-impl VibrationMonitor {
+impl<T: Real> VibrationMonitor<T> {
     /// A monitor with high-pass cut-off `cutoff` [Hz] (> 0) for an accelerometer whose white
     /// noise density `accel_noise_density` [m/s²/√Hz] the filter models.
     pub fn new(cutoff: f64, accel_noise_density: f64) -> Self {
         let tau = 1.0 / (2.0 * core::f64::consts::PI * cutoff);
         let q = accel_noise_density * accel_noise_density;
         Self {
-            tau,
-            white: [q * tau / 4.0, q * tau * tau * tau / 16.0],
+            tau: T::of(tau),
+            white: [T::of(q * tau / 4.0), T::of(q * tau * tau * tau / 16.0)],
             low: Vector3::zeros(),
             high: Vector3::zeros(),
             velocity: Vector3::zeros(),
@@ -77,7 +78,7 @@ impl VibrationMonitor {
             position_covariance: Matrix3::zeros(),
             force_power: Vector3::zeros(),
             twice: true,
-            elapsed: 0.0,
+            elapsed: T::zero(),
             started: false,
         }
     }
@@ -92,36 +93,37 @@ impl VibrationMonitor {
     }
 
     /// Takes a body specific-force sample `f` [m/s²] that follows the previous one by `dt` [s].
-    pub fn update(&mut self, f: &Vector3<f64>, dt: f64) {
+    pub fn update(&mut self, f: &Vector3<T>, dt: T) {
         if !self.started {
             // The first sample is the low-pass's start: no step into the high-pass.
             self.low = *f;
             self.started = true;
             return;
         }
-        if dt <= 0.0 {
+        if dt <= T::zero() {
             return;
         }
         // The leak and the low-pass are forward Euler, exact enough for dt ≪ τ (0.16 s at
         // 1 Hz). The integrations are trapezoidal, as the filter's nominal (paper eq. 1): at
         // a line near the sample rate their gain differs from 1/ω — 0.76/ω at 0.27 f_s, 0.1/ω
         // at 0.47 f_s — and the jitter measured must be the one the nominal state has.
-        let a = (dt / self.tau).min(1.0);
+        let a = (dt / self.tau).min(T::one());
         self.elapsed += dt;
-        let warm_up = WARM_UP * self.tau;
-        self.low += (f - self.low) * a.max(dt / self.elapsed).min(1.0);
+        let warm_up = lit::<T>(WARM_UP) * self.tau;
+        self.low += (f - self.low) * a.max(dt / self.elapsed).min(T::one());
         let high = f - self.low;
-        let velocity = self.velocity * (1.0 - a) + (high + self.high) * (0.5 * dt);
+        let velocity = self.velocity * (T::one() - a) + (high + self.high) * (lit::<T>(0.5) * dt);
         if self.twice {
-            self.position = self.position * (1.0 - a) + (velocity + self.velocity) * (0.5 * dt);
+            self.position =
+                self.position * (T::one() - a) + (velocity + self.velocity) * (lit::<T>(0.5) * dt);
         }
         self.high = high;
         self.velocity = velocity;
         let averaged = self.elapsed - warm_up;
-        if averaged <= 0.0 {
+        if averaged <= T::zero() {
             return;
         }
-        let w = (dt / averaged.min(AVERAGING_TIME)).min(1.0);
+        let w = (dt / averaged.min(lit(AVERAGING_TIME))).min(T::one());
         average(&mut self.velocity_covariance, &self.velocity, w);
         if self.twice {
             average(&mut self.position_covariance, &self.position, w);
@@ -131,13 +133,13 @@ impl VibrationMonitor {
 
     /// Per axis, the low-passed (mean) force and the amplitude of the vibration about it,
     /// `√2 ×` the RMS of the high-passed force (a sinusoid's peak), in the input's frame.
-    pub fn force(&self) -> (Vector3<f64>, Vector3<f64>) {
-        (self.low, self.force_power.map(|p| libm::sqrt(2.0 * p)))
+    pub fn force(&self) -> (Vector3<T>, Vector3<T>) {
+        (self.low, self.force_power.map(|p| sqrt(lit::<T>(2.0) * p)))
     }
 
     /// Velocity and position jitter covariances [(m/s)², m²] in the body frame, beyond what
     /// the modelled white noise gives.
-    pub fn jitter(&self) -> (Matrix3<f64>, Matrix3<f64>) {
+    pub fn jitter(&self) -> (Matrix3<T>, Matrix3<T>) {
         (
             beyond_white(&self.velocity_covariance, self.white[0]),
             beyond_white(&self.position_covariance, self.white[1]),
@@ -145,14 +147,14 @@ impl VibrationMonitor {
     }
 
     /// The same in NED, through the body-to-NED rotation `r`.
-    pub fn jitter_ned(&self, r: &Matrix3<f64>) -> (Matrix3<f64>, Matrix3<f64>) {
+    pub fn jitter_ned(&self, r: &Matrix3<T>) -> (Matrix3<T>, Matrix3<T>) {
         let (v, p) = self.jitter();
         (r * v * r.transpose(), r * p * r.transpose())
     }
 }
 
 /// `c ← c + w (x xᵀ − c)`, on the upper triangle mirrored (symmetric by construction).
-fn average(c: &mut Matrix3<f64>, x: &Vector3<f64>, w: f64) {
+fn average<T: Real>(c: &mut Matrix3<T>, x: &Vector3<T>, w: T) {
     for j in 0..3 {
         for i in 0..=j {
             let v = c[(i, j)] + w * (x[i] * x[j] - c[(i, j)]);
@@ -164,10 +166,10 @@ fn average(c: &mut Matrix3<f64>, x: &Vector3<f64>, w: f64) {
 
 /// `c` scaled so that its trace loses `3 white` (zero if it has less): positive
 /// semi-definite whenever `c` is, unlike subtracting `white · I`.
-fn beyond_white(c: &Matrix3<f64>, white: f64) -> Matrix3<f64> {
+fn beyond_white<T: Real>(c: &Matrix3<T>, white: T) -> Matrix3<T> {
     let trace = c.trace();
-    if trace <= 3.0 * white {
+    if trace <= lit::<T>(3.0) * white {
         return Matrix3::zeros();
     }
-    c * (1.0 - 3.0 * white / trace)
+    c * (T::one() - lit::<T>(3.0) * white / trace)
 }

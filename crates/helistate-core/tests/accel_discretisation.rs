@@ -63,7 +63,7 @@ fn bias_block_equals_van_loan() {
     set(&mut gqg, 3, 3, &(r * driving.accel_psd * r.transpose()));
     set(&mut gqg, 6, 6, &(Matrix3::identity() * driving.bias_psd));
     for &dt in &[1e-3, 0.01, 0.2, 1.0] {
-        let (phi, qd) = error_transition::<9>(&Layout::new(true, false), &driving, &r, dt);
+        let (phi, qd) = error_transition::<9, f64>(&Layout::new(true, false), &driving, &r, dt);
         let (phi_vl, qd_vl) = van_loan(&f, &gqg, dt);
         let (ep, eq) = (relative(&phi, &phi_vl), relative(&qd, &qd_vl));
         eprintln!("bias block, Δt {dt}: Φ {ep:.1e}, Q_d {eq:.1e}");
@@ -94,7 +94,7 @@ fn coupling_block_equals_van_loan_to_first_order_in_dt_over_tau() {
     set(&mut gqg, 6, 6, &(sigma * (2.0 / tau)));
     let mut previous: Option<(f64, f64)> = None;
     for &dt in &[1e-3, 0.01, 0.1, 1.0] {
-        let (phi, qd) = error_transition::<9>(&Layout::new(false, true), &driving, &r, dt);
+        let (phi, qd) = error_transition::<9, f64>(&Layout::new(false, true), &driving, &r, dt);
         let (phi_vl, qd_vl) = van_loan(&f, &gqg, dt);
         let (ep, eq) = (relative(&phi, &phi_vl), relative(&qd, &qd_vl));
         let x = dt / tau;

@@ -28,7 +28,7 @@ fn ten_million_propagations_keep_unit_quaternion_and_spd_covariance() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(10_000_000);
-    let mut f = AttitudeFilter::new(AttitudeConfig::paper()).unwrap();
+    let mut f = AttitudeFilter::<f64>::new(AttitudeConfig::paper()).unwrap();
     f.update_inclinometers(0.0, 0.1, -0.05).unwrap();
     f.update_compass(0.0, 1.0).unwrap();
     let dt = 0.01;
@@ -56,7 +56,7 @@ fn ten_million_propagations_keep_unit_quaternion_and_spd_covariance() {
 
 #[test]
 fn initialises_from_first_inclinometer_and_compass() {
-    let mut f = AttitudeFilter::new(AttitudeConfig::paper()).unwrap();
+    let mut f = AttitudeFilter::<f64>::new(AttitudeConfig::paper()).unwrap();
     assert!(!f.is_initialised());
     f.propagate(0.0, &[0.0, 0.0, 0.1]).unwrap();
     let r = f.update_compass(0.05, 0.7).unwrap();
@@ -67,14 +67,14 @@ fn initialises_from_first_inclinometer_and_compass() {
     let e = f.euler().unwrap();
     // The older compass reading is carried forward to the inclinometers' time with the
     // Euler rates of the held gyro sample: a vehicle already turning starts without lag.
-    let rates =
-        helistate_core::rotation::euler_jacobian(0.2, -0.3) * nalgebra::Vector3::new(0.0, 0.0, 0.1);
+    let rates = helistate_core::rotation::euler_jacobian(0.2_f64, -0.3)
+        * nalgebra::Vector3::new(0.0, 0.0, 0.1);
     let yaw = 0.7 + rates[2] * 0.05;
     assert!((yaw - 0.7).abs() > 4e-3, "the carry is large enough to see");
     assert!((e[0] - 0.2).abs() < 1e-12 && (e[1] + 0.3).abs() < 1e-12 && (e[2] - yaw).abs() < 1e-12);
     assert_eq!(f.time(), Some(0.1));
     // P0 maps the sensor variances through W⁻¹: the roll/pitch/yaw variances come back.
-    let w = helistate_core::rotation::euler_jacobian(0.2, -0.3);
+    let w = helistate_core::rotation::euler_jacobian(0.2_f64, -0.3);
     let p_euler = w * f.covariance().fixed_view::<3, 3>(0, 0) * w.transpose();
     for i in 0..3 {
         assert!((p_euler[(i, i)] - 1e-4).abs() < 1e-15);
@@ -92,7 +92,7 @@ fn initialises_from_first_inclinometer_and_compass() {
 #[test]
 fn explicit_initial_state_and_bad_covariance() {
     let q0 = from_euler(0.0, 0.1, 0.0);
-    let f = AttitudeFilter::with_initial_state(
+    let f = AttitudeFilter::<f64>::with_initial_state(
         AttitudeConfig::paper(),
         2.0,
         q0,
@@ -102,13 +102,14 @@ fn explicit_initial_state_and_bad_covariance() {
     assert_eq!(f.time(), Some(2.0));
     let mut bad = Matrix6::identity();
     bad[(0, 0)] = -1.0;
-    let e = AttitudeFilter::with_initial_state(AttitudeConfig::paper(), 0.0, q0, bad).unwrap_err();
+    let e = AttitudeFilter::<f64>::with_initial_state(AttitudeConfig::paper(), 0.0, q0, bad)
+        .unwrap_err();
     assert_eq!(e.field, "p0");
 }
 
 #[test]
 fn bad_streaming_input_is_an_error_not_a_panic() {
-    let mut f = AttitudeFilter::new(AttitudeConfig::paper()).unwrap();
+    let mut f = AttitudeFilter::<f64>::new(AttitudeConfig::paper()).unwrap();
     f.update_inclinometers(0.0, 0.0, 0.0).unwrap();
     f.update_compass(0.0, 0.0).unwrap();
     f.propagate(0.01, &[0.0; 3]).unwrap();
@@ -140,24 +141,27 @@ fn bad_streaming_input_is_an_error_not_a_panic() {
 fn bad_config_names_the_field() {
     let mut c = AttitudeConfig::paper();
     c.compass_sigma = -0.1;
-    assert_eq!(AttitudeFilter::new(c).unwrap_err().field, "compass_sigma");
+    assert_eq!(
+        AttitudeFilter::<f64>::new(c).unwrap_err().field,
+        "compass_sigma"
+    );
     let mut c = AttitudeConfig::paper();
     c.gyro.rate_random_walk_density = -1.0;
     assert_eq!(
-        AttitudeFilter::new(c).unwrap_err().field,
+        AttitudeFilter::<f64>::new(c).unwrap_err().field,
         "gyro_rate_random_walk_density"
     );
     let mut c = AttitudeConfig::paper();
     c.gate_probability = 1.5;
     assert_eq!(
-        AttitudeFilter::new(c).unwrap_err().field,
+        AttitudeFilter::<f64>::new(c).unwrap_err().field,
         "gate_probability"
     );
 }
 
 #[test]
 fn yaw_innovation_wraps_across_pi() {
-    let mut f = AttitudeFilter::new(AttitudeConfig::paper()).unwrap();
+    let mut f = AttitudeFilter::<f64>::new(AttitudeConfig::paper()).unwrap();
     f.update_inclinometers(0.0, 0.0, 0.0).unwrap();
     f.update_compass(0.0, 3.13).unwrap();
     let r = f.update_compass(0.1, -3.13).unwrap();
@@ -168,7 +172,7 @@ fn yaw_innovation_wraps_across_pi() {
 #[test]
 fn gimbal_lock_skips_roll_and_yaw_updates() {
     let q0 = from_euler(0.0, std::f64::consts::FRAC_PI_2, 0.0);
-    let mut f = AttitudeFilter::with_initial_state(
+    let mut f = AttitudeFilter::<f64>::with_initial_state(
         AttitudeConfig::paper(),
         0.0,
         q0,

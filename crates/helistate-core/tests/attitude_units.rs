@@ -23,7 +23,7 @@ fn distinct_sigmas() -> AttitudeConfig {
 fn initial_covariance_is_the_readings_noise_mapped_to_the_local_error() {
     let (roll, pitch, yaw) = (0.3, -0.4, 1.2);
     let c = distinct_sigmas();
-    let mut f = AttitudeFilter::new(c).unwrap();
+    let mut f = AttitudeFilter::<f64>::new(c).unwrap();
     f.update_inclinometers(0.0, roll, pitch).unwrap();
     f.update_compass(0.0, yaw).unwrap();
     let p = f.covariance();
@@ -53,7 +53,7 @@ fn initial_covariance_is_the_readings_noise_mapped_to_the_local_error() {
 #[test]
 fn counters_count_every_outcome() {
     let c = AttitudeConfig::paper();
-    let mut f = AttitudeFilter::new(c).unwrap();
+    let mut f = AttitudeFilter::<f64>::new(c).unwrap();
     // Before initialisation: the first readings are counted as skipped.
     f.update_inclinometers(0.0, 0.0, 0.0).unwrap();
     f.update_compass(0.0, 0.0).unwrap();
@@ -78,7 +78,8 @@ fn roll_and_pitch_updates_correct_their_own_axis() {
     let p0 = Matrix6::from_diagonal(&nalgebra::Vector6::new(1e-4, 1e-4, 1e-4, 1e-8, 1e-8, 1e-8));
     for (axis, update) in [(0usize, "roll"), (1, "pitch")] {
         let mut f =
-            AttitudeFilter::with_initial_state(c, 0.0, from_euler(0.0, 0.0, 0.0), p0).unwrap();
+            AttitudeFilter::<f64>::with_initial_state(c, 0.0, from_euler(0.0, 0.0, 0.0), p0)
+                .unwrap();
         let z = 0.01; // 1σ of the prior away
         let report = if axis == 0 {
             f.update_roll(0.0, z).unwrap()
@@ -106,7 +107,7 @@ fn roll_and_pitch_updates_correct_their_own_axis() {
         assert!((pa - (1.0 - gain) * 1e-4).abs() < 1e-15, "{update}: P {pa}");
     }
     // Before initialisation a single-axis reading is counted and not used.
-    let mut g = AttitudeFilter::new(c).unwrap();
+    let mut g = AttitudeFilter::<f64>::new(c).unwrap();
     let r = g.update_pitch(0.0, 0.1).unwrap();
     assert_eq!(r.outcome, UpdateOutcome::NotInitialised);
     assert_eq!(g.inclinometer_counters.skipped, 1);
@@ -120,16 +121,16 @@ fn a_given_initial_covariance_must_be_symmetric_to_round_off() {
     let mut p0 = Matrix6::identity() * 1e-4;
     p0[(0, 1)] = 1e-6;
     p0[(1, 0)] = 1e-6;
-    assert!(AttitudeFilter::with_initial_state(c, 0.0, q, p0).is_ok());
+    assert!(AttitudeFilter::<f64>::with_initial_state(c, 0.0, q, p0).is_ok());
     // Round-off asymmetry (1e-20 against entries of 1e-4) is accepted and symmetrised...
     let mut nearly = p0;
     nearly[(0, 1)] += 1e-20;
-    let f = AttitudeFilter::with_initial_state(c, 0.0, q, nearly).unwrap();
+    let f = AttitudeFilter::<f64>::with_initial_state(c, 0.0, q, nearly).unwrap();
     assert_eq!(*f.covariance(), f.covariance().transpose());
     // ...a real one (1e-10, a thousand times the 1e-9·‖P0‖ tolerance) is refused.
     let mut skew = p0;
     skew[(0, 1)] += 1e-10;
-    let e = AttitudeFilter::with_initial_state(c, 0.0, q, skew).unwrap_err();
+    let e = AttitudeFilter::<f64>::with_initial_state(c, 0.0, q, skew).unwrap_err();
     assert_eq!(e.field, "p0");
     assert_eq!(e.kind, ErrorKind::NotPositiveDefinite);
 }
@@ -142,7 +143,7 @@ fn an_announced_gyro_sample_is_interpolated_towards() {
     let c = AttitudeConfig::paper();
     let q0 = from_euler(0.0, 0.0, 0.0);
     let p0 = Matrix6::identity() * 1e-6;
-    let mut f = AttitudeFilter::with_initial_state(c, 0.0, q0, p0).unwrap();
+    let mut f = AttitudeFilter::<f64>::with_initial_state(c, 0.0, q0, p0).unwrap();
     f.propagate(0.0, &[0.0; 3]).unwrap();
     f.set_next_gyro(0.01, &[1.0, 0.0, 0.0]);
     let mut held = f.clone();
@@ -175,7 +176,8 @@ fn gate_probe(dof: usize, nis: f64) -> UpdateOutcome {
 fn gate_probe_with(c: AttitudeConfig, dof: usize, nis: f64) -> UpdateOutcome {
     let s2 = 1e-4;
     let p0 = Matrix6::from_diagonal(&nalgebra::Vector6::new(s2, s2, s2, 1e-8, 1e-8, 1e-8));
-    let mut f = AttitudeFilter::with_initial_state(c, 0.0, from_euler(0.0, 0.0, 0.0), p0).unwrap();
+    let mut f =
+        AttitudeFilter::<f64>::with_initial_state(c, 0.0, from_euler(0.0, 0.0, 0.0), p0).unwrap();
     let var = s2 + c.compass_sigma.powi(2); // = s2 + inclinometer σ² too (both 0.01)
     if dof == 1 {
         f.update_compass(0.0, (nis * var).sqrt()).unwrap().outcome
@@ -238,7 +240,8 @@ fn injection_resets_the_covariance_with_the_error_rotation() {
     let p0 = Matrix6::from_diagonal(&nalgebra::Vector6::new(
         4e-4, 1e-4, 2.5e-5, 1e-8, 1e-8, 1e-8,
     ));
-    let mut f = AttitudeFilter::with_initial_state(c, 0.0, from_euler(0.0, 0.0, 0.0), p0).unwrap();
+    let mut f =
+        AttitudeFilter::<f64>::with_initial_state(c, 0.0, from_euler(0.0, 0.0, 0.0), p0).unwrap();
     let z = [0.02, -0.015];
     f.update_inclinometers(0.0, z[0], z[1]).unwrap();
     // Independent Kalman update at zero attitude: H = [I₂ 0], R = σ² I.
@@ -308,7 +311,7 @@ fn gate_probability_must_lie_in_zero_to_one() {
 #[test]
 fn the_nominal_state_remembers_the_last_raw_gyro_sample() {
     let c = AttitudeConfig::paper();
-    let mut f = AttitudeFilter::with_initial_state(
+    let mut f = AttitudeFilter::<f64>::with_initial_state(
         c,
         0.0,
         from_euler(0.0, 0.0, 0.0),
@@ -328,7 +331,8 @@ fn the_covariance_follows_the_interpolated_rate_to_an_aiding_sample() {
     // ends, 0 and 0.5 rad/s. The reading itself is a gated outlier, so P stays as propagated.
     let c = AttitudeConfig::paper();
     let p0 = Matrix6::from_diagonal(&nalgebra::Vector6::new(4e-6, 1e-6, 2e-6, 1e-8, 2e-8, 3e-8));
-    let mut f = AttitudeFilter::with_initial_state(c, 0.0, from_euler(0.0, 0.0, 0.0), p0).unwrap();
+    let mut f =
+        AttitudeFilter::<f64>::with_initial_state(c, 0.0, from_euler(0.0, 0.0, 0.0), p0).unwrap();
     f.propagate(0.0, &[0.0; 3]).unwrap();
     f.set_next_gyro(0.01, &[1.0, 0.0, 0.0]);
     let r = f.update_compass(0.005, 1.0).unwrap();
@@ -349,7 +353,8 @@ fn only_a_newer_announced_sample_ahead_of_the_reading_is_interpolated_towards() 
     let q0 = from_euler(0.0, 0.0, 0.0);
     let start = |announce_t: f64| {
         let mut f =
-            AttitudeFilter::with_initial_state(c, 1.0, q0, Matrix6::identity() * 1e-6).unwrap();
+            AttitudeFilter::<f64>::with_initial_state(c, 1.0, q0, Matrix6::identity() * 1e-6)
+                .unwrap();
         f.propagate(1.0, &[0.0; 3]).unwrap();
         f.set_next_gyro(announce_t, &[1.0, 0.0, 0.0]);
         f.update_compass(1.005, 0.0).unwrap();
@@ -376,7 +381,8 @@ fn gyro_vibration_jitter_enters_the_output_covariance_and_the_inclinometer_innov
         };
         let q0 = from_euler(0.0, 0.0, 0.0);
         let mut f =
-            AttitudeFilter::with_initial_state(cfg, 0.0, q0, Matrix6::identity() * 1e-4).unwrap();
+            AttitudeFilter::<f64>::with_initial_state(cfg, 0.0, q0, Matrix6::identity() * 1e-4)
+                .unwrap();
         for k in 1..=300 {
             let t = f64::from(k) / 100.0;
             let x = 0.3 * (2.0 * core::f64::consts::PI * 26.6 * t).sin();
@@ -423,8 +429,8 @@ fn a_reset_by_rejection_reports_reset_and_clears_the_streak() {
     // streak ends and the estimate takes the reading's yaw.
     let cfg = AttitudeConfig::paper();
     let q0 = from_euler(0.0, 0.0, 0.0);
-    let mut f =
-        AttitudeFilter::with_initial_state(cfg, 0.0, q0, Matrix6::identity() * 1e-6).unwrap();
+    let mut f = AttitudeFilter::<f64>::with_initial_state(cfg, 0.0, q0, Matrix6::identity() * 1e-6)
+        .unwrap();
     let yaw = core::f64::consts::FRAC_PI_2;
     let mut outcomes = Vec::new();
     for k in 1..=60 {

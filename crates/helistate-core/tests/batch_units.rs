@@ -131,7 +131,7 @@ fn an_aiding_sample_between_gyro_samples_meets_the_interpolated_rate() {
         out
     };
     let held = {
-        let mut f = AttitudeFilter::new(AttitudeConfig::paper()).unwrap();
+        let mut f = AttitudeFilter::<f64>::new(AttitudeConfig::paper()).unwrap();
         let mut out = Vec::new();
         let mut c = 1;
         for k in 0..GYRO_T.len() {

@@ -74,7 +74,7 @@ fn closed_form_matches_van_loan_from_tiny_to_large_rotation_per_step() {
 #[test]
 fn zero_rate_reduces_to_integrated_random_walk() {
     let noise = GyroNoise::new(2e-3, 5e-4).unwrap();
-    let dt = 0.02;
+    let dt = 0.02_f64;
     let (phi, qd) = error_transition(&noise, &Vector3::zeros(), dt);
     let sr2 = noise.rate_noise_density.powi(2);
     let sw2 = noise.rate_random_walk_density.powi(2);

@@ -346,10 +346,11 @@ fn a_filter_whose_covariance_overflowed_is_unhealthy() {
     use helistate_core::{AttitudeConfig, AttitudeFilter};
     let cfg = AttitudeConfig::paper();
     let q = Quat::identity();
-    let ok = AttitudeFilter::with_initial_state(cfg, 0.0, q, Matrix6::identity() * 1e-4).unwrap();
+    let ok =
+        AttitudeFilter::<f64>::with_initial_state(cfg, 0.0, q, Matrix6::identity() * 1e-4).unwrap();
     assert!(ok.is_healthy());
-    let huge =
-        AttitudeFilter::with_initial_state(cfg, 0.0, q, Matrix6::identity() * 1e308).unwrap();
+    let huge = AttitudeFilter::<f64>::with_initial_state(cfg, 0.0, q, Matrix6::identity() * 1e308)
+        .unwrap();
     assert!(!huge.is_healthy());
 }
 

@@ -14,6 +14,7 @@ use crate::rotation::{
     Quat, euler_jacobian, euler_jacobian_inverse, euler_with_jacobian, exp_local, from_euler, skew,
     to_euler, wrap_angle,
 };
+use crate::scalar::{Real, lit};
 use crate::vibration::VibrationMonitor;
 use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
 
@@ -29,20 +30,20 @@ const MIN_COS_PITCH: f64 = 1e-3;
 
 /// Error-state Kalman filter of attitude and gyro bias (docs/DESIGN.md §4).
 #[derive(Debug, Clone)]
-pub struct AttitudeFilter {
+pub struct AttitudeFilter<T: Real = f64> {
     config: AttitudeConfig,
     /// NIS thresholds of the inclinometer and compass gates.
-    gates: [f64; 2],
-    nominal: Option<NominalAttitude>,
+    gates: [T; 2],
+    nominal: Option<NominalAttitude<T>>,
     /// Covariance of `[δθ, δb]` (true minus estimate, docs/DESIGN.md §3), at `p_time`.
-    p: Matrix6<f64>,
+    p: Matrix6<T>,
     p_time: f64,
     /// Gyro intervals not yet applied to `p`: `(Σ ω̄ Δt, Σ Δt)` (see [`Self::propagate`]).
-    pending: (Vector3<f64>, f64),
+    pending: (Vector3<T>, T),
     /// Gyro samples seen before initialisation: only the latest is kept.
-    last_gyro: Option<(f64, Vector3<f64>)>,
-    pending_tilt: Option<(f64, f64, f64)>,
-    pending_yaw: Option<(f64, f64)>,
+    last_gyro: Option<(f64, Vector3<T>)>,
+    pending_tilt: Option<(f64, T, T)>,
+    pending_yaw: Option<(f64, T)>,
     last_aiding_t: [f64; 2],
     /// Time of the first rejection of the current unbroken run of rejections, per sensor.
     rejected_since: [Option<f64>; 2],
@@ -51,7 +52,7 @@ pub struct AttitudeFilter {
     last_reset: Option<(ResetKind, f64)>,
     /// Vibration jitter of the integrated gyro (with `adaptive_gyro_noise`), and the time
     /// of its last sample.
-    vibration: Option<(VibrationMonitor, f64)>,
+    vibration: Option<(VibrationMonitor<T>, f64)>,
     /// Counters of the inclinometer updates.
     pub inclinometer_counters: SensorCounters,
     /// Counters of the compass updates.
@@ -59,20 +60,28 @@ pub struct AttitudeFilter {
     last_report: UpdateReport,
 }
 
-impl AttitudeFilter {
+impl<T: Real> AttitudeFilter<T> {
     /// A filter that initialises itself from its first inclinometer and compass readings.
     pub fn new(config: AttitudeConfig) -> Result<Self> {
         config.validate()?;
         Ok(Self {
             gates: [
-                kalman::sensor_gate(config.inclinometer_gate, config.gate_probability, 2),
-                kalman::sensor_gate(config.compass_gate, config.gate_probability, 1),
+                T::of(kalman::sensor_gate(
+                    config.inclinometer_gate,
+                    config.gate_probability,
+                    2,
+                )),
+                T::of(kalman::sensor_gate(
+                    config.compass_gate,
+                    config.gate_probability,
+                    1,
+                )),
             ],
             config,
             nominal: None,
             p: Matrix6::zeros(),
             p_time: f64::NEG_INFINITY,
-            pending: (Vector3::zeros(), 0.0),
+            pending: (Vector3::zeros(), T::zero()),
             last_gyro: None,
             pending_tilt: None,
             pending_yaw: None,
@@ -98,18 +107,18 @@ impl AttitudeFilter {
     pub fn with_initial_state(
         config: AttitudeConfig,
         t0: f64,
-        q0: Quat,
-        p0: Matrix6<f64>,
+        q0: Quat<T>,
+        p0: Matrix6<T>,
     ) -> Result<Self> {
         let mut f = Self::new(config)?;
         time("t0", t0)?;
         crate::kalman::validate_covariance("p0", &p0)?;
-        f.p = 0.5 * (p0 + p0.transpose());
+        f.p = (p0 + p0.transpose()) * lit::<T>(0.5);
         f.p_time = t0;
         f.nominal = Some(NominalAttitude::new(
             t0,
             q0,
-            Vector3::from(config.initial_bias),
+            Vector3::from(crate::scalar::array3(&config.initial_bias)),
             None,
             config.integrator,
         ));
@@ -134,12 +143,12 @@ impl AttitudeFilter {
             .nominal
             .as_ref()
             .is_none_or(|n| (n.q.coords.sum() + n.bias.sum()).is_finite());
-        state_ok && (self.pending.1 != 0.0 || crate::kalman::is_healthy_covariance(&self.p))
+        state_ok && (self.pending.1 != T::zero() || crate::kalman::is_healthy_covariance(&self.p))
     }
 
     /// The measured vibration jitter of the attitude [rad²], local (body) axes, that the state
     /// does not model (zero without `adaptive_gyro_noise`; see [`crate::vibration`]).
-    pub fn vibration_jitter(&self) -> Matrix3<f64> {
+    pub fn vibration_jitter(&self) -> Matrix3<T> {
         self.vibration
             .as_ref()
             .map_or_else(Matrix3::zeros, |(m, _)| m.jitter().0)
@@ -147,7 +156,7 @@ impl AttitudeFilter {
 
     /// The covariance of the estimate's error: [`Self::covariance`] with the vibration jitter
     /// added to the attitude block.
-    pub fn output_covariance(&self) -> Matrix6<f64> {
+    pub fn output_covariance(&self) -> Matrix6<T> {
         let mut p = self.p;
         if self.vibration.is_some() {
             let mut pa = p.fixed_view_mut::<3, 3>(0, 0);
@@ -163,27 +172,27 @@ impl AttitudeFilter {
     }
 
     /// The nominal state (estimate), once initialised.
-    pub fn nominal(&self) -> Option<&NominalAttitude> {
+    pub fn nominal(&self) -> Option<&NominalAttitude<T>> {
         self.nominal.as_ref()
     }
 
     /// Estimated attitude, body → NED.
-    pub fn quaternion(&self) -> Option<Quat> {
+    pub fn quaternion(&self) -> Option<Quat<T>> {
         self.nominal.map(|n| n.q)
     }
 
     /// Estimated 3-2-1 Euler angles `[roll, pitch, yaw]` [rad].
-    pub fn euler(&self) -> Option<[f64; 3]> {
+    pub fn euler(&self) -> Option<[T; 3]> {
         self.nominal.map(|n| to_euler(&n.q))
     }
 
     /// Estimated gyro bias [rad/s].
-    pub fn gyro_bias(&self) -> Option<Vector3<f64>> {
+    pub fn gyro_bias(&self) -> Option<Vector3<T>> {
         self.nominal.map(|n| n.bias)
     }
 
     /// Covariance of `[δθ, δb]` (zero before initialisation), at [`Self::covariance_time`].
-    pub fn covariance(&self) -> &Matrix6<f64> {
+    pub fn covariance(&self) -> &Matrix6<T> {
         &self.p
     }
 
@@ -197,10 +206,10 @@ impl AttitudeFilter {
     /// `P ← Φ P Φᵀ + Q_d` over their total length at their mean rate (paper eq. 10).
     pub fn flush_covariance(&mut self) {
         let (omega_dt, dt) = self.pending;
-        if dt > 0.0 {
+        if dt > T::zero() {
             propagate_covariance(&self.config.gyro, &mut self.p, &(omega_dt / dt), dt);
         }
-        self.pending = (Vector3::zeros(), 0.0);
+        self.pending = (Vector3::zeros(), T::zero());
         if let Some(n) = self.nominal {
             self.p_time = n.t;
         }
@@ -214,7 +223,7 @@ impl AttitudeFilter {
     /// Announces the next gyro sample so that aiding samples stamped before it are met by
     /// interpolating the rate (batch runs, which know the future); no effect before
     /// initialisation.
-    pub fn set_next_gyro(&mut self, t: f64, gyro: &[f64; 3]) {
+    pub fn set_next_gyro(&mut self, t: f64, gyro: &[T; 3]) {
         if let Some(n) = self.nominal.as_mut() {
             n.set_next_gyro(t, gyro);
         }
@@ -239,16 +248,16 @@ impl AttitudeFilter {
     /// not propagated across the gap (no rate is assumed for it); its covariance becomes
     /// uninformative (π² rad² per axis, uncorrelated with the bias) until the next inclinometer
     /// and compass readings re-initialise it, which is reported as a [`ResetKind::ImuGap`].
-    pub fn restart_after_gap(&mut self, t: f64, gyro: &[f64; 3]) -> Result<()> {
+    pub fn restart_after_gap(&mut self, t: f64, gyro: &[T; 3]) -> Result<()> {
         finite("gyro.t", t)?;
         finite3("gyro", gyro)?;
         let Some(nominal) = self.nominal.as_mut() else {
             return self.propagate(t, gyro);
         };
         nominal.skip_to(t, gyro);
-        self.pending = (Vector3::zeros(), 0.0);
+        self.pending = (Vector3::zeros(), T::zero());
         self.p_time = t;
-        let pi2 = core::f64::consts::PI * core::f64::consts::PI;
+        let pi2 = T::pi() * T::pi();
         let bias = self.p.fixed_view::<3, 3>(3, 3).into_owned();
         self.p = Matrix6::zeros();
         self.p
@@ -265,9 +274,14 @@ impl AttitudeFilter {
     ///
     /// Nominal state by paper eqs. 8–9; covariance `P = Φ P Φᵀ + Q_d` (paper eq. 10) with the
     /// closed-form `Φ`, `Q_d` of [`crate::gyro::error_transition`].
-    pub fn propagate(&mut self, t: f64, gyro: &[f64; 3]) -> Result<()> {
+    pub fn propagate(&mut self, t: f64, gyro: &[T; 3]) -> Result<()> {
         time("gyro.t", t)?;
-        within_limit("gyro", gyro, self.config.max_gyro_rate, "max_gyro_rate")?;
+        within_limit(
+            "gyro",
+            gyro,
+            T::of(self.config.max_gyro_rate),
+            "max_gyro_rate",
+        )?;
         let Some(nominal) = self.nominal.as_mut() else {
             if let Some((t_prev, _)) = self.last_gyro {
                 time_after("gyro.t", t, t_prev)?;
@@ -277,7 +291,7 @@ impl AttitudeFilter {
         };
         let (omega, dt) = nominal.integrate_gyro(t, gyro)?;
         if let Some((monitor, t_last)) = self.vibration.as_mut() {
-            monitor.update(&Vector3::from(*gyro), t - *t_last);
+            monitor.update(&Vector3::from(*gyro), T::of(t - *t_last));
             *t_last = t;
         }
         // The covariance steps over intervals of at least ¾ of `covariance_period` (PX4 EKF2
@@ -285,7 +299,7 @@ impl AttitudeFilter {
         // 200 Hz. Φ and Q_d over the sum at the mean rate are exact for a constant rate.
         self.pending.0 += omega * dt;
         self.pending.1 += dt;
-        if self.pending.1 >= 0.75 * self.config.covariance_period {
+        if self.pending.1 >= T::of(0.75 * self.config.covariance_period) {
             self.flush_covariance();
         }
         Ok(())
@@ -304,26 +318,26 @@ impl AttitudeFilter {
     }
 
     /// Inclinometer update with roll and pitch [rad] measured at `t` (stacked, 2 dof).
-    pub fn update_inclinometers(&mut self, t: f64, roll: f64, pitch: f64) -> Result<UpdateReport> {
+    pub fn update_inclinometers(&mut self, t: f64, roll: T, pitch: T) -> Result<UpdateReport> {
         self.aiding_time(Aiding::Inclinometer, "inclinometer.t", t)?;
-        finite("inclinometer.roll", roll)?;
-        finite("inclinometer.pitch", pitch)?;
+        finite("inclinometer.roll", roll.to_f64())?;
+        finite("inclinometer.pitch", pitch.to_f64())?;
         if self.nominal.is_none() || self.awaiting_aiding {
             self.pending_tilt = Some((t, roll, pitch));
             return Ok(self.try_initialise(Aiding::Inclinometer, 2));
         }
-        let s = self.config.inclinometer_sigma;
+        let s = T::of(self.config.inclinometer_sigma);
         let report = self.update_euler::<2>(Aiding::Inclinometer, t, [0, 1], [roll, pitch], [s, s]);
         Ok(self.recovery(Aiding::Inclinometer, t, &[roll, pitch], report))
     }
 
     /// Roll-only inclinometer update [rad] (1 dof).
-    pub fn update_roll(&mut self, t: f64, roll: f64) -> Result<UpdateReport> {
+    pub fn update_roll(&mut self, t: f64, roll: T) -> Result<UpdateReport> {
         self.single_tilt(t, 0, roll, "inclinometer.roll")
     }
 
     /// Pitch-only inclinometer update [rad] (1 dof).
-    pub fn update_pitch(&mut self, t: f64, pitch: f64) -> Result<UpdateReport> {
+    pub fn update_pitch(&mut self, t: f64, pitch: T) -> Result<UpdateReport> {
         self.single_tilt(t, 1, pitch, "inclinometer.pitch")
     }
 
@@ -331,30 +345,30 @@ impl AttitudeFilter {
         &mut self,
         t: f64,
         axis: usize,
-        z: f64,
+        z: T,
         field: &'static str,
     ) -> Result<UpdateReport> {
         self.aiding_time(Aiding::Inclinometer, "inclinometer.t", t)?;
-        finite(field, z)?;
+        finite(field, z.to_f64())?;
         if self.nominal.is_none() {
             self.inclinometer_counters
                 .count(UpdateOutcome::NotInitialised);
             self.last_report = UpdateReport::unprocessed(UpdateOutcome::NotInitialised, 1);
             return Ok(self.last_report);
         }
-        let s = self.config.inclinometer_sigma;
+        let s = T::of(self.config.inclinometer_sigma);
         Ok(self.update_euler::<1>(Aiding::Inclinometer, t, [axis], [z], [s]))
     }
 
     /// Compass update with heading `yaw` [rad] measured at `t` (1 dof).
-    pub fn update_compass(&mut self, t: f64, yaw: f64) -> Result<UpdateReport> {
+    pub fn update_compass(&mut self, t: f64, yaw: T) -> Result<UpdateReport> {
         self.aiding_time(Aiding::Compass, "compass.t", t)?;
-        finite("compass.yaw", yaw)?;
+        finite("compass.yaw", yaw.to_f64())?;
         if self.nominal.is_none() || self.awaiting_aiding {
             self.pending_yaw = Some((t, yaw));
             return Ok(self.try_initialise(Aiding::Compass, 1));
         }
-        let s = self.config.compass_sigma;
+        let s = T::of(self.config.compass_sigma);
         let report = self.update_euler::<1>(Aiding::Compass, t, [2], [yaw], [s]);
         Ok(self.recovery(Aiding::Compass, t, &[yaw], report))
     }
@@ -363,13 +377,7 @@ impl AttitudeFilter {
     /// resets the angles it measures to this reading (PX4 EKF2 resets yaw to the magnetometer
     /// in the same situation; a tilt gone wrong, e.g. after a corrupt gyro sample, would
     /// otherwise never be corrected again).
-    fn recovery(
-        &mut self,
-        sensor: Aiding,
-        t: f64,
-        z: &[f64],
-        report: UpdateReport,
-    ) -> UpdateReport {
+    fn recovery(&mut self, sensor: Aiding, t: f64, z: &[T], report: UpdateReport) -> UpdateReport {
         let (timeout, kind) = match sensor {
             Aiding::Compass => (
                 self.config.compass_reset_timeout,
@@ -401,7 +409,7 @@ impl AttitudeFilter {
     /// its sensor's variance with its correlations to everything else removed: in Euler
     /// coordinates `e = W δθ`, those rows and columns of `W P Wᵀ` (and of `W P_θb`) are
     /// replaced, then mapped back with `W⁻¹`.
-    fn reset_angles(&mut self, set: &[(usize, f64)]) {
+    fn reset_angles(&mut self, set: &[(usize, T)]) {
         if let Some(nominal) = self.nominal.as_mut() {
             reset_euler_angles(&self.config, &mut nominal.q, &mut self.p, set);
         }
@@ -438,9 +446,10 @@ impl AttitudeFilter {
             self.last_report = UpdateReport::unprocessed(UpdateOutcome::NotInitialised, dof);
             return self.last_report;
         };
-        let bias = self
-            .nominal
-            .map_or_else(|| Vector3::from(self.config.initial_bias), |n| n.bias);
+        let bias = self.nominal.map_or_else(
+            || Vector3::from(crate::scalar::array3(&self.config.initial_bias)),
+            |n| n.bias,
+        );
         let held = self
             .nominal
             .and_then(|n| n.last_gyro())
@@ -473,7 +482,7 @@ impl AttitudeFilter {
         };
         self.p = p;
         self.p_time = t0;
-        self.pending = (Vector3::zeros(), 0.0);
+        self.pending = (Vector3::zeros(), T::zero());
         self.pending_tilt = None;
         self.pending_yaw = None;
         self.counters(sensor).count(outcome);
@@ -490,8 +499,8 @@ impl AttitudeFilter {
         sensor: Aiding,
         t: f64,
         axes: [usize; M],
-        z: [f64; M],
-        sigma: [f64; M],
+        z: [T; M],
+        sigma: [T; M],
     ) -> UpdateReport {
         let Some(nominal) = self.nominal.as_mut() else {
             return UpdateReport::unprocessed(UpdateOutcome::NotInitialised, M as u8);
@@ -506,13 +515,13 @@ impl AttitudeFilter {
         };
 
         let (euler, cos_pitch, w) = euler_with_jacobian(&nominal.q);
-        let report = if cos_pitch < MIN_COS_PITCH {
+        let report = if cos_pitch < lit(MIN_COS_PITCH) {
             UpdateReport::unprocessed(UpdateOutcome::Singular, M as u8)
         } else {
             // H = [W rows, 0]: the bias columns are zero.
-            let mut h = SMatrix::<f64, M, 3>::zeros();
-            let mut y = SVector::<f64, M>::zeros();
-            let mut r = SVector::<f64, M>::zeros();
+            let mut h = SMatrix::<T, M, 3>::zeros();
+            let mut y = SVector::<T, M>::zeros();
+            let mut r = SVector::<T, M>::zeros();
             for (i, &axis) in axes.iter().enumerate() {
                 for j in 0..3 {
                     h[(i, j)] = w[(axis, j)];
@@ -551,18 +560,18 @@ impl AttitudeFilter {
 /// reading `(t, yaw)`: the older carried forward to the newer one's time with the Euler rates
 /// `ė = W ω` of the latest bias-corrected gyro rate `held`, so a vehicle that is already
 /// turning starts without the lag between them. Returns that time and the attitude.
-pub(crate) fn initial_attitude(
-    (t_tilt, roll, pitch): (f64, f64, f64),
-    (t_yaw, yaw): (f64, f64),
-    held: Option<Vector3<f64>>,
-) -> (f64, Quat) {
+pub(crate) fn initial_attitude<T: Real>(
+    (t_tilt, roll, pitch): (f64, T, T),
+    (t_yaw, yaw): (f64, T),
+    held: Option<Vector3<T>>,
+) -> (f64, Quat<T>) {
     let t0 = t_tilt.max(t_yaw);
     let mut euler = Vector3::new(roll, pitch, yaw);
     if let Some(omega) = held {
         let rates = euler_jacobian(roll, pitch) * omega;
         for axis in 0..3 {
             let t_axis = if axis < 2 { t_tilt } else { t_yaw };
-            euler[axis] += rates[axis] * (t0 - t_axis);
+            euler[axis] += rates[axis] * T::of(t0 - t_axis);
         }
     }
     (t0, from_euler(euler[0], euler[1], euler[2]))
@@ -573,11 +582,11 @@ pub(crate) fn initial_attitude(
 /// of an error state whose first three components are `δθ`: in Euler coordinates `e = W δθ`
 /// those rows and columns of `E P Eᵀ` (`E = blockdiag(W, I)`) are replaced, then mapped back
 /// with `W⁻¹`.
-pub(crate) fn reset_euler_angles<const N: usize>(
+pub(crate) fn reset_euler_angles<const N: usize, T: Real>(
     config: &AttitudeConfig,
-    q: &mut Quat,
-    p: &mut SMatrix<f64, N, N>,
-    set: &[(usize, f64)],
+    q: &mut Quat<T>,
+    p: &mut SMatrix<T, N, N>,
+    set: &[(usize, T)],
 ) {
     let mut euler = to_euler(q);
     for &(axis, value) in set {
@@ -586,38 +595,38 @@ pub(crate) fn reset_euler_angles<const N: usize>(
     *q = from_euler(euler[0], euler[1], euler[2]);
     let w = euler_jacobian(euler[0], euler[1]);
     let wi = euler_jacobian_inverse(euler[0], euler[1]);
-    let mut e = SMatrix::<f64, N, N>::identity();
+    let mut e = SMatrix::<T, N, N>::identity();
     e.fixed_view_mut::<3, 3>(0, 0).copy_from(&w);
     let mut pe = e * *p * e.transpose();
     for &(axis, _) in set {
         for j in 0..N {
-            pe[(axis, j)] = 0.0;
-            pe[(j, axis)] = 0.0;
+            pe[(axis, j)] = T::zero();
+            pe[(j, axis)] = T::zero();
         }
         let s = if axis == 2 {
             config.compass_sigma
         } else {
             config.inclinometer_sigma
         };
-        pe[(axis, axis)] = s * s;
+        pe[(axis, axis)] = T::of(s * s);
     }
-    let mut ei = SMatrix::<f64, N, N>::identity();
+    let mut ei = SMatrix::<T, N, N>::identity();
     ei.fixed_view_mut::<3, 3>(0, 0).copy_from(&wi);
     let back = ei * pe * ei.transpose();
-    *p = 0.5 * (back + back.transpose());
+    *p = (back + back.transpose()) * lit::<T>(0.5);
 }
 
 /// The covariance of `[δθ, δb]` of a filter started at attitude `q0` from one inclinometer and
 /// one compass reading: their noise mapped through the inverse Euler-rate matrix,
 /// `P_θ = W⁻¹ diag(σ_i², σ_i², σ_c²) W⁻ᵀ` at `q0`'s roll and pitch, so the initial error is
 /// exactly as uncertain as the readings; the bias block is `initial_bias_sigma² I`.
-pub fn initial_covariance(config: &AttitudeConfig, q0: &Quat) -> Matrix6<f64> {
+pub fn initial_covariance<T: Real>(config: &AttitudeConfig, q0: &Quat<T>) -> Matrix6<T> {
     let [roll, pitch, _] = to_euler(q0);
     let wi = euler_jacobian_inverse(roll, pitch);
-    let si = config.inclinometer_sigma;
-    let sc = config.compass_sigma;
+    let si = T::of(config.inclinometer_sigma);
+    let sc = T::of(config.compass_sigma);
     let r = Matrix3::from_diagonal(&Vector3::new(si * si, si * si, sc * sc));
-    let sb = config.initial_bias_sigma;
+    let sb = T::of(config.initial_bias_sigma);
     let mut p = Matrix6::zeros();
     p.fixed_view_mut::<3, 3>(0, 0)
         .copy_from(&(wi * r * wi.transpose()));
@@ -627,25 +636,25 @@ pub fn initial_covariance(config: &AttitudeConfig, q0: &Quat) -> Matrix6<f64> {
 }
 
 /// `P ← Φ P Φᵀ + Q_d` over `dt` at mean rate `omega` (paper eq. 10), kept exactly symmetric.
-fn propagate_covariance(gyro: &GyroNoise, p: &mut Matrix6<f64>, omega: &Vector3<f64>, dt: f64) {
-    if dt > 0.0 {
+fn propagate_covariance<T: Real>(gyro: &GyroNoise, p: &mut Matrix6<T>, omega: &Vector3<T>, dt: T) {
+    if dt > T::zero() {
         crate::gyro::propagate_covariance(p, &transition_blocks(gyro, omega, dt));
     }
 }
 
 /// Injects the error estimate into the nominal state and resets it (Solà 2017, eqs. 282–287):
 /// `q ← q ⊗ δq(δθ)`, `b ← b + δb`, `P ← G P Gᵀ` with `G = blkdiag(I − ½[δθ×], I)`.
-fn inject(nominal: &mut NominalAttitude, p: &mut Matrix6<f64>, dx: &Vector6<f64>) {
+fn inject<T: Real>(nominal: &mut NominalAttitude<T>, p: &mut Matrix6<T>, dx: &Vector6<T>) {
     let dtheta = dx.fixed_rows::<3>(0).into_owned();
     nominal.q = Quat::new_normalize(*(nominal.q * exp_local(&dtheta)).quaternion());
     nominal.bias += dx.fixed_rows::<3>(3);
     // G is block diagonal with an identity bias block: only the attitude rows and columns
     // change, `A ← G_θ A G_θᵀ`, `B ← G_θ B`.
-    let g = Matrix3::identity() - 0.5 * skew(&dtheta);
+    let g = Matrix3::identity() - skew(&dtheta) * lit::<T>(0.5);
     let a = g * p.fixed_view::<3, 3>(0, 0) * g.transpose();
     let b = g * p.fixed_view::<3, 3>(0, 3);
     p.fixed_view_mut::<3, 3>(0, 0)
-        .copy_from(&(0.5 * (a + a.transpose())));
+        .copy_from(&((a + a.transpose()) * lit::<T>(0.5)));
     p.fixed_view_mut::<3, 3>(0, 3).copy_from(&b);
     p.fixed_view_mut::<3, 3>(3, 0).copy_from(&b.transpose());
 }

@@ -719,7 +719,7 @@ fn propagate_covariance<const N: usize>(
         propagate_kronecker(layout, driving, p, dt, factors);
         return;
     }
-    let (phi, q) = error_transition::<N>(layout, driving, r, dt);
+    let (phi, q) = error_transition::<N, _>(layout, driving, r, dt);
     let next = phi * *p * phi.transpose() + q;
     *p = 0.5 * (next + next.transpose());
 }

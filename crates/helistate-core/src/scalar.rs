@@ -1,0 +1,162 @@
+//! The scalar the filters compute in: `f64` (the default everywhere) or `f32`, for the
+//! single-precision FPUs of autopilot microcontrollers (Cortex-M4F).
+//!
+//! Configurations, validation and time stamps stay `f64` whatever the scalar: they are read
+//! once, or need the range (a stamp of 10⁴ s has a 1 ms ulp in `f32`). States, covariances,
+//! samples and the arithmetic of every step are `T`. Transcendental functions go through
+//! `libm` for both types, so that a host run and a firmware run of the same scalar compute
+//! the same numbers (the standard library's would differ in the last bit between platforms).
+
+use nalgebra::RealField;
+
+/// A floating-point type the filters run in: implemented for `f32` and `f64`.
+pub trait Real: RealField + Copy + Default {
+    /// `x` rounded to this type: constants and configuration values.
+    fn of(x: f64) -> Self;
+    /// The value widened to `f64` (exact).
+    fn to_f64(self) -> f64;
+    /// Machine epsilon of this type.
+    fn epsilon() -> Self;
+    /// Smallest positive normal value of this type.
+    fn min_positive() -> Self;
+    /// Square root (`libm`).
+    fn libm_sqrt(self) -> Self;
+    /// Sine and cosine (`libm`).
+    fn libm_sin_cos(self) -> (Self, Self);
+    /// Four-quadrant arctangent of `self / x` (`libm`).
+    fn libm_atan2(self, x: Self) -> Self;
+    /// Arcsine (`libm`).
+    fn libm_asin(self) -> Self;
+    /// `eˣ` (`libm`).
+    fn libm_exp(self) -> Self;
+    /// `eˣ − 1`, accurate near 0 (`libm`).
+    fn libm_exp_m1(self) -> Self;
+    /// IEEE remainder of `self / y` (`libm`).
+    fn libm_remainder(self, y: Self) -> Self;
+}
+
+macro_rules! real {
+    ($t:ty, $sqrt:ident, $sincos:ident, $atan2:ident, $asin:ident, $exp:ident, $expm1:ident, $rem:ident) => {
+        impl Real for $t {
+            #[inline(always)]
+            fn of(x: f64) -> Self {
+                x as $t
+            }
+            #[inline(always)]
+            fn to_f64(self) -> f64 {
+                f64::from(self)
+            }
+            #[inline(always)]
+            fn epsilon() -> Self {
+                <$t>::EPSILON
+            }
+            #[inline(always)]
+            fn min_positive() -> Self {
+                <$t>::MIN_POSITIVE
+            }
+            #[inline(always)]
+            fn libm_sqrt(self) -> Self {
+                libm::$sqrt(self)
+            }
+            #[inline(always)]
+            fn libm_sin_cos(self) -> (Self, Self) {
+                libm::$sincos(self)
+            }
+            #[inline(always)]
+            fn libm_atan2(self, x: Self) -> Self {
+                libm::$atan2(self, x)
+            }
+            #[inline(always)]
+            fn libm_asin(self) -> Self {
+                libm::$asin(self)
+            }
+            #[inline(always)]
+            fn libm_exp(self) -> Self {
+                libm::$exp(self)
+            }
+            #[inline(always)]
+            fn libm_exp_m1(self) -> Self {
+                libm::$expm1(self)
+            }
+            #[inline(always)]
+            fn libm_remainder(self, y: Self) -> Self {
+                libm::$rem(self, y)
+            }
+        }
+    };
+}
+
+real!(f64, sqrt, sincos, atan2, asin, exp, expm1, remainder);
+real!(f32, sqrtf, sincosf, atan2f, asinf, expf, expm1f, remainderf);
+
+/// `x` in the scalar `T`: shorthand for [`Real::of`] in formulas.
+#[inline(always)]
+pub fn lit<T: Real>(x: f64) -> T {
+    T::of(x)
+}
+
+/// Square root (`libm`).
+#[inline(always)]
+pub fn sqrt<T: Real>(x: T) -> T {
+    x.libm_sqrt()
+}
+
+/// `(sin x, cos x)` (`libm`).
+#[inline(always)]
+pub fn sincos<T: Real>(x: T) -> (T, T) {
+    x.libm_sin_cos()
+}
+
+/// Sine (`libm`).
+#[inline(always)]
+pub fn sin<T: Real>(x: T) -> T {
+    x.libm_sin_cos().0
+}
+
+/// Cosine (`libm`).
+#[inline(always)]
+pub fn cos<T: Real>(x: T) -> T {
+    x.libm_sin_cos().1
+}
+
+/// Four-quadrant arctangent of `y / x` (`libm`).
+#[inline(always)]
+pub fn atan2<T: Real>(y: T, x: T) -> T {
+    y.libm_atan2(x)
+}
+
+/// Arcsine (`libm`).
+#[inline(always)]
+pub fn asin<T: Real>(x: T) -> T {
+    x.libm_asin()
+}
+
+/// `eˣ` (`libm`).
+#[inline(always)]
+pub fn exp<T: Real>(x: T) -> T {
+    x.libm_exp()
+}
+
+/// `eˣ − 1` (`libm`).
+#[inline(always)]
+pub fn expm1<T: Real>(x: T) -> T {
+    x.libm_exp_m1()
+}
+
+/// IEEE remainder of `x / y` (`libm`).
+#[inline(always)]
+pub fn remainder<T: Real>(x: T, y: T) -> T {
+    x.libm_remainder(y)
+}
+
+/// `f64` samples as `T` (rounded).
+#[inline(always)]
+pub fn array3<T: Real>(a: &[f64; 3]) -> [T; 3] {
+    [T::of(a[0]), T::of(a[1]), T::of(a[2])]
+}
+
+/// `T` values widened to `f64`.
+#[inline(always)]
+pub fn widen3<T: Real>(a: &[T; 3]) -> [f64; 3] {
+    [a[0].to_f64(), a[1].to_f64(), a[2].to_f64()]
+}
