@@ -12,6 +12,12 @@ pub const STANDARD_GRAVITY: f64 = 9.806_65;
 /// Gravity in NED [m/s²].
 pub const GRAVITY_NED: Vector3<f64> = Vector3::new(0.0, 0.0, STANDARD_GRAVITY);
 
+/// [`GRAVITY_NED`] in the scalar `T`.
+#[inline(always)]
+pub fn gravity_ned<T: crate::scalar::Real>() -> Vector3<T> {
+    Vector3::new(T::zero(), T::zero(), T::of(STANDARD_GRAVITY))
+}
+
 const DEG: f64 = core::f64::consts::PI / 180.0;
 
 /// σr, gyro rate white-noise density: 0.009 °/s/√Hz, in rad/s/√Hz.

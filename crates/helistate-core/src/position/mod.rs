@@ -10,12 +10,13 @@ pub mod config;
 pub mod nominal;
 
 pub use config::{PositionConfig, VelocitySource};
-pub use nominal::{GRAVITY_NED, Kinematics, NominalPosition};
+pub use nominal::{GRAVITY_NED, Kinematics, NominalPosition, gravity_ned};
 
 use crate::accel::{CouplingFactors, Driving, Layout, error_transition, propagate_kronecker};
 use crate::error::{Error, ErrorKind, Result, finite, finite3, time, time_after, within_limit};
 use crate::kalman::{self, ResetKind, SensorCounters, UpdateOutcome, UpdateReport, sensor_gate};
 use crate::rotation::{Quat, skew};
+use crate::scalar::{Real, lit, sqrt};
 use crate::vibration::VibrationMonitor;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
@@ -34,11 +35,11 @@ const MAX_PAIRING: f64 = 0.1;
 pub const UNKNOWN_VELOCITY_SIGMA: f64 = 100.0;
 
 /// A starting state built from aiding: position, velocity, their covariance blocks.
-struct Start {
-    position: Vector3<f64>,
-    velocity: Vector3<f64>,
-    p_vv: Matrix3<f64>,
-    p_rv: Matrix3<f64>,
+struct Start<T: Real = f64> {
+    position: Vector3<T>,
+    velocity: Vector3<T>,
+    p_vv: Matrix3<T>,
+    p_rv: Matrix3<T>,
 }
 
 /// Default standard deviation per sample of the acceleration error of a clipped accelerometer axis
@@ -56,23 +57,23 @@ pub const CLIP_PERSISTENCE: f64 = 0.5;
 
 /// Position filter with `N` error states (6 or 9; see the module docs).
 #[derive(Debug, Clone)]
-pub struct PositionFilter<const N: usize> {
+pub struct PositionFilter<const N: usize, T: Real = f64> {
     config: PositionConfig,
     /// NIS thresholds of the GPS position and velocity gates.
-    gates: [f64; 2],
-    nominal: Option<NominalPosition>,
-    p: SMatrix<f64, N, N>,
+    gates: [T; 2],
+    nominal: Option<NominalPosition<T>>,
+    p: SMatrix<T, N, N>,
     /// Last accelerometer sample before initialisation: time and NED acceleration.
-    pending_accel: Option<(f64, Vector3<f64>)>,
+    pending_accel: Option<(f64, Vector3<T>)>,
     last_gps_t: [f64; 2],
     layout: Layout,
     /// Noise of the latest step, held over extrapolations.
-    driving: Driving,
+    driving: Driving<T>,
     /// Coupling-block transition factors of the last step length (IMU steps repeat).
-    factors: Option<CouplingFactors>,
+    factors: Option<CouplingFactors<T>>,
     /// Accelerometer time not yet applied to the covariance, and the rotation to apply it
     /// with (see [`Self::propagate`]).
-    pending_dt: f64,
+    pending_dt: T,
     /// Accelerometer samples in `pending_dt`, and the body axes that clipped in it.
     pending_samples: u32,
     pending_clipped: u8,
@@ -80,20 +81,20 @@ pub struct PositionFilter<const N: usize> {
     clipped_since_update: u8,
     /// Per body axis: clipped samples per second (averaged over [`CLIP_RATE_TIME`]) and the
     /// magnitude of the last clipped reading, the sensor's range.
-    clip_rate: Vector3<f64>,
-    clip_level: Vector3<f64>,
+    clip_rate: Vector3<T>,
+    clip_level: Vector3<T>,
     /// Vibration jitter of the integrated accelerometer (with `adaptive_accel_noise`), and
     /// the time of its last sample.
-    vibration: Option<(VibrationMonitor, f64)>,
+    vibration: Option<(VibrationMonitor<T>, f64)>,
     /// Specific force low-passed at `vibration_cutoff` and the time of its last sample: the
     /// attitude coupling's `[f×]`. A rotor line's instantaneous force times the tilt error
     /// averages out within its period; counting its peaks would inflate the coupling noise
     /// (by (1 + A/g)², 25× with 40 m/s² of 1/rev).
-    mean_force: Option<(Vector3<f64>, f64)>,
-    rotation: Matrix3<f64>,
+    mean_force: Option<(Vector3<T>, f64)>,
+    rotation: Matrix3<T>,
     /// Latest GPS position fix and latest GPS velocity (time, value), whatever their outcome.
-    last_fix: Option<(f64, Vector3<f64>)>,
-    last_velocity: Option<(f64, Vector3<f64>)>,
+    last_fix: Option<(f64, Vector3<T>)>,
+    last_velocity: Option<(f64, Vector3<T>)>,
     /// Time of the first GPS rejection of the current unbroken run of rejections.
     gps_rejected_since: Option<f64>,
     /// After an IMU gap or a yaw reset: the next GPS fix resets position and velocity, for
@@ -107,7 +108,7 @@ pub struct PositionFilter<const N: usize> {
     last_report: UpdateReport,
 }
 
-impl<const N: usize> PositionFilter<N> {
+impl<const N: usize, T: Real> PositionFilter<N, T> {
     const VALID_N: () = assert!(N == 6 || N == 9, "PositionFilter has 6 or 9 states");
 
     /// A filter that initialises itself from its first GPS position fix.
@@ -125,8 +126,12 @@ impl<const N: usize> PositionFilter<N> {
         }
         Ok(Self {
             gates: [
-                sensor_gate(config.gps_gate, config.gate_probability, 3),
-                sensor_gate(config.gps_velocity_gate, config.gate_probability, 3),
+                T::of(sensor_gate(config.gps_gate, config.gate_probability, 3)),
+                T::of(sensor_gate(
+                    config.gps_velocity_gate,
+                    config.gate_probability,
+                    3,
+                )),
             ],
             config,
             nominal: None,
@@ -135,7 +140,7 @@ impl<const N: usize> PositionFilter<N> {
             last_gps_t: [f64::NEG_INFINITY; 2],
             layout: config.layout(),
             factors: None,
-            pending_dt: 0.0,
+            pending_dt: T::zero(),
             pending_samples: 0,
             pending_clipped: 0,
             clipped_since_update: 0,
@@ -149,9 +154,10 @@ impl<const N: usize> PositionFilter<N> {
             rotation: Matrix3::identity(),
             driving: Driving {
                 accel_psd: Matrix3::identity()
-                    * (config.accel_noise_density * config.accel_noise_density),
-                bias_psd: config.accel_bias_random_walk_density
-                    * config.accel_bias_random_walk_density,
+                    * T::of(config.accel_noise_density * config.accel_noise_density),
+                bias_psd: T::of(
+                    config.accel_bias_random_walk_density * config.accel_bias_random_walk_density,
+                ),
                 coupling: None,
             },
             last_fix: None,
@@ -184,31 +190,31 @@ impl<const N: usize> PositionFilter<N> {
                 .sum()
                 .is_finite()
         });
-        state_ok && (self.pending_dt != 0.0 || crate::kalman::is_healthy_covariance(&self.p))
+        state_ok && (self.pending_dt != T::zero() || crate::kalman::is_healthy_covariance(&self.p))
     }
 
     /// The nominal state (estimate), once initialised.
-    pub fn nominal(&self) -> Option<&NominalPosition> {
+    pub fn nominal(&self) -> Option<&NominalPosition<T>> {
         self.nominal.as_ref()
     }
 
     /// The attitude estimate the last accelerometer sample was rotated with has been
     /// corrected by `dr` (NED frame): see [`NominalPosition::rotate_held_acceleration`].
-    pub fn attitude_corrected(&mut self, dr: &Quat) {
+    pub fn attitude_corrected(&mut self, dr: &Quat<T>) {
         if let Some(n) = self.nominal.as_mut() {
             n.rotate_held_acceleration(dr);
         }
     }
 
     /// Covariance of the error state `[δr, δu(, δb_a)]`.
-    pub fn covariance(&self) -> &SMatrix<f64, N, N> {
+    pub fn covariance(&self) -> &SMatrix<T, N, N> {
         &self.p
     }
 
     /// The measured vibration jitter of velocity and position [(m/s)², m²], NED, that the
     /// state does not model (zero without `adaptive_accel_noise`; see
     /// [`crate::vibration`]).
-    pub fn vibration_jitter(&self) -> (Matrix3<f64>, Matrix3<f64>) {
+    pub fn vibration_jitter(&self) -> (Matrix3<T>, Matrix3<T>) {
         match &self.vibration {
             Some((m, _)) => m.jitter_ned(&self.rotation),
             None => (Matrix3::zeros(), Matrix3::zeros()),
@@ -217,7 +223,7 @@ impl<const N: usize> PositionFilter<N> {
 
     /// The covariance of the estimate's error: [`Self::covariance`] with the vibration jitter
     /// added to the position and velocity blocks.
-    pub fn output_covariance(&self) -> SMatrix<f64, N, N> {
+    pub fn output_covariance(&self) -> SMatrix<T, N, N> {
         let mut p = self.p;
         if self.vibration.is_some() {
             let (v, r) = self.vibration_jitter();
@@ -263,24 +269,24 @@ impl<const N: usize> PositionFilter<N> {
     /// velocity variance grows by (1 g × gap)² and the position variance by what that
     /// velocity and the old one cover in the gap, until the next GPS resets both
     /// ([`ResetKind::ImuGap`]).
-    pub fn restart_after_gap(&mut self, t: f64, accel: &[f64; 3], q: &Quat) -> Result<()> {
+    pub fn restart_after_gap(&mut self, t: f64, accel: &[T; 3], q: &Quat<T>) -> Result<()> {
         finite("accel.t", t)?;
         finite3("accel", accel)?;
         let Some(nominal) = self.nominal.as_mut() else {
             let p_theta = Matrix3::zeros();
             return self.propagate(t, accel, q, &p_theta);
         };
-        let gap = (t - nominal.t).max(0.0);
+        let gap = T::of((t - nominal.t).max(0.0));
         nominal.skip_to(t, &Vector3::from(*accel), q);
-        self.pending_dt = 0.0;
-        let g = crate::paper::STANDARD_GRAVITY;
+        self.pending_dt = T::zero();
+        let g = lit::<T>(crate::paper::STANDARD_GRAVITY);
         for i in 0..3 {
-            let sv = libm::sqrt(self.p[(i + 3, i + 3)]);
-            let sr = libm::sqrt(self.p[(i, i)]) + sv * gap + 0.5 * g * gap * gap;
+            let sv = sqrt(self.p[(i + 3, i + 3)]);
+            let sr = sqrt(self.p[(i, i)]) + sv * gap + lit::<T>(0.5) * g * gap * gap;
             for j in 0..N {
                 for k in [i, i + 3] {
-                    self.p[(k, j)] = 0.0;
-                    self.p[(j, k)] = 0.0;
+                    self.p[(k, j)] = T::zero();
+                    self.p[(j, k)] = T::zero();
                 }
             }
             self.p[(i, i)] = sr * sr;
@@ -296,9 +302,9 @@ impl<const N: usize> PositionFilter<N> {
     pub fn propagate(
         &mut self,
         t: f64,
-        accel: &[f64; 3],
-        q: &Quat,
-        attitude_covariance: &Matrix3<f64>,
+        accel: &[T; 3],
+        q: &Quat<T>,
+        attitude_covariance: &Matrix3<T>,
     ) -> Result<()> {
         self.propagate_clipped(t, accel, 0, q, attitude_covariance)
     }
@@ -310,16 +316,16 @@ impl<const N: usize> PositionFilter<N> {
     pub fn propagate_clipped(
         &mut self,
         t: f64,
-        accel: &[f64; 3],
+        accel: &[T; 3],
         clipped: u8,
-        q: &Quat,
-        attitude_covariance: &Matrix3<f64>,
+        q: &Quat<T>,
+        attitude_covariance: &Matrix3<T>,
     ) -> Result<()> {
         time("accel.t", t)?;
         within_limit(
             "accel",
             accel,
-            self.config.max_specific_force,
+            T::of(self.config.max_specific_force),
             "max_specific_force",
         )?;
         let force = self.low_passed_force(t, accel);
@@ -327,7 +333,7 @@ impl<const N: usize> PositionFilter<N> {
             if let Some((t_prev, _)) = self.pending_accel {
                 time_after("accel.t", t, t_prev)?;
             }
-            self.pending_accel = Some((t, q * Vector3::from(*accel) + GRAVITY_NED));
+            self.pending_accel = Some((t, q * Vector3::from(*accel) + gravity_ned::<T>()));
             let r = *q.to_rotation_matrix().matrix();
             let rest = NominalPosition::new(t, Vector3::zeros(), Vector3::zeros(), None);
             self.driving.coupling = coupling(&self.config, &r, &force, &rest, attitude_covariance);
@@ -335,18 +341,19 @@ impl<const N: usize> PositionFilter<N> {
         };
         let dt = nominal.integrate_accel(t, accel, q)?;
         if let Some((monitor, t_last)) = self.vibration.as_mut() {
-            let step = t - *t_last;
+            let step = T::of(t - *t_last);
             monitor.update(&Vector3::from(*accel), step);
             *t_last = t;
-            if step > 0.0 {
-                let w = (step / CLIP_RATE_TIME).min(1.0);
+            if step > T::zero() {
+                let w = (step / lit(CLIP_RATE_TIME)).min(T::one());
                 for (k, &a) in accel.iter().enumerate() {
                     let hit = clipped & (1 << k) != 0;
                     if hit {
-                        self.clip_level[k] = libm::fabs(a);
+                        self.clip_level[k] = a.abs();
                     }
-                    let rate = if hit { 1.0 / step } else { 0.0 };
-                    self.clip_rate[k] += (rate - self.clip_rate[k]) * w;
+                    let rate = if hit { T::one() / step } else { T::zero() };
+                    let old = self.clip_rate[k];
+                    self.clip_rate[k] = old + (rate - old) * w;
                 }
             }
         }
@@ -356,7 +363,7 @@ impl<const N: usize> PositionFilter<N> {
         self.clipped_since_update |= clipped & 0b111;
         // As the attitude filter: the covariance steps over intervals of at least ¾ of
         // `covariance_period`, with the rotation and coupling noise of the latest sample.
-        if self.pending_dt >= 0.75 * self.config.covariance_period {
+        if self.pending_dt >= T::of(0.75 * self.config.covariance_period) {
             let r = *q.to_rotation_matrix().matrix();
             self.driving.coupling =
                 coupling(&self.config, &r, &force, nominal, attitude_covariance);
@@ -368,14 +375,14 @@ impl<const N: usize> PositionFilter<N> {
 
     /// The specific force low-passed (first order) at `vibration_cutoff`, with the sample
     /// `accel` at `t` (the sample itself when there is no coupling, which alone uses it).
-    fn low_passed_force(&mut self, t: f64, accel: &[f64; 3]) -> Vector3<f64> {
+    fn low_passed_force(&mut self, t: f64, accel: &[T; 3]) -> Vector3<T> {
         let f = Vector3::from(*accel);
         if self.config.attitude_coupling_time <= 0.0 {
             return f;
         }
         let tau = 1.0 / (2.0 * core::f64::consts::PI * self.config.vibration_cutoff);
         let (mean, t_last) = self.mean_force.get_or_insert((f, t));
-        let a = ((t - *t_last) / tau).clamp(0.0, 1.0);
+        let a = T::of(((t - *t_last) / tau).clamp(0.0, 1.0));
         *mean += (f - *mean) * a;
         *t_last = t;
         *mean
@@ -385,26 +392,26 @@ impl<const N: usize> PositionFilter<N> {
     /// (paper eq. 5 over their total length).
     pub fn flush_covariance(&mut self) {
         let dt = self.pending_dt;
-        self.pending_dt = 0.0;
+        self.pending_dt = T::zero();
         let (clipped, samples) = (self.pending_clipped, self.pending_samples.max(1));
         self.pending_clipped = 0;
         self.pending_samples = 0;
         let l = &self.layout;
-        let sigma = self.config.clipped_accel_sigma;
-        if clipped == 0 || sigma == 0.0 {
+        let sigma = T::of(self.config.clipped_accel_sigma);
+        if clipped == 0 || sigma == T::zero() {
             let d = &self.driving;
             propagate_covariance(l, d, &mut self.factors, &mut self.p, &self.rotation, dt);
             return;
         }
         // A clipped axis: white acceleration noise of σ per sample (density σ²·Δt_sample) on
         // that body axis, rotated into NED beside the configured noise.
-        let sample_dt = dt / f64::from(samples);
+        let sample_dt = dt / T::of(f64::from(samples));
         let sigmas = self.clipped_sigmas(sigma);
         let extra = Matrix3::from_diagonal(&Vector3::from_fn(|k, _| {
             if clipped & (1 << k) != 0 {
                 sigmas[k] * sigmas[k] * sample_dt
             } else {
-                0.0
+                T::zero()
             }
         }));
         let mut d = self.driving;
@@ -421,7 +428,7 @@ impl<const N: usize> PositionFilter<N> {
     /// Measured on the X-Cell with 80 m/s² of 1/rev on a ±8 g accelerometer (16 % of samples
     /// clipped): the fixed 0.5 g lets the GPS gate reject fixes until the aircraft is lost on
     /// 37 of 100 seeds; this rule flies all of them, ANEES 5.98 ± 0.15.
-    fn clipped_sigmas(&self, sigma: f64) -> Vector3<f64> {
+    fn clipped_sigmas(&self, sigma: T) -> Vector3<T> {
         let Some((monitor, _)) = &self.vibration else {
             return Vector3::repeat(sigma);
         };
@@ -430,15 +437,15 @@ impl<const N: usize> PositionFilter<N> {
         // persistence was fitted with.
         let (mean, amplitude) = monitor.force();
         Vector3::from_fn(|k, _| {
-            let overshoot = amplitude[k] + libm::fabs(mean[k]) - self.clip_level[k];
-            let persisting = libm::sqrt((self.clip_rate[k] * CLIP_PERSISTENCE).max(1.0));
+            let overshoot = amplitude[k] + mean[k].abs() - self.clip_level[k];
+            let persisting = sqrt((self.clip_rate[k] * lit(CLIP_PERSISTENCE)).max(T::one()));
             sigma.max(overshoot * persisting)
         })
     }
 
     /// Moves the state and covariance ahead to `t` holding the last acceleration, as an update
     /// at `t` would; `q` is the current attitude estimate. No effect if `t` is not ahead.
-    pub fn advance_to(&mut self, t: f64, q: &Quat) {
+    pub fn advance_to(&mut self, t: f64, q: &Quat<T>) {
         if let Some(nominal) = self.nominal.as_mut() {
             self.pending_dt += nominal.extrapolate_to(t);
             self.rotation = *q.to_rotation_matrix().matrix();
@@ -448,7 +455,7 @@ impl<const N: usize> PositionFilter<N> {
 
     /// GPS position update, NED [m] at `t` (3 dof); the first one initialises the filter.
     /// `q` is the current attitude estimate, used if the state must be extrapolated to `t`.
-    pub fn update_gps(&mut self, t: f64, ned: &[f64; 3], q: &Quat) -> Result<UpdateReport> {
+    pub fn update_gps(&mut self, t: f64, ned: &[T; 3], q: &Quat<T>) -> Result<UpdateReport> {
         self.update_direct(Direct::Position, t, ned, q)
     }
 
@@ -456,8 +463,8 @@ impl<const N: usize> PositionFilter<N> {
     pub fn update_gps_velocity(
         &mut self,
         t: f64,
-        velocity: &[f64; 3],
-        q: &Quat,
+        velocity: &[T; 3],
+        q: &Quat<T>,
     ) -> Result<UpdateReport> {
         self.update_direct(Direct::Velocity, t, velocity, q)
     }
@@ -467,8 +474,8 @@ impl<const N: usize> PositionFilter<N> {
         &mut self,
         kind: Direct,
         t: f64,
-        value: &[f64; 3],
-        q: &Quat,
+        value: &[T; 3],
+        q: &Quat<T>,
     ) -> Result<UpdateReport> {
         let (time_field, field, slot, offset) = match kind {
             Direct::Position => ("gps.t", "gps", 0, 0),
@@ -493,7 +500,7 @@ impl<const N: usize> PositionFilter<N> {
                     Direct::Position => self.gps_noise() + jitter_r,
                     Direct::Velocity => {
                         let s = self.config.gps_velocity_sigma;
-                        Matrix3::identity() * (s * s) + jitter_v
+                        Matrix3::identity() * T::of(s * s) + jitter_v
                     }
                 };
                 let report = self.update_block(offset, &y, &noise, self.gates[kind as usize]);
@@ -513,18 +520,18 @@ impl<const N: usize> PositionFilter<N> {
         Ok(report)
     }
 
-    fn gps_noise(&self) -> Matrix3<f64> {
+    fn gps_noise(&self) -> Matrix3<T> {
         let c = &self.config;
         let (h, v) = (
             c.gps_sigma * c.gps_sigma,
             c.gps_vertical_sigma * c.gps_vertical_sigma,
         );
-        Matrix3::from_diagonal(&Vector3::new(h, h, v))
+        Matrix3::from_diagonal(&Vector3::new(T::of(h), T::of(h), T::of(v)))
     }
 
     /// Tracks unbroken GPS rejection; once it has lasted `gps_reset_timeout`, resets position
     /// and velocity to GPS (PX4 EKF2 does the same after `EKF2_RESET_TOUT`-like timeouts).
-    fn gps_recovery(&mut self, t: f64, z: Vector3<f64>, report: UpdateReport) -> UpdateReport {
+    fn gps_recovery(&mut self, t: f64, z: Vector3<T>, report: UpdateReport) -> UpdateReport {
         let timeout = self.config.gps_reset_timeout;
         let since = &mut self.gps_rejected_since;
         if !kalman::rejection_streak_expired(since, report.outcome, t, timeout) {
@@ -542,7 +549,7 @@ impl<const N: usize> PositionFilter<N> {
     /// Starts the filter at a position fix (or resets it when one is awaited); a velocity
     /// sample before the first fix is only remembered. Reports `NotInitialised` for a first
     /// start and `Reset` for a reset.
-    fn try_start(&mut self, kind: Direct, t: f64, z: Vector3<f64>) -> UpdateReport {
+    fn try_start(&mut self, kind: Direct, t: f64, z: Vector3<T>) -> UpdateReport {
         let reset = self
             .nominal
             .is_some()
@@ -568,29 +575,30 @@ impl<const N: usize> PositionFilter<N> {
     /// else unknown ([`UNKNOWN_VELOCITY_SIGMA`]), so that the next GPS velocity or fix sets
     /// it — from the difference of two fixes, with the accelerometers between them — with the
     /// covariance that measurement gives.
-    fn start_from_fix(&self, t: f64, z: Vector3<f64>, first: bool) -> Start {
+    fn start_from_fix(&self, t: f64, z: Vector3<T>, first: bool) -> Start<T> {
         let c = &self.config;
         let (velocity, sigma) = match self
             .last_velocity
             .filter(|(tv, _)| (t - tv).abs() <= MAX_PAIRING)
         {
             Some((_, v)) => (v, c.gps_velocity_sigma),
-            None if first && c.initial_velocity_source == VelocitySource::Prior => {
-                (Vector3::from(c.initial_velocity), c.initial_velocity_sigma)
-            }
+            None if first && c.initial_velocity_source == VelocitySource::Prior => (
+                Vector3::from(crate::scalar::array3(&c.initial_velocity)),
+                c.initial_velocity_sigma,
+            ),
             None => (Vector3::zeros(), UNKNOWN_VELOCITY_SIGMA),
         };
         Start {
             position: z,
             velocity,
-            p_vv: Matrix3::identity() * (sigma * sigma),
+            p_vv: Matrix3::identity() * T::of(sigma * sigma),
             p_rv: Matrix3::zeros(),
         }
     }
 
     /// Sets position and velocity from `start` at `t` with their covariance blocks; a reset
     /// keeps the other states and their variances but not their correlations with these.
-    fn apply_start(&mut self, t: f64, start: Start, reset: Option<ResetKind>) {
+    fn apply_start(&mut self, t: f64, start: Start<T>, reset: Option<ResetKind>) {
         let c = self.config;
         let r = self.gps_noise();
         match self.nominal.as_mut() {
@@ -599,19 +607,19 @@ impl<const N: usize> PositionFilter<N> {
                 nominal.velocity = start.velocity;
                 for i in 0..6 {
                     for j in 0..N {
-                        self.p[(i, j)] = 0.0;
-                        self.p[(j, i)] = 0.0;
+                        self.p[(i, j)] = T::zero();
+                        self.p[(j, i)] = T::zero();
                     }
                 }
                 // The attitude-coupling state estimated the attitude-induced acceleration
                 // error behind the trouble: it restarts from zero with its initial variance.
                 if let Some(o) = self.layout.coupling {
                     nominal.accel_correction = Vector3::zeros();
-                    let sc = c.initial_accel_bias_sigma * c.initial_accel_bias_sigma;
+                    let sc = T::of(c.initial_accel_bias_sigma * c.initial_accel_bias_sigma);
                     for i in o..o + 3 {
                         for j in 0..N {
-                            self.p[(i, j)] = 0.0;
-                            self.p[(j, i)] = 0.0;
+                            self.p[(i, j)] = T::zero();
+                            self.p[(j, i)] = T::zero();
                         }
                         self.p[(i, i)] = sc;
                     }
@@ -624,11 +632,11 @@ impl<const N: usize> PositionFilter<N> {
                     start.velocity,
                     self.pending_accel.take(),
                 );
-                nominal.tau = c.attitude_coupling_time;
+                nominal.tau = T::of(c.attitude_coupling_time);
                 self.nominal = Some(nominal);
                 self.p = SMatrix::zeros();
                 if N == 9 {
-                    let sb = c.initial_accel_bias_sigma * c.initial_accel_bias_sigma;
+                    let sb = T::of(c.initial_accel_bias_sigma * c.initial_accel_bias_sigma);
                     for i in 6..9 {
                         self.p[(i, i)] = sb;
                     }
@@ -658,9 +666,9 @@ impl<const N: usize> PositionFilter<N> {
     fn update_block(
         &mut self,
         offset: usize,
-        y: &Vector3<f64>,
-        r: &Matrix3<f64>,
-        gate: f64,
+        y: &Vector3<T>,
+        r: &Matrix3<T>,
+        gate: T,
     ) -> UpdateReport {
         // GPS noise is diagonal: the sequential form of the same update, `H = [0 … I … 0]`.
         let h = Matrix3::identity();
@@ -689,30 +697,30 @@ impl<const N: usize> PositionFilter<N> {
 
 /// The attitude-coupling process: correlation time and stationary covariance `G P_θ Gᵀ` of
 /// `δc = R̂[δθ×]f = −R̂[f×]δθ`, or `None` when the option is off.
-fn coupling(
+fn coupling<T: Real>(
     c: &PositionConfig,
-    r: &Matrix3<f64>,
-    force: &Vector3<f64>,
-    nominal: &NominalPosition,
-    attitude_covariance: &Matrix3<f64>,
-) -> Option<(f64, Matrix3<f64>)> {
+    r: &Matrix3<T>,
+    force: &Vector3<T>,
+    nominal: &NominalPosition<T>,
+    attitude_covariance: &Matrix3<T>,
+) -> Option<(T, Matrix3<T>)> {
     let tau = c.attitude_coupling_time;
     (tau > 0.0).then(|| {
         let g = r * skew(&(force - nominal.accel_bias));
-        (tau, g * attitude_covariance * g.transpose())
+        (T::of(tau), g * attitude_covariance * g.transpose())
     })
 }
 
 /// `P ← Φ P Φᵀ + Q_d` (paper eq. 5 generalised to 3 axes), kept exactly symmetric.
-fn propagate_covariance<const N: usize>(
+fn propagate_covariance<const N: usize, T: Real>(
     layout: &Layout,
-    driving: &Driving,
-    factors: &mut Option<CouplingFactors>,
-    p: &mut SMatrix<f64, N, N>,
-    r: &Matrix3<f64>,
-    dt: f64,
+    driving: &Driving<T>,
+    factors: &mut Option<CouplingFactors<T>>,
+    p: &mut SMatrix<T, N, N>,
+    r: &Matrix3<T>,
+    dt: T,
 ) {
-    if dt <= 0.0 {
+    if dt <= T::zero() {
         return;
     }
     if layout.bias.is_none() {
@@ -721,12 +729,16 @@ fn propagate_covariance<const N: usize>(
     }
     let (phi, q) = error_transition::<N, _>(layout, driving, r, dt);
     let next = phi * *p * phi.transpose() + q;
-    *p = 0.5 * (next + next.transpose());
+    *p = (next + next.transpose()) * lit::<T>(0.5);
 }
 
 /// Additive injection of `[δr, δu, (δb_a), (δc)]`; the errors are additive, so no reset
 /// Jacobian.
-fn inject<const N: usize>(layout: &Layout, nominal: &mut NominalPosition, dx: &SVector<f64, N>) {
+fn inject<const N: usize, T: Real>(
+    layout: &Layout,
+    nominal: &mut NominalPosition<T>,
+    dx: &SVector<T, N>,
+) {
     nominal.position += dx.fixed_rows::<3>(0);
     nominal.velocity += dx.fixed_rows::<3>(3);
     if let Some(b) = layout.bias {
