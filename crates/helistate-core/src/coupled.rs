@@ -24,9 +24,10 @@ use crate::kalman::{
     self, ResetKind, SensorCounters, UpdateOutcome, UpdateReport, is_healthy_covariance,
     sensor_gate,
 };
-use crate::paper::GRAVITY_NED;
+use crate::paper::gravity_ned;
 use crate::position::{NominalPosition, PositionConfig, UNKNOWN_VELOCITY_SIGMA, VelocitySource};
 use crate::rotation::{Quat, euler_with_jacobian, exp_local, skew, wrap_angle};
+use crate::scalar::{Real, lit};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 /// Number of error states.
@@ -42,8 +43,8 @@ const MAX_PAIRING: f64 = 0.1;
 /// Below this |cos(pitch)| the roll and yaw measurement models are singular.
 const MIN_COS_PITCH: f64 = 1e-3;
 
-type Cov = SMatrix<f64, STATES, STATES>;
-type State = SVector<f64, STATES>;
+type Cov<T = f64> = SMatrix<T, STATES, STATES>;
+type State<T = f64> = SVector<T, STATES>;
 
 /// Which aiding sensor a measurement came from (index into the per-sensor arrays).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -58,28 +59,28 @@ enum Aiding {
 /// gate, timeout and initial uncertainty means the same here (the accelerometer bias is
 /// always estimated; `attitude_coupling_time` has no meaning, the coupling being exact).
 #[derive(Debug, Clone)]
-pub struct CoupledFilter {
+pub struct CoupledFilter<T: Real = f64> {
     attitude_config: AttitudeConfig,
     position_config: PositionConfig,
     /// NIS thresholds per [`Aiding`].
-    gates: [f64; 4],
-    attitude: Option<NominalAttitude>,
-    position: Option<NominalPosition>,
+    gates: [T; 4],
+    attitude: Option<NominalAttitude<T>>,
+    position: Option<NominalPosition<T>>,
     /// Covariance of `x`; the `δv, δp, δb_a` rows and columns are zero until the first fix.
-    p: Cov,
+    p: Cov<T>,
     p_time: f64,
     /// Gyro intervals not yet applied to `p`: `(Σ ω̄ Δt, Σ Δt)`.
-    pending: (Vector3<f64>, f64),
+    pending: (Vector3<T>, T),
     /// Bias-corrected specific force of the accelerometer samples since the last covariance
     /// step, summed, and their count; the clipped axes among them (bits 0–2).
-    force: (Vector3<f64>, u32, u8),
+    force: (Vector3<T>, u32, u8),
     /// The latest accelerometer sample's bias-corrected force (held across empty steps).
-    held_force: Vector3<f64>,
-    last_gyro: Option<(f64, Vector3<f64>)>,
-    last_accel: Option<(f64, Vector3<f64>)>,
-    pending_tilt: Option<(f64, f64, f64)>,
-    pending_yaw: Option<(f64, f64)>,
-    last_velocity: Option<(f64, Vector3<f64>)>,
+    held_force: Vector3<T>,
+    last_gyro: Option<(f64, Vector3<T>)>,
+    last_accel: Option<(f64, Vector3<T>)>,
+    pending_tilt: Option<(f64, T, T)>,
+    pending_yaw: Option<(f64, T)>,
+    last_velocity: Option<(f64, Vector3<T>)>,
     last_aiding_t: [f64; 4],
     rejected_since: [Option<f64>; 4],
     /// The next fix resets position and velocity (after an attitude reset or an IMU gap),
@@ -100,7 +101,7 @@ pub struct CoupledFilter {
     pub gps_velocity_counters: SensorCounters,
 }
 
-impl CoupledFilter {
+impl<T: Real> CoupledFilter<T> {
     /// A filter that initialises its attitude from the first inclinometer and compass
     /// readings and its position and velocity from the first GPS fix after that.
     pub fn new(attitude: AttitudeConfig, position: PositionConfig) -> Result<Self> {
@@ -110,10 +111,10 @@ impl CoupledFilter {
         let q = position.gate_probability;
         Ok(Self {
             gates: [
-                sensor_gate(attitude.inclinometer_gate, p, 2),
-                sensor_gate(attitude.compass_gate, p, 1),
-                sensor_gate(position.gps_gate, q, 3),
-                sensor_gate(position.gps_velocity_gate, q, 3),
+                T::of(sensor_gate(attitude.inclinometer_gate, p, 2)),
+                T::of(sensor_gate(attitude.compass_gate, p, 1)),
+                T::of(sensor_gate(position.gps_gate, q, 3)),
+                T::of(sensor_gate(position.gps_velocity_gate, q, 3)),
             ],
             attitude_config: attitude,
             position_config: position,
@@ -121,7 +122,7 @@ impl CoupledFilter {
             position: None,
             p: Cov::zeros(),
             p_time: f64::NEG_INFINITY,
-            pending: (Vector3::zeros(), 0.0),
+            pending: (Vector3::zeros(), T::zero()),
             force: (Vector3::zeros(), 0, 0),
             held_force: Vector3::zeros(),
             last_gyro: None,
@@ -149,17 +150,17 @@ impl CoupledFilter {
     }
 
     /// The nominal attitude and gyro bias, once initialised.
-    pub fn attitude(&self) -> Option<&NominalAttitude> {
+    pub fn attitude(&self) -> Option<&NominalAttitude<T>> {
         self.attitude.as_ref()
     }
 
     /// The nominal velocity, position and accelerometer bias, once the first fix arrived.
-    pub fn position(&self) -> Option<&NominalPosition> {
+    pub fn position(&self) -> Option<&NominalPosition<T>> {
         self.position.as_ref()
     }
 
     /// Covariance of `[δθ, δv, δp, δb_g, δb_a]`, at [`Self::covariance_time`].
-    pub fn covariance(&self) -> &Cov {
+    pub fn covariance(&self) -> &Cov<T> {
         &self.p
     }
 
@@ -179,7 +180,7 @@ impl CoupledFilter {
             .is_none_or(|n| (n.position + n.velocity + n.accel_bias).sum().is_finite());
         // The covariance only when it has just changed (no interval waits to be applied to
         // it), as the cascade's filters: in between it is what was last checked.
-        attitude && position && (self.pending.1 != 0.0 || is_healthy_covariance(&self.p))
+        attitude && position && (self.pending.1 != T::zero() || is_healthy_covariance(&self.p))
     }
 
     /// The most recent reset: why, and the time of the measurement that made it.
@@ -202,18 +203,18 @@ impl CoupledFilter {
     /// nothing is integrated across the gap; the attitude becomes uninformative (π² rad² per
     /// axis, uncorrelated) until the next inclinometer and compass readings re-initialise it
     /// ([`ResetKind::ImuGap`]), and the next fix after that resets position and velocity.
-    pub fn restart_after_gap_gyro(&mut self, t: f64, gyro: &[f64; 3]) -> Result<()> {
+    pub fn restart_after_gap_gyro(&mut self, t: f64, gyro: &[T; 3]) -> Result<()> {
         finite("gyro.t", t)?;
         finite3("gyro", gyro)?;
         let Some(a) = self.attitude.as_mut() else {
             return self.propagate_gyro(t, gyro);
         };
         a.skip_to(t, gyro);
-        self.pending = (Vector3::zeros(), 0.0);
+        self.pending = (Vector3::zeros(), T::zero());
         self.force = (Vector3::zeros(), 0, 0);
         self.p_time = t;
         clear(&mut self.p, TH);
-        let pi2 = core::f64::consts::PI * core::f64::consts::PI;
+        let pi2 = T::pi() * T::pi();
         set(&mut self.p, TH, TH, &(Matrix3::identity() * pi2));
         self.awaiting_aiding = true;
         self.pending_tilt = None;
@@ -227,7 +228,7 @@ impl CoupledFilter {
     /// Restarts the velocity and position integration after an IMU gap ending with the
     /// accelerometer sample `accel` at `t`: not integrated across the gap; the next fix
     /// resets them ([`ResetKind::ImuGap`]).
-    pub fn restart_after_gap_accel(&mut self, t: f64, accel: &[f64; 3]) -> Result<()> {
+    pub fn restart_after_gap_accel(&mut self, t: f64, accel: &[T; 3]) -> Result<()> {
         finite("accel.t", t)?;
         finite3("accel", accel)?;
         let (Some(n), Some(a)) = (self.position.as_mut(), self.attitude) else {
@@ -244,12 +245,12 @@ impl CoupledFilter {
 
     /// Propagates the attitude with a gyro sample [rad/s] at `t` (paper eqs. 8–9); the
     /// covariance steps once `covariance_period` has been gathered, as the cascade's.
-    pub fn propagate_gyro(&mut self, t: f64, gyro: &[f64; 3]) -> Result<()> {
+    pub fn propagate_gyro(&mut self, t: f64, gyro: &[T; 3]) -> Result<()> {
         time("gyro.t", t)?;
         within_limit(
             "gyro",
             gyro,
-            self.attitude_config.max_gyro_rate,
+            T::of(self.attitude_config.max_gyro_rate),
             "max_gyro_rate",
         )?;
         let Some(nominal) = self.attitude.as_mut() else {
@@ -262,7 +263,7 @@ impl CoupledFilter {
         let (omega, dt) = nominal.integrate_gyro(t, gyro)?;
         self.pending.0 += omega * dt;
         self.pending.1 += dt;
-        if self.pending.1 >= 0.75 * self.attitude_config.covariance_period {
+        if self.pending.1 >= T::of(0.75 * self.attitude_config.covariance_period) {
             self.flush_covariance();
         }
         Ok(())
@@ -272,9 +273,9 @@ impl CoupledFilter {
     /// rotated with the current attitude; `clipped` flags the axes that clipped (bits 0–2):
     /// their noise is [`PositionConfig::clipped_accel_sigma`] per sample over the covariance
     /// step, and their bias is not learnt from the next GPS update (as the cascade).
-    pub fn propagate_accel(&mut self, t: f64, accel: &[f64; 3], clipped: u8) -> Result<()> {
+    pub fn propagate_accel(&mut self, t: f64, accel: &[T; 3], clipped: u8) -> Result<()> {
         time("accel.t", t)?;
-        let limit = self.position_config.max_specific_force;
+        let limit = T::of(self.position_config.max_specific_force);
         within_limit("accel", accel, limit, "max_specific_force")?;
         if let Some((t_prev, _)) = self.last_accel {
             time_after("accel.t", t, t_prev)?;
@@ -312,14 +313,14 @@ impl CoupledFilter {
             if let Some(n) = self.position.as_mut() {
                 n.extrapolate_to(t);
             }
-            if self.pending.1 >= 0.75 * self.attitude_config.covariance_period {
+            if self.pending.1 >= T::of(0.75 * self.attitude_config.covariance_period) {
                 self.flush_covariance();
             }
         }
     }
 
     /// Announces the next gyro sample, as [`crate::AttitudeFilter::set_next_gyro`].
-    pub fn set_next_gyro(&mut self, t: f64, gyro: &[f64; 3]) {
+    pub fn set_next_gyro(&mut self, t: f64, gyro: &[T; 3]) {
         if let Some(a) = self.attitude.as_mut() {
             a.set_next_gyro(t, gyro);
         }
@@ -328,14 +329,14 @@ impl CoupledFilter {
     /// `P ← Φ P Φᵀ + Q_d` over the gathered interval, at its mean rate and force.
     pub fn flush_covariance(&mut self) {
         let (omega_dt, dt) = self.pending;
-        self.pending = (Vector3::zeros(), 0.0);
+        self.pending = (Vector3::zeros(), T::zero());
         let Some(a) = self.attitude else {
             return;
         };
-        if dt > 0.0 {
+        if dt > T::zero() {
             let (sum, n, clipped) = core::mem::take(&mut self.force);
             let force = if n > 0 {
-                sum / f64::from(n)
+                sum / T::of(f64::from(n))
             } else {
                 self.held_force
             };
@@ -353,11 +354,11 @@ impl CoupledFilter {
         self.p_time = a.t;
     }
 
-    fn propagate_covariance(&mut self, s: &Step) {
+    fn propagate_covariance(&mut self, s: &Step<T>) {
         let blocks = transition_blocks(&self.attitude_config.gyro, &s.omega, s.dt);
         if self.position.is_none() {
             // Attitude and gyro bias only: the other blocks are not yet defined.
-            let mut pa = SMatrix::<f64, 6, 6>::zeros();
+            let mut pa = SMatrix::<T, 6, 6>::zeros();
             copy_attitude_blocks(&self.p, &mut pa);
             crate::gyro::propagate_covariance(&mut pa, &blocks);
             paste_attitude_blocks(&pa, &mut self.p);
@@ -368,35 +369,35 @@ impl CoupledFilter {
     }
 
     /// Inclinometer update with roll and pitch [rad] at `t` (2 dof).
-    pub fn update_inclinometers(&mut self, t: f64, roll: f64, pitch: f64) -> Result<UpdateReport> {
+    pub fn update_inclinometers(&mut self, t: f64, roll: T, pitch: T) -> Result<UpdateReport> {
         self.aiding_time(Aiding::Inclinometer, "inclinometer.t", t)?;
-        finite("inclinometer.roll", roll)?;
-        finite("inclinometer.pitch", pitch)?;
+        finite("inclinometer.roll", roll.to_f64())?;
+        finite("inclinometer.pitch", pitch.to_f64())?;
         if self.attitude.is_none() || self.awaiting_aiding {
             self.pending_tilt = Some((t, roll, pitch));
             return Ok(self.try_initialise(Aiding::Inclinometer, 2));
         }
-        let s = self.attitude_config.inclinometer_sigma;
+        let s = T::of(self.attitude_config.inclinometer_sigma);
         let report = self.update_euler::<2>(Aiding::Inclinometer, t, [0, 1], [roll, pitch], s);
         Ok(self.recovery(Aiding::Inclinometer, t, &[roll, pitch], report))
     }
 
     /// Compass update with heading `yaw` [rad] at `t` (1 dof).
-    pub fn update_compass(&mut self, t: f64, yaw: f64) -> Result<UpdateReport> {
+    pub fn update_compass(&mut self, t: f64, yaw: T) -> Result<UpdateReport> {
         self.aiding_time(Aiding::Compass, "compass.t", t)?;
-        finite("compass.yaw", yaw)?;
+        finite("compass.yaw", yaw.to_f64())?;
         if self.attitude.is_none() || self.awaiting_aiding {
             self.pending_yaw = Some((t, yaw));
             return Ok(self.try_initialise(Aiding::Compass, 1));
         }
-        let s = self.attitude_config.compass_sigma;
+        let s = T::of(self.attitude_config.compass_sigma);
         let report = self.update_euler::<1>(Aiding::Compass, t, [2], [yaw], s);
         Ok(self.recovery(Aiding::Compass, t, &[yaw], report))
     }
 
     /// GPS position update, NED [m] at `t` (3 dof); the first after the attitude starts the
     /// position and velocity.
-    pub fn update_gps(&mut self, t: f64, ned: &[f64; 3]) -> Result<UpdateReport> {
+    pub fn update_gps(&mut self, t: f64, ned: &[T; 3]) -> Result<UpdateReport> {
         self.aiding_time(Aiding::Gps, "gps.t", t)?;
         finite3("gps", ned)?;
         let z = Vector3::from(*ned);
@@ -422,13 +423,13 @@ impl CoupledFilter {
             c.gps_sigma * c.gps_sigma,
             c.gps_vertical_sigma * c.gps_vertical_sigma,
         );
-        let r = Vector3::new(h2, h2, v2);
+        let r = Vector3::new(T::of(h2), T::of(h2), T::of(v2));
         let report = self.update_direct(Aiding::Gps, P, &y, &r);
         Ok(self.gps_recovery(t, z, report))
     }
 
     /// GPS velocity update, NED [m/s] at `t` (3 dof); remembered before the first fix.
-    pub fn update_gps_velocity(&mut self, t: f64, velocity: &[f64; 3]) -> Result<UpdateReport> {
+    pub fn update_gps_velocity(&mut self, t: f64, velocity: &[T; 3]) -> Result<UpdateReport> {
         self.aiding_time(Aiding::GpsVelocity, "gps_velocity.t", t)?;
         finite3("gps_velocity", velocity)?;
         let z = Vector3::from(*velocity);
@@ -439,7 +440,7 @@ impl CoupledFilter {
         self.advance_to(t);
         let y = z - self.position.map_or(z, |n| n.velocity);
         let s = self.position_config.gps_velocity_sigma;
-        let report = self.update_direct(Aiding::GpsVelocity, V, &y, &Vector3::repeat(s * s));
+        let report = self.update_direct(Aiding::GpsVelocity, V, &y, &Vector3::repeat(T::of(s * s)));
         // Its rejection streak is tracked and reported; GPS velocity alone never resets.
         let since = &mut self.rejected_since[Aiding::GpsVelocity as usize];
         kalman::rejection_streak_expired(since, report.outcome, t, 0.0);
@@ -476,26 +477,26 @@ impl CoupledFilter {
         sensor: Aiding,
         t: f64,
         axes: [usize; M],
-        z: [f64; M],
-        sigma: f64,
+        z: [T; M],
+        sigma: T,
     ) -> UpdateReport {
         self.advance_to(t);
         let Some(a) = self.attitude else {
             return self.unprocessed(sensor, UpdateOutcome::NotInitialised, M as u8);
         };
         let (euler, cos_pitch, w) = euler_with_jacobian(&a.q);
-        let report = if cos_pitch < MIN_COS_PITCH {
+        let report = if cos_pitch < lit(MIN_COS_PITCH) {
             UpdateReport::unprocessed(UpdateOutcome::Singular, M as u8)
         } else {
-            let mut h = SMatrix::<f64, M, 3>::zeros();
-            let mut y = SVector::<f64, M>::zeros();
+            let mut h = SMatrix::<T, M, 3>::zeros();
+            let mut y = SVector::<T, M>::zeros();
             for (i, &axis) in axes.iter().enumerate() {
                 for j in 0..3 {
                     h[(i, j)] = w[(axis, j)];
                 }
                 y[i] = wrap_angle(z[i] - euler[axis]);
             }
-            let r = SVector::<f64, M>::repeat(sigma * sigma);
+            let r = SVector::<T, M>::repeat(sigma * sigma);
             let gate = self.gates[sensor as usize];
             let correction = kalman::update_sequential_block(&mut self.p, &h, TH, &r, &y, gate);
             if let Some(dx) = correction.dx {
@@ -513,8 +514,8 @@ impl CoupledFilter {
         &mut self,
         sensor: Aiding,
         offset: usize,
-        y: &Vector3<f64>,
-        r: &Vector3<f64>,
+        y: &Vector3<T>,
+        r: &Vector3<T>,
     ) -> UpdateReport {
         let h = Matrix3::identity();
         // A clipped axis's bias is not learnt from the innovations it caused (as the cascade).
@@ -546,7 +547,7 @@ impl CoupledFilter {
     /// Injects `δx` into the nominal state and resets the error: `P ← G P Gᵀ` with
     /// `G = I − ½[δθ×]` on the attitude block (Solà 2017 eq. 287), identity elsewhere. The
     /// held acceleration is re-rotated with the attitude correction.
-    fn inject(&mut self, dx: &State) {
+    fn inject(&mut self, dx: &State<T>) {
         let dtheta = dx.fixed_rows::<3>(TH).into_owned();
         if let Some(a) = self.attitude.as_mut() {
             let before = a.q;
@@ -561,12 +562,12 @@ impl CoupledFilter {
         }
         // G is the identity but for its attitude block: `A ← G A Gᵀ` for that block, `B ← G B`
         // for its rows (and their transposes), nothing else changes.
-        let g = Matrix3::identity() - 0.5 * skew(&dtheta);
+        let g = Matrix3::identity() - skew(&dtheta) * lit::<T>(0.5);
         let a = g * self.p.fixed_view::<3, 3>(TH, TH) * g.transpose();
         let rest = g * self.p.fixed_view::<3, 12>(TH, 3);
         self.p
             .fixed_view_mut::<3, 3>(TH, TH)
-            .copy_from(&(0.5 * (a + a.transpose())));
+            .copy_from(&((a + a.transpose()) * lit::<T>(0.5)));
         self.p.fixed_view_mut::<3, 12>(TH, 3).copy_from(&rest);
         self.p
             .fixed_view_mut::<12, 3>(3, TH)
@@ -583,7 +584,7 @@ impl CoupledFilter {
             return self.unprocessed(sensor, UpdateOutcome::NotInitialised, dof);
         };
         let bias = self.attitude.map_or_else(
-            || Vector3::from(self.attitude_config.initial_bias),
+            || Vector3::from(crate::scalar::array3(&self.attitude_config.initial_bias)),
             |a| a.bias,
         );
         let held = (self.attitude.and_then(|a| a.last_gyro()))
@@ -623,7 +624,7 @@ impl CoupledFilter {
     /// the configured prior at a first start, else unknown ([`UNKNOWN_VELOCITY_SIGMA`]: the
     /// next fixes set it); their covariance blocks from those sources, uncorrelated with the
     /// rest. A restart keeps the other states and their variances.
-    fn start_position(&mut self, t: f64, z: Vector3<f64>) {
+    fn start_position(&mut self, t: f64, z: Vector3<T>) {
         let c = self.position_config;
         let first = self.position.is_none();
         let (velocity, sigma) = match self
@@ -631,9 +632,10 @@ impl CoupledFilter {
             .filter(|(tv, _)| libm::fabs(t - tv) <= MAX_PAIRING)
         {
             Some((_, v)) => (v, c.gps_velocity_sigma),
-            None if first && c.initial_velocity_source == VelocitySource::Prior => {
-                (Vector3::from(c.initial_velocity), c.initial_velocity_sigma)
-            }
+            None if first && c.initial_velocity_source == VelocitySource::Prior => (
+                Vector3::from(crate::scalar::array3(&c.initial_velocity)),
+                c.initial_velocity_sigma,
+            ),
             None => (Vector3::zeros(), UNKNOWN_VELOCITY_SIGMA),
         };
         self.advance_to(t);
@@ -644,9 +646,11 @@ impl CoupledFilter {
                 n.velocity = velocity;
             }
             None => {
-                let held = self.last_accel.map(|(ta, f)| (ta, q * f + GRAVITY_NED));
+                let held = self
+                    .last_accel
+                    .map(|(ta, f)| (ta, q * f + gravity_ned::<T>()));
                 self.position = Some(NominalPosition::new(t, z, velocity, held));
-                let sb = c.initial_accel_bias_sigma * c.initial_accel_bias_sigma;
+                let sb = T::of(c.initial_accel_bias_sigma * c.initial_accel_bias_sigma);
                 clear(&mut self.p, BA);
                 set(&mut self.p, BA, BA, &(Matrix3::identity() * sb));
             }
@@ -661,16 +665,21 @@ impl CoupledFilter {
             &mut self.p,
             P,
             P,
-            &Matrix3::from_diagonal(&Vector3::new(h2, h2, v2)),
+            &Matrix3::from_diagonal(&Vector3::new(T::of(h2), T::of(h2), T::of(v2))),
         );
-        set(&mut self.p, V, V, &(Matrix3::identity() * (sigma * sigma)));
+        set(
+            &mut self.p,
+            V,
+            V,
+            &(Matrix3::identity() * T::of(sigma * sigma)),
+        );
         self.force = (Vector3::zeros(), 0, 0);
         self.rejected_since[Aiding::Gps as usize] = None;
     }
 
     /// Tracks unbroken GPS rejection; after `gps_reset_timeout` resets position and velocity
     /// to GPS (as the cascade).
-    fn gps_recovery(&mut self, t: f64, z: Vector3<f64>, report: UpdateReport) -> UpdateReport {
+    fn gps_recovery(&mut self, t: f64, z: Vector3<T>, report: UpdateReport) -> UpdateReport {
         let timeout = self.position_config.gps_reset_timeout;
         let since = &mut self.rejected_since[Aiding::Gps as usize];
         if !kalman::rejection_streak_expired(since, report.outcome, t, timeout) {
@@ -689,13 +698,7 @@ impl CoupledFilter {
     /// Tracks unbroken rejection of an attitude sensor; after its timeout resets the angles
     /// it measures to the reading (as the cascade), and has the next fix reset position and
     /// velocity, which were integrated with the wrong attitude.
-    fn recovery(
-        &mut self,
-        sensor: Aiding,
-        t: f64,
-        z: &[f64],
-        report: UpdateReport,
-    ) -> UpdateReport {
+    fn recovery(&mut self, sensor: Aiding, t: f64, z: &[T], report: UpdateReport) -> UpdateReport {
         let (timeout, kind) = match sensor {
             Aiding::Compass => (
                 self.attitude_config.compass_reset_timeout,
@@ -728,7 +731,7 @@ impl CoupledFilter {
 
     /// Sets the Euler angles `(axis, value)` given, each with its sensor's variance and no
     /// correlation to the rest, as the cascade's attitude filter does.
-    fn reset_angles(&mut self, set_angles: &[(usize, f64)]) {
+    fn reset_angles(&mut self, set_angles: &[(usize, T)]) {
         if let Some(a) = self.attitude.as_mut() {
             reset_euler_angles(&self.attitude_config, &mut a.q, &mut self.p, set_angles);
         }
@@ -736,11 +739,11 @@ impl CoupledFilter {
 }
 
 /// One covariance step's inputs.
-struct Step {
-    omega: Vector3<f64>,
-    force: Vector3<f64>,
-    rotation: Matrix3<f64>,
-    dt: f64,
+struct Step<T: Real = f64> {
+    omega: Vector3<T>,
+    force: Vector3<T>,
+    rotation: Matrix3<T>,
+    dt: T,
     clipped: u8,
     samples: u32,
 }
@@ -761,36 +764,36 @@ struct Step {
 /// δp (`θv = σ_r²[f×]R̂ᵀΔt²/2`, `θp = σ_r²[f×]R̂ᵀΔt³/6`, and `σ_r² L Lᵀ` times `Δt³/3`,
 /// `Δt⁴/8`, `Δt⁵/20` in `vv`, `vp`, `pp`). The rate random walk's share there, of order
 /// `σ_w²Δt³|f|`, is dropped.
-struct Discrete {
-    dt: f64,
+struct Discrete<T: Real = f64> {
+    dt: T,
     #[cfg(test)]
-    rotation: Matrix3<f64>,
+    rotation: Matrix3<T>,
     #[cfg(test)]
-    force: Vector3<f64>,
-    theta: Matrix3<f64>,
-    psi: Matrix3<f64>,
-    v_th: Matrix3<f64>,
-    v_bg: Matrix3<f64>,
-    v_ba: Matrix3<f64>,
-    q_tt: Matrix3<f64>,
-    q_tbg: Matrix3<f64>,
-    q_bgbg: f64,
-    q_tv: Matrix3<f64>,
-    q_tp: Matrix3<f64>,
-    q_vv: Matrix3<f64>,
-    q_vp: Matrix3<f64>,
-    q_pp: Matrix3<f64>,
-    q_vba: Matrix3<f64>,
-    q_pba: Matrix3<f64>,
-    q_baba: f64,
+    force: Vector3<T>,
+    theta: Matrix3<T>,
+    psi: Matrix3<T>,
+    v_th: Matrix3<T>,
+    v_bg: Matrix3<T>,
+    v_ba: Matrix3<T>,
+    q_tt: Matrix3<T>,
+    q_tbg: Matrix3<T>,
+    q_bgbg: T,
+    q_tv: Matrix3<T>,
+    q_tp: Matrix3<T>,
+    q_vv: Matrix3<T>,
+    q_vp: Matrix3<T>,
+    q_pp: Matrix3<T>,
+    q_vba: Matrix3<T>,
+    q_pba: Matrix3<T>,
+    q_baba: T,
 }
 
-impl Discrete {
+impl<T: Real> Discrete<T> {
     fn new(
         ac: &AttitudeConfig,
         pc: &PositionConfig,
-        s: &Step,
-        blocks: &crate::gyro::TransitionBlocks,
+        s: &Step<T>,
+        blocks: &crate::gyro::TransitionBlocks<T>,
     ) -> Self {
         let dt = s.dt;
         let r = &s.rotation;
@@ -798,17 +801,21 @@ impl Discrete {
         let rf = r * fx;
         let (dt2, dt3) = (dt * dt, dt * dt * dt);
         let (dt4, dt5) = (dt2 * dt2, dt2 * dt3);
-        let mut sa = Matrix3::identity() * (pc.accel_noise_density * pc.accel_noise_density);
+        let mut sa = Matrix3::identity() * T::of(pc.accel_noise_density * pc.accel_noise_density);
         if s.clipped != 0 && pc.clipped_accel_sigma > 0.0 {
-            let sample_dt = dt / f64::from(s.samples);
-            let sc = pc.clipped_accel_sigma * pc.clipped_accel_sigma * sample_dt;
+            let sample_dt = dt / T::of(f64::from(s.samples));
+            let sc = T::of(pc.clipped_accel_sigma * pc.clipped_accel_sigma) * sample_dt;
             let extra = Matrix3::from_diagonal(&Vector3::from_fn(|k, _| {
-                if s.clipped & (1 << k) != 0 { sc } else { 0.0 }
+                if s.clipped & (1 << k) != 0 {
+                    sc
+                } else {
+                    T::zero()
+                }
             }));
             sa += r * extra * r.transpose();
         }
-        let sb = pc.accel_bias_random_walk_density * pc.accel_bias_random_walk_density;
-        let sr = ac.gyro.rate_noise_density * ac.gyro.rate_noise_density;
+        let sb = T::of(pc.accel_bias_random_walk_density * pc.accel_bias_random_walk_density);
+        let sr = T::of(ac.gyro.rate_noise_density * ac.gyro.rate_noise_density);
         let lever = rf * rf.transpose() * sr;
         let lever_t = fx * r.transpose() * sr;
         let i3 = Matrix3::identity();
@@ -821,24 +828,28 @@ impl Discrete {
             theta: blocks.theta,
             psi: blocks.psi,
             v_th: -rf * dt,
-            v_bg: rf * (0.5 * dt2),
+            v_bg: rf * (lit::<T>(0.5) * dt2),
             v_ba: -r * dt,
             q_tt: blocks.q11,
             q_tbg: blocks.q12,
             q_bgbg: blocks.q22,
-            q_tv: lever_t * (0.5 * dt2),
-            q_tp: lever_t * (dt3 / 6.0),
-            q_vv: sa * dt + i3 * (sb * dt3 / 3.0) + lever * (dt3 / 3.0),
-            q_vp: sa * (0.5 * dt2) + i3 * (sb * dt4 / 8.0) + lever * (dt4 / 8.0),
-            q_pp: sa * (dt3 / 3.0) + i3 * (sb * dt5 / 20.0) + lever * (dt5 / 20.0),
-            q_vba: -r * (sb * 0.5 * dt2),
-            q_pba: -r * (sb * dt3 / 6.0),
+            q_tv: lever_t * (lit::<T>(0.5) * dt2),
+            q_tp: lever_t * (dt3 / lit::<T>(6.0)),
+            q_vv: sa * dt + i3 * (sb * dt3 / lit::<T>(3.0)) + lever * (dt3 / lit::<T>(3.0)),
+            q_vp: sa * (lit::<T>(0.5) * dt2)
+                + i3 * (sb * dt4 / lit::<T>(8.0))
+                + lever * (dt4 / lit::<T>(8.0)),
+            q_pp: sa * (dt3 / lit::<T>(3.0))
+                + i3 * (sb * dt5 / lit::<T>(20.0))
+                + lever * (dt5 / lit::<T>(20.0)),
+            q_vba: -r * (sb * lit::<T>(0.5) * dt2),
+            q_pba: -r * (sb * dt3 / lit::<T>(6.0)),
             q_baba: sb * dt,
         }
     }
 
     /// `Q_d` block `(i, k)` (block indices: θ 0, v 1, p 2, b_g 3, b_a 4).
-    fn q(&self, i: usize, k: usize) -> Matrix3<f64> {
+    fn q(&self, i: usize, k: usize) -> Matrix3<T> {
         let i3 = Matrix3::identity();
         match (i.min(k), i.max(k)) {
             (0, 0) => self.q_tt,
@@ -857,13 +868,13 @@ impl Discrete {
     }
 
     /// An upper block `b` = `(min, max)`, transposed for the lower triangle.
-    fn oriented(&self, i: usize, k: usize, b: &Matrix3<f64>) -> Matrix3<f64> {
+    fn oriented(&self, i: usize, k: usize, b: &Matrix3<T>) -> Matrix3<T> {
         if i <= k { *b } else { b.transpose() }
     }
 
     /// `Φ` and `Q_d` as dense matrices: the reference [`Self::propagate`] is tested against.
     #[cfg(test)]
-    fn dense(&self) -> (Cov, Cov) {
+    fn dense(&self) -> (Cov<T>, Cov<T>) {
         let mut phi = Cov::identity();
         set(&mut phi, TH, TH, &self.theta);
         set(&mut phi, TH, BG, &self.psi);
@@ -873,10 +884,10 @@ impl Discrete {
         // The p row as the paragraph above writes it, not as `propagate` shares its products.
         let s = self.rotation * skew(&self.force);
         let (dt2, dt3) = (self.dt * self.dt, self.dt * self.dt * self.dt);
-        set(&mut phi, P, TH, &(-s * (0.5 * dt2)));
+        set(&mut phi, P, TH, &(-s * (lit::<T>(0.5) * dt2)));
         set(&mut phi, P, V, &(Matrix3::identity() * self.dt));
-        set(&mut phi, P, BG, &(s * (dt3 / 6.0)));
-        set(&mut phi, P, BA, &(-self.rotation * (0.5 * dt2)));
+        set(&mut phi, P, BG, &(s * (dt3 / lit::<T>(6.0))));
+        set(&mut phi, P, BA, &(-self.rotation * (lit::<T>(0.5) * dt2)));
         let mut q = Cov::zeros();
         for i in 0..5 {
             for k in 0..5 {
@@ -891,8 +902,8 @@ impl Discrete {
     /// of `Φ` is `Δt` times the v row's terms, halved or thirded (`pθ = vθΔt/2`,
     /// `pb_g = vb_gΔt/3`, `pb_a = vb_aΔt/2`), so the two share their products: 40 3×3
     /// products instead of the dense form's 250.
-    fn propagate(&self, p: &mut Cov) {
-        let b = |p: &Cov, i: usize, j: usize| p.fixed_view::<3, 3>(3 * i, 3 * j).into_owned();
+    fn propagate(&self, p: &mut Cov<T>) {
+        let b = |p: &Cov<T>, i: usize, j: usize| p.fixed_view::<3, 3>(3 * i, 3 * j).into_owned();
         let dt = self.dt;
         // Rows θ, v, p of M, one column block j at a time.
         let mut m = [[Matrix3::zeros(); 5]; 3];
@@ -903,7 +914,7 @@ impl Discrete {
             let (x, y, z) = (self.v_th * pt, self.v_bg * pg, self.v_ba * pa);
             *mt = self.theta * pt + self.psi * pg;
             *mv = x + pv + y + z;
-            *mp = pp + (pv + (x + z) * 0.5 + y * (1.0 / 3.0)) * dt;
+            *mp = pp + (pv + (x + z) * lit::<T>(0.5) + y * (T::one() / lit::<T>(3.0))) * dt;
         }
         let (theta_t, psi_t) = (self.theta.transpose(), self.psi.transpose());
         let (v_th_t, v_bg_t, v_ba_t) = (
@@ -911,9 +922,9 @@ impl Discrete {
             self.v_bg.transpose(),
             self.v_ba.transpose(),
         );
-        let write = |p: &mut Cov, i: usize, k: usize, n: Matrix3<f64>| {
+        let write = |p: &mut Cov<T>, i: usize, k: usize, n: Matrix3<T>| {
             if i == k {
-                let n = 0.5 * (n + n.transpose());
+                let n = (n + n.transpose()) * lit::<T>(0.5);
                 p.fixed_view_mut::<3, 3>(3 * i, 3 * i).copy_from(&n);
             } else {
                 p.fixed_view_mut::<3, 3>(3 * i, 3 * k).copy_from(&n);
@@ -935,7 +946,8 @@ impl Discrete {
             if i <= 1 {
                 write(p, i, 1, x + mi[1] + y + z + self.q(i, 1));
             }
-            let column_p = mi[2] + (mi[1] + (x + z) * 0.5 + y * (1.0 / 3.0)) * dt;
+            let column_p =
+                mi[2] + (mi[1] + (x + z) * lit::<T>(0.5) + y * (T::one() / lit::<T>(3.0))) * dt;
             write(p, i, 2, column_p + self.q(i, 2));
             write(p, i, 3, mi[3] + self.q(i, 3));
             write(p, i, 4, mi[4] + self.q(i, 4));
@@ -943,22 +955,22 @@ impl Discrete {
     }
 }
 
-fn set(m: &mut Cov, i: usize, j: usize, b: &Matrix3<f64>) {
+fn set<T: Real>(m: &mut Cov<T>, i: usize, j: usize, b: &Matrix3<T>) {
     m.fixed_view_mut::<3, 3>(i, j).copy_from(b);
 }
 
 /// Zeroes the rows and columns of the 3-block at `i`.
-fn clear(m: &mut Cov, i: usize) {
+fn clear<T: Real>(m: &mut Cov<T>, i: usize) {
     for k in i..i + 3 {
         for j in 0..STATES {
-            m[(k, j)] = 0.0;
-            m[(j, k)] = 0.0;
+            m[(k, j)] = T::zero();
+            m[(j, k)] = T::zero();
         }
     }
 }
 
 /// The `[δθ, δb_g]` covariance out of the 15-state one.
-fn copy_attitude_blocks(p: &Cov, pa: &mut SMatrix<f64, 6, 6>) {
+fn copy_attitude_blocks<T: Real>(p: &Cov<T>, pa: &mut SMatrix<T, 6, 6>) {
     for (i, &a) in [TH, BG].iter().enumerate() {
         for (j, &b) in [TH, BG].iter().enumerate() {
             pa.fixed_view_mut::<3, 3>(3 * i, 3 * j)
@@ -968,7 +980,7 @@ fn copy_attitude_blocks(p: &Cov, pa: &mut SMatrix<f64, 6, 6>) {
 }
 
 /// The `[δθ, δb_g]` covariance into the 15-state one.
-fn paste_attitude_blocks(pa: &SMatrix<f64, 6, 6>, p: &mut Cov) {
+fn paste_attitude_blocks<T: Real>(pa: &SMatrix<T, 6, 6>, p: &mut Cov<T>) {
     for (i, &a) in [TH, BG].iter().enumerate() {
         for (j, &b) in [TH, BG].iter().enumerate() {
             p.fixed_view_mut::<3, 3>(a, b)
