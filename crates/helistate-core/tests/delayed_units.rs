@@ -188,7 +188,7 @@ fn full_buffers_release_early_and_say_so() {
     let f = flight();
     let mut cfg = NavigatorConfig::paper();
     cfg.delays.gps = 0.3;
-    let mut small = Navigator::<9, 8>::new(&cfg).unwrap();
+    let mut small = Navigator::<9, f64, 8>::new(&cfg).unwrap();
     let (mut a, mut g) = (0, 0);
     let gps: Vec<_> = f.aiding.iter().filter(|x| x.0 == Stream::Gps).collect();
     for &(t, w, acc) in &f.imu {
@@ -216,7 +216,7 @@ fn full_buffers_release_early_and_say_so() {
     let gps = small.position().gps_counters;
     assert!(gps.too_old > 0, "{gps:?}");
     assert!(small.output().is_some());
-    assert!(Navigator::<9, 8>::buffer_bytes() < Navigator::<9>::buffer_bytes());
+    assert!(Navigator::<9, f64, 8>::buffer_bytes() < Navigator::<9>::buffer_bytes());
 }
 
 #[test]

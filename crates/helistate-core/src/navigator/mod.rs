@@ -26,6 +26,7 @@ use crate::error::{
 };
 use crate::kalman::{ResetKind, SensorCounters, UpdateOutcome, UpdateReport};
 use crate::position::{NominalPosition, PositionConfig, PositionFilter};
+use crate::scalar::Real;
 use buffer::{Ordered, Ring, SortedQueue};
 use nalgebra::{Matrix3, Matrix6, SMatrix};
 pub use output::Output;
@@ -252,66 +253,66 @@ pub struct NavigatorHealth {
 /// A horizon state with its covariance flushed to the state's time
 /// ([`Navigator::flushed_horizon`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FlushedHorizon<const N: usize> {
+pub struct FlushedHorizon<const N: usize, T: Real = f64> {
     /// Attitude and gyro bias, with the covariance of `[δθ, δb_g]`.
-    pub attitude: Option<(NominalAttitude, Matrix6<f64>)>,
+    pub attitude: Option<(NominalAttitude<T>, Matrix6<T>)>,
     /// Position, velocity and accelerometer bias, with the covariance of `[δr, δu, …]`.
-    pub position: Option<(NominalPosition, SMatrix<f64, N, N>)>,
+    pub position: Option<(NominalPosition<T>, SMatrix<T, N, N>)>,
 }
 
 /// The `[δθ, δb_g]` marginal of the coupled filter's covariance.
-fn attitude_marginal(p: &SMatrix<f64, 15, 15>) -> Matrix6<f64> {
+fn attitude_marginal<T: Real>(p: &SMatrix<T, 15, 15>) -> Matrix6<T> {
     let blocks = [0, 9];
     Matrix6::from_fn(|i, j| p[(blocks[i / 3] + i % 3, blocks[j / 3] + j % 3)])
 }
 
 /// The `[δp, δv, δb_a]` marginal of the coupled filter's covariance, in the position filter's
 /// order (`N` = 9; a smaller `N` takes its leading part).
-fn position_marginal<const N: usize>(p: &SMatrix<f64, 15, 15>) -> SMatrix<f64, N, N> {
+fn position_marginal<const N: usize, T: Real>(p: &SMatrix<T, 15, 15>) -> SMatrix<T, N, N> {
     let blocks = [6, 3, 12];
     SMatrix::from_fn(|i, j| p[(blocks[i / 3] + i % 3, blocks[j / 3] + j % 3)])
 }
 
 /// An aiding sample waiting for the fusion horizon.
 #[derive(Debug, Clone, Copy, Default)]
-struct Pending {
+struct Pending<T: Real> {
     t: f64,
     stream: Stream,
     index: u32,
-    value: [f64; 3],
+    value: [T; 3],
 }
 
-impl Ordered for Pending {
+impl<T: Real> Ordered for Pending<T> {
     fn key(&self) -> (f64, u64) {
         (self.t, ((self.stream as u64) << 32) | u64::from(self.index))
     }
 }
 
 /// An IMU sample (time, vector).
-type Sample = (f64, [f64; 3]);
+type Sample<T> = (f64, [T; 3]);
 
 /// Both filters and their dead-reckoning counterparts; `N` = 6 or 9 position error states,
 /// `B` IMU samples per stream buffered for delayed fusion. Fixed-size and heap-free: usable as
 /// is on an embedded computer ([`Self::buffer_bytes`] tells what the buffers take).
 #[derive(Debug, Clone)]
-pub struct Navigator<const N: usize, const B: usize = DEFAULT_IMU_CAPACITY> {
+pub struct Navigator<const N: usize, T: Real = f64, const B: usize = DEFAULT_IMU_CAPACITY> {
     config: NavigatorConfig,
     /// Stamp of the first sample: every time inside is relative to it, so that stamps of a
     /// large epoch (UNIX or GPS seconds) keep their full resolution in the differences and in
     /// the [`TIME_EPSILON`] comparisons (`t − epoch` is exact for stamps within 2× of it).
     epoch: Option<f64>,
     lag: f64,
-    attitude: AttitudeFilter,
-    position: PositionFilter<N>,
+    attitude: AttitudeFilter<T>,
+    position: PositionFilter<N, T>,
     /// The coupled filter, with [`Structure::Coupled`] (the cascade's two are then unused).
-    coupled: Option<CoupledFilter>,
-    dead_reckoning_attitude: Option<NominalAttitude>,
-    dead_reckoning_position: Option<NominalPosition>,
-    gyros: Ring<Sample, B>,
-    accels: Ring<Sample, B>,
+    coupled: Option<CoupledFilter<T>>,
+    dead_reckoning_attitude: Option<NominalAttitude<T>>,
+    dead_reckoning_position: Option<NominalPosition<T>>,
+    gyros: Ring<Sample<T>, B>,
+    accels: Ring<Sample<T>, B>,
     /// Clip flags of the buffered accelerometer samples, in step with `accels`.
     accel_clips: Ring<u8, B>,
-    aiding: SortedQueue<Pending, AIDING_CAPACITY>,
+    aiding: SortedQueue<Pending<T>, AIDING_CAPACITY>,
     events: Ring<Option<Event>, EVENT_CAPACITY>,
     /// Newest IMU times as they arrived.
     newest_gyro: f64,
@@ -324,11 +325,11 @@ pub struct Navigator<const N: usize, const B: usize = DEFAULT_IMU_CAPACITY> {
     /// wait for the IMU to resume and do not fuse meanwhile.
     in_gap: bool,
     indices: [u32; 4],
-    predictor: Predictor<B>,
+    predictor: Predictor<B, T>,
     health: NavigatorHealth,
 }
 
-impl<const N: usize, const B: usize> Navigator<N, B> {
+impl<const N: usize, T: Real, const B: usize> Navigator<N, T, B> {
     /// A navigator that initialises from its first aiding samples.
     pub fn new(config: &NavigatorConfig) -> Result<Self> {
         config.validate()?;
@@ -386,23 +387,23 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
 
     /// The cascade's attitude filter, at the fusion horizon (never fed with
     /// [`Structure::Coupled`]; the views below serve both structures).
-    pub fn attitude(&self) -> &AttitudeFilter {
+    pub fn attitude(&self) -> &AttitudeFilter<T> {
         &self.attitude
     }
 
     /// The cascade's position filter, at the fusion horizon (never fed with
     /// [`Structure::Coupled`]).
-    pub fn position(&self) -> &PositionFilter<N> {
+    pub fn position(&self) -> &PositionFilter<N, T> {
         &self.position
     }
 
     /// The coupled filter, at the fusion horizon, with [`Structure::Coupled`].
-    pub fn coupled(&self) -> Option<&CoupledFilter> {
+    pub fn coupled(&self) -> Option<&CoupledFilter<T>> {
         self.coupled.as_ref()
     }
 
     /// The attitude and gyro bias at the fusion horizon, once initialised.
-    pub fn attitude_nominal(&self) -> Option<&NominalAttitude> {
+    pub fn attitude_nominal(&self) -> Option<&NominalAttitude<T>> {
         match &self.coupled {
             Some(c) => c.attitude(),
             None => self.attitude.nominal(),
@@ -410,7 +411,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     }
 
     /// Position, velocity and accelerometer bias at the fusion horizon, once initialised.
-    pub fn position_nominal(&self) -> Option<&NominalPosition> {
+    pub fn position_nominal(&self) -> Option<&NominalPosition<T>> {
         match &self.coupled {
             Some(c) => c.position(),
             None => self.position.nominal(),
@@ -420,7 +421,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     /// Covariance of `[δθ, δb_g]` at [`Self::attitude_covariance_time`], with the vibration
     /// jitter the cascade measures when `adaptive_gyro_noise` is on (for the coupled filter,
     /// the marginal of its covariance).
-    pub fn attitude_covariance(&self) -> Matrix6<f64> {
+    pub fn attitude_covariance(&self) -> Matrix6<T> {
         match &self.coupled {
             Some(c) => attitude_marginal(c.covariance()),
             None if self.attitude.config().adaptive_gyro_noise => self.attitude.output_covariance(),
@@ -439,7 +440,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     /// Covariance of the position filter's error state `[δr, δu, …]` (with the vibration
     /// jitter when `adaptive_accel_noise` is on); for the coupled filter the marginal of
     /// `[δp, δv, δb_a]` in that order.
-    pub fn position_covariance(&self) -> SMatrix<f64, N, N> {
+    pub fn position_covariance(&self) -> SMatrix<T, N, N> {
         match &self.coupled {
             Some(c) => position_marginal(c.covariance()),
             None if self.position.config().adaptive_accel_noise => {
@@ -483,7 +484,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     /// navigator is left alone), for scoring a state against the truth of its instant:
     /// attitude with [`Self::attitude_covariance`], position with
     /// [`Self::position_covariance`].
-    pub fn flushed_horizon(&self) -> FlushedHorizon<N> {
+    pub fn flushed_horizon(&self) -> FlushedHorizon<N, T> {
         if let Some(c) = &self.coupled {
             let mut c = c.clone();
             c.flush_covariance();
@@ -509,7 +510,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
 
     /// The measured vibration jitter: attitude [rad²] (body), velocity [(m/s)²] and position
     /// [m²] (NED); zero for the coupled filter, which does not measure it.
-    pub fn vibration_jitter(&self) -> (Matrix3<f64>, (Matrix3<f64>, Matrix3<f64>)) {
+    pub fn vibration_jitter(&self) -> (Matrix3<T>, (Matrix3<T>, Matrix3<T>)) {
         if self.coupled.is_some() {
             return (Matrix3::zeros(), (Matrix3::zeros(), Matrix3::zeros()));
         }
@@ -520,7 +521,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     }
 
     /// The filters' own state at the horizon.
-    fn horizon_output(&self) -> Option<Output> {
+    fn horizon_output(&self) -> Option<Output<T>> {
         match &self.coupled {
             Some(c) => Some(Output {
                 attitude: *c.attitude()?,
@@ -593,7 +594,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
 
     /// The current-time estimate, at the newest IMU sample: the filters' own state when no
     /// IMU sample waits in the buffer (every delay 0), else the output predictor's.
-    pub fn output(&self) -> Option<Output> {
+    pub fn output(&self) -> Option<Output<T>> {
         if self.gyros.is_empty() && self.accels.is_empty() {
             return self.horizon_output();
         }
@@ -603,21 +604,21 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     /// The current-time estimate by re-integrating every buffered IMU sample from the horizon
     /// state, as [`Self::output`] approximates in O(1): the reference for measuring the output
     /// predictor (its cost is one nominal step per buffered sample).
-    pub fn reintegrated_output(&self) -> Result<Option<Output>> {
-        let mut p = Predictor::<B>::default();
+    pub fn reintegrated_output(&self) -> Result<Option<Output<T>>> {
+        let mut p = Predictor::<B, T>::default();
         p.resync(self.horizon_output(), &self.gyros, &self.accels)?;
         Ok(p.output())
     }
 
     /// Dead-reckoning attitude (gyro only, forked from the output when the filter
     /// initialised), at the newest IMU sample.
-    pub fn dead_reckoning_attitude(&self) -> Option<&NominalAttitude> {
+    pub fn dead_reckoning_attitude(&self) -> Option<&NominalAttitude<T>> {
         self.dead_reckoning_attitude.as_ref()
     }
 
     /// Dead-reckoning position (accelerometers rotated by the dead-reckoning attitude, no
     /// GPS), at the newest IMU sample.
-    pub fn dead_reckoning_position(&self) -> Option<&NominalPosition> {
+    pub fn dead_reckoning_position(&self) -> Option<&NominalPosition<T>> {
         self.dead_reckoning_position.as_ref()
     }
 
@@ -634,10 +635,10 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
 
     /// A gyro sample [rad/s] at `t`; an error if a component exceeds
     /// [`AttitudeConfig::max_gyro_rate`] or the step leaves a filter non-finite.
-    pub fn gyro(&mut self, t: f64, gyro: &[f64; 3]) -> Result<()> {
+    pub fn gyro(&mut self, t: f64, gyro: &[T; 3]) -> Result<()> {
         let t = self.relative("gyro.t", t)?;
         time_after("gyro.t", t, self.newest_gyro)?;
-        let limit = self.config.attitude.max_gyro_rate;
+        let limit = T::of(self.config.attitude.max_gyro_rate);
         within_limit("gyro", gyro, limit, "max_gyro_rate")?;
         self.newest_gyro = t;
         let max_gap = self.config.max_imu_gap;
@@ -674,7 +675,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     /// An accelerometer sample (body specific force [m/s²]) at `t`. It moves the position
     /// filter once the attitude filter has an estimate to rotate it with; an error if a
     /// component exceeds [`PositionConfig::max_specific_force`].
-    pub fn accel(&mut self, t: f64, accel: &[f64; 3]) -> Result<()> {
+    pub fn accel(&mut self, t: f64, accel: &[T; 3]) -> Result<()> {
         self.accel_clipped(t, accel, 0)
     }
 
@@ -682,10 +683,10 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     /// logs them): the position filter's noise of a clipped axis is inflated while it clips
     /// ([`PositionConfig::clipped_accel_sigma`]), since its reading says only that the
     /// specific force was at least the range.
-    pub fn accel_clipped(&mut self, t: f64, accel: &[f64; 3], clipped: u8) -> Result<()> {
+    pub fn accel_clipped(&mut self, t: f64, accel: &[T; 3], clipped: u8) -> Result<()> {
         let t = self.relative("accel.t", t)?;
         time_after("accel.t", t, self.newest_accel)?;
-        let limit = self.config.position.max_specific_force;
+        let limit = T::of(self.config.position.max_specific_force);
         within_limit("accel", accel, limit, "max_specific_force")?;
         self.newest_accel = t;
         let max_gap = self.config.max_imu_gap;
@@ -720,31 +721,31 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
 
     /// Inclinometer roll and pitch [rad] stamped `t`; returns the sample's index, which its
     /// [`Event::Fused`] carries.
-    pub fn inclinometers(&mut self, t: f64, roll: f64, pitch: f64) -> Result<u32> {
-        finite("inclinometer.roll", roll)?;
-        finite("inclinometer.pitch", pitch)?;
+    pub fn inclinometers(&mut self, t: f64, roll: T, pitch: T) -> Result<u32> {
+        finite("inclinometer.roll", roll.to_f64())?;
+        finite("inclinometer.pitch", pitch.to_f64())?;
         self.aiding_sample(
             Stream::Inclinometer,
             "inclinometer.t",
             t,
-            [roll, pitch, 0.0],
+            [roll, pitch, T::zero()],
         )
     }
 
     /// Compass heading [rad] stamped `t`; returns the sample's index.
-    pub fn compass(&mut self, t: f64, yaw: f64) -> Result<u32> {
-        finite("compass.yaw", yaw)?;
-        self.aiding_sample(Stream::Compass, "compass.t", t, [yaw, 0.0, 0.0])
+    pub fn compass(&mut self, t: f64, yaw: T) -> Result<u32> {
+        finite("compass.yaw", yaw.to_f64())?;
+        self.aiding_sample(Stream::Compass, "compass.t", t, [yaw, T::zero(), T::zero()])
     }
 
     /// GPS position, NED [m], stamped `t`; returns the sample's index.
-    pub fn gps(&mut self, t: f64, ned: &[f64; 3]) -> Result<u32> {
+    pub fn gps(&mut self, t: f64, ned: &[T; 3]) -> Result<u32> {
         finite3("gps", ned)?;
         self.aiding_sample(Stream::Gps, "gps.t", t, *ned)
     }
 
     /// GPS velocity, NED [m/s], stamped `t`; returns the sample's index.
-    pub fn gps_velocity(&mut self, t: f64, velocity: &[f64; 3]) -> Result<u32> {
+    pub fn gps_velocity(&mut self, t: f64, velocity: &[T; 3]) -> Result<u32> {
         finite3("gps_velocity", velocity)?;
         self.aiding_sample(Stream::GpsVelocity, "gps_velocity.t", t, *velocity)
     }
@@ -761,7 +762,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
         stream: Stream,
         field: &'static str,
         t: f64,
-        value: [f64; 3],
+        value: [T; 3],
     ) -> Result<u32> {
         time(field, t)?;
         let slot = stream as usize - Stream::Inclinometer as usize;
@@ -822,7 +823,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     }
 
     /// An aiding sample not given to its filter: counted under `outcome` and reported.
-    fn refuse(&mut self, p: &Pending, outcome: UpdateOutcome) {
+    fn refuse(&mut self, p: &Pending<T>, outcome: UpdateOutcome) {
         let dof = match p.stream {
             Stream::Inclinometer => 2,
             Stream::Compass => 1,
@@ -913,7 +914,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     }
 
     /// A gyro sample to the attitude filter (restarting it after a gap).
-    fn release_gyro(&mut self, t: f64, w: &[f64; 3]) -> Result<()> {
+    fn release_gyro(&mut self, t: f64, w: &[T; 3]) -> Result<()> {
         self.released = self.released.max(t);
         let gap = self.in_gap
             || self
@@ -948,7 +949,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
 
     /// An accelerometer sample to the position filter, rotated with the attitude of the
     /// horizon (restarting it after a gap).
-    fn release_accel(&mut self, t: f64, f: &[f64; 3], clipped: u8) -> Result<()> {
+    fn release_accel(&mut self, t: f64, f: &[T; 3], clipped: u8) -> Result<()> {
         self.released = self.released.max(t);
         let gap = self
             .last_released_accel
@@ -986,7 +987,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
     }
 
     /// One aiding sample at its time of validity.
-    fn fuse(&mut self, p: &Pending) -> Result<()> {
+    fn fuse(&mut self, p: &Pending<T>) -> Result<()> {
         // Later than the IMU reaches by more than a gap: the state cannot be carried there
         // without assuming the last rate held, so nothing is fused until the IMU resumes
         // (which restarts the filters from aiding).
@@ -1082,7 +1083,7 @@ impl<const N: usize, const B: usize> Navigator<N, B> {
 
     /// [`Self::fuse`] for the coupled filter: one filter takes every sensor, and carries the
     /// held acceleration through its own attitude corrections.
-    fn fuse_coupled(&mut self, p: &Pending) -> Result<()> {
+    fn fuse_coupled(&mut self, p: &Pending<T>) -> Result<()> {
         let Some(c) = self.coupled.as_mut() else {
             return Ok(());
         };

@@ -20,6 +20,7 @@ use crate::attitude::{AttitudeFilter, NominalAttitude};
 use crate::error::Result;
 use crate::position::{Kinematics, NominalPosition, PositionFilter};
 use crate::rotation::{Quat, exp_local};
+use crate::scalar::{Real, exp, lit};
 use nalgebra::Vector3;
 
 /// Gyro samples between re-seeds of the raw state from the horizon (about 5 s at 200 Hz):
@@ -30,18 +31,18 @@ pub const RESEED_EVERY: usize = 1024;
 /// A current-time estimate: attitude and gyro bias, and position, velocity and accelerometer
 /// bias once the position filter has started.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Output {
+pub struct Output<T: Real = f64> {
     /// Attitude part (time, quaternion, gyro bias).
-    pub attitude: NominalAttitude,
+    pub attitude: NominalAttitude<T>,
     /// Position part (time, position, velocity, accelerometer bias).
-    pub position: Option<NominalPosition>,
+    pub position: Option<NominalPosition<T>>,
 }
 
-impl Output {
+impl<T: Real> Output<T> {
     /// The filters' own state (no delay to bridge).
     pub fn of_filters<const N: usize>(
-        attitude: &AttitudeFilter,
-        position: &PositionFilter<N>,
+        attitude: &AttitudeFilter<T>,
+        position: &PositionFilter<N, T>,
     ) -> Option<Self> {
         Some(Self {
             attitude: *attitude.nominal()?,
@@ -53,42 +54,42 @@ impl Output {
 /// The raw attitude after one buffered gyro sample, and the bias and step it was integrated
 /// with.
 #[derive(Debug, Clone, Copy)]
-struct AttitudeMark {
+struct AttitudeMark<T: Real = f64> {
     t: f64,
-    q: Quat,
-    bias_dt: Vector3<f64>,
-    dt: f64,
+    q: Quat<T>,
+    bias_dt: Vector3<T>,
+    dt: T,
 }
 
-impl Default for AttitudeMark {
+impl<T: Real> Default for AttitudeMark<T> {
     fn default() -> Self {
         Self {
-            t: f64::NAN,
+            t: f64::of(f64::NAN),
             q: Quat::identity(),
             bias_dt: Vector3::zeros(),
-            dt: 0.0,
+            dt: T::zero(),
         }
     }
 }
 
 /// The raw velocity and position after one buffered accelerometer sample.
 #[derive(Debug, Clone, Copy, Default)]
-struct PositionMark {
+struct PositionMark<T: Real = f64> {
     t: f64,
-    at: Kinematics,
+    at: Kinematics<T>,
 }
 
 /// The map from the raw trajectory to the horizon's: at time `t`, the raw `from` corresponds to
 /// the horizon's `to`, and the raw frame is rotated by `dr` from the horizon's.
 #[derive(Debug, Clone, Copy)]
-struct Anchor {
+struct Anchor<T: Real = f64> {
     t: f64,
-    dr: Quat,
-    from: Kinematics,
-    to: Kinematics,
+    dr: Quat<T>,
+    from: Kinematics<T>,
+    to: Kinematics<T>,
 }
 
-impl Default for Anchor {
+impl<T: Real> Default for Anchor<T> {
     fn default() -> Self {
         Self {
             t: 0.0,
@@ -104,19 +105,19 @@ const SAME_TIME: f64 = super::TIME_EPSILON;
 
 /// The predictor's raw state, the marks of the buffered samples and the anchor.
 #[derive(Debug, Clone)]
-pub(crate) struct Predictor<const B: usize> {
-    raw: Option<Output>,
-    attitude_marks: Ring<AttitudeMark, B>,
-    position_marks: Ring<PositionMark, B>,
-    anchor: Anchor,
+pub(crate) struct Predictor<const B: usize, T: Real = f64> {
+    raw: Option<Output<T>>,
+    attitude_marks: Ring<AttitudeMark<T>, B>,
+    position_marks: Ring<PositionMark<T>, B>,
+    anchor: Anchor<T>,
     /// `Σ b Δt` and `Σ Δt` over the attitude marks still buffered.
-    sum_bias_dt: Vector3<f64>,
-    sum_dt: f64,
+    sum_bias_dt: Vector3<T>,
+    sum_dt: T,
     since_reseed: usize,
     stale: bool,
 }
 
-impl<const B: usize> Default for Predictor<B> {
+impl<const B: usize, T: Real> Default for Predictor<B, T> {
     fn default() -> Self {
         Self {
             raw: None,
@@ -124,17 +125,17 @@ impl<const B: usize> Default for Predictor<B> {
             position_marks: Ring::default(),
             anchor: Anchor::default(),
             sum_bias_dt: Vector3::zeros(),
-            sum_dt: 0.0,
+            sum_dt: T::zero(),
             since_reseed: 0,
             stale: false,
         }
     }
 }
 
-impl<const B: usize> Predictor<B> {
+impl<const B: usize, T: Real> Predictor<B, T> {
     /// The current-time estimate: the raw state carried through the anchor, its attitude
     /// turned by the buffered samples' bias difference.
-    pub(crate) fn output(&self) -> Option<Output> {
+    pub(crate) fn output(&self) -> Option<Output<T>> {
         let raw = self.raw?;
         let a = &self.anchor;
         let mut attitude = raw.attitude;
@@ -164,9 +165,9 @@ impl<const B: usize> Predictor<B> {
     /// IMU sample, marking each.
     pub(crate) fn resync(
         &mut self,
-        horizon: Option<Output>,
-        gyros: &Ring<(f64, [f64; 3]), B>,
-        accels: &Ring<(f64, [f64; 3]), B>,
+        horizon: Option<Output<T>>,
+        gyros: &Ring<(f64, [T; 3]), B>,
+        accels: &Ring<(f64, [T; 3]), B>,
     ) -> Result<()> {
         // Field by field: the rings are large, and only their indices need resetting.
         self.raw = horizon;
@@ -191,7 +192,7 @@ impl<const B: usize> Predictor<B> {
             None => Anchor::default(),
         };
         self.sum_bias_dt = Vector3::zeros();
-        self.sum_dt = 0.0;
+        self.sum_dt = T::zero();
         self.stale = false;
         if self.raw.is_none() {
             return Ok(());
@@ -217,7 +218,7 @@ impl<const B: usize> Predictor<B> {
         Ok(())
     }
 
-    fn integrate_gyro(&mut self, t: f64, w: &[f64; 3]) -> Result<()> {
+    fn integrate_gyro(&mut self, t: f64, w: &[T; 3]) -> Result<()> {
         let Some(s) = self.raw.as_mut() else {
             return Ok(());
         };
@@ -237,7 +238,7 @@ impl<const B: usize> Predictor<B> {
         Ok(())
     }
 
-    fn integrate_accel(&mut self, t: f64, f: &[f64; 3]) -> Result<()> {
+    fn integrate_accel(&mut self, t: f64, f: &[T; 3]) -> Result<()> {
         let Some(s) = self.raw.as_mut() else {
             return Ok(());
         };
@@ -253,13 +254,13 @@ impl<const B: usize> Predictor<B> {
         Ok(())
     }
 
-    fn forget(&mut self, m: &AttitudeMark) {
+    fn forget(&mut self, m: &AttitudeMark<T>) {
         self.sum_bias_dt -= m.bias_dt;
         self.sum_dt -= m.dt;
     }
 
     /// A gyro sample arrived (after the buffered ones).
-    pub(crate) fn gyro(&mut self, t: f64, w: &[f64; 3]) {
+    pub(crate) fn gyro(&mut self, t: f64, w: &[T; 3]) {
         self.since_reseed += 1;
         if self.integrate_gyro(t, w).is_err() {
             self.stale = true;
@@ -267,7 +268,7 @@ impl<const B: usize> Predictor<B> {
     }
 
     /// An accelerometer sample arrived (after the buffered ones).
-    pub(crate) fn accel(&mut self, t: f64, f: &[f64; 3]) {
+    pub(crate) fn accel(&mut self, t: f64, f: &[T; 3]) {
         if self.integrate_accel(t, f).is_err() {
             self.stale = true;
         }
@@ -275,7 +276,7 @@ impl<const B: usize> Predictor<B> {
 
     /// The horizon integrated the gyro sample at `t` and is now `horizon`: the rotation
     /// between the raw and horizon trajectories is re-anchored at that sample.
-    pub(crate) fn gyro_released(&mut self, t: f64, horizon: &NominalAttitude) {
+    pub(crate) fn gyro_released(&mut self, t: f64, horizon: &NominalAttitude<T>) {
         while let Some(m) = self.attitude_marks.front().copied() {
             if m.t > t + SAME_TIME {
                 return;
@@ -294,7 +295,7 @@ impl<const B: usize> Predictor<B> {
 
     /// The horizon integrated the accelerometer sample at `t` and is now `horizon`: the
     /// velocity and position are re-anchored at that sample.
-    pub(crate) fn accel_released(&mut self, t: f64, horizon: &NominalPosition) {
+    pub(crate) fn accel_released(&mut self, t: f64, horizon: &NominalPosition<T>) {
         while let Some(m) = self.position_marks.front().copied() {
             if m.t > t + SAME_TIME {
                 return;
@@ -318,8 +319,8 @@ impl<const B: usize> Predictor<B> {
     /// the new biases for the samples still to come.
     pub(crate) fn corrected(
         &mut self,
-        before: (&NominalAttitude, Option<&NominalPosition>),
-        after: (&NominalAttitude, Option<&NominalPosition>),
+        before: (&NominalAttitude<T>, Option<&NominalPosition<T>>),
+        after: (&NominalAttitude<T>, Option<&NominalPosition<T>>),
     ) {
         let Some(s) = self.raw.as_mut() else {
             return;
@@ -332,7 +333,7 @@ impl<const B: usize> Predictor<B> {
                 velocity: b.velocity,
                 position: b.position,
             };
-            let from = before.carried(b.t - a0.t, &a0.to, &a0.from, &a0.dr.inverse());
+            let from = before.carried(T::of(b.t - a0.t), &a0.to, &a0.from, &a0.dr.inverse());
             self.anchor.t = b.t;
             self.anchor.from = from;
             self.anchor.to = Kinematics {
@@ -357,51 +358,56 @@ impl<const B: usize> Predictor<B> {
 /// sample after it, decaying as `e^{−(t−t_c)/τ}`: the raw state and the marks after `t_c` take
 /// its integral and double integral, so that the anchor carries it as the horizon will
 /// integrate it.
-fn shift_for_coupling<const B: usize>(
-    marks: &mut Ring<PositionMark, B>,
-    raw: &mut NominalPosition,
-    dc: &Vector3<f64>,
+fn shift_for_coupling<const B: usize, T: Real>(
+    marks: &mut Ring<PositionMark<T>, B>,
+    raw: &mut NominalPosition<T>,
+    dc: &Vector3<T>,
     t_c: f64,
 ) {
     let tau = raw.tau;
-    let shift = |at: &mut Kinematics, dt: f64, e: f64| {
+    let shift = |at: &mut Kinematics<T>, dt: T, e: T| {
         // ∫₀^Δt e^{−s/τ} ds = τ(1 − e^{−Δt/τ}) and its integral τ(Δt − ·) (Δt ≤ 1 s here, so
         // the cancellation costs at most a few digits of a correction to a correction).
-        let (iv, ip) = if tau > 0.0 {
-            let iv = tau * (1.0 - e);
+        let (iv, ip) = if tau > T::zero() {
+            let iv = tau * (T::one() - e);
             (iv, tau * (dt - iv))
         } else {
-            (dt, 0.5 * dt * dt)
+            (dt, lit::<T>(0.5) * dt * dt)
         };
         at.velocity += dc * iv;
         at.position += dc * ip;
     };
     // e^{−(t−t_c)/τ} along the marks by its recurrence: the marks are evenly spaced as a rule,
     // so one exponential serves them all.
-    let (mut t_prev, mut e, mut step) = (t_c, 1.0, (f64::NAN, 1.0));
+    let (mut t_prev, mut e, mut step) = (t_c, T::one(), (f64::NAN, T::one()));
     marks.for_each_mut(|m| {
         if m.t > t_c {
             let h = m.t - t_prev;
             if (step.0 - h).abs() > crate::accel::SAME_STEP * h || step.0.is_nan() {
-                step = (h, decay(h, tau));
+                step = (h, decay(T::of(h), tau));
             }
             e *= step.1;
             t_prev = m.t;
-            shift(&mut m.at, m.t - t_c, e);
+            shift(&mut m.at, T::of(m.t - t_c), e);
         }
     });
     let mut at = Kinematics {
         velocity: raw.velocity,
         position: raw.position,
     };
-    let e_now = decay(raw.t - t_c, tau);
-    shift(&mut at, raw.t - t_c, e_now);
+    let since = T::of(raw.t - t_c);
+    let e_now = decay(since, tau);
+    shift(&mut at, since, e_now);
     raw.velocity = at.velocity;
     raw.position = at.position;
     raw.accel_correction += dc * e_now;
 }
 
 /// `e^{−Δt/τ}`, the decay of the attitude-coupling correction (1 without it).
-fn decay(dt: f64, tau: f64) -> f64 {
-    if tau > 0.0 { libm::exp(-dt / tau) } else { 1.0 }
+fn decay<T: Real>(dt: T, tau: T) -> T {
+    if tau > T::zero() {
+        exp(-dt / tau)
+    } else {
+        T::one()
+    }
 }
