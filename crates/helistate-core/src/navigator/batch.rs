@@ -6,6 +6,7 @@ use super::{Event, Navigator, NavigatorConfig, NavigatorHealth};
 use crate::error::{Error, ErrorKind, Result, finite, time_after};
 use crate::kalman::{ResetKind, SensorCounters, UpdateReport};
 use crate::rotation::to_xyzw;
+use crate::scalar::{Real, array3};
 use nalgebra::{Matrix6, SMatrix};
 
 /// The sensor streams of a recording, each sorted by its own time; any may be empty.
@@ -205,8 +206,19 @@ pub fn run<const N: usize>(
     inputs: &NavigationInputs<'_>,
     sink: &mut impl NavigationSink<N>,
 ) -> Result<NavigationSummary> {
+    run_as::<N, f64>(config, inputs, sink)
+}
+
+/// [`run`] with the filters computing in the scalar `T` (`f32` to see what single precision
+/// does to the estimate): the inputs are rounded to `T` as they enter, the outputs widened
+/// to `f64` as they leave.
+pub fn run_as<const N: usize, T: Real>(
+    config: &NavigatorConfig,
+    inputs: &NavigationInputs<'_>,
+    sink: &mut impl NavigationSink<N>,
+) -> Result<NavigationSummary> {
     inputs.validate()?;
-    let mut nav = Navigator::<N>::new(config)?;
+    let mut nav = Navigator::<N, T>::new(config)?;
     let mut next = [0usize; 6];
     let n_gyro = inputs.gyro_t.len();
     let mut summary = NavigationSummary {
@@ -251,26 +263,28 @@ pub fn run<const N: usize>(
         let at = |e: Error| e.at(j);
         match stream {
             Stream::Gyro => {
-                nav.gyro(t, &inputs.gyro[j]).map_err(at)?;
+                nav.gyro(t, &array3(&inputs.gyro[j])).map_err(at)?;
                 pending_row = Some(j);
             }
             Stream::Accel => {
                 let clipped = inputs.accel_clipped.get(j).copied().unwrap_or(0);
-                nav.accel_clipped(t, &inputs.accel[j], clipped)
+                nav.accel_clipped(t, &array3(&inputs.accel[j]), clipped)
                     .map_err(at)?;
             }
             Stream::Inclinometer => {
                 let [roll, pitch] = inputs.inclinometer[j];
-                nav.inclinometers(t, roll, pitch).map_err(at)?;
+                nav.inclinometers(t, T::of(roll), T::of(pitch))
+                    .map_err(at)?;
             }
             Stream::Compass => {
-                nav.compass(t, inputs.compass[j]).map_err(at)?;
+                nav.compass(t, T::of(inputs.compass[j])).map_err(at)?;
             }
             Stream::Gps => {
-                nav.gps(t, &inputs.gps[j]).map_err(at)?;
+                nav.gps(t, &array3(&inputs.gps[j])).map_err(at)?;
             }
             Stream::GpsVelocity => {
-                nav.gps_velocity(t, &inputs.gps_velocity[j]).map_err(at)?;
+                nav.gps_velocity(t, &array3(&inputs.gps_velocity[j]))
+                    .map_err(at)?;
             }
         }
         drain(&mut nav, sink);
@@ -286,7 +300,7 @@ pub fn run<const N: usize>(
 }
 
 /// Hands the navigator's events to the sink.
-fn drain<const N: usize>(nav: &mut Navigator<N>, sink: &mut impl NavigationSink<N>) {
+fn drain<const N: usize, T: Real>(nav: &mut Navigator<N, T>, sink: &mut impl NavigationSink<N>) {
     while let Some(e) = nav.next_event() {
         match e {
             Event::Fused {
@@ -300,8 +314,8 @@ fn drain<const N: usize>(nav: &mut Navigator<N>, sink: &mut impl NavigationSink<
     }
 }
 
-fn emit<const N: usize>(
-    nav: &Navigator<N>,
+fn emit<const N: usize, T: Real>(
+    nav: &Navigator<N, T>,
     k: usize,
     t: f64,
     sink: &mut impl NavigationSink<N>,
@@ -312,31 +326,36 @@ fn emit<const N: usize>(
     };
     summary.first_attitude = summary.first_attitude.min(k);
     let att = out.attitude;
-    let attitude_covariance = nav.attitude_covariance();
+    let attitude_covariance = nav.attitude_covariance().map(T::to_f64);
     let attitude = AttitudeState {
-        quaternion: to_xyzw(&att.q),
-        gyro_bias: att.bias.into(),
+        quaternion: widen(&to_xyzw(&att.q)),
+        gyro_bias: widen(&att.bias.into()),
         covariance: &attitude_covariance,
         covariance_time: nav
             .attitude_covariance_time()
             .map_or(t, |tc| tc + nav.epoch()),
-        dead_reckoning: to_xyzw(&dra.q),
+        dead_reckoning: widen(&to_xyzw(&dra.q)),
     };
-    let covariance = nav.position_covariance();
+    let covariance = nav.position_covariance().map(T::to_f64);
     let covariance = &covariance;
     let position = match (out.position.as_ref(), nav.dead_reckoning_position()) {
         (Some(p), Some(dr)) => {
             summary.first_position = summary.first_position.min(k);
             Some(PositionState {
-                position: p.position.into(),
-                velocity: p.velocity.into(),
-                accel_bias: p.accel_bias.into(),
+                position: widen(&p.position.into()),
+                velocity: widen(&p.velocity.into()),
+                accel_bias: widen(&p.accel_bias.into()),
                 covariance,
-                dead_reckoning_position: dr.position.into(),
-                dead_reckoning_velocity: dr.velocity.into(),
+                dead_reckoning_position: widen(&dr.position.into()),
+                dead_reckoning_velocity: widen(&dr.velocity.into()),
             })
         }
         _ => None,
     };
     sink.estimate(k, t, &attitude, position.as_ref());
+}
+
+/// `T` values widened to `f64`.
+fn widen<T: Real, const D: usize>(a: &[T; D]) -> [f64; D] {
+    a.map(T::to_f64)
 }

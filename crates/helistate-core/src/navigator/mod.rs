@@ -34,9 +34,11 @@ use output::Predictor;
 
 /// Largest sensor delay accepted [s].
 pub const MAX_DELAY: f64 = 1.0;
-/// Aiding samples that can wait for the fusion horizon at once.
+/// Default number of aiding samples that can wait for the fusion horizon at once (the
+/// navigator's `A`).
 pub const AIDING_CAPACITY: usize = 64;
-/// Fusion events ([`Event`]) held until the caller takes them.
+/// Default number of fusion events ([`Event`]) held until the caller takes them (the
+/// navigator's `E`).
 pub const EVENT_CAPACITY: usize = 64;
 /// Times closer than this [s] are the same instant: a stamp minus a delay lands a rounding
 /// error off the IMU sample it describes, and must not be fused before that sample.
@@ -242,7 +244,8 @@ pub enum Event {
 pub struct NavigatorHealth {
     /// Samples released before the horizon reached them because a buffer was full.
     pub forced_releases: u64,
-    /// Events dropped because the caller had not taken them ([`EVENT_CAPACITY`]).
+    /// Events dropped because the caller had not taken them (more than the navigator's `E`,
+    /// [`EVENT_CAPACITY`] by default).
     pub events_lost: u64,
     /// Resets of either filter.
     pub resets: u64,
@@ -292,10 +295,19 @@ impl<T: Real> Ordered for Pending<T> {
 type Sample<T> = (f64, [T; 3]);
 
 /// Both filters and their dead-reckoning counterparts; `N` = 6 or 9 position error states,
-/// `B` IMU samples per stream buffered for delayed fusion. Fixed-size and heap-free: usable as
-/// is on an embedded computer ([`Self::buffer_bytes`] tells what the buffers take).
+/// computing in the scalar `T` (`f64`, or `f32` for a single-precision FPU; time stamps are
+/// `f64` either way), `B` IMU samples per stream buffered for delayed fusion, `A` aiding
+/// samples waiting for the fusion horizon and `E` events waiting for the caller. Fixed-size
+/// and heap-free: usable as is on an embedded computer ([`Self::buffer_bytes`] tells what it
+/// takes; with no delay `B`, `A` and `E` can be a few samples).
 #[derive(Debug, Clone)]
-pub struct Navigator<const N: usize, T: Real = f64, const B: usize = DEFAULT_IMU_CAPACITY> {
+pub struct Navigator<
+    const N: usize,
+    T: Real = f64,
+    const B: usize = DEFAULT_IMU_CAPACITY,
+    const A: usize = AIDING_CAPACITY,
+    const E: usize = EVENT_CAPACITY,
+> {
     config: NavigatorConfig,
     /// Stamp of the first sample: every time inside is relative to it, so that stamps of a
     /// large epoch (UNIX or GPS seconds) keep their full resolution in the differences and in
@@ -312,8 +324,8 @@ pub struct Navigator<const N: usize, T: Real = f64, const B: usize = DEFAULT_IMU
     accels: Ring<Sample<T>, B>,
     /// Clip flags of the buffered accelerometer samples, in step with `accels`.
     accel_clips: Ring<u8, B>,
-    aiding: SortedQueue<Pending<T>, AIDING_CAPACITY>,
-    events: Ring<Option<Event>, EVENT_CAPACITY>,
+    aiding: SortedQueue<Pending<T>, A>,
+    events: Ring<Option<Event>, E>,
     /// Newest IMU times as they arrived.
     newest_gyro: f64,
     newest_accel: f64,
@@ -329,7 +341,9 @@ pub struct Navigator<const N: usize, T: Real = f64, const B: usize = DEFAULT_IMU
     health: NavigatorHealth,
 }
 
-impl<const N: usize, T: Real, const B: usize> Navigator<N, T, B> {
+impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
+    Navigator<N, T, B, A, E>
+{
     /// A navigator that initialises from its first aiding samples.
     pub fn new(config: &NavigatorConfig) -> Result<Self> {
         config.validate()?;
