@@ -1,0 +1,10 @@
+//! The replay in f32 on the Cortex-M4F.
+#![no_std]
+#![no_main]
+
+use cortex_m_rt::entry;
+
+#[entry]
+fn main() -> ! {
+    helistate_embedded_firmware::run::<f32>()
+}

@@ -1,0 +1,23 @@
+//! The firmware's replay on the host: `helistate-embedded-host f32|f64` prints the same
+//! `estimate …` lines as the firmware, for `scripts/embedded` to compare.
+use helistate_embedded_replay::{Scalar, replay, write_estimate};
+
+fn run<T: Scalar>() -> Result<(), String> {
+    let o = replay::<T>(|| 0).map_err(|e| e.to_string())?;
+    let mut s = String::new();
+    write_estimate(&mut s, &o).map_err(|e| e.to_string())?;
+    print!("{s}");
+    Ok(())
+}
+
+fn main() {
+    let result = match std::env::args().nth(1).as_deref() {
+        Some("f32") => run::<f32>(),
+        Some("f64") => run::<f64>(),
+        other => Err(format!("usage: helistate-embedded-host f32|f64 (got {other:?})")),
+    };
+    if let Err(e) = result {
+        eprintln!("{e}");
+        std::process::exit(1);
+    }
+}
