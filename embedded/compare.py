@@ -1,0 +1,85 @@
+"""Checks one firmware run against the host run of the same scalar and reports its cost.
+
+    python3 embedded/compare.py SCALAR FIRMWARE_OUTPUT HOST_OUTPUT FIRMWARE_ELF
+
+Every ``estimate …`` value of the firmware must equal the host's to a relative 1e-5 in f32
+and 1e-12 in f64 (counts exactly). Prints the firmware's own lines (instructions per IMU
+sample, navigator and stack bytes) and its flash: the whole image, the log compiled into it,
+and the estimator's part (helistate-core, nalgebra, libm and the compiler's soft-float and
+memory routines, from the symbol sizes ``nm`` lists). Exits 1 on a mismatch.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+
+TOLERANCE = {"f32": 1e-5, "f64": 1e-12}
+ESTIMATOR = ("helistate_core", "nalgebra", "libm", "compiler_builtins", "__aeabi", "__")
+
+
+def estimate(path: str) -> dict[str, list[str]]:
+    """``estimate NAME: v …`` lines of an output, by name."""
+    out: dict[str, list[str]] = {}
+    with open(path, encoding="utf-8") as f:
+        for line in f:
+            m = re.match(r"estimate ([a-z_]+): ?(.*)", line.strip())
+            if m:
+                out[m.group(1)] = m.group(2).split()
+    return out
+
+
+def flash(elf: str) -> tuple[int, int, int]:
+    """Bytes of the image in flash, of the log's tables, and of the estimator's code."""
+    sections = subprocess.run(["readelf", "-SW", elf], capture_output=True, text=True, check=True)
+    image = 0
+    for line in sections.stdout.splitlines():
+        m = re.search(r"\]\s+(\.\S+)\s+\S+\s+[0-9a-f]+\s+[0-9a-f]+\s+([0-9a-f]+)", line)
+        if m and m.group(1) in (".vector_table", ".text", ".rodata", ".data"):
+            image += int(m.group(2), 16)
+    symbols = subprocess.run(["nm", "-S", "-C", elf], capture_output=True, text=True, check=True)
+    log = estimator = 0
+    for line in symbols.stdout.splitlines():
+        parts = line.split(None, 3)
+        if len(parts) < 4:
+            continue
+        size, name = int(parts[1], 16), parts[3].lstrip("<")
+        if "helistate_embedded_replay::log::" in name:
+            log += size
+        elif name.startswith(ESTIMATOR):
+            estimator += size
+    return image, log, estimator
+
+
+def main(scalar: str, firmware: str, host: str, elf: str) -> int:
+    with open(firmware, encoding="utf-8") as f:
+        lines = f.read().splitlines()
+    for line in lines:
+        if not line.startswith("estimate "):
+            print(line)
+    fw, ho = estimate(firmware), estimate(host)
+    if not fw or fw.keys() != ho.keys():
+        print(f"{scalar}: the firmware printed {sorted(fw)}, the host {sorted(ho)}", file=sys.stderr)
+        return 1
+    tol, worst, failed = TOLERANCE[scalar], 0.0, []
+    for name, values in ho.items():
+        if name == "counts":
+            if fw[name] != values:
+                failed.append(f"counts: firmware {fw[name]}, host {values}")
+            continue
+        for i, (a, b) in enumerate(zip(map(float, fw[name]), map(float, values), strict=True)):
+            rel = abs(a - b) / max(abs(a), abs(b), 1e-300)
+            worst = max(worst, rel)
+            if rel > tol:
+                failed.append(f"{name}[{i}]: firmware {a!r}, host {b!r} (relative {rel:.1e})")
+    image, log, estimator = flash(elf)
+    print(f"flash bytes ({scalar}): {image} in all, of which the log {log}, the estimator {estimator}")
+    print(f"firmware equals host ({scalar}): worst relative difference {worst:.1e} (allowed {tol:.0e})")
+    for f in failed:
+        print(f"{scalar}: {f}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(*sys.argv[1:]))
