@@ -18,6 +18,7 @@ from helistate._io import atomic_text, read_config_toml
 Integrator = Literal["commutator", "exponential"]
 VelocitySource = Literal["aiding", "prior"]
 Structure = Literal["cascade", "coupled"]
+Scalar = Literal["f64", "f32"]
 
 _DEG = math.pi / 180.0
 
@@ -100,6 +101,14 @@ class EstimatorConfig:
             ``estimate_accel_bias`` and ``attitude_coupling_time`` do not apply, and it does
             not measure vibration).
 
+    Scalar:
+        scalar: "f64" (default) or "f32": the floating-point type the filters compute in.
+            "f32" is what a Cortex-M4F's single-precision FPU runs (scripts/embedded); here it
+            shows what single precision does to an estimate (:func:`helistate.estimate`,
+            :func:`helistate.replay`, :func:`helistate.simulate`; the streaming
+            :class:`helistate.Navigator` computes in f64). Inputs are rounded to f32 as they
+            enter, outputs widened to f64 as they leave; time stamps stay f64.
+
     Gates:
         gate_probability: probability inside every aiding sensor's χ² gate (1.0: no gate).
         inclinometer_gate, compass_gate, gps_gate, gps_velocity_gate: that sensor's own gate
@@ -148,6 +157,7 @@ class EstimatorConfig:
     adaptive_gyro_noise: bool = _PAPER["adaptive_gyro_noise"]
     vibration_cutoff: float = _PAPER["vibration_cutoff"]
     structure: Structure = _PAPER["structure"]
+    scalar: Scalar = _PAPER["scalar"]
 
     def __post_init__(self) -> None:
         for name in ("initial_bias", "initial_velocity"):

@@ -35,6 +35,6 @@ pub mod vibration;
 pub use attitude::{AttitudeConfig, AttitudeFilter};
 pub use coupled::CoupledFilter;
 pub use error::{Error, ErrorKind, Result};
-pub use navigator::{Navigator, NavigatorConfig, Structure};
+pub use navigator::{Navigator, NavigatorConfig, Scalar, Structure};
 pub use position::{PositionConfig, PositionFilter};
 pub use scalar::Real;

@@ -160,3 +160,9 @@ pub fn array3<T: Real>(a: &[f64; 3]) -> [T; 3] {
 pub fn widen3<T: Real>(a: &[T; 3]) -> [f64; 3] {
     [a[0].to_f64(), a[1].to_f64(), a[2].to_f64()]
 }
+
+/// A unit quaternion widened to `f64` (its components exactly; not re-normalised).
+#[inline]
+pub fn widen_quaternion<T: Real>(q: &nalgebra::UnitQuaternion<T>) -> nalgebra::UnitQuaternion<f64> {
+    nalgebra::UnitQuaternion::new_unchecked(nalgebra::Quaternion::from(q.coords.map(T::to_f64)))
+}

@@ -3,6 +3,7 @@
 use crate::convert::{
     array, counters_dict, cube, health_dict, matrix, navigator_config, rows, value_error, vector,
 };
+use helistate_core::Scalar;
 use helistate_core::kalman::{ResetKind, UpdateOutcome, UpdateReport, standard_deviation};
 use helistate_core::navigator::batch::{
     self, AttitudeState, NavigationInputs, NavigationSink, PositionState, Stream,
@@ -253,9 +254,11 @@ pub fn run_navigation<'py>(
     let states = cfg.states();
     let mut out = Buffers::new(&inputs, states, full_covariance);
     let summary = py
-        .detach(|| match states {
-            6 => batch::run::<6>(&cfg, &inputs, &mut out),
-            _ => batch::run::<9>(&cfg, &inputs, &mut out),
+        .detach(|| match (states, cfg.scalar) {
+            (6, Scalar::F64) => batch::run_as::<6, f64>(&cfg, &inputs, &mut out),
+            (6, Scalar::F32) => batch::run_as::<6, f32>(&cfg, &inputs, &mut out),
+            (_, Scalar::F64) => batch::run_as::<9, f64>(&cfg, &inputs, &mut out),
+            (_, Scalar::F32) => batch::run_as::<9, f32>(&cfg, &inputs, &mut out),
         })
         .map_err(value_error)?;
 

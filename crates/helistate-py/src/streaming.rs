@@ -43,6 +43,12 @@ impl PyNavigator {
     #[pyo3(signature = (config=None))]
     fn new(config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let cfg = navigator_config(config)?;
+        if cfg.scalar != helistate_core::Scalar::F64 {
+            return Err(PyValueError::new_err(
+                "scalar: the streaming Navigator computes in \"f64\"; \"f32\" runs in \
+                 estimate(), replay() and simulate()",
+            ));
+        }
         let inner = match cfg.states() {
             6 => AnyNavigator::S6(Navigator::new(&cfg).map_err(value_error)?),
             _ => AnyNavigator::S9(Navigator::new(&cfg).map_err(value_error)?),

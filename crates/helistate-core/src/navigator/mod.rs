@@ -119,6 +119,23 @@ pub enum Structure {
     Coupled,
 }
 
+/// The floating-point type the filters compute in, for the runners that choose it from the
+/// configuration (the batch run, the streaming bindings, the closed loop); a [`Navigator`]
+/// built directly computes in its own `T` whatever this says.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "lowercase")
+)]
+pub enum Scalar {
+    /// Double precision (the default).
+    #[default]
+    F64,
+    /// Single precision: what a Cortex-M4F's FPU computes in hardware.
+    F32,
+}
+
 /// Configuration of both filters. With the `serde` feature it reads and writes the flat
 /// table of [`schema::EstimatorFields`], validated on reading.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -139,6 +156,8 @@ pub struct NavigatorConfig {
     pub max_imu_gap: f64,
     /// Cascade (the paper's) or one coupled filter.
     pub structure: Structure,
+    /// The scalar the runners instantiate the filters in.
+    pub scalar: Scalar,
 }
 
 impl Default for NavigatorConfig {
@@ -156,6 +175,7 @@ impl NavigatorConfig {
             delays: SensorDelays::default(),
             max_imu_gap: 0.25,
             structure: Structure::Cascade,
+            scalar: Scalar::F64,
         }
     }
 

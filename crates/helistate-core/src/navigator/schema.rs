@@ -4,7 +4,7 @@
 //! reads them into a validated [`NavigatorConfig`] and writes them back. Missing keys keep
 //! the paper's values ([`NavigatorConfig::paper`]); unknown keys are refused.
 
-use super::{NavigatorConfig, SensorDelays, Structure};
+use super::{NavigatorConfig, Scalar, SensorDelays, Structure};
 use crate::attitude::AttitudeConfig;
 use crate::gyro::GyroNoise;
 use crate::integrator::Integrator;
@@ -99,6 +99,8 @@ pub struct EstimatorFields {
     /// "cascade" (the paper's attitude filter, then position filter) or "coupled" (one
     /// 15-state filter; `estimate_accel_bias` and `attitude_coupling_time` do not apply).
     pub structure: Structure,
+    /// "f64" (default) or "f32": the floating-point type the filters compute in.
+    pub scalar: Scalar,
 }
 
 impl Default for EstimatorFields {
@@ -150,6 +152,7 @@ impl From<NavigatorConfig> for EstimatorFields {
             adaptive_gyro_noise: a.adaptive_gyro_noise,
             vibration_cutoff: p.vibration_cutoff,
             structure: c.structure,
+            scalar: c.scalar,
         }
     }
 }
@@ -210,6 +213,7 @@ impl TryFrom<EstimatorFields> for NavigatorConfig {
             },
             max_imu_gap: f.max_imu_gap,
             structure: f.structure,
+            scalar: f.scalar,
         };
         c.validate()?;
         Ok(c)

@@ -15,6 +15,8 @@ use crate::sdre::{CommandShaper, Sdre};
 use helistate_core::kalman::{ResetKind, SensorCounters};
 use helistate_core::navigator::{Event, Navigator, NavigatorHealth, Stream};
 use helistate_core::rotation::attitude_error;
+use helistate_core::scalar::{array3, widen_quaternion};
+use helistate_core::{Real, Scalar};
 use nalgebra::{Matrix6, UnitQuaternion, Vector3, Vector6};
 use std::collections::VecDeque;
 
@@ -128,7 +130,7 @@ pub struct NavigationCounters {
 }
 
 impl NavigationCounters {
-    fn of<const N: usize>(nav: &Navigator<N>) -> Self {
+    fn of<const N: usize, T: Real>(nav: &Navigator<N, T>) -> Self {
         Self {
             inclinometer: nav.sensor_counters(Stream::Inclinometer),
             compass: nav.sensor_counters(Stream::Compass),
@@ -151,20 +153,33 @@ pub fn simulate(scenario: &Scenario, feedback: Feedback, seed: u64) -> Result<Si
         time: 0.0,
         message: format!("estimator: {e}"),
     };
-    match scenario.estimator.states() {
-        6 => run::<6>(
+    let cfg = &scenario.estimator;
+    match (cfg.states(), cfg.scalar) {
+        (6, Scalar::F64) => run::<6, f64>(
             scenario,
             feedback,
             seed,
-            Navigator::new(&scenario.estimator).map_err(nav_error)?,
+            Navigator::new(cfg).map_err(nav_error)?,
         ),
-        9 => run::<9>(
+        (6, Scalar::F32) => run::<6, f32>(
             scenario,
             feedback,
             seed,
-            Navigator::new(&scenario.estimator).map_err(nav_error)?,
+            Navigator::new(cfg).map_err(nav_error)?,
         ),
-        n => Err(SimError {
+        (9, Scalar::F64) => run::<9, f64>(
+            scenario,
+            feedback,
+            seed,
+            Navigator::new(cfg).map_err(nav_error)?,
+        ),
+        (9, Scalar::F32) => run::<9, f32>(
+            scenario,
+            feedback,
+            seed,
+            Navigator::new(cfg).map_err(nav_error)?,
+        ),
+        (n, _) => Err(SimError {
             time: 0.0,
             message: format!("unsupported number of position states {n}"),
         }),
@@ -193,11 +208,11 @@ struct Held {
     gps_velocity: Option<Vector3<f64>>,
 }
 
-fn run<const N: usize>(
+fn run<const N: usize, T: Real>(
     sc: &Scenario,
     feedback: Feedback,
     seed: u64,
-    mut nav: Navigator<N>,
+    mut nav: Navigator<N, T>,
 ) -> Result<SimOutput, SimError> {
     let heli = Helicopter::new(sc.vehicle.clone());
     let trim = heli
@@ -269,9 +284,9 @@ fn run<const N: usize>(
                 * Vector3::new(0.0, 0.0, sc.vehicle.body.mass * crate::heli::model::G);
             let specific_force = (loads.force - gravity_body) / sc.vehicle.body.mass;
             let (w, f, clipped) = sensors.imu(&sc.sensors, t, &s.rates, &specific_force);
-            nav.gyro(t, &w.into()).map_err(nav_err(t))?;
+            nav.gyro(t, &array3(&w.into())).map_err(nav_err(t))?;
             // The IMU reports which axes clipped, as real ones do (PX4 logs it per axis).
-            nav.accel_clipped(t, &f.into(), clipped & 0b111)
+            nav.accel_clipped(t, &array3(&f.into()), clipped & 0b111)
                 .map_err(nav_err(t))?;
             held.gyro = Some(w);
             raw.push_imu(t, w.into(), f.into(), clipped);
@@ -291,21 +306,22 @@ fn run<const N: usize>(
                 sensors.inclinometers(&sc.sensors.inclinometer, t, p[0], p[1])
             }
         {
-            nav.inclinometers(t, m[0], m[1]).map_err(nav_err(t))?;
+            nav.inclinometers(t, T::of(m[0]), T::of(m[1]))
+                .map_err(nav_err(t))?;
             held.roll_pitch = Some(m);
             raw.push_inclinometer(t, m);
         }
         if k % compass_n == 0
             && let Some(m) = sensors.compass(&sc.sensors.compass, t, past(compass_lag).euler[2])
         {
-            nav.compass(t, m).map_err(nav_err(t))?;
+            nav.compass(t, T::of(m)).map_err(nav_err(t))?;
             held.yaw = Some(m);
             raw.push_compass(t, m);
         }
         if k % gps_n == 0
             && let Some(m) = sensors.gps(&sc.sensors.gps, t, &past(gps_lag).position)
         {
-            nav.gps(t, &m).map_err(nav_err(t))?;
+            nav.gps(t, &array3(&m)).map_err(nav_err(t))?;
             let m = Vector3::from(m);
             if let Some((t0, p0)) = held.gps {
                 held.gps_velocity = Some((m - p0) / (t - t0));
@@ -376,7 +392,7 @@ fn run<const N: usize>(
 /// `e` with what the estimator had stopped fusing when the aircraft was lost: a rejection
 /// streak of GPS, inclinometers or compass of more than a second, which the filter would
 /// have resolved by a reset only later (a loss the estimate caused names its cause).
-fn lockouts<const N: usize>(mut e: SimError, nav: &Navigator<N>, t: f64) -> SimError {
+fn lockouts<const N: usize, T: Real>(mut e: SimError, nav: &Navigator<N, T>, t: f64) -> SimError {
     let epoch = nav.epoch();
     let streams = [
         ("GPS fix", nav.rejected_since(Stream::Gps)),
@@ -526,25 +542,31 @@ impl ControlDelay {
 }
 
 /// The filters' current-time output (the controller never sees the delayed horizon).
-fn filter_estimate<const N: usize>(nav: &Navigator<N>, held: &Held) -> Option<Estimated> {
+fn filter_estimate<const N: usize, T: Real>(
+    nav: &Navigator<N, T>,
+    held: &Held,
+) -> Option<Estimated> {
     let o = nav.output()?;
     let p = o.position?;
     Some(Estimated {
-        position: p.position,
-        velocity_ned: p.velocity,
-        attitude: o.attitude.q,
-        rates: held.gyro? - o.attitude.bias,
+        position: p.position.map(T::to_f64),
+        velocity_ned: p.velocity.map(T::to_f64),
+        attitude: widen_quaternion(&o.attitude.q),
+        rates: held.gyro? - o.attitude.bias.map(T::to_f64),
     })
 }
 
-fn dead_reckoning_estimate<const N: usize>(nav: &Navigator<N>, held: &Held) -> Option<Estimated> {
+fn dead_reckoning_estimate<const N: usize, T: Real>(
+    nav: &Navigator<N, T>,
+    held: &Held,
+) -> Option<Estimated> {
     let a = nav.dead_reckoning_attitude()?;
     let p = nav.dead_reckoning_position()?;
     Some(Estimated {
-        position: p.position,
-        velocity_ned: p.velocity,
-        attitude: a.q,
-        rates: held.gyro? - a.bias,
+        position: p.position.map(T::to_f64),
+        velocity_ned: p.velocity.map(T::to_f64),
+        attitude: widen_quaternion(&a.q),
+        rates: held.gyro? - a.bias.map(T::to_f64),
     })
 }
 
@@ -567,24 +589,27 @@ fn sensor_estimate(held: &Held) -> Option<Estimated> {
 /// covariance can be one IMU interval older than the state (IMU faster than 133 Hz). A copy of
 /// each filter is flushed to the state's time first, so state and covariance describe the
 /// same instant; the filters themselves are left alone.
-fn nees<const N: usize>(nav: &Navigator<N>, history: &TruthHistory) -> ([f64; 2], [f64; 2]) {
+fn nees<const N: usize, T: Real>(
+    nav: &Navigator<N, T>,
+    history: &TruthHistory,
+) -> ([f64; 2], [f64; 2]) {
     let mut out = [f64::NAN; 2];
     let mut error = [f64::NAN; 2];
     let horizon = nav.flushed_horizon();
     if let Some((a, cov)) = horizon.attitude {
         let truth = history.at(a.t);
-        let d = attitude_error(&truth.attitude, &a.q);
-        let db = truth.gyro_bias - a.bias;
+        let d = attitude_error(&truth.attitude, &widen_quaternion(&a.q));
+        let db = truth.gyro_bias - a.bias.map(T::to_f64);
         let e = Vector6::new(d.x, d.y, d.z, db.x, db.y, db.z);
-        out[0] = quadratic(&cov, &e);
+        out[0] = quadratic(&cov.map(T::to_f64), &e);
         error[0] = d.norm();
     }
     if let Some((p, cov)) = horizon.position {
         let truth = history.at(p.t);
-        let dr = truth.position - p.position;
-        let dv = truth.velocity_ned - p.velocity;
+        let dr = truth.position - p.position.map(T::to_f64);
+        let dv = truth.velocity_ned - p.velocity.map(T::to_f64);
         let e = Vector6::new(dr.x, dr.y, dr.z, dv.x, dv.y, dv.z);
-        let cov: Matrix6<f64> = cov.fixed_view::<6, 6>(0, 0).into_owned();
+        let cov: Matrix6<f64> = cov.fixed_view::<6, 6>(0, 0).into_owned().map(T::to_f64);
         out[1] = quadratic(&cov, &e);
         error[1] = dr.norm();
     }
@@ -593,18 +618,18 @@ fn nees<const N: usize>(nav: &Navigator<N>, history: &TruthHistory) -> ([f64; 2]
 
 /// Standard deviations of `δθ`, `δr`, `δu` from the filters' covariance diagonals (with
 /// their vibration jitter).
-fn sigmas<const N: usize>(nav: &Navigator<N>) -> [f64; 9] {
+fn sigmas<const N: usize, T: Real>(nav: &Navigator<N, T>) -> [f64; 9] {
     let mut out = [f64::NAN; 9];
     if nav.attitude_nominal().is_some() {
         let p = nav.attitude_covariance();
         for i in 0..3 {
-            out[i] = p[(i, i)].sqrt();
+            out[i] = p[(i, i)].to_f64().sqrt();
         }
     }
     if nav.position_nominal().is_some() {
         let p = nav.position_covariance();
         for i in 0..6 {
-            out[3 + i] = p[(i, i)].sqrt();
+            out[3 + i] = p[(i, i)].to_f64().sqrt();
         }
     }
     out
