@@ -35,21 +35,47 @@ fn default_log() -> (String, Vec<Sample>) {
     };
     let r = synthetic_recording(&scenario, 0);
     let mut s = Vec::new();
-    let three = |v: &[f64]| [v[0], v.get(1).copied().unwrap_or(0.0), v.get(2).copied().unwrap_or(0.0)];
+    let three = |v: &[f64]| {
+        [
+            v[0],
+            v.get(1).copied().unwrap_or(0.0),
+            v.get(2).copied().unwrap_or(0.0),
+        ]
+    };
     for (t, v) in r.gyro_t.iter().zip(&r.gyro) {
-        s.push(Sample { t: *t, stream: 0, values: *v });
+        s.push(Sample {
+            t: *t,
+            stream: 0,
+            values: *v,
+        });
     }
     for (t, v) in r.accel_t.iter().zip(&r.accel) {
-        s.push(Sample { t: *t, stream: 1, values: *v });
+        s.push(Sample {
+            t: *t,
+            stream: 1,
+            values: *v,
+        });
     }
     for (t, v) in r.inclinometer_t.iter().zip(&r.inclinometer) {
-        s.push(Sample { t: *t, stream: 2, values: three(v) });
+        s.push(Sample {
+            t: *t,
+            stream: 2,
+            values: three(v),
+        });
     }
     for (t, v) in r.compass_t.iter().zip(&r.compass) {
-        s.push(Sample { t: *t, stream: 3, values: [*v, 0.0, 0.0] });
+        s.push(Sample {
+            t: *t,
+            stream: 3,
+            values: [*v, 0.0, 0.0],
+        });
     }
     for (t, v) in r.gps_t.iter().zip(&r.gps) {
-        s.push(Sample { t: *t, stream: 4, values: *v });
+        s.push(Sample {
+            t: *t,
+            stream: 4,
+            values: *v,
+        });
     }
     ("the paper's manoeuvre, 10 s, IMU 200 Hz, inclinometers and compass 50 Hz, GPS 5 Hz, seed 0".into(), s)
 }
@@ -81,7 +107,7 @@ fn read_csv(path: &str) -> (String, Vec<Sample>) {
             values: [num(2), num(3), num(4)],
         });
     }
-    (format!("{path}"), s)
+    (path.to_string(), s)
 }
 
 fn main() {
@@ -98,8 +124,16 @@ fn main() {
     samples.sort_by(|a, b| a.t.total_cmp(&b.t).then(a.stream.cmp(&b.stream)));
     let mut out = String::new();
     let n = samples.len();
-    writeln!(out, "/// Where the log came from.\npub const SOURCE: &str = {source:?};").unwrap();
-    writeln!(out, "/// Time stamps [s].\npub static TIMES: [f64; {n}] = [").unwrap();
+    writeln!(
+        out,
+        "/// Where the log came from.\npub const SOURCE: &str = {source:?};"
+    )
+    .unwrap();
+    writeln!(
+        out,
+        "/// Time stamps [s].\npub static TIMES: [f64; {n}] = ["
+    )
+    .unwrap();
     for s in &samples {
         writeln!(out, "{:?},", s.t).unwrap();
     }
@@ -107,11 +141,24 @@ fn main() {
     for s in &samples {
         write!(out, "{},", s.stream).unwrap();
     }
-    writeln!(out, "];\n/// Values in f64.\npub static VALUES_F64: [[f64; 3]; {n}] = [").unwrap();
+    writeln!(
+        out,
+        "];\n/// Values in f64.\npub static VALUES_F64: [[f64; 3]; {n}] = ["
+    )
+    .unwrap();
     for s in &samples {
-        writeln!(out, "[{:?}, {:?}, {:?}],", s.values[0], s.values[1], s.values[2]).unwrap();
+        writeln!(
+            out,
+            "[{:?}, {:?}, {:?}],",
+            s.values[0], s.values[1], s.values[2]
+        )
+        .unwrap();
     }
-    writeln!(out, "];\n/// Values rounded to f32.\npub static VALUES_F32: [[f32; 3]; {n}] = [").unwrap();
+    writeln!(
+        out,
+        "];\n/// Values rounded to f32.\npub static VALUES_F32: [[f32; 3]; {n}] = ["
+    )
+    .unwrap();
     for s in &samples {
         let v = s.values.map(|x| x as f32);
         writeln!(out, "[{:?}, {:?}, {:?}],", v[0], v[1], v[2]).unwrap();

@@ -376,3 +376,26 @@ fn predictor_against_reintegration(f: &Flight, gps_delay: f64) -> [f64; 3] {
     assert!(compared > 900);
     worst
 }
+
+#[test]
+fn the_navigator_gives_back_the_configuration_it_was_built_with() {
+    // It keeps only what it reads itself and rebuilds the rest from its filters, including
+    // the two position fields the coupled structure overrides.
+    use helistate_core::navigator::{SensorDelays, Structure};
+    for structure in [Structure::Cascade, Structure::Coupled] {
+        let mut cfg = NavigatorConfig {
+            structure,
+            max_imu_gap: 0.4,
+            delays: SensorDelays {
+                gps: 0.2,
+                compass: 0.05,
+                ..SensorDelays::default()
+            },
+            ..NavigatorConfig::paper()
+        };
+        cfg.attitude.max_gyro_rate = 20.0;
+        cfg.position.attitude_coupling_time = 3.0;
+        let nav = Navigator::<9>::new(&cfg).unwrap();
+        assert_eq!(nav.config(), cfg, "{structure:?}");
+    }
+}

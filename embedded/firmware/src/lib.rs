@@ -106,7 +106,12 @@ fn report<T: Scalar>(out: &mut Option<hio::HostStream>) -> Result<(), ()> {
     let instructions = o.ticks as f64 * per_tick / f64::from(o.imu_samples.max(1));
     writeln!(w, "log: {SOURCE}").map_err(drop)?;
     writeln!(w, "log bytes ({name}): {}", log_bytes::<T>()).map_err(drop)?;
-    writeln!(w, "navigator bytes ({name}): {}", core::mem::size_of::<Nav<T>>()).map_err(drop)?;
+    writeln!(
+        w,
+        "navigator bytes ({name}): {}",
+        core::mem::size_of::<Nav<T>>()
+    )
+    .map_err(drop)?;
     writeln!(w, "stack peak bytes ({name}): {stack}").map_err(drop)?;
     writeln!(w, "instructions per tick: {per_tick:.3}").map_err(drop)?;
     writeln!(w, "instructions per IMU sample ({name}): {instructions:.0}").map_err(drop)?;

@@ -14,7 +14,9 @@ fn main() {
     let result = match std::env::args().nth(1).as_deref() {
         Some("f32") => run::<f32>(),
         Some("f64") => run::<f64>(),
-        other => Err(format!("usage: helistate-embedded-host f32|f64 (got {other:?})")),
+        other => Err(format!(
+            "usage: helistate-embedded-host f32|f64 (got {other:?})"
+        )),
     };
     if let Err(e) = result {
         eprintln!("{e}");

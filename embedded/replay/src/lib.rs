@@ -7,7 +7,8 @@ use helistate_core::navigator::{Navigator, NavigatorConfig, Stream};
 use helistate_core::rotation::to_xyzw;
 use helistate_core::{Real, Result};
 
-#[allow(missing_docs)]
+// Generated data: a time of 3.14 s is a time, not an approximation of π.
+#[allow(missing_docs, clippy::approx_constant)]
 mod log {
     include!(concat!(env!("OUT_DIR"), "/log.rs"));
 }
@@ -15,9 +16,10 @@ mod log {
 pub use log::SOURCE;
 
 /// The navigator of the example: 9 position states (the paper's default: attitude coupling),
-/// and buffers for a log without delays (4 IMU samples per stream, 8 waiting aiding samples,
-/// 8 events): nothing waits for a fusion horizon, so nothing more is needed.
-pub type Nav<T> = Navigator<9, T, 4, 8, 8>;
+/// and buffers for a log without delays (4 IMU samples per stream, 4 waiting aiding samples,
+/// 4 events): nothing waits for a fusion horizon, and the replay takes the events after
+/// every call (one call makes at most two: a fusion and a reset).
+pub type Nav<T> = Navigator<9, T, 4, 4, 4>;
 
 /// A scalar the log's values are stored in.
 pub trait Scalar: Real {
@@ -108,7 +110,14 @@ pub fn replay<T: Scalar>(mut clock: impl FnMut() -> u64) -> Result<Outcome<T>> {
         gyro_bias: att.map_or(zero, |a| a.bias.into()),
         position: pos.map_or(zero, |p| p.position.into()),
         velocity: pos.map_or(zero, |p| p.velocity.into()),
-        variances: [pa[(0, 0)], pa[(1, 1)], pa[(2, 2)], pp[(0, 0)], pp[(1, 1)], pp[(2, 2)]],
+        variances: [
+            pa[(0, 0)],
+            pa[(1, 1)],
+            pa[(2, 2)],
+            pp[(0, 0)],
+            pp[(1, 1)],
+            pp[(2, 2)],
+        ],
         imu_samples,
         accepted: [
             nav.sensor_counters(Stream::Inclinometer).accepted,

@@ -296,6 +296,34 @@ fn position_marginal<const N: usize, T: Real>(p: &SMatrix<T, 15, 15>) -> SMatrix
     SMatrix::from_fn(|i, j| p[(blocks[i / 3] + i % 3, blocks[j / 3] + j % 3)])
 }
 
+/// The coupled filter of a navigator, `Option<&CoupledFilter>`: with the `coupled` feature
+/// off there is none (nor its storage), and the code that would use it compiles away.
+#[cfg(feature = "coupled")]
+macro_rules! coupled {
+    ($nav:expr) => {
+        $nav.coupled.as_ref()
+    };
+}
+#[cfg(not(feature = "coupled"))]
+macro_rules! coupled {
+    ($nav:expr) => {
+        None::<&CoupledFilter<T>>
+    };
+}
+/// [`coupled!`], mutable (a field borrow, so that the navigator's other fields stay free).
+#[cfg(feature = "coupled")]
+macro_rules! coupled_mut {
+    ($nav:expr) => {
+        $nav.coupled.as_mut()
+    };
+}
+#[cfg(not(feature = "coupled"))]
+macro_rules! coupled_mut {
+    ($nav:expr) => {
+        None::<&mut CoupledFilter<T>>
+    };
+}
+
 /// An aiding sample waiting for the fusion horizon.
 #[derive(Debug, Clone, Copy, Default)]
 struct Pending<T: Real> {
@@ -328,7 +356,17 @@ pub struct Navigator<
     const A: usize = AIDING_CAPACITY,
     const E: usize = EVENT_CAPACITY,
 > {
-    config: NavigatorConfig,
+    /// What the navigator itself reads of its configuration (the filters hold the rest; a
+    /// whole copy would cost a microcontroller ~340 bytes).
+    delays: SensorDelays,
+    max_imu_gap: f64,
+    /// The gyro's and the accelerometer's ranges, in the samples' type.
+    ranges: [T; 2],
+    structure: Structure,
+    scalar: Scalar,
+    /// The two position fields [`NavigatorConfig::cascade_position`] overrides for the
+    /// coupled filter: `estimate_accel_bias`, `attitude_coupling_time`.
+    position_overrides: (bool, f64),
     /// Stamp of the first sample: every time inside is relative to it, so that stamps of a
     /// large epoch (UNIX or GPS seconds) keep their full resolution in the differences and in
     /// the [`TIME_EPSILON`] comparisons (`t − epoch` is exact for stamps within 2× of it).
@@ -337,6 +375,7 @@ pub struct Navigator<
     attitude: AttitudeFilter<T>,
     position: PositionFilter<N, T>,
     /// The coupled filter, with [`Structure::Coupled`] (the cascade's two are then unused).
+    #[cfg(feature = "coupled")]
     coupled: Option<CoupledFilter<T>>,
     dead_reckoning_attitude: Option<NominalAttitude<T>>,
     dead_reckoning_position: Option<NominalPosition<T>>,
@@ -369,10 +408,23 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
         config.validate()?;
         let coupled = match config.structure {
             Structure::Cascade => None,
+            #[cfg(not(feature = "coupled"))]
+            Structure::Coupled => {
+                return Err(Error::new(
+                    "structure",
+                    ErrorKind::OutOfRange {
+                        value: 1.0,
+                        allowed: "\"cascade\": this build has no coupled filter (helistate-core's \
+                                  `coupled` feature)",
+                    },
+                ));
+            }
+            #[cfg(feature = "coupled")]
             Structure::Coupled if N == 9 => Some(CoupledFilter::new(
                 config.attitude,
                 config.cascade_position(),
             )?),
+            #[cfg(feature = "coupled")]
             Structure::Coupled => {
                 return Err(Error::new(
                     "structure",
@@ -383,9 +435,23 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
                 ));
             }
         };
+        #[cfg(not(feature = "coupled"))]
+        let _: Option<CoupledFilter<T>> = coupled;
         Ok(Self {
+            #[cfg(feature = "coupled")]
             coupled,
-            config: *config,
+            delays: config.delays,
+            max_imu_gap: config.max_imu_gap,
+            ranges: [
+                T::of(config.attitude.max_gyro_rate),
+                T::of(config.position.max_specific_force),
+            ],
+            structure: config.structure,
+            scalar: config.scalar,
+            position_overrides: (
+                config.position.estimate_accel_bias,
+                config.position.attitude_coupling_time,
+            ),
             epoch: None,
             lag: config.delays.max(),
             attitude: AttitudeFilter::new(config.attitude)?,
@@ -410,8 +476,20 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
     }
 
     /// The configuration in use.
-    pub fn config(&self) -> &NavigatorConfig {
-        &self.config
+    pub fn config(&self) -> NavigatorConfig {
+        let (estimate_accel_bias, attitude_coupling_time) = self.position_overrides;
+        NavigatorConfig {
+            attitude: *self.attitude.config(),
+            position: PositionConfig {
+                estimate_accel_bias,
+                attitude_coupling_time,
+                ..*self.position.config()
+            },
+            delays: self.delays,
+            max_imu_gap: self.max_imu_gap,
+            structure: self.structure,
+            scalar: self.scalar,
+        }
     }
 
     /// Bytes taken by the navigator, buffers included (it allocates nothing else).
@@ -433,12 +511,12 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
 
     /// The coupled filter, at the fusion horizon, with [`Structure::Coupled`].
     pub fn coupled(&self) -> Option<&CoupledFilter<T>> {
-        self.coupled.as_ref()
+        coupled!(self)
     }
 
     /// The attitude and gyro bias at the fusion horizon, once initialised.
     pub fn attitude_nominal(&self) -> Option<&NominalAttitude<T>> {
-        match &self.coupled {
+        match coupled!(self) {
             Some(c) => c.attitude(),
             None => self.attitude.nominal(),
         }
@@ -446,7 +524,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
 
     /// Position, velocity and accelerometer bias at the fusion horizon, once initialised.
     pub fn position_nominal(&self) -> Option<&NominalPosition<T>> {
-        match &self.coupled {
+        match coupled!(self) {
             Some(c) => c.position(),
             None => self.position.nominal(),
         }
@@ -456,7 +534,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
     /// jitter the cascade measures when `adaptive_gyro_noise` is on (for the coupled filter,
     /// the marginal of its covariance).
     pub fn attitude_covariance(&self) -> Matrix6<T> {
-        match &self.coupled {
+        match coupled!(self) {
             Some(c) => attitude_marginal(c.covariance()),
             None if self.attitude.config().adaptive_gyro_noise => self.attitude.output_covariance(),
             None => *self.attitude.covariance(),
@@ -465,7 +543,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
 
     /// Time the attitude covariance describes (relative, as [`Self::epoch`] says).
     pub fn attitude_covariance_time(&self) -> Option<f64> {
-        match &self.coupled {
+        match coupled!(self) {
             Some(c) => c.covariance_time(),
             None => self.attitude.covariance_time(),
         }
@@ -475,7 +553,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
     /// jitter when `adaptive_accel_noise` is on); for the coupled filter the marginal of
     /// `[δp, δv, δb_a]` in that order.
     pub fn position_covariance(&self) -> SMatrix<T, N, N> {
-        match &self.coupled {
+        match coupled!(self) {
             Some(c) => position_marginal(c.covariance()),
             None if self.position.config().adaptive_accel_noise => {
                 self.position.output_covariance()
@@ -486,7 +564,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
 
     /// The counters of one aiding stream (zero for the IMU streams).
     pub fn sensor_counters(&self, stream: Stream) -> SensorCounters {
-        match (&self.coupled, stream) {
+        match (coupled!(self), stream) {
             (Some(c), Stream::Inclinometer) => c.inclinometer_counters,
             (Some(c), Stream::Compass) => c.compass_counters,
             (Some(c), Stream::Gps) => c.gps_counters,
@@ -503,7 +581,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
     /// the inclinometers, the compass or GPS position (`None` while accepted, and for the
     /// other streams).
     pub fn rejected_since(&self, stream: Stream) -> Option<f64> {
-        match (&self.coupled, stream) {
+        match (coupled!(self), stream) {
             (Some(c), Stream::Inclinometer) => c.rejected_since()[0],
             (Some(c), Stream::Compass) => c.rejected_since()[1],
             (Some(c), Stream::Gps) => c.rejected_since()[2],
@@ -519,7 +597,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
     /// attitude with [`Self::attitude_covariance`], position with
     /// [`Self::position_covariance`].
     pub fn flushed_horizon(&self) -> FlushedHorizon<N, T> {
-        if let Some(c) = &self.coupled {
+        if let Some(c) = coupled!(self) {
             let mut c = c.clone();
             c.flush_covariance();
             let p = c.covariance();
@@ -545,7 +623,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
     /// The measured vibration jitter: attitude [rad²] (body), velocity [(m/s)²] and position
     /// [m²] (NED); zero for the coupled filter, which does not measure it.
     pub fn vibration_jitter(&self) -> (Matrix3<T>, (Matrix3<T>, Matrix3<T>)) {
-        if self.coupled.is_some() {
+        if coupled!(self).is_some() {
             return (Matrix3::zeros(), (Matrix3::zeros(), Matrix3::zeros()));
         }
         (
@@ -556,7 +634,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
 
     /// The filters' own state at the horizon.
     fn horizon_output(&self) -> Option<Output<T>> {
-        match &self.coupled {
+        match coupled!(self) {
             Some(c) => Some(Output {
                 attitude: *c.attitude()?,
                 position: c.position().copied(),
@@ -566,7 +644,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
     }
 
     fn is_attitude_initialised(&self) -> bool {
-        match &self.coupled {
+        match coupled!(self) {
             Some(c) => c.is_initialised(),
             None => self.attitude.is_initialised(),
         }
@@ -603,7 +681,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
     /// attitude filter alone, an accelerometer sample the position filter alone; a release
     /// from the buffers or an aiding sample may move both.
     fn check_health(&self, field: &'static str, attitude: bool, position: bool) -> Result<()> {
-        let failed = if let Some(c) = &self.coupled {
+        let failed = if let Some(c) = coupled!(self) {
             if c.is_healthy() {
                 return Ok(());
             }
@@ -672,10 +750,10 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
     pub fn gyro(&mut self, t: f64, gyro: &[T; 3]) -> Result<()> {
         let t = self.relative("gyro.t", t)?;
         time_after("gyro.t", t, self.newest_gyro)?;
-        let limit = T::of(self.config.attitude.max_gyro_rate);
+        let limit = self.ranges[0];
         within_limit("gyro", gyro, limit, "max_gyro_rate")?;
         self.newest_gyro = t;
-        let max_gap = self.config.max_imu_gap;
+        let max_gap = self.max_imu_gap;
         if let Some(dr) = self.dead_reckoning_attitude.as_mut() {
             // Across a gap there is nothing to integrate: dead reckoning holds, as the
             // filters restart, rather than spin the last rate over it.
@@ -720,10 +798,10 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
     pub fn accel_clipped(&mut self, t: f64, accel: &[T; 3], clipped: u8) -> Result<()> {
         let t = self.relative("accel.t", t)?;
         time_after("accel.t", t, self.newest_accel)?;
-        let limit = T::of(self.config.position.max_specific_force);
+        let limit = self.ranges[1];
         within_limit("accel", accel, limit, "max_specific_force")?;
         self.newest_accel = t;
-        let max_gap = self.config.max_imu_gap;
+        let max_gap = self.max_imu_gap;
         if let (Some(dr), Some(dra)) = (
             self.dead_reckoning_position.as_mut(),
             self.dead_reckoning_attitude.as_ref(),
@@ -806,7 +884,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
         // then falls on the same grid of representable times as the IMU stamps it describes
         // (at a UNIX epoch the grid is 2.4e-7 s, coarser than TIME_EPSILON), so that a tie
         // with them stays a tie.
-        let valid = self.relative(field, t - self.config.delays.of(stream))?;
+        let valid = self.relative(field, t - self.delays.of(stream))?;
         let sample = Pending {
             t: valid,
             stream,
@@ -840,7 +918,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
     }
 
     fn counters(&mut self, stream: Stream) -> &mut SensorCounters {
-        if let Some(c) = self.coupled.as_mut() {
+        if let Some(c) = coupled_mut!(self) {
             return match stream {
                 Stream::Inclinometer => &mut c.inclinometer_counters,
                 Stream::Compass => &mut c.compass_counters,
@@ -953,10 +1031,10 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
         let gap = self.in_gap
             || self
                 .last_released_gyro
-                .is_some_and(|tp| t - tp > self.config.max_imu_gap);
+                .is_some_and(|tp| t - tp > self.max_imu_gap);
         self.last_released_gyro = Some(t);
         self.in_gap = false;
-        if let Some(c) = self.coupled.as_mut() {
+        if let Some(c) = coupled_mut!(self) {
             if gap && c.is_initialised() {
                 self.health.imu_gaps += 1;
                 self.predictor.invalidate();
@@ -987,9 +1065,9 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
         self.released = self.released.max(t);
         let gap = self
             .last_released_accel
-            .is_some_and(|tp| t - tp > self.config.max_imu_gap);
+            .is_some_and(|tp| t - tp > self.max_imu_gap);
         self.last_released_accel = Some(t);
-        if let Some(c) = self.coupled.as_mut() {
+        if let Some(c) = coupled_mut!(self) {
             if gap && c.position().is_some() {
                 self.predictor.invalidate();
                 return c.restart_after_gap_accel(t, f);
@@ -1029,13 +1107,13 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             || (self.is_attitude_initialised()
                 && self
                     .last_released_gyro
-                    .is_some_and(|tg| p.t - tg > self.config.max_imu_gap))
+                    .is_some_and(|tg| p.t - tg > self.max_imu_gap))
         {
             self.in_gap = true;
             self.refuse(p, UpdateOutcome::NotInitialised);
             return Ok(());
         }
-        if self.coupled.is_some() {
+        if coupled!(self).is_some() {
             return self.fuse_coupled(p);
         }
         // Batch and delayed runs know the next gyro sample: the attitude filter interpolates
@@ -1118,7 +1196,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
     /// [`Self::fuse`] for the coupled filter: one filter takes every sensor, and carries the
     /// held acceleration through its own attitude corrections.
     fn fuse_coupled(&mut self, p: &Pending<T>) -> Result<()> {
-        let Some(c) = self.coupled.as_mut() else {
+        let Some(c) = coupled_mut!(self) else {
             return Ok(());
         };
         if let Some(&(tg, g)) = self.gyros.front()
