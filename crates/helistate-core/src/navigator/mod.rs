@@ -1262,3 +1262,19 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
         Ok(())
     }
 }
+
+#[cfg(all(test, not(feature = "coupled")))]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_build_without_the_coupled_filter_refuses_it_by_name() {
+        let cfg = NavigatorConfig {
+            structure: Structure::Coupled,
+            ..NavigatorConfig::paper()
+        };
+        let e = Navigator::<9, f32, 4, 4, 4>::new(&cfg).unwrap_err();
+        assert_eq!(e.field, "structure");
+        assert!(Navigator::<9, f32, 4, 4, 4>::new(&NavigatorConfig::paper()).is_ok());
+    }
+}
