@@ -16,7 +16,17 @@ import subprocess
 import sys
 
 TOLERANCE = {"f32": 1e-5, "f64": 1e-12}
-ESTIMATOR = ("helistate_core", "nalgebra", "libm", "compiler_builtins", "__aeabi", "__")
+#: Symbols counted as the estimator's flash: the core and what it links (the replay function
+#: too, which the navigator's calls are inlined into; its own loop is a few dozen bytes).
+ESTIMATOR = (
+    "helistate_core",
+    "helistate_embedded_replay::replay",
+    "nalgebra",
+    "libm",
+    "compiler_builtins",
+    "__aeabi",
+    "__",
+)
 
 
 def estimate(path: str) -> dict[str, list[str]]:

@@ -11,18 +11,21 @@
 //! vibration monitors), `coupled` the 15-state coupled filter (`structure = "coupled"`) and
 //! `coupled_delayed` it with the GPS delays of `delayed`.
 //! Prints ns per IMU sample and the navigator's size in bytes, buffers included.
+use helistate_core::Real;
 use helistate_core::navigator::{Navigator, NavigatorConfig, Structure};
 use std::time::Instant;
 
 const IMU_HZ: u32 = 200;
 const G: f64 = 9.806_65;
 
-fn run<const N: usize>(cfg: &NavigatorConfig, seconds: u32) -> (f64, u32, u64) {
-    let mut nav = Navigator::<N>::new(cfg).expect("config");
+fn run<const N: usize, T: Real>(cfg: &NavigatorConfig, seconds: u32) -> (f64, u32, u64) {
+    let mut nav = Navigator::<N, T>::new(cfg).expect("config");
+    let c = |x: f64| T::of(x);
+    let zero = [T::zero(); 3];
     let dt = 1.0 / f64::from(IMU_HZ);
     let delay = cfg.delays.gps;
     // GPS fixes accepted, from the navigator's events.
-    let count = |nav: &mut Navigator<N>| {
+    let count = |nav: &mut Navigator<N, T>| {
         let mut accepted = 0;
         while let Some(e) = nav.next_event() {
             if let helistate_core::navigator::Event::Fused {
@@ -41,14 +44,14 @@ fn run<const N: usize>(cfg: &NavigatorConfig, seconds: u32) -> (f64, u32, u64) {
     let mut k0 = 0u32;
     for _ in 0..IMU_HZ {
         let t = f64::from(k0) * dt;
-        nav.gyro(t, &[0.0; 3]).unwrap();
-        nav.accel(t, &[0.0, 0.0, -G]).unwrap();
+        nav.gyro(t, &zero).unwrap();
+        nav.accel(t, &[T::zero(), T::zero(), c(-G)]).unwrap();
         if k0.is_multiple_of(IMU_HZ / 50) {
-            nav.inclinometers(t, 0.0, 0.0).unwrap();
-            nav.compass(t, 0.0).unwrap();
+            nav.inclinometers(t, T::zero(), T::zero()).unwrap();
+            nav.compass(t, T::zero()).unwrap();
         }
         if k0.is_multiple_of(IMU_HZ / 5) {
-            nav.gps(t + delay, &[0.0; 3]).unwrap();
+            nav.gps(t + delay, &zero).unwrap();
         }
         count(&mut nav);
         k0 += 1;
@@ -59,16 +62,16 @@ fn run<const N: usize>(cfg: &NavigatorConfig, seconds: u32) -> (f64, u32, u64) {
     for k in 0..n {
         let t = f64::from(k0 + k) * dt;
         let ph = f64::from(k) * 0.001;
-        nav.gyro(t, &[0.01 * ph.sin(), -0.002, 0.03 * ph.cos()])
+        nav.gyro(t, &[c(0.01 * ph.sin()), c(-0.002), c(0.03 * ph.cos())])
             .unwrap();
-        nav.accel(t, &[0.2 * ph.cos(), 0.1, -G]).unwrap();
+        nav.accel(t, &[c(0.2 * ph.cos()), c(0.1), c(-G)]).unwrap();
         if k.is_multiple_of(IMU_HZ / 5) {
-            nav.gps(t + delay, &[0.0; 3]).unwrap();
-            nav.gps_velocity(t + delay, &[0.0; 3]).unwrap();
+            nav.gps(t + delay, &zero).unwrap();
+            nav.gps_velocity(t + delay, &zero).unwrap();
         }
         if k.is_multiple_of(IMU_HZ / 50) {
-            nav.compass(t, 0.0).unwrap();
-            nav.inclinometers(t, 0.0, 0.0).unwrap();
+            nav.compass(t, T::zero()).unwrap();
+            nav.inclinometers(t, T::zero(), T::zero()).unwrap();
         }
         accepted += count(&mut nav);
     }
@@ -80,7 +83,12 @@ fn run<const N: usize>(cfg: &NavigatorConfig, seconds: u32) -> (f64, u32, u64) {
 }
 
 fn main() {
-    let mode = std::env::args().nth(1).unwrap_or_else(|| "cascade".into());
+    let name = std::env::args().nth(1).unwrap_or_else(|| "cascade".into());
+    // `MODE_f32`: the same in single precision (fusion-nav and EKF2 compute in f32).
+    let (mode, single) = match name.strip_suffix("_f32") {
+        Some(m) => (m.to_string(), true),
+        None => (name.clone(), false),
+    };
     // A shorter run for instruction counting (`valgrind --tool=callgrind`).
     let seconds: u32 = std::env::args()
         .nth(2)
@@ -90,32 +98,98 @@ fn main() {
     let ((ns, acc, resets), bytes) = match mode.as_str() {
         "seed" => {
             cfg.position.attitude_coupling_time = 0.0;
-            (run::<6>(&cfg, seconds), Navigator::<6>::buffer_bytes())
+            (
+                if single {
+                    run::<6, f32>(&cfg, seconds)
+                } else {
+                    run::<6, f64>(&cfg, seconds)
+                },
+                if single {
+                    Navigator::<6, f32>::buffer_bytes()
+                } else {
+                    Navigator::<6>::buffer_bytes()
+                },
+            )
         }
         "adaptive" => {
             cfg.position.adaptive_accel_noise = true;
             cfg.attitude.adaptive_gyro_noise = true;
-            (run::<9>(&cfg, seconds), Navigator::<9>::buffer_bytes())
+            (
+                if single {
+                    run::<9, f32>(&cfg, seconds)
+                } else {
+                    run::<9, f64>(&cfg, seconds)
+                },
+                if single {
+                    Navigator::<9, f32>::buffer_bytes()
+                } else {
+                    Navigator::<9>::buffer_bytes()
+                },
+            )
         }
         "delayed" => {
             cfg.delays.gps = 0.2;
             cfg.delays.gps_velocity = 0.2;
-            (run::<9>(&cfg, seconds), Navigator::<9>::buffer_bytes())
+            (
+                if single {
+                    run::<9, f32>(&cfg, seconds)
+                } else {
+                    run::<9, f64>(&cfg, seconds)
+                },
+                if single {
+                    Navigator::<9, f32>::buffer_bytes()
+                } else {
+                    Navigator::<9>::buffer_bytes()
+                },
+            )
         }
         "coupled" => {
             cfg.structure = Structure::Coupled;
-            (run::<9>(&cfg, seconds), Navigator::<9>::buffer_bytes())
+            (
+                if single {
+                    run::<9, f32>(&cfg, seconds)
+                } else {
+                    run::<9, f64>(&cfg, seconds)
+                },
+                if single {
+                    Navigator::<9, f32>::buffer_bytes()
+                } else {
+                    Navigator::<9>::buffer_bytes()
+                },
+            )
         }
         "coupled_delayed" => {
             cfg.structure = Structure::Coupled;
             cfg.delays.gps = 0.2;
             cfg.delays.gps_velocity = 0.2;
-            (run::<9>(&cfg, seconds), Navigator::<9>::buffer_bytes())
+            (
+                if single {
+                    run::<9, f32>(&cfg, seconds)
+                } else {
+                    run::<9, f64>(&cfg, seconds)
+                },
+                if single {
+                    Navigator::<9, f32>::buffer_bytes()
+                } else {
+                    Navigator::<9>::buffer_bytes()
+                },
+            )
         }
-        _ => (run::<9>(&cfg, seconds), Navigator::<9>::buffer_bytes()),
+        _ => (
+            if single {
+                run::<9, f32>(&cfg, seconds)
+            } else {
+                run::<9, f64>(&cfg, seconds)
+            },
+            if single {
+                Navigator::<9, f32>::buffer_bytes()
+            } else {
+                Navigator::<9>::buffer_bytes()
+            },
+        ),
     };
     println!(
-        "helistate_{mode}_ns_per_imu_sample {ns:.1} (n={}, gps accepted={acc}, resets={resets}, navigator {bytes} bytes)",
+        "helistate_{name}_ns_per_imu_sample {ns:.1} (n={}, gps accepted={acc}, resets={resets}, navigator {bytes} bytes)",
         seconds * IMU_HZ
     );
 }

@@ -112,7 +112,11 @@ fn report<T: Scalar>(out: &mut Option<hio::HostStream>) -> Result<(), ()> {
         core::mem::size_of::<Nav<T>>()
     )
     .map_err(drop)?;
-    writeln!(w, "stack peak bytes ({name}): {stack}").map_err(drop)?;
+    writeln!(
+        w,
+        "stack peak bytes, the navigator included ({name}): {stack}"
+    )
+    .map_err(drop)?;
     writeln!(w, "instructions per tick: {per_tick:.3}").map_err(drop)?;
     writeln!(w, "instructions per IMU sample ({name}): {instructions:.0}").map_err(drop)?;
     write_estimate(w, &o).map_err(drop)

@@ -75,7 +75,9 @@ pub struct Outcome<T> {
 
 /// Replays the whole log through a [`Nav<T>`] with the paper's configuration. `clock` reads
 /// a monotonic tick count; it is read before and after every call into the navigator, so
-/// that [`Outcome::ticks`] counts the navigator's work alone.
+/// that [`Outcome::ticks`] counts the navigator's work alone. Never inlined, so that the
+/// navigator's code inlined into it is counted as the estimator's flash (`compare.py`).
+#[inline(never)]
 pub fn replay<T: Scalar>(mut clock: impl FnMut() -> u64) -> Result<Outcome<T>> {
     let mut nav = Nav::<T>::new(&NavigatorConfig::paper())?;
     let values = T::values();
