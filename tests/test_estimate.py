@@ -108,10 +108,12 @@ def test_rows_start_when_both_filters_run() -> None:
     assert e2.position is None and len(e2.t) == len(rec.gyro_t)
 
 
+@pytest.mark.parametrize("scalar", ["f64", "f32"])
 @pytest.mark.parametrize("structure", ["cascade", "coupled"])
-def test_streaming_navigator_reproduces_the_batch(structure: str) -> None:
+def test_streaming_navigator_reproduces_the_batch(structure: str, scalar: str) -> None:
+    # To the last bit in either scalar: the same calls in the same order.
     rec = helistate.synthetic_recording(seed=4, duration=4.0)
-    cfg = EstimatorConfig(structure=structure)  # type: ignore[arg-type]
+    cfg = EstimatorConfig(structure=structure, scalar=scalar)  # type: ignore[arg-type]
     batch = helistate.estimate(rec.sensor_log(), cfg)
     nav = helistate.Navigator(cfg)
     i = c = g = 0

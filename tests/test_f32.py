@@ -91,8 +91,3 @@ def test_f32_replay_of_real_logs_keeps_the_tilt_of_f64(name: str) -> None:
     rms = np.sqrt(np.mean(d[ok] ** 2, axis=0))
     assert (rms < 0.02).all() and (rms < 4e-5).all(), rms
     assert (rms > 0).all(), "the f32 replay computed in f64"
-
-
-def test_streaming_navigator_refuses_f32_by_name() -> None:
-    with pytest.raises(ValueError, match="scalar"):
-        helistate.Navigator(EstimatorConfig(scalar="f32"))

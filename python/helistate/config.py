@@ -105,9 +105,9 @@ class EstimatorConfig:
         scalar: "f64" (default) or "f32": the floating-point type the filters compute in.
             "f32" is what a Cortex-M4F's single-precision FPU runs (scripts/embedded); here it
             shows what single precision does to an estimate (:func:`helistate.estimate`,
-            :func:`helistate.replay`, :func:`helistate.simulate`; the streaming
-            :class:`helistate.Navigator` computes in f64). Inputs are rounded to f32 as they
-            enter, outputs widened to f64 as they leave; time stamps stay f64.
+            :func:`helistate.replay`, :func:`helistate.simulate`, the streaming
+            :class:`helistate.Navigator`). Inputs are rounded to f32 as they enter, outputs
+            widened to f64 as they leave; time stamps stay f64.
 
     Gates:
         gate_probability: probability inside every aiding sensor's χ² gate (1.0: no gate).

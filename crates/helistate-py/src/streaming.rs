@@ -8,27 +8,40 @@ use helistate_core::navigator::{Event, Navigator, Stream};
 use helistate_core::position::{NominalPosition, PositionFilter};
 use helistate_core::rotation::to_euler;
 use helistate_core::rotation::to_xyzw;
-use nalgebra::{DMatrix, Matrix3};
+use helistate_core::scalar::{array3, widen_quaternion};
+use helistate_core::{Real, Scalar};
+use nalgebra::{DMatrix, Matrix3, SMatrix};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray2, ToPyArray};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-// One variant per state count (6, or 9 with the bias or the coupling block); the pyclass
-// lives on the heap anyway, so the size difference costs nothing.
+// One variant per state count (6, or 9 with the bias or the coupling block) and scalar; the
+// pyclass lives on the heap anyway, so the size difference costs nothing.
 #[allow(clippy::large_enum_variant)]
 enum AnyNavigator {
     S6(Navigator<6>),
     S9(Navigator<9>),
+    S6F32(Navigator<6, f32>),
+    S9F32(Navigator<9, f32>),
 }
 
+// Bodies are written for any scalar: samples go in through `array3`/`Real::of` (the identity
+// in f64), values come out through `wide`/`widen_quaternion`.
 macro_rules! with_nav {
     ($inner:expr, $n:ident => $body:expr) => {
         match $inner {
             AnyNavigator::S6($n) => $body,
             AnyNavigator::S9($n) => $body,
+            AnyNavigator::S6F32($n) => $body,
+            AnyNavigator::S9F32($n) => $body,
         }
     };
+}
+
+/// A matrix or vector of the navigator's scalar, in f64.
+fn wide<T: Real, const R: usize, const C: usize>(m: &SMatrix<T, R, C>) -> SMatrix<f64, R, C> {
+    m.map(T::to_f64)
 }
 
 /// Both filters and dead reckoning, fed one sample at a time in time order.
@@ -43,48 +56,45 @@ impl PyNavigator {
     #[pyo3(signature = (config=None))]
     fn new(config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let cfg = navigator_config(config)?;
-        if cfg.scalar != helistate_core::Scalar::F64 {
-            return Err(PyValueError::new_err(
-                "scalar: the streaming Navigator computes in \"f64\"; \"f32\" runs in \
-                 estimate(), replay() and simulate()",
-            ));
-        }
-        let inner = match cfg.states() {
-            6 => AnyNavigator::S6(Navigator::new(&cfg).map_err(value_error)?),
-            _ => AnyNavigator::S9(Navigator::new(&cfg).map_err(value_error)?),
+        let inner = match (cfg.states(), cfg.scalar) {
+            (6, Scalar::F64) => AnyNavigator::S6(Navigator::new(&cfg).map_err(value_error)?),
+            (_, Scalar::F64) => AnyNavigator::S9(Navigator::new(&cfg).map_err(value_error)?),
+            (6, Scalar::F32) => AnyNavigator::S6F32(Navigator::new(&cfg).map_err(value_error)?),
+            (_, Scalar::F32) => AnyNavigator::S9F32(Navigator::new(&cfg).map_err(value_error)?),
         };
         Ok(Self { inner })
     }
 
     /// Gyro sample [rad/s] at t [s].
     fn gyro(&mut self, t: f64, gyro: [f64; 3]) -> PyResult<()> {
-        with_nav!(&mut self.inner, n => n.gyro(t, &gyro)).map_err(value_error)
+        with_nav!(&mut self.inner, n => n.gyro(t, &array3(&gyro))).map_err(value_error)
     }
 
     /// Accelerometer sample (body specific force [m/s²]) at t.
     fn accel(&mut self, t: f64, accel: [f64; 3]) -> PyResult<()> {
-        with_nav!(&mut self.inner, n => n.accel(t, &accel)).map_err(value_error)
+        with_nav!(&mut self.inner, n => n.accel(t, &array3(&accel))).map_err(value_error)
     }
 
     /// Inclinometer roll and pitch [rad] stamped t; returns the sample's index (its outcome
     /// arrives through `events()` once the fusion horizon reaches its time).
     fn update_inclinometers(&mut self, t: f64, roll: f64, pitch: f64) -> PyResult<u32> {
-        with_nav!(&mut self.inner, n => n.inclinometers(t, roll, pitch)).map_err(value_error)
+        with_nav!(&mut self.inner, n => n.inclinometers(t, Real::of(roll), Real::of(pitch)))
+            .map_err(value_error)
     }
 
     /// Compass heading [rad] stamped t; returns the sample's index.
     fn update_compass(&mut self, t: f64, yaw: f64) -> PyResult<u32> {
-        with_nav!(&mut self.inner, n => n.compass(t, yaw)).map_err(value_error)
+        with_nav!(&mut self.inner, n => n.compass(t, Real::of(yaw))).map_err(value_error)
     }
 
     /// GPS position, NED [m], stamped t; returns the sample's index.
     fn update_gps(&mut self, t: f64, ned: [f64; 3]) -> PyResult<u32> {
-        with_nav!(&mut self.inner, n => n.gps(t, &ned)).map_err(value_error)
+        with_nav!(&mut self.inner, n => n.gps(t, &array3(&ned))).map_err(value_error)
     }
 
     /// GPS velocity, NED [m/s], stamped t; returns the sample's index.
     fn update_gps_velocity(&mut self, t: f64, velocity: [f64; 3]) -> PyResult<u32> {
-        with_nav!(&mut self.inner, n => n.gps_velocity(t, &velocity)).map_err(value_error)
+        with_nav!(&mut self.inner, n => n.gps_velocity(t, &array3(&velocity))).map_err(value_error)
     }
 
     /// Fuses everything still buffered (the end of a recording).
@@ -137,48 +147,50 @@ impl PyNavigator {
     /// Current-time attitude [x, y, z, w] (at the newest IMU sample).
     #[getter]
     fn quaternion<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        with_nav!(&self.inner, n => n.output()).map(|o| to_xyzw(&o.attitude.q).to_pyarray(py))
+        with_nav!(&self.inner, n => n.output().map(|o| widen_quaternion(&o.attitude.q)))
+            .map(|q| to_xyzw(&q).to_pyarray(py))
     }
 
     #[getter]
     fn euler<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        with_nav!(&self.inner, n => n.output()).map(|o| to_euler(&o.attitude.q).to_pyarray(py))
+        with_nav!(&self.inner, n => n.output().map(|o| widen_quaternion(&o.attitude.q)))
+            .map(|q| to_euler(&q).to_pyarray(py))
     }
 
     #[getter]
     fn gyro_bias<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        with_nav!(&self.inner, n => n.output()).map(|o| vec3(py, o.attitude.bias))
+        with_nav!(&self.inner, n => n.output().map(|o| wide(&o.attitude.bias))).map(|b| vec3(py, b))
     }
 
     #[getter]
     fn attitude_covariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let p = with_nav!(&self.inner, n => DMatrix::from_column_slice(6, 6, n.attitude_covariance().as_slice()));
+        let p = with_nav!(&self.inner, n => DMatrix::from_column_slice(6, 6, wide(&n.attitude_covariance()).as_slice()));
         square(py, p)
     }
 
     /// Current-time position, NED [m].
     #[getter]
     fn position<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        with_nav!(&self.inner, n => n.output().and_then(|o| o.position))
-            .map(|p| vec3(py, p.position))
+        with_nav!(&self.inner, n => n.output().and_then(|o| o.position).map(|p| wide(&p.position)))
+            .map(|v| vec3(py, v))
     }
 
     #[getter]
     fn velocity<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        with_nav!(&self.inner, n => n.output().and_then(|o| o.position))
-            .map(|p| vec3(py, p.velocity))
+        with_nav!(&self.inner, n => n.output().and_then(|o| o.position).map(|p| wide(&p.velocity)))
+            .map(|v| vec3(py, v))
     }
 
     #[getter]
     fn accel_bias<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        with_nav!(&self.inner, n => n.output().and_then(|o| o.position))
-            .map(|p| vec3(py, p.accel_bias))
+        with_nav!(&self.inner, n => n.output().and_then(|o| o.position).map(|p| wide(&p.accel_bias)))
+            .map(|v| vec3(py, v))
     }
 
     #[getter]
     fn position_covariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let p = with_nav!(&self.inner, n => {
-            let c = n.position_covariance();
+            let c = wide(&n.position_covariance());
             DMatrix::from_column_slice(c.nrows(), c.ncols(), c.as_slice())
         });
         square(py, p)
@@ -188,7 +200,10 @@ impl PyNavigator {
     /// (NED).
     #[getter]
     fn vibration_jitter<'py>(&self, py: Python<'py>) -> PyResult<JitterTriple<'py>> {
-        let (a, (v, r)) = with_nav!(&self.inner, n => n.vibration_jitter());
+        let (a, (v, r)) = with_nav!(&self.inner, n => {
+            let (a, (v, r)) = n.vibration_jitter();
+            (wide(&a), (wide(&v), wide(&r)))
+        });
         let (v, r) = jitter_pair(py, &v, &r)?;
         Ok((
             square(py, DMatrix::from_column_slice(3, 3, a.as_slice()))?,
@@ -199,13 +214,13 @@ impl PyNavigator {
 
     #[getter]
     fn dead_reckoning_quaternion<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        with_nav!(&self.inner, n => n.dead_reckoning_attitude().map(|d| d.q))
+        with_nav!(&self.inner, n => n.dead_reckoning_attitude().map(|d| widen_quaternion(&d.q)))
             .map(|q| to_xyzw(&q).to_pyarray(py))
     }
 
     #[getter]
     fn dead_reckoning_position<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        with_nav!(&self.inner, n => n.dead_reckoning_position().map(|d| d.position))
+        with_nav!(&self.inner, n => n.dead_reckoning_position().map(|d| wide(&d.position)))
             .map(|v| vec3(py, v))
     }
 
