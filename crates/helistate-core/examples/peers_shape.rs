@@ -9,7 +9,8 @@
 //! their time of validity and the filter told so (fusion horizon 0.2 s behind, output
 //! predictor), `adaptive` the default with `adaptive_accel_noise` and `adaptive_gyro_noise` (both
 //! vibration monitors), `coupled` the 15-state coupled filter (`structure = "coupled"`) and
-//! `coupled_delayed` it with the GPS delays of `delayed`.
+//! `coupled_delayed` it with the GPS delays of `delayed`; any mode with `_f32` appended runs the
+//! navigator in single precision (`Navigator<N, f32>`), as fusion-nav and EKF2 compute.
 //! Prints ns per IMU sample and the navigator's size in bytes, buffers included.
 use helistate_core::Real;
 use helistate_core::navigator::{Navigator, NavigatorConfig, Structure};
@@ -82,6 +83,14 @@ fn run<const N: usize, T: Real>(cfg: &NavigatorConfig, seconds: u32) -> (f64, u3
     (el / f64::from(n) * 1e9, accepted, nav.health().resets)
 }
 
+/// [`run`] and the navigator's size in bytes.
+fn measure<const N: usize, T: Real>(
+    cfg: &NavigatorConfig,
+    seconds: u32,
+) -> ((f64, u32, u64), usize) {
+    (run::<N, T>(cfg, seconds), Navigator::<N, T>::buffer_bytes())
+}
+
 fn main() {
     let name = std::env::args().nth(1).unwrap_or_else(|| "cascade".into());
     // `MODE_f32`: the same in single precision (fusion-nav and EKF2 compute in f32).
@@ -95,98 +104,38 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(600);
     let mut cfg = NavigatorConfig::paper();
-    let ((ns, acc, resets), bytes) = match mode.as_str() {
+    let states = match mode.as_str() {
         "seed" => {
             cfg.position.attitude_coupling_time = 0.0;
-            (
-                if single {
-                    run::<6, f32>(&cfg, seconds)
-                } else {
-                    run::<6, f64>(&cfg, seconds)
-                },
-                if single {
-                    Navigator::<6, f32>::buffer_bytes()
-                } else {
-                    Navigator::<6>::buffer_bytes()
-                },
-            )
+            6
         }
         "adaptive" => {
             cfg.position.adaptive_accel_noise = true;
             cfg.attitude.adaptive_gyro_noise = true;
-            (
-                if single {
-                    run::<9, f32>(&cfg, seconds)
-                } else {
-                    run::<9, f64>(&cfg, seconds)
-                },
-                if single {
-                    Navigator::<9, f32>::buffer_bytes()
-                } else {
-                    Navigator::<9>::buffer_bytes()
-                },
-            )
+            9
         }
         "delayed" => {
             cfg.delays.gps = 0.2;
             cfg.delays.gps_velocity = 0.2;
-            (
-                if single {
-                    run::<9, f32>(&cfg, seconds)
-                } else {
-                    run::<9, f64>(&cfg, seconds)
-                },
-                if single {
-                    Navigator::<9, f32>::buffer_bytes()
-                } else {
-                    Navigator::<9>::buffer_bytes()
-                },
-            )
+            9
         }
         "coupled" => {
             cfg.structure = Structure::Coupled;
-            (
-                if single {
-                    run::<9, f32>(&cfg, seconds)
-                } else {
-                    run::<9, f64>(&cfg, seconds)
-                },
-                if single {
-                    Navigator::<9, f32>::buffer_bytes()
-                } else {
-                    Navigator::<9>::buffer_bytes()
-                },
-            )
+            9
         }
         "coupled_delayed" => {
             cfg.structure = Structure::Coupled;
             cfg.delays.gps = 0.2;
             cfg.delays.gps_velocity = 0.2;
-            (
-                if single {
-                    run::<9, f32>(&cfg, seconds)
-                } else {
-                    run::<9, f64>(&cfg, seconds)
-                },
-                if single {
-                    Navigator::<9, f32>::buffer_bytes()
-                } else {
-                    Navigator::<9>::buffer_bytes()
-                },
-            )
+            9
         }
-        _ => (
-            if single {
-                run::<9, f32>(&cfg, seconds)
-            } else {
-                run::<9, f64>(&cfg, seconds)
-            },
-            if single {
-                Navigator::<9, f32>::buffer_bytes()
-            } else {
-                Navigator::<9>::buffer_bytes()
-            },
-        ),
+        _ => 9,
+    };
+    let ((ns, acc, resets), bytes) = match (states, single) {
+        (6, false) => measure::<6, f64>(&cfg, seconds),
+        (6, true) => measure::<6, f32>(&cfg, seconds),
+        (_, false) => measure::<9, f64>(&cfg, seconds),
+        (_, true) => measure::<9, f32>(&cfg, seconds),
     };
     println!(
         "helistate_{name}_ns_per_imu_sample {ns:.1} (n={}, gps accepted={acc}, resets={resets}, navigator {bytes} bytes)",
