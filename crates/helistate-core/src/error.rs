@@ -174,6 +174,9 @@ impl core::error::Error for Error {}
 pub type Result<T> = core::result::Result<T, Error>;
 
 /// `Ok(v)` if `v` is finite, else a [`ErrorKind::NotFinite`] error for `field`.
+// Called from the filters' generic code, which is instantiated in the caller's crate:
+// without this it could not be inlined there.
+#[inline]
 pub fn finite(field: &'static str, v: f64) -> Result<f64> {
     if v.is_finite() {
         Ok(v)
@@ -298,6 +301,9 @@ fn limit_error(field: &'static str, v: &[f64; 3], limit: f64, setting: &'static 
 }
 
 /// Checks that `t` is finite, within ±[`MAX_TIME`] and not before `previous`.
+// Called from the filters' generic code, which is instantiated in the caller's crate:
+// without this it could not be inlined there.
+#[inline]
 pub fn time_after(field: &'static str, t: f64, previous: f64) -> Result<f64> {
     time(field, t)?;
     if t >= previous {

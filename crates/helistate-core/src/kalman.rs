@@ -300,6 +300,9 @@ pub struct SensorCounters {
 /// the run has lasted `timeout` (0: never), which the filter answers by resetting what the
 /// sensor measures to it; the run then ends. Every filter's recovery (PX4 EKF2 resets to a
 /// persistently rejected sensor alike) is this rule.
+// Called from the filters' generic code, which is instantiated in the caller's crate:
+// without this it could not be inlined there.
+#[inline]
 pub(crate) fn rejection_streak_expired(
     since: &mut Option<f64>,
     outcome: UpdateOutcome,
@@ -331,6 +334,9 @@ impl SensorCounters {
     }
 
     /// Counts one outcome.
+    // Called from the filters' generic code, which is instantiated in the caller's crate:
+    // without this it could not be inlined there.
+    #[inline]
     pub fn count(&mut self, outcome: UpdateOutcome) {
         match outcome {
             UpdateOutcome::Accepted => self.accepted += 1,
@@ -344,6 +350,9 @@ impl SensorCounters {
 
 /// `√variance`, with round-off below zero read as 0 but a NaN kept NaN (`f64::max` would
 /// turn it into 0 and report a broken covariance as a certain one).
+// Called from the filters' generic code, which is instantiated in the caller's crate:
+// without this it could not be inlined there.
+#[inline]
 pub fn standard_deviation(variance: f64) -> f64 {
     if variance.is_nan() {
         f64::NAN
