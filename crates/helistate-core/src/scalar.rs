@@ -166,3 +166,67 @@ pub fn widen3<T: Real>(a: &[T; 3]) -> [f64; 3] {
 pub fn widen_quaternion<T: Real>(q: &nalgebra::UnitQuaternion<T>) -> nalgebra::UnitQuaternion<f64> {
     nalgebra::UnitQuaternion::new_unchecked(nalgebra::Quaternion::from(q.coords.map(T::to_f64)))
 }
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+
+    /// `libm` against the standard library (an independent implementation), in both types.
+    #[test]
+    fn the_math_functions_are_libms_in_both_scalars() {
+        for &x in &[-2.5f64, -0.3, 0.0, 0.7, 1.9, 3.0] {
+            let close = |a: f64, b: f64, tol: f64| (a - b).abs() <= tol * (1.0 + b.abs());
+            let (s, c) = sincos(x);
+            assert!(close(s, x.sin(), 1e-15) && close(c, x.cos(), 1e-15), "{x}");
+            assert!(close(sin(x), x.sin(), 1e-15) && close(cos(x), x.cos(), 1e-15));
+            assert!(close(atan2(x, 0.8), x.atan2(0.8), 1e-15));
+            assert!(close(exp(x), x.exp(), 1e-15) && close(expm1(x), x.exp_m1(), 1e-15));
+            assert!(close(sqrt(x.abs()), x.abs().sqrt(), 1e-15));
+            assert!(close(asin(x / 4.0), (x / 4.0).asin(), 1e-15));
+            assert!(close(
+                remainder(x, 1.5),
+                x - 1.5 * (x / 1.5).round_ties_even(),
+                1e-15
+            ));
+            let y = x as f32;
+            let closef = |a: f32, b: f32| (a - b).abs() <= 4e-7 * (1.0 + b.abs());
+            let (s, c) = sincos(y);
+            assert!(closef(s, y.sin()) && closef(c, y.cos()), "{y}");
+            assert!(closef(sin(y), y.sin()) && closef(cos(y), y.cos()));
+            assert!(closef(atan2(y, 0.8), y.atan2(0.8)));
+            assert!(closef(exp(y), y.exp()) && closef(expm1(y), y.exp_m1()));
+            assert!(closef(sqrt(y.abs()), y.abs().sqrt()));
+            assert!(closef(asin(y / 4.0), (y / 4.0).asin()));
+            assert!(closef(
+                remainder(y, 1.5),
+                y - 1.5 * (y / 1.5).round_ties_even()
+            ));
+        }
+    }
+
+    #[test]
+    fn conversions_round_once_and_widen_exactly() {
+        let v = [0.1f64, -2.0e-7, 3.0e5];
+        let r: [f32; 3] = array3(&v);
+        assert_eq!(r, [0.1f32, -2.0e-7, 3.0e5]);
+        assert_eq!(
+            widen3(&r),
+            [f64::from(0.1f32), f64::from(-2.0e-7f32), 3.0e5]
+        );
+        assert_eq!(widen3(&array3::<f64>(&v)), v);
+        assert_eq!(
+            (lit::<f32>(0.1), f32::of(0.1).to_f64()),
+            (0.1f32, f64::from(0.1f32))
+        );
+        assert_eq!(
+            (f32::epsilon(), f64::epsilon()),
+            (f32::EPSILON, f64::EPSILON)
+        );
+        assert_eq!(f32::min_positive(), f32::MIN_POSITIVE);
+        assert_eq!(f64::min_positive(), f64::MIN_POSITIVE);
+        let q = nalgebra::UnitQuaternion::from_euler_angles(0.1f32, -0.2, 0.3);
+        let w = widen_quaternion(&q);
+        assert_eq!(w.coords, q.coords.map(f64::from));
+    }
+}
