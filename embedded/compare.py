@@ -11,6 +11,7 @@ memory routines, from the symbol sizes ``nm`` lists). Exits 1 on a mismatch.
 
 from __future__ import annotations
 
+import math
 import re
 import subprocess
 import sys
@@ -62,32 +63,48 @@ def flash(elf: str) -> tuple[int, int, int]:
     return image, log, estimator
 
 
+def mismatches(
+    fw: dict[str, list[str]], ho: dict[str, list[str]], tol: float
+) -> tuple[float, list[str]]:
+    """The worst relative difference of the firmware's estimate from the host's, and every
+    value beyond ``tol`` (counts must be equal, and both must print the same quantities)."""
+    if not fw or fw.keys() != ho.keys():
+        return math.inf, [f"the firmware printed {sorted(fw)}, the host {sorted(ho)}"]
+    worst, failed = 0.0, []
+    for name, values in ho.items():
+        if name == "counts":
+            if fw[name] != values:
+                failed.append(f"counts: firmware {fw[name]}, host {values}")
+            continue
+        if len(fw[name]) != len(values):
+            failed.append(f"{name}: firmware {fw[name]}, host {values}")
+            continue
+        for i, (a, b) in enumerate(zip(map(float, fw[name]), map(float, values), strict=True)):
+            rel = abs(a - b) / max(abs(a), abs(b), 1e-300)
+            if not rel <= tol:  # NaN fails too
+                failed.append(f"{name}[{i}]: firmware {a!r}, host {b!r} (relative {rel:.1e})")
+            worst = max(worst, rel) if rel == rel else math.inf
+    return worst, failed
+
+
 def main(scalar: str, firmware: str, host: str, elf: str) -> int:
     with open(firmware, encoding="utf-8") as f:
         lines = f.read().splitlines()
     for line in lines:
         if not line.startswith("estimate "):
             print(line)
-    fw, ho = estimate(firmware), estimate(host)
-    if not fw or fw.keys() != ho.keys():
-        print(f"{scalar}: the firmware printed {sorted(fw)}, the host {sorted(ho)}", file=sys.stderr)
-        return 1
-    tol, worst, failed = TOLERANCE[scalar], 0.0, []
-    for name, values in ho.items():
-        if name == "counts":
-            if fw[name] != values:
-                failed.append(f"counts: firmware {fw[name]}, host {values}")
-            continue
-        for i, (a, b) in enumerate(zip(map(float, fw[name]), map(float, values), strict=True)):
-            rel = abs(a - b) / max(abs(a), abs(b), 1e-300)
-            worst = max(worst, rel)
-            if rel > tol:
-                failed.append(f"{name}[{i}]: firmware {a!r}, host {b!r} (relative {rel:.1e})")
+    tol = TOLERANCE[scalar]
+    worst, failed = mismatches(estimate(firmware), estimate(host), tol)
     image, log, estimator = flash(elf)
-    print(f"flash bytes ({scalar}): {image} in all, of which the log {log}, the estimator {estimator}")
-    print(f"firmware equals host ({scalar}): worst relative difference {worst:.1e} (allowed {tol:.0e})")
-    for f in failed:
-        print(f"{scalar}: {f}", file=sys.stderr)
+    print(
+        f"flash bytes ({scalar}): {image} in all, of which the log {log}, the estimator {estimator}"
+    )
+    print(
+        f"firmware equals host ({scalar}): worst relative difference {worst:.1e}"
+        f" (allowed {tol:.0e})"
+    )
+    for message in failed:
+        print(f"{scalar}: {message}", file=sys.stderr)
     return 1 if failed else 0
 
 
