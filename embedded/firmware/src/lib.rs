@@ -44,6 +44,35 @@ fn spin(n: u32) {
     }
 }
 
+// Section bounds from cortex-m-rt's link.x.
+unsafe extern "C" {
+    static __vector_table: u8;
+    static __erodata: u8;
+    static __sdata: u8;
+    static __edata: u8;
+    static __sbss: u8;
+    static __ebss: u8;
+}
+
+/// Bytes between two linker symbols.
+fn span(start: &u8, end: &u8) -> usize {
+    end as *const u8 as usize - start as *const u8 as usize
+}
+
+/// Flash (vector table, code, constants, the initial values of `.data`) and static RAM
+/// (`.data`, `.bss`) of this image, from the linker's section bounds.
+fn image_bytes() -> (usize, usize) {
+    // SAFETY: only the addresses of the linker's symbols are taken, never their contents.
+    let (text, data, bss) = unsafe {
+        (
+            span(&__vector_table, &__erodata),
+            span(&__sdata, &__edata),
+            span(&__sbss, &__ebss),
+        )
+    };
+    (text + data, data + bss)
+}
+
 /// Bytes of stack below the caller's frame painted to find the replay's peak use.
 const PAINT: usize = 64 * 1024;
 const PATTERN: u32 = 0xA5A5_A5A5;
@@ -105,6 +134,9 @@ fn report<T: Scalar>(out: &mut Option<hio::HostStream>) -> Result<(), ()> {
     let name = T::NAME;
     let instructions = o.ticks as f64 * per_tick / f64::from(o.imu_samples.max(1));
     writeln!(w, "log: {SOURCE}").map_err(drop)?;
+    let (flash, ram) = image_bytes();
+    writeln!(w, "image flash bytes ({name}): {flash}").map_err(drop)?;
+    writeln!(w, "static RAM bytes ({name}): {ram}").map_err(drop)?;
     writeln!(w, "log bytes ({name}): {}", log_bytes::<T>()).map_err(drop)?;
     writeln!(
         w,
