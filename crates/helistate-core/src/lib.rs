@@ -11,8 +11,9 @@
 //!   beside the paper's cascade.
 //!
 //! `#![no_std]` and heap-free: every matrix is fixed-size (nalgebra), every function returns
-//! a [`Result`](error::Result) instead of panicking on bad input. Conventions (frames,
-//! quaternions, units, time) are those of docs/DESIGN.md §3.
+//! a [`Result`](error::Result) instead of panicking on bad input. Generic over the scalar
+//! ([`scalar::Real`]): `f64` by default, `f32` for a single-precision FPU (docs/EMBEDDED.md).
+//! Conventions (frames, quaternions, units, time) are those of docs/DESIGN.md §3.
 #![no_std]
 #![warn(missing_docs)]
 

@@ -64,7 +64,7 @@ struct AttitudeMark<T: Real = f64> {
 impl<T: Real> Default for AttitudeMark<T> {
     fn default() -> Self {
         Self {
-            t: f64::of(f64::NAN),
+            t: f64::NAN,
             q: Quat::identity(),
             bias_dt: Vector3::zeros(),
             dt: T::zero(),
