@@ -5,6 +5,7 @@ a hair of the f64 estimate on every real log."""
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -91,3 +92,20 @@ def test_f32_replay_of_real_logs_keeps_the_tilt_of_f64(name: str) -> None:
     rms = np.sqrt(np.mean(d[ok] ** 2, axis=0))
     assert (rms < 0.02).all() and (rms < 4e-5).all(), rms
     assert (rms > 0).all(), "the f32 replay computed in f64"
+
+
+@pytest.mark.parametrize("structure", ["cascade", "coupled"])
+def test_f32_with_delayed_fusion_and_either_structure_matches_f64(structure: str) -> None:
+    # 0.2 s of GPS latency told to the filter (fusion horizon, output predictor, IMU buffers)
+    # and both structures, 30 closed-loop seeds: the ANEES in f32 is the f64 one. Measured
+    # differences: cascade 6.5e-6 (attitude) and 4.0e-4 (position), coupled 3.2e-4 and
+    # 2.7e-4; bound 8e-4, 2× the largest.
+    root = Path(__file__).parents[1]
+    sc = Scenario.from_toml(root / "scenarios" / "gps_latency_compensated.toml")
+    summary = {}
+    for scalar in ("f64", "f32"):
+        est = dataclasses.replace(sc.estimator, scalar=scalar, structure=structure)
+        summary[scalar] = run_monte_carlo(sc.replace(estimator=est), runs=30).summary
+    for name in ("attitude", "position"):
+        d = abs(summary["f32"][name]["anees"] - summary["f64"][name]["anees"])
+        assert 0 < d < 8e-4, (name, d)
