@@ -3,9 +3,9 @@
 //! reckoning, f64) per IMU sample on the peers' input shapes — 200 Hz IMU for 600 s, GPS
 //! position and velocity at 5 Hz, compass and inclinometers at 50 Hz.
 //!
-//! `cargo run --release -p helistate-core --example peers_shape -- [cascade|seed|delayed|adaptive|coupled|coupled_delayed]`:
+//! `cargo run --release -p helistate-core --example peers_shape -- [cascade|seed|bias|delayed|adaptive|coupled|coupled_delayed][_f32]`:
 //! `cascade` is the default configuration (9 position states), `seed` the decoupled 6-state
-//! position filter, `delayed` the default with GPS position and velocity stamped 0.2 s after
+//! position filter, `bias` the 9-state filter with the accelerometer bias instead of the coupling, `delayed` the default with GPS position and velocity stamped 0.2 s after
 //! their time of validity and the filter told so (fusion horizon 0.2 s behind, output
 //! predictor), `adaptive` the default with `adaptive_accel_noise` and `adaptive_gyro_noise` (both
 //! vibration monitors), `coupled` the 15-state coupled filter (`structure = "coupled"`) and
@@ -108,6 +108,11 @@ fn main() {
         "seed" => {
             cfg.position.attitude_coupling_time = 0.0;
             6
+        }
+        "bias" => {
+            cfg.position.attitude_coupling_time = 0.0;
+            cfg.position.estimate_accel_bias = true;
+            9
         }
         "adaptive" => {
             cfg.position.adaptive_accel_noise = true;

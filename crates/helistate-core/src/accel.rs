@@ -179,6 +179,64 @@ pub fn error_transition<const N: usize, T: Real>(
     (phi, q)
 }
 
+/// `P ← Φ P Φᵀ + Q_d` for the accelerometer-bias layout `[δr, δu, δb_a]` (`N` = 9) by 3×3
+/// blocks: the same result as the dense product with [`error_transition`] in 8 block products
+/// instead of two 9×9 ones. With `Φ = [[I, ΔtI, A], [0, I, B], [0, 0, I]]` (`A = −R̂Δt²/2`,
+/// `B = −R̂Δt`), `M = ΦP` has `M₀ⱼ = P₀ⱼ + ΔtP₁ⱼ + AP₂ⱼ`, `M₁ⱼ = P₁ⱼ + BP₂ⱼ`, `M₂ⱼ = P₂ⱼ`, and
+/// the upper blocks of `MΦᵀ` are `N₀₀ = M₀₀ + ΔtM₀₁ + M₀₂Aᵀ`, `N₀₁ = M₀₁ + M₀₂Bᵀ`, `N₀₂ = M₀₂`,
+/// `N₁₁ = M₁₁ + M₁₂Bᵀ`, `N₁₂ = M₁₂`, `N₂₂ = P₂₂`. `Q_d` is [`error_transition`]'s.
+pub fn propagate_bias_blocks<const N: usize, T: Real>(
+    layout: &Layout,
+    driving: &Driving<T>,
+    p: &mut SMatrix<T, N, N>,
+    r: &Matrix3<T>,
+    dt: T,
+) {
+    debug_assert!(N == 9 && layout.bias == Some(6) && layout.coupling.is_none());
+    let (phi, q) = error_transition::<N, T>(layout, driving, r, dt);
+    let blk = |m: &SMatrix<T, N, N>, i: usize, j: usize| -> Matrix3<T> {
+        m.fixed_view::<3, 3>(3 * i, 3 * j).into_owned()
+    };
+    let (a, b) = (blk(&phi, 0, 2), blk(&phi, 1, 2));
+    let (p01, p02, p11, p12, p22) = (
+        blk(p, 0, 1),
+        blk(p, 0, 2),
+        blk(p, 1, 1),
+        blk(p, 1, 2),
+        blk(p, 2, 2),
+    );
+    let p00 = blk(p, 0, 0);
+    let m00 = p00 + p01 * dt + a * p02.transpose();
+    let m01 = p01 + p11 * dt + a * p12.transpose();
+    let m02 = p02 + p12 * dt + a * p22;
+    let m11 = p11 + b * p12.transpose();
+    let m12 = p12 + b * p22;
+    let (a_t, b_t) = (a.transpose(), b.transpose());
+    let n00 = m00 + m01 * dt + m02 * a_t + blk(&q, 0, 0);
+    let n01 = m01 + m02 * b_t + blk(&q, 0, 1);
+    let n02 = m02 + blk(&q, 0, 2);
+    let n11 = m11 + m12 * b_t + blk(&q, 1, 1);
+    let n12 = m12 + blk(&q, 1, 2);
+    let n22 = p22 + blk(&q, 2, 2);
+    let half = lit::<T>(0.5);
+    let mut put = |i: usize, j: usize, x: Matrix3<T>| {
+        if i == j {
+            let x = (x + x.transpose()) * half;
+            p.fixed_view_mut::<3, 3>(3 * i, 3 * i).copy_from(&x);
+        } else {
+            p.fixed_view_mut::<3, 3>(3 * i, 3 * j).copy_from(&x);
+            p.fixed_view_mut::<3, 3>(3 * j, 3 * i)
+                .copy_from(&x.transpose());
+        }
+    };
+    put(0, 0, n00);
+    put(0, 1, n01);
+    put(0, 2, n02);
+    put(1, 1, n11);
+    put(1, 2, n12);
+    put(2, 2, n22);
+}
+
 /// `P ← Φ P Φᵀ + Q_d` for layouts without the bias block, where `Φ = Φ_m ⊗ I₃` and
 /// `Q_d = A ⊗ σ_a² I + B ⊗ W` (`m` = 2 or 3 blocks): the same result as the dense product
 /// with [`error_transition`], in about a third of the operations (this runs at the IMU rate).
@@ -323,6 +381,28 @@ mod tests {
                 "dt {dt} tau {tau}"
             );
             assert_eq!(cache.map(|f| (f.dt, f.tau)), Some((dt, tau)));
+        }
+    }
+
+    #[test]
+    fn bias_block_propagation_equals_the_dense_product() {
+        let layout = Layout::new(true, false);
+        let r = Matrix3::new(0.36, 0.48, -0.8, -0.8, 0.6, 0.0, 0.48, 0.64, 0.6);
+        for (bias_psd, accel) in [(4e-4, 0.0025), (1e-6, 0.3)] {
+            let driving = Driving {
+                accel_psd: Matrix3::identity() * accel,
+                bias_psd,
+                coupling: None,
+            };
+            for &dt in &[0.004, 0.01, 0.2] {
+                let p0 = spd::<9>(11);
+                let (phi, q) = error_transition::<9, f64>(&layout, &driving, &r, dt);
+                let dense = phi * p0 * phi.transpose() + q;
+                let mut fast = p0;
+                propagate_bias_blocks(&layout, &driving, &mut fast, &r, dt);
+                assert!((fast - dense).norm() < 1e-13 * dense.norm(), "dt {dt}");
+                assert_eq!(fast, fast.transpose());
+            }
         }
     }
 

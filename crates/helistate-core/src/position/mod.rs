@@ -12,7 +12,7 @@ pub mod nominal;
 pub use config::{PositionConfig, VelocitySource};
 pub use nominal::{GRAVITY_NED, Kinematics, NominalPosition, gravity_ned};
 
-use crate::accel::{CouplingFactors, Driving, Layout, error_transition, propagate_kronecker};
+use crate::accel::{CouplingFactors, Driving, Layout, propagate_bias_blocks, propagate_kronecker};
 use crate::error::{Error, ErrorKind, Result, finite, finite3, time, time_after, within_limit};
 use crate::kalman::{self, ResetKind, SensorCounters, UpdateOutcome, UpdateReport, sensor_gate};
 use crate::rotation::{Quat, skew};
@@ -727,9 +727,7 @@ fn propagate_covariance<const N: usize, T: Real>(
         propagate_kronecker(layout, driving, p, dt, factors);
         return;
     }
-    let (phi, q) = error_transition::<N, _>(layout, driving, r, dt);
-    let next = phi * *p * phi.transpose() + q;
-    *p = (next + next.transpose()) * lit::<T>(0.5);
+    propagate_bias_blocks(layout, driving, p, r, dt);
 }
 
 /// Additive injection of `[δr, δu, (δb_a), (δc)]`; the errors are additive, so no reset
