@@ -50,3 +50,21 @@ def test_a_difference_within_the_tolerance_passes() -> None:
     fw = {"position": ["1.5000001e1", "-2.0e0"], "counts": ["imu", "2001"]}
     worst, failed = compare.mismatches(fw, HOST, 1e-5)
     assert failed == [] and worst == pytest.approx(1e-6 / 1.5000001e1, rel=1e-6)
+
+
+def test_the_stripped_core_must_equal_the_full_one_to_the_last_bit() -> None:
+    # scripts/embedded compares the host run of the firmware's core (no optional features)
+    # with the default build's at tolerance 0, naming both runs.
+    stripped = {"position": ["1.5000000000000002e1", "-2.0e0"], "counts": ["imu", "2001"]}
+    names = ("stripped core", "full core")
+    _, failed = compare.mismatches(stripped, HOST, 0.0, names)
+    assert failed == [
+        "position[0]: stripped core 15.000000000000002, full core 15.0 (relative 1.2e-16)"
+    ]
+    assert compare.mismatches(dict(HOST), HOST, 0.0, names) == (0.0, [])
+
+
+def test_the_firmwares_vector_table_is_not_the_estimators_flash() -> None:
+    names = ["__INTERRUPTS", "__EXCEPTIONS", "__RESET_VECTOR", "__rustc::rust_begin_unwind"]
+    assert all(n.startswith(compare.ESTIMATOR) and n.startswith(compare.FIRMWARE) for n in names)
+    assert not "__aeabi_dadd".startswith(compare.FIRMWARE)

@@ -4,6 +4,10 @@
 //! GPS 5 Hz; seed 0). The samples are merged in time order (ties in stream order, as
 //! `helistate_core::navigator::batch::run` merges them) and written as static tables: times
 //! in f64, values in both f64 and f32, so that neither run converts at run time.
+//!
+//! It also writes the χ² gate thresholds of the paper's gate probability (`gates.rs`): the
+//! firmware's core is built without `gate-quantiles`, so its configuration gives every gate
+//! as a NIS threshold, computed here by the same core code the default build runs.
 use helistate_sim::synthetic::{SyntheticScenario, synthetic_recording};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -164,6 +168,17 @@ fn main() {
         writeln!(out, "[{:?}, {:?}, {:?}],", v[0], v[1], v[2]).unwrap();
     }
     writeln!(out, "];").unwrap();
-    let dest = PathBuf::from(std::env::var("OUT_DIR").unwrap()).join("log.rs");
-    std::fs::write(dest, out).unwrap();
+    let dir = PathBuf::from(std::env::var("OUT_DIR").unwrap());
+    std::fs::write(dir.join("log.rs"), out).unwrap();
+    let paper = helistate_core::NavigatorConfig::paper();
+    let [p, q] = [paper.attitude.gate_probability, paper.position.gate_probability];
+    let attitude = helistate_core::kalman::gate_thresholds(p);
+    let position = helistate_core::kalman::gate_thresholds(q);
+    let gates = format!(
+        "/// χ² quantiles of the paper's attitude gate probability ({p}), for 1, 2, 3 dof.\n\
+         pub const ATTITUDE: [f64; 3] = {attitude:?};\n\
+         /// χ² quantiles of the paper's position gate probability ({q}), for 1, 2, 3 dof.\n\
+         pub const POSITION: [f64; 3] = {position:?};\n"
+    );
+    std::fs::write(dir.join("gates.rs"), gates).unwrap();
 }

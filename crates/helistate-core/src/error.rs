@@ -58,6 +58,12 @@ pub enum ErrorKind {
         /// Which filter.
         filter: &'static str,
     },
+    /// The configuration asked for something this build of the core leaves out: a Cargo
+    /// feature of `helistate-core` that a firmware may drop to save flash (docs/EMBEDDED.md).
+    NotBuiltIn {
+        /// The feature that provides it.
+        feature: &'static str,
+    },
 }
 
 /// Largest time stamp accepted [s]: 2³² s (136 years), the magnitude up to which an `f64`
@@ -164,6 +170,11 @@ impl fmt::Display for Error {
                 "the {filter} filter's state or covariance became non-finite or lost positive \
                  variance at this sample; the estimate stops here rather than continue as NaN"
             ),
+            ErrorKind::NotBuiltIn { feature } => write!(
+                f,
+                "needs helistate-core's `{feature}` feature, which this build leaves out \
+                 (docs/EMBEDDED.md)"
+            ),
         }
     }
 }
@@ -208,6 +219,21 @@ pub fn positive(field: &'static str, v: f64) -> Result<f64> {
                 allowed: "> 0",
             },
         ))
+    }
+}
+
+/// Refuses a configuration that asks (`wanted`) for what this build leaves out: `built` is
+/// whether the core was compiled with `feature` (`cfg!(feature = "…")`).
+pub fn built_in(
+    field: &'static str,
+    wanted: bool,
+    built: bool,
+    feature: &'static str,
+) -> Result<()> {
+    if wanted && !built {
+        Err(Error::new(field, ErrorKind::NotBuiltIn { feature }))
+    } else {
+        Ok(())
     }
 }
 

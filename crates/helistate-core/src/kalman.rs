@@ -411,29 +411,40 @@ pub fn gate_probability(field: &'static str, p: f64) -> Result<f64> {
     }
 }
 
-/// Validates one sensor's gate threshold: a NIS `>= 0` (0: from the gate probability;
-/// `inf`: no gate).
-pub fn gate_threshold(field: &'static str, nis: f64) -> Result<f64> {
-    if nis >= 0.0 {
-        Ok(nis)
-    } else {
-        Err(Error::new(
+/// Validates one sensor's gate threshold: a NIS `>= 0` (0: from the gate probability `p`;
+/// `inf`: no gate). Without the `gate-quantiles` feature 0 is refused unless `p = 1`.
+pub fn gate_threshold(field: &'static str, nis: f64, p: f64) -> Result<f64> {
+    if nis.is_nan() || nis < 0.0 {
+        return Err(Error::new(
             field,
             ErrorKind::OutOfRange {
                 value: nis,
                 allowed: "a NIS >= 0 (0: the gate_probability quantile; inf: no gate)",
             },
-        ))
+        ));
     }
+    if !cfg!(feature = "gate-quantiles") && nis == 0.0 && p < 1.0 {
+        return Err(Error::new(
+            field,
+            ErrorKind::NotBuiltIn {
+                feature: "gate-quantiles",
+            },
+        ));
+    }
+    Ok(nis)
 }
 
 /// One sensor's gate: its own NIS threshold if set (`> 0`), else the χ² quantile of `p`
-/// for `dof` degrees of freedom (`inf` at `p = 1`).
+/// for `dof` degrees of freedom (`inf` at `p = 1`). Expects a threshold that
+/// [`gate_threshold`] accepted.
 pub fn sensor_gate(threshold: f64, p: f64, dof: u8) -> f64 {
     if threshold > 0.0 {
         threshold
-    } else {
+    } else if cfg!(feature = "gate-quantiles") {
         gate_thresholds(p)[usize::from(dof) - 1]
+    } else {
+        // Validated: without the quantiles a 0 threshold comes only with p = 1, no gate.
+        f64::INFINITY
     }
 }
 

@@ -30,6 +30,7 @@ pub mod paper;
 pub mod position;
 pub mod rotation;
 pub mod scalar;
+pub mod sincosf;
 pub mod steady_state;
 pub mod vibration;
 

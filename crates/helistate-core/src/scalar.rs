@@ -4,8 +4,9 @@
 //! Configurations, validation and time stamps stay `f64` whatever the scalar: they are read
 //! once, or need the range (a stamp of 10⁴ s has a 1 ms ulp in `f32`). States, covariances,
 //! samples and the arithmetic of every step are `T`. Transcendental functions go through
-//! `libm` for both types, so that a host run and a firmware run of the same scalar compute
-//! the same numbers (the standard library's would differ in the last bit between platforms).
+//! `libm` for both types (sine and cosine in `f32` through [`crate::sincosf`]), never the
+//! standard library's, so that a host run and a firmware run of the same scalar compute the
+//! same numbers (the platform's would differ in the last bit).
 
 use nalgebra::RealField;
 
@@ -21,7 +22,7 @@ pub trait Real: RealField + Copy + Default {
     fn min_positive() -> Self;
     /// Square root (`libm`).
     fn libm_sqrt(self) -> Self;
-    /// Sine and cosine (`libm`).
+    /// Sine and cosine (`libm` in `f64`, [`crate::sincosf`] in `f32`).
     fn libm_sin_cos(self) -> (Self, Self);
     /// Four-quadrant arctangent of `self / x` (`libm`).
     fn libm_atan2(self, x: Self) -> Self;
@@ -36,7 +37,7 @@ pub trait Real: RealField + Copy + Default {
 }
 
 macro_rules! real {
-    ($t:ty, $sqrt:ident, $sincos:ident, $atan2:ident, $asin:ident, $exp:ident, $expm1:ident, $rem:ident) => {
+    ($t:ty, $sqrt:ident, $sincos:path, $atan2:ident, $asin:ident, $exp:ident, $expm1:ident, $rem:ident) => {
         impl Real for $t {
             #[inline(always)]
             fn of(x: f64) -> Self {
@@ -60,7 +61,7 @@ macro_rules! real {
             }
             #[inline(always)]
             fn libm_sin_cos(self) -> (Self, Self) {
-                libm::$sincos(self)
+                $sincos(self)
             }
             #[inline(always)]
             fn libm_atan2(self, x: Self) -> Self {
@@ -86,8 +87,19 @@ macro_rules! real {
     };
 }
 
-real!(f64, sqrt, sincos, atan2, asin, exp, expm1, remainder);
-real!(f32, sqrtf, sincosf, atan2f, asinf, expf, expm1f, remainderf);
+real!(f64, sqrt, libm::sincos, atan2, asin, exp, expm1, remainder);
+// Sine and cosine in f32 computed in f32: libm's widen to f64, software floating point on a
+// single-precision FPU (crate::sincosf).
+real!(
+    f32,
+    sqrtf,
+    crate::sincosf::sin_cos,
+    atan2f,
+    asinf,
+    expf,
+    expm1f,
+    remainderf
+);
 
 /// `x` in the scalar `T`: shorthand for [`Real::of`] in formulas.
 #[inline(always)]

@@ -24,6 +24,67 @@
 use crate::scalar::{Real, lit, sqrt};
 use nalgebra::{Matrix3, Vector3};
 
+/// The monitor the filters hold: [`VibrationMonitor`], or in a build without the `vibration`
+/// feature [`Absent`], a type with no values: the filters' `Option` of it is then `None` by
+/// type, and the compiler drops every use of it (docs/EMBEDDED.md).
+#[cfg(feature = "vibration")]
+pub(crate) type Held<T> = VibrationMonitor<T>;
+/// See the `vibration`-feature definition.
+#[cfg(not(feature = "vibration"))]
+pub(crate) type Held<T> = Absent<T>;
+
+/// The accelerometer's monitor if `on` (`adaptive_accel_noise`, validated against the build).
+pub(crate) fn accel_monitor<T: Real>(on: bool, cutoff: f64, density: f64) -> Option<Held<T>> {
+    #[cfg(feature = "vibration")]
+    return on.then(|| VibrationMonitor::new(cutoff, density));
+    #[cfg(not(feature = "vibration"))]
+    {
+        let _ = (on, cutoff, density);
+        None
+    }
+}
+
+/// The gyro's monitor if `on` (`adaptive_gyro_noise`, validated against the build).
+pub(crate) fn gyro_monitor<T: Real>(on: bool, cutoff: f64, density: f64) -> Option<Held<T>> {
+    #[cfg(feature = "vibration")]
+    return on.then(|| VibrationMonitor::once(cutoff, density));
+    #[cfg(not(feature = "vibration"))]
+    {
+        let _ = (on, cutoff, density);
+        None
+    }
+}
+
+/// No monitor: the stand-in of a build without the `vibration` feature (see [`Held`]).
+#[cfg(not(feature = "vibration"))]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Absent<T: Real> {
+    /// Never constructed: `Infallible` has no values.
+    #[allow(dead_code)]
+    Never(core::convert::Infallible, core::marker::PhantomData<T>),
+}
+
+#[cfg(not(feature = "vibration"))]
+impl<T: Real> Absent<T> {
+    fn never(&self) -> ! {
+        match *self {
+            Self::Never(n, _) => match n {},
+        }
+    }
+    pub(crate) fn update(&mut self, _: &Vector3<T>, _: T) {
+        self.never()
+    }
+    pub(crate) fn force(&self) -> (Vector3<T>, Vector3<T>) {
+        self.never()
+    }
+    pub(crate) fn jitter(&self) -> (Matrix3<T>, Matrix3<T>) {
+        self.never()
+    }
+    pub(crate) fn jitter_ned(&self, _: &Matrix3<T>) -> (Matrix3<T>, Matrix3<T>) {
+        self.never()
+    }
+}
+
 /// Time constant [s] of the exponential averages of the jitter covariances: a few hundred
 /// periods of the slowest rotor line (5–10 Hz), short against a manoeuvre's changes of
 /// vibration.

@@ -7,7 +7,7 @@
 use core::fmt::Write;
 use cortex_m::peripheral::{SYST, syst::SystClkSource};
 use cortex_m_semihosting::{debug, hio};
-use helistate_embedded_replay::{Nav, SOURCE, Scalar, log_bytes, replay, write_estimate};
+use helistate_embedded_replay::{Nav, SOURCE, Scalar, config, log_bytes, replay, write_estimate};
 
 /// SysTick's 24-bit down counter, read often enough (more than once per wrap) to count on.
 struct Ticks {
@@ -121,7 +121,7 @@ fn report<T: Scalar>(out: &mut Option<hio::HostStream>) -> Result<(), ()> {
     spin(calibration);
     let per_tick = 2.0 * f64::from(calibration) / (ticks.read() - t0) as f64;
     let painted = paint_stack();
-    let result = replay::<T>(|| ticks.read());
+    let result = replay::<T>(&config(), || ticks.read());
     let stack = stack_touched(painted);
     let w = out.as_mut().ok_or(())?;
     let o = match result {

@@ -9,6 +9,10 @@ use helistate_core::{Real, Result};
 
 // Generated data: a time of 3.14 s is a time, not an approximation of π.
 #[allow(missing_docs, clippy::approx_constant)]
+mod gates {
+    include!(concat!(env!("OUT_DIR"), "/gates.rs"));
+}
+
 mod log {
     include!(concat!(env!("OUT_DIR"), "/log.rs"));
 }
@@ -73,13 +77,28 @@ pub struct Outcome<T> {
     pub ticks: u64,
 }
 
-/// Replays the whole log through a [`Nav<T>`] with the paper's configuration. `clock` reads
+/// The paper's configuration, its gates given as the NIS thresholds of the paper's gate
+/// probability (computed on the host at build time; the core here has no `gate-quantiles`).
+pub fn config() -> NavigatorConfig {
+    let mut c = NavigatorConfig::paper();
+    let ([a1, a2, _], [_, _, p3]) = (gates::ATTITUDE, gates::POSITION);
+    c.attitude.inclinometer_gate = a2;
+    c.attitude.compass_gate = a1;
+    c.position.gps_gate = p3;
+    c.position.gps_velocity_gate = p3;
+    c
+}
+
+/// Replays the whole log through a [`Nav<T>`] with `config` (the firmware's: [`config`]). `clock` reads
 /// a monotonic tick count; it is read before and after every call into the navigator, so
 /// that [`Outcome::ticks`] counts the navigator's work alone. Never inlined, so that the
 /// navigator's code inlined into it is counted as the estimator's flash (`compare.py`).
 #[inline(never)]
-pub fn replay<T: Scalar>(mut clock: impl FnMut() -> u64) -> Result<Outcome<T>> {
-    let mut nav = Nav::<T>::new(&NavigatorConfig::paper())?;
+pub fn replay<T: Scalar>(
+    config: &NavigatorConfig,
+    mut clock: impl FnMut() -> u64,
+) -> Result<Outcome<T>> {
+    let mut nav = Nav::<T>::new(config)?;
     let values = T::values();
     let (mut ticks, mut imu_samples) = (0u64, 0u32);
     for (k, (&t, &stream)) in log::TIMES.iter().zip(&log::STREAMS).enumerate() {

@@ -1,6 +1,6 @@
 //! Configuration of the attitude filter.
 
-use crate::error::{Result, non_negative, within};
+use crate::error::{Result, built_in, non_negative, within};
 use crate::gyro::GyroNoise;
 use crate::integrator::Integrator;
 use crate::kalman::{gate_probability, gate_threshold};
@@ -113,8 +113,12 @@ impl AttitudeConfig {
             angle,
         )?;
         gate_probability("gate_probability", self.gate_probability)?;
-        gate_threshold("inclinometer_gate", self.inclinometer_gate)?;
-        gate_threshold("compass_gate", self.compass_gate)?;
+        gate_threshold(
+            "inclinometer_gate",
+            self.inclinometer_gate,
+            self.gate_probability,
+        )?;
+        gate_threshold("compass_gate", self.compass_gate, self.gate_probability)?;
         let rate = self.max_gyro_rate;
         for &b in &self.initial_bias {
             within("initial_bias", b, -rate, rate, "|bias| <= max_gyro_rate")?;
@@ -133,6 +137,12 @@ impl AttitudeConfig {
         )?;
         covariance_period(self.covariance_period)?;
         vibration_cutoff(self.vibration_cutoff)?;
+        built_in(
+            "adaptive_gyro_noise",
+            self.adaptive_gyro_noise,
+            cfg!(feature = "vibration"),
+            "vibration",
+        )?;
         Ok(())
     }
 }

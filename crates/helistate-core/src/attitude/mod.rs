@@ -15,7 +15,7 @@ use crate::rotation::{
     to_euler, wrap_angle,
 };
 use crate::scalar::{Real, lit};
-use crate::vibration::VibrationMonitor;
+use crate::vibration;
 use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
 
 /// Which aiding sensor a measurement came from.
@@ -52,7 +52,7 @@ pub struct AttitudeFilter<T: Real = f64> {
     last_reset: Option<(ResetKind, f64)>,
     /// Vibration jitter of the integrated gyro (with `adaptive_gyro_noise`), and the time
     /// of its last sample.
-    vibration: Option<(VibrationMonitor<T>, f64)>,
+    vibration: Option<(vibration::Held<T>, f64)>,
     /// Counters of the inclinometer updates.
     pub inclinometer_counters: SensorCounters,
     /// Counters of the compass updates.
@@ -89,13 +89,12 @@ impl<T: Real> AttitudeFilter<T> {
             rejected_since: [None; 2],
             awaiting_aiding: false,
             last_reset: None,
-            vibration: config.adaptive_gyro_noise.then(|| {
-                let density = config.gyro.rate_noise_density;
-                (
-                    VibrationMonitor::once(config.vibration_cutoff, density),
-                    f64::NAN,
-                )
-            }),
+            vibration: vibration::gyro_monitor(
+                config.adaptive_gyro_noise,
+                config.vibration_cutoff,
+                config.gyro.rate_noise_density,
+            )
+            .map(|m| (m, f64::NAN)),
             inclinometer_counters: SensorCounters::default(),
             compass_counters: SensorCounters::default(),
             last_report: UpdateReport::default(),

@@ -204,6 +204,14 @@ impl NavigatorConfig {
 
     /// Checks every field of both filters.
     pub fn validate(&self) -> Result<()> {
+        // First: without the coupled filter, its position configuration (with the bias states)
+        // would be refused under another name.
+        crate::error::built_in(
+            "structure",
+            self.structure == Structure::Coupled,
+            cfg!(feature = "coupled"),
+            "coupled",
+        )?;
         self.attitude.validate()?;
         self.cascade_position().validate()?;
         self.delays.validate()?;
@@ -412,11 +420,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             Structure::Coupled => {
                 return Err(Error::new(
                     "structure",
-                    ErrorKind::OutOfRange {
-                        value: 1.0,
-                        allowed: "\"cascade\": this build has no coupled filter (helistate-core's \
-                                  `coupled` feature)",
-                    },
+                    ErrorKind::NotBuiltIn { feature: "coupled" },
                 ));
             }
             #[cfg(feature = "coupled")]
@@ -1263,18 +1267,87 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
     }
 }
 
-#[cfg(all(test, not(feature = "coupled")))]
-mod tests {
+#[cfg(test)]
+mod features {
+    //! Each optional feature of the core (Cargo.toml): a configuration that asks for it is
+    //! refused by field name when the build leaves it out, and accepted when it is in. Runs in
+    //! both builds (`scripts/test` runs the core's unit tests with no default features too).
     use super::*;
 
+    type Nav = Navigator<9, f32, 4, 4, 4>;
+
+    /// The paper's configuration with every gate a NIS threshold: needs no optional feature.
+    fn thresholds() -> NavigatorConfig {
+        let mut c = NavigatorConfig::paper();
+        c.attitude.inclinometer_gate = 18.4;
+        c.attitude.compass_gate = 15.1;
+        c.position.gps_gate = 21.1;
+        c.position.gps_velocity_gate = 21.1;
+        c
+    }
+
+    fn check(cfg: &NavigatorConfig, field: &str, feature: &'static str, built: bool) {
+        match Nav::new(cfg) {
+            Ok(_) => assert!(built, "{field}: accepted without `{feature}`"),
+            Err(e) => {
+                assert!(!built, "{field}: refused with `{feature}`: {e}");
+                assert_eq!(e.field, field);
+                assert_eq!(e.kind, ErrorKind::NotBuiltIn { feature });
+            }
+        }
+    }
+
     #[test]
-    fn a_build_without_the_coupled_filter_refuses_it_by_name() {
-        let cfg = NavigatorConfig {
+    fn each_feature_left_out_is_refused_by_name() {
+        let base = thresholds();
+        assert!(Nav::new(&base).is_ok());
+        let coupled = NavigatorConfig {
             structure: Structure::Coupled,
-            ..NavigatorConfig::paper()
+            ..base
         };
-        let e = Navigator::<9, f32, 4, 4, 4>::new(&cfg).unwrap_err();
-        assert_eq!(e.field, "structure");
-        assert!(Navigator::<9, f32, 4, 4, 4>::new(&NavigatorConfig::paper()).is_ok());
+        check(&coupled, "structure", "coupled", cfg!(feature = "coupled"));
+        let mut c = base;
+        c.position.adaptive_accel_noise = true;
+        check(
+            &c,
+            "adaptive_accel_noise",
+            "vibration",
+            cfg!(feature = "vibration"),
+        );
+        let mut c = base;
+        c.attitude.adaptive_gyro_noise = true;
+        check(
+            &c,
+            "adaptive_gyro_noise",
+            "vibration",
+            cfg!(feature = "vibration"),
+        );
+        let mut c = base;
+        c.position.estimate_accel_bias = true;
+        c.position.attitude_coupling_time = 0.0;
+        check(
+            &c,
+            "estimate_accel_bias",
+            "accel-bias",
+            cfg!(feature = "accel-bias"),
+        );
+        let quantiles = cfg!(feature = "gate-quantiles");
+        check(
+            &NavigatorConfig::paper(),
+            "inclinometer_gate",
+            "gate-quantiles",
+            quantiles,
+        );
+        let mut c = base;
+        c.position.gps_velocity_gate = 0.0;
+        check(&c, "gps_velocity_gate", "gate-quantiles", quantiles);
+    }
+
+    #[test]
+    fn no_gates_need_no_quantiles() {
+        let mut c = NavigatorConfig::paper();
+        c.attitude.gate_probability = 1.0;
+        c.position.gate_probability = 1.0;
+        assert!(Nav::new(&c).is_ok());
     }
 }

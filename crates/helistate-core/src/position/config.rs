@@ -1,6 +1,6 @@
 //! Configuration of the position/velocity filter.
 
-use crate::error::{Error, ErrorKind, Result, non_negative, within};
+use crate::error::{Error, ErrorKind, Result, built_in, non_negative, within};
 use crate::kalman::{gate_probability, gate_threshold};
 use crate::paper;
 
@@ -182,8 +182,12 @@ impl PositionConfig {
         )?;
         non_negative("gps_reset_timeout", self.gps_reset_timeout)?;
         gate_probability("gate_probability", self.gate_probability)?;
-        gate_threshold("gps_gate", self.gps_gate)?;
-        gate_threshold("gps_velocity_gate", self.gps_velocity_gate)?;
+        gate_threshold("gps_gate", self.gps_gate, self.gate_probability)?;
+        gate_threshold(
+            "gps_velocity_gate",
+            self.gps_velocity_gate,
+            self.gate_probability,
+        )?;
         let tau = non_negative("attitude_coupling_time", self.attitude_coupling_time)?;
         if tau > 0.0 {
             within(
@@ -196,6 +200,18 @@ impl PositionConfig {
         }
         crate::attitude::config::covariance_period(self.covariance_period)?;
         crate::attitude::config::vibration_cutoff(self.vibration_cutoff)?;
+        built_in(
+            "adaptive_accel_noise",
+            self.adaptive_accel_noise,
+            cfg!(feature = "vibration"),
+            "vibration",
+        )?;
+        built_in(
+            "estimate_accel_bias",
+            self.estimate_accel_bias,
+            cfg!(feature = "accel-bias"),
+            "accel-bias",
+        )?;
         if self.estimate_accel_bias && self.attitude_coupling_time > 0.0 {
             // Measured: with a real bias present the 12-state combination is inconsistent
             // (bias errors of 3σ), so it is refused rather than shipped.

@@ -17,7 +17,7 @@ use crate::error::{Error, ErrorKind, Result, finite, finite3, time, time_after, 
 use crate::kalman::{self, ResetKind, SensorCounters, UpdateOutcome, UpdateReport, sensor_gate};
 use crate::rotation::{Quat, skew};
 use crate::scalar::{Real, lit, sqrt};
-use crate::vibration::VibrationMonitor;
+use crate::vibration;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 /// Which block a direct GPS measurement observes.
@@ -85,7 +85,7 @@ pub struct PositionFilter<const N: usize, T: Real = f64> {
     clip_level: Vector3<T>,
     /// Vibration jitter of the integrated accelerometer (with `adaptive_accel_noise`), and
     /// the time of its last sample.
-    vibration: Option<(VibrationMonitor<T>, f64)>,
+    vibration: Option<(vibration::Held<T>, f64)>,
     /// Specific force low-passed at `vibration_cutoff` and the time of its last sample: the
     /// attitude coupling's `[f×]`. A rotor line's instantaneous force times the tilt error
     /// averages out within its period; counting its peaks would inflate the coupling noise
@@ -146,10 +146,12 @@ impl<const N: usize, T: Real> PositionFilter<N, T> {
             clipped_since_update: 0,
             clip_rate: Vector3::zeros(),
             clip_level: Vector3::zeros(),
-            vibration: config.adaptive_accel_noise.then(|| {
-                let m = VibrationMonitor::new(config.vibration_cutoff, config.accel_noise_density);
-                (m, f64::NAN)
-            }),
+            vibration: vibration::accel_monitor(
+                config.adaptive_accel_noise,
+                config.vibration_cutoff,
+                config.accel_noise_density,
+            )
+            .map(|m| (m, f64::NAN)),
             mean_force: None,
             rotation: Matrix3::identity(),
             driving: Driving {
@@ -723,7 +725,9 @@ fn propagate_covariance<const N: usize, T: Real>(
     if dt <= T::zero() {
         return;
     }
-    if layout.bias.is_none() {
+    // Without the `accel-bias` feature the layout has no bias (validated), and the compiler
+    // drops the block step.
+    if layout.bias.is_none() || !cfg!(feature = "accel-bias") {
         propagate_kronecker(layout, driving, p, dt, factors);
         return;
     }
