@@ -171,7 +171,10 @@ fn main() {
     let dir = PathBuf::from(std::env::var("OUT_DIR").unwrap());
     std::fs::write(dir.join("log.rs"), out).unwrap();
     let paper = helistate_core::NavigatorConfig::paper();
-    let [p, q] = [paper.attitude.gate_probability, paper.position.gate_probability];
+    let [p, q] = [
+        paper.attitude.gate_probability,
+        paper.position.gate_probability,
+    ];
     let attitude = helistate_core::kalman::gate_thresholds(p);
     let position = helistate_core::kalman::gate_thresholds(q);
     let gates = format!(

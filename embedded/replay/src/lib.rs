@@ -7,12 +7,12 @@ use helistate_core::navigator::{Navigator, NavigatorConfig, Stream};
 use helistate_core::rotation::to_xyzw;
 use helistate_core::{Real, Result};
 
-// Generated data: a time of 3.14 s is a time, not an approximation of π.
-#[allow(missing_docs, clippy::approx_constant)]
 mod gates {
     include!(concat!(env!("OUT_DIR"), "/gates.rs"));
 }
 
+// Generated data: a time of 3.14 s is a time, not an approximation of π.
+#[allow(missing_docs, clippy::approx_constant)]
 mod log {
     include!(concat!(env!("OUT_DIR"), "/log.rs"));
 }
