@@ -5,10 +5,11 @@
 Every ``estimate …`` value of the firmware must equal the host's to a relative 1e-5 in f32
 and 1e-12 in f64 (counts exactly). The host run (the firmware's code: the core without its
 optional features) must equal FULL_OUTPUT, the host run of the core with its default
-features and the paper's configuration, exactly. Prints the firmware's own lines (instructions per IMU
-sample, navigator and stack bytes) and its flash: the whole image, the log compiled into it,
-and the estimator's part (helistate-core, nalgebra, libm and the compiler's soft-float and
-memory routines, from the symbol sizes ``nm`` lists). Exits 1 on a mismatch.
+features and the paper's configuration, exactly. Prints the firmware's own lines
+(instructions per IMU sample, navigator and stack bytes) and its flash: the whole image, the
+log compiled into it, and the estimator's part (helistate-core, nalgebra, libm and the
+compiler's soft-float and memory routines, from the symbol sizes ``nm`` lists). Exits 1 on a
+mismatch.
 """
 
 from __future__ import annotations
@@ -119,7 +120,8 @@ def main(scalar: str, firmware: str, host: str, elf: str, full: str | None = Non
         f" (allowed {tol:.0e})"
     )
     if full is not None:
-        _, stripped = mismatches(estimate(host), estimate(full), 0.0, ("stripped core", "full core"))
+        names = ("stripped core", "full core")
+        _, stripped = mismatches(estimate(host), estimate(full), 0.0, names)
         print(
             f"stripped core equals full core ({scalar}): "
             + ("bit-identical" if not stripped else f"{len(stripped)} values differ")
