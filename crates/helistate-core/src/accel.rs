@@ -35,6 +35,18 @@ impl Layout {
         }
     }
 
+    /// Offset of the bias block, read by the filter's steps: always `None` in a build without
+    /// the `accel-bias` feature (where no configuration can ask for it), so that the compiler
+    /// drops every bias path.
+    #[inline(always)]
+    pub const fn bias(&self) -> Option<usize> {
+        if cfg!(feature = "accel-bias") {
+            self.bias
+        } else {
+            None
+        }
+    }
+
     /// Number of error states.
     pub const fn states(&self) -> usize {
         6 + 3 * (self.bias.is_some() as usize) + 3 * (self.coupling.is_some() as usize)
@@ -162,7 +174,7 @@ pub fn error_transition<const N: usize, T: Real>(
     q.fixed_view_mut::<3, 3>(3, 0)
         .copy_from(&(s * (dt2 / lit::<T>(2.0))));
     q.fixed_view_mut::<3, 3>(3, 3).copy_from(&(s * dt));
-    if let Some(b) = layout.bias {
+    if let Some(b) = layout.bias() {
         phi.fixed_view_mut::<3, 3>(0, b)
             .copy_from(&(-r * (dt2 / lit::<T>(2.0))));
         phi.fixed_view_mut::<3, 3>(3, b).copy_from(&(-r * dt));

@@ -676,7 +676,7 @@ impl<const N: usize, T: Real> PositionFilter<N, T> {
         let h = Matrix3::identity();
         // A clipped axis's reading is the range, not the force: its bias is not learnt from
         // the innovations it caused (PX4 EKF2 inhibits the bias of a clipping axis alike).
-        let frozen = match self.layout.bias {
+        let frozen = match self.layout.bias() {
             Some(b) => u32::from(core::mem::take(&mut self.clipped_since_update)) << b,
             None => 0,
         };
@@ -725,9 +725,8 @@ fn propagate_covariance<const N: usize, T: Real>(
     if dt <= T::zero() {
         return;
     }
-    // Without the `accel-bias` feature the layout has no bias (validated), and the compiler
-    // drops the block step.
-    if layout.bias.is_none() || !cfg!(feature = "accel-bias") {
+    // Without the `accel-bias` feature the compiler drops the block step (`Layout::bias`).
+    if layout.bias().is_none() {
         propagate_kronecker(layout, driving, p, dt, factors);
         return;
     }
@@ -743,7 +742,7 @@ fn inject<const N: usize, T: Real>(
 ) {
     nominal.position += dx.fixed_rows::<3>(0);
     nominal.velocity += dx.fixed_rows::<3>(3);
-    if let Some(b) = layout.bias {
+    if let Some(b) = layout.bias() {
         nominal.accel_bias += dx.fixed_rows::<3>(b);
     }
     if let Some(c) = layout.coupling {
