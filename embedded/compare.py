@@ -93,9 +93,7 @@ def mismatches(
         for i, (a, b) in enumerate(zip(map(float, fw[name]), map(float, values), strict=True)):
             rel = abs(a - b) / max(abs(a), abs(b), 1e-300)
             if not rel <= tol:  # NaN fails too
-                failed.append(
-                    f"{name}[{i}]: {a_name} {a!r}, {b_name} {b!r} (relative {rel:.1e})"
-                )
+                failed.append(f"{name}[{i}]: {a_name} {a!r}, {b_name} {b!r} (relative {rel:.1e})")
             worst = max(worst, rel) if rel == rel else math.inf
     return worst, failed
 

@@ -26,7 +26,7 @@ use crate::kalman::{
 };
 use crate::paper::gravity_ned;
 use crate::position::{NominalPosition, PositionConfig, UNKNOWN_VELOCITY_SIGMA, VelocitySource};
-use crate::rotation::{Quat, euler_with_jacobian, exp_local, skew, wrap_angle};
+use crate::rotation::{EulerAxis, Quat, euler_with_jacobian, exp_local, skew, wrap_angle};
 use crate::scalar::{Real, lit};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
@@ -714,8 +714,8 @@ impl<T: Real> CoupledFilter<T> {
             return report;
         }
         match sensor {
-            Aiding::Compass => self.reset_angles(&[(2, z[0])]),
-            _ => self.reset_angles(&[(0, z[0]), (1, z[1])]),
+            Aiding::Compass => self.reset_angles(&[(EulerAxis::Yaw, z[0])]),
+            _ => self.reset_angles(&[(EulerAxis::Roll, z[0]), (EulerAxis::Pitch, z[1])]),
         }
         self.last_reset = Some((kind, t));
         if self.position.is_some() {
@@ -731,7 +731,7 @@ impl<T: Real> CoupledFilter<T> {
 
     /// Sets the Euler angles `(axis, value)` given, each with its sensor's variance and no
     /// correlation to the rest, as the cascade's attitude filter does.
-    fn reset_angles(&mut self, set_angles: &[(usize, T)]) {
+    fn reset_angles(&mut self, set_angles: &[(EulerAxis, T)]) {
         if let Some(a) = self.attitude.as_mut() {
             reset_euler_angles(&self.attitude_config, &mut a.q, &mut self.p, set_angles);
         }

@@ -206,7 +206,8 @@ pub fn update_sequential_block<const N: usize, const M: usize, const K: usize, T
 
 /// [`update_sequential_block`] with the states of the bits of `frozen` not corrected (their
 /// gain zero; the covariance exact for that gain, as the Joseph form gives it). The frozen
-/// states must lie outside the measured block.
+/// states must lie outside the measured block. A block beyond the state (`offset + K > N`)
+/// is not applied: [`UpdateOutcome::Singular`].
 pub fn update_sequential_block_frozen<const N: usize, const M: usize, const K: usize, T: Real>(
     p: &mut SMatrix<T, N, N>,
     h: &SMatrix<T, M, K>,
@@ -216,7 +217,14 @@ pub fn update_sequential_block_frozen<const N: usize, const M: usize, const K: u
     gate: T,
     frozen: u32,
 ) -> Correction<N, T> {
-    debug_assert!(offset + K <= N);
+    // The model's block must lie inside the state: refused here rather than asserted, so
+    // that the views below need no bounds check and nothing in the core can panic.
+    if K > N || offset > N - K {
+        return Correction {
+            dx: None,
+            report: UpdateReport::unprocessed(UpdateOutcome::Singular, M as u8),
+        };
+    }
     let mut u: SMatrix<T, N, M> = p.fixed_view::<N, K>(0, offset) * h.transpose();
     let mut s: SMatrix<T, M, M> = h * u.fixed_view::<K, M>(offset, 0);
     for i in 0..M {

@@ -189,6 +189,18 @@ pub fn euler_jacobian_inverse<T: Real>(roll: T, pitch: T) -> Matrix3<T> {
     Matrix3::new(one, zero, -sp, zero, cr, sr * cp, zero, -sr, cr * cp)
 }
 
+/// One of the Euler angles `[roll, pitch, yaw]`: an index into them that is in range by its
+/// type, so indexing with it needs no bounds check (the core has no reachable panic).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EulerAxis {
+    /// Roll, index 0.
+    Roll = 0,
+    /// Pitch, index 1.
+    Pitch = 1,
+    /// Yaw, index 2.
+    Yaw = 2,
+}
+
 /// Wraps an angle to (−π, π].
 #[inline]
 pub fn wrap_angle<T: Real>(a: T) -> T {

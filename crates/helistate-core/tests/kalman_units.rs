@@ -98,3 +98,16 @@ fn standard_deviation_keeps_nan() {
     assert!(standard_deviation(f64::NAN).is_nan());
     assert_eq!(standard_deviation(f64::INFINITY), f64::INFINITY);
 }
+
+#[test]
+fn a_block_beyond_the_state_is_refused_not_a_panic() {
+    let (p0, dense_h, r, y) = case::<9, 3>(0);
+    let h = dense_h.fixed_view::<3, 3>(0, 0).into_owned();
+    for offset in [7, 9, usize::MAX] {
+        let mut p = p0;
+        let c = update_sequential_block(&mut p, &h, offset, &r, &y, f64::INFINITY);
+        assert_eq!(c.report.outcome, UpdateOutcome::Singular);
+        assert!(c.dx.is_none());
+        assert_eq!(p, p0);
+    }
+}

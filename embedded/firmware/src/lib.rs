@@ -154,6 +154,7 @@ fn report<T: Scalar>(out: &mut Option<hio::HostStream>) -> Result<(), ()> {
     write_estimate(w, &o).map_err(drop)
 }
 
+#[cfg(not(feature = "panic-never"))]
 #[panic_handler]
 fn panic(info: &core::panic::PanicInfo) -> ! {
     if let Ok(mut w) = hio::hstdout() {

@@ -11,8 +11,8 @@ use crate::error::{Result, finite, finite3, time, time_after, within_limit};
 use crate::gyro::{GyroNoise, transition_blocks};
 use crate::kalman::{self, ResetKind, SensorCounters, UpdateOutcome, UpdateReport};
 use crate::rotation::{
-    Quat, euler_jacobian, euler_jacobian_inverse, euler_with_jacobian, exp_local, from_euler, skew,
-    to_euler, wrap_angle,
+    EulerAxis, Quat, euler_jacobian, euler_jacobian_inverse, euler_with_jacobian, exp_local,
+    from_euler, skew, to_euler, wrap_angle,
 };
 use crate::scalar::{Real, lit};
 use crate::vibration;
@@ -392,8 +392,10 @@ impl<T: Real> AttitudeFilter<T> {
             return report;
         }
         match sensor {
-            Aiding::Compass => self.reset_angles(&[(2, z[0])]),
-            Aiding::Inclinometer => self.reset_angles(&[(0, z[0]), (1, z[1])]),
+            Aiding::Compass => self.reset_angles(&[(EulerAxis::Yaw, z[0])]),
+            Aiding::Inclinometer => {
+                self.reset_angles(&[(EulerAxis::Roll, z[0]), (EulerAxis::Pitch, z[1])])
+            }
         }
         self.last_reset = Some((kind, t));
         self.counters(sensor).rejection_became_reset();
@@ -408,7 +410,7 @@ impl<T: Real> AttitudeFilter<T> {
     /// its sensor's variance with its correlations to everything else removed: in Euler
     /// coordinates `e = W δθ`, those rows and columns of `W P Wᵀ` (and of `W P_θb`) are
     /// replaced, then mapped back with `W⁻¹`.
-    fn reset_angles(&mut self, set: &[(usize, T)]) {
+    fn reset_angles(&mut self, set: &[(EulerAxis, T)]) {
         if let Some(nominal) = self.nominal.as_mut() {
             reset_euler_angles(&self.config, &mut nominal.q, &mut self.p, set);
         }
@@ -585,11 +587,11 @@ pub(crate) fn reset_euler_angles<const N: usize, T: Real>(
     config: &AttitudeConfig,
     q: &mut Quat<T>,
     p: &mut SMatrix<T, N, N>,
-    set: &[(usize, T)],
+    set: &[(EulerAxis, T)],
 ) {
     let mut euler = to_euler(q);
     for &(axis, value) in set {
-        euler[axis] = value;
+        euler[axis as usize] = value;
     }
     *q = from_euler(euler[0], euler[1], euler[2]);
     let w = euler_jacobian(euler[0], euler[1]);
@@ -598,11 +600,12 @@ pub(crate) fn reset_euler_angles<const N: usize, T: Real>(
     e.fixed_view_mut::<3, 3>(0, 0).copy_from(&w);
     let mut pe = e * *p * e.transpose();
     for &(axis, _) in set {
+        let axis = axis as usize;
         for j in 0..N {
             pe[(axis, j)] = T::zero();
             pe[(j, axis)] = T::zero();
         }
-        let s = if axis == 2 {
+        let s = if axis == EulerAxis::Yaw as usize {
             config.compass_sigma
         } else {
             config.inclinometer_sigma

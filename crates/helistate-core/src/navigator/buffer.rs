@@ -48,7 +48,13 @@ impl<T: Copy + Default, const C: usize> Ring<T, C> {
 
     /// The oldest item.
     pub fn front(&self) -> Option<&T> {
-        (self.len > 0).then(|| &self.items[self.head])
+        // `get`, not indexing: `head < C` is an invariant the compiler cannot see, and the
+        // core has no reachable panic (docs/EMBEDDED.md).
+        if self.len == 0 {
+            None
+        } else {
+            self.items.get(self.head)
+        }
     }
 
     /// Removes and returns the oldest item.
@@ -56,7 +62,7 @@ impl<T: Copy + Default, const C: usize> Ring<T, C> {
         if self.len == 0 {
             return None;
         }
-        let item = self.items[self.head];
+        let item = *self.items.get(self.head)?;
         self.head = (self.head + 1) % C;
         self.len -= 1;
         Some(item)
@@ -127,16 +133,17 @@ impl<T: Copy + Default + Ordered, const C: usize> SortedQueue<T, C> {
 
     /// Inserts `item` in order; gives it back if the queue is full.
     pub fn insert(&mut self, item: T) -> Result<(), T> {
-        if self.is_full() {
+        if self.len >= C {
             return Err(item);
         }
         let key = item.key();
-        // Descending storage: skip the items later than `item` from the front.
-        let at = self.items[..self.len]
-            .iter()
-            .position(|x| !before(key, x.key()))
-            .unwrap_or(self.len);
-        self.items.copy_within(at..self.len, at + 1);
+        // Descending storage: from the back, move up the items not later than `item` (the
+        // index stays below `len < C`, which the compiler sees: no bounds check).
+        let mut at = self.len;
+        while at > 0 && !before(key, self.items[at - 1].key()) {
+            self.items[at] = self.items[at - 1];
+            at -= 1;
+        }
         self.items[at] = item;
         self.len += 1;
         Ok(())
@@ -144,14 +151,15 @@ impl<T: Copy + Default + Ordered, const C: usize> SortedQueue<T, C> {
 
     /// The earliest item.
     pub fn first(&self) -> Option<&T> {
-        self.len.checked_sub(1).map(|i| &self.items[i])
+        self.len.checked_sub(1).and_then(|i| self.items.get(i))
     }
 
     /// Removes and returns the earliest item.
     pub fn pop_first(&mut self) -> Option<T> {
         let i = self.len.checked_sub(1)?;
+        let item = *self.items.get(i)?;
         self.len = i;
-        Some(self.items[i])
+        Some(item)
     }
 }
 

@@ -618,7 +618,9 @@ impl<const N: usize, T: Real> PositionFilter<N, T> {
                 if let Some(o) = self.layout.coupling {
                     nominal.accel_correction = Vector3::zeros();
                     let sc = T::of(c.initial_accel_bias_sigma * c.initial_accel_bias_sigma);
-                    for i in o..o + 3 {
+                    // `min(N)`: the layout keeps the block inside, which the compiler cannot
+                    // see; with it the indexing needs no bounds check (no reachable panic).
+                    for i in o..(o + 3).min(N) {
                         for j in 0..N {
                             self.p[(i, j)] = T::zero();
                             self.p[(j, i)] = T::zero();
@@ -742,10 +744,13 @@ fn inject<const N: usize, T: Real>(
 ) {
     nominal.position += dx.fixed_rows::<3>(0);
     nominal.velocity += dx.fixed_rows::<3>(3);
-    if let Some(b) = layout.bias() {
+    // The layout keeps its blocks inside the state; the filters say so to the compiler, so
+    // that the views need no bounds check (the core has no reachable panic).
+    let inside = |&o: &usize| o + 3 <= N;
+    if let Some(b) = layout.bias().filter(inside) {
         nominal.accel_bias += dx.fixed_rows::<3>(b);
     }
-    if let Some(c) = layout.coupling {
+    if let Some(c) = layout.coupling.filter(inside) {
         nominal.accel_correction += dx.fixed_rows::<3>(c);
     }
 }
