@@ -385,7 +385,9 @@ pub struct Navigator<
     /// The coupled filter, with [`Structure::Coupled`] (the cascade's two are then unused).
     #[cfg(feature = "coupled")]
     coupled: Option<CoupledFilter<T>>,
+    #[cfg(feature = "dead-reckoning")]
     dead_reckoning_attitude: Option<NominalAttitude<T>>,
+    #[cfg(feature = "dead-reckoning")]
     dead_reckoning_position: Option<NominalPosition<T>>,
     gyros: Ring<Sample<T>, B>,
     accels: Ring<Sample<T>, B>,
@@ -460,7 +462,9 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             lag: config.delays.max(),
             attitude: AttitudeFilter::new(config.attitude)?,
             position: PositionFilter::new(config.cascade_position())?,
+            #[cfg(feature = "dead-reckoning")]
             dead_reckoning_attitude: None,
+            #[cfg(feature = "dead-reckoning")]
             dead_reckoning_position: None,
             gyros: Ring::default(),
             accels: Ring::default(),
@@ -727,15 +731,22 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
     }
 
     /// Dead-reckoning attitude (gyro only, forked from the output when the filter
-    /// initialised), at the newest IMU sample.
+    /// initialised), at the newest IMU sample; always `None` in a build without the
+    /// `dead-reckoning` feature.
     pub fn dead_reckoning_attitude(&self) -> Option<&NominalAttitude<T>> {
-        self.dead_reckoning_attitude.as_ref()
+        #[cfg(feature = "dead-reckoning")]
+        return self.dead_reckoning_attitude.as_ref();
+        #[cfg(not(feature = "dead-reckoning"))]
+        None
     }
 
     /// Dead-reckoning position (accelerometers rotated by the dead-reckoning attitude, no
-    /// GPS), at the newest IMU sample.
+    /// GPS), at the newest IMU sample; always `None` without the `dead-reckoning` feature.
     pub fn dead_reckoning_position(&self) -> Option<&NominalPosition<T>> {
-        self.dead_reckoning_position.as_ref()
+        #[cfg(feature = "dead-reckoning")]
+        return self.dead_reckoning_position.as_ref();
+        #[cfg(not(feature = "dead-reckoning"))]
+        None
     }
 
     /// The oldest event not yet taken (its time in the caller's stamps, not relative).
@@ -757,8 +768,9 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
         let limit = self.ranges[0];
         within_limit("gyro", gyro, limit, "max_gyro_rate")?;
         self.newest_gyro = t;
-        let max_gap = self.max_imu_gap;
+        #[cfg(feature = "dead-reckoning")]
         if let Some(dr) = self.dead_reckoning_attitude.as_mut() {
+            let max_gap = self.max_imu_gap;
             // Across a gap there is nothing to integrate: dead reckoning holds, as the
             // filters restart, rather than spin the last rate over it.
             match dr.last_gyro() {
@@ -805,13 +817,13 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
         let limit = self.ranges[1];
         within_limit("accel", accel, limit, "max_specific_force")?;
         self.newest_accel = t;
-        let max_gap = self.max_imu_gap;
+        #[cfg(feature = "dead-reckoning")]
         if let (Some(dr), Some(dra)) = (
             self.dead_reckoning_position.as_mut(),
             self.dead_reckoning_attitude.as_ref(),
         ) {
             match dr.last_accel_time() {
-                Some(tp) if t - tp > max_gap => dr.skip_to(t, &(*accel).into(), &dra.q),
+                Some(tp) if t - tp > self.max_imu_gap => dr.skip_to(t, &(*accel).into(), &dra.q),
                 _ => {
                     dr.integrate_accel(t, accel, &dra.q)?;
                 }
@@ -1253,15 +1265,18 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             self.predictor
                 .resync(self.horizon_output(), &self.gyros, &self.accels)?;
         }
-        if self.dead_reckoning_attitude.is_none()
-            && let Some(o) = self.output()
+        #[cfg(feature = "dead-reckoning")]
         {
-            self.dead_reckoning_attitude = Some(o.attitude);
-        }
-        if self.dead_reckoning_position.is_none()
-            && let Some(p) = self.output().and_then(|o| o.position)
-        {
-            self.dead_reckoning_position = Some(p);
+            if self.dead_reckoning_attitude.is_none()
+                && let Some(o) = self.output()
+            {
+                self.dead_reckoning_attitude = Some(o.attitude);
+            }
+            if self.dead_reckoning_position.is_none()
+                && let Some(p) = self.output().and_then(|o| o.position)
+            {
+                self.dead_reckoning_position = Some(p);
+            }
         }
         Ok(())
     }
@@ -1341,6 +1356,23 @@ mod features {
         let mut c = base;
         c.position.gps_velocity_gate = 0.0;
         check(&c, "gps_velocity_gate", "gate-quantiles", quantiles);
+    }
+
+    #[test]
+    fn dead_reckoning_runs_only_where_it_is_built() {
+        let mut nav = Nav::new(&thresholds()).unwrap();
+        for k in 0..20 {
+            let t = f64::from(k) * 0.01;
+            nav.gyro(t, &[0.0; 3]).unwrap();
+            nav.accel(t, &[0.0, 0.0, -9.81]).unwrap();
+            if k % 4 == 0 {
+                nav.inclinometers(t, 0.0, 0.0).unwrap();
+                nav.compass(t, 0.1).unwrap();
+            }
+        }
+        assert!(nav.output().is_some());
+        let built = cfg!(feature = "dead-reckoning");
+        assert_eq!(nav.dead_reckoning_attitude().is_some(), built);
     }
 
     #[test]
