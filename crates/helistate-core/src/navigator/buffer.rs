@@ -137,12 +137,17 @@ impl<T: Copy + Default + Ordered, const C: usize> SortedQueue<T, C> {
             return Err(item);
         }
         let key = item.key();
-        // Descending storage: from the back, move up the items not later than `item` (the
-        // index stays below `len < C`, which the compiler sees: no bounds check).
-        let mut at = self.len;
-        while at > 0 && !before(key, self.items[at - 1].key()) {
-            self.items[at] = self.items[at - 1];
-            at -= 1;
+        // Descending storage: skip the items later than `item` from the front (a new sample
+        // is usually the latest: one comparison), then move up the rest. Every index stays
+        // below `len < C`, which the compiler sees: no bounds check.
+        let mut at = 0;
+        while at < self.len && before(key, self.items[at].key()) {
+            at += 1;
+        }
+        let mut i = self.len;
+        while i > at {
+            self.items[i] = self.items[i - 1];
+            i -= 1;
         }
         self.items[at] = item;
         self.len += 1;
