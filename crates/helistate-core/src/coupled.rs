@@ -378,8 +378,19 @@ impl<T: Real> CoupledFilter<T> {
             return Ok(self.try_initialise(Aiding::Inclinometer, 2));
         }
         let s = T::of(self.attitude_config.inclinometer_sigma);
-        let report = self.update_euler::<2>(Aiding::Inclinometer, t, [0, 1], [roll, pitch], s);
-        Ok(self.recovery(Aiding::Inclinometer, t, &[roll, pitch], report))
+        let report = self.update_euler::<2>(
+            Aiding::Inclinometer,
+            t,
+            [EulerAxis::Roll, EulerAxis::Pitch],
+            [roll, pitch],
+            s,
+        );
+        Ok(self.recovery(
+            Aiding::Inclinometer,
+            t,
+            &[(EulerAxis::Roll, roll), (EulerAxis::Pitch, pitch)],
+            report,
+        ))
     }
 
     /// Compass update with heading `yaw` [rad] at `t` (1 dof).
@@ -391,8 +402,8 @@ impl<T: Real> CoupledFilter<T> {
             return Ok(self.try_initialise(Aiding::Compass, 1));
         }
         let s = T::of(self.attitude_config.compass_sigma);
-        let report = self.update_euler::<1>(Aiding::Compass, t, [2], [yaw], s);
-        Ok(self.recovery(Aiding::Compass, t, &[yaw], report))
+        let report = self.update_euler::<1>(Aiding::Compass, t, [EulerAxis::Yaw], [yaw], s);
+        Ok(self.recovery(Aiding::Compass, t, &[(EulerAxis::Yaw, yaw)], report))
     }
 
     /// GPS position update, NED [m] at `t` (3 dof); the first after the attitude starts the
@@ -476,7 +487,7 @@ impl<T: Real> CoupledFilter<T> {
         &mut self,
         sensor: Aiding,
         t: f64,
-        axes: [usize; M],
+        axes: [EulerAxis; M],
         z: [T; M],
         sigma: T,
     ) -> UpdateReport {
@@ -491,6 +502,7 @@ impl<T: Real> CoupledFilter<T> {
             let mut h = SMatrix::<T, M, 3>::zeros();
             let mut y = SVector::<T, M>::zeros();
             for (i, &axis) in axes.iter().enumerate() {
+                let axis = axis as usize;
                 for j in 0..3 {
                     h[(i, j)] = w[(axis, j)];
                 }
@@ -698,7 +710,13 @@ impl<T: Real> CoupledFilter<T> {
     /// Tracks unbroken rejection of an attitude sensor; after its timeout resets the angles
     /// it measures to the reading (as the cascade), and has the next fix reset position and
     /// velocity, which were integrated with the wrong attitude.
-    fn recovery(&mut self, sensor: Aiding, t: f64, z: &[T], report: UpdateReport) -> UpdateReport {
+    fn recovery(
+        &mut self,
+        sensor: Aiding,
+        t: f64,
+        set: &[(EulerAxis, T)],
+        report: UpdateReport,
+    ) -> UpdateReport {
         let (timeout, kind) = match sensor {
             Aiding::Compass => (
                 self.attitude_config.compass_reset_timeout,
@@ -713,10 +731,7 @@ impl<T: Real> CoupledFilter<T> {
         if !kalman::rejection_streak_expired(since, report.outcome, t, timeout) {
             return report;
         }
-        match sensor {
-            Aiding::Compass => self.reset_angles(&[(EulerAxis::Yaw, z[0])]),
-            _ => self.reset_angles(&[(EulerAxis::Roll, z[0]), (EulerAxis::Pitch, z[1])]),
-        }
+        self.reset_angles(set);
         self.last_reset = Some((kind, t));
         if self.position.is_some() {
             self.awaiting_reset = Some(ResetKind::FollowingAttitude);

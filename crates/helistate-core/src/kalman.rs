@@ -3,7 +3,7 @@
 
 use crate::chi2;
 use crate::error::{Error, ErrorKind, Result, finite};
-use crate::scalar::{Real, lit};
+use crate::scalar::{Real, lit, sqrt};
 use nalgebra::{SMatrix, SVector};
 
 /// What happened to one measurement.
@@ -121,7 +121,7 @@ fn gated<const M: usize, T: Real>(
     let mut report = UpdateReport::unprocessed(UpdateOutcome::Singular, M as u8);
     for i in 0..M.min(3) {
         report.innovation[i] = y[i].to_f64();
-        report.innovation_sigma[i] = standard_deviation(s[(i, i)].to_f64());
+        report.innovation_sigma[i] = standard_deviation(s[(i, i)]).to_f64();
     }
     let Some(chol) = s.cholesky() else {
         return Err(report);
@@ -236,7 +236,9 @@ pub fn update_sequential_block_frozen<const N: usize, const M: usize, const K: u
     };
     let mut dx = SVector::<T, N>::zeros();
     for i in 0..M {
-        let ui = u.column(i).into_owned();
+        // `from_fn`, not `column(i).into_owned()`: the latter builds from an iterator whose
+        // length check the optimiser does not always remove (a reachable panic at opt-level s).
+        let ui = SVector::<T, N>::from_fn(|r, _| u[(r, i)]);
         let hi = h.row(i);
         let si = (hi * ui.fixed_rows::<K>(offset))[0] + r_diag[i];
         if !(si > T::zero() && si.is_finite()) {
@@ -356,16 +358,19 @@ impl SensorCounters {
     }
 }
 
-/// `√variance`, with round-off below zero read as 0 but a NaN kept NaN (`f64::max` would
-/// turn it into 0 and report a broken covariance as a certain one).
+/// `√variance`, with round-off below zero read as 0 but a NaN kept NaN (`max` would turn it
+/// into 0 and report a broken covariance as a certain one). In the scalar of the variance, so
+/// that an `f32` filter's reports need no `f64` square root (software on a Cortex-M4F).
 // Called from the filters' generic code, which is instantiated in the caller's crate:
 // without this it could not be inlined there.
 #[inline]
-pub fn standard_deviation(variance: f64) -> f64 {
-    if variance.is_nan() {
-        f64::NAN
+pub fn standard_deviation<T: Real>(variance: T) -> T {
+    // `v != v`: NaN (`Real` has no `is_nan`).
+    #[allow(clippy::eq_op)]
+    if variance != variance {
+        variance
     } else {
-        libm::sqrt(variance.max(0.0))
+        sqrt(variance.max(T::zero()))
     }
 }
 

@@ -326,24 +326,35 @@ impl<T: Real> AttitudeFilter<T> {
             return Ok(self.try_initialise(Aiding::Inclinometer, 2));
         }
         let s = T::of(self.config.inclinometer_sigma);
-        let report = self.update_euler::<2>(Aiding::Inclinometer, t, [0, 1], [roll, pitch], [s, s]);
-        Ok(self.recovery(Aiding::Inclinometer, t, &[roll, pitch], report))
+        let report = self.update_euler::<2>(
+            Aiding::Inclinometer,
+            t,
+            [EulerAxis::Roll, EulerAxis::Pitch],
+            [roll, pitch],
+            [s, s],
+        );
+        Ok(self.recovery(
+            Aiding::Inclinometer,
+            t,
+            &[(EulerAxis::Roll, roll), (EulerAxis::Pitch, pitch)],
+            report,
+        ))
     }
 
     /// Roll-only inclinometer update [rad] (1 dof).
     pub fn update_roll(&mut self, t: f64, roll: T) -> Result<UpdateReport> {
-        self.single_tilt(t, 0, roll, "inclinometer.roll")
+        self.single_tilt(t, EulerAxis::Roll, roll, "inclinometer.roll")
     }
 
     /// Pitch-only inclinometer update [rad] (1 dof).
     pub fn update_pitch(&mut self, t: f64, pitch: T) -> Result<UpdateReport> {
-        self.single_tilt(t, 1, pitch, "inclinometer.pitch")
+        self.single_tilt(t, EulerAxis::Pitch, pitch, "inclinometer.pitch")
     }
 
     fn single_tilt(
         &mut self,
         t: f64,
-        axis: usize,
+        axis: EulerAxis,
         z: T,
         field: &'static str,
     ) -> Result<UpdateReport> {
@@ -368,15 +379,21 @@ impl<T: Real> AttitudeFilter<T> {
             return Ok(self.try_initialise(Aiding::Compass, 1));
         }
         let s = T::of(self.config.compass_sigma);
-        let report = self.update_euler::<1>(Aiding::Compass, t, [2], [yaw], [s]);
-        Ok(self.recovery(Aiding::Compass, t, &[yaw], report))
+        let report = self.update_euler::<1>(Aiding::Compass, t, [EulerAxis::Yaw], [yaw], [s]);
+        Ok(self.recovery(Aiding::Compass, t, &[(EulerAxis::Yaw, yaw)], report))
     }
 
     /// Tracks unbroken rejection of one aiding sensor; once it has lasted its reset timeout,
     /// resets the angles it measures to this reading (PX4 EKF2 resets yaw to the magnetometer
     /// in the same situation; a tilt gone wrong, e.g. after a corrupt gyro sample, would
     /// otherwise never be corrected again).
-    fn recovery(&mut self, sensor: Aiding, t: f64, z: &[T], report: UpdateReport) -> UpdateReport {
+    fn recovery(
+        &mut self,
+        sensor: Aiding,
+        t: f64,
+        set: &[(EulerAxis, T)],
+        report: UpdateReport,
+    ) -> UpdateReport {
         let (timeout, kind) = match sensor {
             Aiding::Compass => (
                 self.config.compass_reset_timeout,
@@ -391,12 +408,7 @@ impl<T: Real> AttitudeFilter<T> {
         if !kalman::rejection_streak_expired(since, report.outcome, t, timeout) {
             return report;
         }
-        match sensor {
-            Aiding::Compass => self.reset_angles(&[(EulerAxis::Yaw, z[0])]),
-            Aiding::Inclinometer => {
-                self.reset_angles(&[(EulerAxis::Roll, z[0]), (EulerAxis::Pitch, z[1])])
-            }
-        }
+        self.reset_angles(set);
         self.last_reset = Some((kind, t));
         self.counters(sensor).rejection_became_reset();
         self.last_report = UpdateReport {
@@ -499,7 +511,7 @@ impl<T: Real> AttitudeFilter<T> {
         &mut self,
         sensor: Aiding,
         t: f64,
-        axes: [usize; M],
+        axes: [EulerAxis; M],
         z: [T; M],
         sigma: [T; M],
     ) -> UpdateReport {
@@ -524,6 +536,7 @@ impl<T: Real> AttitudeFilter<T> {
             let mut y = SVector::<T, M>::zeros();
             let mut r = SVector::<T, M>::zeros();
             for (i, &axis) in axes.iter().enumerate() {
+                let axis = axis as usize;
                 for j in 0..3 {
                     h[(i, j)] = w[(axis, j)];
                 }

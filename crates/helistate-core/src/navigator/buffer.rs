@@ -139,17 +139,25 @@ impl<T: Copy + Default + Ordered, const C: usize> SortedQueue<T, C> {
         let key = item.key();
         // Descending storage: skip the items later than `item` from the front (a new sample
         // is usually the latest: one comparison), then move up the rest. Every index stays
-        // below `len < C`, which the compiler sees: no bounds check.
+        // below `len < C`; `get` says so at every optimisation level (no bounds check, no
+        // panic).
         let mut at = 0;
         while at < self.len && before(key, self.items[at].key()) {
             at += 1;
         }
         let mut i = self.len;
         while i > at {
-            self.items[i] = self.items[i - 1];
+            if let Some(&before_it) = self.items.get(i - 1)
+                && let Some(slot) = self.items.get_mut(i)
+            {
+                *slot = before_it;
+            }
             i -= 1;
         }
-        self.items[at] = item;
+        let Some(slot) = self.items.get_mut(at) else {
+            return Err(item);
+        };
+        *slot = item;
         self.len += 1;
         Ok(())
     }

@@ -286,10 +286,13 @@ impl<const N: usize, T: Real> PositionFilter<N, T> {
             let sv = sqrt(self.p[(i + 3, i + 3)]);
             let sr = sqrt(self.p[(i, i)]) + sv * gap + lit::<T>(0.5) * g * gap * gap;
             for j in 0..N {
-                for k in [i, i + 3] {
-                    self.p[(k, j)] = T::zero();
-                    self.p[(j, k)] = T::zero();
-                }
+                // Both indices written out (not a loop over [i, i + 3]): `i + 3 < 6 <= N` is
+                // then plain to the compiler at every optimisation level, and no bounds check
+                // (no panic) is left.
+                self.p[(i, j)] = T::zero();
+                self.p[(j, i)] = T::zero();
+                self.p[(i + 3, j)] = T::zero();
+                self.p[(j, i + 3)] = T::zero();
             }
             self.p[(i, i)] = sr * sr;
             self.p[(i + 3, i + 3)] = sv * sv + (g * gap) * (g * gap);
