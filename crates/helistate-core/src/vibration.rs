@@ -33,24 +33,17 @@ pub(crate) type Held<T> = VibrationMonitor<T>;
 #[cfg(not(feature = "vibration"))]
 pub(crate) type Held<T> = Absent<T>;
 
-/// The accelerometer's monitor if `on` (`adaptive_accel_noise`, validated against the build).
-pub(crate) fn accel_monitor<T: Real>(on: bool, cutoff: f64, density: f64) -> Option<Held<T>> {
+/// The monitor `make` builds if `on` (`adaptive_accel_noise` or `adaptive_gyro_noise`, which
+/// validation refuses in a build without the feature), else `None`.
+pub(crate) fn held<T: Real>(
+    on: bool,
+    make: impl FnOnce() -> VibrationMonitor<T>,
+) -> Option<Held<T>> {
     #[cfg(feature = "vibration")]
-    return on.then(|| VibrationMonitor::new(cutoff, density));
+    return on.then(make);
     #[cfg(not(feature = "vibration"))]
     {
-        let _ = (on, cutoff, density);
-        None
-    }
-}
-
-/// The gyro's monitor if `on` (`adaptive_gyro_noise`, validated against the build).
-pub(crate) fn gyro_monitor<T: Real>(on: bool, cutoff: f64, density: f64) -> Option<Held<T>> {
-    #[cfg(feature = "vibration")]
-    return on.then(|| VibrationMonitor::once(cutoff, density));
-    #[cfg(not(feature = "vibration"))]
-    {
-        let _ = (on, cutoff, density);
+        let _ = (on, make);
         None
     }
 }

@@ -15,7 +15,7 @@ use crate::rotation::{
     from_euler, skew, to_euler, wrap_angle,
 };
 use crate::scalar::{Real, lit};
-use crate::vibration;
+use crate::vibration::{self, VibrationMonitor};
 use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
 
 /// Which aiding sensor a measurement came from.
@@ -89,11 +89,9 @@ impl<T: Real> AttitudeFilter<T> {
             rejected_since: [None; 2],
             awaiting_aiding: false,
             last_reset: None,
-            vibration: vibration::gyro_monitor(
-                config.adaptive_gyro_noise,
-                config.vibration_cutoff,
-                config.gyro.rate_noise_density,
-            )
+            vibration: vibration::held(config.adaptive_gyro_noise, || {
+                VibrationMonitor::once(config.vibration_cutoff, config.gyro.rate_noise_density)
+            })
             .map(|m| (m, f64::NAN)),
             inclinometer_counters: SensorCounters::default(),
             compass_counters: SensorCounters::default(),

@@ -17,7 +17,7 @@ use crate::error::{Error, ErrorKind, Result, finite, finite3, time, time_after, 
 use crate::kalman::{self, ResetKind, SensorCounters, UpdateOutcome, UpdateReport, sensor_gate};
 use crate::rotation::{Quat, skew};
 use crate::scalar::{Real, lit, sqrt};
-use crate::vibration;
+use crate::vibration::{self, VibrationMonitor};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 /// Which block a direct GPS measurement observes.
@@ -146,11 +146,9 @@ impl<const N: usize, T: Real> PositionFilter<N, T> {
             clipped_since_update: 0,
             clip_rate: Vector3::zeros(),
             clip_level: Vector3::zeros(),
-            vibration: vibration::accel_monitor(
-                config.adaptive_accel_noise,
-                config.vibration_cutoff,
-                config.accel_noise_density,
-            )
+            vibration: vibration::held(config.adaptive_accel_noise, || {
+                VibrationMonitor::new(config.vibration_cutoff, config.accel_noise_density)
+            })
             .map(|m| (m, f64::NAN)),
             mean_force: None,
             rotation: Matrix3::identity(),
