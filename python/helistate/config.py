@@ -68,6 +68,10 @@ class EstimatorConfig:
             describes the vehicle at t − delay [s]; the filters fuse it at that time and the
             output predictor carries the estimate to the newest IMU sample.
         max_imu_gap: an IMU interval longer than this [s] restarts the filters from aiding.
+        late_tolerance: an aiding sample the fusion horizon has passed by at most this [s]
+            (default 0.02, at most 0.1 as PX4 EKF2) is fused at the horizon and counted as
+            ``late``; an older one is refused as ``too_old``. A real-time loop that hands a
+            sample over after the IMU sample following it needs this; sorted logs never do.
         covariance_period: both covariances step over IMU intervals of at least ¾ of this
             [s] (default 0.01: every sample at 100 Hz, every other at 200 Hz; 0: every
             sample), as PX4 EKF2 runs its covariance at 100 Hz.
@@ -149,6 +153,7 @@ class EstimatorConfig:
     compass_delay: float = _PAPER["compass_delay"]
     inclinometer_delay: float = _PAPER["inclinometer_delay"]
     max_imu_gap: float = _PAPER["max_imu_gap"]
+    late_tolerance: float = _PAPER["late_tolerance"]
     covariance_period: float = _PAPER["covariance_period"]
     max_gyro_rate: float = _PAPER["max_gyro_rate"]
     max_specific_force: float = _PAPER["max_specific_force"]

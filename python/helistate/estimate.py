@@ -172,7 +172,8 @@ class Estimate:
     resets : Resets
         Every reset, with its time and reason.
     counters : dict
-        Per aiding sensor: accepted, rejected, skipped, resets, too_old.
+        Per aiding sensor: accepted, rejected, skipped, resets, too_old, late (fused at
+        the horizon, up to ``late_tolerance`` behind it; counted under its outcome too).
     health : dict
         The navigator's forced releases, lost events, resets and IMU gaps.
     attitude_covariance, position_covariance : arrays or None

@@ -139,7 +139,8 @@ class Navigator:
 
     @property
     def counters(self) -> dict[str, dict[str, int]]:
-        """Accepted / rejected / skipped / resets / too_old counts per aiding sensor."""
+        """Accepted / rejected / skipped / resets / too_old / late counts per aiding sensor
+        (``late``: fused at the horizon, up to ``late_tolerance`` behind it)."""
         return self._n.counters
 
 

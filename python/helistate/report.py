@@ -234,7 +234,7 @@ def filter_events(
     """What the filters did beyond fusing, as a section: every reset with its time and
     reason, each aiding sensor's outcome counts, and the navigator's health counters
     (forced buffer releases, lost events, IMU gaps)."""
-    fields = ["accepted", "rejected", "skipped", "resets", "too_old"]
+    fields = ["accepted", "rejected", "skipped", "resets", "too_old", "late"]
     parts = [
         table(
             ["sensor", *(label(f) for f in fields)],

@@ -301,8 +301,11 @@ pub struct SensorCounters {
     pub skipped: u64,
     /// Measurements that reset the state to themselves.
     pub resets: u64,
-    /// Measurements older than the fusion horizon.
+    /// Measurements older than the fusion horizon by more than `late_tolerance`.
     pub too_old: u64,
+    /// Measurements the horizon had passed by at most `late_tolerance`, fused at the horizon
+    /// (counted under their outcome as well).
+    pub late: u64,
 }
 
 /// Tracks one aiding sensor's unbroken run of gate rejections, `since` the time of its first

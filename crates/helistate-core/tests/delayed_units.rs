@@ -399,3 +399,110 @@ fn the_navigator_gives_back_the_configuration_it_was_built_with() {
         assert_eq!(nav.config(), cfg, "{structure:?}");
     }
 }
+
+/// [`flight`] with every delay 0, each aiding sample handed over after the IMU sample
+/// stamped `after` [s] past it: 0 in order, 0.01 as a real-time loop may (one IMU sample
+/// later, behind the horizon). Returns the output at every IMU sample and the navigator.
+fn handed(tolerance: f64, after: f64) -> (Vec<[f64; 7]>, Navigator<9>) {
+    let f = flight();
+    let mut cfg = NavigatorConfig::paper();
+    cfg.late_tolerance = tolerance;
+    let mut nav = Navigator::<9>::new(&cfg).unwrap();
+    let (mut out, mut a) = (Vec::new(), 0);
+    for &(t, w, acc) in &f.imu {
+        nav.gyro(t, &w).unwrap();
+        nav.accel(t, &acc).unwrap();
+        while a < f.aiding.len() && f.aiding[a].1 <= t - after + 1e-9 {
+            let (s, tv, v) = f.aiding[a];
+            push(&mut nav, s, tv, &v);
+            a += 1;
+        }
+        while nav.next_event().is_some() {}
+        if let Some(o) = nav.output()
+            && let Some(p) = o.position
+        {
+            let q = o.attitude.q;
+            out.push([q.i, q.j, q.k, q.w, p.position.x, p.position.y, p.velocity.x]);
+        }
+    }
+    (out, nav)
+}
+
+#[test]
+fn aiding_slightly_late_is_fused_at_the_horizon_and_counted() {
+    // Without the tolerance every sample is refused and the filters never start: the lock-out
+    // a real-time loop met before `late_tolerance`.
+    let (none, strict) = handed(0.0, 0.01);
+    assert!(none.is_empty());
+    let refused = strict.sensor_counters(Stream::Compass);
+    assert_eq!((refused.accepted, refused.too_old), (0, 100), "{refused:?}");
+    // With the default 0.02 s each is fused 10 ms late, at the horizon, and counted.
+    let (late, nav) = handed(NavigatorConfig::paper().late_tolerance, 0.01);
+    for s in [Stream::Inclinometer, Stream::Compass, Stream::Gps] {
+        let c = nav.sensor_counters(s);
+        assert_eq!(c.too_old, 0, "{s:?} {c:?}");
+        assert_eq!(
+            c.late,
+            c.accepted + c.rejected + c.skipped + c.resets,
+            "{s:?} {c:?}"
+        );
+        assert!(c.accepted as f64 >= 0.95 * c.late as f64, "{s:?} {c:?}");
+    }
+    // Against the same aiding handed over in order: the motion over 10 ms (0.2 rad/s of yaw,
+    // under 1 m/s) is what the late fusion misses. Measured after the first second: 1.17e-3
+    // in a quaternion component (yaw 0.2 rad/s × 10 ms), 1.03 cm, 3.2 mm/s; bounds 2× that.
+    let (in_order, _) = handed(0.0, 0.0);
+    let skip = in_order.len() - late.len();
+    let worst = |range: core::ops::Range<usize>| {
+        in_order[skip + 100..]
+            .iter()
+            .zip(&late[100..])
+            .flat_map(|(a, b)| range.clone().map(move |i| (a[i] - b[i]).abs()))
+            .fold(0.0, f64::max)
+    };
+    let (dq, dp, dv) = (worst(0..4), worst(4..6), worst(6..7));
+    println!("late against in order: {dq:.2e} quaternion, {dp:.2e} m, {dv:.2e} m/s");
+    assert!(dq < 2.4e-3 && dp < 2.1e-2 && dv < 6.4e-3, "{dq} {dp} {dv}");
+}
+
+#[test]
+fn a_late_sample_behind_its_own_stream_is_too_old() {
+    // Two fixes handed over newest first, both behind the horizon: the newer is fused late,
+    // the older would go in after it, out of its stream's order, and is refused.
+    let f = flight();
+    let mut nav = Navigator::<9>::new(&NavigatorConfig::paper()).unwrap();
+    for &(t, w, a) in f.imu.iter().take(300) {
+        nav.gyro(t, &w).unwrap();
+        nav.accel(t, &a).unwrap();
+    }
+    nav.gps(2.985, &[0.0; 3]).unwrap();
+    nav.gps(2.981, &[0.0; 3]).unwrap();
+    let mut outcomes = Vec::new();
+    while let Some(e) = nav.next_event() {
+        if let Event::Fused {
+            index, report, t, ..
+        } = e
+        {
+            outcomes.push((index, t, report.outcome));
+        }
+    }
+    let gps = nav.sensor_counters(Stream::Gps);
+    assert_eq!((gps.late, gps.too_old), (1, 1), "{gps:?}");
+    // The late one is reported at the horizon it was fused at.
+    assert_eq!(outcomes[0].0, 0);
+    assert!((outcomes[0].1 - 2.99).abs() < 1e-9, "{outcomes:?}");
+    assert_eq!(outcomes[1], (1, 2.981, UpdateOutcome::TooOld));
+}
+
+#[test]
+fn late_tolerance_is_validated_by_name() {
+    let mut cfg = NavigatorConfig::paper();
+    cfg.late_tolerance = 0.2;
+    let e = Navigator::<9>::new(&cfg).unwrap_err();
+    assert_eq!(e.field, "late_tolerance");
+    cfg.late_tolerance = -1e-3;
+    assert_eq!(
+        Navigator::<9>::new(&cfg).unwrap_err().field,
+        "late_tolerance"
+    );
+}

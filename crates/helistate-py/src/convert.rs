@@ -151,6 +151,7 @@ pub fn counters_dict<'py>(
         e.set_item("skipped", c.skipped)?;
         e.set_item("resets", c.resets)?;
         e.set_item("too_old", c.too_old)?;
+        e.set_item("late", c.late)?;
         d.set_item(*name, e)?;
     }
     Ok(d)

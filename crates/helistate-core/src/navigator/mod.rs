@@ -43,6 +43,14 @@ pub const EVENT_CAPACITY: usize = 64;
 /// Times closer than this [s] are the same instant: a stamp minus a delay lands a rounding
 /// error off the IMU sample it describes, and must not be fused before that sample.
 pub const TIME_EPSILON: f64 = 1e-9;
+/// Default [`NavigatorConfig::late_tolerance`] [s]: a real-time loop's ordering slop (one IMU
+/// period at 50 Hz), short enough that the motion over it stays within the aiding noise of a
+/// helicopter (8 cm of GPS at 4 m/s, 0.4° of compass at 0.38 rad/s).
+pub const DEFAULT_LATE_TOLERANCE: f64 = 0.02;
+/// Largest [`NavigatorConfig::late_tolerance`] [s], PX4 EKF2's (`RingBuffer::pop_first_older_than`
+/// takes observations up to 100 ms older than its horizon): beyond it a sample is fused at a
+/// state it no longer describes.
+pub const MAX_LATE_TOLERANCE: f64 = 0.1;
 /// Default IMU ring capacity (samples per stream): 0.64 s of delay at 200 Hz.
 pub const DEFAULT_IMU_CAPACITY: usize = 128;
 
@@ -154,6 +162,13 @@ pub struct NavigatorConfig {
     /// An IMU interval longer than this [s] is a gap: the filters restart from aiding rather
     /// than integrate across it.
     pub max_imu_gap: f64,
+    /// An aiding sample whose time of validity the fusion horizon has already passed, by at
+    /// most this [s], is fused at the horizon (counted as [`SensorCounters::late`]); older
+    /// ones are refused as [`UpdateOutcome::TooOld`]. It covers a real-time loop that hands a
+    /// sample over after the IMU sample that followed it (PX4 EKF2 fuses observations up to
+    /// 0.1 s behind its horizon the same way); the state moves by its rate times the lateness
+    /// in between, which the update does not model.
+    pub late_tolerance: f64,
     /// Cascade (the paper's) or one coupled filter.
     pub structure: Structure,
     /// The scalar the runners instantiate the filters in.
@@ -167,13 +182,15 @@ impl Default for NavigatorConfig {
 }
 
 impl NavigatorConfig {
-    /// The paper's values for both filters; no delays; IMU gaps over 0.25 s restart.
+    /// The paper's values for both filters; no delays; IMU gaps over 0.25 s restart; aiding
+    /// up to [`DEFAULT_LATE_TOLERANCE`] behind the horizon is fused there.
     pub fn paper() -> Self {
         Self {
             attitude: AttitudeConfig::paper(),
             position: PositionConfig::paper(),
             delays: SensorDelays::default(),
             max_imu_gap: 0.25,
+            late_tolerance: DEFAULT_LATE_TOLERANCE,
             structure: Structure::Cascade,
             scalar: Scalar::F64,
         }
@@ -221,6 +238,13 @@ impl NavigatorConfig {
             f64::MIN_POSITIVE,
             60.0,
             "0 < gap <= 60 s",
+        )?;
+        within(
+            "late_tolerance",
+            self.late_tolerance,
+            0.0,
+            MAX_LATE_TOLERANCE,
+            "0 <= late_tolerance <= 0.1 s",
         )
         .map(|_| ())
     }
@@ -253,7 +277,8 @@ pub enum Event {
         stream: Stream,
         /// Its index in the stream.
         index: u32,
-        /// Its time of validity [s].
+        /// Its time of validity [s]; for a late sample fused at the horizon
+        /// ([`NavigatorConfig::late_tolerance`]), the horizon's.
         t: f64,
         /// What happened to it.
         report: UpdateReport,
@@ -368,6 +393,7 @@ pub struct Navigator<
     /// whole copy would cost a microcontroller ~340 bytes).
     delays: SensorDelays,
     max_imu_gap: f64,
+    late_tolerance: f64,
     /// The gyro's and the accelerometer's ranges, in the samples' type.
     ranges: [T; 2],
     structure: Structure,
@@ -406,6 +432,9 @@ pub struct Navigator<
     /// wait for the IMU to resume and do not fuse meanwhile.
     in_gap: bool,
     indices: [u32; 4],
+    /// Per aiding stream, the latest time of validity given to the filters: a late sample
+    /// older than it would be fused out of its stream's order, and is refused instead.
+    fused_validity: [f64; 4],
     predictor: Predictor<B, T>,
     health: NavigatorHealth,
 }
@@ -448,6 +477,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             coupled,
             delays: config.delays,
             max_imu_gap: config.max_imu_gap,
+            late_tolerance: config.late_tolerance,
             ranges: [
                 T::of(config.attitude.max_gyro_rate),
                 T::of(config.position.max_specific_force),
@@ -478,6 +508,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             last_released_accel: None,
             in_gap: false,
             indices: [0; 4],
+            fused_validity: [f64::NEG_INFINITY; 4],
             predictor: Predictor::default(),
             health: NavigatorHealth::default(),
         })
@@ -495,6 +526,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             },
             delays: self.delays,
             max_imu_gap: self.max_imu_gap,
+            late_tolerance: self.late_tolerance,
             structure: self.structure,
             scalar: self.scalar,
         }
@@ -908,13 +940,28 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             value,
         };
         if valid < self.released - TIME_EPSILON {
-            // Its time has been fused past: refused, counted and reported.
-            self.refuse(&sample, UpdateOutcome::TooOld);
+            // Its time has been fused past. Slightly late and in its stream's order: fused at
+            // the horizon, as PX4 EKF2 does, and counted. Otherwise refused and reported.
+            let in_order = valid >= self.fused_validity[slot] - TIME_EPSILON;
+            if self.released - valid > self.late_tolerance + TIME_EPSILON || !in_order {
+                self.refuse(&sample, UpdateOutcome::TooOld);
+                return Ok(index);
+            }
+            self.fused_validity[slot] = valid;
+            self.counters(stream).late += 1;
+            self.fuse(&Pending {
+                t: self.released,
+                ..sample
+            })?;
+            self.check_health(field, true, true)?;
+            self.predictor.invalidate();
+            self.after_arrival()?;
             return Ok(index);
         }
         if valid <= self.horizon() + TIME_EPSILON && self.nothing_waits_before(valid) {
             // Due already and nothing before it waits: fused at once.
             self.released = self.released.max(valid);
+            self.fused_validity[slot] = valid;
             self.fuse(&sample)?;
             self.check_health(field, true, true)?;
             self.predictor.invalidate();
@@ -1027,6 +1074,10 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             _ => match self.aiding.pop_first() {
                 Some(p) => {
                     self.released = self.released.max(t);
+                    let slot = p.stream as usize - Stream::Inclinometer as usize;
+                    if let Some(v) = self.fused_validity.get_mut(slot) {
+                        *v = p.t;
+                    }
                     self.fuse(&p)
                 }
                 None => Ok(()),

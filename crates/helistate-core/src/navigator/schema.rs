@@ -80,6 +80,9 @@ pub struct EstimatorFields {
     pub inclinometer_delay: f64,
     /// An IMU interval longer than this [s] restarts the filters from aiding.
     pub max_imu_gap: f64,
+    /// Aiding at most this far [s] behind the fusion horizon is fused there (counted as late);
+    /// older is refused as too old.
+    pub late_tolerance: f64,
     /// Both covariances step over IMU intervals of at least ¾ of this [s] (0: every sample).
     pub covariance_period: f64,
     /// Largest gyro reading accepted per axis [rad/s] (the sensor's range).
@@ -144,6 +147,7 @@ impl From<NavigatorConfig> for EstimatorFields {
             compass_delay: d.compass,
             inclinometer_delay: d.inclinometer,
             max_imu_gap: c.max_imu_gap,
+            late_tolerance: c.late_tolerance,
             covariance_period: a.covariance_period,
             max_gyro_rate: a.max_gyro_rate,
             max_specific_force: p.max_specific_force,
@@ -212,6 +216,7 @@ impl TryFrom<EstimatorFields> for NavigatorConfig {
                 inclinometer: f.inclinometer_delay,
             },
             max_imu_gap: f.max_imu_gap,
+            late_tolerance: f.late_tolerance,
             structure: f.structure,
             scalar: f.scalar,
         };
