@@ -244,3 +244,51 @@ def test_streaming_navigator_with_a_delay_reports_every_sample() -> None:
     assert [e["t"] for e in fused] == pytest.approx(list(rec.gps_t[: len(indices)]))
     assert sum(e["outcome"] == "accepted" for e in fused) == len(fused) - 1
     assert nav.position is not None and nav.health["forced_releases"] == 0
+
+
+def _real_time_loop(cfg: EstimatorConfig, handed_after: int) -> tuple[helistate.Navigator, float]:
+    """A streaming run as a real-time loop feeds it: each aiding sample handed over after the
+    IMU sample ``handed_after`` samples past its stamp (0: in order). Returns the navigator
+    and its position error RMS [m] against the truth over the last 10 s."""
+    rec = helistate.synthetic_recording(seed=2, duration=20.0)
+    nav = helistate.Navigator(cfg)
+    queues = [
+        (
+            rec.inclinometer_t,
+            lambda k: nav.update_inclinometers(rec.inclinometer_t[k], *rec.inclinometer[k]),
+        ),
+        (rec.compass_t, lambda k: nav.update_compass(rec.compass_t[k], rec.compass[k])),
+        (rec.gps_t, lambda k: nav.update_gps(rec.gps_t[k], rec.gps[k])),
+    ]
+    nexts, errors = [0, 0, 0], []
+    for k, t in enumerate(rec.gyro_t):
+        nav.gyro(t, rec.gyro[k])
+        nav.accel(t, rec.accel[k])
+        due = rec.gyro_t[k - handed_after] if k >= handed_after else -np.inf
+        for q, (stamps, hand) in enumerate(queues):
+            while nexts[q] < len(stamps) and stamps[nexts[q]] <= due + 1e-9:
+                hand(nexts[q])
+                nexts[q] += 1
+        nav.events()
+        if t >= 10.0 and nav.position is not None:
+            errors.append(nav.position - rec.truth_position[k])
+    return nav, rms(np.array(errors)) if errors else float("inf")
+
+
+def test_aiding_handed_over_after_the_next_imu_sample_is_fused_late_not_refused() -> None:
+    # Every delay 0, each sample handed over one IMU sample (10 ms) after its stamp. Without a
+    # tolerance all are refused and nothing starts; with the default all are fused, counted.
+    strict, _ = _real_time_loop(EstimatorConfig(late_tolerance=0.0), 1)
+    assert strict.position is None
+    assert strict.counters["gps"]["too_old"] > 90 and strict.counters["gps"]["accepted"] == 0
+    nav, late = _real_time_loop(EstimatorConfig(), 1)
+    in_order_nav, in_order = _real_time_loop(EstimatorConfig(), 0)
+    for sensor in ("inclinometer", "compass", "gps"):
+        c = nav.counters[sensor]
+        assert c["too_old"] == 0 and c["late"] > 90, (sensor, c)
+        assert c["accepted"] >= 0.95 * c["late"], (sensor, c)
+        assert in_order_nav.counters[sensor]["late"] == 0
+    # Fused 10 ms late at up to 7.5 m/s, the fixes are up to 7.5 cm behind: it shows in the
+    # error against the truth, not much. Measured: 0.084 m against 0.067 m in order (1.26×).
+    print(f"position RMS, last 10 s: late {late:.4f} m, in order {in_order:.4f} m")
+    assert late < 1.5 * in_order
