@@ -8,6 +8,7 @@
 //! first-order Gauss–Markov process `δċ = −δc/τ + w_c` whose stationary covariance is the
 //! attitude filter's `G P_θ Gᵀ` (so `w_c` has density `2 G P_θ Gᵀ / τ`).
 
+use crate::block::{get3, set3};
 use crate::scalar::{Real, exp, expm1, lit};
 use nalgebra::{Matrix3, SMatrix};
 
@@ -70,12 +71,9 @@ fn add_block<const N: usize, T: Real>(
     j: usize,
     b: &Matrix3<T>,
 ) {
-    let cur = m.fixed_view::<3, 3>(i, j).into_owned();
-    m.fixed_view_mut::<3, 3>(i, j).copy_from(&(cur + b));
+    set3(m, i, j, &(get3(m, i, j) + b));
     if i != j {
-        let cur_t = m.fixed_view::<3, 3>(j, i).into_owned();
-        m.fixed_view_mut::<3, 3>(j, i)
-            .copy_from(&(cur_t + b.transpose()));
+        set3(m, j, i, &(get3(m, j, i) + b.transpose()));
     }
 }
 
@@ -175,17 +173,16 @@ pub fn error_transition<const N: usize, T: Real>(
         .copy_from(&(s * (dt2 / lit::<T>(2.0))));
     q.fixed_view_mut::<3, 3>(3, 3).copy_from(&(s * dt));
     if let Some(b) = layout.bias() {
-        phi.fixed_view_mut::<3, 3>(0, b)
-            .copy_from(&(-r * (dt2 / lit::<T>(2.0))));
-        phi.fixed_view_mut::<3, 3>(3, b).copy_from(&(-r * dt));
+        set3(&mut phi, 0, b, &(-r * (dt2 / lit::<T>(2.0))));
+        set3(&mut phi, 3, b, &(-r * dt));
         add_driven_block(&mut q, b, &(-r), &(i3 * driving.bias_psd), dt);
     }
     if let (Some(c), Some((tau, sigma))) = (layout.coupling, driving.coupling) {
         let f = CouplingFactors::new(dt, tau);
         let (phi_rc, phi_uc, decay) = (f.phi_rc, f.phi_uc, f.decay);
-        phi.fixed_view_mut::<3, 3>(0, c).copy_from(&(i3 * phi_rc));
-        phi.fixed_view_mut::<3, 3>(3, c).copy_from(&(i3 * phi_uc));
-        phi.fixed_view_mut::<3, 3>(c, c).copy_from(&(i3 * decay));
+        set3(&mut phi, 0, c, &(i3 * phi_rc));
+        set3(&mut phi, 3, c, &(i3 * phi_uc));
+        set3(&mut phi, c, c, &(i3 * decay));
         add_driven_block(&mut q, c, &i3, &(sigma * (lit::<T>(2.0) / tau)), dt);
     }
     (phi, q)
@@ -206,9 +203,7 @@ pub fn propagate_bias_blocks<const N: usize, T: Real>(
 ) {
     debug_assert!(N == 9 && layout.bias == Some(6) && layout.coupling.is_none());
     let (phi, q) = error_transition::<N, T>(layout, driving, r, dt);
-    let blk = |m: &SMatrix<T, N, N>, i: usize, j: usize| -> Matrix3<T> {
-        m.fixed_view::<3, 3>(3 * i, 3 * j).into_owned()
-    };
+    let blk = |m: &SMatrix<T, N, N>, i: usize, j: usize| get3(m, 3 * i, 3 * j);
     let (a, b) = (blk(&phi, 0, 2), blk(&phi, 1, 2));
     let (p01, p02, p11, p12, p22) = (
         blk(p, 0, 1),
@@ -233,12 +228,10 @@ pub fn propagate_bias_blocks<const N: usize, T: Real>(
     let half = lit::<T>(0.5);
     let mut put = |i: usize, j: usize, x: Matrix3<T>| {
         if i == j {
-            let x = (x + x.transpose()) * half;
-            p.fixed_view_mut::<3, 3>(3 * i, 3 * i).copy_from(&x);
+            set3(p, 3 * i, 3 * i, &((x + x.transpose()) * half));
         } else {
-            p.fixed_view_mut::<3, 3>(3 * i, 3 * j).copy_from(&x);
-            p.fixed_view_mut::<3, 3>(3 * j, 3 * i)
-                .copy_from(&x.transpose());
+            set3(p, 3 * i, 3 * j, &x);
+            set3(p, 3 * j, 3 * i, &x.transpose());
         }
     };
     put(0, 0, n00);

@@ -18,6 +18,7 @@
 use crate::attitude::{
     AttitudeConfig, NominalAttitude, initial_attitude, initial_covariance, reset_euler_angles,
 };
+use crate::block::{get3, set3};
 use crate::error::{Result, finite, finite3, time, time_after, within_limit};
 use crate::gyro::transition_blocks;
 use crate::kalman::{
@@ -918,7 +919,7 @@ impl<T: Real> Discrete<T> {
     /// `pb_g = vb_gΔt/3`, `pb_a = vb_aΔt/2`), so the two share their products: 40 3×3
     /// products instead of the dense form's 250.
     fn propagate(&self, p: &mut Cov<T>) {
-        let b = |p: &Cov<T>, i: usize, j: usize| p.fixed_view::<3, 3>(3 * i, 3 * j).into_owned();
+        let b = |p: &Cov<T>, i: usize, j: usize| get3(p, 3 * i, 3 * j);
         let dt = self.dt;
         // Rows θ, v, p of M, one column block j at a time.
         let mut m = [[Matrix3::zeros(); 5]; 3];
@@ -939,12 +940,10 @@ impl<T: Real> Discrete<T> {
         );
         let write = |p: &mut Cov<T>, i: usize, k: usize, n: Matrix3<T>| {
             if i == k {
-                let n = (n + n.transpose()) * lit::<T>(0.5);
-                p.fixed_view_mut::<3, 3>(3 * i, 3 * i).copy_from(&n);
+                set3(p, 3 * i, 3 * i, &((n + n.transpose()) * lit::<T>(0.5)));
             } else {
-                p.fixed_view_mut::<3, 3>(3 * i, 3 * k).copy_from(&n);
-                p.fixed_view_mut::<3, 3>(3 * k, 3 * i)
-                    .copy_from(&n.transpose());
+                set3(p, 3 * i, 3 * k, &n);
+                set3(p, 3 * k, 3 * i, &n.transpose());
             }
         };
         // The bias blocks first: they read P's bias rows, which the rows below do not change.
@@ -971,15 +970,19 @@ impl<T: Real> Discrete<T> {
 }
 
 fn set<T: Real>(m: &mut Cov<T>, i: usize, j: usize, b: &Matrix3<T>) {
-    m.fixed_view_mut::<3, 3>(i, j).copy_from(b);
+    set3(m, i, j, b);
 }
 
 /// Zeroes the rows and columns of the 3-block at `i`.
 fn clear<T: Real>(m: &mut Cov<T>, i: usize) {
     for k in i..i + 3 {
         for j in 0..STATES {
-            m[(k, j)] = T::zero();
-            m[(j, k)] = T::zero();
+            if let Some(x) = m.get_mut((k, j)) {
+                *x = T::zero();
+            }
+            if let Some(x) = m.get_mut((j, k)) {
+                *x = T::zero();
+            }
         }
     }
 }
@@ -988,8 +991,7 @@ fn clear<T: Real>(m: &mut Cov<T>, i: usize) {
 fn copy_attitude_blocks<T: Real>(p: &Cov<T>, pa: &mut SMatrix<T, 6, 6>) {
     for (i, &a) in [TH, BG].iter().enumerate() {
         for (j, &b) in [TH, BG].iter().enumerate() {
-            pa.fixed_view_mut::<3, 3>(3 * i, 3 * j)
-                .copy_from(&p.fixed_view::<3, 3>(a, b));
+            set3(pa, 3 * i, 3 * j, &get3(p, a, b));
         }
     }
 }
@@ -998,8 +1000,7 @@ fn copy_attitude_blocks<T: Real>(p: &Cov<T>, pa: &mut SMatrix<T, 6, 6>) {
 fn paste_attitude_blocks<T: Real>(pa: &SMatrix<T, 6, 6>, p: &mut Cov<T>) {
     for (i, &a) in [TH, BG].iter().enumerate() {
         for (j, &b) in [TH, BG].iter().enumerate() {
-            p.fixed_view_mut::<3, 3>(a, b)
-                .copy_from(&pa.fixed_view::<3, 3>(3 * i, 3 * j));
+            set3(p, a, b, &get3(pa, 3 * i, 3 * j));
         }
     }
 }

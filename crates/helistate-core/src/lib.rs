@@ -19,6 +19,7 @@
 
 pub mod accel;
 pub mod attitude;
+mod block;
 pub mod chi2;
 pub mod coupled;
 pub mod error;

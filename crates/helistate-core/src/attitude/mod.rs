@@ -255,7 +255,8 @@ impl<T: Real> AttitudeFilter<T> {
         self.pending = (Vector3::zeros(), T::zero());
         self.p_time = t;
         let pi2 = T::pi() * T::pi();
-        let bias = self.p.fixed_view::<3, 3>(3, 3).into_owned();
+        // By `block::get3`: `into_owned`'s iterator keeps a panic here at `opt-level = 3`.
+        let bias = crate::block::get3(&self.p, 3, 3);
         self.p = Matrix6::zeros();
         self.p
             .fixed_view_mut::<3, 3>(0, 0)

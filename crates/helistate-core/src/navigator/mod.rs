@@ -20,6 +20,7 @@ pub mod output;
 pub mod schema;
 
 use crate::attitude::{AttitudeConfig, AttitudeFilter, NominalAttitude};
+use crate::block;
 use crate::coupled::CoupledFilter;
 use crate::error::{
     Error, ErrorKind, Result, finite, finite3, non_negative, time, time_after, within, within_limit,
@@ -318,15 +319,24 @@ pub struct FlushedHorizon<const N: usize, T: Real = f64> {
 
 /// The `[δθ, δb_g]` marginal of the coupled filter's covariance.
 fn attitude_marginal<T: Real>(p: &SMatrix<T, 15, 15>) -> Matrix6<T> {
-    let blocks = [0, 9];
-    Matrix6::from_fn(|i, j| p[(blocks[i / 3] + i % 3, blocks[j / 3] + j % 3)])
+    marginal(p, &[0, 9])
 }
 
 /// The `[δp, δv, δb_a]` marginal of the coupled filter's covariance, in the position filter's
 /// order (`N` = 9; a smaller `N` takes its leading part).
 fn position_marginal<const N: usize, T: Real>(p: &SMatrix<T, 15, 15>) -> SMatrix<T, N, N> {
-    let blocks = [6, 3, 12];
-    SMatrix::from_fn(|i, j| p[(blocks[i / 3] + i % 3, blocks[j / 3] + j % 3)])
+    marginal(p, &[6, 3, 12])
+}
+
+/// The marginal of the 3-blocks that start at `blocks`, in that order (as many as `N` holds).
+fn marginal<const N: usize, T: Real>(p: &SMatrix<T, 15, 15>, blocks: &[usize]) -> SMatrix<T, N, N> {
+    let mut m = SMatrix::zeros();
+    for (a, &i) in blocks.iter().enumerate() {
+        for (b, &j) in blocks.iter().enumerate() {
+            block::set3(&mut m, 3 * a, 3 * b, &block::get3(p, i, j));
+        }
+    }
+    m
 }
 
 /// The coupled filter of a navigator, `Option<&CoupledFilter>`: with the `coupled` feature
