@@ -125,6 +125,20 @@ fn aiding_shuffled_within_the_horizon_gives_the_in_order_estimate() {
     assert!(last[4].abs() > 0.5);
 }
 
+/// Index, reported time and outcome of every fusion event waiting in `nav`.
+fn fused_outcomes(nav: &mut Navigator<9>) -> Vec<(u32, f64, UpdateOutcome)> {
+    let mut outcomes = Vec::new();
+    while let Some(e) = nav.next_event() {
+        if let Event::Fused {
+            index, report, t, ..
+        } = e
+        {
+            outcomes.push((index, t, report.outcome));
+        }
+    }
+    outcomes
+}
+
 #[test]
 fn aiding_older_than_the_horizon_is_too_old_and_counted() {
     let f = flight();
@@ -138,15 +152,7 @@ fn aiding_older_than_the_horizon_is_too_old_and_counted() {
     // Horizon at 2.9 s: a fix stamped 3.0 (valid 2.9) is in time, one stamped 2.5 is not.
     let ok = nav.gps(3.0, &[0.0; 3]).unwrap();
     let late = nav.gps(2.5, &[0.0; 3]).unwrap();
-    let mut outcomes = Vec::new();
-    while let Some(e) = nav.next_event() {
-        if let Event::Fused {
-            index, report, t, ..
-        } = e
-        {
-            outcomes.push((index, t, report.outcome));
-        }
-    }
+    let outcomes = fused_outcomes(&mut nav);
     assert_eq!((ok, late), (0, 1));
     assert!(
         outcomes.contains(&(1, 2.4, UpdateOutcome::TooOld)),
@@ -477,15 +483,7 @@ fn a_late_sample_behind_its_own_stream_is_too_old() {
     }
     nav.gps(2.985, &[0.0; 3]).unwrap();
     nav.gps(2.981, &[0.0; 3]).unwrap();
-    let mut outcomes = Vec::new();
-    while let Some(e) = nav.next_event() {
-        if let Event::Fused {
-            index, report, t, ..
-        } = e
-        {
-            outcomes.push((index, t, report.outcome));
-        }
-    }
+    let outcomes = fused_outcomes(&mut nav);
     let gps = nav.sensor_counters(Stream::Gps);
     assert_eq!((gps.late, gps.too_old), (1, 1), "{gps:?}");
     // The late one is reported at the horizon it was fused at.
