@@ -46,6 +46,10 @@ def previous(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
+def _sigint_default() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_during_paper_leaves_the_previous_outputs(
     previous: Path, tmp_path: Path, sig: signal.Signals
@@ -57,6 +61,10 @@ def test_a_signal_during_paper_leaves_the_previous_outputs(
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # A job started in the background by a non-interactive shell inherits SIGINT ignored
+        # (POSIX), and Python then keeps it so: the command must see the signal as a user's
+        # Ctrl-C sends it, whatever started the test run.
+        preexec_fn=_sigint_default,
     )
     assert proc.stdout is not None
     first = proc.stdout.readline()  # the first progress line: the run is computing
