@@ -216,7 +216,7 @@ impl<T: Real> CoupledFilter<T> {
         self.p_time = t;
         clear(&mut self.p, TH);
         let pi2 = T::pi() * T::pi();
-        set(&mut self.p, TH, TH, &(Matrix3::identity() * pi2));
+        set3(&mut self.p, TH, TH, &(Matrix3::identity() * pi2));
         self.awaiting_aiding = true;
         self.pending_tilt = None;
         self.pending_yaw = None;
@@ -610,7 +610,7 @@ impl<T: Real> CoupledFilter<T> {
             a.extrapolate_to(t0);
             a.q = q0;
             clear(&mut self.p, TH);
-            set(
+            set3(
                 &mut self.p,
                 TH,
                 TH,
@@ -665,7 +665,7 @@ impl<T: Real> CoupledFilter<T> {
                 self.position = Some(NominalPosition::new(t, z, velocity, held));
                 let sb = T::of(c.initial_accel_bias_sigma * c.initial_accel_bias_sigma);
                 clear(&mut self.p, BA);
-                set(&mut self.p, BA, BA, &(Matrix3::identity() * sb));
+                set3(&mut self.p, BA, BA, &(Matrix3::identity() * sb));
             }
         }
         clear(&mut self.p, V);
@@ -674,13 +674,13 @@ impl<T: Real> CoupledFilter<T> {
             c.gps_sigma * c.gps_sigma,
             c.gps_vertical_sigma * c.gps_vertical_sigma,
         );
-        set(
+        set3(
             &mut self.p,
             P,
             P,
             &Matrix3::from_diagonal(&Vector3::new(T::of(h2), T::of(h2), T::of(v2))),
         );
-        set(
+        set3(
             &mut self.p,
             V,
             V,
@@ -892,22 +892,22 @@ impl<T: Real> Discrete<T> {
     #[cfg(test)]
     fn dense(&self) -> (Cov<T>, Cov<T>) {
         let mut phi = Cov::identity();
-        set(&mut phi, TH, TH, &self.theta);
-        set(&mut phi, TH, BG, &self.psi);
-        set(&mut phi, V, TH, &self.v_th);
-        set(&mut phi, V, BG, &self.v_bg);
-        set(&mut phi, V, BA, &self.v_ba);
+        set3(&mut phi, TH, TH, &self.theta);
+        set3(&mut phi, TH, BG, &self.psi);
+        set3(&mut phi, V, TH, &self.v_th);
+        set3(&mut phi, V, BG, &self.v_bg);
+        set3(&mut phi, V, BA, &self.v_ba);
         // The p row as the paragraph above writes it, not as `propagate` shares its products.
         let s = self.rotation * skew(&self.force);
         let (dt2, dt3) = (self.dt * self.dt, self.dt * self.dt * self.dt);
-        set(&mut phi, P, TH, &(-s * (lit::<T>(0.5) * dt2)));
-        set(&mut phi, P, V, &(Matrix3::identity() * self.dt));
-        set(&mut phi, P, BG, &(s * (dt3 / lit::<T>(6.0))));
-        set(&mut phi, P, BA, &(-self.rotation * (lit::<T>(0.5) * dt2)));
+        set3(&mut phi, P, TH, &(-s * (lit::<T>(0.5) * dt2)));
+        set3(&mut phi, P, V, &(Matrix3::identity() * self.dt));
+        set3(&mut phi, P, BG, &(s * (dt3 / lit::<T>(6.0))));
+        set3(&mut phi, P, BA, &(-self.rotation * (lit::<T>(0.5) * dt2)));
         let mut q = Cov::zeros();
         for i in 0..5 {
             for k in 0..5 {
-                set(&mut q, 3 * i, 3 * k, &self.q(i, k));
+                set3(&mut q, 3 * i, 3 * k, &self.q(i, k));
             }
         }
         (phi, q)
@@ -967,10 +967,6 @@ impl<T: Real> Discrete<T> {
             write(p, i, 4, mi[4] + self.q(i, 4));
         }
     }
-}
-
-fn set<T: Real>(m: &mut Cov<T>, i: usize, j: usize, b: &Matrix3<T>) {
-    set3(m, i, j, b);
 }
 
 /// Zeroes the rows and columns of the 3-block at `i`.
