@@ -25,6 +25,9 @@ pub enum UpdateOutcome {
     /// Valid before the navigator's fusion horizon had already passed its time (older than the
     /// buffers reach): counted, not used.
     TooOld,
+    /// Not used by design: a specific-force inclinometer reading that cannot be compensated
+    /// while the vehicle accelerates, or one the coupled filter does not need in aided flight.
+    NotUsed,
 }
 
 /// Why a filter reset part of its state to a measurement.
@@ -44,6 +47,10 @@ pub enum ResetKind {
     /// Position and velocity reset to the next GPS fix because the attitude they had been
     /// integrated with was reset.
     FollowingAttitude,
+    /// Uncompensated specific-force inclinometers rejected continuously for
+    /// `inclinometer_reset_timeout`: roll and pitch kept, their covariance inflated to cover
+    /// the residual (a reading that may hold an acceleration is no attitude to reset to).
+    TiltInflated,
 }
 
 impl ResetKind {
@@ -55,13 +62,14 @@ impl ResetKind {
             Self::InclinometerRejected => "inclinometer_rejected",
             Self::ImuGap => "imu_gap",
             Self::FollowingAttitude => "following_attitude",
+            Self::TiltInflated => "tilt_inflated",
         }
     }
 }
 
 impl UpdateOutcome {
     /// Small integer code used in batch outputs: 1 accepted, 0 rejected by the gate,
-    /// 2 singular, 3 before initialisation, 4 reset, 5 too old.
+    /// 2 singular, 3 before initialisation, 4 reset, 5 too old, 6 not used.
     pub const fn code(self) -> u8 {
         match self {
             Self::Accepted => 1,
@@ -70,6 +78,7 @@ impl UpdateOutcome {
             Self::NotInitialised => 3,
             Self::Reset => 4,
             Self::TooOld => 5,
+            Self::NotUsed => 6,
         }
     }
 }
@@ -297,7 +306,8 @@ pub struct SensorCounters {
     pub accepted: u64,
     /// Measurements rejected by the χ² gate.
     pub rejected: u64,
-    /// Measurements not used (singular geometry, or before initialisation).
+    /// Measurements not used (singular geometry, before initialisation, or not used by
+    /// design: [`UpdateOutcome::NotUsed`]).
     pub skipped: u64,
     /// Measurements that reset the state to themselves.
     pub resets: u64,
@@ -354,7 +364,9 @@ impl SensorCounters {
         match outcome {
             UpdateOutcome::Accepted => self.accepted += 1,
             UpdateOutcome::RejectedByGate => self.rejected += 1,
-            UpdateOutcome::Singular | UpdateOutcome::NotInitialised => self.skipped += 1,
+            UpdateOutcome::Singular | UpdateOutcome::NotInitialised | UpdateOutcome::NotUsed => {
+                self.skipped += 1
+            }
             UpdateOutcome::Reset => self.resets += 1,
             UpdateOutcome::TooOld => self.too_old += 1,
         }

@@ -33,6 +33,7 @@ pub mod rotation;
 pub mod scalar;
 pub mod sincosf;
 pub mod steady_state;
+pub mod tilt;
 pub mod vibration;
 
 pub use attitude::{AttitudeConfig, AttitudeFilter};

@@ -183,6 +183,7 @@ pub fn outcome_name(o: UpdateOutcome) -> &'static str {
         UpdateOutcome::NotInitialised => "not_initialised",
         UpdateOutcome::Reset => "reset",
         UpdateOutcome::TooOld => "too_old",
+        UpdateOutcome::NotUsed => "not_used",
     }
 }
 
@@ -209,5 +210,6 @@ pub fn health_dict<'py>(
     d.set_item("events_lost", h.events_lost)?;
     d.set_item("resets", h.resets)?;
     d.set_item("imu_gaps", h.imu_gaps)?;
+    d.set_item("uncompensated_tilt", h.uncompensated_tilt)?;
     Ok(d)
 }

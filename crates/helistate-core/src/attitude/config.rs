@@ -5,6 +5,7 @@ use crate::gyro::GyroNoise;
 use crate::integrator::Integrator;
 use crate::kalman::{gate_probability, gate_threshold};
 use crate::paper;
+pub use crate::tilt::InclinometerModel;
 
 /// Everything the attitude filter needs to know, in SI units.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -49,11 +50,24 @@ pub struct AttitudeConfig {
     /// High-pass cut-off [Hz] of that measurement (shared with the position filter's,
     /// [`crate::PositionConfig::vibration_cutoff`]).
     pub vibration_cutoff: f64,
+    /// What the inclinometers sense: the attitude itself (the seed paper's ideal sensor) or
+    /// the specific force, compensated with the kinematic acceleration (`crate::tilt`).
+    pub inclinometer_model: InclinometerModel,
+    /// First-order lag [s] of a specific-force inclinometer (0: none; a window mean stamped
+    /// at its mean time has none to first order).
+    pub inclinometer_lag: f64,
+    /// Without velocity aiding a specific-force reading is used only while the low-passed
+    /// accelerometer's norm is within this of g [m/s²] (the seed's rule, flagged as
+    /// uncompensated).
+    pub inclinometer_accel_gate: f64,
 }
 
 /// Default [`AttitudeConfig::max_gyro_rate`]: ±4000 °/s, the widest range of common MEMS
 /// gyros (e.g. TDK ICM-42688-P, Bosch BMI088 reaches ±2000 °/s).
 pub const DEFAULT_MAX_GYRO_RATE: f64 = 70.0;
+
+/// Default [`AttitudeConfig::inclinometer_accel_gate`] [m/s²].
+pub const DEFAULT_INCLINOMETER_ACCEL_GATE: f64 = 0.5;
 
 impl AttitudeConfig {
     /// The paper's values ([`crate::paper`]): σr = 0.009 °/s/√Hz, σw = 0.005012 °/s²/√Hz, compass and
@@ -80,6 +94,9 @@ impl AttitudeConfig {
             max_gyro_rate: DEFAULT_MAX_GYRO_RATE,
             adaptive_gyro_noise: false,
             vibration_cutoff: crate::vibration::DEFAULT_VIBRATION_CUTOFF,
+            inclinometer_model: InclinometerModel::Gravity,
+            inclinometer_lag: 0.0,
+            inclinometer_accel_gate: DEFAULT_INCLINOMETER_ACCEL_GATE,
         }
     }
 
@@ -137,6 +154,20 @@ impl AttitudeConfig {
         )?;
         covariance_period(self.covariance_period)?;
         vibration_cutoff(self.vibration_cutoff)?;
+        within(
+            "inclinometer_lag",
+            self.inclinometer_lag,
+            0.0,
+            10.0,
+            "0 <= lag <= 10 s",
+        )?;
+        within(
+            "inclinometer_accel_gate",
+            self.inclinometer_accel_gate,
+            f64::MIN_POSITIVE,
+            100.0,
+            "0 < gate <= 100 m/s^2",
+        )?;
         built_in(
             "adaptive_gyro_noise",
             self.adaptive_gyro_noise,

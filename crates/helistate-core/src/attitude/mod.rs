@@ -15,6 +15,7 @@ use crate::rotation::{
     from_euler, skew, to_euler, wrap_angle,
 };
 use crate::scalar::{Real, lit};
+use crate::tilt::{TiltPrediction, compensated_tilt, predicted_tilt, tilt_variance};
 use crate::vibration::{self, VibrationMonitor};
 use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
 
@@ -542,30 +543,112 @@ impl<T: Real> AttitudeFilter<T> {
                 y[i] = wrap_angle(z[i] - euler[axis]);
                 r[i] = sigma[i] * sigma[i];
             }
-            if let Some((monitor, _)) = &self.vibration {
-                // The jitter is an error of the nominal attitude the filter does not model: to
-                // the measurement it is noise, `h J hᵀ` (its diagonal, as the update takes R).
-                let hjh = h * monitor.jitter().0 * h.transpose();
-                for i in 0..M {
-                    r[i] += hjh[(i, i)];
-                }
-            }
-            let correction = kalman::update_sequential_block(
-                &mut self.p,
-                &h,
-                0,
-                &r,
-                &y,
-                self.gates[sensor as usize],
-            );
-            if let Some(dx) = correction.dx {
-                inject(nominal, &mut self.p, &dx);
-            }
-            correction.report
+            self.fuse_rows(sensor, &h, &y, r)
         };
         self.counters(sensor).count(report.outcome);
         self.last_report = report;
         report
+    }
+
+    /// The gated sequential update of `M` rows `h` (on `δθ`; zero on the bias) with
+    /// innovation `y` and noise variances `r`, injected (paper eqs. 11–12).
+    fn fuse_rows<const M: usize>(
+        &mut self,
+        sensor: Aiding,
+        h: &SMatrix<T, M, 3>,
+        y: &SVector<T, M>,
+        mut r: SVector<T, M>,
+    ) -> UpdateReport {
+        if let Some((monitor, _)) = &self.vibration {
+            // The jitter is an error of the nominal attitude the filter does not model: to
+            // the measurement it is noise, `h J hᵀ` (its diagonal, as the update takes R).
+            let hjh = h * monitor.jitter().0 * h.transpose();
+            for i in 0..M {
+                r[i] += hjh[(i, i)];
+            }
+        }
+        let correction =
+            kalman::update_sequential_block(&mut self.p, h, 0, &r, y, self.gates[sensor as usize]);
+        if let (Some(dx), Some(nominal)) = (correction.dx, self.nominal.as_mut()) {
+            inject(nominal, &mut self.p, &dx);
+        }
+        correction.report
+    }
+
+    /// Update with a specific-force inclinometer's roll and pitch [rad] at `t`, against the
+    /// reading `prediction` says a sensor at the estimated attitude would give
+    /// (`ẑ = tilt(ŵ)`, `H = J(ŵ)[ŵ×]`, `R = σ² + J σ_a² Jᵀ`: docs/EQUATIONS.md T3–T5).
+    ///
+    /// The filter starts from a reading as if it were gravity's (alignment assumes no
+    /// acceleration). After the readings have been rejected for `inclinometer_reset_timeout`,
+    /// a compensated reading resets roll and pitch to its compensated tilt; an uncompensated
+    /// one, whose error may be the acceleration it could not remove, never moves the state:
+    /// the tilt's covariance is inflated to cover the residual ([`ResetKind::TiltInflated`]).
+    pub fn update_inclinometers_predicted(
+        &mut self,
+        t: f64,
+        roll: T,
+        pitch: T,
+        prediction: &TiltPrediction<T>,
+    ) -> Result<UpdateReport> {
+        self.aiding_time(Aiding::Inclinometer, "inclinometer.t", t)?;
+        finite("inclinometer.roll", roll.to_f64())?;
+        finite("inclinometer.pitch", pitch.to_f64())?;
+        if self.nominal.is_none() || self.awaiting_aiding {
+            self.pending_tilt = Some((t, roll, pitch));
+            return Ok(self.try_initialise(Aiding::Inclinometer, 2));
+        }
+        self.advance_to(t);
+        let (z_hat, h) = predicted_tilt(&prediction.force);
+        let [va, vb] = tilt_variance(&prediction.force, prediction.variance);
+        let s2 = T::of(self.config.inclinometer_sigma * self.config.inclinometer_sigma);
+        let y = SVector::<T, 2>::new(wrap_angle(roll - z_hat[0]), wrap_angle(pitch - z_hat[1]));
+        let r = SVector::<T, 2>::new(s2 + va, s2 + vb);
+        let report = if h.norm_squared() > T::zero() {
+            self.fuse_rows(Aiding::Inclinometer, &h, &y, r)
+        } else {
+            UpdateReport::unprocessed(UpdateOutcome::Singular, 2)
+        };
+        self.counters(Aiding::Inclinometer).count(report.outcome);
+        self.last_report = report;
+        let since = &mut self.rejected_since[Aiding::Inclinometer as usize];
+        let timeout = self.config.inclinometer_reset_timeout;
+        if !kalman::rejection_streak_expired(since, report.outcome, t, timeout) {
+            return Ok(report);
+        }
+        let kind = match (prediction.acceleration, self.nominal.as_mut()) {
+            (Some(a), Some(nominal)) => {
+                let rot = nominal.q.to_rotation_matrix().into_inner();
+                let [cr, cp] = compensated_tilt([roll, pitch], &rot, &a);
+                reset_euler_angles(
+                    &self.config,
+                    &mut nominal.q,
+                    &mut self.p,
+                    &[(EulerAxis::Roll, cr), (EulerAxis::Pitch, cp)],
+                );
+                ResetKind::InclinometerRejected
+            }
+            (_, Some(nominal)) => {
+                let [er, ep, _] = to_euler(&nominal.q);
+                inflate_euler_angles(
+                    &mut self.p,
+                    (er, ep),
+                    &[
+                        (EulerAxis::Roll, y[0] * y[0] + r[0]),
+                        (EulerAxis::Pitch, y[1] * y[1] + r[1]),
+                    ],
+                );
+                ResetKind::TiltInflated
+            }
+            _ => return Ok(report),
+        };
+        self.last_reset = Some((kind, t));
+        self.counters(Aiding::Inclinometer).rejection_became_reset();
+        self.last_report = UpdateReport {
+            outcome: UpdateOutcome::Reset,
+            ..report
+        };
+        Ok(self.last_report)
     }
 }
 
@@ -606,23 +689,43 @@ pub(crate) fn reset_euler_angles<const N: usize, T: Real>(
         euler[axis as usize] = value;
     }
     *q = from_euler(euler[0], euler[1], euler[2]);
-    let w = euler_jacobian(euler[0], euler[1]);
-    let wi = euler_jacobian_inverse(euler[0], euler[1]);
+    let variance = |axis: EulerAxis| {
+        let s = if axis == EulerAxis::Yaw {
+            config.compass_sigma
+        } else {
+            config.inclinometer_sigma
+        };
+        T::of(s * s)
+    };
+    let mut with_variance = [(EulerAxis::Roll, T::zero()); 3];
+    for (slot, &(axis, _)) in with_variance.iter_mut().zip(set) {
+        *slot = (axis, variance(axis));
+    }
+    inflate_euler_angles(p, (euler[0], euler[1]), &with_variance[..set.len().min(3)]);
+}
+
+/// Gives the 3-2-1 Euler angles `axis` of an attitude at `(roll, pitch)` the variance given
+/// each, with their correlations to everything else removed, in the covariance `p` of an
+/// error state whose first three components are `δθ`: in Euler coordinates `e = W δθ`,
+/// those rows and columns of `E P Eᵀ` (`E = blockdiag(W, I)`) are replaced, then mapped back
+/// with `W⁻¹`. The attitude itself is not changed.
+pub(crate) fn inflate_euler_angles<const N: usize, T: Real>(
+    p: &mut SMatrix<T, N, N>,
+    (roll, pitch): (T, T),
+    set: &[(EulerAxis, T)],
+) {
+    let w = euler_jacobian(roll, pitch);
+    let wi = euler_jacobian_inverse(roll, pitch);
     let mut e = SMatrix::<T, N, N>::identity();
     e.fixed_view_mut::<3, 3>(0, 0).copy_from(&w);
     let mut pe = e * *p * e.transpose();
-    for &(axis, _) in set {
+    for &(axis, variance) in set {
         let axis = axis as usize;
         for j in 0..N {
             pe[(axis, j)] = T::zero();
             pe[(j, axis)] = T::zero();
         }
-        let s = if axis == EulerAxis::Yaw as usize {
-            config.compass_sigma
-        } else {
-            config.inclinometer_sigma
-        };
-        pe[(axis, axis)] = T::of(s * s);
+        pe[(axis, axis)] = variance;
     }
     let mut ei = SMatrix::<T, N, N>::identity();
     ei.fixed_view_mut::<3, 3>(0, 0).copy_from(&wi);

@@ -28,8 +28,9 @@ use crate::error::{
 use crate::kalman::{ResetKind, SensorCounters, UpdateOutcome, UpdateReport};
 use crate::position::{NominalPosition, PositionConfig, PositionFilter};
 use crate::scalar::Real;
+use crate::tilt::{InclinometerModel, TiltCompensation};
 use buffer::{Ordered, Ring, SortedQueue};
-use nalgebra::{Matrix3, Matrix6, SMatrix};
+use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3};
 pub use output::Output;
 use output::Predictor;
 
@@ -305,6 +306,9 @@ pub struct NavigatorHealth {
     pub resets: u64,
     /// IMU gaps longer than `max_imu_gap`.
     pub imu_gaps: u64,
+    /// Specific-force inclinometer readings met without velocity aiding: judged by the seed's
+    /// rule (used only while the accelerometer's norm is near g), not compensated.
+    pub uncompensated_tilt: u64,
 }
 
 /// A horizon state with its covariance flushed to the state's time
@@ -447,6 +451,9 @@ pub struct Navigator<
     fused_validity: [f64; 4],
     predictor: Predictor<B, T>,
     health: NavigatorHealth,
+    /// With [`InclinometerModel::SpecificForce`]: the kinematic acceleration, the sensor's lag
+    /// and the uncompensated rule (`crate::tilt`).
+    tilt: Option<TiltCompensation<T>>,
 }
 
 impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
@@ -521,6 +528,14 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             fused_validity: [f64::NEG_INFINITY; 4],
             predictor: Predictor::default(),
             health: NavigatorHealth::default(),
+            tilt: (config.attitude.inclinometer_model == InclinometerModel::SpecificForce).then(
+                || {
+                    TiltCompensation::new(
+                        config.attitude.inclinometer_lag,
+                        config.attitude.inclinometer_accel_gate,
+                    )
+                },
+            ),
         })
     }
 
@@ -1111,6 +1126,9 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
                 .is_some_and(|tp| t - tp > self.max_imu_gap);
         self.last_released_gyro = Some(t);
         self.in_gap = false;
+        if gap && let Some(tilt) = self.tilt.as_mut() {
+            tilt.restart();
+        }
         if let Some(c) = coupled_mut!(self) {
             if gap && c.is_initialised() {
                 self.health.imu_gaps += 1;
@@ -1120,6 +1138,9 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             c.propagate_gyro(t, w)?;
             if let Some(a) = c.attitude() {
                 self.predictor.gyro_released(t, a);
+                if let Some(tilt) = self.tilt.as_mut() {
+                    tilt.gyro(t, &a.q.to_rotation_matrix().into_inner());
+                }
             }
             return Ok(());
         }
@@ -1131,6 +1152,9 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             self.attitude.propagate(t, w)?;
             if let Some(a) = self.attitude.nominal() {
                 self.predictor.gyro_released(t, a);
+                if let Some(tilt) = self.tilt.as_mut() {
+                    tilt.gyro(t, &a.q.to_rotation_matrix().into_inner());
+                }
             }
             Ok(())
         }
@@ -1144,6 +1168,9 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             .last_released_accel
             .is_some_and(|tp| t - tp > self.max_imu_gap);
         self.last_released_accel = Some(t);
+        if let Some(tilt) = self.tilt.as_mut() {
+            tilt.accel(t, &Vector3::from(*f));
+        }
         if let Some(c) = coupled_mut!(self) {
             if gap && c.position().is_some() {
                 self.predictor.invalidate();
@@ -1209,6 +1236,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
         let attitude_before = self.attitude.nominal().copied();
         let position_before = self.position.nominal().copied();
         let report = match p.stream {
+            Stream::Inclinometer if self.tilt.is_some() => self.fuse_specific_force(p)?,
             Stream::Inclinometer => self
                 .attitude
                 .update_inclinometers(p.t, p.value[0], p.value[1])?,
@@ -1233,6 +1261,13 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             report,
         });
         let attitude_aiding = matches!(p.stream, Stream::Inclinometer | Stream::Compass);
+        if report.outcome == UpdateOutcome::Accepted {
+            let velocity = self
+                .position
+                .nominal()
+                .map(|n| (n.velocity, block::get3(self.position.covariance(), 3, 3)));
+            self.velocity_observed(p, velocity);
+        }
         match report.outcome {
             UpdateOutcome::Accepted => {
                 if let (Some(b), Some(&a)) = (attitude_before, self.attitude.nominal()) {
@@ -1284,14 +1319,41 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
         c.advance_to(p.t);
         let attitude_before = c.attitude().copied();
         let position_before = c.position().copied();
+        // In aided flight the coupled filter's tilt comes from velocity aiding (as PX4 EKF2's
+        // and ArduPilot EKF3's): a specific-force inclinometer only aligns it, or holds it
+        // while aiding is lost, by the seed's rule.
+        let unused = p.stream == Stream::Inclinometer
+            && self.tilt.as_mut().is_some_and(|tilt| {
+                let r = c.attitude().map(|a| a.q.to_rotation_matrix().into_inner());
+                let aided = r.is_some() && tilt.is_aided(p.t);
+                aided
+                    || tilt
+                        .predict(p.t, &r.unwrap_or_else(Matrix3::identity))
+                        .is_none()
+            });
         let report = match p.stream {
-            Stream::Inclinometer => c.update_inclinometers(p.t, p.value[0], p.value[1])?,
+            Stream::Inclinometer if unused => {
+                c.inclinometer_counters.count(UpdateOutcome::NotUsed);
+                UpdateReport::unprocessed(UpdateOutcome::NotUsed, 2)
+            }
+            Stream::Inclinometer => {
+                if self.tilt.is_some() {
+                    self.health.uncompensated_tilt += 1;
+                }
+                c.update_inclinometers(p.t, p.value[0], p.value[1])?
+            }
             Stream::Compass => c.update_compass(p.t, p.value[0])?,
             Stream::Gps => c.update_gps(p.t, &p.value)?,
             Stream::GpsVelocity => c.update_gps_velocity(p.t, &p.value)?,
             Stream::Gyro | Stream::Accel => return Ok(()),
         };
+        let velocity = c
+            .position()
+            .map(|n| (n.velocity, block::get3(c.covariance(), 3, 3)));
         let after = (c.attitude().copied(), c.position().copied(), c.last_reset());
+        if report.outcome == UpdateOutcome::Accepted {
+            self.velocity_observed(p, velocity);
+        }
         self.emit(Event::Fused {
             stream: p.stream,
             index: p.index,
@@ -1316,6 +1378,54 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             _ => {}
         }
         Ok(())
+    }
+
+    /// A specific-force inclinometer reading to the cascade's attitude filter, predicted with
+    /// the kinematic acceleration (docs/EQUATIONS.md T1–T5); without velocity aiding by the
+    /// seed's rule, counted as uncompensated.
+    fn fuse_specific_force(&mut self, p: &Pending<T>) -> Result<UpdateReport> {
+        let r = self
+            .attitude
+            .quaternion()
+            .map_or_else(Matrix3::identity, |q| q.to_rotation_matrix().into_inner());
+        let Some(tilt) = self.tilt.as_mut() else {
+            return Ok(UpdateReport::unprocessed(UpdateOutcome::NotUsed, 2));
+        };
+        let prediction = tilt.predict(p.t, &r);
+        if prediction.is_none_or(|pr| pr.acceleration.is_none()) {
+            self.health.uncompensated_tilt += 1;
+        }
+        match prediction {
+            Some(pr) => self
+                .attitude
+                .update_inclinometers_predicted(p.t, p.value[0], p.value[1], &pr),
+            None => {
+                self.attitude
+                    .inclinometer_counters
+                    .count(UpdateOutcome::NotUsed);
+                Ok(UpdateReport::unprocessed(UpdateOutcome::NotUsed, 2))
+            }
+        }
+    }
+
+    /// An accepted GPS sample, as a velocity observation for the tilt compensation: a GPS
+    /// velocity as measured, or a fix as the filter's velocity after it (`velocity`, with its
+    /// covariance; the mean of its diagonal as the per-axis variance).
+    fn velocity_observed(&mut self, p: &Pending<T>, velocity: Option<(Vector3<T>, Matrix3<T>)>) {
+        let sigma = self.position.config().gps_velocity_sigma;
+        let Some(tilt) = self.tilt.as_mut() else {
+            return;
+        };
+        match (p.stream, velocity) {
+            (Stream::GpsVelocity, _) => {
+                let v = Vector3::new(p.value[0], p.value[1], p.value[2]);
+                tilt.velocity(p.t, &v, T::of(sigma * sigma), true);
+            }
+            (Stream::Gps, Some((v, cov))) => {
+                tilt.velocity(p.t, &v, cov.trace() / T::of(3.0), false);
+            }
+            _ => {}
+        }
     }
 
     /// After a sample has arrived and been released as far as the horizon: re-seed the

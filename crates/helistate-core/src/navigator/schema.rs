@@ -9,6 +9,7 @@ use crate::attitude::AttitudeConfig;
 use crate::gyro::GyroNoise;
 use crate::integrator::Integrator;
 use crate::position::{PositionConfig, VelocitySource};
+use crate::tilt::InclinometerModel;
 use serde::{Deserialize, Serialize};
 
 /// Flat form of [`NavigatorConfig`]; see the field docs of [`AttitudeConfig`] and
@@ -99,6 +100,14 @@ pub struct EstimatorFields {
     pub adaptive_gyro_noise: bool,
     /// High-pass cut-off [Hz] above which acceleration and rotation count as vibration.
     pub vibration_cutoff: f64,
+    /// "gravity" (the seed's ideal inclinometer: roll and pitch themselves) or
+    /// "specific_force" (a physical one, compensated with the kinematic acceleration).
+    pub inclinometer_model: InclinometerModel,
+    /// First-order lag of a specific-force inclinometer [s].
+    pub inclinometer_lag: f64,
+    /// Uncompensated (no velocity aiding), a specific-force reading is used only while the
+    /// accelerometer's norm is within this of g [m/s²].
+    pub inclinometer_accel_gate: f64,
     /// "cascade" (the paper's attitude filter, then position filter) or "coupled" (one
     /// 15-state filter; `estimate_accel_bias` and `attitude_coupling_time` do not apply).
     pub structure: Structure,
@@ -155,6 +164,9 @@ impl From<NavigatorConfig> for EstimatorFields {
             adaptive_accel_noise: p.adaptive_accel_noise,
             adaptive_gyro_noise: a.adaptive_gyro_noise,
             vibration_cutoff: p.vibration_cutoff,
+            inclinometer_model: a.inclinometer_model,
+            inclinometer_lag: a.inclinometer_lag,
+            inclinometer_accel_gate: a.inclinometer_accel_gate,
             structure: c.structure,
             scalar: c.scalar,
         }
@@ -186,6 +198,9 @@ impl TryFrom<EstimatorFields> for NavigatorConfig {
                 max_gyro_rate: f.max_gyro_rate,
                 adaptive_gyro_noise: f.adaptive_gyro_noise,
                 vibration_cutoff: f.vibration_cutoff,
+                inclinometer_model: f.inclinometer_model,
+                inclinometer_lag: f.inclinometer_lag,
+                inclinometer_accel_gate: f.inclinometer_accel_gate,
             },
             position: PositionConfig {
                 accel_noise_density: f.accel_noise_density,
