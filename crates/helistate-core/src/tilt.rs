@@ -62,7 +62,8 @@ impl<T: Real> KinematicAcceleration<T> {
             return;
         };
         let dt = t - t0;
-        if !(dt >= MIN_VELOCITY_BASELINE) {
+        // Not `dt < MIN`: a NaN interval is not differenced either.
+        if dt.is_nan() || dt < MIN_VELOCITY_BASELINE {
             return;
         }
         let dtt = T::of(dt);
@@ -86,7 +87,7 @@ impl<T: Real> KinematicAcceleration<T> {
     pub fn at(&self, t: f64) -> Option<(Vector3<T>, T)> {
         let (tm, a, var) = self.estimate?;
         let age = t - tm;
-        if !(age.abs() <= MAX_ACCELERATION_AGE) {
+        if age.is_nan() || age.abs() > MAX_ACCELERATION_AGE {
             return None;
         }
         let age = T::of(age);
@@ -298,7 +299,7 @@ impl<T: Real> TiltCompensation<T> {
             None => {
                 let norm = self.force.map(|(_, f)| f.norm().to_f64());
                 let g = crate::paper::STANDARD_GRAVITY;
-                if norm.is_some_and(|n| !((n - g).abs() <= self.accel_gate)) {
+                if norm.is_some_and(|n| n.is_nan() || (n - g).abs() > self.accel_gate) {
                     return None;
                 }
                 (None, T::zero())
