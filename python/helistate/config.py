@@ -19,6 +19,7 @@ Integrator = Literal["commutator", "exponential"]
 VelocitySource = Literal["aiding", "prior"]
 Structure = Literal["cascade", "coupled"]
 Scalar = Literal["f64", "f32"]
+InclinometerModel = Literal["gravity", "specific_force"]
 
 _DEG = math.pi / 180.0
 
@@ -97,6 +98,21 @@ class EstimatorConfig:
         vibration_cutoff: acceleration and rotation faster than this [Hz] count as vibration
             (default 2).
 
+    Inclinometers:
+        inclinometer_model: what the inclinometers sense. "gravity" (the paper's ideal sensor:
+            roll and pitch themselves) or "specific_force" (a pendulum, fluid level or
+            accelerometer: the tilt of the specific force, which in a turn or a climb-out is not
+            the attitude's). With "specific_force" the filter predicts each reading from its
+            attitude and the kinematic acceleration of velocity aiding (GPS velocity, else its
+            own velocity at the GPS fixes), and the acceleration's uncertainty is measurement
+            noise; without velocity aiding a reading is used only while the accelerometer's
+            norm is within ``inclinometer_accel_gate`` of g, and is counted in
+            ``health["uncompensated_tilt"]``. The coupled structure uses such readings only to
+            align or while aiding is lost. :func:`helistate.replay` sets it: its
+            pseudo-inclinometers are the accelerometer's.
+        inclinometer_lag: first-order lag of a specific-force inclinometer [s] (0: none).
+        inclinometer_accel_gate: that tolerance [m/s²] (default 0.5).
+
     Structure:
         structure: "cascade" (default: the paper's attitude filter, and a position filter
             behind it that takes the estimated attitude as given) or "coupled" (one 15-state
@@ -161,6 +177,9 @@ class EstimatorConfig:
     adaptive_accel_noise: bool = _PAPER["adaptive_accel_noise"]
     adaptive_gyro_noise: bool = _PAPER["adaptive_gyro_noise"]
     vibration_cutoff: float = _PAPER["vibration_cutoff"]
+    inclinometer_model: InclinometerModel = _PAPER["inclinometer_model"]
+    inclinometer_lag: float = _PAPER["inclinometer_lag"]
+    inclinometer_accel_gate: float = _PAPER["inclinometer_accel_gate"]
     structure: Structure = _PAPER["structure"]
     scalar: Scalar = _PAPER["scalar"]
 

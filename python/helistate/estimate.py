@@ -19,6 +19,9 @@ from helistate.sensorlog import SensorLog
 STATUS_REJECTED, STATUS_ACCEPTED, STATUS_SINGULAR, STATUS_NOT_INITIALISED = 0, 1, 2, 3
 #: The sample reset the state to itself; it was older than the fusion horizon.
 STATUS_RESET, STATUS_TOO_OLD = 4, 5
+#: A specific-force inclinometer reading not used by design (uncompensated in accelerated
+#: flight, or not needed by the coupled filter in aided flight).
+STATUS_NOT_USED = 6
 
 
 @dataclass(frozen=True)

@@ -80,6 +80,9 @@ pub struct CoupledFilter<T: Real = f64> {
     last_gyro: Option<(f64, Vector3<T>)>,
     last_accel: Option<(f64, Vector3<T>)>,
     pending_tilt: Option<(f64, T, T)>,
+    /// Variance [rad²] beyond the inclinometers' own of the tilt an initialisation takes
+    /// ([`Self::set_alignment_variance`]).
+    alignment_variance: f64,
     pending_yaw: Option<(f64, T)>,
     last_velocity: Option<(f64, Vector3<T>)>,
     last_aiding_t: [f64; 4],
@@ -129,6 +132,7 @@ impl<T: Real> CoupledFilter<T> {
             last_gyro: None,
             last_accel: None,
             pending_tilt: None,
+            alignment_variance: 0.0,
             pending_yaw: None,
             last_velocity: None,
             last_aiding_t: [f64::NEG_INFINITY; 4],
@@ -369,6 +373,12 @@ impl<T: Real> CoupledFilter<T> {
         d.propagate(&mut self.p);
     }
 
+    /// The variance [rad²] beyond the inclinometers' own that the tilt of the next
+    /// initialisation has (for a reading that may hold an unknown acceleration).
+    pub fn set_alignment_variance(&mut self, variance: f64) {
+        self.alignment_variance = variance;
+    }
+
     /// Inclinometer update with roll and pitch [rad] at `t` (2 dof).
     pub fn update_inclinometers(&mut self, t: f64, roll: T, pitch: T) -> Result<UpdateReport> {
         self.aiding_time(Aiding::Inclinometer, "inclinometer.t", t)?;
@@ -604,7 +614,14 @@ impl<T: Real> CoupledFilter<T> {
             .or(self.last_gyro)
             .map(|(_, w)| w - bias);
         let (t0, q0) = initial_attitude((t_tilt, roll, pitch), (t_yaw, yaw), held);
-        let pa = initial_covariance(&self.attitude_config, &q0);
+        let aligned = AttitudeConfig {
+            inclinometer_sigma: libm::sqrt(
+                self.attitude_config.inclinometer_sigma * self.attitude_config.inclinometer_sigma
+                    + self.alignment_variance,
+            ),
+            ..self.attitude_config
+        };
+        let pa = initial_covariance(&aligned, &q0);
         if let Some(a) = self.attitude.as_mut() {
             // Re-initialisation after an IMU gap: the biases and their covariance carry on.
             a.extrapolate_to(t0);

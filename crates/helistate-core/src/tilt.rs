@@ -48,8 +48,8 @@ pub struct KinematicAcceleration<T: Real = f64> {
     last: Option<(f64, Vector3<T>, T)>,
     /// The last difference: its mid time, the acceleration and its variance per axis.
     estimate: Option<(f64, Vector3<T>, T)>,
-    /// The squared jerk per axis [m²/s⁶], from the last two differences.
-    jerk_variance: T,
+    /// The jerk [m/s³] from the last two differences, and its variance per axis.
+    jerk: Option<(Vector3<T>, T)>,
     /// The baseline of the last difference [s].
     baseline: f64,
 }
@@ -70,11 +70,10 @@ impl<T: Real> KinematicAcceleration<T> {
         let a = (v - v0) / dtt;
         let var = (variance + var0) / (dtt * dtt);
         let t_mid = 0.5 * (t + t0);
-        if let Some((tp, ap, _)) = self.estimate {
+        if let Some((tp, ap, varp)) = self.estimate {
             let span = T::of(t_mid - tp);
             if span > T::zero() {
-                let jerk = (a - ap) / span;
-                self.jerk_variance = jerk.norm_squared() / T::of(3.0);
+                self.jerk = Some(((a - ap) / span, (var + varp) / (span * span)));
             }
         }
         self.estimate = Some((t_mid, a, var));
@@ -83,7 +82,9 @@ impl<T: Real> KinematicAcceleration<T> {
     }
 
     /// The acceleration [m/s²] at `t` and its variance per axis (eq. T2), if the last
-    /// difference is at most [`MAX_ACCELERATION_AGE`] old.
+    /// difference is at most [`MAX_ACCELERATION_AGE`] old: the last difference carried from
+    /// its mid time to `t` with the jerk of the last two (a turn's acceleration rotates at
+    /// the turn rate: held, it would lag by the age), the jerk's variance carried with it.
     pub fn at(&self, t: f64) -> Option<(Vector3<T>, T)> {
         let (tm, a, var) = self.estimate?;
         let age = t - tm;
@@ -91,7 +92,10 @@ impl<T: Real> KinematicAcceleration<T> {
             return None;
         }
         let age = T::of(age);
-        Some((a, var + self.jerk_variance * age * age))
+        Some(match self.jerk {
+            Some((j, var_j)) => (a + j * age, var + var_j * age * age),
+            None => (a, var),
+        })
     }
 
     /// The baseline of the last difference [s] (0 before the first).
@@ -286,6 +290,32 @@ impl<T: Real> TiltCompensation<T> {
     /// several readings: their variance is multiplied by that ratio, so that the readings
     /// sharing one difference take no more from it than one would.
     pub fn predict(&mut self, t: f64, r: &Matrix3<T>) -> Option<TiltPrediction<T>> {
+        self.predict_for(t, r, false)
+    }
+
+    /// The variance [rad²] of an uncompensated reading taken as the attitude, for an
+    /// alignment: the angle a horizontal acceleration puts between the specific force and
+    /// the vertical at the low-passed accelerometer's norm, `acos(g/|f|)` (45° in a 45° turn),
+    /// and at least the rule's own, `accel_gate/g`; squared (eq. T6).
+    pub fn alignment_variance(&self) -> f64 {
+        let g = crate::paper::STANDARD_GRAVITY;
+        let bound = self.force.map_or(0.0, |(_, f)| {
+            let n = f.norm().to_f64();
+            if n > g { libm::acos(g / n) } else { 0.0 }
+        });
+        let sigma = bound.max(self.accel_gate / g);
+        sigma * sigma
+    }
+
+    /// [`Self::predict`]; `aligning` (the filter waits for its first tilt) lets an
+    /// uncompensated reading through whatever the accelerometer's norm, to be taken with
+    /// [`Self::alignment_variance`].
+    pub fn predict_for(
+        &mut self,
+        t: f64,
+        r: &Matrix3<T>,
+        aligning: bool,
+    ) -> Option<TiltPrediction<T>> {
         let interval = self.last_reading.map(|tl| t - tl);
         self.last_reading = Some(t);
         let (a, variance) = match self.acceleration.at(t) {
@@ -299,10 +329,12 @@ impl<T: Real> TiltCompensation<T> {
             None => {
                 let norm = self.force.map(|(_, f)| f.norm().to_f64());
                 let g = crate::paper::STANDARD_GRAVITY;
-                if norm.is_some_and(|n| n.is_nan() || (n - g).abs() > self.accel_gate) {
+                if !aligning && norm.is_some_and(|n| n.is_nan() || (n - g).abs() > self.accel_gate)
+                {
                     return None;
                 }
-                (None, T::zero())
+                // The rule assumes an acceleration within its gate: that much is noise.
+                (None, T::of(self.accel_gate * self.accel_gate))
             }
         };
         let now = specific_force(r, &a.unwrap_or_else(Vector3::zeros));
@@ -392,9 +424,10 @@ mod tests {
         k.observe(0.4, &Vector3::new(1.2, 0.0, 0.0), 0.01);
         let (a, var0) = k.at(0.3).unwrap();
         assert!((a.x - 4.0).abs() < 1e-12);
-        // Jerk 10 m/s³ over one axis: the variance grows by (10² / 3) per s² of age.
-        let (_, var1) = k.at(0.5).unwrap();
-        assert!((var1 - var0 - 100.0 / 3.0 * 0.04).abs() < 1e-9);
+        // Jerk 10 m/s³: carried 0.2 s on, with the jerk's variance (0.5 + 0.5) / 0.2² per s².
+        let (a, var1) = k.at(0.5).unwrap();
+        assert!((a.x - 6.0).abs() < 1e-9, "{a}");
+        assert!((var1 - var0 - 25.0 * 0.04).abs() < 1e-9);
         assert!(k.at(0.3 + MAX_ACCELERATION_AGE + 0.01).is_none());
     }
 }

@@ -6,7 +6,7 @@
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
-/// One sinusoid `a sin(2π f t + φ) + offset`.
+/// One sinusoid on a ramp, `a sin(2π f t + φ) + offset + rate t`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sine {
     /// Amplitude.
@@ -17,6 +17,8 @@ pub struct Sine {
     pub phase: f64,
     /// Constant offset.
     pub offset: f64,
+    /// Slope of the ramp [unit/s] (a yaw that keeps turning, a speed that is held).
+    pub rate: f64,
 }
 
 impl Sine {
@@ -25,11 +27,33 @@ impl Sine {
         let w = std::f64::consts::TAU * self.frequency;
         let (s, c) = (w * t + self.phase).sin_cos();
         (
-            self.offset + self.amplitude * s,
-            self.amplitude * w * c,
+            self.offset + self.rate * t + self.amplitude * s,
+            self.rate + self.amplitude * w * c,
             -self.amplitude * w * w * s,
         )
     }
+}
+
+/// The named trajectories of a synthetic recording: the caller's manoeuvre, or one of
+/// accelerated flight in which a specific-force inclinometer does not read the attitude.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Trajectory {
+    /// [`Manoeuvre::lively`] (or, from Rust, the recording's own manoeuvre).
+    #[default]
+    Lively,
+    /// A level coordinated turn at 30° of bank, 20 m/s.
+    #[serde(rename = "turn_30")]
+    Turn30,
+    /// A level coordinated turn at 45° of bank, 20 m/s.
+    #[serde(rename = "turn_45")]
+    Turn45,
+    /// 0 → 40 kt → 0 in forward flight, every 40 s.
+    AccelerateDecelerate,
+    /// 1.5 g pull-ups every 10 s at 20 m/s.
+    PullUp,
+    /// A climb out of hover: 5 m/s up, 10 m/s forward.
+    ClimbOut,
 }
 
 /// A smooth 3-D manoeuvre: Euler angles and NED position as sinusoids.
@@ -52,6 +76,7 @@ impl Manoeuvre {
             frequency,
             phase,
             offset,
+            rate: 0.0,
         };
         Self {
             euler: [
@@ -66,6 +91,107 @@ impl Manoeuvre {
                 s(5.0, 0.06, FRAC_PI_2, -20.0),
             ],
         }
+    }
+
+    /// A named manoeuvre of accelerated flight ([`Trajectory`]), or `None` for
+    /// [`Trajectory::Lively`] (the caller's own).
+    pub fn of(trajectory: Trajectory) -> Option<Self> {
+        use std::f64::consts::{FRAC_PI_2, TAU};
+        let g = crate::heli::model::G;
+        let s = |amplitude: f64, frequency: f64, phase: f64, offset: f64, rate: f64| Sine {
+            amplitude,
+            frequency,
+            phase,
+            offset,
+            rate,
+        };
+        let constant = |offset| s(0.0, 0.0, 0.0, offset, 0.0);
+        let height = constant(-50.0);
+        Some(match trajectory {
+            Trajectory::Lively => return None,
+            Trajectory::Turn30 | Trajectory::Turn45 => {
+                // A level coordinated turn at V = 20 m/s: bank φ, yaw rate Ω = g tan φ / V,
+                // radius V/Ω; the specific force lies along body z (Stevens & Lewis §2.5).
+                let bank = if trajectory == Trajectory::Turn30 {
+                    30f64.to_radians()
+                } else {
+                    45f64.to_radians()
+                };
+                let v = 20.0;
+                let omega = g * bank.tan() / v;
+                let radius = v / omega;
+                let f = omega / TAU;
+                Self {
+                    euler: [constant(bank), constant(0.0), s(0.0, 0.0, 0.0, 0.0, omega)],
+                    position: [
+                        s(radius, f, 0.0, 0.0, 0.0),
+                        s(-radius, f, FRAC_PI_2, radius, 0.0),
+                        height,
+                    ],
+                }
+            }
+            Trajectory::AccelerateDecelerate => {
+                // 0 → 40 kt → 0 north in 40 s (peak 1.6 m/s²), nose down to accelerate and
+                // up to stop, as a helicopter tilts its thrust: θ = −atan(a/g).
+                let (top, period) = (20.58, 40.0);
+                let w = TAU / period;
+                let peak = 0.5 * top * w;
+                Self {
+                    euler: [
+                        constant(0.0),
+                        s(-(peak / g).atan(), 1.0 / period, 0.0, 0.0, 0.0),
+                        constant(0.0),
+                    ],
+                    position: [
+                        s(-0.5 * top / w, 1.0 / period, 0.0, 0.0, 0.5 * top),
+                        constant(0.0),
+                        height,
+                    ],
+                }
+            }
+            Trajectory::PullUp => {
+                // 20 m/s north; height 12.4 (1 − cos ωt) with a 10 s period: 1.5 g at the
+                // bottom of each cycle (Aω² = g/2), pitch along the flight path.
+                let (v, period) = (20.0, 10.0);
+                let w = TAU / period;
+                let amplitude = 0.5 * g / (w * w);
+                Self {
+                    euler: [
+                        constant(0.0),
+                        s((amplitude * w / v).atan(), 1.0 / period, 0.0, 0.0, 0.0),
+                        constant(0.0),
+                    ],
+                    position: [
+                        s(0.0, 0.0, 0.0, 0.0, v),
+                        constant(0.0),
+                        s(amplitude, 1.0 / period, FRAC_PI_2, -50.0 - amplitude, 0.0),
+                    ],
+                }
+            }
+            Trajectory::ClimbOut => {
+                // From hover: climb rate 0 → 5 m/s and forward speed 0 → 10 m/s over 30 s,
+                // nose down as it accelerates.
+                let period = 30.0;
+                let w = TAU / period;
+                let ramp = |top: f64, sign: f64| {
+                    s(
+                        -sign * 0.5 * top / w,
+                        1.0 / period,
+                        0.0,
+                        0.0,
+                        sign * 0.5 * top,
+                    )
+                };
+                Self {
+                    euler: [
+                        constant(0.0),
+                        s(-(0.5 * 10.0 * w / g).atan(), 1.0 / period, 0.0, 0.0, 0.0),
+                        constant(0.3),
+                    ],
+                    position: [ramp(10.0, 1.0), constant(0.0), ramp(5.0, -1.0)],
+                }
+            }
+        })
     }
 
     /// Euler angles, their rates and accelerations at `t`.

@@ -1,10 +1,11 @@
 //! Synthetic sensor recordings along an analytic [`Manoeuvre`], with exact truth.
 
 use crate::error::{FieldError, check_non_negative, check_positive, check_range};
-use crate::kinematic::Manoeuvre;
+use crate::kinematic::{Manoeuvre, Trajectory};
 use crate::sensors::{Gyro, Noise};
 use helistate_core::paper;
 use helistate_core::rotation::{to_xyzw, wrap_angle};
+use helistate_core::tilt::{InclinometerModel, tilt_of};
 use nalgebra::Vector3;
 
 /// Rates and noise of a synthetic recording (SI units). Read from the keyword options of
@@ -13,9 +14,16 @@ use nalgebra::Vector3;
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SyntheticScenario {
-    /// Trajectory (always [`Manoeuvre::lively`] from Python).
+    /// Trajectory ([`Manoeuvre::lively`] from Python unless `trajectory` names another).
     #[serde(skip)]
     pub manoeuvre: Manoeuvre,
+    /// A named trajectory of accelerated flight in place of `manoeuvre`.
+    pub trajectory: Trajectory,
+    /// What the inclinometers sense: "gravity" (the seed's ideal sensor, the default) or
+    /// "specific_force" (a physical one: the tilt of the specific force through a lag).
+    pub inclinometer_model: InclinometerModel,
+    /// First-order lag of a specific-force inclinometer [s].
+    pub inclinometer_lag: f64,
     /// Length [s].
     pub duration: f64,
     /// Gyro rate [Hz].
@@ -60,6 +68,9 @@ impl SyntheticScenario {
         let d = std::f64::consts::PI / 180.0;
         Self {
             manoeuvre: Manoeuvre::lively(),
+            trajectory: Trajectory::Lively,
+            inclinometer_model: InclinometerModel::Gravity,
+            inclinometer_lag: 0.0,
             duration: 120.0,
             gyro_rate: 100.0,
             imu_jitter: 0.0,
@@ -114,6 +125,7 @@ impl SyntheticScenario {
             }
         }
         check_range("imu_jitter", self.imu_jitter, 0.0, 0.49)?;
+        check_range("inclinometer_lag", self.inclinometer_lag, 0.0, 10.0)?;
         if self.duration * self.gyro_rate > 1e9 {
             return Err(FieldError::new(
                 "duration",
@@ -177,7 +189,8 @@ pub fn synthetic_recording(scenario: &SyntheticScenario, seed: u64) -> Synthetic
     // Translational sensors draw from their own stream, so adding them (or changing their
     // rates) leaves the attitude sensors' noise of a seed unchanged.
     let mut translational = Noise::new(seed ^ 0x005E_ED0F_7A4A_5E45);
-    let m = &scenario.manoeuvre;
+    let named = Manoeuvre::of(scenario.trajectory);
+    let m = named.as_ref().unwrap_or(&scenario.manoeuvre);
     let mut gyro = Gyro {
         rate_noise_density: scenario.gyro_rate_noise_density,
         rate_random_walk_density: scenario.gyro_rate_random_walk_density,
@@ -220,8 +233,18 @@ pub fn synthetic_recording(scenario: &SyntheticScenario, seed: u64) -> Synthetic
         rec.gps_t.push(t);
         rec.gps.push((r + n).into());
     }
+    let mut sensed = PhysicalInclinometer::new(m, scenario.inclinometer_lag);
     for t in sample_times(scenario.inclinometer_rate, scenario.duration) {
-        let (roll, pitch, _) = m.quaternion(t).euler_angles();
+        let (roll, pitch) = match scenario.inclinometer_model {
+            InclinometerModel::Gravity => {
+                let (roll, pitch, _) = m.quaternion(t).euler_angles();
+                (roll, pitch)
+            }
+            InclinometerModel::SpecificForce => {
+                let [roll, pitch] = tilt_of(&sensed.at(t));
+                (roll, pitch)
+            }
+        };
         rec.inclinometer_t.push(t);
         rec.inclinometer.push([
             wrap_angle(roll + scenario.inclinometer_sigma * noise.normal()),
@@ -235,4 +258,41 @@ pub fn synthetic_recording(scenario: &SyntheticScenario, seed: u64) -> Synthetic
             .push(wrap_angle(yaw + scenario.compass_sigma * noise.normal()));
     }
     rec
+}
+
+/// A physical inclinometer on a manoeuvre: the body specific force through a first-order lag
+/// of time constant `lag`, integrated exactly (`e^{−Δt/τ}`) in steps of at most
+/// [`PhysicalInclinometer::STEP`] between readings.
+struct PhysicalInclinometer<'a> {
+    manoeuvre: &'a Manoeuvre,
+    lag: f64,
+    state: Option<(f64, Vector3<f64>)>,
+}
+
+impl<'a> PhysicalInclinometer<'a> {
+    const STEP: f64 = 1e-3;
+
+    fn new(manoeuvre: &'a Manoeuvre, lag: f64) -> Self {
+        Self {
+            manoeuvre,
+            lag,
+            state: None,
+        }
+    }
+
+    /// The sensed specific force at `t` (non-decreasing).
+    fn at(&mut self, t: f64) -> Vector3<f64> {
+        let f = |t| self.manoeuvre.specific_force(t);
+        if self.lag <= 0.0 {
+            return f(t);
+        }
+        let (mut tl, mut x) = self.state.unwrap_or((t, f(t)));
+        while tl < t {
+            let dt = (t - tl).min(Self::STEP);
+            tl += dt;
+            x += (f(tl) - x) * (1.0 - (-dt / self.lag).exp());
+        }
+        self.state = Some((t, x));
+        x
+    }
 }

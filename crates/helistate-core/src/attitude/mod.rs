@@ -45,6 +45,9 @@ pub struct AttitudeFilter<T: Real = f64> {
     last_gyro: Option<(f64, Vector3<T>)>,
     pending_tilt: Option<(f64, T, T)>,
     pending_yaw: Option<(f64, T)>,
+    /// Variance [rad²] beyond the inclinometers' own of the tilt an initialisation takes
+    /// (an uncompensated specific-force reading: [`Self::set_alignment_variance`]).
+    alignment_variance: f64,
     last_aiding_t: [f64; 2],
     /// Time of the first rejection of the current unbroken run of rejections, per sensor.
     rejected_since: [Option<f64>; 2],
@@ -86,6 +89,7 @@ impl<T: Real> AttitudeFilter<T> {
             last_gyro: None,
             pending_tilt: None,
             pending_yaw: None,
+            alignment_variance: 0.0,
             last_aiding_t: [f64::NEG_INFINITY; 2],
             rejected_since: [None; 2],
             awaiting_aiding: false,
@@ -316,6 +320,12 @@ impl<T: Real> AttitudeFilter<T> {
         }
     }
 
+    /// The variance [rad²] beyond the inclinometers' own that the tilt of the next
+    /// initialisation has (for a reading that may hold an unknown acceleration).
+    pub fn set_alignment_variance(&mut self, variance: f64) {
+        self.alignment_variance = variance;
+    }
+
     /// Inclinometer update with roll and pitch [rad] measured at `t` (stacked, 2 dof).
     pub fn update_inclinometers(&mut self, t: f64, roll: T, pitch: T) -> Result<UpdateReport> {
         self.aiding_time(Aiding::Inclinometer, "inclinometer.t", t)?;
@@ -469,7 +479,14 @@ impl<T: Real> AttitudeFilter<T> {
             .or(self.last_gyro)
             .map(|(_, w)| w - bias);
         let (t0, q0) = initial_attitude((t_tilt, roll, pitch), (t_yaw, yaw), held);
-        let mut p = initial_covariance(&self.config, &q0);
+        let aligned = AttitudeConfig {
+            inclinometer_sigma: libm::sqrt(
+                self.config.inclinometer_sigma * self.config.inclinometer_sigma
+                    + self.alignment_variance,
+            ),
+            ..self.config
+        };
+        let mut p = initial_covariance(&aligned, &q0);
         let outcome = match self.nominal.as_mut() {
             Some(n) => {
                 // Re-initialisation after an IMU gap: bias and its covariance carry on.

@@ -1325,10 +1325,13 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
         let unused = p.stream == Stream::Inclinometer
             && self.tilt.as_mut().is_some_and(|tilt| {
                 let r = c.attitude().map(|a| a.q.to_rotation_matrix().into_inner());
+                if r.is_none() {
+                    c.set_alignment_variance(tilt.alignment_variance());
+                }
                 let aided = r.is_some() && tilt.is_aided(p.t);
                 aided
                     || tilt
-                        .predict(p.t, &r.unwrap_or_else(Matrix3::identity))
+                        .predict_for(p.t, &r.unwrap_or_else(Matrix3::identity), r.is_none())
                         .is_none()
             });
         let report = match p.stream {
@@ -1388,10 +1391,15 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             .attitude
             .quaternion()
             .map_or_else(Matrix3::identity, |q| q.to_rotation_matrix().into_inner());
+        let aligning = !self.attitude.is_initialised() || self.attitude.is_awaiting_aiding();
         let Some(tilt) = self.tilt.as_mut() else {
             return Ok(UpdateReport::unprocessed(UpdateOutcome::NotUsed, 2));
         };
-        let prediction = tilt.predict(p.t, &r);
+        if aligning {
+            self.attitude
+                .set_alignment_variance(tilt.alignment_variance());
+        }
+        let prediction = tilt.predict_for(p.t, &r, aligning);
         if prediction.is_none_or(|pr| pr.acceleration.is_none()) {
             self.health.uncompensated_tilt += 1;
         }

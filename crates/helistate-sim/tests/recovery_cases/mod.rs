@@ -159,6 +159,7 @@ fn moving(duration: f64) -> SyntheticScenario {
         frequency: 0.38 / (std::f64::consts::TAU * std::f64::consts::FRAC_PI_2),
         phase: 0.0,
         offset: 0.2,
+        rate: 0.0,
     };
     SyntheticScenario {
         manoeuvre: m,

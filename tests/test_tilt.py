@@ -1,0 +1,97 @@
+"""Tilt in accelerated flight with a physical (specific-force) inclinometer: the seed's
+gravity model against the acceleration-compensated one (docs/EQUATIONS.md T1–T6).
+
+Bounds sit at about twice what was measured over the same seeds (benchmarks/
+tilt_manoeuvres.py prints the full table)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import helistate
+from helistate import rotations
+from helistate.estimate import STATUS_NOT_USED
+from helistate.sensorlog import SensorLog
+
+SEEDS = range(5)
+
+
+def tilt_rms_deg(trajectory: str, model: str, structure: str, seed: int) -> float:
+    rec = helistate.synthetic_recording(
+        seed, trajectory=trajectory, inclinometer_model="specific_force", duration=60.0
+    )
+    cfg = dataclasses.replace(
+        helistate.EstimatorConfig.paper(), inclinometer_model=model, structure=structure
+    )
+    est = helistate.estimate(rec.sensor_log(), cfg)
+    idx = est.first_index + np.arange(len(est.t))
+    d = rotations.wrap(est.euler - rotations.to_euler(rec.truth_quaternion[idx]))
+    return float(np.degrees(np.sqrt(np.mean(d[:, 0] ** 2 + d[:, 1] ** 2) / 2.0)))
+
+
+def test_a_physical_inclinometer_reads_level_in_a_coordinated_turn() -> None:
+    rec = helistate.synthetic_recording(
+        0, trajectory="turn_45", inclinometer_model="specific_force", duration=10.0
+    )
+    roll_true = rotations.to_euler(rec.truth_quaternion)[:, 0]
+    assert np.allclose(roll_true, np.radians(45.0), atol=1e-9)
+    # The specific force lies along body z: the reading is level, but for its noise.
+    sigma = helistate.EstimatorConfig.paper().inclinometer_sigma
+    assert np.max(np.abs(rec.inclinometer)) < 5.0 * sigma
+
+
+# Measured over seeds 0–4 (mean tilt RMS, deg): gravity model 6.0 / 3.8, compensated
+# cascade 0.51 / 0.53, coupled 0.41 / 0.40 (accelerate-decelerate / climb-out).
+@pytest.mark.parametrize(
+    ("trajectory", "structure", "bound"),
+    [
+        ("accelerate_decelerate", "cascade", 1.0),
+        ("accelerate_decelerate", "coupled", 0.8),
+        ("climb_out", "cascade", 1.05),
+        ("climb_out", "coupled", 0.8),
+    ],
+)
+def test_compensation_holds_the_tilt_where_the_gravity_model_loses_it(
+    trajectory: str, structure: str, bound: float
+) -> None:
+    compensated = np.mean([tilt_rms_deg(trajectory, "specific_force", structure, s) for s in SEEDS])
+    old_rule = np.mean([tilt_rms_deg(trajectory, "gravity", structure, s) for s in SEEDS])
+    print(f"{trajectory} {structure}: compensated {compensated:.3f}°, gravity {old_rule:.3f}°")
+    assert compensated <= bound
+    assert old_rule >= 5.0 * compensated
+
+
+def test_without_velocity_aiding_every_reading_is_flagged_uncompensated() -> None:
+    rec = helistate.synthetic_recording(
+        1, trajectory="turn_30", inclinometer_model="specific_force", duration=20.0
+    )
+    log = rec.sensor_log()
+    no_gps = SensorLog(
+        gyro=log.gyro, accel=log.accel, inclinometer=log.inclinometer, compass=log.compass
+    )
+    cfg = dataclasses.replace(
+        helistate.EstimatorConfig.paper(), inclinometer_model="specific_force"
+    )
+    est = helistate.estimate(no_gps, cfg)
+    assert est.health["uncompensated_tilt"] == len(rec.inclinometer_t)
+    # In a 30° turn |f| = g / cos 30° = 11.3 m/s², far past the rule's 0.5 m/s²: after the
+    # alignment no reading is used (an accelerating, pitched helicopter's |f| stays near g:
+    # the rule cannot see that acceleration at all, which is why compensation is needed).
+    assert np.all(est.inclinometer.status[1:] == STATUS_NOT_USED)
+
+
+def test_the_coupled_filter_takes_no_inclinometer_in_aided_flight() -> None:
+    rec = helistate.synthetic_recording(
+        2, trajectory="climb_out", inclinometer_model="specific_force", duration=30.0
+    )
+    cfg = dataclasses.replace(
+        helistate.EstimatorConfig.paper(), inclinometer_model="specific_force", structure="coupled"
+    )
+    est = helistate.estimate(rec.sensor_log(), cfg)
+    status = est.inclinometer.status
+    # Aligned from the first readings, then tilted by GPS alone.
+    late = rec.inclinometer_t > 1.0
+    assert np.all(status[late] == STATUS_NOT_USED)
