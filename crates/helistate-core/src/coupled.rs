@@ -83,6 +83,8 @@ pub struct CoupledFilter<T: Real = f64> {
     /// Variance [rad²] beyond the inclinometers' own of the tilt an initialisation takes
     /// ([`Self::set_alignment_variance`]).
     alignment_variance: f64,
+    /// The acceleration that tilt is compensated by ([`Self::set_alignment_acceleration`]).
+    alignment_acceleration: Option<Vector3<T>>,
     pending_yaw: Option<(f64, T)>,
     last_velocity: Option<(f64, Vector3<T>)>,
     last_aiding_t: [f64; 4],
@@ -133,6 +135,7 @@ impl<T: Real> CoupledFilter<T> {
             last_accel: None,
             pending_tilt: None,
             alignment_variance: 0.0,
+            alignment_acceleration: None,
             pending_yaw: None,
             last_velocity: None,
             last_aiding_t: [f64::NEG_INFINITY; 4],
@@ -379,6 +382,13 @@ impl<T: Real> CoupledFilter<T> {
         self.alignment_variance = variance;
     }
 
+    /// The kinematic acceleration (NED) the next initialisation compensates its tilt
+    /// reading by, as a specific-force reading at that heading ([`crate::tilt::aligned_tilt`]);
+    /// `None`: the reading is taken as the tilt.
+    pub fn set_alignment_acceleration(&mut self, a: Option<Vector3<T>>) {
+        self.alignment_acceleration = a;
+    }
+
     /// Inclinometer update with roll and pitch [rad] at `t` (2 dof).
     pub fn update_inclinometers(&mut self, t: f64, roll: T, pitch: T) -> Result<UpdateReport> {
         self.aiding_time(Aiding::Inclinometer, "inclinometer.t", t)?;
@@ -613,6 +623,10 @@ impl<T: Real> CoupledFilter<T> {
         let held = (self.attitude.and_then(|a| a.last_gyro()))
             .or(self.last_gyro)
             .map(|(_, w)| w - bias);
+        let [roll, pitch] = match self.alignment_acceleration {
+            Some(a) => crate::tilt::aligned_tilt([roll, pitch], yaw, &a),
+            None => [roll, pitch],
+        };
         let (t0, q0) = initial_attitude((t_tilt, roll, pitch), (t_yaw, yaw), held);
         let aligned = AttitudeConfig {
             inclinometer_sigma: libm::sqrt(

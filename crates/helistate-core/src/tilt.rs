@@ -183,6 +183,36 @@ pub fn compensated_tilt<T: Real>(reading: [T; 2], r: &Matrix3<T>, a: &Vector3<T>
     tilt_of(&(direction * magnitude - r.transpose() * a))
 }
 
+/// Where a velocity observation came from, worst first.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum VelocitySource {
+    /// Differences of raw GPS fixes (until the position filter gives velocities).
+    Fixes,
+    /// The position filter's velocity after an accepted fix.
+    Filter,
+    /// GPS velocity samples (independent of the attitude).
+    GpsVelocity,
+}
+
+/// Raw fixes closer together than this [s] are not differenced into a velocity: at the
+/// seed's 7 cm and 5 Hz, two fixes 0.2 s apart give a velocity of σ 0.5 m/s.
+pub const FIX_BASELINE: f64 = 0.4;
+
+/// The roll and pitch that a specific-force reading `[roll, pitch]` means at heading `yaw`
+/// with kinematic acceleration `a` (NED): the fixed point of [`compensated_tilt`], started
+/// from the reading itself (five iterations: from level to a 45° bank the error falls
+/// 45° → 10° → 0.7° → …, since the acceleration's body components change slowly with tilt).
+pub fn aligned_tilt<T: Real>(reading: [T; 2], yaw: T, a: &Vector3<T>) -> [T; 2] {
+    let mut tilt = reading;
+    for _ in 0..5 {
+        let r = crate::rotation::from_euler(tilt[0], tilt[1], yaw)
+            .to_rotation_matrix()
+            .into_inner();
+        tilt = compensated_tilt(reading, &r, a);
+    }
+    tilt
+}
+
 /// Time constant [s] of the low-passed accelerometer whose norm the uncompensated rule
 /// judges (the window of a pseudo-inclinometer, docs/DESIGN.md §5).
 pub const FORCE_GATE_TIME: f64 = 0.1;
@@ -195,8 +225,10 @@ pub struct TiltCompensation<T: Real = f64> {
     lag: f64,
     accel_gate: f64,
     acceleration: KinematicAcceleration<T>,
-    /// A GPS velocity stream has been seen: the position filter's velocity is then not used.
-    gps_velocity: bool,
+    /// The best source of velocity seen so far; observations of a worse one are ignored.
+    source: Option<VelocitySource>,
+    /// The last raw fix, while fixes are the source: time, NED position, variance per axis.
+    last_fix: Option<(f64, Vector3<T>, T)>,
     /// The lagged predicted force and the time of its last step.
     lagged: Option<(f64, Vector3<T>)>,
     /// The low-passed accelerometer and the time of its last sample.
@@ -221,22 +253,50 @@ impl<T: Real> TiltCompensation<T> {
             lag,
             accel_gate,
             acceleration: KinematicAcceleration::default(),
-            gps_velocity: false,
+            source: None,
+            last_fix: None,
             lagged: None,
             force: None,
             last_reading: None,
         }
     }
 
-    /// A velocity observation: a GPS velocity sample (`from_gps_velocity`) or the position
-    /// filter's velocity after an accepted fix, used only while no GPS velocity has come.
-    pub fn velocity(&mut self, t: f64, v: &Vector3<T>, variance: T, from_gps_velocity: bool) {
-        if from_gps_velocity && !self.gps_velocity {
-            self.gps_velocity = true;
-            self.acceleration.clear();
+    /// A velocity observation from `source`. A better source than the current one replaces it
+    /// (what came from the worse is forgotten); a worse one is ignored.
+    pub fn velocity(&mut self, t: f64, v: &Vector3<T>, variance: T, source: VelocitySource) {
+        match self.source {
+            Some(current) if source < current => return,
+            Some(current) if source == current => {}
+            _ => {
+                self.source = Some(source);
+                self.acceleration.clear();
+            }
         }
-        if from_gps_velocity == self.gps_velocity {
-            self.acceleration.observe(t, v, variance);
+        self.acceleration.observe(t, v, variance);
+    }
+
+    /// A GPS fix `p` (NED) at `t` with variance `variance` per axis. Until the position filter
+    /// gives velocities, fixes at least [`FIX_BASELINE`] apart give velocities by their
+    /// difference, so that a vehicle already manoeuvring can be aligned with a compensated
+    /// tilt.
+    pub fn fix(&mut self, t: f64, p: &Vector3<T>, variance: T) {
+        if self.source.is_some_and(|s| s > VelocitySource::Fixes) {
+            return;
+        }
+        match self.last_fix {
+            Some((t0, p0, var0)) if t - t0 >= FIX_BASELINE => {
+                let dt = T::of(t - t0);
+                let v = (p - p0) / dt;
+                self.velocity(
+                    0.5 * (t + t0),
+                    &v,
+                    (variance + var0) / (dt * dt),
+                    VelocitySource::Fixes,
+                );
+                self.last_fix = Some((t, *p, variance));
+            }
+            Some(_) => {}
+            None => self.last_fix = Some((t, *p, variance)),
         }
     }
 
@@ -305,6 +365,23 @@ impl<T: Real> TiltCompensation<T> {
         });
         let sigma = bound.max(self.accel_gate / g);
         sigma * sigma
+    }
+
+    /// How the next reading aligns a filter that waits for its first tilt: with the
+    /// kinematic acceleration to compensate it by and its tilt variance
+    /// (`σ_a² / ‖a − g‖²`), or uncompensated with [`Self::alignment_variance`] if the
+    /// accelerometer's norm is within the rule's gate of g; `None`: not yet (a vehicle that
+    /// is manoeuvring waits for velocity aiding).
+    pub fn alignment(&self, t: f64) -> Option<(Option<Vector3<T>>, f64)> {
+        if let Some((a, var)) = self.acceleration.at(t) {
+            let n = (a - crate::paper::gravity_ned::<T>()).norm().to_f64();
+            return Some((Some(a), var.to_f64() / (n * n).max(1e-6)));
+        }
+        let g = crate::paper::STANDARD_GRAVITY;
+        let near_g = self
+            .force
+            .is_none_or(|(_, f)| (f.norm().to_f64() - g).abs() <= self.accel_gate);
+        near_g.then(|| (None, self.alignment_variance()))
     }
 
     /// [`Self::predict`]; `aligning` (the filter waits for its first tilt) lets an

@@ -48,6 +48,8 @@ pub struct AttitudeFilter<T: Real = f64> {
     /// Variance [rad²] beyond the inclinometers' own of the tilt an initialisation takes
     /// (an uncompensated specific-force reading: [`Self::set_alignment_variance`]).
     alignment_variance: f64,
+    /// The acceleration that tilt is compensated by ([`Self::set_alignment_acceleration`]).
+    alignment_acceleration: Option<Vector3<T>>,
     last_aiding_t: [f64; 2],
     /// Time of the first rejection of the current unbroken run of rejections, per sensor.
     rejected_since: [Option<f64>; 2],
@@ -90,6 +92,7 @@ impl<T: Real> AttitudeFilter<T> {
             pending_tilt: None,
             pending_yaw: None,
             alignment_variance: 0.0,
+            alignment_acceleration: None,
             last_aiding_t: [f64::NEG_INFINITY; 2],
             rejected_since: [None; 2],
             awaiting_aiding: false,
@@ -326,6 +329,13 @@ impl<T: Real> AttitudeFilter<T> {
         self.alignment_variance = variance;
     }
 
+    /// The kinematic acceleration (NED) the next initialisation compensates its tilt
+    /// reading by, as a specific-force reading at that heading ([`crate::tilt::aligned_tilt`]);
+    /// `None`: the reading is taken as the tilt.
+    pub fn set_alignment_acceleration(&mut self, a: Option<Vector3<T>>) {
+        self.alignment_acceleration = a;
+    }
+
     /// Inclinometer update with roll and pitch [rad] measured at `t` (stacked, 2 dof).
     pub fn update_inclinometers(&mut self, t: f64, roll: T, pitch: T) -> Result<UpdateReport> {
         self.aiding_time(Aiding::Inclinometer, "inclinometer.t", t)?;
@@ -478,6 +488,10 @@ impl<T: Real> AttitudeFilter<T> {
             .and_then(|n| n.last_gyro())
             .or(self.last_gyro)
             .map(|(_, w)| w - bias);
+        let [roll, pitch] = match self.alignment_acceleration {
+            Some(a) => crate::tilt::aligned_tilt([roll, pitch], yaw, &a),
+            None => [roll, pitch],
+        };
         let (t0, q0) = initial_attitude((t_tilt, roll, pitch), (t_yaw, yaw), held);
         let aligned = AttitudeConfig {
             inclinometer_sigma: libm::sqrt(

@@ -28,7 +28,7 @@ use crate::error::{
 use crate::kalman::{ResetKind, SensorCounters, UpdateOutcome, UpdateReport};
 use crate::position::{NominalPosition, PositionConfig, PositionFilter};
 use crate::scalar::Real;
-use crate::tilt::{InclinometerModel, TiltCompensation};
+use crate::tilt::{InclinometerModel, TiltCompensation, VelocitySource};
 use buffer::{Ordered, Ring, SortedQueue};
 use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3};
 pub use output::Output;
@@ -1217,6 +1217,15 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             self.refuse(p, UpdateOutcome::NotInitialised);
             return Ok(());
         }
+        if p.stream == Stream::Gps
+            && let Some(tilt) = self.tilt.as_mut()
+        {
+            let c = self.position.config();
+            let variance =
+                (c.gps_sigma * c.gps_sigma).max(c.gps_vertical_sigma * c.gps_vertical_sigma);
+            let fix = Vector3::new(p.value[0], p.value[1], p.value[2]);
+            tilt.fix(p.t, &fix, T::of(variance));
+        }
         if coupled!(self).is_some() {
             return self.fuse_coupled(p);
         }
@@ -1325,14 +1334,17 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
         let unused = p.stream == Stream::Inclinometer
             && self.tilt.as_mut().is_some_and(|tilt| {
                 let r = c.attitude().map(|a| a.q.to_rotation_matrix().into_inner());
-                if r.is_none() {
-                    c.set_alignment_variance(tilt.alignment_variance());
+                match r {
+                    None => match tilt.alignment(p.t) {
+                        Some((a, variance)) => {
+                            c.set_alignment_variance(variance);
+                            c.set_alignment_acceleration(a);
+                            false
+                        }
+                        None => true,
+                    },
+                    Some(r) => tilt.is_aided(p.t) || tilt.predict_for(p.t, &r, false).is_none(),
                 }
-                let aided = r.is_some() && tilt.is_aided(p.t);
-                aided
-                    || tilt
-                        .predict_for(p.t, &r.unwrap_or_else(Matrix3::identity), r.is_none())
-                        .is_none()
             });
         let report = match p.stream {
             Stream::Inclinometer if unused => {
@@ -1395,11 +1407,17 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
         let Some(tilt) = self.tilt.as_mut() else {
             return Ok(UpdateReport::unprocessed(UpdateOutcome::NotUsed, 2));
         };
-        if aligning {
-            self.attitude
-                .set_alignment_variance(tilt.alignment_variance());
-        }
-        let prediction = tilt.predict_for(p.t, &r, aligning);
+        let prediction = if aligning {
+            // A vehicle already manoeuvring aligns once velocity aiding can compensate it.
+            let alignment = tilt.alignment(p.t);
+            if let Some((a, variance)) = alignment {
+                self.attitude.set_alignment_variance(variance);
+                self.attitude.set_alignment_acceleration(a);
+            }
+            alignment.and_then(|_| tilt.predict_for(p.t, &r, true))
+        } else {
+            tilt.predict_for(p.t, &r, false)
+        };
         if prediction.is_none_or(|pr| pr.acceleration.is_none()) {
             self.health.uncompensated_tilt += 1;
         }
@@ -1427,10 +1445,10 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
         match (p.stream, velocity) {
             (Stream::GpsVelocity, _) => {
                 let v = Vector3::new(p.value[0], p.value[1], p.value[2]);
-                tilt.velocity(p.t, &v, T::of(sigma * sigma), true);
+                tilt.velocity(p.t, &v, T::of(sigma * sigma), VelocitySource::GpsVelocity);
             }
             (Stream::Gps, Some((v, cov))) => {
-                tilt.velocity(p.t, &v, cov.trace() / T::of(3.0), false);
+                tilt.velocity(p.t, &v, cov.trace() / T::of(3.0), VelocitySource::Filter);
             }
             _ => {}
         }
