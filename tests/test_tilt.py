@@ -19,7 +19,10 @@ from helistate.sensorlog import SensorLog
 SEEDS = range(5)
 
 
-def tilt_rms_deg(trajectory: str, model: str, structure: str, seed: int) -> float:
+def tilt_rms_deg(
+    trajectory: str, model: str, structure: str, seed: int, after: float = 0.0
+) -> float:
+    """Tilt RMS error [deg] against the truth, over the samples after ``after`` [s]."""
     rec = helistate.synthetic_recording(
         seed, trajectory=trajectory, inclinometer_model="specific_force", duration=60.0
     )
@@ -28,7 +31,7 @@ def tilt_rms_deg(trajectory: str, model: str, structure: str, seed: int) -> floa
     )
     est = helistate.estimate(rec.sensor_log(), cfg)
     idx = est.first_index + np.arange(len(est.t))
-    d = rotations.wrap(est.euler - rotations.to_euler(rec.truth_quaternion[idx]))
+    d = rotations.wrap(est.euler - rotations.to_euler(rec.truth_quaternion[idx]))[est.t > after]
     return float(np.degrees(np.sqrt(np.mean(d[:, 0] ** 2 + d[:, 1] ** 2) / 2.0)))
 
 
@@ -43,22 +46,27 @@ def test_a_physical_inclinometer_reads_level_in_a_coordinated_turn() -> None:
     assert np.max(np.abs(rec.inclinometer)) < 5.0 * sigma
 
 
-# Measured over seeds 0–4 (mean tilt RMS, deg): gravity model 6.0 / 3.8, compensated
-# cascade 0.51 / 0.53, coupled 0.41 / 0.40 (accelerate-decelerate / climb-out).
+# Measured over seeds 0–4 (mean tilt RMS, deg; the turn after its first 10 s, the others
+# over the whole run): gravity model 6.0 / 3.8 / 21.2, compensated cascade 0.37 / 0.36 /
+# 0.40, coupled 0.42 / 0.41 / 0.22 (accelerate-decelerate / climb-out / 30° turn).
 @pytest.mark.parametrize(
-    ("trajectory", "structure", "bound"),
+    ("trajectory", "structure", "after", "bound"),
     [
-        ("accelerate_decelerate", "cascade", 1.0),
-        ("accelerate_decelerate", "coupled", 0.8),
-        ("climb_out", "cascade", 1.05),
-        ("climb_out", "coupled", 0.8),
+        ("accelerate_decelerate", "cascade", 0.0, 0.7),
+        ("accelerate_decelerate", "coupled", 0.0, 0.8),
+        ("climb_out", "cascade", 0.0, 0.7),
+        ("climb_out", "coupled", 0.0, 0.8),
+        ("turn_30", "cascade", 10.0, 0.8),
+        ("turn_30", "coupled", 10.0, 0.45),
     ],
 )
 def test_compensation_holds_the_tilt_where_the_gravity_model_loses_it(
-    trajectory: str, structure: str, bound: float
+    trajectory: str, structure: str, after: float, bound: float
 ) -> None:
-    compensated = np.mean([tilt_rms_deg(trajectory, "specific_force", structure, s) for s in SEEDS])
-    old_rule = np.mean([tilt_rms_deg(trajectory, "gravity", structure, s) for s in SEEDS])
+    def mean(model: str) -> float:
+        return float(np.mean([tilt_rms_deg(trajectory, model, structure, s, after) for s in SEEDS]))
+
+    compensated, old_rule = mean("specific_force"), mean("gravity")
     print(f"{trajectory} {structure}: compensated {compensated:.3f}°, gravity {old_rule:.3f}°")
     assert compensated <= bound
     assert old_rule >= 5.0 * compensated

@@ -35,8 +35,10 @@ pub enum InclinometerModel {
 pub const MAX_ACCELERATION_AGE: f64 = 1.0;
 
 /// Velocity observations closer together than this [s] are not differenced: the later one
-/// waits for a longer baseline (two GPS streams, or a fix and a velocity, at the same time).
-pub const MIN_VELOCITY_BASELINE: f64 = 0.05;
+/// waits for a longer baseline. On the synthetic manoeuvres (benchmarks/tilt_manoeuvres.py,
+/// GPS position at 5 Hz) the cascade's tilt error after alignment was 0.2–0.4° at 0.35 s,
+/// 0.3–0.6° at 0.2 s (noise) and 0.2–2° at 0.75 s (lag).
+pub const MIN_VELOCITY_BASELINE: f64 = 0.35;
 
 /// The vehicle's kinematic acceleration from a sequence of velocity observations (GPS
 /// velocity, or the position filter's velocity after each accepted fix): the backward
@@ -490,21 +492,21 @@ mod tests {
         let mut k = KinematicAcceleration::<f64>::default();
         assert!(k.at(0.0).is_none());
         k.observe(0.0, &Vector3::new(0.0, 0.0, 0.0), 0.01);
-        k.observe(0.01, &Vector3::new(9.0, 0.0, 0.0), 0.01);
+        k.observe(0.1, &Vector3::new(9.0, 0.0, 0.0), 0.01);
         assert!(
             k.at(0.0).is_none(),
             "a baseline under the minimum is not differenced"
         );
-        k.observe(0.2, &Vector3::new(0.4, 0.0, 0.0), 0.01);
-        let (a, var) = k.at(0.1).unwrap();
-        assert!((a.x - 2.0).abs() < 1e-12 && (var - 0.02 / 0.04).abs() < 1e-12);
-        k.observe(0.4, &Vector3::new(1.2, 0.0, 0.0), 0.01);
-        let (a, var0) = k.at(0.3).unwrap();
+        k.observe(0.4, &Vector3::new(0.8, 0.0, 0.0), 0.01);
+        let (a, var) = k.at(0.2).unwrap();
+        assert!((a.x - 2.0).abs() < 1e-12 && (var - 0.02 / 0.16).abs() < 1e-12);
+        k.observe(0.8, &Vector3::new(2.4, 0.0, 0.0), 0.01);
+        let (a, var0) = k.at(0.6).unwrap();
         assert!((a.x - 4.0).abs() < 1e-12);
-        // Jerk 10 m/s³: carried 0.2 s on, with the jerk's variance (0.5 + 0.5) / 0.2² per s².
-        let (a, var1) = k.at(0.5).unwrap();
+        // Jerk 5 m/s³: carried 0.4 s on, with the jerk's variance 0.25 / 0.4² per s².
+        let (a, var1) = k.at(1.0).unwrap();
         assert!((a.x - 6.0).abs() < 1e-9, "{a}");
-        assert!((var1 - var0 - 25.0 * 0.04).abs() < 1e-9);
-        assert!(k.at(0.3 + MAX_ACCELERATION_AGE + 0.01).is_none());
+        assert!((var1 - var0 - 0.25 / 0.16 * 0.16).abs() < 1e-9);
+        assert!(k.at(0.6 + MAX_ACCELERATION_AGE + 0.01).is_none());
     }
 }
