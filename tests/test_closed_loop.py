@@ -3,6 +3,7 @@ on the A109 and unchanged on the X-Cell, reproducibility, faults, and bad scenar
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 import math
@@ -285,7 +286,7 @@ def test_vehicle_parameter_file_beside_the_scenario(tmp_path: Path) -> None:
     sc = Scenario.from_toml(tmp_path / "s.toml")
     assert Path(sc.vehicle) == tmp_path / "heli.toml"
     r = helistate.simulate(sc, "filter", 0)
-    same = helistate.simulate(Scenario.paper("xcell").replace(duration=2.0), "filter", 0)
+    same = helistate.simulate(Scenario(vehicle="xcell", duration=2.0), "filter", 0)
     assert np.array_equal(r.truth.position, same.truth.position)
     (tmp_path / "bad.toml").write_text(params.replace("mass = 8.2", "mass = -8.2"))
     (tmp_path / "s2.toml").write_text('vehicle = "bad.toml"\n')
@@ -386,7 +387,7 @@ def test_scenario_classes_are_the_native_schema(vehicle: str) -> None:
     # defaults, at every level.
     from helistate import _native
 
-    native = _native.scenario_defaults(vehicle)
+    native = _native.paper_scenario(vehicle)
     ours = Scenario.paper(vehicle).to_dict()
 
     def keys(d: object) -> object:
@@ -396,7 +397,15 @@ def test_scenario_classes_are_the_native_schema(vehicle: str) -> None:
     assert _as_lists(ours) == _as_lists(native)
     assert list(ours) == list(native)
     if vehicle == "a109":
-        assert _as_lists(Scenario().to_dict()) == _as_lists(native)
+        defaults = _as_lists(_native.scenario_defaults(vehicle))
+        assert _as_lists(Scenario().to_dict()) == defaults
+        # The defaults are the paper's but for physical inclinometers, which the estimator
+        # is told of; the paper's own experiment keeps the ideal ones.
+        expected = copy.deepcopy(_as_lists(native))
+        expected["sensors"]["inclinometer"].update(model="specific_force", lag=0.05)
+        expected["estimator"].update(inclinometer_model="specific_force", inclinometer_lag=0.05)
+        assert defaults == expected
+        assert native["sensors"]["inclinometer"]["model"] == "gravity"
 
 
 def test_sim_result_reports_the_fusion_horizon_and_resets() -> None:
@@ -411,7 +420,13 @@ def test_sim_result_reports_the_fusion_horizon_and_resets() -> None:
     assert r.fusion_error.shape == (len(r.t), 2)
     assert np.nanmax(r.fusion_error[:, 1]) < 1.0
     assert len(r.resets) == 0 and r.counters["gps"]["accepted"] >= 18
-    assert r.health == {"forced_releases": 0, "events_lost": 0, "resets": 0, "imu_gaps": 0}
+    assert r.health == {
+        "forced_releases": 0,
+        "events_lost": 0,
+        "resets": 0,
+        "imu_gaps": 0,
+        "uncompensated_tilt": 0,
+    }
 
 
 def test_figures_say_the_covariance_is_the_fusion_horizons() -> None:

@@ -108,7 +108,7 @@ def _paper_into(args: argparse.Namespace, out: Path) -> list[Path]:
         out / "fig3_position_velocity.png",
         out / "fig4_closed_loop.png",
     ]
-    from helistate.report import filter_events
+    from helistate.report import filter_events, inclinometer_note
 
     filt = x.runs["filter"]
     view = estimation_view(filt)
@@ -133,11 +133,16 @@ def _paper_into(args: argparse.Namespace, out: Path) -> list[Path]:
         list(zip(figures, captions, strict=True)),
         f"helistate paper --out {args.out} --scenario {{scenario}} --seed {args.seed}",
         [
+            inclinometer_note(
+                sc.sensors.inclinometer.model,
+                sc.sensors.inclinometer.lag,
+                sc.estimator.inclinometer_model,
+            ),
             filter_events(
                 [{"t": float(t), "kind": k} for t, k in zip(*_resets(filt), strict=True)],
                 filt.counters,
                 filt.health,
-            )
+            ),
         ],
         shown=args.out,
     )

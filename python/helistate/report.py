@@ -161,6 +161,31 @@ def preformatted(text: str) -> str:
     return f"<pre>{html.escape(text)}</pre>"
 
 
+def inclinometer_note(model: str, lag: float, estimator_model: str) -> str:
+    """What the run's inclinometers sense and what the estimator took them for, as a section."""
+    if model == "gravity":
+        sensed = (
+            "the paper's ideal inclinometers: they read roll and pitch themselves, even in "
+            "accelerated flight. Physical ones (a pendulum, a fluid level, an accelerometer) "
+            "sense the specific force; every scenario but this experiment simulates those."
+        )
+    else:
+        sensed = (
+            f"physical inclinometers: they sense the tilt of the specific force through a "
+            f"{lag:g} s lag, so in a turn or a climb-out they do not read the attitude."
+        )
+    taken = {
+        "gravity": "as the attitude's roll and pitch (the paper's model)",
+        "specific_force": "as specific force, compensated with the kinematic acceleration "
+        "from velocity aiding",
+    }[estimator_model]
+    return section(
+        "Inclinometers",
+        f"<p>This run simulates {html.escape(sensed)} The estimator takes their readings "
+        f"{html.escape(taken)}.</p>",
+    )
+
+
 def warnings_html(warnings: Sequence[str]) -> str:
     """The warnings of a run, highlighted; empty when there are none."""
     if not warnings:

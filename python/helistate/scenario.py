@@ -57,14 +57,16 @@ import os
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from helistate import _native
 from helistate._io import atomic_text, read_config_text
 from helistate.config import EstimatorConfig
 
-#: The paper's scenario on the A109, from the native simulator: the source of every default.
+#: The default scenario on the A109 (the paper's, with physical inclinometers), from the native
+#: simulator: the source of every default.
 _PAPER: dict[str, Any] = _native.scenario_defaults("a109")
+_INCLINOMETER: dict[str, Any] = _PAPER["sensors"]["inclinometer"]
 _SENSORS: dict[str, Any] = _PAPER["sensors"]
 _IMU, _COMPASS, _GPS = _SENSORS["imu"], _SENSORS["compass"], _SENSORS["gps"]
 _FAULTS, _COMMAND, _CONTROLLER = _GPS["faults"], _PAPER["command"], _PAPER["controller"]
@@ -128,13 +130,17 @@ class ImuSpec:
 class AidingSpec:
     """The compass or the two inclinometers: rate [Hz], noise and bias [rad], unmodelled
     latency [s] (each sample reads the truth this long before its time stamp; a whole number
-    of IMU periods), faults."""
+    of IMU periods), faults. Inclinometers only: ``model``, what they sense ("gravity", the
+    paper's ideal sensor; "specific_force", a physical one that reads the tilt of the specific
+    force, level in a coordinated turn) and ``lag``, its first-order lag [s]."""
 
     rate: float = _COMPASS["rate"]
     sigma: float = _COMPASS["sigma"]
     bias: float = _COMPASS["bias"]
     latency: float = _COMPASS["latency"]
     faults: Faults = Faults()
+    model: Literal["gravity", "specific_force"] = _COMPASS["model"]
+    lag: float = _COMPASS["lag"]
 
 
 @dataclass(frozen=True)
@@ -153,11 +159,13 @@ class GpsSpec:
 @dataclass(frozen=True)
 class SensorSuite:
     """The simulated sensors. The defaults are the paper's values, with a gyro bias of
-    [0.5, −0.3, 0.2] °/s inside the filter's ±1 °/s prior."""
+    [0.5, −0.3, 0.2] °/s inside the filter's ±1 °/s prior, and physical inclinometers (the
+    tilt of the specific force through a 0.05 s lag; :meth:`Scenario.paper` has the paper's
+    ideal ones)."""
 
     imu: ImuSpec = ImuSpec()
     compass: AidingSpec = AidingSpec()
-    inclinometer: AidingSpec = AidingSpec()
+    inclinometer: AidingSpec = AidingSpec(model=_INCLINOMETER["model"], lag=_INCLINOMETER["lag"])
     gps: GpsSpec = GpsSpec()
 
 
@@ -200,7 +208,9 @@ class ControllerSpec:
 
 @dataclass(frozen=True)
 class Scenario:
-    """A closed-loop experiment. ``Scenario.paper()`` is the paper's."""
+    """A closed-loop experiment. ``Scenario.paper()`` is the paper's; the defaults are its
+    values with physical inclinometers, which sense the specific force (a scenario file keeps
+    them for every key it does not give)."""
 
     vehicle: str = _PAPER["vehicle"]
     duration: float = _PAPER["duration"]
@@ -209,7 +219,9 @@ class Scenario:
     controller: ControllerSpec = ControllerSpec()
     command: Command = Command()
     sensors: SensorSuite = SensorSuite()
-    estimator: EstimatorConfig = field(default_factory=EstimatorConfig.paper)
+    estimator: EstimatorConfig = field(
+        default_factory=lambda: EstimatorConfig.from_dict(_PAPER["estimator"])
+    )
 
     def __post_init__(self) -> None:
         _native.validate_scenario(self.to_dict())
@@ -219,8 +231,9 @@ class Scenario:
         """The paper's experiment: commands θ = 20°, φ = −30°, ψ = 0, h = 0 (rate-limited at
         10 °/s from t = 1 s), the paper's sensor values (IMU 100 Hz, compass and inclinometers
         10 Hz, GPS 5 Hz), SDRE at 50 Hz. 15 s on the A109 (10 s on the X-Cell) keeps the
-        advance ratio below 0.25, inside the rotor model's validity."""
-        return _build(cls, _native.scenario_defaults(vehicle))
+        advance ratio below 0.25, inside the rotor model's validity. Its inclinometers are the
+        paper's ideal ones (roll and pitch themselves), unlike every other scenario's."""
+        return _build(cls, _native.paper_scenario(vehicle))
 
     def replace(self, **changes: Any) -> Scenario:
         """A copy with ``changes`` (validated)."""

@@ -34,9 +34,17 @@ pub fn validate_scenario(scenario_dict: &Bound<'_, PyDict>) -> PyResult<()> {
     scenario(scenario_dict).map(|_| ())
 }
 
-/// The paper's scenario on `vehicle` as a dict (the defaults of `helistate.Scenario`).
+/// The default scenario on `vehicle` as a dict (the defaults of `helistate.Scenario`: the
+/// paper's with physical inclinometers).
 #[pyfunction]
 pub fn scenario_defaults<'py>(py: Python<'py>, vehicle: &str) -> PyResult<Bound<'py, PyAny>> {
+    to_py(py, &ScenarioFile::new(vehicle))
+}
+
+/// The paper's own experiment on `vehicle` as a dict (`helistate.Scenario.paper`: the
+/// seed's ideal inclinometers).
+#[pyfunction]
+pub fn paper_scenario<'py>(py: Python<'py>, vehicle: &str) -> PyResult<Bound<'py, PyAny>> {
     to_py(py, &ScenarioFile::paper(vehicle))
 }
 
@@ -47,7 +55,7 @@ pub fn estimator_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
 }
 
 /// A complete, validated scenario dict from a partial one (keys not given keep the paper's
-/// values for the document's vehicle).
+/// values of `scenario_defaults` for the document's vehicle).
 #[pyfunction]
 pub fn complete_scenario<'py>(
     py: Python<'py>,

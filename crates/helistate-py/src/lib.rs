@@ -131,6 +131,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("STANDARD_GRAVITY", helistate_core::paper::STANDARD_GRAVITY)?;
     m.add_function(wrap_pyfunction!(validate_config, m)?)?;
     m.add_function(wrap_pyfunction!(closed_loop::scenario_defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(closed_loop::paper_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(closed_loop::estimator_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(closed_loop::complete_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(closed_loop::scenario_from_toml, m)?)?;

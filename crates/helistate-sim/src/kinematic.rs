@@ -50,7 +50,10 @@ pub enum Trajectory {
     Turn45,
     /// 0 → 40 kt → 0 in forward flight, every 40 s.
     AccelerateDecelerate,
-    /// 1.5 g pull-ups every 10 s at 20 m/s.
+    /// Pull-up load factors at 20 m/s: height bobbing 12.4 m every 10 s, 1.5 g at each
+    /// bottom, pitch along the flight path. The acceleration is vertical, so the specific
+    /// force stays vertical and even the gravity model reads the attitude: the case where
+    /// compensation must cost no accuracy.
     PullUp,
     /// A climb out of hover: 5 m/s up, 10 m/s forward.
     ClimbOut,

@@ -283,6 +283,7 @@ fn run<const N: usize, T: Real>(
             let gravity_body = s.attitude.inverse()
                 * Vector3::new(0.0, 0.0, sc.vehicle.body.mass * crate::heli::model::G);
             let specific_force = (loads.force - gravity_body) / sc.vehicle.body.mass;
+            sensors.sense_specific_force(&sc.sensors.inclinometer, t, &specific_force);
             let (w, f, clipped) = sensors.imu(&sc.sensors, t, &s.rates, &specific_force);
             nav.gyro(t, &array3(&w.into())).map_err(nav_err(t))?;
             // The IMU reports which axes clipped, as real ones do (PX4 logs it per axis).
@@ -303,7 +304,8 @@ fn run<const N: usize, T: Real>(
         if k % incl_n == 0
             && let Some(m) = {
                 let p = past(incl_lag).euler;
-                sensors.inclinometers(&sc.sensors.inclinometer, t, p[0], p[1])
+                let [roll, pitch] = sensors.sensed_tilt().unwrap_or([p[0], p[1]]);
+                sensors.inclinometers(&sc.sensors.inclinometer, t, roll, pitch)
             }
         {
             nav.inclinometers(t, T::of(m[0]), T::of(m[1]))

@@ -6,6 +6,7 @@ use crate::error::{FieldError, check_range, steps_per};
 use crate::heli::HelicopterParams;
 use crate::sdre::SdreSpec;
 use helistate_core::navigator::NavigatorConfig;
+use helistate_core::tilt::InclinometerModel;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -139,6 +140,11 @@ impl CommandFile {
     }
 }
 
+/// The first-order lag [s] of the default scenarios' inclinometers ([`ScenarioFile::new`]):
+/// a MEMS inclinometer's output filter, e.g. the 10 Hz setting of Murata's SCL3300
+/// (τ = 1/(2π·10 Hz) ≈ 0.016 s) to a damped pendulum's tenths of a second; 0.05 s between.
+pub const PHYSICAL_INCLINOMETER_LAG: f64 = 0.05;
+
 /// Built-in vehicles, by the names scenario files use.
 pub const BUILTIN_VEHICLES: [&str; 2] = ["a109", "xcell"];
 
@@ -183,7 +189,21 @@ impl ScenarioFile {
         }
     }
 
-    /// A complete document from a partial one: keys not given keep [`Self::paper`]'s values for
+    /// The default experiment on `vehicle`: [`Self::paper`]'s with physical inclinometers,
+    /// which sense the specific force through a [`PHYSICAL_INCLINOMETER_LAG`] lag (in a
+    /// banked turn or a climb-out they do not read the attitude), and an estimator that
+    /// knows it (`inclinometer_model = "specific_force"`). Only the paper's own experiment
+    /// keeps the seed's ideal sensor.
+    pub fn new(vehicle: &str) -> Self {
+        let mut s = Self::paper(vehicle);
+        s.sensors.inclinometer.model = InclinometerModel::SpecificForce;
+        s.sensors.inclinometer.lag = PHYSICAL_INCLINOMETER_LAG;
+        s.estimator.attitude.inclinometer_model = InclinometerModel::SpecificForce;
+        s.estimator.attitude.inclinometer_lag = PHYSICAL_INCLINOMETER_LAG;
+        s
+    }
+
+    /// A complete document from a partial one: keys not given keep [`Self::new`]'s values for
     /// the document's vehicle; unknown keys and wrong types are errors naming the key.
     pub fn from_partial(doc: toml::Table) -> Result<Self, FieldError> {
         let vehicle = match doc.get("vehicle") {
@@ -196,7 +216,7 @@ impl ScenarioFile {
                 ));
             }
         };
-        let base = toml::Table::try_from(Self::paper(&vehicle))
+        let base = toml::Table::try_from(Self::new(&vehicle))
             .map_err(|e| FieldError::new("scenario", format!("internal: {e}")))?;
         let mut merged = base;
         merge(&mut merged, doc);

@@ -9,6 +9,7 @@ use crate::sensors::{Gyro, Noise};
 use crate::vibration::{Rotors, Vibration, VibrationSpec, clip};
 use helistate_core::paper;
 use helistate_core::rotation::wrap_angle;
+use helistate_core::tilt::{InclinometerModel, tilt_of};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -117,6 +118,12 @@ pub struct AidingSpec {
     pub latency: f64,
     /// Dropouts and outliers.
     pub faults: Faults,
+    /// Inclinometers only: what they sense, "gravity" (the seed's ideal sensor: roll and
+    /// pitch themselves) or "specific_force" (a pendulum, fluid or MEMS sensor: the tilt of
+    /// the specific force through a first-order lag).
+    pub model: InclinometerModel,
+    /// Inclinometers only: that lag's time constant [s] (specific force).
+    pub lag: f64,
 }
 
 /// GPS position.
@@ -208,6 +215,8 @@ impl SensorSuite {
             bias: 0.0,
             latency: 0.0,
             faults: Faults::default(),
+            model: InclinometerModel::Gravity,
+            lag: 0.0,
         };
         Self {
             imu: ImuSpec {
@@ -313,6 +322,19 @@ impl SensorSuite {
                 ));
             }
             check_range(&format!("{f}.sigma"), a.sigma, 0.0, 1.0)?;
+            check_range(&format!("{f}.lag"), a.lag, 0.0, 10.0)?;
+            if name == "compass" && (a.model != InclinometerModel::Gravity || a.lag != 0.0) {
+                return Err(FieldError::new(
+                    format!("{f}.model"),
+                    "only the inclinometers sense specific force (allowed: \"gravity\", lag 0)",
+                ));
+            }
+            if a.model == InclinometerModel::SpecificForce && a.latency != 0.0 {
+                return Err(FieldError::new(
+                    format!("{f}.latency"),
+                    "a specific-force inclinometer's delay is its lag (allowed: 0)",
+                ));
+            }
             check_range(&format!("{f}.bias"), a.bias, -0.5, 0.5)?;
             latency_steps(&format!("{f}.latency"), a.latency, self.imu.rate)?;
             a.faults.validate(&format!("{f}.faults"))?;
@@ -362,6 +384,8 @@ pub struct SensorState {
     gps_noise: Noise,
     vibration: Option<Vibration>,
     last_imu: Option<f64>,
+    /// A specific-force inclinometer's lagged force and the time of its last step.
+    sensed_force: Option<(f64, Vector3<f64>)>,
 }
 
 /// Which IMU axes clipped in one sample: bits 0–2 accelerometer x, y, z; 3–5 gyro x, y, z.
@@ -389,6 +413,7 @@ impl SensorState {
                 .is_active()
                 .then(|| Vibration::new(&suite.imu.vibration, rotors, dynamics_rate, stream(6))),
             last_imu: None,
+            sensed_force: None,
         }
     }
 
@@ -431,6 +456,26 @@ impl SensorState {
         let n = self.compass_noise.normal() * spec.sigma
             + spec.faults.outlier(&mut self.compass_noise, spec.sigma);
         (!spec.faults.dropped(t)).then(|| wrap_angle(yaw + spec.bias + n))
+    }
+
+    /// The true specific force (body) at `t`, for a specific-force inclinometer: one step of
+    /// its first-order lag, integrated exactly (`e^{−Δt/τ}`) between IMU samples.
+    pub fn sense_specific_force(&mut self, spec: &AidingSpec, t: f64, force: &Vector3<f64>) {
+        if spec.model != InclinometerModel::SpecificForce {
+            return;
+        }
+        self.sensed_force = Some(match self.sensed_force {
+            Some((tl, x)) if spec.lag > 0.0 => {
+                (t, x + (force - x) * (1.0 - (-(t - tl) / spec.lag).exp()))
+            }
+            _ => (t, *force),
+        });
+    }
+
+    /// The roll and pitch a specific-force inclinometer senses now (`None` before the first
+    /// IMU step, or for the seed's ideal sensor).
+    pub fn sensed_tilt(&self) -> Option<[f64; 2]> {
+        self.sensed_force.map(|(_, f)| tilt_of(&f))
     }
 
     /// Inclinometer roll and pitch at `t`, or `None` in a dropout.
