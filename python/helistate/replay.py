@@ -268,10 +268,13 @@ _ATTITUDE_ROWS = (
 
 def attitude_over_log(attitude_only: Estimate, full: Estimate, cfg: EstimatorConfig) -> Estimate:
     """The attitude over the whole log: the attitude-only run, which the cascade's attitude
-    filter gives whatever GPS does. The coupled filter's attitude sees GPS from the first
-    fix on, and is the attitude-only run's exactly until then (its position blocks are
-    empty): its rows from the first fix come from ``full``."""
-    if cfg.structure != "coupled" or full.position is None or len(full.t) == 0:
+    filter with the paper's inclinometer model gives whatever GPS does. The coupled filter's
+    attitude sees GPS from the first fix on, and so does the cascade's with
+    ``inclinometer_model = "specific_force"`` (the velocity aiding compensates its
+    inclinometers); each is the attitude-only run's until then: its rows from the first fix
+    come from ``full``."""
+    sees_gps = cfg.structure == "coupled" or cfg.inclinometer_model == "specific_force"
+    if not sees_gps or full.position is None or len(full.t) == 0:
         return attitude_only
     head = attitude_only.t < full.t[0]
     rows: dict[str, Any] = {
@@ -392,6 +395,8 @@ def replay(
         delay, source = float(gps_delay), "given (--gps-delay)"
     cfg = dataclasses.replace(cfg, gps_delay=delay, gps_velocity_delay=delay)
     pseudo = pseudo or PseudoConfig()
+    if cfg.inclinometer_model == "specific_force":
+        pseudo = dataclasses.replace(pseudo, all_windows=True)
     shaking = vibration_metrics(log.imu_t, log.accel, log.gyro) if len(log.imu_t) > 1 else None
     if notch is not None:
         log = notched(log, notch)

@@ -2,7 +2,8 @@
 //! values, errors that name the key, and the built scenario equal to `Scenario::paper`.
 
 use helistate_core::NavigatorConfig;
-use helistate_sim::closed_loop::{Scenario, ScenarioFile};
+use helistate_core::tilt::InclinometerModel;
+use helistate_sim::closed_loop::{PHYSICAL_INCLINOMETER_LAG, Scenario, ScenarioFile};
 use std::path::Path;
 
 #[test]
@@ -29,16 +30,25 @@ fn toml_round_trip_is_exact() {
 }
 
 #[test]
-fn a_partial_document_keeps_the_paper_values_of_its_vehicle() {
+fn a_partial_document_keeps_the_default_values_of_its_vehicle() {
     let text = "vehicle = \"xcell\"\n[sensors.gps]\nrate = 10.0\n[estimator]\ngps_sigma = 0.2\n";
     let doc = ScenarioFile::from_toml(text, "t", Path::new(".")).unwrap();
-    let mut want = ScenarioFile::paper("xcell");
+    let mut want = ScenarioFile::new("xcell");
     want.sensors.gps.rate = 10.0;
     want.estimator.position.gps_sigma = 0.2;
     assert_eq!(doc, want);
     assert_eq!(doc.duration, 10.0); // the X-Cell's, not the A109's
+    // The default is the paper's experiment but for physical inclinometers, and an
+    // estimator that knows them.
+    let mut paper = ScenarioFile::paper("xcell");
+    assert_eq!(paper.sensors.inclinometer.model, InclinometerModel::Gravity);
+    paper.sensors.inclinometer.model = InclinometerModel::SpecificForce;
+    paper.sensors.inclinometer.lag = PHYSICAL_INCLINOMETER_LAG;
+    paper.estimator.attitude.inclinometer_model = InclinometerModel::SpecificForce;
+    paper.estimator.attitude.inclinometer_lag = PHYSICAL_INCLINOMETER_LAG;
+    assert_eq!(ScenarioFile::new("xcell"), paper);
     let est: NavigatorConfig = doc.estimator;
-    assert_eq!(est.attitude, NavigatorConfig::paper().attitude);
+    assert_eq!(est.attitude, paper.estimator.attitude);
 }
 
 #[test]

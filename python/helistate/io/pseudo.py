@@ -54,6 +54,10 @@ class PseudoConfig:
     #: Fit hard and soft iron to the log's magnetometer and use it where the fit is good
     #: (:func:`helistate.io.magcal.fit_calibration`).
     calibrate_magnetometer: bool = True
+    #: Keep every unclipped window, whatever its force's norm: for an estimator that takes
+    #: the readings as specific force (``inclinometer_model = "specific_force"``), which
+    #: compensates them or applies ``accel_gate``'s rule itself.
+    all_windows: bool = False
 
     def __post_init__(self) -> None:
         if not (self.rate_hz > 0 and np.isfinite(self.rate_hz)):
@@ -125,6 +129,8 @@ def pseudo_measurements_reported(
     t0 = float(log.imu_t[0])
     win, wt, f = _window_means(log.imu_t, log.accel, t0, c.rate_hz)
     ok = np.abs(np.linalg.norm(f, axis=1) - G) < c.accel_gate
+    if c.all_windows:
+        ok = np.isfinite(f).all(axis=1)
     # A window with a clipped sample: its mean force is not the force, whatever its norm.
     clipped_windows = 0
     if log.accel_clipped is not None and log.accel_clipped.any():

@@ -13,6 +13,7 @@ import ctypes
 import dataclasses
 import functools
 import io
+import math
 import os
 import sys
 import tempfile
@@ -408,7 +409,8 @@ def _euler_deg_to_xyzw(roll: FloatArray, pitch: FloatArray, yaw: FloatArray) -> 
 @_quiet
 def read_dataflash(path: str | os.PathLike[str]) -> FlightLog:
     """Reads ArduPilot ``IMU`` (instance 0), ``MAG`` (instance 0), ``GPS`` (3-D fixes), the
-    onboard ``ATT`` (roll, pitch, yaw in degrees) and EKF3's ``XKF1`` (core 0: PN, PE, PD).
+    onboard ``ATT`` (roll, pitch, yaw in degrees), EKF3's ``XKF1`` (core 0: PN, PE, PD) and,
+    in SITL logs, the simulator's ``SIM`` as the truth.
     Times from each message's ``TimeUS``. ArduPilot's body frame is FRD and its navigation
     frame NED, as docs/DESIGN.md §3."""
     from pymavlink import mavutil
@@ -423,6 +425,8 @@ def read_dataflash(path: str | os.PathLike[str]) -> FlightLog:
         "GPS": ("Status", "Lat", "Lng", "Alt"),
         "ATT": ("Roll", "Pitch", "Yaw"),
         "XKF1": ("PN", "PE", "PD"),
+        # SITL's truth: attitude (Q1–Q4 where the firmware logs them) and geodetic position.
+        "SIM": ("Roll", "Pitch", "Yaw", "Lat", "Lng", "Alt", "Q1", "Q2", "Q3", "Q4"),
     }
     rows: dict[str, list[tuple[float, ...]]] = {k: [] for k in wanted}
     vibe: list[tuple[float, ...]] = []
@@ -448,7 +452,8 @@ def read_dataflash(path: str | os.PathLike[str]) -> FlightLog:
             instance = getattr(msg, "I", getattr(msg, "C", 0))
             if instance != 0:
                 continue
-            rows[kind].append((msg.TimeUS * _US, *(getattr(msg, f) for f in wanted[kind])))
+            fields = (getattr(msg, f, math.nan) for f in wanted[kind])
+            rows[kind].append((msg.TimeUS * _US, *fields))
     except Exception as e:
         raise LogError(f"{path}: corrupt DataFlash log ({type(e).__name__}: {e})") from None
     notes = _truncation(path, getattr(m, "remaining", 0))
@@ -460,7 +465,7 @@ def read_dataflash(path: str | os.PathLike[str]) -> FlightLog:
         a = np.array(rows[kind], dtype=np.float64).reshape(-1, 1 + len(wanted[kind]))
         return a[np.argsort(a[:, 0], kind="stable")]
 
-    imu, mag, gps, att, pos = (table(k) for k in ("IMU", "MAG", "GPS", "ATT", "XKF1"))
+    imu, mag, gps, att, pos, sim = (table(k) for k in ("IMU", "MAG", "GPS", "ATT", "XKF1", "SIM"))
     imu_t, imu_v = _sorted(imu[:, 0], imu[:, 1:])
     mag_t, mag_v = _sorted(mag[:, 0], mag[:, 1:])
     gps = gps[gps[:, 1] >= 3]
@@ -475,6 +480,7 @@ def read_dataflash(path: str | os.PathLike[str]) -> FlightLog:
         at, q = _sorted(att[:, 0], _euler_deg_to_xyzw(att[:, 1], att[:, 2], att[:, 3]))
         pt, pn = _sorted(pos[:, 0], pos[:, 1:]) if len(pos) else (None, None)
         autopilot = Reference(at, q, pt, pn)
+    truth = _sitl_truth(sim, origin)
     vibration = None
     if vibe:
         v = np.array(vibe, dtype=np.float64)
@@ -492,11 +498,32 @@ def read_dataflash(path: str | os.PathLike[str]) -> FlightLog:
         gps=gps_ned,
         gps_velocity=None,
         autopilot=autopilot,
+        truth=truth,
         firmware="ardupilot",
         parameters=params,
         origin=origin,
         warnings=notes,
     )
+
+
+def _sitl_truth(sim: FloatArray, origin: tuple[float, float, float] | None) -> Reference | None:
+    """ArduPilot SITL's ``SIM`` rows (time, Roll, Pitch, Yaw [deg], Lat, Lng, Alt, Q1–Q4) as
+    the truth: the quaternion where logged (Q1 is its scalar part), else the Euler angles;
+    position in the log's NED about the first GPS fix (``SIM2``'s is about the simulator's
+    own home, another origin)."""
+    if len(sim) == 0:
+        return None
+    q_wxyz = sim[:, 7:11]
+    if np.all(np.isfinite(q_wxyz)) and np.all(np.abs(np.linalg.norm(q_wxyz, axis=1) - 1) < 1e-3):
+        q = _wxyz_to_xyzw(q_wxyz)
+    else:
+        q = _euler_deg_to_xyzw(sim[:, 1], sim[:, 2], sim[:, 3])
+    t, q = _sorted(sim[:, 0], q)
+    if origin is None:
+        return Reference(t, q)
+    ned = geodetic_to_ned(sim[:, 4], sim[:, 5], sim[:, 6], origin)
+    pt, pn = _sorted(sim[:, 0], ned)
+    return Reference(t, q, pt, pn)
 
 
 _READERS: dict[str, Callable[[str | os.PathLike[str]], FlightLog]] = {

@@ -9,5 +9,7 @@ pub mod suite;
 
 pub use record::{Estimates, Record, SensorRecord};
 pub use runner::{Feedback, SimError, SimOutput, simulate};
-pub use scenario::{BUILTIN_VEHICLES, CommandFile, CommandSpec, Scenario, ScenarioFile};
+pub use scenario::{
+    BUILTIN_VEHICLES, CommandFile, CommandSpec, PHYSICAL_INCLINOMETER_LAG, Scenario, ScenarioFile,
+};
 pub use suite::{AidingSpec, Faults, GpsSpec, ImuSpec, SensorSuite};
