@@ -361,15 +361,21 @@ def test_matched_noise_leaves_the_tilt_where_the_gate_does_not_intervene() -> No
 # Measured roll / pitch / yaw RMS [deg] against the simulator's SIM (ours; ArduCopter EKF3):
 # the loiter 0.11 / 0.10 / 0.32 (0.17 / 0.16 / 0.67), the manoeuvring flight 0.75 / 0.82 /
 # 1.57 (0.13 / 0.13 / 0.99); both with the IMU logged at 16 and 25 Hz. Bounds 2× ours.
+# The share of samples with the truth inside ±3σ on all three axes (0.973 for a consistent
+# filter): measured 0.998 in the loiter; 0.768 in the manoeuvres, where the accelerometer
+# taken for gravity makes the filter over-confident.
 @pytest.mark.parametrize(
-    ("name", "bounds", "autopilot"),
+    ("name", "bounds", "autopilot", "inside"),
     [
-        ("yfysiks_sitl_copter_00000002.BIN", (0.22, 0.2, 0.64), (0.165, 0.164, 0.673)),
-        ("skapila_sitl_copter_00000006.BIN", (1.5, 1.64, 3.15), (0.129, 0.125, 0.994)),
+        ("yfysiks_sitl_copter_00000002.BIN", (0.22, 0.2, 0.64), (0.165, 0.164, 0.673), 0.99),
+        ("skapila_sitl_copter_00000006.BIN", (1.5, 1.64, 3.15), (0.129, 0.125, 0.994), 0.75),
     ],
 )
 def test_ardupilot_sitl_logs_are_scored_against_the_simulators_truth(
-    name: str, bounds: tuple[float, float, float], autopilot: tuple[float, float, float]
+    name: str,
+    bounds: tuple[float, float, float],
+    autopilot: tuple[float, float, float],
+    inside: float,
 ) -> None:
     log = read_log(DATA / "external" / name)
     assert log.truth is not None and log.truth.position is not None
@@ -378,6 +384,7 @@ def test_ardupilot_sitl_logs_are_scored_against_the_simulators_truth(
     for axis, bound, theirs in zip(("roll", "pitch", "yaw"), bounds, autopilot, strict=True):
         assert rms(ours, axis) <= bound, ours["attitude_deg"]
         assert rms(ekf3, axis) == pytest.approx(theirs, abs=1e-3), ekf3["attitude_deg"]
+    assert ours["attitude_inside_3sigma"]["all"] >= inside, ours["attitude_inside_3sigma"]
     # The truth's position is in the log's NED: the autopilot's is centimetres from it
     # (measured 0.023 and 0.112 m).
     assert ekf3["position"]["horizontal_rms_m"] < 0.23, ekf3["position"]

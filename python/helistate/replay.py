@@ -58,6 +58,22 @@ def attitude_difference(
     return {axis: _stats(d[:, i]) for i, axis in enumerate(("roll", "pitch", "yaw"))}
 
 
+def inside_3_sigma(
+    t: FloatArray, q: FloatArray, sigma: FloatArray, ref: Reference, since: float
+) -> dict[str, float]:
+    """The share of samples from ``since`` on at which the reference's attitude is inside our
+    ±3σ, per axis of the local error (``sigma``: its standard deviations, rad) and for all
+    three at once: what the filter's reported uncertainty is worth against the truth."""
+    m = (t >= max(since, ref.attitude_t[0])) & (t <= ref.attitude_t[-1])
+    if not np.any(m):
+        raise ValueError("no common time span with the reference attitude")
+    qr = interpolate_quaternions(ref.attitude_t, ref.quaternion, t[m])
+    inside = np.abs(rotations.attitude_error(qr, q[m])) <= 3.0 * sigma[m]
+    out = {axis: float(np.mean(inside[:, i])) for i, axis in enumerate(("x", "y", "z"))}
+    out["all"] = float(np.mean(inside.all(axis=1)))
+    return out
+
+
 def aligned_reference_position(ref: Reference, t: FloatArray, p: FloatArray) -> FloatArray | None:
     """The reference's position at times ``t``, shifted to equal ``p`` at ``t[0]`` (the
     estimators choose their NED origins differently); ``None`` without a reference position."""
@@ -505,6 +521,10 @@ def replay(
         block: dict[str, Any] = {
             "attitude_deg": attitude_difference(att.t, att.quaternion, ref, since)
         }
+        if name == "truth":
+            block["attitude_inside_3sigma"] = inside_3_sigma(
+                att.t, att.quaternion, att.attitude_sigma, ref, since
+            )
         if est.position is not None:
             # Position from the first fix on, after at most half its span (GPS may come late).
             span = float(est.t[-1] - est.t[0])
