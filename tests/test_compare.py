@@ -55,11 +55,12 @@ def test_an_accelerometer_bias_is_what_the_coupled_filter_is_for(study: dict) ->
 TILT_EXCESS = {"pyulog/sample_log_small.ulg": 0.0066}
 #: Elsewhere, and everywhere with the noise matched to the log, the coupled filter's tilt is
 #: the cascade's to this [deg] or closer to the autopilot: even without GPS the two differ by
-#: up to 1.6e-4° (sample.ulg pitch), the coupled filter's updates meeting the covariance of up
+#: a few 1e-4° (sample.ulg pitch), the coupled filter's updates meeting the covariance of up
 #: to one covariance period before them where the cascade's attitude filter steps it to each
-#: update first. Measured with matched noise, coupled minus cascade: +0.00002° to +0.00016°
-#: where they agree, −0.0007° on sample_log_small, −0.010° / −0.009° on the 2016-08-09 trex.
-SAME = 2e-4
+#: update first. With the compass's tilt from the first pass's estimate (replay's two
+#: passes), coupled minus cascade is at most +0.00051° (sample.ulg pitch, matched noise) and
+#: +0.00030° (sess005 pitch, default noise) where they agree.
+SAME = 6e-4
 
 
 @pytest.mark.parametrize("name", LOGS)

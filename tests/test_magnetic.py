@@ -229,3 +229,48 @@ def test_windows_whose_dip_leaves_the_models_are_dropped_and_counted() -> None:
     assert windows["compass_windows_dropped"] == 2  # the disturbed samples span two windows
     _, clean = pseudo_measurements_reported(log)
     assert clean["compass_windows_dropped"] == 0
+
+
+def test_in_a_coordinated_turn_the_dip_is_checked_against_the_attitude() -> None:
+    # 45° of bank in a level turn: the accelerometer reads level (its specific force along
+    # body z), so against it the Earth's field's dip swings by tens of degrees as the vehicle
+    # turns and most compass windows are dropped as disturbed; against the attitude it is
+    # the model's throughout.
+    from helistate.io.pseudo import (
+        PseudoConfig,
+        pseudo_measurements_reported,
+        specific_force_at_rest,
+        tilt_at,
+    )
+    from helistate.rotations import from_euler
+
+    model = model_field(*ZURICH, decimal_year(UTC_2022))
+    inc = math.radians(model.inclination_deg)
+    field = np.array([math.cos(inc), 0.0, math.sin(inc)]) * 0.48
+    n = 200
+    t = np.arange(n) / 50.0
+    omega = 9.80665 / 20.0  # the yaw rate of a 45° turn at 20 m/s
+    euler = np.column_stack([np.full(n, math.radians(45.0)), np.zeros(n), omega * t])
+    q = from_euler(euler)
+    body = [rotation(*e).T for e in euler]
+    accel = np.tile([0.0, 0.0, -9.80665 * math.sqrt(2.0)], (n, 1))
+    mag = np.array([b @ field for b in body])
+    base = log_with({})
+    log = dataclasses.replace(base, imu_t=t, gyro=np.zeros((n, 3)), accel=accel, mag_t=t, mag=mag)
+    raw = field_check(log)
+    assert float(raw["dip_spread_deg"]) > 10.0  # type: ignore[arg-type]
+    up = specific_force_at_rest(tilt_at((t, q), t))
+    checked = field_check(log, up)
+    assert checked["dip_minus_model_deg"] == pytest.approx(0.0, abs=1e-6)
+    assert checked["dip_spread_deg"] == pytest.approx(0.0, abs=1e-6)
+    # The seed's rule takes no window of it for gravity, so no heading either.
+    _, unaided = pseudo_measurements_reported(log)
+    assert unaided["compass_windows"] == 0
+    sensors, windows = pseudo_measurements_reported(
+        log, PseudoConfig(declination_deg=0.0), attitude=(t, q)
+    )
+    assert windows["compass_windows_dropped"] == 0 and windows["compass_windows"] == 40
+    # The heading from the attitude's tilt is the true one (the field's north is true north).
+    yaw = sensors.compass[1]
+    true_yaw = np.interp(sensors.compass[0], t, omega * t)
+    assert np.allclose(np.angle(np.exp(1j * (yaw - true_yaw))), 0.0, atol=1e-3)

@@ -14,7 +14,9 @@ import pytest
 import helistate
 from helistate import rotations
 from helistate.estimate import STATUS_NOT_USED
+from helistate.scenario import Scenario
 from helistate.sensorlog import SensorLog
+from helistate.simulate import SimulationError
 
 SEEDS = range(5)
 
@@ -103,3 +105,40 @@ def test_the_coupled_filter_takes_no_inclinometer_in_aided_flight() -> None:
     # Aligned from the first readings, then tilted by GPS alone.
     late = rec.inclinometer_t > 1.0
     assert np.all(status[late] == STATUS_NOT_USED)
+
+
+def _closed_loop_tilt_deg(vehicle: str, model: str, structure: str, seed: int) -> float:
+    # The default scenario: the paper's manoeuvre (θ 20°, φ −30°: a helicopter accelerating
+    # forward and sideways) with physical inclinometers.
+    sc = Scenario(vehicle=vehicle, duration=10.0 if vehicle == "xcell" else 15.0)
+    est = dataclasses.replace(sc.estimator, inclinometer_model=model, structure=structure)
+    r = helistate.simulate(sc.replace(estimator=est), "filter", seed)
+    v = r.estimate.valid
+    d = rotations.wrap(
+        rotations.to_euler(r.estimate.quaternion[v]) - rotations.to_euler(r.truth.quaternion[v])
+    )
+    return float(np.degrees(np.sqrt(np.mean(d[:, 0] ** 2 + d[:, 1] ** 2) / 2.0)))
+
+
+# Measured over seeds 0–2 (mean tilt RMS over the run, deg): A109 cascade 0.76, coupled
+# 1.07; X-Cell cascade 0.90, coupled 0.80.
+@pytest.mark.parametrize(
+    ("vehicle", "structure", "bound"),
+    [
+        ("a109", "cascade", 1.5),
+        ("a109", "coupled", 2.1),
+        ("xcell", "cascade", 1.8),
+        ("xcell", "coupled", 1.6),
+    ],
+)
+def test_the_closed_loop_flies_on_physical_inclinometers_only_when_compensated(
+    vehicle: str, structure: str, bound: float
+) -> None:
+    tilt = np.mean(
+        [_closed_loop_tilt_deg(vehicle, "specific_force", structure, s) for s in range(3)]
+    )
+    print(f"{vehicle} {structure}: tilt {tilt:.3f}°")
+    assert tilt <= bound
+    # Taken for the attitude, the readings of the accelerating helicopter lose it.
+    with pytest.raises(SimulationError):
+        _closed_loop_tilt_deg(vehicle, "gravity", structure, 0)

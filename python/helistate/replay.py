@@ -19,7 +19,12 @@ from helistate.io.flightlog import FlightLog, Reference
 from helistate.io.magcal import fit_calibration
 from helistate.io.magnetic import Declination, field_check, log_declination
 from helistate.io.notch import Notch, notched
-from helistate.io.pseudo import PseudoConfig, pseudo_measurements_reported
+from helistate.io.pseudo import (
+    PseudoConfig,
+    pseudo_measurements_reported,
+    specific_force_at_rest,
+    tilt_at,
+)
 from helistate.io.quiet import quiet_windows
 from helistate.io.vibration import (
     VibrationMetrics,
@@ -439,6 +444,16 @@ def replay(
     # Attitude over the whole log: the attitude filter never sees GPS, so running it without
     # the position streams gives the same attitude, from its own (earlier) start.
     att = attitude_over_log(estimate(attitude_only, cfg), est, cfg)
+    # A second pass: the compass's tilt compensation and dip check from the estimated
+    # attitude, not from the accelerometer, which in a manoeuvre is not the vertical.
+    first_pass = (att.t, att.quaternion)
+    sensors, windows = pseudo_measurements_reported(log, pseudo, attitude=first_pass)
+    windows.pop("inclinometer_windows_clipped")
+    attitude_only = SensorLog(
+        gyro=sensors.gyro, inclinometer=sensors.inclinometer, compass=sensors.compass
+    )
+    est = estimate(sensors, cfg)
+    att = attitude_over_log(estimate(attitude_only, cfg), est, cfg)
     adapted: dict[str, Any] | None = None
     if adapt_noise:
         configured = cfg
@@ -494,7 +509,11 @@ def replay(
         "heading": {
             "declination_deg": declination.degrees,
             "declination_source": declination.source,
-            "field": {**field_check(log), **windows},
+            "field": {
+                **field_check(log, specific_force_at_rest(tilt_at(first_pass, log.mag_t))),
+                **windows,
+            },
+            "tilt_source": "the estimated attitude (a first pass)",
             "calibration": None if calibration is None else calibration.summary(),
         },
         "vibration": None

@@ -139,17 +139,22 @@ def dip_deg(mag: FloatArray, specific_force: FloatArray) -> FloatArray:
     return out
 
 
-def field_check(log: FlightLog) -> dict[str, object]:
+def field_check(log: FlightLog, up: FloatArray | None = None) -> dict[str, object]:
     """How the log's magnetometer field compares with the Earth's: its dip below the horizontal
     (the angle to the gravity direction of the accelerometer at each magnetometer sample,
     median and spread), against the model's inclination at the first fix where the log has
     one. A dip far from the model's, or one that wanders while the vehicle sits still, is a
     magnetometer that sees more than the Earth (motors, currents, iron) or is mounted other
-    than the log says: headings from it are suspect, whichever estimator made them."""
+    than the log says: headings from it are suspect, whichever estimator made them.
+
+    ``up``: the way up at each magnetometer sample in body axes (rows, any length), from an
+    estimated attitude; without it, the accelerometer's specific force, which a manoeuvre
+    turns away from the vertical (a false alarm)."""
     if len(log.mag_t) < 2 or len(log.imu_t) < 2:
         return {"samples": len(log.mag_t)}
-    f = np.column_stack([np.interp(log.mag_t, log.imu_t, log.accel[:, i]) for i in range(3)])
-    dip = dip_deg(log.mag, f)
+    if up is None:
+        up = np.column_stack([np.interp(log.mag_t, log.imu_t, log.accel[:, i]) for i in range(3)])
+    dip = dip_deg(log.mag, up)
     out: dict[str, object] = {
         "samples": len(dip),
         "dip_median_deg": float(np.median(dip)),

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from helistate import _native
+from helistate import _native, rotations
 from helistate._arrays import FloatArray
 from helistate.io.flightlog import FlightLog
 from helistate.io.magcal import fit_calibration
@@ -100,6 +100,26 @@ def heading_from_magnetometer(m: FloatArray, tilt: FloatArray, declination: floa
     return wrap(np.arctan2(-my, mx) + declination)
 
 
+def tilt_at(attitude: tuple[FloatArray, FloatArray], t: FloatArray) -> FloatArray:
+    """``[roll, pitch]`` [rad] of an attitude track ``(t, quaternions [x, y, z, w])`` at
+    times ``t`` (linear in the unwrapped angles; held beyond its ends)."""
+    ta, q = attitude
+    e = rotations.to_euler(q)
+    roll = np.interp(t, ta, np.unwrap(e[:, 0]))
+    pitch = np.interp(t, ta, e[:, 1])
+    out: FloatArray = np.column_stack([wrap(roll), pitch])
+    return out
+
+
+def specific_force_at_rest(tilt: FloatArray) -> FloatArray:
+    """The unit specific force ``[sin θ, −sin φ cos θ, −cos φ cos θ]`` a vehicle at rest at
+    roll and pitch ``tilt`` (rows) senses: what :func:`dip_deg` takes as the way up."""
+    sr, cr = np.sin(tilt[:, 0]), np.cos(tilt[:, 0])
+    sp, cp = np.sin(tilt[:, 1]), np.cos(tilt[:, 1])
+    out: FloatArray = np.column_stack([sp, -sr * cp, -cr * cp])
+    return out
+
+
 def pseudo_measurements(log: FlightLog, config: PseudoConfig | None = None) -> SensorLog:
     """A :class:`SensorLog` with the log's IMU and GPS, and inclinometer and compass samples
     derived as the module docstring says."""
@@ -107,10 +127,14 @@ def pseudo_measurements(log: FlightLog, config: PseudoConfig | None = None) -> S
 
 
 def pseudo_measurements_reported(
-    log: FlightLog, config: PseudoConfig | None = None
+    log: FlightLog,
+    config: PseudoConfig | None = None,
+    attitude: tuple[FloatArray, FloatArray] | None = None,
 ) -> tuple[SensorLog, dict[str, int]]:
     """:func:`pseudo_measurements` and how many compass windows it dropped as disturbed (and
-    inclinometer windows as clipped).
+    inclinometer windows as clipped). With ``attitude`` (an estimate's ``(t, quaternions)``),
+    the compass's tilt compensation and dip check take its roll and pitch rather than the
+    window's specific force, which in a turn or an acceleration is not the vertical.
 
     Where the log has a fix and its magnetometer's dip agrees with the magnetic model's
     inclination overall (within ``DIP_TOLERANCE_DEG``), a window whose dip departs from the
@@ -144,19 +168,27 @@ def pseudo_measurements_reported(
     dropped = 0
     if len(log.mag_t):
         mwin, mt, m = _window_means(log.mag_t, log.mag, t0, c.rate_hz)
-        common, ia, im = np.intersect1d(win[ok], mwin, return_indices=True)
-        if len(common):
-            keep = np.ones(len(common), dtype=bool)
+        if attitude is None:
+            # The tilt of each window's specific force: only where it passed for gravity.
+            _, ia, im = np.intersect1d(win[ok], mwin, return_indices=True)
+            level, up, at = incl[ia], f[ok][ia], np.maximum(incl_t[ia], mt[im])
+        else:
+            # The estimate's tilt at every magnetometer window.
+            im = np.arange(len(mwin))
+            level = tilt_at(attitude, mt)
+            up, at = specific_force_at_rest(level), mt
+        if len(im):
+            keep = np.ones(len(im), dtype=bool)
             if log.origin is not None:
                 year = decimal_year(log.utc) if log.utc is not None else FALLBACK_YEAR
                 inclination = model_field(*log.origin, year).inclination_deg
-                off = np.abs(dip_deg(m[im], f[ok][ia]) - inclination)
+                off = np.abs(dip_deg(m[im], up) - inclination)
                 if np.median(off) <= DIP_TOLERANCE_DEG:
                     keep = off <= DIP_TOLERANCE_DEG
                     dropped = int(np.sum(~keep))
-            ia, im = ia[keep], im[keep]
-            yaw = heading_from_magnetometer(m[im], incl[ia], np.radians(declination))
-            compass_t, compass = np.maximum(incl_t[ia], mt[im]), yaw
+            im, level, at = im[keep], level[keep], at[keep]
+            yaw = heading_from_magnetometer(m[im], level, np.radians(declination))
+            compass_t, compass = at, yaw
             order = np.argsort(compass_t, kind="stable")
             compass_t, compass = compass_t[order], compass[order]
     gps_vel = None
