@@ -100,6 +100,21 @@ impl<T: Real> KinematicAcceleration<T> {
         })
     }
 
+    /// How long ago [s] the acceleration [`Self::at`] gives for `t` was held from, without a
+    /// jerk to carry it (0 with one, or without an estimate).
+    pub fn held_for(&self, t: f64) -> f64 {
+        match self.jerk {
+            None => self.age(t),
+            Some(_) => 0.0,
+        }
+    }
+
+    /// How far [s] the acceleration [`Self::at`] gives for `t` is carried from its
+    /// difference's mid time (0 without an estimate).
+    pub fn age(&self, t: f64) -> f64 {
+        self.estimate.map_or(0.0, |(tm, _, _)| (t - tm).max(0.0))
+    }
+
     /// The baseline of the last difference [s] (0 before the first).
     pub fn baseline(&self) -> f64 {
         self.baseline
@@ -235,6 +250,8 @@ pub struct TiltCompensation<T: Real = f64> {
     lagged: Option<(f64, Vector3<T>)>,
     /// The low-passed accelerometer and the time of its last sample.
     force: Option<(f64, Vector3<T>)>,
+    /// The magnitude of the last gyro sample [rad/s].
+    rate: f64,
     last_reading: Option<f64>,
 }
 
@@ -259,6 +276,7 @@ impl<T: Real> TiltCompensation<T> {
             last_fix: None,
             lagged: None,
             force: None,
+            rate: 0.0,
             last_reading: None,
         }
     }
@@ -327,6 +345,12 @@ impl<T: Real> TiltCompensation<T> {
         }
     }
 
+    /// A gyro sample `w` [rad/s] released, before the attitude exists too: its rate bounds how
+    /// fast a held acceleration turns away ([`Self::alignment`]).
+    pub fn rate(&mut self, w: &Vector3<T>) {
+        self.rate = w.norm().to_f64();
+    }
+
     /// An accelerometer sample `f` released at `t`.
     pub fn accel(&mut self, t: f64, f: &Vector3<T>) {
         match self.force.as_mut() {
@@ -377,7 +401,11 @@ impl<T: Real> TiltCompensation<T> {
     pub fn alignment(&self, t: f64) -> Option<(Option<Vector3<T>>, f64)> {
         if let Some((a, var)) = self.acceleration.at(t) {
             let n = (a - crate::paper::gravity_ned::<T>()).norm().to_f64();
-            return Some((Some(a), var.to_f64() / (n * n).max(1e-6)));
+            // A difference held, with no jerk yet to carry it, turns with the vehicle: in a
+            // 45° turn its 9.8 m/s² swing through 28° a second (per axis, a third of it).
+            let turned = a.norm().to_f64() * self.rate * self.acceleration.held_for(t);
+            let var = var.to_f64() + turned * turned / 3.0;
+            return Some((Some(a), var / (n * n).max(1e-6)));
         }
         let g = crate::paper::STANDARD_GRAVITY;
         let near_g = self
@@ -403,7 +431,21 @@ impl<T: Real> TiltCompensation<T> {
                     Some(i) if i > 0.0 => (self.acceleration.baseline() / i).max(1.0),
                     _ => 1.0,
                 };
-                (Some(a), var * T::of(shared))
+                // What the jerk's straight line misses of an acceleration turning with the
+                // vehicle at the gyro's rate ω: `½ |a| ω² age²` (held: `|a| ω age`), a third
+                // per axis (eq. T2b).
+                let age = self.acceleration.age(t);
+                let held = self.acceleration.held_for(t);
+                let n = a.norm().to_f64();
+                let turned = if held > 0.0 {
+                    n * self.rate * held
+                } else {
+                    0.5 * n * self.rate * self.rate * age * age
+                };
+                (
+                    Some(a),
+                    (var + T::of(turned * turned / 3.0)) * T::of(shared),
+                )
             }
             None => {
                 let norm = self.force.map(|(_, f)| f.norm().to_f64());
@@ -485,6 +527,27 @@ mod tests {
         assert!(reading[0].abs() < 1e-12 && reading[1].abs() < 1e-12);
         let c = compensated_tilt(reading, &r, &a);
         assert!((c[0] - phi).abs() < 1e-12 && c[1].abs() < 1e-12, "{c:?}");
+    }
+
+    #[test]
+    fn a_held_acceleration_turning_with_the_vehicle_widens_the_alignment() {
+        let mut c = TiltCompensation::<f64>::new(0.0, 0.5);
+        c.velocity(0.0, &Vector3::zeros(), 0.0, VelocitySource::Fixes);
+        c.velocity(
+            0.4,
+            &Vector3::new(0.0, 4.0, 0.0),
+            0.0,
+            VelocitySource::Fixes,
+        );
+        // a = 10 m/s² east at 0.2 s, no jerk yet: at 0.7 s it has been held 0.5 s.
+        let still = c.alignment(0.7).unwrap();
+        assert!(still.1.abs() < 1e-12, "{still:?}");
+        c.rate(&Vector3::new(0.0, 0.0, 0.4));
+        let (a, var) = c.alignment(0.7).unwrap();
+        let turned = 10.0 * 0.4 * 0.5;
+        let n2 = 10.0f64.powi(2) + crate::paper::STANDARD_GRAVITY.powi(2);
+        assert!((a.unwrap().y - 10.0).abs() < 1e-12);
+        assert!((var - turned * turned / 3.0 / n2).abs() < 1e-12, "{var}");
     }
 
     #[test]

@@ -336,14 +336,23 @@ impl<T: Real> AttitudeFilter<T> {
         self.alignment_acceleration = a;
     }
 
-    /// Inclinometer update with roll and pitch [rad] measured at `t` (stacked, 2 dof).
-    pub fn update_inclinometers(&mut self, t: f64, roll: T, pitch: T) -> Result<UpdateReport> {
+    /// Checks a roll and pitch reading at `t`; before initialisation (or after an IMU gap)
+    /// it is kept to initialise from, and the report of that is returned.
+    fn tilt_reading(&mut self, t: f64, roll: T, pitch: T) -> Result<Option<UpdateReport>> {
         self.aiding_time(Aiding::Inclinometer, "inclinometer.t", t)?;
         finite("inclinometer.roll", roll.to_f64())?;
         finite("inclinometer.pitch", pitch.to_f64())?;
         if self.nominal.is_none() || self.awaiting_aiding {
             self.pending_tilt = Some((t, roll, pitch));
-            return Ok(self.try_initialise(Aiding::Inclinometer, 2));
+            return Ok(Some(self.try_initialise(Aiding::Inclinometer, 2)));
+        }
+        Ok(None)
+    }
+
+    /// Inclinometer update with roll and pitch [rad] measured at `t` (stacked, 2 dof).
+    pub fn update_inclinometers(&mut self, t: f64, roll: T, pitch: T) -> Result<UpdateReport> {
+        if let Some(report) = self.tilt_reading(t, roll, pitch)? {
+            return Ok(report);
         }
         let s = T::of(self.config.inclinometer_sigma);
         let report = self.update_euler::<2>(
@@ -622,12 +631,8 @@ impl<T: Real> AttitudeFilter<T> {
         pitch: T,
         prediction: &TiltPrediction<T>,
     ) -> Result<UpdateReport> {
-        self.aiding_time(Aiding::Inclinometer, "inclinometer.t", t)?;
-        finite("inclinometer.roll", roll.to_f64())?;
-        finite("inclinometer.pitch", pitch.to_f64())?;
-        if self.nominal.is_none() || self.awaiting_aiding {
-            self.pending_tilt = Some((t, roll, pitch));
-            return Ok(self.try_initialise(Aiding::Inclinometer, 2));
+        if let Some(report) = self.tilt_reading(t, roll, pitch)? {
+            return Ok(report);
         }
         self.advance_to(t);
         let (z_hat, h) = predicted_tilt(&prediction.force);

@@ -1126,8 +1126,11 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
                 .is_some_and(|tp| t - tp > self.max_imu_gap);
         self.last_released_gyro = Some(t);
         self.in_gap = false;
-        if gap && let Some(tilt) = self.tilt.as_mut() {
-            tilt.restart();
+        if let Some(tilt) = self.tilt.as_mut() {
+            if gap {
+                tilt.restart();
+            }
+            tilt.rate(&Vector3::from(*w));
         }
         if let Some(c) = coupled_mut!(self) {
             if gap && c.is_initialised() {
