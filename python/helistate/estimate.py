@@ -41,7 +41,7 @@ class AidingResult:
         Normalised innovation squared, χ² with k degrees of freedom when consistent.
     status : (M,) uint8 array
         ``STATUS_*`` code of each sample; see the ``accepted``, ``rejected``, ``reset`` and
-        ``too_old`` masks.
+        ``too_old`` and ``not_used`` masks.
     """
 
     t: FloatArray
@@ -74,6 +74,14 @@ class AidingResult:
         out: NDArray[np.bool_] = self.status == STATUS_TOO_OLD
         return out
 
+    @property
+    def not_used(self) -> NDArray[np.bool_]:
+        """True where a specific-force inclinometer reading was not used by design (the
+        vehicle accelerating without velocity aiding to compensate it, or the coupled filter
+        in aided flight)."""
+        out: NDArray[np.bool_] = self.status == STATUS_NOT_USED
+        return out
+
 
 @dataclass(frozen=True)
 class Resets:
@@ -84,7 +92,9 @@ class Resets:
     t : (R,) array
         Time of validity of each reset [s].
     kind : tuple of str
-        Why: "gps_rejected", "compass_rejected", "inclinometer_rejected", "imu_gap" or
+        Why: "gps_rejected", "compass_rejected", "inclinometer_rejected" (reset to the
+        reading, or to its compensated tilt), "tilt_inflated" (uncompensated specific-force
+        readings rejected: the tilt's covariance inflated, the attitude kept), "imu_gap" or
         "following_attitude".
     """
 

@@ -65,8 +65,10 @@ class Navigator:
     def events(self) -> list[dict[str, Any]]:
         """What happened since the last call, oldest first: ``{"stream", "index", "t",
         "outcome", "nis"}`` per fused aiding sample (``outcome`` is "accepted", "rejected",
-        "singular", "not_initialised", "reset" or "too_old"), ``{"reset", "t"}`` per reset
-        ("gps_rejected", "compass_rejected", "imu_gap")."""
+        "singular", "not_initialised", "reset", "too_old" or "not_used": a specific-force
+        inclinometer reading the filter does not use by design), ``{"reset", "t"}`` per reset
+        ("gps_rejected", "compass_rejected", "inclinometer_rejected", "tilt_inflated",
+        "imu_gap", "following_attitude")."""
         return self._n.events()
 
     @property
