@@ -61,8 +61,12 @@ def synthetic_recording(seed: int = 0, **overrides: Any) -> SyntheticRecording:
     ``imu_jitter`` (fraction of the IMU period), ``inclinometer_rate``, ``compass_rate``,
     ``gps_rate``, ``gyro_rate_noise_density``, ``gyro_rate_random_walk_density``,
     ``initial_bias`` (3), ``initial_bias_sigma``, ``inclinometer_sigma``, ``compass_sigma``,
-    ``accel_noise_density``, ``accel_bias`` (3), ``gps_sigma``, ``gps_vertical_sigma`` (the
-    native ``SyntheticScenario``'s fields; unknown ones are an error that lists them)."""
+    ``accel_noise_density``, ``accel_bias`` (3), ``gps_sigma``, ``gps_vertical_sigma``;
+    ``trajectory`` ("lively", the default; or accelerated flight: "turn_30", "turn_45",
+    "accelerate_decelerate", "pull_up", "climb_out"), ``inclinometer_model`` ("gravity", the
+    paper's ideal sensor; "specific_force", a physical one, level in a coordinated turn) and
+    ``inclinometer_lag`` [s] (the native ``SyntheticScenario``'s fields; unknown ones are an
+    error that lists them)."""
     return SyntheticRecording(**_native.synthetic_recording(seed, **overrides))
 
 
