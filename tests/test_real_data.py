@@ -394,6 +394,9 @@ def test_ardupilot_sitl_logs_are_scored_against_the_simulators_truth(
         assert rms(ours, axis) <= bound, ours["attitude_deg"]
         assert rms(ekf3, axis) == pytest.approx(theirs, abs=1e-3), ekf3["attitude_deg"]
     assert ours["attitude_inside_3sigma"]["all"] >= inside, ours["attitude_inside_3sigma"]
+    # Position against the truth, the loiter's two IMU pauses (15 s, 35 s) included: measured
+    # 0.023 and 0.12 m (68 m at the second pause when the output integrated across it).
+    assert ours["position"]["horizontal_rms_m"] <= 0.25, ours["position"]
     # The truth's position is in the log's NED: the autopilot's is centimetres from it
     # (measured 0.023 and 0.112 m).
     assert ekf3["position"]["horizontal_rms_m"] < 0.23, ekf3["position"]

@@ -504,3 +504,43 @@ fn late_tolerance_is_validated_by_name() {
         "late_tolerance"
     );
 }
+
+#[test]
+fn across_an_imu_gap_the_output_holds_rather_than_integrating_the_gap() {
+    // The flight's first 6 s, then the IMU silent for 30 s (a logger pause) and back for
+    // 0.5 s, GPS 0.3 s late. The output of each sample after the gap, before the horizon
+    // reaches it and the filters restart, must be where the vehicle was, not 30 s of the
+    // last acceleration integrated in one step (metres; measured 68 m on a real log).
+    let f = flight();
+    let lag = 0.3;
+    let mut cfg = NavigatorConfig::paper();
+    cfg.delays.gps = lag;
+    let mut nav = Navigator::<9>::new(&cfg).unwrap();
+    let mut last_before = None;
+    let mut a = 0;
+    for &(t, w, acc) in f.imu.iter().filter(|s| s.0 <= 6.0) {
+        nav.gyro(t, &w).unwrap();
+        nav.accel(t, &acc).unwrap();
+        while a < f.aiding.len() {
+            let (s, tv, v) = f.aiding[a];
+            let stamp = if s == Stream::Gps { tv + lag } else { tv };
+            if stamp > t + 1e-9 {
+                break;
+            }
+            push(&mut nav, s, stamp, &v);
+            a += 1;
+        }
+        last_before = nav.output().and_then(|o| o.position).map(|p| p.position);
+    }
+    let before = last_before.expect("the position filter runs before the gap");
+    for k in 0..50 {
+        let t = 36.0 + 0.01 * f64::from(k);
+        nav.gyro(t, &[0.0, 0.0, 0.0]).unwrap();
+        nav.accel(t, &[0.2, 0.0, -G]).unwrap();
+        if let Some(p) = nav.output().and_then(|o| o.position) {
+            let moved = (p.position - before).norm();
+            assert!(moved < 1.0, "moved {moved} m at {t} s across the gap");
+        }
+    }
+    assert!(nav.health().imu_gaps >= 1);
+}

@@ -526,7 +526,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             in_gap: false,
             indices: [0; 4],
             fused_validity: [f64::NEG_INFINITY; 4],
-            predictor: Predictor::default(),
+            predictor: Predictor::new(config.max_imu_gap),
             health: NavigatorHealth::default(),
             tilt: (config.attitude.inclinometer_model == InclinometerModel::SpecificForce).then(
                 || {

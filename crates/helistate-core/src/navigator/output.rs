@@ -115,10 +115,21 @@ pub(crate) struct Predictor<const B: usize, T: Real = f64> {
     sum_dt: T,
     since_reseed: usize,
     stale: bool,
+    /// An IMU interval longer than this [s] is a gap the raw state is not integrated across
+    /// (the navigator's `max_imu_gap`): it holds, as dead reckoning does, until the filters
+    /// restart.
+    max_gap: f64,
 }
 
 impl<const B: usize, T: Real> Default for Predictor<B, T> {
     fn default() -> Self {
+        Self::new(f64::INFINITY)
+    }
+}
+
+impl<const B: usize, T: Real> Predictor<B, T> {
+    /// A predictor that holds across IMU intervals longer than `max_gap` [s].
+    pub(crate) fn new(max_gap: f64) -> Self {
         Self {
             raw: None,
             attitude_marks: Ring::default(),
@@ -128,11 +139,10 @@ impl<const B: usize, T: Real> Default for Predictor<B, T> {
             sum_dt: T::zero(),
             since_reseed: 0,
             stale: false,
+            max_gap,
         }
     }
-}
 
-impl<const B: usize, T: Real> Predictor<B, T> {
     /// The current-time estimate: the raw state carried through the anchor, its attitude
     /// turned by the buffered samples' bias difference.
     pub(crate) fn output(&self) -> Option<Output<T>> {
@@ -222,6 +232,13 @@ impl<const B: usize, T: Real> Predictor<B, T> {
         let Some(s) = self.raw.as_mut() else {
             return Ok(());
         };
+        if t - s.attitude.t > self.max_gap {
+            // Across a gap no rate is known: hold (the filters restart after it), and
+            // re-anchor, since the anchored map's `gΔt` terms would span the gap.
+            s.attitude.skip_to(t, w);
+            self.stale = true;
+            return Ok(());
+        }
         let (_, dt) = s.attitude.integrate_gyro(t, w)?;
         let bias_dt = s.attitude.bias * dt;
         self.sum_bias_dt += bias_dt;
@@ -245,6 +262,11 @@ impl<const B: usize, T: Real> Predictor<B, T> {
         let Some(p) = s.position.as_mut() else {
             return Ok(());
         };
+        if p.last_accel_time().is_some_and(|tp| t - tp > self.max_gap) {
+            p.skip_to(t, &Vector3::from(*f), &s.attitude.q);
+            self.stale = true;
+            return Ok(());
+        }
         p.integrate_accel(t, f, &s.attitude.q)?;
         let at = Kinematics {
             velocity: p.velocity,
