@@ -368,15 +368,15 @@ def test_matched_noise_leaves_the_tilt_where_the_gate_does_not_intervene() -> No
 
 
 # Measured roll / pitch / yaw RMS [deg] against the simulator's SIM (ours; ArduCopter EKF3):
-# the loiter 0.11 / 0.10 / 0.25 (0.17 / 0.16 / 0.67), the manoeuvring flight 0.76 / 0.82 /
+# the loiter 0.09 / 0.08 / 0.14 (0.17 / 0.16 / 0.67), the manoeuvring flight 0.76 / 0.82 /
 # 1.01 (0.13 / 0.13 / 0.99); the IMU logged at 25 Hz in both. Bounds 2× ours.
 # The share of samples with the truth inside ±3σ on all three axes (0.973 for a consistent
-# filter): measured 0.998 in the loiter; 0.795 in the manoeuvres, where the accelerometer
+# filter): measured 1.000 in the loiter; 0.795 in the manoeuvres, where the accelerometer
 # taken for gravity makes the filter over-confident.
 @pytest.mark.parametrize(
     ("name", "bounds", "autopilot", "inside"),
     [
-        ("yfysiks_sitl_copter_00000002.BIN", (0.22, 0.2, 0.5), (0.165, 0.164, 0.673), 0.99),
+        ("yfysiks_sitl_copter_00000002.BIN", (0.18, 0.16, 0.28), (0.165, 0.164, 0.673), 0.99),
         ("skapila_sitl_copter_00000006.BIN", (1.52, 1.64, 2.02), (0.129, 0.125, 0.994), 0.75),
     ],
 )
