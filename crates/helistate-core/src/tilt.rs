@@ -368,17 +368,6 @@ impl<T: Real> TiltCompensation<T> {
         self.force = None;
     }
 
-    /// The prediction of a reading at `t` for the attitude `r`, or `None` when the reading
-    /// is uncompensated and the accelerometer's norm is further than the gate from g (the
-    /// seed's rule: such a reading is not used).
-    ///
-    /// Velocity differences at a baseline longer than the readings' interval are used by
-    /// several readings: their variance is multiplied by that ratio, so that the readings
-    /// sharing one difference take no more from it than one would.
-    pub fn predict(&mut self, t: f64, r: &Matrix3<T>) -> Option<TiltPrediction<T>> {
-        self.predict_for(t, r, false)
-    }
-
     /// The variance [rad²] of an uncompensated reading taken as the attitude, for an
     /// alignment: the angle a horizontal acceleration puts between the specific force and
     /// the vertical at the low-passed accelerometer's norm, `acos(g/|f|)` (45° in a 45° turn),
@@ -414,15 +403,16 @@ impl<T: Real> TiltCompensation<T> {
         near_g.then(|| (None, self.alignment_variance()))
     }
 
-    /// [`Self::predict`]; `aligning` (the filter waits for its first tilt) lets an
-    /// uncompensated reading through whatever the accelerometer's norm, to be taken with
+    /// The prediction of a reading at `t` for the attitude `r`, or `None` when the reading
+    /// is uncompensated and the accelerometer's norm is further than the gate from g (the
+    /// seed's rule: such a reading is not used); `aligning` (the filter waits for its first
+    /// tilt) lets an uncompensated reading through whatever the norm, to be taken with
     /// [`Self::alignment_variance`].
-    pub fn predict_for(
-        &mut self,
-        t: f64,
-        r: &Matrix3<T>,
-        aligning: bool,
-    ) -> Option<TiltPrediction<T>> {
+    ///
+    /// Velocity differences at a baseline longer than the readings' interval are used by
+    /// several readings: their variance is multiplied by that ratio, so that the readings
+    /// sharing one difference take no more from it than one would.
+    pub fn predict(&mut self, t: f64, r: &Matrix3<T>, aligning: bool) -> Option<TiltPrediction<T>> {
         let interval = self.last_reading.map(|tl| t - tl);
         self.last_reading = Some(t);
         let (a, variance) = match self.acceleration.at(t) {

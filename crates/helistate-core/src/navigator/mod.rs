@@ -1346,7 +1346,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
                         }
                         None => true,
                     },
-                    Some(r) => tilt.is_aided(p.t) || tilt.predict_for(p.t, &r, false).is_none(),
+                    Some(r) => tilt.is_aided(p.t) || tilt.predict(p.t, &r, false).is_none(),
                 }
             });
         let report = match p.stream {
@@ -1417,9 +1417,9 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
                 self.attitude.set_alignment_variance(variance);
                 self.attitude.set_alignment_acceleration(a);
             }
-            alignment.and_then(|_| tilt.predict_for(p.t, &r, true))
+            alignment.and_then(|_| tilt.predict(p.t, &r, true))
         } else {
-            tilt.predict_for(p.t, &r, false)
+            tilt.predict(p.t, &r, false)
         };
         if prediction.is_none_or(|pr| pr.acceleration.is_none()) {
             self.health.uncompensated_tilt += 1;
