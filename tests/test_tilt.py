@@ -142,3 +142,28 @@ def test_the_closed_loop_flies_on_physical_inclinometers_only_when_compensated(
     # Taken for the attitude, the readings of the accelerating helicopter lose it.
     with pytest.raises(SimulationError):
         _closed_loop_tilt_deg(vehicle, "gravity", structure, 0)
+
+
+@pytest.mark.parametrize("structure", ["cascade", "coupled"])
+def test_an_uncompensated_reading_never_resets_the_attitude(structure: str) -> None:
+    # Without GPS nothing compensates the readings of the manoeuvring vehicle: those the
+    # gate keeps rejecting inflate the tilt's covariance ("tilt_inflated"), where the paper's
+    # model resets roll and pitch to them ("inclinometer_rejected"). Measured on seed 1:
+    # 2 (cascade) and 6 (coupled) inflations, no reset to a reading.
+    rec = helistate.synthetic_recording(
+        1, trajectory="lively", inclinometer_model="specific_force", duration=60.0
+    )
+    log = rec.sensor_log()
+    no_gps = SensorLog(
+        gyro=log.gyro, accel=log.accel, inclinometer=log.inclinometer, compass=log.compass
+    )
+
+    def kinds(model: str) -> tuple[str, ...]:
+        cfg = dataclasses.replace(
+            helistate.EstimatorConfig.paper(), inclinometer_model=model, structure=structure
+        )
+        return helistate.estimate(no_gps, cfg).resets.kind
+
+    compensated = kinds("specific_force")
+    assert "tilt_inflated" in compensated and "inclinometer_rejected" not in compensated
+    assert "inclinometer_rejected" in kinds("gravity")

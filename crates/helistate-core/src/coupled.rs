@@ -16,7 +16,8 @@
 //! `δḃ_g = n_w`, `δḃ_a = n_ba`.
 
 use crate::attitude::{
-    AttitudeConfig, NominalAttitude, initial_attitude, initial_covariance, reset_euler_angles,
+    AttitudeConfig, NominalAttitude, inflate_euler_angles, initial_attitude, initial_covariance,
+    reset_euler_angles,
 };
 use crate::block::{get3, set3};
 use crate::error::{Result, finite, finite3, time, time_after, within_limit};
@@ -27,8 +28,11 @@ use crate::kalman::{
 };
 use crate::paper::gravity_ned;
 use crate::position::{NominalPosition, PositionConfig, UNKNOWN_VELOCITY_SIGMA, VelocitySource};
-use crate::rotation::{EulerAxis, Quat, euler_with_jacobian, exp_local, skew, wrap_angle};
+use crate::rotation::{
+    EulerAxis, Quat, euler_with_jacobian, exp_local, skew, to_euler, wrap_angle,
+};
 use crate::scalar::{Real, lit};
+use crate::tilt::InclinometerModel;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 /// Number of error states.
@@ -763,10 +767,34 @@ impl<T: Real> CoupledFilter<T> {
         if !kalman::rejection_streak_expired(since, report.outcome, t, timeout) {
             return report;
         }
-        self.reset_angles(set);
-        self.last_reset = Some((kind, t));
-        if self.position.is_some() {
-            self.awaiting_reset = Some(ResetKind::FollowingAttitude);
+        let uncompensated = sensor == Aiding::Inclinometer
+            && self.attitude_config.inclinometer_model == InclinometerModel::SpecificForce;
+        match (uncompensated, self.attitude.as_ref()) {
+            // A specific-force reading reaches this filter only uncompensated: it may hold the
+            // acceleration it could not remove, so it never moves the state (the cascade's
+            // rule, docs/EQUATIONS.md T7); the tilt's covariance covers the residual instead.
+            (true, Some(a)) => {
+                let [roll, pitch, _] = to_euler(&a.q);
+                let s2 = self.attitude_config.inclinometer_sigma
+                    * self.attitude_config.inclinometer_sigma;
+                let y = report.innovation;
+                inflate_euler_angles(
+                    &mut self.p,
+                    (roll, pitch),
+                    &[
+                        (EulerAxis::Roll, T::of(y[0] * y[0] + s2)),
+                        (EulerAxis::Pitch, T::of(y[1] * y[1] + s2)),
+                    ],
+                );
+                self.last_reset = Some((ResetKind::TiltInflated, t));
+            }
+            _ => {
+                self.reset_angles(set);
+                self.last_reset = Some((kind, t));
+                if self.position.is_some() {
+                    self.awaiting_reset = Some(ResetKind::FollowingAttitude);
+                }
+            }
         }
         self.counters(sensor).rejection_became_reset();
         self.last_report = UpdateReport {

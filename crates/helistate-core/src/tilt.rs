@@ -325,17 +325,18 @@ impl<T: Real> TiltCompensation<T> {
         self.acceleration.at(t).is_some()
     }
 
-    /// A gyro sample released at `t` with the attitude `r` (body → NED) after it: one lag step
-    /// of the predicted force.
-    pub fn gyro(&mut self, t: f64, r: &Matrix3<T>) {
+    /// A gyro sample released at `t` with the attitude `q` (body → NED) after it: one lag step
+    /// of the predicted force (nothing without a lag).
+    pub fn gyro(&mut self, t: f64, q: &crate::rotation::Quat<T>) {
         if self.lag <= 0.0 {
             return;
         }
+        let r = q.to_rotation_matrix().into_inner();
         let a = self
             .acceleration
             .at(t)
             .map_or_else(Vector3::zeros, |(a, _)| a);
-        let w = specific_force(r, &a);
+        let w = specific_force(&r, &a);
         match self.lagged.as_mut() {
             Some((tl, state)) => {
                 lag_step(state, &w, t - *tl, self.lag);

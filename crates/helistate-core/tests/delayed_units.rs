@@ -64,6 +64,21 @@ fn push(nav: &mut Navigator<9>, stream: Stream, stamp: f64, v: &[f64; 3]) {
 /// inclinometers and compass stamped at theirs, so those have 0.3 s of slack; with `shuffle`
 /// they are handed over in blocks of 0.2 s, each block reversed (stamps going backwards).
 /// Returns the output at every IMU sample.
+/// The aiding samples from `f.aiding[*a]` on whose stamp (GPS `lag` late) is due by `t`,
+/// stamped; `*a` moves past them.
+fn due(f: &Flight, a: &mut usize, t: f64, lag: f64) -> Vec<(Stream, f64, [f64; 3])> {
+    let mut out = Vec::new();
+    while let Some(&(s, tv, v)) = f.aiding.get(*a) {
+        let stamp = if s == Stream::Gps { tv + lag } else { tv };
+        if stamp > t + 1e-9 {
+            break;
+        }
+        out.push((s, stamp, v));
+        *a += 1;
+    }
+    out
+}
+
 fn run(f: &Flight, shuffle: bool) -> Vec<[f64; 7]> {
     let lag = 0.3;
     let mut cfg = NavigatorConfig::paper();
@@ -74,18 +89,12 @@ fn run(f: &Flight, shuffle: bool) -> Vec<[f64; 7]> {
     for &(t, w, acc) in &f.imu {
         nav.gyro(t, &w).unwrap();
         nav.accel(t, &acc).unwrap();
-        while a < f.aiding.len() {
-            let (s, tv, v) = f.aiding[a];
-            let stamp = if s == Stream::Gps { tv + lag } else { tv };
-            if stamp > t + 1e-9 {
-                break;
-            }
+        for (s, stamp, v) in due(f, &mut a, t, lag) {
             if s == Stream::Gps || !shuffle {
                 push(&mut nav, s, stamp, &v);
             } else {
                 block.push((s, stamp, v));
             }
-            a += 1;
         }
         let k = (t * 100.0).round() as u32;
         if shuffle && k % 20 == 19 {
@@ -521,14 +530,8 @@ fn across_an_imu_gap_the_output_holds_rather_than_integrating_the_gap() {
     for &(t, w, acc) in f.imu.iter().filter(|s| s.0 <= 6.0) {
         nav.gyro(t, &w).unwrap();
         nav.accel(t, &acc).unwrap();
-        while a < f.aiding.len() {
-            let (s, tv, v) = f.aiding[a];
-            let stamp = if s == Stream::Gps { tv + lag } else { tv };
-            if stamp > t + 1e-9 {
-                break;
-            }
+        for (s, stamp, v) in due(&f, &mut a, t, lag) {
             push(&mut nav, s, stamp, &v);
-            a += 1;
         }
         last_before = nav.output().and_then(|o| o.position).map(|p| p.position);
     }

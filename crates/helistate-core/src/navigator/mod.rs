@@ -1142,7 +1142,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             if let Some(a) = c.attitude() {
                 self.predictor.gyro_released(t, a);
                 if let Some(tilt) = self.tilt.as_mut() {
-                    tilt.gyro(t, &a.q.to_rotation_matrix().into_inner());
+                    tilt.gyro(t, &a.q);
                 }
             }
             return Ok(());
@@ -1156,7 +1156,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             if let Some(a) = self.attitude.nominal() {
                 self.predictor.gyro_released(t, a);
                 if let Some(tilt) = self.tilt.as_mut() {
-                    tilt.gyro(t, &a.q.to_rotation_matrix().into_inner());
+                    tilt.gyro(t, &a.q);
                 }
             }
             Ok(())
@@ -1273,10 +1273,11 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             report,
         });
         let attitude_aiding = matches!(p.stream, Stream::Inclinometer | Stream::Compass);
-        if report.outcome == UpdateOutcome::Accepted {
+        if report.outcome == UpdateOutcome::Accepted && self.tilt.is_some() {
             let velocity = self
                 .position
                 .nominal()
+                .filter(|_| p.stream == Stream::Gps)
                 .map(|n| (n.velocity, block::get3(self.position.covariance(), 3, 3)));
             self.velocity_observed(p, velocity);
         }
@@ -1367,6 +1368,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
         };
         let velocity = c
             .position()
+            .filter(|_| self.tilt.is_some() && p.stream == Stream::Gps)
             .map(|n| (n.velocity, block::get3(c.covariance(), 3, 3)));
         let after = (c.attitude().copied(), c.position().copied(), c.last_reset());
         if report.outcome == UpdateOutcome::Accepted {
