@@ -85,8 +85,14 @@ def test_each_autopilot_parameter_is_read_as_that_autopilot_uses_it() -> None:
     model = model_field(*ZURICH, decimal_year(UTC_2022)).declination_deg
     assert 2.5 < model < 3.5  # Zurich, 2022
     cases = [
-        # EKF2: lookup and save → the parameter holds the autopilot's own lookup.
+        # EKF2: lookup and save → the parameter is PX4's own table at its last fix, used where
+        # it agrees with the lookup at this fix; a saved 0 (a first flight) or another
+        # place's value is not this fix's lookup: the model stands for PX4's table.
         ({"EKF2_DECL_TYPE": 7, "EKF2_MAG_DECL": 2.5}, "px4", ZURICH, 2.5, "own lookup"),
+        ({"EKF2_DECL_TYPE": 7, "EKF2_MAG_DECL": 0.0}, "px4", ZURICH, model, "World Magnetic"),
+        ({"EKF2_DECL_TYPE": 7, "EKF2_MAG_DECL": 12.0}, "px4", ZURICH, model, "World Magnetic"),
+        # the lookup serves from the fix on; without a fix, the parameter.
+        ({"EKF2_DECL_TYPE": 7, "EKF2_MAG_DECL": 2.5}, "px4", None, 2.5, "no fix"),
         # lookup without saving → the lookup, redone here.
         ({"EKF2_DECL_TYPE": 1, "EKF2_MAG_DECL": 2.5}, "px4", ZURICH, model, "World Magnetic"),
         # no lookup → the parameter.
@@ -94,8 +100,24 @@ def test_each_autopilot_parameter_is_read_as_that_autopilot_uses_it() -> None:
         # the attitude estimator's automatic declination needs a fix; without one, the value.
         ({"ATT_MAG_DECL_A": 1, "ATT_MAG_DECL": 0.0}, "px4", ZURICH, model, "ATT_MAG_DECL_A"),
         ({"ATT_MAG_DECL_A": 1, "ATT_MAG_DECL": 1.5}, "px4", None, 1.5, "ATT_MAG_DECL"),
-        # ArduPilot keeps radians.
-        ({"COMPASS_DEC": 0.1}, "ardupilot", ZURICH, math.degrees(0.1), "COMPASS_DEC"),
+        # ArduPilot keeps radians; its automatic declination (the default) is its own lookup
+        # at the first fix, which the logged COMPASS_DEC may predate.
+        (
+            {"COMPASS_DEC": 0.1, "COMPASS_AUTODEC": 0},
+            "ardupilot",
+            ZURICH,
+            math.degrees(0.1),
+            "COMPASS_DEC",
+        ),
+        ({"COMPASS_DEC": 0.0, "COMPASS_AUTODEC": 1}, "ardupilot", ZURICH, model, "COMPASS_AUTODEC"),
+        ({"COMPASS_DEC": 0.1}, "ardupilot", ZURICH, model, "COMPASS_AUTODEC = 1"),
+        (
+            {"COMPASS_DEC": 0.1, "COMPASS_AUTODEC": 1},
+            "ardupilot",
+            None,
+            math.degrees(0.1),
+            "no fix",
+        ),
         # nothing in the log: the model at the fix; nothing at all: 0, said so.
         ({}, "px4", ZURICH, model, "World Magnetic"),
         ({}, "px4", None, 0.0, "no declination"),

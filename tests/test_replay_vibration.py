@@ -214,12 +214,14 @@ def test_replay_reports_vibration_and_writes_its_figure(tmp_path: Path) -> None:
 def test_replay_passes_the_logs_clip_flags_to_the_filter() -> None:
     rec = helistate.synthetic_recording(seed=5, duration=10.0)
     from helistate.replay import replay
+    from helistate.synthetic import synthetic_flight_log
 
     n = len(rec.gyro_t)
     clipped = np.zeros((n, 3), dtype=bool)
     clipped[300:320, 2] = True
-    log = _log(rec.gyro_t, rec.accel, rec.gyro, accel_clipped=clipped)
-    log = dataclasses.replace(log, gps_t=rec.gps_t, gps=rec.gps)
+    # The magnetometer measures the field as the vehicle turns: a constant one would be a
+    # stuck sensor, which replay refuses.
+    log = dataclasses.replace(synthetic_flight_log(rec), accel_clipped=clipped)
     r = replay(log)
     assert r.sensors.accel_clipped is not None
     assert int(r.sensors.accel_clipped.sum()) == 20

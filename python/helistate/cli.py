@@ -373,7 +373,7 @@ def _replay(args: argparse.Namespace) -> int:
 def _replay_into(args: argparse.Namespace, out: Path) -> list[Path]:
     from helistate.config import EstimatorConfig
     from helistate.interactive import replay_plots
-    from helistate.io import PseudoConfig, read_log
+    from helistate.io import Instances, PseudoConfig, read_log
     from helistate.io.notch import Notch
     from helistate.plots import (
         replay_attitude_figure,
@@ -391,9 +391,14 @@ def _replay_into(args: argparse.Namespace, out: Path) -> list[Path]:
     )
 
     print(f"[1/3] reading {args.log} ...", flush=True)
-    log = read_log(args.log)
+    log = read_log(args.log, Instances(imu=args.imu, gps=args.gps, mag=args.mag))
     cfg = EstimatorConfig.from_toml(args.config) if args.config else EstimatorConfig.replay()
     print(f"[2/3] estimating ({len(log.imu_t)} IMU samples, {log.duration:.1f} s) ...", flush=True)
+    for kind, which in log.sensors.items():
+        print(f"      {kind}: {which}", flush=True)
+    for who, ref in (("autopilot", log.autopilot), ("truth", log.truth)):
+        if ref is not None and ref.name:
+            print(f"      {who}: {ref.name}", flush=True)
     r = replay(
         log,
         cfg,
@@ -782,6 +787,14 @@ def build_parser() -> argparse.ArgumentParser:
         "EKF2_MAG_DECL or COMPASS_DEC, else the World Magnetic Model at the first fix)",
     )
     rp.add_argument("--settle", type=_non_negative, default=2.0, help="settling time excluded [s]")
+    for kind, what in (("imu", "IMU"), ("gps", "GPS receiver"), ("mag", "magnetometer")):
+        rp.add_argument(
+            f"--{kind}",
+            type=_int_at_least(0),
+            metavar="N",
+            help=f"which {what} of a log that holds several (0 is the first; default: the one "
+            "the autopilot used, where the log says so)",
+        )
     rp.add_argument(
         "--gps-delay",
         type=_non_negative,

@@ -16,6 +16,7 @@ from helistate._native import chi2_quantile
 from helistate.config import EstimatorConfig
 from helistate.estimate import Estimate, estimate
 from helistate.io.flightlog import FlightLog, Reference
+from helistate.io.imu_rate import check_imu_rate, logged_rate
 from helistate.io.magcal import fit_calibration
 from helistate.io.magnetic import Declination, field_check, log_declination
 from helistate.io.notch import Notch, notched
@@ -26,6 +27,8 @@ from helistate.io.pseudo import (
     tilt_at,
 )
 from helistate.io.quiet import quiet_windows
+from helistate.io.readers import LogError
+from helistate.io.sanity import dead_magnetometer
 from helistate.io.vibration import (
     VibrationMetrics,
     vibration_metrics,
@@ -410,6 +413,13 @@ def replay(
     innovation units by :func:`kept_gates`); ``adapted_noise`` in the metrics gives the
     settings before and after (gates as NIS thresholds)."""
     cfg = config or EstimatorConfig.replay()
+    rate_warning = check_imu_rate(log.imu_t, log.imu_integrated, log.source)
+    dead = dead_magnetometer(log)
+    if dead is not None:
+        raise LogError(
+            f"{log.source}: {dead}: no heading to start the attitude filter from"
+            + _other_instances(log, "mag")
+        )
     if gps_delay is None:
         delay, source = log_gps_delay(log)
     else:
@@ -531,11 +541,29 @@ def replay(
     }
     if shaking is not None:
         metrics["quiet_windows"] = quiet_windows(log, shaking, att.t, att.quaternion, log.autopilot)
-    metrics["warnings"] = [*log.warnings, *replay_warnings(metrics, len(log.gps_t))]
+    metrics["imu"] = {
+        "rate_hz": logged_rate(log.imu_t),
+        "integrated": log.imu_integrated,
+        "sensors": dict(log.sensors),
+    }
+    metrics["references"] = {
+        who: ref.name for who, ref in (("autopilot", log.autopilot), ("truth", log.truth)) if ref
+    }
+    metrics["warnings"] = [
+        *log.warnings,
+        *([rate_warning] if rate_warning else []),
+        *replay_warnings(metrics, len(log.gps_t)),
+    ]
     if metrics["vibration"] is not None:
         metrics["warnings"] += vibration_warnings(metrics["vibration"])
     for name, ref in (("autopilot", log.autopilot), ("truth", log.truth)):
         if ref is None:
+            continue
+        if len(ref.attitude_t) == 0:
+            metrics["warnings"].append(
+                f"the {name}'s attitude ({ref.name or 'as logged'}) has no usable sample: "
+                "not compared"
+            )
             continue
         block: dict[str, Any] = {
             "attitude_deg": attitude_difference(att.t, att.quaternion, ref, since)
@@ -551,7 +579,7 @@ def replay(
                 est.t, est.position, ref, float(est.t[0]) + min(settle, 0.5 * span)
             )
         metrics[f"vs_{name}"] = block
-    if log.truth is not None and log.autopilot is not None:
+    if log.truth is not None and log.autopilot is not None and len(log.autopilot.attitude_t):
         # The autopilot scored against the same truth, on its own time base.
         a = log.autopilot
         metrics["autopilot_vs_truth"] = {
@@ -564,6 +592,11 @@ def replay(
                 a.position_t, a.position, log.truth, t0 + min(settle, 0.5 * span)
             )
     return ReplayResult(log, sensors, est, att, cfg, metrics, shaking)
+
+
+def _other_instances(log: FlightLog, kind: str) -> str:
+    """Advice to choose another sensor instance, where the reader could choose one."""
+    return f"; choose another with --{kind} N" if kind in log.sensors else ""
 
 
 def _imu_rate(log: FlightLog) -> float:

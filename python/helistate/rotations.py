@@ -82,3 +82,12 @@ def wrap(a: FloatArray) -> FloatArray:
     w = np.remainder(a + np.pi, 2.0 * np.pi) - np.pi
     out: FloatArray = np.where(w <= -np.pi, w + 2.0 * np.pi, w)
     return out
+
+
+def rotate(q: FloatArray, v: FloatArray) -> FloatArray:
+    """Rows ``v`` rotated by the unit quaternions ``q`` ([x, y, z, w]): ``q ⊗ v ⊗ q*``, the
+    body → NED map of a body → NED attitude (Hamilton convention, docs/DESIGN.md §3)."""
+    u, w = q[:, :3], q[:, 3:4]
+    t = 2.0 * np.cross(u, v)
+    out: FloatArray = v + w * t + np.cross(u, t)
+    return out

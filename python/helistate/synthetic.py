@@ -5,8 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from helistate import _native
 from helistate._arrays import FloatArray
+from helistate.io.flightlog import FlightLog
 from helistate.sensorlog import SensorLog
 
 
@@ -63,7 +66,8 @@ def synthetic_recording(seed: int = 0, **overrides: Any) -> SyntheticRecording:
     ``initial_bias`` (3), ``initial_bias_sigma``, ``inclinometer_sigma``, ``compass_sigma``,
     ``accel_noise_density``, ``accel_bias`` (3), ``gps_sigma``, ``gps_vertical_sigma``;
     ``trajectory`` ("lively", the default; or accelerated flight: "turn_30", "turn_45",
-    "accelerate_decelerate", "pull_up", "climb_out"), ``inclinometer_model`` ("gravity", the
+    "accelerate_decelerate", "pull_up", "climb_out"; "manoeuvring", attitude swung at up to
+    75°/s), ``inclinometer_model`` ("gravity", the
     paper's ideal sensor; "specific_force", a physical one, level in a coordinated turn) and
     ``inclinometer_lag`` [s] (the native ``SyntheticScenario``'s fields; unknown ones are an
     error that lists them)."""
@@ -73,3 +77,46 @@ def synthetic_recording(seed: int = 0, **overrides: Any) -> SyntheticRecording:
 def synthetic_attitude(seed: int = 0, **overrides: Any) -> SyntheticRecording:
     """Alias of :func:`synthetic_recording` (the attitude streams are in ``.sensors``)."""
     return synthetic_recording(seed, **overrides)
+
+
+#: The Earth's field the synthetic magnetometer measures [gauss, NED]: 63° dip, declination 0.
+SYNTHETIC_FIELD_NED = (0.21, 0.0, 0.43)
+
+
+def synthetic_flight_log(
+    rec: SyntheticRecording, imu_rate: float | None = None, source: str = "synthetic"
+) -> FlightLog:
+    """``rec`` as a real log's reader would give it: IMU (gyro, specific force) and a
+    magnetometer measuring :data:`SYNTHETIC_FIELD_NED` at the IMU's samples, GPS positions,
+    and the truth as the reference beside them, with a declination of 0 in its parameters
+    (ArduPilot's ``COMPASS_DEC``, no automatic lookup). ``imu_rate`` [Hz], below the
+    recording's own, keeps one IMU sample per period of that rate — what a log that records
+    the IMU at that rate holds (a sample, not an average over the period)."""
+    from helistate import rotations
+    from helistate.io.flightlog import Reference
+
+    keep = slice(None)
+    if imu_rate is not None:
+        step = float(np.median(np.diff(rec.gyro_t)))
+        stride = max(1, round(1.0 / (imu_rate * step)))
+        keep = slice(None, None, stride)
+    t, q = rec.gyro_t[keep], rec.truth_quaternion[keep]
+    field = np.broadcast_to(np.asarray(SYNTHETIC_FIELD_NED), (len(t), 3))
+    mag = rotations.rotate(rotations.conjugate(q), field)
+    return FlightLog(
+        source=source,
+        imu_t=t,
+        gyro=rec.gyro[keep],
+        accel=rec.accel[keep],
+        mag_t=t,
+        mag=mag,
+        gps_t=rec.gps_t,
+        gps=rec.gps,
+        gps_velocity=None,
+        autopilot=None,
+        truth=Reference(
+            rec.gyro_t, rec.truth_quaternion, rec.gyro_t, rec.truth_position, name="synthetic"
+        ),
+        firmware="ardupilot",
+        parameters={"COMPASS_DEC": 0.0, "COMPASS_AUTODEC": 0.0},
+    )

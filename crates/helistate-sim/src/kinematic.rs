@@ -57,6 +57,10 @@ pub enum Trajectory {
     PullUp,
     /// A climb out of hover: 5 m/s up, 10 m/s forward.
     ClimbOut,
+    /// The attitude swung briskly (roll ±30° at 0.4 Hz, pitch ±20° at 0.25 Hz, yaw ±90° at
+    /// 0.03 Hz: up to 75°/s, as a multirotor or a helicopter flies a pattern) over a tenth of
+    /// [`Manoeuvre::lively`]'s translation: the flight of the logged-IMU-rate study.
+    Manoeuvring,
 }
 
 /// A smooth 3-D manoeuvre: Euler angles and NED position as sinusoids.
@@ -112,6 +116,23 @@ impl Manoeuvre {
         let height = constant(-50.0);
         Some(match trajectory {
             Trajectory::Lively => return None,
+            Trajectory::Manoeuvring => {
+                // Little translation (accelerations below 0.15 m/s²), so the attitude error
+                // left is the strapdown integration's, not the inclinometer's.
+                let d = std::f64::consts::PI / 180.0;
+                let mut position = Self::lively().position;
+                for p in &mut position {
+                    p.amplitude *= 0.1;
+                }
+                Self {
+                    euler: [
+                        s(30.0 * d, 0.4, 0.3, 0.0, 0.0),
+                        s(20.0 * d, 0.25, 1.1, 2.0 * d, 0.0),
+                        s(90.0 * d, 0.03, 0.0, 10.0 * d, 0.0),
+                    ],
+                    position,
+                }
+            }
             Trajectory::Turn30 | Trajectory::Turn45 => {
                 // A level coordinated turn at V = 20 m/s: bank φ, yaw rate Ω = g tan φ / V,
                 // radius V/Ω; the specific force lies along body z (Stevens & Lewis §2.5).

@@ -7,21 +7,27 @@ from __future__ import annotations
 
 import os
 
-from helistate.io.flightlog import FlightLog, Reference
+from helistate.io.flightlog import FlightLog, Instances, Reference
 from helistate.io.geodesy import geodetic_to_ned
 from helistate.io.pseudo import PseudoConfig, pseudo_measurements
 from helistate.io.readers import LogError, read_dataflash, read_log, read_px4log, read_ulog
 from helistate.sensorlog import SensorLog
 
 
-def read_sensor_log(path: str | os.PathLike[str], pseudo: PseudoConfig | None = None) -> SensorLog:
+def read_sensor_log(
+    path: str | os.PathLike[str],
+    pseudo: PseudoConfig | None = None,
+    sensors: Instances | None = None,
+) -> SensorLog:
     """Reads a flight log (.ulg, .px4log, .bin) and derives inclinometer and compass
-    pseudo-measurements from its IMU and magnetometer (:mod:`helistate.io.pseudo`)."""
-    return pseudo_measurements(read_log(path), pseudo)
+    pseudo-measurements from its IMU and magnetometer (:mod:`helistate.io.pseudo`);
+    ``sensors`` chooses the instances read (:func:`read_log`)."""
+    return pseudo_measurements(read_log(path, sensors), pseudo)
 
 
 __all__ = [
     "FlightLog",
+    "Instances",
     "LogError",
     "PseudoConfig",
     "Reference",

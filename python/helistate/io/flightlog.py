@@ -12,6 +12,16 @@ from helistate._arrays import FloatArray
 
 
 @dataclass(frozen=True)
+class Instances:
+    """Which sensor of each kind to read (0 is the first), ``None`` for the one the
+    autopilot itself used where the log says so, else the first."""
+
+    imu: int | None = None
+    gps: int | None = None
+    mag: int | None = None
+
+
+@dataclass(frozen=True)
 class Reference:
     """Another estimator's (or the simulator's) attitude and position."""
 
@@ -19,6 +29,8 @@ class Reference:
     quaternion: FloatArray  # [x, y, z, w], body → NED
     position_t: FloatArray | None = None
     position: FloatArray | None = None  # NED [m], about that estimator's own origin
+    #: Which estimator (or simulator) and which of its records, in words, for the report.
+    name: str = ""
 
 
 @dataclass(frozen=True)
@@ -68,8 +80,25 @@ class FlightLog:
     accel_clipped: NDArray[np.bool_] | None = None
     #: The autopilot's vibration metric and clip counter, where it logged them.
     vibration: LoggedVibration | None = None
+    #: Whether the IMU rows are integrals over each logging period (delta angles and
+    #: velocities, as ArduPilot's IMT) rather than one sample per period.
+    imu_integrated: bool = False
+    #: Which sensor instance of each kind ("imu", "gps", "mag") was read and why, in words,
+    #: where the log holds several.
+    sensors: dict[str, str] = field(default_factory=dict)
 
     @property
     def duration(self) -> float:
         """Length of the IMU record [s]."""
         return float(self.imu_t[-1] - self.imu_t[0]) if len(self.imu_t) else 0.0
+
+
+def sorted_by_time(t: FloatArray, *arrays: FloatArray) -> tuple[FloatArray, ...]:
+    """Stable sort by time and drop exact duplicate timestamps (logs repeat samples)."""
+    if len(t) < 2 or bool(np.all(t[1:] > t[:-1])):
+        return (t, *arrays)  # the usual case: already in order, nothing to copy
+    order = np.argsort(t, kind="stable")
+    t = t[order]
+    keep = np.flatnonzero(np.concatenate([[True], np.diff(t) > 0]))
+    rows = order[keep]
+    return (t[keep], *(a[rows] for a in arrays))

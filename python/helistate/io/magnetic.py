@@ -80,36 +80,56 @@ def _model_at_origin(log: FlightLog) -> Declination | None:
     return Declination(d, f"World Magnetic Model at the first fix ({lat:.4f}°, {lon:.4f}°), {when}")
 
 
+#: How far [deg] a saved PX4 lookup may sit from the World Magnetic Model at the log's fix and
+#: still be PX4's table at that place: PX4's table is the model gridded at 10°, whose
+#: interpolation error is a few tenths of a degree outside the polar regions (2.98° against
+#: the model's 3.13° at the PX4 SITL home, 2022).
+SAVED_LOOKUP_TOLERANCE_DEG = 1.0
+
+
 def log_declination(log: FlightLog) -> Declination:
     """The declination the log's autopilot used, by its own parameters:
 
-    * PX4 EKF2, ``EKF2_DECL_TYPE``: with bit 0 (geographic lookup) and bit 1 (save) set,
-      ``EKF2_MAG_DECL`` holds the autopilot's own lookup [deg]; with bit 0 alone, the lookup is
-      redone here with the magnetic model at the first fix; with bit 0 clear,
-      ``EKF2_MAG_DECL`` is what it used;
+    * ArduPilot: with ``COMPASS_AUTODEC`` = 1 (its default) and a fix, its own lookup at the
+      first fix — ArduPilot's table is a gridded World Magnetic Model, so the model at the
+      fix and date stands for it (the logged ``COMPASS_DEC`` may predate the fix: 0 on
+      logs whose parameters were written before it); else ``COMPASS_DEC`` [rad];
+    * PX4 EKF2, ``EKF2_DECL_TYPE``: with bit 0 (geographic lookup) set and a fix, PX4's
+      lookup at the fix, ``EKF2_MAG_DECL`` [deg] serving only until the fix. With bit 1
+      (save) set too, the logged ``EKF2_MAG_DECL`` is PX4's own table at its last fix: where
+      it is within :data:`SAVED_LOOKUP_TOLERANCE_DEG` of the model at this fix, it is that
+      table here and is used; else (0 on a first flight, another place) the model stands for
+      the table. With bit 0 clear, ``EKF2_MAG_DECL``;
     * PX4's attitude estimator: the lookup (the model at the first fix) when
       ``ATT_MAG_DECL_A`` is 1 and the log has a fix, else ``ATT_MAG_DECL`` [deg];
-    * ArduPilot: ``COMPASS_DEC`` [rad] (which its automatic declination keeps up to date);
 
     else the World Magnetic Model at the first fix, else 0 (said so)."""
     p = log.parameters
     model = _model_at_origin(log)
-    if log.firmware == "ardupilot" and "COMPASS_DEC" in p:
-        return Declination(math.degrees(p["COMPASS_DEC"]), "COMPASS_DEC in the log")
+    if log.firmware == "ardupilot" and ("COMPASS_DEC" in p or "COMPASS_AUTODEC" in p):
+        auto = int(p.get("COMPASS_AUTODEC", 1))
+        if auto == 1 and model is not None:
+            return Declination(model.degrees, f"COMPASS_AUTODEC = 1 (lookup): {model.source}")
+        if "COMPASS_DEC" in p:
+            dec = math.degrees(p["COMPASS_DEC"])
+            why = "" if auto != 1 else " (COMPASS_AUTODEC = 1 but the log has no fix)"
+            return Declination(dec, f"COMPASS_DEC = {dec:.2f}° in the log{why}")
     if "EKF2_DECL_TYPE" in p:
         kind = int(p["EKF2_DECL_TYPE"])
-        saved = "EKF2_MAG_DECL" in p
-        if kind & 1 and kind & 2 and saved:
-            return Declination(
-                p["EKF2_MAG_DECL"],
-                f"EKF2_MAG_DECL = {p['EKF2_MAG_DECL']:.2f}° in the log, the autopilot's own "
-                f"lookup (EKF2_DECL_TYPE = {kind})",
-            )
         if kind & 1 and model is not None:
+            saved = p.get("EKF2_MAG_DECL")
+            if kind & 2 and saved is not None:
+                if abs(saved - model.degrees) <= SAVED_LOOKUP_TOLERANCE_DEG:
+                    return Declination(
+                        saved,
+                        f"EKF2_MAG_DECL = {saved:.2f}° in the log, PX4's own lookup saved "
+                        f"(EKF2_DECL_TYPE = {kind}; the model at the fix: {model.degrees:.2f}°)",
+                    )
             return Declination(model.degrees, f"EKF2_DECL_TYPE = {kind} (lookup): {model.source}")
-        if saved:
+        if "EKF2_MAG_DECL" in p:
+            why = f"EKF2_DECL_TYPE = {kind}" + (", no fix for the lookup" if kind & 1 else "")
             return Declination(
-                p["EKF2_MAG_DECL"], f"EKF2_MAG_DECL = {p['EKF2_MAG_DECL']:.2f}° in the log"
+                p["EKF2_MAG_DECL"], f"EKF2_MAG_DECL = {p['EKF2_MAG_DECL']:.2f}° in the log ({why})"
             )
     if "ATT_MAG_DECL_A" in p or "ATT_MAG_DECL" in p:
         if int(p.get("ATT_MAG_DECL_A", 0)) == 1 and model is not None:

@@ -13,7 +13,6 @@ import ctypes
 import dataclasses
 import functools
 import io
-import math
 import os
 import sys
 import tempfile
@@ -23,7 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from helistate._arrays import FloatArray
-from helistate.io.flightlog import FlightLog, LoggedVibration, Reference
+from helistate.io.dataflash import DataFlashError, flight_log, read_messages
+from helistate.io.flightlog import FlightLog, Instances, LoggedVibration, Reference
+from helistate.io.flightlog import sorted_by_time as _sorted
 from helistate.io.geodesy import geodetic_to_ned
 from helistate.io.sanity import sanitise
 
@@ -37,17 +38,6 @@ class LogError(ValueError):
 def _wxyz_to_xyzw(q: FloatArray) -> FloatArray:
     out: FloatArray = np.ascontiguousarray(q[:, [1, 2, 3, 0]])
     return out
-
-
-def _sorted(t: FloatArray, *arrays: FloatArray) -> tuple[FloatArray, ...]:
-    """Stable sort by time and drop exact duplicate timestamps (logs repeat samples)."""
-    if len(t) < 2 or bool(np.all(t[1:] > t[:-1])):
-        return (t, *arrays)  # the usual case: already in order, nothing to copy
-    order = np.argsort(t, kind="stable")
-    t = t[order]
-    keep = np.flatnonzero(np.concatenate([[True], np.diff(t) > 0]))
-    rows = order[keep]
-    return (t[keep], *(a[rows] for a in arrays))
 
 
 # ---------------------------------------------------------------- ULog
@@ -115,18 +105,19 @@ _ULOG_TOPICS: dict[str, list[str]] = {
 }
 
 
-def _sane(
-    reader: Callable[[str | os.PathLike[str]], FlightLog],
-) -> Callable[[str | os.PathLike[str]], FlightLog]:
+Reader = Callable[[str | os.PathLike[str], Instances | None], FlightLog]
+
+
+def _sane(reader: Reader) -> Reader:
     """``reader`` on a regular file of bounded size, whose log has its corrupt samples and
     stamps repaired and stated (:func:`helistate.io.sanity.sanitise`), and whose missing
     field is a :class:`LogError`."""
 
     @functools.wraps(reader)
-    def read(path: str | os.PathLike[str]) -> FlightLog:
+    def read(path: str | os.PathLike[str], sensors: Instances | None = None) -> FlightLog:
         _check_log_file(path)
         try:
-            log = reader(path)
+            log = reader(path, sensors)
         except KeyError as e:  # a topic whose format lost a field we read
             raise LogError(f"{path}: corrupt or unsupported log: field {e} missing") from None
         return sanitise(log)
@@ -135,7 +126,7 @@ def _sane(
 
 
 @_sane
-def read_ulog(path: str | os.PathLike[str]) -> FlightLog:
+def read_ulog(path: str | os.PathLike[str], sensors: Instances | None = None) -> FlightLog:
     """Reads ``sensor_combined`` (IMU), ``vehicle_magnetometer`` (or the magnetometer fields of
     ``sensor_combined``), ``vehicle_gps_position``/``sensor_gps`` (3-D fixes only), EKF2's
     ``vehicle_attitude``/``vehicle_local_position`` and, in SITL logs, the ground truth, with
@@ -292,16 +283,14 @@ def libc_flush() -> None:
         ctypes.CDLL(None).fflush(None)
 
 
-def _quiet(
-    reader: Callable[[str | os.PathLike[str]], FlightLog],
-) -> Callable[[str | os.PathLike[str]], FlightLog]:
+def _quiet(reader: Reader) -> Reader:
     """``reader`` with pymavlink's prints (a "bad header" line per corrupt byte skipped)
     captured and summed up into one of the log's warnings."""
 
     @functools.wraps(reader)
-    def read(path: str | os.PathLike[str]) -> FlightLog:
+    def read(path: str | os.PathLike[str], sensors: Instances | None = None) -> FlightLog:
         with _captured_output() as chatter:
-            log = reader(path)
+            log = reader(path, sensors)
         lines = chatter.getvalue().splitlines()
         skipped = sum(1 for line in lines if line.startswith("bad header"))
         if not skipped:
@@ -314,7 +303,7 @@ def _quiet(
 
 @_sane
 @_quiet
-def read_px4log(path: str | os.PathLike[str]) -> FlightLog:
+def read_px4log(path: str | os.PathLike[str], sensors: Instances | None = None) -> FlightLog:
     """Reads ``IMU`` (accelerometer, gyro, magnetometer), ``GPS`` (3-D fixes), and the onboard
     ``ATT``/``LPOS``. Time comes from the latest ``TIME.StartTime`` [µs] before each message,
     as sdlog2 stamps message groups rather than messages."""
@@ -324,15 +313,17 @@ def read_px4log(path: str | os.PathLike[str]) -> FlightLog:
         m = mavutil.mavlink_connection(str(path))
     except Exception as e:
         raise LogError(f"{path}: cannot open as a px4log ({type(e).__name__}: {e})") from None
+    imu_kind = _px4log_imu(sensors)
     rows: dict[str, list[tuple[float, tuple[float, ...]]]] = {
         k: [] for k in ("IMU", "GPS", "ATT", "LPOS")
     }
     fields = {
         "IMU": ("GyroX", "GyroY", "GyroZ", "AccX", "AccY", "AccZ", "MagX", "MagY", "MagZ"),
         "GPS": ("Fix", "Lat", "Lon", "Alt", "VelN", "VelE", "VelD", "GPSTime"),
-        "ATT": ("qx", "qy", "qz", "qw"),
+        "ATT": ("qx", "qy", "qz", "qw", "Roll", "Pitch", "Yaw"),
         "LPOS": ("X", "Y", "Z"),
     }
+    instances: set[str] = set()
     now: float | None = None
     seen: set[str] = set()
     params: dict[str, float] = {}
@@ -344,12 +335,22 @@ def read_px4log(path: str | os.PathLike[str]) -> FlightLog:
                 params[str(msg.Name)] = float(msg.Value)
             elif kind == "TIME":
                 now = msg.StartTime * _US
+            elif kind.startswith("IMU") and kind[3:] in ("", "1", "2"):
+                instances.add(kind)
+                if kind == imu_kind and now is not None:
+                    rows["IMU"].append((now, tuple(getattr(msg, f) for f in fields["IMU"])))
             elif kind in rows and now is not None:
                 rows[kind].append((now, tuple(getattr(msg, f) for f in fields[kind])))
     except Exception as e:
         raise LogError(f"{path}: corrupt px4log ({type(e).__name__}: {e})") from None
     notes = _truncation(path, getattr(m, "remaining", 0))
     if not rows["IMU"]:
+        if imu_kind not in instances and instances:
+            have = sorted(int(k[3:] or 0) for k in instances)
+            raise LogError(
+                f"{path}: IMU instance {imu_kind[3:] or 0}: not in the log "
+                f"(instances logged: {have})"
+            )
         raise LogError(f"{path}: needs IMU and TIME messages; found {sorted(seen)}")
 
     def table(kind: str) -> tuple[FloatArray, FloatArray]:
@@ -374,9 +375,22 @@ def read_px4log(path: str | os.PathLike[str]) -> FlightLog:
         utc = float(g[0, 7]) * _US if g[0, 7] > 0 else None  # GPSTime: UTC [µs]
     at, att = table("ATT")
     pt, pos = table("LPOS")
-    autopilot = (
-        Reference(at, att, pt if len(pt) else None, pos if len(pt) else None) if len(at) else None
-    )
+    autopilot = None
+    if len(at):
+        q, how = att[:, 0:4], "ATT quaternion"
+        if not np.any(np.linalg.norm(q, axis=1) > 0.5):
+            # Early sdlog2 firmware logged ATT's quaternion fields as zeros and filled only
+            # the Euler angles [rad].
+            from helistate.rotations import from_euler
+
+            q, how = from_euler(att[:, 4:7]), "ATT Euler angles; its quaternion fields are zero"
+        autopilot = Reference(
+            at,
+            q,
+            pt if len(pt) else None,
+            pos if len(pt) else None,
+            name=f"PX4 onboard estimator ({how}; position LPOS)",
+        )
     return FlightLog(
         source=str(path),
         imu_t=t,
@@ -393,152 +407,51 @@ def read_px4log(path: str | os.PathLike[str]) -> FlightLog:
         origin=origin,
         utc=utc,
         warnings=notes,
+        sensors={
+            "imu": f"{imu_kind} ({'chosen' if _px4log_imu(sensors) != 'IMU' else 'the first'})"
+        },
     )
+
+
+def _px4log_imu(sensors: Instances | None) -> str:
+    """sdlog2's message of IMU instance n: ``IMU``, ``IMU1``, ``IMU2``."""
+    n = 0 if sensors is None or sensors.imu is None else sensors.imu
+    return "IMU" if n == 0 else f"IMU{n}"
 
 
 # ---------------------------------------------------------------- ArduPilot DataFlash (.bin)
 
 
-def _euler_deg_to_xyzw(roll: FloatArray, pitch: FloatArray, yaw: FloatArray) -> FloatArray:
-    from helistate.rotations import from_euler
-
-    return from_euler(np.radians(np.column_stack([roll, pitch, yaw])))
-
-
 @_sane
 @_quiet
-def read_dataflash(path: str | os.PathLike[str]) -> FlightLog:
-    """Reads ArduPilot ``IMU`` (instance 0), ``MAG`` (instance 0), ``GPS`` (3-D fixes), the
-    onboard ``ATT`` (roll, pitch, yaw in degrees), EKF3's ``XKF1`` (core 0: PN, PE, PD) and,
-    in SITL logs, the simulator's ``SIM`` as the truth.
-    Times from each message's ``TimeUS``. ArduPilot's body frame is FRD and its navigation
-    frame NED, as docs/DESIGN.md §3."""
-    from pymavlink import mavutil
-
+def read_dataflash(path: str | os.PathLike[str], sensors: Instances | None = None) -> FlightLog:
+    """Reads an ArduPilot DataFlash log of any generation (:mod:`helistate.io.dataflash`):
+    the IMU (``IMT`` where logged, else ``IMU``), ``MAG``, ``GPS`` (3-D fixes) of the chosen
+    ``sensors`` (default: the ones the autopilot used), the autopilot's estimate (the EKF it
+    flew with) and, in SITL logs, the simulator's ``SIM`` as the truth."""
     try:
-        m = mavutil.mavlink_connection(str(path))
-    except Exception as e:
-        raise LogError(f"{path}: cannot open as DataFlash ({type(e).__name__}: {e})") from None
-    wanted = {
-        "IMU": ("GyrX", "GyrY", "GyrZ", "AccX", "AccY", "AccZ"),
-        "MAG": ("MagX", "MagY", "MagZ"),
-        "GPS": ("Status", "Lat", "Lng", "Alt"),
-        "ATT": ("Roll", "Pitch", "Yaw"),
-        "XKF1": ("PN", "PE", "PD"),
-        # SITL's truth: attitude (Q1–Q4 where the firmware logs them) and geodetic position.
-        "SIM": ("Roll", "Pitch", "Yaw", "Lat", "Lng", "Alt", "Q1", "Q2", "Q3", "Q4"),
-    }
-    rows: dict[str, list[tuple[float, ...]]] = {k: [] for k in wanted}
-    vibe: list[tuple[float, ...]] = []
-    seen: set[str] = set()
-    params: dict[str, float] = {}
-    try:
-        while (msg := m.recv_match()) is not None:
-            kind = msg.get_type()
-            seen.add(kind)
-            if kind == "PARM":
-                params[str(msg.Name)] = float(msg.Value)
-                continue
-            if kind == "VIBE":
-                # ArduPilot ≥ 4.1 logs one VIBE per IMU (field IMU) with one Clip counter;
-                # older ones a single VIBE with Clip0..Clip2, one per IMU.
-                if getattr(msg, "IMU", 0) != 0:
-                    continue
-                clips = getattr(msg, "Clip", getattr(msg, "Clip0", 0))
-                vibe.append((msg.TimeUS * _US, msg.VibeX, msg.VibeY, msg.VibeZ, clips))
-                continue
-            if kind not in wanted:
-                continue
-            instance = getattr(msg, "I", getattr(msg, "C", 0))
-            if instance != 0:
-                continue
-            fields = (getattr(msg, f, math.nan) for f in wanted[kind])
-            rows[kind].append((msg.TimeUS * _US, *fields))
-    except Exception as e:
-        raise LogError(f"{path}: corrupt DataFlash log ({type(e).__name__}: {e})") from None
-    notes = _truncation(path, getattr(m, "remaining", 0))
-    missing = [k for k in ("IMU", "MAG") if not rows[k]]
-    if missing:
-        raise LogError(f"{path}: needs messages {missing}; found {sorted(seen)}")
-
-    def table(kind: str) -> FloatArray:
-        a = np.array(rows[kind], dtype=np.float64).reshape(-1, 1 + len(wanted[kind]))
-        return a[np.argsort(a[:, 0], kind="stable")]
-
-    imu, mag, gps, att, pos, sim = (table(k) for k in ("IMU", "MAG", "GPS", "ATT", "XKF1", "SIM"))
-    imu_t, imu_v = _sorted(imu[:, 0], imu[:, 1:])
-    mag_t, mag_v = _sorted(mag[:, 0], mag[:, 1:])
-    gps = gps[gps[:, 1] >= 3]
-    gps_t, gps_ned = np.zeros(0), np.zeros((0, 3))
-    origin: tuple[float, float, float] | None = None
-    if len(gps):
-        origin = (float(gps[0, 2]), float(gps[0, 3]), float(gps[0, 4]))
-        ned = geodetic_to_ned(gps[:, 2], gps[:, 3], gps[:, 4], origin)
-        gps_t, gps_ned = _sorted(gps[:, 0], ned)
-    autopilot = None
-    if len(att):
-        at, q = _sorted(att[:, 0], _euler_deg_to_xyzw(att[:, 1], att[:, 2], att[:, 3]))
-        pt, pn = _sorted(pos[:, 0], pos[:, 1:]) if len(pos) else (None, None)
-        autopilot = Reference(at, q, pt, pn)
-    truth = _sitl_truth(sim, origin)
-    vibration = None
-    if vibe:
-        v = np.array(vibe, dtype=np.float64)
-        vt, metric, clips = _sorted(v[:, 0], v[:, 1:4], v[:, 4])
-        vibration = LoggedVibration(vt, metric, clips, "ArduPilot VIBE")
-    return FlightLog(
-        source=str(path),
-        imu_t=imu_t,
-        gyro=imu_v[:, 0:3],
-        accel=imu_v[:, 3:6],
-        vibration=vibration,
-        mag_t=mag_t,
-        mag=mag_v,
-        gps_t=gps_t,
-        gps=gps_ned,
-        gps_velocity=None,
-        autopilot=autopilot,
-        truth=truth,
-        firmware="ardupilot",
-        parameters=params,
-        origin=origin,
-        warnings=notes,
-    )
+        messages, params, trailing = read_messages(path)
+        log = flight_log(path, messages, params, sensors or Instances())
+    except DataFlashError as e:
+        raise LogError(f"{path}: {e}") from None
+    return dataclasses.replace(log, warnings=_truncation(path, trailing))
 
 
-def _sitl_truth(sim: FloatArray, origin: tuple[float, float, float] | None) -> Reference | None:
-    """ArduPilot SITL's ``SIM`` rows (time, Roll, Pitch, Yaw [deg], Lat, Lng, Alt, Q1–Q4) as
-    the truth: the quaternion where logged (Q1 is its scalar part), else the Euler angles;
-    position in the log's NED about the first GPS fix (``SIM2``'s is about the simulator's
-    own home, another origin)."""
-    if len(sim) == 0:
-        return None
-    q_wxyz = sim[:, 7:11]
-    if np.all(np.isfinite(q_wxyz)) and np.all(np.abs(np.linalg.norm(q_wxyz, axis=1) - 1) < 1e-3):
-        q = _wxyz_to_xyzw(q_wxyz)
-    else:
-        q = _euler_deg_to_xyzw(sim[:, 1], sim[:, 2], sim[:, 3])
-    t, q = _sorted(sim[:, 0], q)
-    if origin is None:
-        return Reference(t, q)
-    ned = geodetic_to_ned(sim[:, 4], sim[:, 5], sim[:, 6], origin)
-    pt, pn = _sorted(sim[:, 0], ned)
-    return Reference(t, q, pt, pn)
-
-
-_READERS: dict[str, Callable[[str | os.PathLike[str]], FlightLog]] = {
+_READERS: dict[str, Reader] = {
     ".ulg": read_ulog,
     ".px4log": read_px4log,
     ".bin": read_dataflash,
 }
 
 
-def read_log(path: str | os.PathLike[str]) -> FlightLog:
-    """Reads a log by its extension (.ulg, .px4log, .bin)."""
+def read_log(path: str | os.PathLike[str], sensors: Instances | None = None) -> FlightLog:
+    """Reads a log by its extension (.ulg, .px4log, .bin); ``sensors`` chooses the IMU, GPS
+    and magnetometer instance where the log holds several (default: the ones the autopilot
+    used, where the log says so, else the first)."""
     p = Path(path)
     if not p.exists():
         raise LogError(f"{path}: no such file")
     reader = _READERS.get(p.suffix.lower())
     if reader is None:
         raise LogError(f"{path}: unknown log type {p.suffix!r} (readable: {sorted(_READERS)})")
-    return reader(p)
+    return reader(p, sensors)

@@ -133,10 +133,16 @@ def sanitise(log: FlightLog) -> FlightLog:
             )
         a_ok = np.isfinite(r.attitude_t) & unit & window(r.attitude_t)
         if r.position_t is None or r.position is None:
-            return Reference(r.attitude_t[a_ok], r.quaternion[a_ok])
+            return dataclasses.replace(
+                r, attitude_t=r.attitude_t[a_ok], quaternion=r.quaternion[a_ok]
+            )
         p_ok = np.isfinite(r.position_t) & _finite_rows(r.position) & window(r.position_t)
-        return Reference(
-            r.attitude_t[a_ok], r.quaternion[a_ok], r.position_t[p_ok], r.position[p_ok]
+        return dataclasses.replace(
+            r,
+            attitude_t=r.attitude_t[a_ok],
+            quaternion=r.quaternion[a_ok],
+            position_t=r.position_t[p_ok],
+            position=r.position[p_ok],
         )
 
     autopilot, truth = reference(log.autopilot, "autopilot"), reference(log.truth, "truth")
@@ -157,3 +163,34 @@ def sanitise(log: FlightLog) -> FlightLog:
         truth=truth,
         warnings=(*log.warnings, *notes),
     )
+
+
+def dead_magnetometer(log: FlightLog) -> str | None:
+    """Why the log's magnetometer cannot give a heading — every reading zero, or one value
+    throughout while the vehicle turned (a sensor that is absent, unpowered or stuck) — in one
+    sentence naming what to do, or ``None`` if it changes as a field would."""
+    if len(log.mag) == 0:
+        return None
+    which = log.sensors.get("mag", "the magnetometer")
+    if not np.any(log.mag):
+        return f"{which} reads all zeros"
+    if len(log.mag) > 1 and float(np.ptp(log.mag, axis=0).max()) == 0.0 and _turned(log):
+        return f"{which} reads one value throughout ({log.mag[0].tolist()}) while the IMU turns"
+    return None
+
+
+#: A rate [rad/s] held over a second that a still magnetometer cannot have missed: 6° of turn.
+TURN_RATE = 0.1
+
+
+def _turned(log: FlightLog) -> bool:
+    """Whether the vehicle turned: a 1 s mean of the gyro above :data:`TURN_RATE` on some
+    axis (vibration averages out of such a mean; a turn does not)."""
+    if len(log.imu_t) < 2:
+        return False
+    n = max(1, round(1.0 / float(np.median(np.diff(log.imu_t)))))
+    if len(log.gyro) < n:
+        return False
+    c = np.cumsum(np.vstack([np.zeros((1, 3)), log.gyro]), axis=0)
+    means = (c[n:] - c[:-n]) / n
+    return bool(np.abs(means).max() > TURN_RATE)
