@@ -10,10 +10,19 @@ import numpy as np
 
 _STRUCT = {
     "Q": "Q",
+    "q": "q",
+    "b": "b",
     "B": "B",
+    "h": "h",
     "H": "H",
+    "i": "i",
     "I": "I",
     "f": "f",
+    "d": "d",
+    "c": "h",
+    "C": "H",
+    "e": "i",
+    "E": "I",
     "L": "i",
     "n": "4s",
     "N": "16s",
@@ -39,7 +48,10 @@ class Writer:
 
     def write(self, name: str, *values: float) -> None:
         tid, fmt = self.types[name]
-        packed = [round(v * 1e7) if c == "L" else v for c, v in zip(fmt, values, strict=True)]
+        scale = {"L": 1e7, "c": 100, "C": 100, "e": 100, "E": 100}
+        packed = [
+            round(v * scale[c]) if c in scale else v for c, v in zip(fmt, values, strict=True)
+        ]
         self.buf += (
             b"\xa3\x95"
             + bytes([tid])
@@ -57,10 +69,11 @@ def write_synthetic(
     lon0: float = 8.5,
     params: dict[str, float] | None = None,
     vibe: list[tuple[float, float, float, float, int]] | None = None,
+    zero_mag: bool = False,
 ) -> None:
     """A DataFlash log of a synthetic recording: PARM (``params``), IMU, MAG (a field with
-    dip), GPS, ATT, and ``vibe`` rows (t [s], VibeX, VibeY, VibeZ, Clip) as VIBE of IMU 0
-    beside a VIBE of IMU 1 that the reader must skip."""
+    dip; zeros with ``zero_mag``), GPS, ATT, and ``vibe`` rows (t [s], VibeX, VibeY, VibeZ,
+    Clip) as VIBE of IMU 0 beside a VIBE of IMU 1 that the reader must skip."""
     from helistate import rotations
 
     w = Writer()
@@ -90,7 +103,7 @@ def write_synthetic(
                 [2 * (x * z - s * y), 2 * (y * z + s * x), 1 - 2 * (x * x + y * y)],
             ]
         )
-        w.write("MAG", us, 0, *(r.T @ field_ned))
+        w.write("MAG", us, 0, *(0.0 * field_ned if zero_mag else r.T @ field_ned))
         w.write("ATT", us, *euler[k])
     for j, t in enumerate(rec.gps_t):  # type: ignore[attr-defined]
         n, e, d = rec.gps[j]  # type: ignore[attr-defined]

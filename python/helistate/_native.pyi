@@ -23,6 +23,7 @@ __all__ = [
     "estimator_defaults",
     "estimator_to_toml",
     "paper_scenario",
+    "read_dataflash_messages",
     "read_ulog_topics",
     "run_navigation",
     "scenario_defaults",
@@ -201,3 +202,6 @@ def discrete_position_steady_state(
 def read_ulog_topics(
     path: str, topics: dict[str, list[str]]
 ) -> tuple[dict[str, dict[str, _F]], dict[str, float], str, int]: ...
+def read_dataflash_messages(
+    path: str, messages: list[str]
+) -> tuple[dict[str, dict[str, _F]], dict[str, float], int, int]: ...

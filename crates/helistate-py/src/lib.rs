@@ -6,6 +6,7 @@
 mod attitude;
 mod closed_loop;
 mod convert;
+mod dataflash;
 mod helicopter;
 mod navigation;
 mod streaming;
@@ -127,6 +128,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<helicopter::PyHelicopter>()?;
     m.add_class::<streaming::PyPositionFilter>()?;
     m.add_function(wrap_pyfunction!(navigation::run_navigation, m)?)?;
+    m.add_function(wrap_pyfunction!(dataflash::read_dataflash_messages, m)?)?;
     m.add_function(wrap_pyfunction!(synthetic::synthetic_recording, m)?)?;
     m.add("STANDARD_GRAVITY", helistate_core::paper::STANDARD_GRAVITY)?;
     m.add_function(wrap_pyfunction!(validate_config, m)?)?;

@@ -13,6 +13,9 @@ has to follow each:
   estimator the autopilot flew with (``AHRS_EKF_TYPE``, or ``AHRS_EKF_USE`` in old logs)
   where the log holds it, else the best it holds, named in :attr:`Reference.name`.
 
+The native reader (``helistate._native.read_dataflash_messages``) decodes the messages; it
+frames and scales them exactly as pymavlink's ``DFReader``, the reference in the tests.
+
 Where the log has integrated records (``IMT``: delta angles and velocities over each logging
 period), the IMU is read from them: a period's mean rate is what the autopilot integrated,
 where an ``IMU`` sample is one value per period. ArduPilot's body frame is FRD and its
@@ -58,11 +61,30 @@ class DataFlashError(ValueError):
 
 def read_messages(
     path: str | os.PathLike[str],
+) -> tuple[dict[str, Columns], dict[str, float], int, int]:
+    """The log's messages of :data:`MESSAGES` as columns (one float64 array per numeric
+    field, each row in log order), its parameters (the last ``PARM`` value of each name), the
+    number of bytes after its last whole message (a log cut while writing) and of bytes
+    skipped where no message started (corruption), by the native reader, which frames and
+    scales every value as pymavlink's ``DFReader`` does (:func:`read_messages_pymavlink`,
+    its reference in the tests)."""
+    from helistate import _native
+
+    try:
+        messages, params, trailing, skipped = _native.read_dataflash_messages(
+            str(path), sorted(MESSAGES)
+        )
+    except OSError as e:
+        raise DataFlashError(f"cannot read ({e})") from None
+    return messages, params, trailing, skipped
+
+
+def read_messages_pymavlink(
+    path: str | os.PathLike[str],
 ) -> tuple[dict[str, Columns], dict[str, float], int]:
-    """The log's messages of :data:`MESSAGES` as columns (one float64 array per field, each
-    row in log order), its parameters (the last ``PARM`` value of each name) and the number
-    of bytes after its last whole message (a log cut while writing), through pymavlink's
-    ``DFReader``."""
+    """:func:`read_messages` through pymavlink's ``DFReader`` (about 30× slower): the
+    reference the native reader is tested against. Returns the columns, the parameters and
+    the trailing bytes."""
     from pymavlink import mavutil
 
     try:
@@ -198,7 +220,7 @@ def _utc(g: Columns) -> float | None:
 
 
 #: The estimator messages, best first, with the ``AHRS_EKF_TYPE`` that selects each.
-_ESTIMATORS = (("XKF1", 3, "EKF3"), ("NKF1", 2, "EKF2"), ("EKF1", None, "the EKF"))
+_ESTIMATORS = (("XKF1", 3, "EKF3"), ("NKF1", 2, "EKF2"), ("EKF1", None, "EKF (before EKF2)"))
 
 
 def _core0(c: Columns) -> Columns:

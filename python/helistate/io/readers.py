@@ -423,18 +423,20 @@ def _px4log_imu(sensors: Instances | None) -> str:
 
 
 @_sane
-@_quiet
 def read_dataflash(path: str | os.PathLike[str], sensors: Instances | None = None) -> FlightLog:
     """Reads an ArduPilot DataFlash log of any generation (:mod:`helistate.io.dataflash`):
     the IMU (``IMT`` where logged, else ``IMU``), ``MAG``, ``GPS`` (3-D fixes) of the chosen
     ``sensors`` (default: the ones the autopilot used), the autopilot's estimate (the EKF it
     flew with) and, in SITL logs, the simulator's ``SIM`` as the truth."""
     try:
-        messages, params, trailing = read_messages(path)
+        messages, params, trailing, skipped = read_messages(path)
         log = flight_log(path, messages, params, sensors or Instances())
     except DataFlashError as e:
         raise LogError(f"{path}: {e}") from None
-    return dataclasses.replace(log, warnings=_truncation(path, trailing))
+    notes = _truncation(path, trailing)
+    if skipped:
+        notes += (f"{Path(path).name}: {skipped} corrupt bytes skipped (no message started there)",)
+    return dataclasses.replace(log, warnings=notes)
 
 
 _READERS: dict[str, Reader] = {

@@ -1,0 +1,120 @@
+"""The public logs of ../shared/data/external (other autopilots, firmware generations and
+vehicles) and the damaged ones, each through ``helistate replay`` as a user would run it: a
+result, or a one-line refusal a user can act on, never a traceback.
+
+Bounds are 2× what was measured when they were set (benchmarks/external_logs.py prints the
+table, docs/LOGS.md holds it), roll / pitch / yaw RMS [deg]:
+* dronekit_la_log171.bin (ArduCopter 3.3, TimeMS, EKF1; ends in a crash, upside down) vs
+  the autopilot 4.35 / 5.11 / 7.75 (yaw 14.7 with the logged COMPASS_DEC of 0 instead of
+  the automatic declination) → 8.7 / 10.2 / 15.5;
+* px4tools_01_07_59.px4log (PX4 2015 octocopter, ATT without quaternions) vs ATT's Euler
+  angles 1.67 / 2.01 / 3.51 → 3.3 / 4.0 / 7.0;
+* yfysiks SITL loiter vs truth 0.09 / 0.08 / 0.08 → 0.18 / 0.16 / 0.16;
+* skapila SITL manoeuvres, IMU at 25 Hz, vs truth 0.76 / 0.82 / 1.00 → 1.5 / 1.6, yaw held
+  to 1.1 (its autopilot: 0.99);
+* auterion_esc_status_log.ulg (sensor_combined at 9.6 Hz): refused, exit 2.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+from shared_data import shared_data
+
+DATA = shared_data()
+LOGS = sorted(
+    p
+    for folder in ("external", "damaged")
+    for p in (DATA / folder).iterdir()
+    if p.suffix.lower() in (".bin", ".ulg", ".px4log", ".tlog")
+)
+
+
+@pytest.fixture(scope="module")
+def replays(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """Every log through the command line once: exit code, stderr, and replay.json."""
+    out: dict[str, Any] = {}
+    for log in LOGS:
+        folder = tmp_path_factory.mktemp(log.stem)
+        r = subprocess.run(
+            ["helistate", "replay", str(log), "--out", str(folder)],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        metrics = None
+        if (folder / "replay.json").exists():
+            metrics = json.loads((folder / "replay.json").read_text())
+        out[log.name] = {"rc": r.returncode, "stderr": r.stderr, "metrics": metrics}
+    return out
+
+
+def rms(block: dict[str, Any], axis: str) -> float:
+    return float(block["attitude_deg"][axis]["rms"])
+
+
+def test_every_log_replays_or_is_refused_in_one_line(replays: dict[str, Any]) -> None:
+    assert len(replays) >= 7, sorted(replays)
+    for name, r in replays.items():
+        assert "Traceback" not in r["stderr"], (name, r["stderr"])
+        if r["rc"] == 0:
+            assert r["metrics"] is not None, name
+        else:
+            errors = [line for line in r["stderr"].splitlines() if line.startswith("helistate:")]
+            assert r["rc"] == 2 and len(errors) == 1, (name, r["stderr"])
+
+
+def test_a_pre_2015_dataflash_log_is_read_with_its_own_estimator_and_declination(
+    replays: dict[str, Any],
+) -> None:
+    m = replays["dronekit_la_log171.bin"]["metrics"]
+    assert m["references"]["autopilot"].startswith("ArduPilot EKF (before EKF2) (EKF1 core 0")
+    h = m["heading"]
+    # COMPASS_AUTODEC = 1 with a logged COMPASS_DEC of 0: the lookup at the first fix (2015).
+    assert "COMPASS_AUTODEC = 1" in h["declination_source"], h["declination_source"]
+    assert h["declination_deg"] == pytest.approx(12.39, abs=0.01)
+    assert "2015.89" in h["declination_source"]
+    assert m["imu"]["sensors"]["imu"].startswith("IMU 0 (the first; logged: 0, 1, 2)")
+    assert m["imu"]["sensors"]["mag"].startswith("MAG 0 (COMPASS_PRIMARY")
+    ours = m["vs_autopilot"]
+    for axis, bound in (("roll", 8.7), ("pitch", 10.2), ("yaw", 15.5)):
+        assert rms(ours, axis) <= bound, ours["attitude_deg"]
+    assert m["has_position"] and ours["position"]["horizontal_rms_m"] < 5.0, ours["position"]
+
+
+def test_an_attitude_without_quaternions_is_compared_by_its_euler_angles(
+    replays: dict[str, Any],
+) -> None:
+    m = replays["px4tools_01_07_59.px4log"]["metrics"]
+    assert "Euler angles" in m["references"]["autopilot"]
+    ours = m["vs_autopilot"]
+    for axis, bound in (("roll", 3.3), ("pitch", 4.0), ("yaw", 7.0)):
+        assert rms(ours, axis) <= bound, ours["attitude_deg"]
+
+
+def test_ardupilot_sitl_logs_against_their_truth(replays: dict[str, Any]) -> None:
+    loiter = replays["yfysiks_sitl_copter_00000002.BIN"]["metrics"]
+    for axis, bound in (("roll", 0.18), ("pitch", 0.16), ("yaw", 0.16)):
+        assert rms(loiter["vs_truth"], axis) <= bound, loiter["vs_truth"]["attitude_deg"]
+    flying = replays["skapila_sitl_copter_00000006.BIN"]["metrics"]
+    for axis, bound in (("roll", 1.5), ("pitch", 1.6), ("yaw", 1.1)):
+        assert rms(flying["vs_truth"], axis) <= bound, flying["vs_truth"]["attitude_deg"]
+    assert flying["references"] == {
+        "autopilot": "ArduPilot EKF3 (XKF1 core 0; attitude ATT, its output)",
+        "truth": "ArduPilot SITL (SIM)",
+    }
+    # Both IMUs logged at 25 Hz: the replay says what that costs.
+    assert any("IMU logged at 25.0 Hz" in w for w in flying["warnings"]), flying["warnings"]
+
+
+def test_an_imu_logged_too_slowly_is_refused(replays: dict[str, Any]) -> None:
+    r = replays["auterion_esc_status_log.ulg"]
+    assert r["rc"] == 2 and r["metrics"] is None
+    assert "IMU logged at 9.6 Hz, below the 10 Hz a replay needs" in r["stderr"], r["stderr"]
