@@ -391,7 +391,8 @@ def _replay_into(args: argparse.Namespace, out: Path) -> list[Path]:
     )
 
     print(f"[1/3] reading {args.log} ...", flush=True)
-    log = read_log(args.log, Instances(imu=args.imu, gps=args.gps, mag=args.mag))
+    topics = dict(args.topic) if args.topic else None
+    log = read_log(args.log, Instances(imu=args.imu, gps=args.gps, mag=args.mag, topics=topics))
     cfg = EstimatorConfig.from_toml(args.config) if args.config else EstimatorConfig.replay()
     print(f"[2/3] estimating ({len(log.imu_t)} IMU samples, {log.duration:.1f} s) ...", flush=True)
     for kind, which in log.sensors.items():
@@ -623,6 +624,25 @@ class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
+def _log_path(value: str) -> str:
+    """An argparse type for a log: a regular file, or a ROS 2 bag's folder."""
+    p = Path(value)
+    if p.is_dir() and (p / "metadata.yaml").is_file():
+        return value
+    return _input_file("log")(value)
+
+
+def _topic(value: str) -> tuple[str, str]:
+    """``KIND=TOPIC`` of ``--topic``."""
+    kind, sep, topic = value.partition("=")
+    kinds = ("imu", "gps", "mag", "reference")
+    if not sep or kind not in kinds or not topic:
+        raise argparse.ArgumentTypeError(
+            f"{value!r}: expected KIND=TOPIC with KIND one of {', '.join(kinds)}"
+        )
+    return kind, topic
+
+
 def _input_file(kind: str) -> Callable[[str], str]:
     """An argparse type for a readable regular file, named ``kind`` in the error."""
 
@@ -772,7 +792,10 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.set_defaults(func=_compare)
     rp = command("replay", "run the filters on a real flight log and compare")
     rp.add_argument(
-        "log", type=_input_file("log"), help="flight log: PX4 .ulg or .px4log, ArduPilot .bin"
+        "log",
+        type=_log_path,
+        help="flight log: PX4 .ulg or .px4log, ArduPilot .bin, MAVLink .tlog, a ROS 2 bag "
+        "(its folder), .mcap or ROS 1 .bag",
     )
     rp.add_argument("--out", type=_out_dir, default="out/replay", help="output folder")
     rp.add_argument(
@@ -795,6 +818,14 @@ def build_parser() -> argparse.ArgumentParser:
             help=f"which {what} of a log that holds several (0 is the first; default: the one "
             "the autopilot used, where the log says so)",
         )
+    rp.add_argument(
+        "--topic",
+        type=_topic,
+        action="append",
+        metavar="KIND=TOPIC",
+        help="a ROS bag's topic for KIND (imu, gps, mag, reference), e.g. "
+        "imu=/mavros/imu/data_raw (default: the first topic of its message type)",
+    )
     rp.add_argument(
         "--gps-delay",
         type=_non_negative,

@@ -146,6 +146,8 @@ def log_gps_delay(log: FlightLog) -> tuple[float, str]:
     ``LPE_GPS_DELAY`` [s]; ArduPilot ``GPS1_DELAY_MS`` or ``GPS_DELAY_MS`` [ms], 0 meaning
     its driver's default), else that firmware's default."""
     p = log.parameters
+    if log.firmware == "ros":
+        return 0.0, "a ROS NavSatFix is stamped with its fix's time (header.stamp): no delay"
     if log.firmware == "ardupilot":
         for name in ("GPS1_DELAY_MS", "GPS_DELAY_MS"):
             if name in p:

@@ -84,7 +84,10 @@ SYNTHETIC_FIELD_NED = (0.21, 0.0, 0.43)
 
 
 def synthetic_flight_log(
-    rec: SyntheticRecording, imu_rate: float | None = None, source: str = "synthetic"
+    rec: SyntheticRecording,
+    imu_rate: float | None = None,
+    source: str = "synthetic",
+    origin: tuple[float, float, float] | None = None,
 ) -> FlightLog:
     """``rec`` as a real log's reader would give it: IMU (gyro, specific force) and a
     magnetometer measuring :data:`SYNTHETIC_FIELD_NED` at the IMU's samples, GPS positions,
@@ -103,6 +106,7 @@ def synthetic_flight_log(
     t, q = rec.gyro_t[keep], rec.truth_quaternion[keep]
     field = np.broadcast_to(np.asarray(SYNTHETIC_FIELD_NED), (len(t), 3))
     mag = rotations.rotate(rotations.conjugate(q), field)
+    first_fix = rec.gps[0] if len(rec.gps) else np.zeros(3)
     return FlightLog(
         source=source,
         imu_t=t,
@@ -111,12 +115,17 @@ def synthetic_flight_log(
         mag_t=t,
         mag=mag,
         gps_t=rec.gps_t,
-        gps=rec.gps,
+        gps=rec.gps - first_fix,
         gps_velocity=None,
         autopilot=None,
         truth=Reference(
-            rec.gyro_t, rec.truth_quaternion, rec.gyro_t, rec.truth_position, name="synthetic"
+            rec.gyro_t,
+            rec.truth_quaternion,
+            rec.gyro_t,
+            rec.truth_position - first_fix,
+            name="synthetic",
         ),
         firmware="ardupilot",
         parameters={"COMPASS_DEC": 0.0, "COMPASS_AUTODEC": 0.0},
+        origin=origin,
     )

@@ -14,11 +14,13 @@ from helistate._arrays import FloatArray
 @dataclass(frozen=True)
 class Instances:
     """Which sensor of each kind to read (0 is the first), ``None`` for the one the
-    autopilot itself used where the log says so, else the first."""
+    autopilot itself used where the log says so, else the first. ``topics`` names a ROS
+    bag's topic of a kind ("imu", "gps", "mag", "reference") outright."""
 
     imu: int | None = None
     gps: int | None = None
     mag: int | None = None
+    topics: dict[str, str] | None = None
 
 
 @dataclass(frozen=True)
@@ -52,8 +54,9 @@ class LoggedVibration:
 class FlightLog:
     """Sensors of one log. IMU in body FRD (gyro rad/s, specific force m/s²); magnetometer in
     body FRD, any unit (only its direction is used); GPS as NED about the first fix.
-    ``firmware`` names the firmware family ("px4" or "ardupilot") and ``parameters`` holds
-    the autopilot's parameters as logged (e.g. ``EKF2_GPS_DELAY``), empty if none were.
+    ``firmware`` names the firmware family ("px4", "ardupilot", or "ros" for a ROS bag) and
+    ``parameters`` holds the autopilot's parameters as logged (e.g. ``EKF2_GPS_DELAY``),
+    empty if none were.
     ``origin`` is the first fix as (latitude [deg], longitude [deg], altitude [m]) and
     ``utc`` its UTC time as UNIX seconds, where the log has them (the magnetic model needs
     both)."""

@@ -89,7 +89,11 @@ def fit_calibration(mag: FloatArray) -> MagCalibration:
             f"not enough rotation to fit: direction coverage {coverage:.3f} < {MIN_COVERAGE}",
             coverage,
         )
-    x, y, z = mag.T
+    # Fitted in units of the median field strength: the quadric's coefficients are then of
+    # order 1 whatever the log's unit (gauss, milligauss, tesla), and so is the fit's
+    # conditioning; the calibrated field does not depend on the unit.
+    unit = float(np.median(np.linalg.norm(mag, axis=1)))
+    x, y, z = (mag / unit).T
     design = np.column_stack(
         [x * x, y * y, z * z, 2 * y * z, 2 * x * z, 2 * x * y, 2 * x, 2 * y, 2 * z]
     )
@@ -100,6 +104,8 @@ def fit_calibration(mag: FloatArray) -> MagCalibration:
     except np.linalg.LinAlgError:
         return refused("the fitted quadric has no centre")
     scale = 1.0 + centre @ a @ centre
+    centre = centre * unit
+    a = a / unit**2
     eig, vec = np.linalg.eigh(a / scale)
     if scale <= 0 or np.any(eig <= 0):
         return refused(

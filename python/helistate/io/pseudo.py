@@ -68,11 +68,20 @@ class PseudoConfig:
             raise ValueError(f"declination_deg: value {self.declination_deg} is not finite")
 
 
+#: How far [windows] before a window's edge a stamp counts as on it: far above a double's
+#: rounding of a stamp (1e-16 of it), far below a logger's clock resolution (1 µs is 1e-5 of
+#: a 10 Hz window).
+EDGE_TOLERANCE = 1e-9
+
+
 def _window_means(
     t: FloatArray, x: FloatArray, t0: float, rate: float
 ) -> tuple[NDArray[np.int64], FloatArray, FloatArray]:
-    """Per-window index (of each window present), mean time and mean values."""
-    idx = np.floor((t - t0) * rate).astype(np.int64)
+    """Per-window index (of each window present), mean time and mean values. A stamp on a
+    window's edge belongs to the later window however its last bit was rounded (a log's
+    microsecond stamps read back as 0.09999999999999999 or 0.1): the edge is moved
+    :data:`EDGE_TOLERANCE` of a window earlier."""
+    idx = np.floor((t - t0) * rate + EDGE_TOLERANCE).astype(np.int64)
     present, inverse, counts = np.unique(idx, return_inverse=True, return_counts=True)
     mean_t = np.bincount(inverse, weights=t) / counts
     mean_x = np.column_stack(

@@ -439,20 +439,56 @@ def read_dataflash(path: str | os.PathLike[str], sensors: Instances | None = Non
     return dataclasses.replace(log, warnings=notes)
 
 
+@_sane
+def read_tlog(path: str | os.PathLike[str], sensors: Instances | None = None) -> FlightLog:
+    """Reads a MAVLink telemetry log (:mod:`helistate.io.tlog`)."""
+    from helistate.io import tlog
+
+    with _captured_output():  # pymavlink reports bad packets on stdout
+        try:
+            return tlog.read_tlog(path, sensors)
+        except tlog.TlogError as e:
+            raise LogError(f"{path}: {e}") from None
+
+
+@_sane
+def read_rosbag_file(path: str | os.PathLike[str], sensors: Instances | None = None) -> FlightLog:
+    """Reads a bare MCAP file or a ROS 1 bag (:mod:`helistate.io.rosbag`)."""
+    return _rosbag(path, sensors)
+
+
+def _rosbag(path: str | os.PathLike[str], sensors: Instances | None) -> FlightLog:
+    from helistate.io import rosbag
+
+    try:
+        return rosbag.read_rosbag(path, sensors)
+    except rosbag.RosbagError as e:
+        raise LogError(f"{path}: {e}") from None
+
+
 _READERS: dict[str, Reader] = {
     ".ulg": read_ulog,
     ".px4log": read_px4log,
     ".bin": read_dataflash,
+    ".tlog": read_tlog,
+    ".mcap": read_rosbag_file,
+    ".bag": read_rosbag_file,
 }
 
 
 def read_log(path: str | os.PathLike[str], sensors: Instances | None = None) -> FlightLog:
-    """Reads a log by its extension (.ulg, .px4log, .bin); ``sensors`` chooses the IMU, GPS
+    """Reads a log by its extension (.ulg, .px4log, .bin, .tlog, .mcap, .bag) or, for a
+    folder, as a ROS 2 bag; ``sensors`` chooses the IMU, GPS
     and magnetometer instance where the log holds several (default: the ones the autopilot
     used, where the log says so, else the first)."""
     p = Path(path)
     if not p.exists():
         raise LogError(f"{path}: no such file")
+    if p.is_dir():
+        # A ROS 2 bag is a folder: metadata.yaml beside its sqlite3 or MCAP storage.
+        if not (p / "metadata.yaml").is_file():
+            raise LogError(f"{path}: a folder, but not a ROS 2 bag (no metadata.yaml in it)")
+        return sanitise(_rosbag(p, sensors))
     reader = _READERS.get(p.suffix.lower())
     if reader is None:
         raise LogError(f"{path}: unknown log type {p.suffix!r} (readable: {sorted(_READERS)})")
