@@ -36,10 +36,17 @@ def test_truncated_csv_names_the_line(tmp_path: Path) -> None:
 def test_reader_errors_for_missing_and_unknown(tmp_path: Path) -> None:
     with pytest.raises(LogError, match="no such file"):
         read_log(tmp_path / "nope.ulg")
-    p = tmp_path / "x.bag"
+    p = tmp_path / "x.csv"
     p.write_bytes(b"\0")
     with pytest.raises(LogError, match="unknown log type"):
         read_log(p)
+    # A ROS 1 bag that is not one: its reader's reason, in one line.
+    bag = tmp_path / "x.bag"
+    bag.write_bytes(b"\0")
+    with pytest.raises(LogError, match="cannot open as a ROS bag"):
+        read_log(bag)
+    with pytest.raises(LogError, match="a folder, but not a ROS 2 bag"):
+        read_log(tmp_path)
     q = tmp_path / "garbage.ulg"
     q.write_bytes(b"not a ulog at all")
     with pytest.raises(LogError, match="not a complete ULog"):
