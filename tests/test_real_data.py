@@ -400,3 +400,24 @@ def test_ardupilot_sitl_logs_are_scored_against_the_simulators_truth(
     # The truth's position is in the log's NED: the autopilot's is centimetres from it
     # (measured 0.023 and 0.112 m).
     assert ekf3["position"]["horizontal_rms_m"] < 0.23, ekf3["position"]
+
+
+def test_ulog_sensor_instances_are_chosen_and_named() -> None:
+    from helistate.io import Instances
+    from helistate.io.imu_rate import ImuRateError
+
+    path = DATA / "pyulog/sample_logging_tagged_and_default_params.ulg"
+    default = read_log(path)
+    assert default.sensors["imu"] == "sensor_combined (PX4's selected IMU)"
+    chosen = read_log(path, Instances(imu=2, mag=1, gps=0))
+    assert chosen.sensors["imu"].startswith("vehicle_imu instance 2")
+    assert chosen.sensors["mag"].startswith("sensor_mag instance 1")
+    # vehicle_imu is logged at 2 Hz here, each record the integral over its own few ms: not
+    # the logging period's, so the replay judges it as a sample per period and refuses it.
+    assert not chosen.imu_integrated
+    with pytest.raises(ImuRateError, match="below the 10 Hz"):
+        replay(chosen)
+    with pytest.raises(
+        LogError, match=r"vehicle_imu instance 3: not in the log \(instances logged: \[0, 1, 2\]\)"
+    ):
+        read_log(path, Instances(imu=3))

@@ -1,5 +1,5 @@
 //! ULog topics into NumPy arrays, read by PX4's own Rust parser (crate `px4-ulog`): one pass
-//! over the file that keeps only the requested fields of instance 0 of the requested topics.
+//! over the file that keeps only the requested fields of the requested topics and instances.
 //! pyulog's pure-Python framing took 4.6 s of a one-hour replay's 5.1 s and looped for ever on
 //! a corrupt definitions section; this takes a fraction of a second and ends on any input.
 
@@ -198,24 +198,26 @@ fn reason(e: &std::io::Error) -> String {
 }
 
 fn take_data(found: &mut Found, wanted: &HashMap<String, Vec<String>>, d: &DataMessage<'_>) {
-    if d.multi_id.value() != 0 {
-        return;
-    }
     let name = d.flattened_format.message_name();
-    let Some(fields) = wanted.get(name) else {
+    // Instance 0 under its topic's name, instance n under "name/n".
+    let key = match d.multi_id.value() {
+        0 => std::borrow::Cow::Borrowed(name),
+        n => std::borrow::Cow::Owned(format!("{name}/{n}")),
+    };
+    let Some(fields) = wanted.get(key.as_ref()) else {
         return;
     };
     let columns = found
         .topics
-        .entry(name.to_string())
+        .entry(key.into_owned())
         .or_insert_with(|| Columns::new(d.flattened_format, fields));
     if !columns.push(d.data) {
         found.short_records += 1;
     }
 }
 
-/// Reads instance 0 of each topic of `topics` (name → field names, flattened as pyulog names
-/// them, e.g. `gyro_rad[0]`) from the ULog at `path`. Returns `(data, parameters, problem,
+/// Reads each topic of `topics` (name → field names, flattened as pyulog names them, e.g.
+/// `gyro_rad[0]`; a name is instance 0, `name/n` its instance n) from the ULog at `path`. Returns `(data, parameters, problem,
 /// short_records)`: `data[topic][field]` a float64 array for every topic present and every
 /// field its format has (a missing field is absent, for the caller to name), `parameters` the
 /// logged parameters, `problem` "" for a clean end or why the read stopped early (the valid

@@ -35,6 +35,7 @@ from helistate.io.flightlog import (
     Instances,
     LoggedVibration,
     Reference,
+    covers_periods,
     sorted_by_time,
 )
 from helistate.io.geodesy import geodetic_to_ned
@@ -188,9 +189,12 @@ def default_instances(params: dict[str, float]) -> tuple[Instances, dict[str, st
     return Instances(imu, gps, mag), {"imu": imu_why, "gps": gps_why, "mag": mag_why}
 
 
-def _imu(messages: dict[str, Columns], n: int) -> tuple[FloatArray, FloatArray, FloatArray, str]:
-    """Time, gyro [rad/s] and specific force [m/s²] of IMU ``n``: from ``IMT`` where logged
-    (the mean over each period, stamped at its middle), else ``IMU``."""
+def _imu(
+    messages: dict[str, Columns], n: int
+) -> tuple[FloatArray, FloatArray, FloatArray, str, bool]:
+    """Time, gyro [rad/s] and specific force [m/s²] of IMU ``n``, where they came from, and
+    whether they are integrals covering each logging period: from ``IMT`` where logged (the
+    mean over each period, stamped at its middle), else ``IMU``."""
     imt = messages.get("IMT")
     if imt is not None and "I" in imt and np.any(imt["I"] == n):
         c = _rows(imt, imt["I"] == n)
@@ -198,11 +202,12 @@ def _imu(messages: dict[str, Columns], n: int) -> tuple[FloatArray, FloatArray, 
         c = _rows(c, ok)
         gyro = np.column_stack([c[f"DelA{a}"] for a in "XYZ"]) / c["DelaT"][:, None]
         accel = np.column_stack([c[f"DelV{a}"] for a in "XYZ"]) / c["DelvT"][:, None]
-        return _time(c) - 0.5 * c["DelaT"], gyro, accel, "IMT (integrated)"
+        t = _time(c) - 0.5 * c["DelaT"]
+        return t, gyro, accel, "IMT (integrated)", covers_periods(t, c["DelaT"])
     c = instance(messages, "IMU", n)
     gyro = np.column_stack([c[f"Gyr{a}"] for a in "XYZ"])
     accel = np.column_stack([c[f"Acc{a}"] for a in "XYZ"])
-    return _time(c), gyro, accel, "IMU (one sample per logging period)"
+    return _time(c), gyro, accel, "IMU (one sample per logging period)", False
 
 
 def _utc(g: Columns) -> float | None:
@@ -335,7 +340,7 @@ def flight_log(
         have = available(messages, label)
         if getattr(choose, kind) is None and have and picked[kind] not in have:
             picked[kind], why[kind] = have[0], "the first logged"
-    imu_t, gyro, accel, imu_source = _imu(messages, picked["imu"])
+    imu_t, gyro, accel, imu_source, integrated = _imu(messages, picked["imu"])
     order = np.argsort(imu_t, kind="stable")
     imu_t, gyro, accel = imu_t[order], gyro[order], accel[order]
     mag_c = instance(messages, "MAG", picked["mag"])
@@ -382,5 +387,5 @@ def flight_log(
         origin=origin,
         utc=utc,
         sensors=sources,
-        imu_integrated=imu_source.startswith("IMT"),
+        imu_integrated=integrated,
     )

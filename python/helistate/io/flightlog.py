@@ -84,7 +84,7 @@ class FlightLog:
     #: The autopilot's vibration metric and clip counter, where it logged them.
     vibration: LoggedVibration | None = None
     #: Whether the IMU rows are integrals over each logging period (delta angles and
-    #: velocities, as ArduPilot's IMT) rather than one sample per period.
+    #: velocities covering it, :func:`covers_periods`) rather than one sample per period.
     imu_integrated: bool = False
     #: Which sensor instance of each kind ("imu", "gps", "mag") was read and why, in words,
     #: where the log holds several.
@@ -105,3 +105,13 @@ def sorted_by_time(t: FloatArray, *arrays: FloatArray) -> tuple[FloatArray, ...]
     keep = np.flatnonzero(np.concatenate([[True], np.diff(t) > 0]))
     rows = order[keep]
     return (t[keep], *(a[rows] for a in arrays))
+
+
+def covers_periods(t: FloatArray, dt: FloatArray) -> bool:
+    """Whether integrated IMU records stamped ``t`` [s], each over ``dt`` [s], cover their
+    logging periods (the median integral at least 90 % of the median period): then they keep
+    the motion between records. Delta records subsampled for the log (PX4's ``vehicle_imu``
+    at the default logging rate) do not."""
+    if len(t) < 2 or len(dt) == 0:
+        return False
+    return bool(np.median(dt) >= 0.9 * np.median(np.diff(t)))

@@ -18,12 +18,19 @@ import sys
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from helistate._arrays import FloatArray
 from helistate.io.dataflash import DataFlashError, flight_log, read_messages
-from helistate.io.flightlog import FlightLog, Instances, LoggedVibration, Reference
+from helistate.io.flightlog import (
+    FlightLog,
+    Instances,
+    LoggedVibration,
+    Reference,
+    covers_periods,
+)
 from helistate.io.flightlog import sorted_by_time as _sorted
 from helistate.io.geodesy import geodetic_to_ned
 from helistate.io.sanity import sanitise
@@ -108,6 +115,46 @@ _ULOG_TOPICS: dict[str, list[str]] = {
 Reader = Callable[[str | os.PathLike[str], Instances | None], FlightLog]
 
 
+#: The per-instance topics a chosen ULog instance is read from, and their fields.
+_ULOG_INSTANCE_TOPICS: dict[str, list[str]] = {
+    "vehicle_imu": [
+        "timestamp",
+        *_xyz("delta_angle"),
+        *_xyz("delta_velocity"),
+        "delta_angle_dt",
+        "delta_velocity_dt",
+    ],
+    "sensor_mag": ["timestamp", "x", "y", "z"],
+    "sensor_gps": _ULOG_TOPICS["sensor_gps"],
+}
+#: Instances of a kind a ULog may hold (PX4's uORB multi-instance limit is 4 for sensors).
+_ULOG_MAX_INSTANCES = 4
+
+
+def _ulog_request(sensors: Instances | None) -> dict[str, list[str]]:
+    """The topics to read: the defaults and, for each chosen instance, every instance of its
+    per-instance topic (to name what the log holds if the one chosen is absent)."""
+    request = dict(_ULOG_TOPICS)
+    if sensors is None:
+        return request
+    for kind, topic in (("imu", "vehicle_imu"), ("mag", "sensor_mag"), ("gps", "sensor_gps")):
+        if getattr(sensors, kind) is not None:
+            for n in range(_ULOG_MAX_INSTANCES):
+                request[topic if n == 0 else f"{topic}/{n}"] = _ULOG_INSTANCE_TOPICS[topic]
+    return request
+
+
+def _ulog_instance(
+    path: str | os.PathLike[str], topics: dict[str, Any], topic: str, n: int
+) -> dict[str, FloatArray]:
+    key = topic if n == 0 else f"{topic}/{n}"
+    if key not in topics:
+        have = sorted(int(k.partition("/")[2] or 0) for k in topics if k.partition("/")[0] == topic)
+        raise LogError(f"{path}: {topic} instance {n}: not in the log (instances logged: {have})")
+    out: dict[str, FloatArray] = topics[key]
+    return out
+
+
 def _sane(reader: Reader) -> Reader:
     """``reader`` on a regular file of bounded size, whose log has its corrupt samples and
     stamps repaired and stated (:func:`helistate.io.sanity.sanitise`), and whose missing
@@ -135,7 +182,9 @@ def read_ulog(path: str | os.PathLike[str], sensors: Instances | None = None) ->
     from helistate import _native
 
     try:
-        topics, parameters, problem, short = _native.read_ulog_topics(str(path), _ULOG_TOPICS)
+        topics, parameters, problem, short = _native.read_ulog_topics(
+            str(path), _ulog_request(sensors)
+        )
     except ValueError as e:
         raise LogError(f"{path}: not a complete ULog file: {e}") from None
     notes: list[str] = []
@@ -146,14 +195,34 @@ def read_ulog(path: str | os.PathLike[str], sensors: Instances | None = None) ->
     if "sensor_combined" not in topics:
         raise LogError(f"{path}: needs topic sensor_combined (IMU); found {sorted(topics)}")
     sc = topics["sensor_combined"]
+    chosen = sensors or Instances()
+    sources = {
+        "imu": "sensor_combined (PX4's selected IMU)",
+        "mag": "vehicle_magnetometer (PX4's selected magnetometer, calibrated)",
+        "gps": "vehicle_gps_position (PX4's selected or blended receiver)",
+    }
     t = sc["timestamp"] * _US
     gyro = np.column_stack([sc[f"gyro_rad[{i}]"] for i in range(3)])
     accel = np.column_stack([sc[f"accelerometer_m_s2[{i}]"] for i in range(3)])
     # PX4's bits: 1 x, 2 y, 4 z (sensor_combined.msg ACCELEROMETER_CLIPPING_*), body axes.
     bits = sc.get("accelerometer_clipping", np.zeros(len(t))).astype(np.int64)
+    has_clip_flags = "accelerometer_clipping" in sc
+    integrated = False
+    if chosen.imu is not None:
+        vi = _ulog_instance(path, topics, "vehicle_imu", chosen.imu)
+        # Delta angle and velocity over each interval [µs]: their mean rates, stamped at
+        # the interval's middle.
+        da, dv = vi["delta_angle_dt"] * _US, vi["delta_velocity_dt"] * _US
+        ok = (da > 0) & (dv > 0)
+        t = vi["timestamp"][ok] * _US - 0.5 * da[ok]
+        gyro = np.column_stack([vi[f"delta_angle[{i}]"][ok] for i in range(3)]) / da[ok, None]
+        accel = np.column_stack([vi[f"delta_velocity[{i}]"][ok] for i in range(3)]) / dv[ok, None]
+        bits, has_clip_flags = np.zeros(len(t), np.int64), False
+        integrated = covers_periods(t, da[ok])
+        sources["imu"] = f"vehicle_imu instance {chosen.imu} (chosen; delta angles and velocities)"
     flags = np.column_stack([(bits >> i) & 1 for i in range(3)]).astype(np.float64)
     t, gyro, accel, flags = _sorted(t, gyro, accel, flags)
-    clipped = flags > 0 if "accelerometer_clipping" in sc else None
+    clipped = flags > 0 if has_clip_flags else None
     vibration = None
     if "vehicle_imu_status" in topics and "accel_vibration_metric" in topics["vehicle_imu_status"]:
         st = topics["vehicle_imu_status"]
@@ -165,11 +234,17 @@ def read_ulog(path: str | os.PathLike[str], sensors: Instances | None = None) ->
         )
         vibration = LoggedVibration(vt, metric, counts, "PX4 vehicle_imu_status")
 
-    if "vehicle_magnetometer" in topics:
+    if chosen.mag is not None:
+        sm = _ulog_instance(path, topics, "sensor_mag", chosen.mag)
+        mag_t = sm["timestamp"] * _US
+        mag = np.column_stack([sm["x"], sm["y"], sm["z"]])
+        sources["mag"] = f"sensor_mag instance {chosen.mag} (chosen; not calibrated by PX4)"
+    elif "vehicle_magnetometer" in topics:
         vm = topics["vehicle_magnetometer"]
         mag_t = vm["timestamp"] * _US
         mag = np.column_stack([vm[f"magnetometer_ga[{i}]"] for i in range(3)])
     elif "magnetometer_ga[0]" in sc:
+        sources["mag"] = "sensor_combined's magnetometer"
         mag_t = sc["timestamp"] * _US
         mag = np.column_stack([sc[f"magnetometer_ga[{i}]"] for i in range(3)])
     else:
@@ -183,6 +258,9 @@ def read_ulog(path: str | os.PathLike[str], sensors: Instances | None = None) ->
     origin: tuple[float, float, float] | None = None
     utc: float | None = None
     g = topics.get("vehicle_gps_position") or topics.get("sensor_gps")
+    if chosen.gps is not None:
+        g = _ulog_instance(path, topics, "sensor_gps", chosen.gps)
+        sources["gps"] = f"sensor_gps instance {chosen.gps} (chosen)"
     if g is not None:
         ok = g["fix_type"] >= 3
         if np.any(ok):
@@ -234,6 +312,8 @@ def read_ulog(path: str | os.PathLike[str], sensors: Instances | None = None) ->
         warnings=tuple(notes),
         accel_clipped=clipped,
         vibration=vibration,
+        sensors=sources,
+        imu_integrated=integrated,
     )
 
 
