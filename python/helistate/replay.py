@@ -16,7 +16,7 @@ from helistate._native import chi2_quantile
 from helistate.config import EstimatorConfig
 from helistate.estimate import Estimate, estimate
 from helistate.io.flightlog import FlightLog, Reference
-from helistate.io.imu_rate import check_imu_rate, logged_rate
+from helistate.io.imu_rate import ImuRateError, check_imu_rate, logged_rate
 from helistate.io.magcal import fit_calibration
 from helistate.io.magnetic import Declination, field_check, log_declination
 from helistate.io.notch import Notch, notched
@@ -393,6 +393,7 @@ def replay(
     gps_delay: float | None = None,
     notch: Notch | None = None,
     adapt_noise: bool = False,
+    refuse_slow_imu: bool = True,
 ) -> ReplayResult:
     """Runs :func:`helistate.estimate` on the log's sensors (inclinometer and compass derived
     by :func:`pseudo_measurements`) and compares with the autopilot's estimate after
@@ -413,9 +414,16 @@ def replay(
     to their innovations (:func:`matched_noise`, repeated until every mean NIS is within
     ``MATCHED`` of its dof, at most ``MATCHING_RUNS`` runs, each sensor's gate kept in
     innovation units by :func:`kept_gates`); ``adapted_noise`` in the metrics gives the
-    settings before and after (gates as NIS thresholds)."""
+    settings before and after (gates as NIS thresholds). An IMU logged too slowly is refused
+    (:func:`helistate.io.imu_rate.check_imu_rate`) unless ``refuse_slow_imu`` is false (the
+    rate study itself replays such logs), and warned about below 50 Hz."""
     cfg = config or EstimatorConfig.replay()
-    rate_warning = check_imu_rate(log.imu_t, log.imu_integrated, log.source)
+    try:
+        rate_warning = check_imu_rate(log.imu_t, log.imu_integrated, log.source)
+    except ImuRateError as e:
+        if refuse_slow_imu:
+            raise
+        rate_warning = str(e)
     dead = dead_magnetometer(log)
     if dead is not None:
         raise LogError(

@@ -99,5 +99,5 @@ def study_point(rate: float, seed: int, duration: float = 60.0) -> FloatArray:
 
     rec = synthetic_recording(seed, gyro_rate=400.0, duration=duration, trajectory="manoeuvring")
     log = synthetic_flight_log(rec, imu_rate=rate)
-    m = replay(log, settle=5.0).metrics["vs_truth"]["attitude_deg"]
+    m = replay(log, settle=5.0, refuse_slow_imu=False).metrics["vs_truth"]["attitude_deg"]
     return np.array([m[a]["rms"] for a in ("roll", "pitch", "yaw")])
