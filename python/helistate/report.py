@@ -310,6 +310,27 @@ def replay_comparison(metrics: Mapping[str, Any]) -> str:
                 pos.get("vertical_rms_m"),
             ]
         )
+    read = _what_was_read(metrics)
     if not rows:
-        return "<p>The log holds neither the autopilot's estimate nor a ground truth.</p>"
-    return table(headers, rows, f"Differences from t = {metrics['settle_s']:g} s after the start")
+        return "<p>The log holds neither the autopilot's estimate nor a ground truth.</p>" + read
+    caption = f"Differences from t = {metrics['settle_s']:g} s after the start"
+    return table(headers, rows, caption) + read
+
+
+def _what_was_read(metrics: Mapping[str, Any]) -> str:
+    """The log's sensors, references and declination, as the replay took them."""
+    items = [f"{who}: {html.escape(name)}" for who, name in metrics.get("references", {}).items()]
+    imu = metrics.get("imu") or {}
+    items += [f"{kind}: {html.escape(which)}" for kind, which in imu.get("sensors", {}).items()]
+    if "rate_hz" in imu:
+        how = "integrated records" if imu.get("integrated") else "one sample per period"
+        items.append(f"IMU rate: {imu['rate_hz']:.1f} Hz ({how})")
+    heading = metrics.get("heading") or {}
+    if "declination_deg" in heading:
+        items.append(
+            f"declination: {heading['declination_deg']:.2f}° "
+            f"({html.escape(str(heading.get('declination_source', '')))})"
+        )
+    if not items:
+        return ""
+    return "<p>Read from the log:</p><ul>" + "".join(f"<li>{i}</li>" for i in items) + "</ul>"
