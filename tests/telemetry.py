@@ -79,10 +79,12 @@ def _enu_flu(q_ned_frd: np.ndarray) -> np.ndarray:
     return multiply(multiply(conjugate(ned_from_enu), q_ned_frd), conjugate(flu_from_frd))
 
 
-def write_rosbag(path: Path, log: FlightLog, storage: str) -> None:
-    """The flight as a ROS 2 bag (``storage``: "sqlite3" or "mcap"): sensor_msgs Imu,
-    MagneticField and NavSatFix in REP 103's FLU body and the truth as nav_msgs Odometry in
-    ENU, under topic names a robot would use."""
+def write_rosbag(
+    path: Path, log: FlightLog, storage: str, imu_topic: str = "/imu/data_raw"
+) -> None:
+    """The flight as a ROS 2 bag (``storage``: "sqlite3" or "mcap"): sensor_msgs Imu (on
+    ``imu_topic``), MagneticField and NavSatFix in REP 103's FLU body and the truth as nav_msgs
+    Odometry in ENU, under topic names a robot would use."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -104,7 +106,7 @@ def write_rosbag(path: Path, log: FlightLog, storage: str) -> None:
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
     with Writer(path, version=9, storage_plugin=plugin) as w:
         kinds = {
-            "/imu/data_raw": "sensor_msgs/msg/Imu",
+            imu_topic: "sensor_msgs/msg/Imu",
             "/imu/mag": "sensor_msgs/msg/MagneticField",
             "/gps/fix": "sensor_msgs/msg/NavSatFix",
             "/ground_truth/odom": "nav_msgs/msg/Odometry",
@@ -121,7 +123,7 @@ def write_rosbag(path: Path, log: FlightLog, storage: str) -> None:
                 linear_acceleration=v3(log.accel[k] * flu),
                 linear_acceleration_covariance=zeros,
             )
-            records.append((t, "/imu/data_raw", imu))
+            records.append((t, imu_topic, imu))
             field = T["sensor_msgs/msg/MagneticField"](
                 header=header(t, "base_link"),
                 magnetic_field=v3(log.mag[k] * flu * 1e-4),  # gauss → tesla

@@ -129,30 +129,31 @@ def test_a_device_is_not_a_log(device: str, tmp_path: Path) -> None:
 
 
 def test_mutated_dataflash_logs_replay_like_the_clean_one(tmp_path: Path) -> None:
-    # The mutated DataFlash logs replayed with RMS errors of 50–87° and exit 0. Thirty
-    # flipped bytes each, eight seeds: now every one replays within 2° of the clean log's
-    # answer per axis (measured: at most 1.3° apart over 30 seeds; this synthetic flight
-    # accelerates, so accelerometer tilt itself is poor: clean RMS roll 4.8°, pitch 14.6°), or
-    # is refused as corrupt.
+    # Mutated DataFlash logs once replayed with RMS errors of 50–87° and exit 0. Thirty
+    # flipped bytes each, eight seeds: every one is read (the native reader skips what no
+    # message starts at, as pymavlink) and replays within 0.62° RMS per axis of the clean
+    # log's estimate (measured: at most 0.31°, median 0.08°, over 30 seeds), in a flight whose
+    # attitude swings briskly over little translation.
     import random
 
     from test_fuzz import _mutate
 
+    from helistate.io.flightlog import Reference
+    from helistate.replay import attitude_difference
+
     path = tmp_path / "flight.bin"
-    write_synthetic(path, helistate.synthetic_recording(seed=2, duration=30.0))
-    clean = replay(read_log(path)).metrics["vs_autopilot"]["attitude_deg"]
+    rec = helistate.synthetic_recording(seed=2, duration=30.0, trajectory="manoeuvring")
+    write_synthetic(path, rec, params={"COMPASS_DEC": 0.0, "COMPASS_AUTODEC": 0.0})
+    clean = replay(read_log(path)).attitude
+    reference = Reference(clean.t, clean.quaternion)
     rng = random.Random(5)
-    replayed = 0
     for _ in range(8):
         recipe = [[0, rng.randint(0, 2**31), rng.randint(1, 255)] for _ in range(30)]
         damaged = tmp_path / "damaged.bin"
         damaged.write_bytes(_mutate(path.read_bytes(), recipe))
-        try:
-            log = read_log(damaged)
-        except LogError:
-            continue
-        att = replay(log).metrics["vs_autopilot"]["attitude_deg"]
+        log = read_log(damaged)
+        assert any("corrupt bytes skipped" in w for w in log.warnings), log.warnings
+        got = replay(log).attitude
+        diff = attitude_difference(got.t, got.quaternion, reference, float(clean.t[0]) + 2.0)
         for axis in ("roll", "pitch", "yaw"):
-            assert abs(att[axis]["rms"] - clean[axis]["rms"]) < 2.0, (axis, att, clean)
-        replayed += 1
-    assert replayed >= 6
+            assert diff[axis]["rms"] < 0.62, (axis, diff)

@@ -296,3 +296,10 @@ def test_in_a_coordinated_turn_the_dip_is_checked_against_the_attitude() -> None
     yaw = sensors.compass[1]
     true_yaw = np.interp(sensors.compass[0], t, omega * t)
     assert np.allclose(np.angle(np.exp(1j * (yaw - true_yaw))), 0.0, atol=1e-3)
+
+
+def test_a_corrupt_gps_date_falls_back_to_the_documented_year() -> None:
+    # A flipped byte in a GPS week put a log in year 2794: the model's fallback year, said so.
+    got = log_declination(log_with({}, utc=2.5e10))
+    assert got.degrees == pytest.approx(model_field(*ZURICH, FALLBACK_YEAR).declination_deg)
+    assert "outside the model's 2010–2030" in got.source, got.source

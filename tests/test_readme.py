@@ -1,6 +1,7 @@
 """The README's code runs as written: every ```python block is executed in a fresh folder,
 and every ``helistate`` command of its ```sh blocks goes through the CLI (with the example
-inputs ``flight.ulg`` and ``static.csv`` standing for recorded files of ../shared/data, and
+inputs ``flight.ulg``, ``static.csv`` and ``00000042.BIN`` standing for recorded files of
+../shared/data and ``bag/`` for a ROS 2 bag of a simulated flight written here, and
 outputs under the test's folder). The other shell lines are ``scripts/paper`` and
 ``scripts/test`` (the suite itself; the paper run is test_cli's) and benchmark commands, which
 the benchmarks section says how to run."""
@@ -22,7 +23,24 @@ _BLOCK = re.compile(r"^```(\w+)\n(.*?)^```$", re.S | re.M)
 EXAMPLES = {
     "flight.ulg": DATA / "pyulog" / "sample_logging_tagged_and_default_params.ulg",
     "static.csv": DATA / "xio_fusion" / "sensor_data.csv",
+    "00000042.BIN": DATA / "external" / "dronekit_la_log171.bin",
 }
+
+
+def ros2_bag(folder: Path) -> Path:
+    """A ROS 2 bag of a simulated flight, its IMU on MAVROS's topic: the README's ``bag/``."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from telemetry import write_rosbag
+
+    from helistate.synthetic import synthetic_flight_log, synthetic_recording
+
+    rec = synthetic_recording(seed=1, duration=20.0, gyro_rate=100.0, trajectory="manoeuvring")
+    log = synthetic_flight_log(rec, origin=(47.3977, 8.5456, 488.0))
+    bag = folder / "bag"
+    write_rosbag(bag, log, "sqlite3", imu_topic="/mavros/imu/data_raw")
+    return bag
 
 
 def blocks(language: str) -> list[str]:
@@ -51,6 +69,7 @@ def test_shell_command_runs(command: str, tmp_path: Path, monkeypatch: pytest.Mo
     if any(a in EXAMPLES for a in argv):
         shared_data()  # skips (fails under CI) without the files the examples stand for
     argv = [str(EXAMPLES.get(a, a)) for a in argv]
+    argv = [str(ros2_bag(tmp_path)) if a == "bag/" else a for a in argv]
     # Scenario paths are the repository's; outputs go under this test's folder.
     argv = [str(repo / a) if a.startswith("scenarios/") else a for a in argv]
     monkeypatch.chdir(tmp_path)

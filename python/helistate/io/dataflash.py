@@ -220,7 +220,9 @@ def _utc(g: Columns) -> float | None:
     ok = np.flatnonzero(week > 0)
     if not len(ok):
         return None
-    k = int(ok[0])
+    # The log's most common week, against a corrupt one in a single fix.
+    weeks, counts = np.unique(week[ok], return_counts=True)
+    k = int(ok[np.flatnonzero(week[ok] == weeks[np.argmax(counts)])[0]])
     return GPS_EPOCH_UNIX + float(week[k]) * 604_800 + float(tow[k]) * 1e-3 - GPS_MINUS_UTC_S
 
 

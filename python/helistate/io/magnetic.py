@@ -68,14 +68,29 @@ def model_field(latitude: float, longitude: float, altitude_m: float, year: floa
     return MagneticField(float(r.d), float(r.i), float(r.f))
 
 
+#: The years the World Magnetic Model covers (WMM2010 to WMM2025).
+MODEL_YEARS = (2010.0, 2030.0)
+
+
+def log_year(log: FlightLog) -> tuple[float, str]:
+    """The decimal year for the magnetic model and why: the fix's UTC time, else (no UTC
+    time, or one outside the model's years: a corrupt GPS week) :data:`FALLBACK_YEAR`."""
+    if log.utc is None:
+        return FALLBACK_YEAR, f"{FALLBACK_YEAR:.1f} (the log has no UTC time)"
+    year = decimal_year(log.utc) if abs(log.utc) < 1e11 else math.inf
+    if not (MODEL_YEARS[0] <= year < MODEL_YEARS[1]):
+        return FALLBACK_YEAR, (
+            f"{FALLBACK_YEAR:.1f} (the log's UTC time, year {year:.0f}, is outside the model's "
+            f"{MODEL_YEARS[0]:.0f}–{MODEL_YEARS[1]:.0f})"
+        )
+    return year, f"{year:.2f} (the fix's UTC time)"
+
+
 def _model_at_origin(log: FlightLog) -> Declination | None:
     if log.origin is None:
         return None
     lat, lon, alt = log.origin
-    if log.utc is not None:
-        year, when = decimal_year(log.utc), f"{decimal_year(log.utc):.2f} (the fix's UTC time)"
-    else:
-        year, when = FALLBACK_YEAR, f"{FALLBACK_YEAR:.1f} (the log has no UTC time)"
+    year, when = log_year(log)
     d = model_field(lat, lon, alt, year).declination_deg
     return Declination(d, f"World Magnetic Model at the first fix ({lat:.4f}°, {lon:.4f}°), {when}")
 
@@ -181,8 +196,7 @@ def field_check(log: FlightLog, up: FloatArray | None = None) -> dict[str, objec
         "dip_spread_deg": float(np.percentile(dip, 84) - np.percentile(dip, 16)) / 2,
     }
     if log.origin is not None:
-        year = decimal_year(log.utc) if log.utc is not None else FALLBACK_YEAR
-        model = model_field(*log.origin, year)
+        model = model_field(*log.origin, log_year(log)[0])
         off = float(np.median(dip)) - model.inclination_deg
         out["model_inclination_deg"] = model.inclination_deg
         out["dip_minus_model_deg"] = off

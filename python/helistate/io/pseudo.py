@@ -29,10 +29,9 @@ from helistate.io.flightlog import FlightLog
 from helistate.io.magcal import fit_calibration
 from helistate.io.magnetic import (
     DIP_TOLERANCE_DEG,
-    FALLBACK_YEAR,
-    decimal_year,
     dip_deg,
     log_declination,
+    log_year,
     model_field,
 )
 from helistate.rotations import wrap
@@ -189,7 +188,7 @@ def pseudo_measurements_reported(
         if len(im):
             keep = np.ones(len(im), dtype=bool)
             if log.origin is not None:
-                year = decimal_year(log.utc) if log.utc is not None else FALLBACK_YEAR
+                year = log_year(log)[0]
                 inclination = model_field(*log.origin, year).inclination_deg
                 off = np.abs(dip_deg(m[im], up) - inclination)
                 if np.median(off) <= DIP_TOLERANCE_DEG:
