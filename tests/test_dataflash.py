@@ -141,3 +141,16 @@ def test_default_instances_are_the_autopilots() -> None:
     assert why["imu"] == "EK3_PRIMARY core of EK3_IMU_MASK"
     chosen, _ = default_instances({"GPS_AUTO_SWITCH": 0, "GPS_PRIMARY": 1})
     assert chosen == Instances(imu=0, gps=1, mag=0)
+
+
+def test_gps_velocity_is_read_in_ned() -> None:
+    # Ground speed along the course and VZ (down positive) agree with the fixes' own motion:
+    # measured 0.018, 0.016, 0.014 m/s mean difference from the positions' derivative.
+    path = DATA / "external" / "skapila_sitl_copter_00000006.BIN"
+    if not path.exists():
+        pytest.skip("shared data not found")
+    log = read_log(path)
+    assert log.gps_velocity is not None
+    derivative = np.gradient(log.gps, log.gps_t, axis=0)
+    assert np.all(np.abs(log.gps_velocity - derivative).mean(axis=0) < 0.036)
+    assert np.abs(log.gps_velocity).max() > 7.0  # it flew

@@ -349,6 +349,7 @@ def flight_log(
     mag_t, mag = _sorted_columns(_time(mag_c), np.column_stack([mag_c[f"Mag{a}"] for a in "XYZ"]))
 
     gps_t, gps_ned = np.zeros(0), np.zeros((0, 3))
+    gps_vel: FloatArray | None = None
     origin: tuple[float, float, float] | None = None
     utc: float | None = None
     if available(messages, "GPS"):
@@ -359,7 +360,16 @@ def flight_log(
         if len(g["Status"]):
             origin = (float(g["Lat"][0]), float(g["Lng"][0]), float(g["Alt"][0]))
             ned = geodetic_to_ned(g["Lat"], g["Lng"], g["Alt"], origin)
-            gps_t, gps_ned = _sorted_columns(_gps_time(g), ned)
+            if all(k in g for k in ("Spd", "GCrs", "VZ")):
+                # Ground speed [m/s] along the course over ground [deg], and the vertical
+                # velocity, down positive (AP_GPS logs its NED velocity's z).
+                course = np.radians(g["GCrs"])
+                vel = np.column_stack(
+                    [g["Spd"] * np.cos(course), g["Spd"] * np.sin(course), g["VZ"]]
+                )
+                gps_t, gps_ned, gps_vel = sorted_by_time(_gps_time(g), ned, vel)
+            else:
+                gps_t, gps_ned = _sorted_columns(_gps_time(g), ned)
 
     def source(kind: str, label: str) -> str:
         reason = why[kind] if getattr(choose, kind) is None else "chosen"
@@ -381,7 +391,7 @@ def flight_log(
         mag=mag,
         gps_t=gps_t,
         gps=gps_ned,
-        gps_velocity=None,
+        gps_velocity=gps_vel,
         autopilot=estimator_reference(messages, params),
         truth=sitl_truth(messages, origin),
         firmware="ardupilot",
