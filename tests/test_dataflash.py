@@ -20,7 +20,7 @@ from helistate.io.readers import _captured_output
 
 sys.path.insert(0, str(Path(__file__).parent))
 from dataflash import Writer
-from shared_data import DATA
+from shared_data import DATA, shared_data
 
 SHARED = sorted((DATA / "external").glob("*.[bB][iI][nN]")) if DATA.is_dir() else []
 
@@ -46,8 +46,7 @@ def test_native_reader_equals_pymavlink_on_real_logs(path: Path) -> None:
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_native_reader_equals_pymavlink_on_damaged_logs(tmp_path: Path, seed: int) -> None:
-    if not SHARED:
-        pytest.skip("shared data not found")
+    shared_data()  # skips on a user's machine without it, fails under CI
     data = bytearray(SHARED[-1].read_bytes())
     rng = np.random.default_rng(seed)
     for i in rng.integers(0, len(data), 200):
@@ -146,10 +145,7 @@ def test_default_instances_are_the_autopilots() -> None:
 def test_gps_velocity_is_read_in_ned() -> None:
     # Ground speed along the course and VZ (down positive) agree with the fixes' own motion:
     # measured 0.018, 0.016, 0.014 m/s mean difference from the positions' derivative.
-    path = DATA / "external" / "skapila_sitl_copter_00000006.BIN"
-    if not path.exists():
-        pytest.skip("shared data not found")
-    log = read_log(path)
+    log = read_log(shared_data() / "external" / "skapila_sitl_copter_00000006.BIN")
     assert log.gps_velocity is not None
     derivative = np.gradient(log.gps, log.gps_t, axis=0)
     assert np.all(np.abs(log.gps_velocity - derivative).mean(axis=0) < 0.036)
