@@ -112,3 +112,25 @@ def write_synthetic(
         us = round(t * 1e6) + 1_000_000
         w.write("GPS", us, 0, 3, 200_000_000 + us // 1000, 2300, 12, 0.8, lat, lon, 400.0 - d)
     w.save(path)
+
+
+def to_text(binary: Path, text: Path) -> None:
+    """A binary DataFlash log in the text form Mission Planner writes (``.log``): its FMT
+    lines, then one line per message of its (scaled) values."""
+    from pymavlink import mavutil
+
+    m = mavutil.mavlink_connection(str(binary))
+    with text.open("w") as out:
+        while (msg := m.recv_match()) is not None:
+            if msg.get_type() == "FMT":
+                out.write(
+                    f"FMT, {msg.Type}, {msg.Length}, {msg.Name}, {msg.Format}, {msg.Columns}\n"
+                )
+                continue
+            values = [getattr(msg, c) for c in msg.get_fieldnames()]
+            out.write(
+                ", ".join(
+                    [msg.get_type(), *(repr(v) if isinstance(v, float) else str(v) for v in values)]
+                )
+                + "\n"
+            )

@@ -150,3 +150,20 @@ def test_gps_velocity_is_read_in_ned() -> None:
     derivative = np.gradient(log.gps, log.gps_t, axis=0)
     assert np.all(np.abs(log.gps_velocity - derivative).mean(axis=0) < 0.036)
     assert np.abs(log.gps_velocity).max() > 7.0  # it flew
+
+
+def test_a_text_dataflash_log_reads_as_its_binary(tmp_path: Path) -> None:
+    from dataflash import to_text
+
+    binary = shared_data() / "external" / "dronekit_la_log171.bin"
+    text = tmp_path / "log171.log"
+    to_text(binary, text)
+    a, b = read_log(binary), read_log(text)
+    for field in ("imu_t", "gyro", "accel", "mag_t", "mag", "gps_t", "gps"):
+        assert np.array_equal(getattr(a, field), getattr(b, field)), field
+    assert a.autopilot is not None and b.autopilot is not None
+    assert b.autopilot.name == a.autopilot.name and b.utc == a.utc
+    not_text = tmp_path / "notes.log"
+    not_text.write_text("2026-12-25 12:00 armed\n")
+    with pytest.raises(LogError, match="not a DataFlash text log"):
+        read_log(not_text)

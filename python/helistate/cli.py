@@ -794,8 +794,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument(
         "log",
         type=_log_path,
-        help="flight log: PX4 .ulg or .px4log, ArduPilot .bin, MAVLink .tlog, a ROS 2 bag "
-        "(its folder), .mcap or ROS 1 .bag",
+        help="flight log: PX4 .ulg or .px4log, ArduPilot .bin or text .log, MAVLink .tlog, "
+        "a ROS 2 bag (its folder), .mcap or ROS 1 .bag",
     )
     rp.add_argument("--out", type=_out_dir, default="out/replay", help="output folder")
     rp.add_argument(

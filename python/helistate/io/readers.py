@@ -23,7 +23,12 @@ from typing import Any
 import numpy as np
 
 from helistate._arrays import FloatArray
-from helistate.io.dataflash import DataFlashError, flight_log, read_messages
+from helistate.io.dataflash import (
+    DataFlashError,
+    flight_log,
+    read_messages,
+    read_messages_pymavlink,
+)
 from helistate.io.flightlog import (
     FlightLog,
     Instances,
@@ -520,6 +525,25 @@ def read_dataflash(path: str | os.PathLike[str], sensors: Instances | None = Non
 
 
 @_sane
+def read_dataflash_text(
+    path: str | os.PathLike[str], sensors: Instances | None = None
+) -> FlightLog:
+    """Reads an ArduPilot DataFlash log in its text form (``.log``, as Mission Planner writes
+    it from a ``.bin``: one comma-separated line per message, values already scaled) through
+    pymavlink's ``DFReader_text``, into the same messages as :func:`read_dataflash`."""
+    with Path(path).open("rb") as f:
+        head = f.read(64)
+    if not head.lstrip().startswith(b"FMT,"):
+        raise LogError(f"{path}: not a DataFlash text log (its first line is not a FMT message)")
+    with _captured_output():
+        try:
+            messages, params, _ = read_messages_pymavlink(path)
+            return flight_log(path, messages, params, sensors or Instances())
+        except DataFlashError as e:
+            raise LogError(f"{path}: {e}") from None
+
+
+@_sane
 def read_tlog(path: str | os.PathLike[str], sensors: Instances | None = None) -> FlightLog:
     """Reads a MAVLink telemetry log (:mod:`helistate.io.tlog`)."""
     from helistate.io import tlog
@@ -551,13 +575,14 @@ _READERS: dict[str, Reader] = {
     ".px4log": read_px4log,
     ".bin": read_dataflash,
     ".tlog": read_tlog,
+    ".log": read_dataflash_text,
     ".mcap": read_rosbag_file,
     ".bag": read_rosbag_file,
 }
 
 
 def read_log(path: str | os.PathLike[str], sensors: Instances | None = None) -> FlightLog:
-    """Reads a log by its extension (.ulg, .px4log, .bin, .tlog, .mcap, .bag) or, for a
+    """Reads a log by its extension (.ulg, .px4log, .bin, .log, .tlog, .mcap, .bag) or, for a
     folder, as a ROS 2 bag; ``sensors`` chooses the IMU, GPS
     and magnetometer instance where the log holds several (default: the ones the autopilot
     used, where the log says so, else the first)."""
