@@ -16,6 +16,14 @@ UNIX_AT_BOOT = 1_700_000_000.0
 LATENCY = 0.05
 
 
+def pressure(log: FlightLog) -> np.ndarray:
+    """The standard atmosphere's static pressure [Pa] at the truth's height at each IMU sample
+    (ICAO: p₀ (1 − 2.25577e-5 h)^5.25588)."""
+    assert log.truth is not None and log.truth.position is not None and log.origin is not None
+    down = np.interp(log.imu_t, log.truth.attitude_t, log.truth.position[:, 2])
+    return 101_325.0 * (1.0 - 2.25577e-5 * (log.origin[2] - down)) ** 5.25588
+
+
 def geodetic(log: FlightLog) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     assert log.origin is not None
     n, e, d = log.gps.T
@@ -43,6 +51,10 @@ def write_tlog(path: Path, log: FlightLog) -> None:
     for k, t in enumerate(log.imu_t):
         g, a, m = log.gyro[k], log.accel[k], log.mag[k]
         put(t, autopilot.highres_imu_encode(round(t * 1e6), *a, *g, *m, 0, 0, 0, 20.0, 0x1FF))
+    static = pressure(log)
+    for k in range(0, len(log.imu_t), 4):
+        t = float(log.imu_t[k])
+        put(t, autopilot.scaled_pressure_encode(round(t * 1e3), static[k] / 100.0, 0.0, 2000))
     lat, lon, alt = geodetic(log)
     for j, t in enumerate(log.gps_t):
         fix = autopilot.gps_raw_int_encode(
@@ -109,6 +121,7 @@ def write_rosbag(
             imu_topic: "sensor_msgs/msg/Imu",
             "/imu/mag": "sensor_msgs/msg/MagneticField",
             "/gps/fix": "sensor_msgs/msg/NavSatFix",
+            "/baro": "sensor_msgs/msg/FluidPressure",
             "/ground_truth/odom": "nav_msgs/msg/Odometry",
         }
         conn = {topic: w.add_connection(topic, kind, typestore=ts) for topic, kind in kinds.items()}
@@ -130,6 +143,13 @@ def write_rosbag(
                 magnetic_field_covariance=zeros,
             )
             records.append((t, "/imu/mag", field))
+        static = pressure(log)
+        for k in range(0, len(log.imu_t), 4):
+            t = float(log.imu_t[k])
+            baro = T["sensor_msgs/msg/FluidPressure"](
+                header=header(t, "base_link"), fluid_pressure=float(static[k]), variance=0.0
+            )
+            records.append((t, "/baro", baro))
         lat, lon, alt = geodetic(log)
         for j, t in enumerate(log.gps_t):
             fix = T["sensor_msgs/msg/NavSatFix"](

@@ -26,6 +26,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -121,3 +122,24 @@ def test_an_imu_logged_too_slowly_is_refused(replays: dict[str, Any]) -> None:
     r = replays["auterion_esc_status_log.ulg"]
     assert r["rc"] == 2 and r["metrics"] is None
     assert "IMU logged at 9.6 Hz, below the 10 Hz a replay needs" in r["stderr"], r["stderr"]
+
+
+@pytest.mark.parametrize(
+    ("name", "source", "bound"),
+    [
+        # Measured: 0.41, 0.11, 0.034, 0.025 m over climbs of 16.7, 8.6, 7.4, 2.8 m.
+        ("external/dronekit_la_log171.bin", "ArduPilot BARO", 0.82),
+        ("external/skapila_sitl_copter_00000006.BIN", "ArduPilot BARO", 0.22),
+        ("external/px4tools_01_07_59.px4log", "PX4 sdlog2 SENS", 0.068),
+        ("pyulog/sample_px4_events.ulg", "PX4 vehicle_air_data", 0.05),
+    ],
+)
+def test_the_barometer_is_read_in_pascals(name: str, source: str, bound: float) -> None:
+    from helistate.io import read_log
+
+    baro = read_log(DATA / name).baro
+    assert baro is not None and baro.source == source and baro.altitude is not None
+    # The height the autopilot computed is the pressure's, by the standard atmosphere
+    # (h = 44 330.77 (1 − (p/p₀)^0.190263) m about the first sample), to its own rounding.
+    height = 44_330.77 * (1.0 - (baro.pressure / baro.pressure[0]) ** 0.190263)
+    assert np.abs(height - (baro.altitude - baro.altitude[0])).max() < bound

@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 
 from helistate import rotations
-from helistate.io import Instances, LogError, PseudoConfig, read_log
+from helistate.io import FlightLog, Instances, LogError, PseudoConfig, read_log
 from helistate.replay import ReplayResult, replay
 from helistate.synthetic import synthetic_flight_log, synthetic_recording
 
 sys.path.insert(0, str(Path(__file__).parent))
-from telemetry import write_rosbag, write_tlog
+from telemetry import pressure, write_rosbag, write_tlog
 
 ORIGIN = (47.3977, 8.5456, 488.0)
 NO_DECLINATION = PseudoConfig(declination_deg=0.0)
@@ -35,6 +35,11 @@ def direct() -> tuple[object, ReplayResult]:
     log = synthetic_flight_log(rec, imu_rate=40.0, origin=ORIGIN)
     log = dataclasses.replace(log, gps_t=log.gps_t + 0.005)
     return log, replay(log)
+
+
+def assert_barometer(got: FlightLog, flight: FlightLog, pa: float) -> None:
+    assert got.baro is not None and len(got.baro.t) == len(flight.imu_t[::4])
+    assert np.abs(got.baro.pressure - pressure(flight)[::4]).max() < pa
 
 
 def assert_same_estimate(
@@ -68,6 +73,7 @@ def test_a_tlog_replays_to_the_flights_estimate(tmp_path: Path, direct: tuple) -
     # GPS stamped in UTC: put on the boot clock through the arrival times.
     assert np.allclose(got_log.gps_t, log.gps_t, atol=1e-6)
     assert got_log.autopilot is not None and "ATTITUDE_QUATERNION" in got_log.autopilot.name
+    assert_barometer(got_log, log, pa=0.01)  # float32 hPa
     # float32 IMU values and GPS in 1e-7° and mm: measured 6.3e-7° and 5.8 mm.
     assert_same_estimate(replay(got_log), want, attitude_deg=1.3e-6, position_m=0.012)
 
@@ -78,6 +84,7 @@ def test_a_ros2_bag_replays_to_the_flights_estimate(tmp_path: Path, direct: tupl
     write_rosbag(bag, log, "sqlite3")
     got_log = read_log(bag)
     assert got_log.sensors["imu"] == "/imu/data_raw (sensor_msgs/msg/Imu)"
+    assert_barometer(got_log, log, pa=1e-9)
     assert got_log.autopilot is not None
     assert got_log.autopilot.name == "nav_msgs/msg/Odometry on /ground_truth/odom"
     # REP 103's FLU body and ENU world back to FRD and NED.

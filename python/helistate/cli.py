@@ -635,7 +635,7 @@ def _log_path(value: str) -> str:
 def _topic(value: str) -> tuple[str, str]:
     """``KIND=TOPIC`` of ``--topic``."""
     kind, sep, topic = value.partition("=")
-    kinds = ("imu", "gps", "mag", "reference")
+    kinds = ("imu", "gps", "mag", "baro", "reference")
     if not sep or kind not in kinds or not topic:
         raise argparse.ArgumentTypeError(
             f"{value!r}: expected KIND=TOPIC with KIND one of {', '.join(kinds)}"
@@ -823,7 +823,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=_topic,
         action="append",
         metavar="KIND=TOPIC",
-        help="a ROS bag's topic for KIND (imu, gps, mag, reference), e.g. "
+        help="a ROS bag's topic for KIND (imu, gps, mag, baro, reference), e.g. "
         "imu=/mavros/imu/data_raw (default: the first topic of its message type)",
     )
     rp.add_argument(

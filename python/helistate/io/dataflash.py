@@ -31,6 +31,7 @@ import numpy as np
 
 from helistate._arrays import FloatArray
 from helistate.io.flightlog import (
+    Barometer,
     FlightLog,
     Instances,
     LoggedVibration,
@@ -44,7 +45,7 @@ from helistate.io.geodesy import geodetic_to_ned
 MESSAGES = frozenset(
     {
         *("IMU", "IMU2", "IMU3", "IMT", "MAG", "MAG2", "MAG3", "GPS", "GPS2"),
-        *("ATT", "AHR2", "EKF1", "NKF1", "XKF1", "SIM", "VIBE"),
+        *("ATT", "AHR2", "EKF1", "NKF1", "XKF1", "SIM", "VIBE", "BARO", "BAR2", "BAR3"),
     }
 )
 
@@ -320,6 +321,23 @@ def _vibration(messages: dict[str, Columns], imu: int) -> LoggedVibration | None
     return LoggedVibration(t, metric, c[:, 0], "ArduPilot VIBE")
 
 
+def _barometer(messages: dict[str, Columns]) -> Barometer | None:
+    """``BARO`` instance 0 (old logs: ``BARO``; new: field ``I``): pressure [Pa], the height
+    the autopilot computed [m], temperature [°C]."""
+    if not available(messages, "BARO"):
+        return None
+    c = instance(messages, "BARO", available(messages, "BARO")[0])
+    if "Press" not in c:
+        return None
+    t, v = _sorted_columns(
+        _time(c),
+        np.column_stack(
+            [c["Press"], c.get("Alt", c["Press"] * np.nan), c.get("Temp", c["Press"] * np.nan)]
+        ),
+    )
+    return Barometer(t, v[:, 0], v[:, 1], v[:, 2], "ArduPilot BARO")
+
+
 def flight_log(
     path: str | os.PathLike[str],
     messages: dict[str, Columns],
@@ -400,4 +418,5 @@ def flight_log(
         utc=utc,
         sensors=sources,
         imu_integrated=integrated,
+        baro=_barometer(messages),
     )

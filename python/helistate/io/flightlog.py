@@ -36,6 +36,18 @@ class Reference:
 
 
 @dataclass(frozen=True)
+class Barometer:
+    """The static pressure [Pa] as logged, with the height [m] the autopilot computed from it
+    and the sensor's temperature [°C] where the log has them; ``source`` names the record."""
+
+    t: FloatArray
+    pressure: FloatArray
+    altitude: FloatArray | None
+    temperature: FloatArray | None
+    source: str
+
+
+@dataclass(frozen=True)
 class LoggedVibration:
     """The autopilot's own vibration and clipping record, as it logged it.
 
@@ -83,6 +95,8 @@ class FlightLog:
     accel_clipped: NDArray[np.bool_] | None = None
     #: The autopilot's vibration metric and clip counter, where it logged them.
     vibration: LoggedVibration | None = None
+    #: The barometer, where the log has one.
+    baro: Barometer | None = None
     #: Whether the IMU rows are integrals over each logging period (delta angles and
     #: velocities covering it, :func:`covers_periods`) rather than one sample per period.
     imu_integrated: bool = False

@@ -30,6 +30,7 @@ from helistate.io.dataflash import (
     read_messages_pymavlink,
 )
 from helistate.io.flightlog import (
+    Barometer,
     FlightLog,
     Instances,
     LoggedVibration,
@@ -88,6 +89,7 @@ _ULOG_TOPICS: dict[str, list[str]] = {
         *[f"accel_clipping[{i}]" for i in range(3)],
     ],
     "vehicle_magnetometer": ["timestamp", *_xyz("magnetometer_ga")],
+    "vehicle_air_data": ["timestamp", "baro_pressure_pa", "baro_alt_meter", "baro_temp_celcius"],
     **{
         gps: [
             "timestamp",
@@ -298,8 +300,24 @@ def read_ulog(path: str | os.PathLike[str], sensors: Instances | None = None) ->
             return Reference(at, q, pt, pn)
         return Reference(at, q)
 
+    baro = None
+    air = topics.get("vehicle_air_data")
+    if air is not None and "baro_pressure_pa" in air:
+        bt, bv = _sorted(
+            air["timestamp"] * _US,
+            np.column_stack(
+                [
+                    air["baro_pressure_pa"],
+                    air.get("baro_alt_meter", air["baro_pressure_pa"] * np.nan),
+                    air.get("baro_temp_celcius", air["baro_pressure_pa"] * np.nan),
+                ]
+            ),
+        )
+        baro = Barometer(bt, bv[:, 0], bv[:, 1], bv[:, 2], "PX4 vehicle_air_data")
+
     return FlightLog(
         source=str(path),
+        baro=baro,
         imu_t=t,
         gyro=gyro,
         accel=accel,
@@ -400,13 +418,14 @@ def read_px4log(path: str | os.PathLike[str], sensors: Instances | None = None) 
         raise LogError(f"{path}: cannot open as a px4log ({type(e).__name__}: {e})") from None
     imu_kind = _px4log_imu(sensors)
     rows: dict[str, list[tuple[float, tuple[float, ...]]]] = {
-        k: [] for k in ("IMU", "GPS", "ATT", "LPOS")
+        k: [] for k in ("IMU", "GPS", "ATT", "LPOS", "SENS")
     }
     fields = {
         "IMU": ("GyroX", "GyroY", "GyroZ", "AccX", "AccY", "AccZ", "MagX", "MagY", "MagZ"),
         "GPS": ("Fix", "Lat", "Lon", "Alt", "VelN", "VelE", "VelD", "GPSTime"),
         "ATT": ("qx", "qy", "qz", "qw", "Roll", "Pitch", "Yaw"),
         "LPOS": ("X", "Y", "Z"),
+        "SENS": ("BaroPres", "BaroAlt", "BaroTemp"),
     }
     instances: set[str] = set()
     now: float | None = None
@@ -460,6 +479,13 @@ def read_px4log(path: str | os.PathLike[str], sensors: Instances | None = None) 
         utc = float(g[0, 7]) * _US if g[0, 7] > 0 else None  # GPSTime: UTC [µs]
     at, att = table("ATT")
     pt, pos = table("LPOS")
+    st, sens = table("SENS")
+    # sdlog2's SENS: pressure in mbar.
+    baro = (
+        Barometer(st, sens[:, 0] * 100.0, sens[:, 1], sens[:, 2], "PX4 sdlog2 SENS")
+        if len(st)
+        else None
+    )
     autopilot = None
     if len(at):
         q, how = att[:, 0:4], "ATT quaternion"
@@ -492,6 +518,7 @@ def read_px4log(path: str | os.PathLike[str], sensors: Instances | None = None) 
         origin=origin,
         utc=utc,
         warnings=notes,
+        baro=baro,
         sensors={
             "imu": f"{imu_kind} ({'chosen' if _px4log_imu(sensors) != 'IMU' else 'the first'})"
         },

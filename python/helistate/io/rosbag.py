@@ -2,7 +2,8 @@
 ``.bag``) into a :class:`FlightLog`, through ``rosbags`` (no ROS installation needed).
 
 Topics, by kind (:data:`TYPES`): the IMU (``sensor_msgs/msg/Imu``), GPS
-(``sensor_msgs/msg/NavSatFix``), magnetometer (``sensor_msgs/msg/MagneticField``) and the
+(``sensor_msgs/msg/NavSatFix``), magnetometer (``sensor_msgs/msg/MagneticField``), barometer
+(``sensor_msgs/msg/FluidPressure``) and the
 reference (``nav_msgs/msg/Odometry`` or ``geometry_msgs/msg/PoseStamped``). Each kind's topic
 is the one named in ``Instances.topics`` (e.g. ``{"imu": "/mavros/imu/data_raw"}``), else the
 ``Instances``-th topic of its type in name order (default the first: a name with the kind in
@@ -24,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from helistate._arrays import FloatArray
-from helistate.io.flightlog import FlightLog, Instances, Reference, sorted_by_time
+from helistate.io.flightlog import Barometer, FlightLog, Instances, Reference, sorted_by_time
 from helistate.io.geodesy import geodetic_to_ned
 
 #: The message types of each kind, ROS 2 names (ROS 1's are the same without ``msg/``).
@@ -32,6 +33,7 @@ TYPES: dict[str, tuple[str, ...]] = {
     "imu": ("sensor_msgs/msg/Imu",),
     "gps": ("sensor_msgs/msg/NavSatFix",),
     "mag": ("sensor_msgs/msg/MagneticField",),
+    "baro": ("sensor_msgs/msg/FluidPressure",),
     "reference": ("nav_msgs/msg/Odometry", "geometry_msgs/msg/PoseStamped"),
 }
 
@@ -182,8 +184,15 @@ def _flight_log(
         gps_t, gps = sorted_by_time(
             np.array([_stamp(m, r) for m, r in fixes]), geodetic_to_ned(lat, lon, alt, origin)
         )
+    baro = None
+    if rows["baro"]:
+        bt = np.array([_stamp(m, r) for m, r in rows["baro"]])
+        bp = np.array([m.fluid_pressure for m, _ in rows["baro"]])
+        bt, bp = sorted_by_time(bt, bp)
+        baro = Barometer(bt, bp, None, None, f"ROS FluidPressure on {topic['baro']}")
     return FlightLog(
         source=path,
+        baro=baro,
         imu_t=t,
         gyro=gyro,
         accel=accel,

@@ -31,6 +31,9 @@ MIN_SPLIT_GAP = 10.0
 #: float32 quaternions keep it to 1.5e-7 on every log of ../shared/data; a flipped byte in
 #: the flipped-bytes px4log left one at 0.99957, 2.2° from its neighbours.
 MAX_QUATERNION_NORM_ERROR = 1e-5
+#: Static pressures a barometer can read [Pa].
+MIN_PRESSURE = 100.0
+MAX_PRESSURE = 110_000.0
 
 
 def _finite_rows(*arrays: FloatArray) -> NDArray[np.bool_]:
@@ -146,7 +149,28 @@ def sanitise(log: FlightLog) -> FlightLog:
         )
 
     autopilot, truth = reference(log.autopilot, "autopilot"), reference(log.truth, "truth")
-    if not notes and window(log.mag_t).all() and window(log.gps_t).all():
+    baro = log.baro
+    if baro is not None:
+        # A static pressure outside 1–1100 hPa is no reading (sea level is 1013 hPa; 1 hPa is
+        # 48 km up).
+        b_ok = np.isfinite(baro.t) & np.isfinite(baro.pressure)
+        b_ok &= (baro.pressure >= MIN_PRESSURE) & (baro.pressure <= MAX_PRESSURE)
+        if not b_ok.all():
+            notes.append(
+                f"{name}: dropped {_count(int((~b_ok).sum()), 'barometer sample')} (not finite "
+                f"or outside {MIN_PRESSURE:g}–{MAX_PRESSURE:g} Pa)"
+            )
+        b_ok &= window(baro.t)
+        if not b_ok.all():
+            keep = b_ok
+            baro = dataclasses.replace(
+                baro,
+                t=baro.t[keep],
+                pressure=baro.pressure[keep],
+                altitude=None if baro.altitude is None else baro.altitude[keep],
+                temperature=None if baro.temperature is None else baro.temperature[keep],
+            )
+    if not notes and window(log.mag_t).all() and window(log.gps_t).all() and baro is log.baro:
         return log
     return dataclasses.replace(
         log,
@@ -161,6 +185,7 @@ def sanitise(log: FlightLog) -> FlightLog:
         gps_velocity=None if log.gps_velocity is None else log.gps_velocity[gps_ok],
         autopilot=autopilot,
         truth=truth,
+        baro=baro,
         warnings=(*log.warnings, *notes),
     )
 

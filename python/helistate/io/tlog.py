@@ -11,6 +11,7 @@ the IMU at 2–50 Hz, which the replay's rate check (:mod:`helistate.io.imu_rate
 * GPS: ``GPS_RAW_INT`` (instance 0) or ``GPS2_RAW`` (1), 3-D fixes;
 * the autopilot's estimate: ``ATTITUDE_QUATERNION``, else ``ATTITUDE``, with
   ``GLOBAL_POSITION_INT`` as its position;
+* the barometer: ``SCALED_PRESSURE``, else ``HIGHRES_IMU``'s pressure fields;
 * parameters from ``PARAM_VALUE`` (where the ground station fetched them), UTC from
   ``SYSTEM_TIME``, the firmware from ``HEARTBEAT``.
 
@@ -30,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from helistate._arrays import FloatArray
-from helistate.io.flightlog import FlightLog, Instances, Reference, sorted_by_time
+from helistate.io.flightlog import Barometer, FlightLog, Instances, Reference, sorted_by_time
 from helistate.io.geodesy import geodetic_to_ned
 
 #: MAV_AUTOPILOT values of the firmware families the other readers know.
@@ -42,7 +43,7 @@ _WANTED = frozenset(
     {
         *_IMU_MESSAGES,
         *("GPS_RAW_INT", "GPS2_RAW", "ATTITUDE", "ATTITUDE_QUATERNION"),
-        *("GLOBAL_POSITION_INT", "PARAM_VALUE", "SYSTEM_TIME", "HEARTBEAT"),
+        *("GLOBAL_POSITION_INT", "PARAM_VALUE", "SYSTEM_TIME", "HEARTBEAT", "SCALED_PRESSURE"),
     }
 )
 
@@ -190,6 +191,32 @@ def _reference(messages: list[Any], origin: tuple[float, float, float] | None) -
     return Reference(at, q, pt, ned, name=f"{name}; position GLOBAL_POSITION_INT")
 
 
+def _barometer(messages: list[Any]) -> Barometer | None:
+    """``SCALED_PRESSURE`` (hPa, c°C), else ``HIGHRES_IMU``'s pressure fields (hPa, m, °C)."""
+    scaled = [x for x in messages if x.get_type() == "SCALED_PRESSURE"]
+    if scaled:
+        rows = np.array(
+            [
+                (x.time_boot_ms * 1e-3, x.press_abs * 100.0, np.nan, x.temperature * 0.01)
+                for x in scaled
+            ]
+        )
+        source = "SCALED_PRESSURE"
+    else:
+        hires = [x for x in messages if x.get_type() == "HIGHRES_IMU" and x.fields_updated & 0x200]
+        if not hires:
+            return None
+        rows = np.array(
+            [
+                (x.time_usec * 1e-6, x.abs_pressure * 100.0, x.pressure_alt, x.temperature)
+                for x in hires
+            ]
+        )
+        source = "HIGHRES_IMU"
+    t, v = sorted_by_time(rows[:, 0], rows[:, 1:])
+    return Barometer(t, v[:, 0], v[:, 1], v[:, 2], f"MAVLink {source}")
+
+
 def _flight_log(path: str, messages: list[Any], choose: Instances) -> FlightLog:
     imu_n = choose.imu or 0
     why = "chosen" if choose.imu is not None else "the first"
@@ -224,5 +251,6 @@ def _flight_log(path: str, messages: list[Any], choose: Instances) -> FlightLog:
         parameters=params,
         origin=origin,
         utc=utc,
+        baro=_barometer(messages),
         sensors={"imu": f"{imu_kind}, instance {imu_n} ({why}; its magnetometer too)"},
     )
