@@ -19,6 +19,7 @@ from helistate._staging import staged_output
 from helistate.io.imu_csv import CSV_PRESETS
 
 if TYPE_CHECKING:
+    from helistate.replay import ReplayResult
     from helistate.scenario import Scenario
     from helistate.simulate import SimResult
 
@@ -462,6 +463,7 @@ def _replay_into(args: argparse.Namespace, out: Path) -> list[Path]:
         replay_vibration_figure(r, figures[-1][0])
     path = out / "replay.json"
     write_json(path, r.metrics)
+    exported = _export_replay(r, out, args.export) if args.export else []
     report = out / "report.html"
     head, plots = replay_plots(r)
     write_report(
@@ -477,7 +479,8 @@ def _replay_into(args: argparse.Namespace, out: Path) -> list[Path]:
         f"helistate replay {args.log} --out {args.out}"
         + (f" --config {args.config}" if args.config else "")
         + (f" --notch {args.notch}" if args.notch else "")
-        + (" --adapt-noise" if args.adapt_noise else ""),
+        + (" --adapt-noise" if args.adapt_noise else "")
+        + (f" --export {args.export}" if args.export else ""),
         configuration=[("Estimator configuration", r.config.toml_text())],
         head=head,
         warnings=r.metrics["warnings"],
@@ -485,7 +488,16 @@ def _replay_into(args: argparse.Namespace, out: Path) -> list[Path]:
     if "vs_autopilot" in r.metrics:
         a = r.metrics["vs_autopilot"]["attitude_deg"]
         print("vs autopilot, RMS [deg]: " + ", ".join(f"{k} {v['rms']:.2f}" for k, v in a.items()))
-    return [*(f for f, _ in figures), path, report]
+    return [*(f for f, _ in figures), path, *exported, report]
+
+
+def _export_replay(r: ReplayResult, out: Path, fmt: str) -> list[Path]:
+    """The replay's time series (helistate.export) into ``out``: ``timeseries/`` of Parquet
+    or CSV files, or ``timeseries.mcap``."""
+    target = out / ("timeseries.mcap" if fmt == "mcap" else "timeseries")
+    written = [Path(p) for p in r.export(target, fmt)]
+    print(f"      time series: {target.relative_to(out)} ({fmt}, docs/EXPORT.md)", flush=True)
+    return written
 
 
 def _allan(args: argparse.Namespace) -> int:
@@ -818,6 +830,12 @@ def build_parser() -> argparse.ArgumentParser:
             help=f"which {what} of a log that holds several (0 is the first; default: the one "
             "the autopilot used, where the log says so)",
         )
+    rp.add_argument(
+        "--export",
+        choices=["parquet", "csv", "mcap"],
+        help="also write the time series (estimate, aiding, resets, references; "
+        "docs/EXPORT.md): timeseries/*.parquet or *.csv, or timeseries.mcap",
+    )
     rp.add_argument(
         "--topic",
         type=_topic,

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -199,6 +200,21 @@ class ReplayResult:
     config: EstimatorConfig
     metrics: dict[str, Any] = field(default_factory=dict)
     vibration: VibrationMetrics | None = None
+
+    def export(
+        self, target: str | os.PathLike[str], fmt: str | None = None
+    ) -> list[os.PathLike[str]]:
+        """The replay's time series — estimate, aiding, resets, the autopilot's estimate and
+        the truth — written to ``target`` (a folder of Parquet or CSV files, or a ``.mcap``
+        file; :mod:`helistate.export`, columns in docs/EXPORT.md). Returns the files."""
+        from helistate import __version__
+        from helistate.export import export, tables
+
+        data = tables(
+            self.attitude, self.estimate, {"autopilot": self.log.autopilot, "truth": self.log.truth}
+        )
+        meta = {"helistate_version": __version__, "source": self.log.source}
+        return list(export(data, target, fmt, meta))
 
 
 #: An autopilot tilt this far [deg] from the gravity direction in a quiet window is worth a
