@@ -27,7 +27,7 @@ def result() -> ReplayResult:
 
 def test_the_tables_are_the_runs_arrays(result: ReplayResult) -> None:
     data = tables(result.attitude, result.estimate, {"truth": result.log.truth})
-    assert list(data) == list(TABLES)
+    assert list(data) == [t for t in TABLES if t != "closed_loop"]
     for name, columns in data.items():
         assert list(columns) == [c.name for c in TABLES[name]], name
     est = data["estimate"]
@@ -57,7 +57,7 @@ def test_parquet_csv_and_mcap_hold_the_same_values(result: ReplayResult, tmp_pat
     result.export(tmp_path / "pq")
     result.export(tmp_path / "csv", "csv")
     result.export(tmp_path / "ts.mcap")
-    for name in TABLES:
+    for name in (t for t in TABLES if t != "closed_loop"):
         a = pd.read_parquet(tmp_path / "pq" / f"{name}.parquet")
         b = pd.read_csv(tmp_path / "csv" / f"{name}.csv")
         assert list(a.columns) == [c.name for c in TABLES[name]]
@@ -120,3 +120,19 @@ def test_replay_export_from_the_command_line(tmp_path: Path) -> None:
     # The folder is one of the command's outputs, replaced as a whole by the next run.
     manifest = json.loads((out / ".helistate-outputs.json").read_text())
     assert "timeseries" in manifest["files"], manifest
+
+
+def test_a_closed_loop_run_exports_its_estimate_truth_and_loop(tmp_path: Path) -> None:
+    from helistate import Scenario
+    from helistate.simulate import simulate
+
+    r = simulate(Scenario.paper(), "filter", 0)
+    r.export(tmp_path / "sim")
+    est = pd.read_parquet(tmp_path / "sim" / "estimate.parquet")
+    loop = pd.read_parquet(tmp_path / "sim" / "closed_loop.parquet")
+    truth = pd.read_parquet(tmp_path / "sim" / "reference_attitude.parquet")
+    assert len(est) == len(loop) == len(truth) == len(r.t)
+    assert np.array_equal(est["north_m"].to_numpy(), r.estimate.position[:, 0], equal_nan=True)
+    assert np.array_equal(loop["nees_attitude"].to_numpy(), r.nees[:, 0], equal_nan=True)
+    assert np.array_equal(truth["q_w"].to_numpy(), r.truth.quaternion[:, 3])
+    assert est["gyro_bias_x"].isna().all()  # a closed-loop run does not keep it

@@ -182,6 +182,11 @@ def _simulate_into(args: argparse.Namespace, out: Path) -> list[Path]:
     r = simulate(sc, args.feedback, args.seed, noise_free=args.noise_free)
     arrays = out / "simulation.npz"
     r.save_npz(arrays)
+    exported: list[Path] = []
+    if args.export:
+        target = out / ("timeseries.mcap" if args.export == "mcap" else "timeseries")
+        exported = [Path(p) for p in r.export(target, args.export)]
+        print(f"time series: {target.relative_to(out)} ({args.export}, docs/EXPORT.md)")
     figures = [out / "attitude_height_controls.png"]
     noise = "no sensor noise" if args.noise_free else f"sensor noise seed {args.seed}"
     title = f"{sc.vehicle}: SDRE fed by {args.feedback.replace('_', ' ')}, {noise}"
@@ -242,7 +247,7 @@ def _simulate_into(args: argparse.Namespace, out: Path) -> list[Path]:
         skip=["filter"],
         shown=args.out,
     )
-    return [arrays, *figures, *written]
+    return [arrays, *exported, *figures, *written]
 
 
 #: The recorded logs beside the repository (../shared/data), found from the working folder.
@@ -767,6 +772,12 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--seed", type=int, default=0, help="noise seed")
     sim.add_argument("--noise-free", action="store_true", help="remove all sensor noise")
     sim.add_argument("--out", type=_out_dir, default="out/simulate", help="output folder")
+    sim.add_argument(
+        "--export",
+        choices=["parquet", "csv", "mcap"],
+        help="also write the time series (docs/EXPORT.md): timeseries/*.parquet or *.csv, "
+        "or timeseries.mcap",
+    )
     sim.add_argument(
         "--duration", type=_positive, help="override the scenario's length [s] (default: its own)"
     )

@@ -12,7 +12,9 @@ tables:
   NIS, and the gate's decision;
 * ``resets``: every reset, with its reason;
 * ``reference_attitude``, ``reference_position``: the autopilot's estimate and the truth (for
-  simulator logs and runs), at their own rates, ``source`` saying which.
+  simulator logs and runs), at their own rates, ``source`` saying which;
+* ``closed_loop`` (a simulated closed-loop run only): controls, command, NEES and the errors
+  at the fusion horizon.
 
 A folder receives ``<table>.parquet`` or ``<table>.csv`` per table; a ``.mcap`` file one
 channel per table (per aiding sensor and reference source, JSON-encoded with its JSON schema).
@@ -105,6 +107,22 @@ TABLES: dict[str, list[Column]] = {
         Column("source", "", "autopilot or truth"),
         *[Column(f"{a}_m", "m", f"position about that estimator's origin, {a}") for a in _NED],
     ],
+    "closed_loop": [
+        Column("t", "s", "time of the IMU sample (a simulated closed-loop run)"),
+        *[
+            Column(f"control_{c}_rad", "rad", f"control, {c}")
+            for c in ("collective", "longitudinal_cyclic", "lateral_cyclic", "tail")
+        ],
+        *[
+            Column(f"command_{a}_deg", "deg", f"shaped command, {a}")
+            for a in ("roll", "pitch", "yaw")
+        ],
+        Column("command_height_m", "m", "shaped command, height"),
+        Column("nees_attitude", "1", "attitude filter NEES (6 dof) at the fusion horizon"),
+        Column("nees_position", "1", "position filter NEES (6 dof) at the fusion horizon"),
+        Column("error_attitude_deg", "deg", "attitude error angle at the fusion horizon"),
+        Column("error_position_m", "m", "position error at the fusion horizon"),
+    ],
 }
 
 _STATUS = ("rejected", "accepted", "singular", "not_initialised", "reset", "too_old", "not_used")
@@ -180,7 +198,7 @@ def aiding_table(est: Estimate) -> dict[str, np.ndarray[Any, Any]]:
         parts.append(part)
     names = [c.name for c in TABLES["aiding"]]
     if not parts:
-        return {k: np.zeros(0, dtype=object if k in ("sensor", "status") else float) for k in names}
+        return aiding_table_empty()
     joined = {k: np.concatenate([p[k] for p in parts]) for k in names}
     order = np.argsort(joined["t"], kind="stable")
     return {k: v[order] for k, v in joined.items()}
@@ -236,6 +254,59 @@ def tables(
         "resets": resets_table(events),
         "reference_attitude": ref_att,
         "reference_position": ref_pos,
+    }
+
+
+def simulation_tables(result: Any) -> dict[str, dict[str, np.ndarray[Any, Any]]]:
+    """The tables of a closed-loop run (:class:`helistate.simulate.SimResult`): ``estimate``
+    from the filters' output (the gyro bias, accelerometer bias and horizon time, which the
+    run does not keep, NaN), ``resets``, the truth as the reference, and ``closed_loop``:
+    controls, command, NEES and the errors at the fusion horizon."""
+    r = result
+    n = len(r.t)
+    est = r.estimate
+    nan = _nan(n)
+    values = [
+        r.t,
+        *est.quaternion.T,
+        *np.degrees(rotations.to_euler(est.quaternion)).T,
+        *np.degrees(r.sigma[:, 0:3]).T,
+        *nan.T,
+        *nan.T,
+        *est.position.T,
+        *r.sigma[:, 3:6].T,
+        *est.velocity.T,
+        *r.sigma[:, 6:9].T,
+        *nan.T,
+        np.full(n, np.nan),
+    ]
+    estimate = dict(zip([c.name for c in TABLES["estimate"]], values, strict=True))
+    truth = Reference(r.t, r.truth.quaternion, r.t, r.truth.position, name="simulator")
+    ref_att, ref_pos = reference_tables({"truth": truth})
+    loop = [
+        r.t,
+        *r.controls.T,
+        *np.degrees(r.command[:, 0:3]).T,
+        r.command[:, 3],
+        *r.nees.T,
+        np.degrees(r.fusion_error[:, 0]),
+        r.fusion_error[:, 1],
+    ]
+    return {
+        "estimate": estimate,
+        "aiding": aiding_table_empty(),
+        "resets": {"t": r.resets.t, "kind": np.array(r.resets.kind, dtype=object)},
+        "reference_attitude": ref_att,
+        "reference_position": ref_pos,
+        "closed_loop": dict(zip([c.name for c in TABLES["closed_loop"]], loop, strict=True)),
+    }
+
+
+def aiding_table_empty() -> dict[str, np.ndarray[Any, Any]]:
+    """An ``aiding`` table without rows (a closed-loop run keeps no per-sample innovations)."""
+    return {
+        c.name: np.zeros(0, dtype=object if c.name in ("sensor", "status") else float)
+        for c in TABLES["aiding"]
     }
 
 

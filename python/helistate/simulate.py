@@ -113,6 +113,19 @@ class SimResult:
     counters: dict[str, dict[str, int]]
     health: dict[str, int]
 
+    def export(
+        self, target: str | os.PathLike[str], fmt: str | None = None
+    ) -> list[os.PathLike[str]]:
+        """The run's time series — the filters' estimate with its σ, the truth, resets,
+        controls, command, NEES — written to ``target`` (a folder of Parquet or CSV files, or a
+        ``.mcap`` file; :mod:`helistate.export`, columns in docs/EXPORT.md)."""
+        from helistate import __version__
+        from helistate.export import export, simulation_tables
+
+        run = f"{self.scenario.vehicle}, {self.feedback} feedback, seed {self.seed}"
+        meta = {"helistate_version": __version__, "source": f"simulate {run}"}
+        return list(export(simulation_tables(self), target, fmt, meta))
+
     def save_npz(self, path: str | os.PathLike[str]) -> None:
         """All arrays in one NumPy ``.npz`` (keys as the attribute paths, e.g.
         ``estimate.quaternion``, ``sensors.gyro_t``), written atomically."""
