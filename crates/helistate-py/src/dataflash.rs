@@ -11,14 +11,17 @@
 
 use numpy::PyArray1;
 use numpy::ndarray::Array1;
-use pyo3::exceptions::PyOSError;
+use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::collections::{HashMap, HashSet};
+use std::panic::{AssertUnwindSafe, catch_unwind};
 
 const HEAD1: u8 = 0xA3;
 const HEAD2: u8 = 0x95;
 const FMT_TYPE: u8 = 128;
+/// FMT's body: type, length, name (4), format (16), columns (64).
+const FMT_BODY: usize = 86;
 /// pymavlink treats a decoding failure this close to the end as the end (logs often end in
 /// garbage) rather than as corruption to skip.
 const END_GARBAGE: usize = 528;
@@ -283,6 +286,10 @@ fn scan(data: &[u8], wanted: &HashSet<String>) -> Found {
         }
         let body = &data[offset..offset + body_len];
         if kind == usize::from(FMT_TYPE) {
+            if body.len() < FMT_BODY {
+                // FMT itself redefined shorter by a corrupt FMT: nothing to read a type from.
+                continue;
+            }
             let id = usize::from(body[0]);
             let (name, format, columns) =
                 (text(&body[2..6]), text(&body[6..22]), text(&body[22..86]));
@@ -329,7 +336,7 @@ fn take_parameter(parameters: &mut Vec<(String, f64)>, f: &Format, body: &[u8]) 
 /// field (text and arrays left out) for every requested type the log defines, in log order;
 /// `parameters` the last `PARM` value of each name; `trailing` the bytes after the last whole
 /// message; `skipped` the bytes where no known message started (corruption). An unreadable
-/// file is an OSError.
+/// file is an OSError, a log the framing cannot follow a ValueError.
 #[pyfunction]
 pub fn read_dataflash_messages<'py>(
     py: Python<'py>,
@@ -337,11 +344,14 @@ pub fn read_dataflash_messages<'py>(
     messages: Vec<String>,
 ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>, usize, usize)> {
     let wanted: HashSet<String> = messages.into_iter().collect();
-    let found = py.detach(|| -> std::io::Result<Found> {
-        let data = std::fs::read(path)?;
-        Ok(scan(&data, &wanted))
-    });
-    let found = found.map_err(|e| PyOSError::new_err(format!("{path}: {e}")))?;
+    let data = py
+        .detach(|| std::fs::read(path))
+        .map_err(|e| PyOSError::new_err(format!("{path}: {e}")))?;
+    // Every slice is bounded by the lengths checked before it; a panic on some input no test
+    // has seen still becomes an error, never an abort across the FFI.
+    let found = py
+        .detach(|| catch_unwind(AssertUnwindSafe(|| scan(&data, &wanted))))
+        .map_err(|_| PyValueError::new_err(format!("{path}: corrupt DataFlash log")))?;
     let data = PyDict::new(py);
     for (name, table) in found.tables {
         if table.values.first().is_some_and(Vec::is_empty) {
@@ -400,6 +410,15 @@ mod tests {
         assert_eq!(t.values[2], vec![473_977_000.0 / (1.0 / 1.0e-7)]);
         assert_eq!(found.skipped, 3);
         assert_eq!(found.trailing, 1);
+    }
+
+    #[test]
+    fn a_fmt_redefining_fmt_shorter_is_survived() {
+        let mut log = fmt(FMT_TYPE, "FMT", "BB", "Type,Length");
+        log.extend(message(FMT_TYPE, &[1, 2]));
+        log.extend(fmt(129, "ATT", "Q", "TimeUS"));
+        let found = scan(&log, &HashSet::from(["ATT".to_string()]));
+        assert!(found.tables.is_empty());
     }
 
     #[test]
