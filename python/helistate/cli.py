@@ -829,8 +829,9 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument(
         "--declination",
         type=float,
-        help="magnetic declination [deg, east positive] (default: the log's own, e.g. "
-        "EKF2_MAG_DECL or COMPASS_DEC, else the World Magnetic Model at the first fix)",
+        help="magnetic declination [deg, east positive] (default: as the log's autopilot took "
+        "it: its lookup at the first fix with COMPASS_AUTODEC or EKF2_DECL_TYPE, else "
+        "COMPASS_DEC or EKF2_MAG_DECL; else the World Magnetic Model at the first fix)",
     )
     rp.add_argument("--settle", type=_non_negative, default=2.0, help="settling time excluded [s]")
     for kind, what in (("imu", "IMU"), ("gps", "GPS receiver"), ("mag", "magnetometer")):
