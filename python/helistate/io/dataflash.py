@@ -30,6 +30,7 @@ import os
 import numpy as np
 
 from helistate._arrays import FloatArray
+from helistate.io._pymavlink import close as close_connection
 from helistate.io.flightlog import (
     Barometer,
     FlightLog,
@@ -110,6 +111,8 @@ def read_messages_pymavlink(
             rows[kind].append([float(getattr(msg, f)) for f in names[kind]])
     except Exception as e:
         raise DataFlashError(f"corrupt DataFlash log ({type(e).__name__}: {e})") from None
+    finally:
+        close_connection(m)
     columns: dict[str, Columns] = {}
     for kind, r in rows.items():
         table = np.array(r, dtype=np.float64).reshape(-1, len(names[kind]))

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from helistate._arrays import FloatArray
+from helistate.io._pymavlink import close as close_connection
 from helistate.io.dataflash import (
     DataFlashError,
     flight_log,
@@ -447,6 +448,8 @@ def read_px4log(path: str | os.PathLike[str], sensors: Instances | None = None) 
                 rows[kind].append((now, tuple(getattr(msg, f) for f in fields[kind])))
     except Exception as e:
         raise LogError(f"{path}: corrupt px4log ({type(e).__name__}: {e})") from None
+    finally:
+        close_connection(m)
     notes = _truncation(path, getattr(m, "remaining", 0))
     if not rows["IMU"]:
         if imu_kind not in instances and instances:

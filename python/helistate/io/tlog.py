@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from helistate._arrays import FloatArray
+from helistate.io._pymavlink import close as close_connection
 from helistate.io.flightlog import Barometer, FlightLog, Instances, Reference, sorted_by_time
 from helistate.io.geodesy import geodetic_to_ned
 
@@ -75,6 +76,8 @@ def read_tlog(path: str | os.PathLike[str], sensors: Instances | None = None) ->
                 by_system[msg.get_srcSystem()].append(msg)
     except Exception as e:
         raise TlogError(f"corrupt tlog ({type(e).__name__}: {e})") from None
+    finally:
+        close_connection(m)
     # The autopilot is the system that sends the IMU (a tlog also holds the ground station's
     # own heartbeats, and a companion computer's).
     imu_systems = Counter(
