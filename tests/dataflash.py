@@ -134,3 +134,4 @@ def to_text(binary: Path, text: Path) -> None:
                 )
                 + "\n"
             )
+    m.close()
