@@ -291,6 +291,15 @@ def replay_attitude_figure(r: ReplayResult, path: str | os.PathLike[str]) -> Non
                 )
         ax.set_ylabel(f"{name} [deg]")
         ax.grid(alpha=0.3)
+        # The axis fits the angles, not the band: a σ of tens of degrees (before the first
+        # fix, after a reset) would otherwise squash every line into one.
+        lines = [ours[:, i]] + [
+            np.degrees(rotations.to_euler(ref.quaternion)[:, i]) for _, ref in refs
+        ]
+        low = min(float(np.nanmin(v)) for v in lines if len(v))
+        high = max(float(np.nanmax(v)) for v in lines if len(v))
+        margin = max(0.1 * (high - low), 1.0)
+        ax.set_ylim(max(low - margin, -200.0), min(high + margin, 200.0))
     axes[0].legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("time since the log's first IMU sample [s]")
     fig.suptitle(f"Replay: {os.path.basename(r.log.source)}, attitude")
