@@ -4,17 +4,16 @@ result, or a one-line refusal a user can act on, never a traceback.
 
 Bounds are 2× what was measured when they were set (benchmarks/external_logs.py prints the
 table, docs/LOGS.md holds it), roll / pitch / yaw RMS [deg]:
-* dronekit_la_log171.bin (ArduCopter 3.3, TimeMS, EKF1; ends in a crash, upside down) vs
-  the autopilot 4.36 / 5.12 / 15.8 → 8.7 / 10.2 / 31.6. Its yaw hangs on one reset: at 153 s
-  an inclinometer rejected in accelerated flight is followed by a compass rejection and a
-  reset to the compass, 17° from the autopilot after it (7.75° overall where the pseudo
-  windows' edges fell the other way; 9.3° already in the first 100 s, on the ground, where
-  the autopilot's own heading is suspect);
-* px4tools_01_07_59.px4log (PX4 2015 octocopter, ATT without quaternions) vs ATT's Euler
-  angles 1.67 / 2.01 / 3.51 → 3.3 / 4.0 / 7.0;
-* yfysiks SITL loiter vs truth 0.09 / 0.08 / 0.08 → 0.18 / 0.16 / 0.16;
-* skapila SITL manoeuvres, IMU at 25 Hz, vs truth 0.76 / 0.82 / 1.00 → 1.5 / 1.6, yaw held
-  to 1.1 (its autopilot: 0.99);
+* dronekit_la_log171.bin (ArduCopter 3.3, TimeMS, EKF1; ends in a crash, upside down;
+  accelerated flight: the compensated coupled filter) vs the autopilot 3.68 / 3.89 / 7.32 →
+  7.4 / 7.8 / 14.6 (the gravity model: 4.36 / 5.12 / 15.8, its yaw hanging on a reset to the
+  compass after an inclinometer rejected in accelerated flight);
+* px4tools_01_07_59.px4log (PX4 2015 octocopter, ATT without quaternions; accelerated) vs
+  ATT's Euler angles 0.63 / 0.70 / 2.83 → 1.3 / 1.4 / 5.7 (the gravity model: 1.67 / 2.01 /
+  3.51);
+* yfysiks SITL loiter (gravity model) vs truth 0.09 / 0.08 / 0.08 → 0.18 / 0.16 / 0.16;
+* skapila SITL manoeuvres, IMU at 25 Hz (accelerated) vs truth 0.55 / 0.37 / 0.64 → 1.1 /
+  0.74, yaw held to 1.0 (its autopilot: 0.99);
 * auterion_esc_status_log.ulg (sensor_combined at 9.6 Hz): refused, exit 2.
 """
 
@@ -88,9 +87,39 @@ def test_a_pre_2015_dataflash_log_is_read_with_its_own_estimator_and_declination
     assert m["imu"]["sensors"]["imu"].startswith("IMU 0 (the first; logged: 0, 1, 2)")
     assert m["imu"]["sensors"]["mag"].startswith("MAG 0 (COMPASS_PRIMARY")
     ours = m["vs_autopilot"]
-    for axis, bound in (("roll", 8.7), ("pitch", 10.2), ("yaw", 31.6)):
+    assert m["configuration"]["chosen"].startswith("accelerated flight (19%")
+    for axis, bound in (("roll", 7.4), ("pitch", 7.8), ("yaw", 14.6)):
         assert rms(ours, axis) <= bound, ours["attitude_deg"]
-    assert m["has_position"] and ours["position"]["horizontal_rms_m"] < 5.0, ours["position"]
+    assert m["has_position"]
+
+
+def test_a_crash_costs_the_coupled_filter_its_position_for_seconds_not_for_good() -> None:
+    # Flying, the compensated coupled filter is 0.80 m RMS from the autopilot horizontally
+    # (max 1.7 m; bound 1.6 m). Upside down after the crash (228 s), with the accelerometer
+    # clipped in the tumble, its GPS is rejected and the position runs up to 100 m off for 7 s,
+    # until the GPS reset (247.6 s); from then it is back (measured 0.15 m RMS over the last
+    # 6 s; bound 0.3 m). The gravity cascade, whose attitude needs no GPS, keeps 1.9 m RMS over
+    # the whole log.
+    from helistate.io import read_log
+    from helistate.io.flightlog import Reference
+    from helistate.replay import position_difference, replay
+
+    log = read_log(DATA / "external" / "dronekit_la_log171.bin")
+    r = replay(log)
+    ap, est = log.autopilot, r.estimate
+    assert ap is not None and ap.position is not None and ap.position_t is not None
+    assert est.position is not None
+
+    def horizontal(t0: float, t1: float) -> dict[str, float]:
+        k = (ap.position_t >= t0) & (ap.position_t < t1)
+        ref = Reference(ap.attitude_t, ap.quaternion, ap.position_t[k], ap.position[k])
+        return position_difference(est.t, est.position, ref, t0)
+
+    flying = horizontal(float(est.t[0]) + 2.0, 225.0)
+    assert flying["horizontal_rms_m"] < 1.6, flying
+    assert [x["kind"] for x in r.metrics["resets"]][-1] == "gps_rejected"
+    recovered = horizontal(250.0, 256.0)
+    assert recovered["horizontal_rms_m"] < 0.3, recovered
 
 
 def test_an_attitude_without_quaternions_is_compared_by_its_euler_angles(
@@ -99,7 +128,7 @@ def test_an_attitude_without_quaternions_is_compared_by_its_euler_angles(
     m = replays["px4tools_01_07_59.px4log"]["metrics"]
     assert "Euler angles" in m["references"]["autopilot"]
     ours = m["vs_autopilot"]
-    for axis, bound in (("roll", 3.3), ("pitch", 4.0), ("yaw", 7.0)):
+    for axis, bound in (("roll", 1.3), ("pitch", 1.4), ("yaw", 5.7)):
         assert rms(ours, axis) <= bound, ours["attitude_deg"]
 
 
@@ -108,7 +137,8 @@ def test_ardupilot_sitl_logs_against_their_truth(replays: dict[str, Any]) -> Non
     for axis, bound in (("roll", 0.18), ("pitch", 0.16), ("yaw", 0.16)):
         assert rms(loiter["vs_truth"], axis) <= bound, loiter["vs_truth"]["attitude_deg"]
     flying = replays["skapila_sitl_copter_00000006.BIN"]["metrics"]
-    for axis, bound in (("roll", 1.5), ("pitch", 1.6), ("yaw", 1.1)):
+    assert loiter["configuration"]["chosen"].startswith("not accelerated flight")
+    for axis, bound in (("roll", 1.1), ("pitch", 0.74), ("yaw", 1.0)):
         assert rms(flying["vs_truth"], axis) <= bound, flying["vs_truth"]["attitude_deg"]
     assert flying["references"] == {
         "autopilot": "ArduPilot EKF3 (XKF1 core 0; attitude ATT, its output)",

@@ -367,17 +367,19 @@ def test_matched_noise_leaves_the_tilt_where_the_gate_does_not_intervene() -> No
         )
 
 
-# Measured roll / pitch / yaw RMS [deg] against the simulator's SIM (ours; ArduCopter EKF3):
-# the loiter 0.09 / 0.08 / 0.14 (0.17 / 0.16 / 0.67), the manoeuvring flight 0.76 / 0.82 /
-# 1.01 (0.13 / 0.13 / 0.99); the IMU logged at 25 Hz in both. Bounds 2× ours.
-# The share of samples with the truth inside ±3σ on all three axes (0.973 for a consistent
-# filter): measured 1.000 in the loiter; 0.795 in the manoeuvres, where the accelerometer
-# taken for gravity makes the filter over-confident.
+# Measured roll / pitch / yaw RMS [deg] against the simulator's SIM (ours; ArduCopter EKF3),
+# with the replay's default configuration for each flight: the loiter (gravity model,
+# cascade) 0.09 / 0.08 / 0.08 (0.17 / 0.16 / 0.67); the manoeuvring flight (accelerated: the
+# compensated coupled filter) 0.55 / 0.37 / 0.64 (0.13 / 0.13 / 0.99); the IMU logged at
+# 25 Hz in both. Bounds 2× ours, the manoeuvres' yaw held to 1° (the gravity model there:
+# 0.76 / 0.82 / 1.00). The share of samples with the truth inside ±3σ on all three axes
+# (0.973 for a consistent filter): measured 1.000 in the loiter, 0.994 in the manoeuvres
+# (0.795 with the accelerometer taken for gravity, over-confident).
 @pytest.mark.parametrize(
     ("name", "bounds", "autopilot", "inside"),
     [
-        ("yfysiks_sitl_copter_00000002.BIN", (0.18, 0.16, 0.28), (0.165, 0.164, 0.673), 0.99),
-        ("skapila_sitl_copter_00000006.BIN", (1.52, 1.64, 2.02), (0.129, 0.125, 0.994), 0.75),
+        ("yfysiks_sitl_copter_00000002.BIN", (0.18, 0.16, 0.16), (0.165, 0.164, 0.673), 0.99),
+        ("skapila_sitl_copter_00000006.BIN", (1.1, 0.74, 1.0), (0.129, 0.125, 0.994), 0.97),
     ],
 )
 def test_ardupilot_sitl_logs_are_scored_against_the_simulators_truth(
@@ -395,7 +397,7 @@ def test_ardupilot_sitl_logs_are_scored_against_the_simulators_truth(
         assert rms(ekf3, axis) == pytest.approx(theirs, abs=1e-3), ekf3["attitude_deg"]
     assert ours["attitude_inside_3sigma"]["all"] >= inside, ours["attitude_inside_3sigma"]
     # Position against the truth, the loiter's two IMU pauses (15 s, 35 s) included: measured
-    # 0.023 and 0.12 m (68 m at the second pause when the output integrated across it).
+    # 0.023 and 0.10 m (68 m at the second pause when the output integrated across it).
     assert ours["position"]["horizontal_rms_m"] <= 0.25, ours["position"]
     # The truth's position is in the log's NED: the autopilot's is centimetres from it
     # (measured 0.023 and 0.112 m).

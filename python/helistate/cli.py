@@ -399,7 +399,7 @@ def _replay_into(args: argparse.Namespace, out: Path) -> list[Path]:
     print(f"[1/3] reading {args.log} ...", flush=True)
     topics = dict(args.topic) if args.topic else None
     log = read_log(args.log, Instances(imu=args.imu, gps=args.gps, mag=args.mag, topics=topics))
-    cfg = EstimatorConfig.from_toml(args.config) if args.config else EstimatorConfig.replay()
+    cfg = EstimatorConfig.from_toml(args.config) if args.config else None
     print(f"[2/3] estimating ({len(log.imu_t)} IMU samples, {log.duration:.1f} s) ...", flush=True)
     for kind, which in log.sensors.items():
         print(f"      {kind}: {which}", flush=True)
@@ -416,6 +416,7 @@ def _replay_into(args: argparse.Namespace, out: Path) -> list[Path]:
         adapt_noise=args.adapt_noise,
     )
     d = r.metrics["delays"]
+    print(f"      filters: {r.metrics['configuration']['chosen']}", flush=True)
     print(f"      GPS delay {d['gps_s'] * 1e3:.0f} ms ({d['gps_source']})", flush=True)
     h = r.metrics["heading"]
     print(f"      declination {h['declination_deg']:.2f}° ({h['declination_source']})", flush=True)
@@ -824,7 +825,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument(
         "--config",
         type=_input_file("config"),
-        help="estimator config TOML (default: EstimatorConfig.replay())",
+        help="estimator config TOML (default: EstimatorConfig.replay(), with the "
+        "specific-force model in the coupled filter for a log of accelerated flight with GPS)",
     )
     rp.add_argument(
         "--declination",

@@ -401,6 +401,44 @@ def _matched(factors: dict[str, float]) -> bool:
     return all(1 / MATCHED <= f <= MATCHED for f in factors.values())
 
 
+#: The share of a log's 0.1 s windows whose mean specific force departs from g by more than
+#: the pseudo-inclinometer's gate, above which a log with GPS is accelerated flight and the
+#: replay's default is the compensated coupled filter. Measured on the shared logs: those that
+#: fly 19–34 % (dronekit 19.0 %, skapila 20.2 %, px4tools 33.5 %; there the compensated
+#: coupled filter is 16–69 % closer in tilt), those that sit, hover or hop 0–7.4 % (there it
+#: costs up to 0.7°): docs/ACCELERATED_FLIGHT.md.
+ACCELERATED_SHARE = 0.15
+
+
+def default_config(
+    log: FlightLog, pseudo: PseudoConfig | None = None
+) -> tuple[EstimatorConfig, dict[str, Any]]:
+    """The replay's configuration when none is given, and why: ``EstimatorConfig.replay()``
+    with the gravity model in the cascade, or — where the log has GPS and is accelerated flight
+    (:data:`ACCELERATED_SHARE`) — with ``inclinometer_model = "specific_force"`` in the coupled
+    structure, which takes the accelerometer for the specific force it is."""
+    from helistate.io.pseudo import G, _window_means
+
+    gate = (pseudo or PseudoConfig()).accel_gate
+    share = 0.0
+    if len(log.imu_t) > 1:
+        _, _, f = _window_means(log.imu_t, log.accel, float(log.imu_t[0]), 10.0)
+        share = float(np.mean(np.abs(np.linalg.norm(f, axis=1) - G) > gate))
+    base = EstimatorConfig.replay()
+    chosen = {"accelerated_share": share, "threshold": ACCELERATED_SHARE}
+    if len(log.gps_t) and share > ACCELERATED_SHARE:
+        cfg = dataclasses.replace(base, inclinometer_model="specific_force", structure="coupled")
+        why = (
+            f"accelerated flight ({share:.0%} of the 0.1 s windows' specific force more than "
+            f"{gate:g} m/s² from g) with GPS: the specific-force model, coupled"
+        )
+    else:
+        cfg = base
+        reason = "no GPS to compensate with" if not len(log.gps_t) else "not accelerated flight"
+        why = f"{reason} ({share:.0%} of the windows off g): the gravity model, cascade"
+    return cfg, {**chosen, "chosen": why}
+
+
 def replay(
     log: FlightLog,
     config: EstimatorConfig | None = None,
@@ -432,8 +470,12 @@ def replay(
     innovation units by :func:`kept_gates`); ``adapted_noise`` in the metrics gives the
     settings before and after (gates as NIS thresholds). An IMU logged too slowly is refused
     (:func:`helistate.io.imu_rate.check_imu_rate`) unless ``refuse_slow_imu`` is false (the
-    rate study itself replays such logs), and warned about below 50 Hz."""
-    cfg = config or EstimatorConfig.replay()
+    rate study itself replays such logs), and warned about below 50 Hz. Without ``config``,
+    :func:`default_config` chooses by the flight (``configuration`` in the metrics)."""
+    if config is None:
+        cfg, chosen = default_config(log, pseudo)
+    else:
+        cfg, chosen = config, {"chosen": "given"}
     try:
         rate_warning = check_imu_rate(log.imu_t, log.imu_integrated, log.source)
     except ImuRateError as e:
@@ -541,6 +583,7 @@ def replay(
         "nis": nis_statistics(est if est.position is not None else att),
         "has_position": est.position is not None,
         "delays": {"gps_s": delay, "gps_source": source},
+        "configuration": chosen,
         "adapted_noise": adapted,
         "heading": {
             "declination_deg": declination.degrees,

@@ -325,6 +325,9 @@ def _what_was_read(metrics: Mapping[str, Any]) -> str:
     if "rate_hz" in imu:
         how = "integrated records" if imu.get("integrated") else "one sample per period"
         items.append(f"IMU rate: {imu['rate_hz']:.1f} Hz ({how})")
+    chosen = (metrics.get("configuration") or {}).get("chosen")
+    if chosen:
+        items.append(f"filters: {html.escape(str(chosen))}")
     heading = metrics.get("heading") or {}
     if "declination_deg" in heading:
         items.append(
