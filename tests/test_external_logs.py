@@ -87,7 +87,7 @@ def test_a_pre_2015_dataflash_log_is_read_with_its_own_estimator_and_declination
     assert m["imu"]["sensors"]["imu"].startswith("IMU 0 (the first; logged: 0, 1, 2)")
     assert m["imu"]["sensors"]["mag"].startswith("MAG 0 (COMPASS_PRIMARY")
     ours = m["vs_autopilot"]
-    assert m["configuration"]["chosen"].startswith("accelerated flight (19%")
+    assert m["configuration"]["chosen"].startswith("accelerated flight (17%")
     for axis, bound in (("roll", 7.4), ("pitch", 7.8), ("yaw", 14.6)):
         assert rms(ours, axis) <= bound, ours["attitude_deg"]
     assert m["has_position"]

@@ -401,13 +401,32 @@ def _matched(factors: dict[str, float]) -> bool:
     return all(1 / MATCHED <= f <= MATCHED for f in factors.values())
 
 
-#: The share of a log's 0.1 s windows whose mean specific force departs from g by more than
-#: the pseudo-inclinometer's gate, above which a log with GPS is accelerated flight and the
-#: replay's default is the compensated coupled filter. Measured on the shared logs: those that
-#: fly 19–34 % (dronekit 19.0 %, skapila 20.2 %, px4tools 33.5 %; there the compensated
-#: coupled filter is 16–69 % closer in tilt), those that sit, hover or hop 0–7.4 % (there it
-#: costs up to 0.7°): docs/ACCELERATED_FLIGHT.md.
+#: The share of a log's half-second windows whose mean specific-force magnitude departs from g
+#: by more than the pseudo-inclinometer's gate, above which a log with GPS is accelerated
+#: flight and the replay's default is the compensated coupled filter. The magnitude of each
+#: sample, averaged: a rotation leaves it unchanged and noise averages out (the vector's mean
+#: over a window shrinks as the vehicle turns, and a slow log's noise alone leaves the gate).
+#: Measured on the shared logs: those that fly 17–31 % (dronekit 17.0 %, skapila 17.5 %,
+#: px4tools 31.2 %; there the compensated coupled filter is 16–69 % closer in tilt), those
+#: that sit, hover or hop 0–6.3 % (there it costs up to 0.7°); a synthetic manoeuvre logged
+#: at 16 Hz with 400 Hz noise, 12.4 %: docs/ACCELERATED_FLIGHT.md. A sustained longitudinal
+#: acceleration hardly changes the magnitude (1.6 m/s² adds 0.13 m/s²): such a flight keeps
+#: the gravity model unless configured.
 ACCELERATED_SHARE = 0.15
+#: The windows of that test [s].
+ACCELERATED_WINDOW = 0.5
+
+
+def accelerated_share(log: FlightLog, gate: float) -> float:
+    """The share of :data:`ACCELERATED_WINDOW` windows whose mean specific-force magnitude
+    is more than ``gate`` [m/s²] from g."""
+    from helistate.io.pseudo import G, _window_means
+
+    if len(log.imu_t) < 2:
+        return 0.0
+    magnitude = np.linalg.norm(log.accel, axis=1)[:, None]
+    _, _, mean = _window_means(log.imu_t, magnitude, float(log.imu_t[0]), 1 / ACCELERATED_WINDOW)
+    return float(np.mean(np.abs(mean[:, 0] - G) > gate))
 
 
 def default_config(
@@ -417,20 +436,15 @@ def default_config(
     with the gravity model in the cascade, or — where the log has GPS and is accelerated flight
     (:data:`ACCELERATED_SHARE`) — with ``inclinometer_model = "specific_force"`` in the coupled
     structure, which takes the accelerometer for the specific force it is."""
-    from helistate.io.pseudo import G, _window_means
-
     gate = (pseudo or PseudoConfig()).accel_gate
-    share = 0.0
-    if len(log.imu_t) > 1:
-        _, _, f = _window_means(log.imu_t, log.accel, float(log.imu_t[0]), 10.0)
-        share = float(np.mean(np.abs(np.linalg.norm(f, axis=1) - G) > gate))
+    share = accelerated_share(log, gate)
     base = EstimatorConfig.replay()
     chosen = {"accelerated_share": share, "threshold": ACCELERATED_SHARE}
     if len(log.gps_t) and share > ACCELERATED_SHARE:
         cfg = dataclasses.replace(base, inclinometer_model="specific_force", structure="coupled")
         why = (
-            f"accelerated flight ({share:.0%} of the 0.1 s windows' specific force more than "
-            f"{gate:g} m/s² from g) with GPS: the specific-force model, coupled"
+            f"accelerated flight ({share:.0%} of the {ACCELERATED_WINDOW:g} s windows' specific "
+            f"force more than {gate:g} m/s² from g) with GPS: the specific-force model, coupled"
         )
     else:
         cfg = base

@@ -94,10 +94,14 @@ def check_imu_rate(t: FloatArray, integrated: bool, source: str = "the log") -> 
 def study_point(rate: float, seed: int, duration: float = 60.0) -> FloatArray:
     """Roll, pitch and yaw RMS error [deg] against the truth of the study's flight logged at
     ``rate`` [Hz] and replayed, after 5 s."""
+    from helistate.config import EstimatorConfig
     from helistate.replay import replay
     from helistate.synthetic import synthetic_flight_log, synthetic_recording
 
     rec = synthetic_recording(seed, gyro_rate=400.0, duration=duration, trajectory="manoeuvring")
     log = synthetic_flight_log(rec, imu_rate=rate)
-    m = replay(log, settle=5.0, refuse_slow_imu=False).metrics["vs_truth"]["attitude_deg"]
+    # The gravity model in the cascade, whatever the flight looks like: the rate's cost alone.
+    config = EstimatorConfig.replay()
+    result = replay(log, config, settle=5.0, refuse_slow_imu=False)
+    m = result.metrics["vs_truth"]["attitude_deg"]
     return np.array([m[a]["rms"] for a in ("roll", "pitch", "yaw")])
