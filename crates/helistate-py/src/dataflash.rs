@@ -9,6 +9,7 @@
 //! after corrupt bytes differently from pymavlink (it gives up after 256 bad headers), so it
 //! could neither reach a columnar reader's speed nor match pymavlink on damaged logs.
 
+use crate::numbers::Number;
 use numpy::PyArray1;
 use numpy::ndarray::Array1;
 use pyo3::exceptions::{PyOSError, PyValueError};
@@ -26,55 +27,38 @@ const FMT_BODY: usize = 86;
 /// garbage) rather than as corruption to skip.
 const END_GARBAGE: usize = 528;
 
-/// One field's type: how many bytes it takes and how it becomes a number.
+/// One field's type.
 #[derive(Clone, Copy, PartialEq)]
 enum Kind {
-    I8,
-    U8,
-    I16,
-    U16,
-    I32,
-    U32,
-    I64,
-    U64,
-    F16,
-    F32,
-    F64,
+    Number(Number),
     /// An integer scaled by pymavlink as `v / (1 / scale)`.
-    Scaled(IntKind, f64),
+    Scaled(Number, f64),
     /// Text or an array: skipped.
     Bytes(usize),
-}
-
-#[derive(Clone, Copy, PartialEq)]
-enum IntKind {
-    I16,
-    U16,
-    I32,
-    U32,
 }
 
 impl Kind {
     /// The format character's type (pymavlink `DFReader.FORMAT_TO_STRUCT`), or `None` for a
     /// character pymavlink does not know either.
     fn of(c: u8) -> Option<Self> {
+        use Number::{F16, F32, F64, I8, I16, I32, I64, U8, U16, U32, U64};
         Some(match c {
-            b'b' | b'M' => Self::I8,
-            b'B' => Self::U8,
-            b'h' => Self::I16,
-            b'H' => Self::U16,
-            b'i' => Self::I32,
-            b'I' => Self::U32,
-            b'q' => Self::I64,
-            b'Q' => Self::U64,
-            b'g' => Self::F16,
-            b'f' => Self::F32,
-            b'd' => Self::F64,
-            b'c' => Self::Scaled(IntKind::I16, 0.01),
-            b'C' => Self::Scaled(IntKind::U16, 0.01),
-            b'e' => Self::Scaled(IntKind::I32, 0.01),
-            b'E' => Self::Scaled(IntKind::U32, 0.01),
-            b'L' => Self::Scaled(IntKind::I32, 1.0e-7),
+            b'b' | b'M' => Self::Number(I8),
+            b'B' => Self::Number(U8),
+            b'h' => Self::Number(I16),
+            b'H' => Self::Number(U16),
+            b'i' => Self::Number(I32),
+            b'I' => Self::Number(U32),
+            b'q' => Self::Number(I64),
+            b'Q' => Self::Number(U64),
+            b'g' => Self::Number(F16),
+            b'f' => Self::Number(F32),
+            b'd' => Self::Number(F64),
+            b'c' => Self::Scaled(I16, 0.01),
+            b'C' => Self::Scaled(U16, 0.01),
+            b'e' => Self::Scaled(I32, 0.01),
+            b'E' => Self::Scaled(U32, 0.01),
+            b'L' => Self::Scaled(I32, 1.0e-7),
             b'n' => Self::Bytes(4),
             b'N' => Self::Bytes(16),
             b'Z' | b'a' => Self::Bytes(64),
@@ -84,60 +68,21 @@ impl Kind {
 
     fn size(self) -> usize {
         match self {
-            Self::I8 | Self::U8 => 1,
-            Self::I16 | Self::U16 | Self::F16 => 2,
-            Self::I32 | Self::U32 | Self::F32 => 4,
-            Self::I64 | Self::U64 | Self::F64 => 8,
-            Self::Scaled(IntKind::I16 | IntKind::U16, _) => 2,
-            Self::Scaled(IntKind::I32 | IntKind::U32, _) => 4,
+            Self::Number(n) | Self::Scaled(n, _) => n.size(),
             Self::Bytes(n) => n,
         }
     }
 
-    /// The value at the start of `b` (at least `size()` bytes) as pymavlink's `float(...)`
-    /// of it: integers rounded to the nearest double, scaled ones divided as pymavlink does.
+    /// The value at the start of `b` as pymavlink's `float(...)` of it; `b` holds the field
+    /// (a body's length is checked against its format before any field is read).
     fn read(self, b: &[u8]) -> f64 {
-        let n2 = || [b[0], b[1]];
-        let n4 = || [b[0], b[1], b[2], b[3]];
-        let n8 = || [b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]];
         match self {
-            Self::I8 => f64::from(b[0] as i8),
-            Self::U8 => f64::from(b[0]),
-            Self::I16 => f64::from(i16::from_le_bytes(n2())),
-            Self::U16 => f64::from(u16::from_le_bytes(n2())),
-            Self::I32 => f64::from(i32::from_le_bytes(n4())),
-            Self::U32 => f64::from(u32::from_le_bytes(n4())),
-            Self::I64 => i64::from_le_bytes(n8()) as f64,
-            Self::U64 => u64::from_le_bytes(n8()) as f64,
-            Self::F16 => half_to_f64(u16::from_le_bytes(n2())),
-            Self::F32 => f64::from(f32::from_le_bytes(n4())),
-            Self::F64 => f64::from_le_bytes(n8()),
-            Self::Scaled(int, scale) => {
-                let v = match int {
-                    IntKind::I16 => f64::from(i16::from_le_bytes(n2())),
-                    IntKind::U16 => f64::from(u16::from_le_bytes(n2())),
-                    IntKind::I32 => f64::from(i32::from_le_bytes(n4())),
-                    IntKind::U32 => f64::from(u32::from_le_bytes(n4())),
-                };
-                // pymavlink divides by 1/scale "for floating point accuracy"; the same
-                // operations give the same double.
-                v / (1.0 / scale)
-            }
+            Self::Number(n) => n.read(b).unwrap_or(f64::NAN),
+            // pymavlink divides by 1/scale "for floating point accuracy"; the same operations
+            // give the same double.
+            Self::Scaled(n, scale) => n.read(b).map_or(f64::NAN, |v| v / (1.0 / scale)),
             Self::Bytes(_) => f64::NAN,
         }
-    }
-}
-
-/// IEEE 754 binary16 → f64 (the `g` format; Python's `struct` `e`).
-fn half_to_f64(h: u16) -> f64 {
-    let sign = if h & 0x8000 != 0 { -1.0 } else { 1.0 };
-    let exponent = i32::from((h >> 10) & 0x1f);
-    let fraction = f64::from(h & 0x3ff);
-    match exponent {
-        0 => sign * fraction * 2f64.powi(-24),
-        31 if fraction == 0.0 => sign * f64::INFINITY,
-        31 => f64::NAN,
-        e => sign * (1.0 + fraction / 1024.0) * 2f64.powi(e - 15),
     }
 }
 
@@ -419,13 +364,5 @@ mod tests {
         log.extend(fmt(129, "ATT", "Q", "TimeUS"));
         let found = scan(&log, &HashSet::from(["ATT".to_string()]));
         assert!(found.tables.is_empty());
-    }
-
-    #[test]
-    fn half_floats_decode() {
-        assert_eq!(half_to_f64(0x3c00), 1.0);
-        assert_eq!(half_to_f64(0xc000), -2.0);
-        assert_eq!(half_to_f64(0x0001), 2f64.powi(-24));
-        assert!(half_to_f64(0x7e00).is_nan());
     }
 }

@@ -9,6 +9,7 @@ mod convert;
 mod dataflash;
 mod helicopter;
 mod navigation;
+mod numbers;
 mod streaming;
 mod synthetic;
 mod ulog;

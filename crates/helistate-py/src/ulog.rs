@@ -3,6 +3,7 @@
 //! pyulog's pure-Python framing took 4.6 s of a one-hour replay's 5.1 s and looped for ever on
 //! a corrupt definitions section; this takes a fraction of a second and ends on any input.
 
+use crate::numbers::Number;
 use numpy::PyArray1;
 use numpy::ndarray::Array1;
 use px4_ulog::stream_parser::model::{
@@ -22,60 +23,38 @@ struct Slot {
     kind: Kind,
 }
 
+/// A field's type: a number, or a bool read as 0 or 1.
 #[derive(Clone, Copy)]
 enum Kind {
-    I8,
-    U8,
-    I16,
-    U16,
-    I32,
-    U32,
-    I64,
-    U64,
-    F32,
-    F64,
+    Number(Number),
     Bool,
 }
 
 impl Kind {
     fn of(t: &FlattenedFieldType) -> Option<Self> {
-        Some(match t {
-            FlattenedFieldType::Int8 => Self::I8,
-            FlattenedFieldType::UInt8 => Self::U8,
-            FlattenedFieldType::Int16 => Self::I16,
-            FlattenedFieldType::UInt16 => Self::U16,
-            FlattenedFieldType::Int32 => Self::I32,
-            FlattenedFieldType::UInt32 => Self::U32,
-            FlattenedFieldType::Int64 => Self::I64,
-            FlattenedFieldType::UInt64 => Self::U64,
-            FlattenedFieldType::Float => Self::F32,
-            FlattenedFieldType::Double => Self::F64,
-            FlattenedFieldType::Bool => Self::Bool,
+        Some(Self::Number(match t {
+            FlattenedFieldType::Int8 => Number::I8,
+            FlattenedFieldType::UInt8 => Number::U8,
+            FlattenedFieldType::Int16 => Number::I16,
+            FlattenedFieldType::UInt16 => Number::U16,
+            FlattenedFieldType::Int32 => Number::I32,
+            FlattenedFieldType::UInt32 => Number::U32,
+            FlattenedFieldType::Int64 => Number::I64,
+            FlattenedFieldType::UInt64 => Number::U64,
+            FlattenedFieldType::Float => Number::F32,
+            FlattenedFieldType::Double => Number::F64,
+            FlattenedFieldType::Bool => return Some(Self::Bool),
             FlattenedFieldType::Char => return None,
-        })
+        }))
     }
 
-    /// The value at the start of `b` as f64 (integers up to 2⁵³ exactly: µs stamps are), or
-    /// None if `b` is too short (a record shorter than its format says).
+    /// The value at the start of `b` as f64, or None if `b` is too short (a record shorter
+    /// than its format says).
     fn read(self, b: &[u8]) -> Option<f64> {
-        fn take<const K: usize>(b: &[u8]) -> Option<[u8; K]> {
-            b.get(..K)?.try_into().ok()
+        match self {
+            Self::Number(n) => n.read(b),
+            Self::Bool => Some(f64::from(u8::from(*b.first()? != 0))),
         }
-        Some(match self {
-            Self::I8 => f64::from(i8::from_le_bytes(take(b)?)),
-            Self::U8 => f64::from(take::<1>(b)?[0]),
-            Self::Bool => f64::from(u8::from(take::<1>(b)?[0] != 0)),
-            Self::I16 => f64::from(i16::from_le_bytes(take(b)?)),
-            Self::U16 => f64::from(u16::from_le_bytes(take(b)?)),
-            Self::I32 => f64::from(i32::from_le_bytes(take(b)?)),
-            Self::U32 => f64::from(u32::from_le_bytes(take(b)?)),
-            #[allow(clippy::cast_precision_loss)]
-            Self::I64 => i64::from_le_bytes(take(b)?) as f64,
-            #[allow(clippy::cast_precision_loss)]
-            Self::U64 => u64::from_le_bytes(take(b)?) as f64,
-            Self::F32 => f64::from(f32::from_le_bytes(take(b)?)),
-            Self::F64 => f64::from_le_bytes(take(b)?),
-        })
     }
 }
 
