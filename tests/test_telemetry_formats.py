@@ -76,6 +76,11 @@ def test_a_tlog_replays_to_the_flights_estimate(tmp_path: Path, direct: tuple) -
     assert_barometer(got_log, log, pa=0.01)  # float32 hPa
     # float32 IMU values and GPS in 1e-7° and mm: measured 6.3e-7° and 5.8 mm.
     assert_same_estimate(replay(got_log), want, attitude_deg=1.3e-6, position_m=0.012)
+    # A GPS instance the telemetry does not hold is said, not read as no GPS.
+    with pytest.raises(
+        LogError, match=r"GPS instance 1: not in the log \(instances logged: \[0\]\)"
+    ):
+        read_log(path, Instances(gps=1))
 
 
 def test_a_ros2_bag_replays_to_the_flights_estimate(tmp_path: Path, direct: tuple) -> None:

@@ -60,12 +60,20 @@ def _xyz(prefix: str, unit: str, meaning: str, axes: str = "xyz") -> list[Column
 
 _NED = ("north", "east", "down")
 
+
+def _attitude(meaning: str = "attitude quaternion body FRD → NED") -> list[Column]:
+    """The quaternion and its 3-2-1 Euler angles."""
+    return [
+        *[Column(f"q_{c}", "1", f"{meaning}, {c}") for c in "xyzw"],
+        *[Column(f"{a}_deg", "deg", f"3-2-1 Euler angle, {a}") for a in ("roll", "pitch", "yaw")],
+    ]
+
+
 #: Every table's columns, in order.
 TABLES: dict[str, list[Column]] = {
     "estimate": [
         Column("t", "s", "time of the IMU sample"),
-        *[Column(f"q_{c}", "1", f"attitude quaternion body FRD → NED, {c}") for c in "xyzw"],
-        *[Column(f"{a}_deg", "deg", f"3-2-1 Euler angle, {a}") for a in ("roll", "pitch", "yaw")],
+        *_attitude(),
         *_xyz("attitude_sigma", "deg", "1σ of the attitude error about body"),
         *_xyz("gyro_bias", "rad/s", "gyro bias, body"),
         *_xyz("gyro_bias_sigma", "rad/s", "1σ of the gyro bias, body"),
@@ -99,8 +107,7 @@ TABLES: dict[str, list[Column]] = {
     "reference_attitude": [
         Column("t", "s", "time of the reference's sample"),
         Column("source", "", "autopilot or truth"),
-        *[Column(f"q_{c}", "1", f"attitude quaternion body FRD → NED, {c}") for c in "xyzw"],
-        *[Column(f"{a}_deg", "deg", f"3-2-1 Euler angle, {a}") for a in ("roll", "pitch", "yaw")],
+        *_attitude(),
     ],
     "reference_position": [
         Column("t", "s", "time of the reference's sample"),

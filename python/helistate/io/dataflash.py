@@ -85,7 +85,7 @@ def read_messages(
 def read_messages_pymavlink(
     path: str | os.PathLike[str],
 ) -> tuple[dict[str, Columns], dict[str, float], int]:
-    """:func:`read_messages` through pymavlink's ``DFReader`` (about 30× slower): the
+    """:func:`read_messages` through pymavlink's ``DFReader`` (130–290× slower): the
     reference the native reader is tested against. Returns the columns, the parameters and
     the trailing bytes."""
     from pymavlink import mavutil

@@ -148,6 +148,13 @@ def _gps(
     messages: list[Any], n: int, offset: float, boot_range: tuple[float, float]
 ) -> tuple[FloatArray, FloatArray, tuple[float, float, float] | None]:
     kind = "GPS_RAW_INT" if n == 0 else "GPS2_RAW" if n == 1 else None
+    if n > 0 and not any(x.get_type() == kind for x in messages):
+        have = [
+            i
+            for i, k in enumerate(("GPS_RAW_INT", "GPS2_RAW"))
+            if any(x.get_type() == k for x in messages)
+        ]
+        raise TlogError(f"GPS instance {n}: not in the log (instances logged: {have})")
     fixes = [x for x in messages if x.get_type() == kind and x.fix_type >= 3]
     if not fixes:
         return np.zeros(0), np.zeros((0, 3)), None
