@@ -144,6 +144,10 @@ def test_ardupilot_sitl_logs_against_their_truth(replays: dict[str, Any]) -> Non
         "autopilot": "ArduPilot EKF3 (XKF1 core 0; attitude ATT, its output)",
         "truth": "ArduPilot SITL (SIM)",
     }
+    # The coupled filter leaves the inclinometer unused in aided flight: the handful it fused
+    # while aligning (7) say nothing about its noise, and no NIS warning is made of them.
+    assert flying["nis"]["inclinometer"]["with_nis"] < 10
+    assert not any(w.startswith("inclinometer: mean NIS") for w in flying["warnings"])
     # Both IMUs logged at 25 Hz: the replay says what that costs.
     assert any("IMU logged at 25.0 Hz" in w for w in flying["warnings"]), flying["warnings"]
 

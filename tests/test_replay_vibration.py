@@ -237,10 +237,10 @@ def test_covariance_matching_scales_each_filters_noise_together() -> None:
 
     cfg = helistate.EstimatorConfig.replay()
     nis = {
-        "inclinometer": {"samples": 100, "nis_mean": 0.08, "dof": 2},
-        "compass": {"samples": 100, "nis_mean": 0.09, "dof": 1},
-        "gps": {"samples": 50, "nis_mean": 12.0, "dof": 3},
-        "gps_velocity": {"samples": 5, "nis_mean": 100.0, "dof": 3},
+        "inclinometer": {"samples": 100, "with_nis": 100, "nis_mean": 0.08, "dof": 2},
+        "compass": {"samples": 100, "with_nis": 100, "nis_mean": 0.09, "dof": 1},
+        "gps": {"samples": 50, "with_nis": 50, "nis_mean": 12.0, "dof": 3},
+        "gps_velocity": {"samples": 5, "with_nis": 5, "nis_mean": 100.0, "dof": 3},
     }
     out, factors = matched_noise(cfg, nis)
     assert factors == pytest.approx({"inclinometer": 0.04, "compass": 0.09, "gps": 4.0})

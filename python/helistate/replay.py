@@ -115,6 +115,10 @@ def position_difference(
     }
 
 
+#: Fewer innovations than this say nothing about a sensor's noise: no warning, no matching.
+MIN_NIS_SAMPLES = 10
+
+
 def nis_statistics(est: Estimate) -> dict[str, dict[str, float]]:
     """Per aiding sensor: samples, fraction accepted, fraction rejected, mean NIS and its dof."""
     out = {}
@@ -126,6 +130,9 @@ def nis_statistics(est: Estimate) -> dict[str, dict[str, float]]:
         nis = r.nis[np.isfinite(r.nis)]
         out[name] = {
             "samples": n,
+            # The samples the NIS is a mean of: fused or gated, not those the filter left
+            # unused (the coupled filter's inclinometer in aided flight).
+            "with_nis": len(nis),
             "accepted_fraction": float(np.mean(r.accepted)),
             "rejected_fraction": float(np.mean(r.rejected)),
             "nis_mean": float(np.mean(nis)) if len(nis) else float("nan"),
@@ -243,7 +250,7 @@ def replay_warnings(metrics: dict[str, Any], gps_fixes: int) -> list[str]:
         out.append("the log has no GPS fixes: position and velocity were not estimated")
     for name, s in metrics["nis"].items():
         mean, dof = s["nis_mean"], s["dof"]
-        if s["samples"] < 10 or not np.isfinite(mean):
+        if s["with_nis"] < MIN_NIS_SAMPLES or not np.isfinite(mean):
             continue
         if mean * NIS_WARNING_FACTOR < dof:
             out.append(
@@ -341,7 +348,7 @@ def matched_noise(
     its own factor (heading; GPS velocity). A sensor's step is taken to the power
     ``damping[sensor]`` (default 1: the whole step), at most ``MAX_STEP``. Returns the
     configuration and each sensor's mean NIS / dof it was computed from (sensors with fewer
-    than 10 samples or no finite NIS are left out; a filter whose first sensor is left out
+    than ``MIN_NIS_SAMPLES`` innovations are left out; a filter whose first sensor is left out
     takes λ from the next)."""
     changes: dict[str, Any] = {}
     factors: dict[str, float] = {}
@@ -349,7 +356,9 @@ def matched_noise(
         own = {
             n: float(np.clip(nis[n]["nis_mean"] / nis[n]["dof"], 1 / MAX_STEP, MAX_STEP))
             for n in sensors
-            if n in nis and nis[n]["samples"] >= 10 and np.isfinite(nis[n]["nis_mean"])
+            if n in nis
+            and nis[n]["with_nis"] >= MIN_NIS_SAMPLES
+            and np.isfinite(nis[n]["nis_mean"])
         }
         if not own:
             continue
