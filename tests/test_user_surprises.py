@@ -66,7 +66,7 @@ def test_json_is_strict(tmp_path: Path) -> None:
 
 def nis_metrics(mean: float, dof: int) -> dict[str, object]:
     return {
-        "nis": {"gps": {"samples": 100, "nis_mean": mean, "dof": dof}},
+        "nis": {"gps": {"samples": 100, "with_nis": 100, "nis_mean": mean, "dof": dof}},
         "heading": {"field": {}},
     }
 

@@ -642,6 +642,16 @@ class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
+def _export_option(parser: argparse.ArgumentParser, tables: str) -> None:
+    """``--export FORMAT``: the time series (helistate.export) beside the other outputs."""
+    parser.add_argument(
+        "--export",
+        choices=["parquet", "csv", "mcap"],
+        help=f"also write the time series ({tables}; docs/EXPORT.md): timeseries/*.parquet "
+        "or *.csv, or timeseries.mcap",
+    )
+
+
 def _log_path(value: str) -> str:
     """An argparse type for a log: a regular file, or a ROS 2 bag's folder."""
     p = Path(value)
@@ -773,12 +783,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--seed", type=int, default=0, help="noise seed")
     sim.add_argument("--noise-free", action="store_true", help="remove all sensor noise")
     sim.add_argument("--out", type=_out_dir, default="out/simulate", help="output folder")
-    sim.add_argument(
-        "--export",
-        choices=["parquet", "csv", "mcap"],
-        help="also write the time series (docs/EXPORT.md): timeseries/*.parquet or *.csv, "
-        "or timeseries.mcap",
-    )
+    _export_option(sim, "estimate, truth, resets, controls, NEES")
     sim.add_argument(
         "--duration", type=_positive, help="override the scenario's length [s] (default: its own)"
     )
@@ -844,12 +849,7 @@ def build_parser() -> argparse.ArgumentParser:
             help=f"which {what} of a log that holds several (0 is the first; default: the one "
             "the autopilot used, where the log says so)",
         )
-    rp.add_argument(
-        "--export",
-        choices=["parquet", "csv", "mcap"],
-        help="also write the time series (estimate, aiding, resets, references; "
-        "docs/EXPORT.md): timeseries/*.parquet or *.csv, or timeseries.mcap",
-    )
+    _export_option(rp, "estimate, aiding, resets, references")
     rp.add_argument(
         "--topic",
         type=_topic,
