@@ -129,9 +129,20 @@ class EstimatorConfig:
             :class:`helistate.Navigator`). Inputs are rounded to f32 as they enter, outputs
             widened to f64 as they leave; time stamps stay f64.
 
+    Barometer (docs/EQUATIONS.md B1–B5; both structures):
+        baro_sigma: barometric height noise [m].
+        baro_bias_random_walk: random walk of the barometer's bias [m/√s]; the bias is
+            estimated beside the filter (PX4 EKF2's design), set by the first reading.
+        baro_ground_effect_height, baro_ground_effect_deadzone: below that height above the
+            start [m], a reading lower than the estimate by up to the dead zone [m] is taken
+            as rotor downwash, not height (0 height: never).
+        baro_reset_timeout: the bias resets to the estimated height after this long of
+            unbroken rejection [s] (0 never resets).
+        baro_delay: a reading stamped t describes the vehicle at t − baro_delay [s].
+
     Gates:
         gate_probability: probability inside every aiding sensor's χ² gate (1.0: no gate).
-        inclinometer_gate, compass_gate, gps_gate, gps_velocity_gate: that sensor's own gate
+        inclinometer_gate, compass_gate, gps_gate, gps_velocity_gate, baro_gate: that sensor's own gate
             as a NIS threshold, as PX4 EKF2 gives each aiding source its own (0, the default:
             the ``gate_probability`` quantile for its degrees of freedom; ``math.inf``: no
             gate). Covariance matching in :func:`helistate.replay` sets them so that matched
@@ -180,6 +191,13 @@ class EstimatorConfig:
     inclinometer_model: InclinometerModel = _PAPER["inclinometer_model"]
     inclinometer_lag: float = _PAPER["inclinometer_lag"]
     inclinometer_accel_gate: float = _PAPER["inclinometer_accel_gate"]
+    baro_sigma: float = _PAPER["baro_sigma"]
+    baro_gate: float = _PAPER["baro_gate"]
+    baro_bias_random_walk: float = _PAPER["baro_bias_random_walk"]
+    baro_ground_effect_height: float = _PAPER["baro_ground_effect_height"]
+    baro_ground_effect_deadzone: float = _PAPER["baro_ground_effect_deadzone"]
+    baro_reset_timeout: float = _PAPER["baro_reset_timeout"]
+    baro_delay: float = _PAPER["baro_delay"]
     structure: Structure = _PAPER["structure"]
     scalar: Scalar = _PAPER["scalar"]
 

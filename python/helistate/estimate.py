@@ -94,8 +94,8 @@ class Resets:
     kind : tuple of str
         Why: "gps_rejected", "compass_rejected", "inclinometer_rejected" (reset to the
         reading, or to its compensated tilt), "tilt_inflated" (uncompensated specific-force
-        readings rejected: the tilt's covariance inflated, the attitude kept), "imu_gap" or
-        "following_attitude".
+        readings rejected: the tilt's covariance inflated, the attitude kept), "imu_gap",
+        "following_attitude" or "baro_rejected" (the barometer's bias reset to the height).
     """
 
     t: FloatArray
@@ -108,6 +108,10 @@ class Resets:
     def from_native(cls, d: dict[str, Any]) -> Resets:
         """From the native ``{"t", "kind"}`` dict."""
         return cls(np.asarray(d["t"], dtype=np.float64), tuple(d["kind"]))
+
+
+#: The aiding sensors, in the native order, with their degrees of freedom.
+AIDING_DOF: dict[str, int] = {"inclinometer": 2, "compass": 1, "gps": 3, "gps_velocity": 3, "baro": 1}
 
 
 def run_native(
@@ -129,6 +133,7 @@ def run_native(
         config.to_dict(),
         full_covariance,
         clipped,
+        *s.baro,
     )
     return r
 
@@ -136,7 +141,7 @@ def run_native(
 def aiding_results(sensors: SensorLog, r: dict[str, Any]) -> dict[str, AidingResult]:
     """Per-stream aiding outcomes from a native result."""
     out = {}
-    for name in ("inclinometer", "compass", "gps", "gps_velocity"):
+    for name in AIDING_DOF:
         d = r[name]
         t = getattr(sensors, name)[0]
         out[name] = AidingResult(t, d["innovation"], d["innovation_sigma"], d["nis"], d["status"])
@@ -210,6 +215,7 @@ class Estimate:
     compass: AidingResult
     gps: AidingResult
     gps_velocity: AidingResult
+    baro: AidingResult
     first_index: int
     covariance_t: FloatArray
     resets: Resets
@@ -252,12 +258,7 @@ class Estimate:
     @property
     def nis(self) -> dict[str, FloatArray]:
         """NIS of every aiding sensor, by name."""
-        return {
-            "inclinometer": self.inclinometer.nis,
-            "compass": self.compass.nis,
-            "gps": self.gps.nis,
-            "gps_velocity": self.gps_velocity.nis,
-        }
+        return {name: getattr(self, name).nis for name in AIDING_DOF}
 
 
 def estimate(
@@ -305,6 +306,7 @@ def estimate(
         compass=aiding["compass"],
         gps=aiding["gps"],
         gps_velocity=aiding["gps_velocity"],
+        baro=aiding["baro"],
         first_index=int(r["first_index"]) + (first_row if has_position else 0),
         covariance_t=r["covariance_t"][s],
         resets=Resets.from_native(r["resets"]),

@@ -36,7 +36,7 @@ import numpy as np
 
 from helistate import rotations
 from helistate._arrays import FloatArray
-from helistate.estimate import Estimate
+from helistate.estimate import AIDING_DOF, Estimate
 from helistate.io.flightlog import Reference
 
 SCHEMA_VERSION = 1
@@ -86,7 +86,7 @@ TABLES: dict[str, list[Column]] = {
     ],
     "aiding": [
         Column("t", "s", "time of validity of the sample"),
-        Column("sensor", "", "inclinometer, compass, gps or gps_velocity"),
+        Column("sensor", "", "inclinometer, compass, gps, gps_velocity or baro"),
         Column(
             "status", "", "accepted, rejected, singular, not_initialised, reset, too_old, not_used"
         ),
@@ -133,7 +133,7 @@ TABLES: dict[str, list[Column]] = {
 }
 
 _STATUS = ("rejected", "accepted", "singular", "not_initialised", "reset", "too_old", "not_used")
-_SENSORS = ("inclinometer", "compass", "gps", "gps_velocity")
+_SENSORS = tuple(AIDING_DOF)
 
 
 def _nan(n: int, k: int = 3) -> FloatArray:

@@ -58,6 +58,10 @@ class Navigator:
         """GPS velocity, NED [m/s]; returns the sample's index."""
         return self._n.update_gps_velocity(float(t), as_triple("gps_velocity", velocity))
 
+    def update_baro(self, t: float, height: float) -> int:
+        """Barometric height [m] above the barometer's own zero; returns the sample's index."""
+        return self._n.update_baro(float(t), float(height))
+
     def flush(self) -> None:
         """Fuses every sample still waiting for the horizon (the end of a recording)."""
         self._n.flush()
@@ -68,7 +72,7 @@ class Navigator:
         "singular", "not_initialised", "reset", "too_old" or "not_used": a specific-force
         inclinometer reading the filter does not use by design), ``{"reset", "t"}`` per reset
         ("gps_rejected", "compass_rejected", "inclinometer_rejected", "tilt_inflated",
-        "imu_gap", "following_attitude")."""
+        "imu_gap", "following_attitude", "baro_rejected")."""
         return self._n.events()
 
     @property

@@ -15,7 +15,7 @@ from helistate import rotations
 from helistate._arrays import FloatArray
 from helistate._native import chi2_quantile
 from helistate.config import EstimatorConfig
-from helistate.estimate import Estimate, estimate
+from helistate.estimate import AIDING_DOF, Estimate, estimate
 from helistate.io.flightlog import FlightLog, Reference
 from helistate.io.imu_rate import ImuRateError, check_imu_rate, logged_rate
 from helistate.io.magcal import fit_calibration
@@ -122,7 +122,7 @@ MIN_NIS_SAMPLES = 10
 def nis_statistics(est: Estimate) -> dict[str, dict[str, float]]:
     """Per aiding sensor: samples, fraction accepted, fraction rejected, mean NIS and its dof."""
     out = {}
-    for name, dof in (("inclinometer", 2), ("compass", 1), ("gps", 3), ("gps_velocity", 3)):
+    for name, dof in AIDING_DOF.items():
         r = getattr(est, name)
         n = len(r.status)
         if n == 0:
@@ -286,7 +286,11 @@ MATCHED_FILTERS: dict[str, tuple[tuple[str, ...], dict[str, tuple[str, ...]]]] =
     ),
     "position": (
         ("accel_noise_density", "accel_bias_random_walk_density"),
-        {"gps": ("gps_sigma", "gps_vertical_sigma"), "gps_velocity": ("gps_velocity_sigma",)},
+        {
+            "gps": ("gps_sigma", "gps_vertical_sigma"),
+            "gps_velocity": ("gps_velocity_sigma",),
+            "baro": ("baro_sigma",),
+        },
     ),
 }
 #: Per aiding sensor: its own gate field and its degrees of freedom.
@@ -295,6 +299,7 @@ SENSOR_GATES: dict[str, tuple[str, int]] = {
     "compass": ("compass_gate", 1),
     "gps": ("gps_gate", 3),
     "gps_velocity": ("gps_velocity_gate", 3),
+    "baro": ("baro_gate", 1),
 }
 #: Covariance matching stops once every mean NIS is within this factor of its dof.
 MATCHED = 1.25

@@ -3,7 +3,8 @@
 Every stream is ``(t, values)``: ``t`` of shape ``(n,)`` in seconds, non-decreasing, finite;
 ``values`` finite, of shape ``(n, 3)`` for gyro [rad/s], accel [m/s², body specific force],
 gps [m, NED] and gps_velocity [m/s, NED], ``(n, 2)`` for inclinometer (roll, pitch) [rad] and
-``(n,)`` for compass (yaw) [rad]. Frames and units as docs/DESIGN.md §3. ``accel_clipped``,
+``(n,)`` for compass (yaw) [rad] and baro (height above the barometer's own zero, whose
+offset need not be known) [m]. Frames and units as docs/DESIGN.md §3. ``accel_clipped``,
 optional, flags per accelerometer sample the body axes that clipped at the sensor's range,
 shape ``(n, 3)`` bool (the filter then inflates that axis's noise,
 ``EstimatorConfig.clipped_accel_sigma``); the CSV form does not hold it.
@@ -16,7 +17,7 @@ CSV layout (one sample per row, any order of rows; written sorted by stream then
     inclinometer,0.1,0.05,-0.02,
     compass,0.1,1.57,,
 
-``stream`` is one of gyro, accel, inclinometer, compass, gps, gps_velocity; ``v0..v2`` hold
+``stream`` is one of gyro, accel, inclinometer, compass, gps, gps_velocity, baro; ``v0..v2`` hold
 the values (unused columns empty). Numbers are written with 17 significant digits, so a
 round trip is exact.
 """
@@ -44,6 +45,7 @@ STREAM_COLUMNS: dict[str, int] = {
     "compass": 0,
     "gps": 3,
     "gps_velocity": 3,
+    "baro": 0,
 }
 
 _HEADER = "# helistate SensorLog v1; SI units; NED and body FRD frames"
@@ -136,6 +138,7 @@ class SensorLog:
     compass: Stream
     gps: Stream
     gps_velocity: Stream
+    baro: Stream
     accel_clipped: NDArray[np.bool_] | None
 
     def __init__(
@@ -147,6 +150,7 @@ class SensorLog:
         gps: Any = None,
         gps_velocity: Any = None,
         accel_clipped: Any = None,
+        baro: Any = None,
     ) -> None:
         given = {
             "gyro": gyro,
@@ -155,6 +159,7 @@ class SensorLog:
             "compass": compass,
             "gps": gps,
             "gps_velocity": gps_velocity,
+            "baro": baro,
         }
         for name, stream in given.items():
             object.__setattr__(self, name, _empty(name) if stream is None else _check(name, stream))

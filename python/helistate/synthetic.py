@@ -31,6 +31,8 @@ class SyntheticRecording:
     truth_gyro_bias: FloatArray
     truth_position: FloatArray
     truth_velocity: FloatArray
+    baro_t: FloatArray
+    baro: FloatArray
 
     @property
     def sensors(self) -> dict[str, tuple[FloatArray, FloatArray]]:
@@ -50,6 +52,7 @@ class SyntheticRecording:
             inclinometer=(self.inclinometer_t, self.inclinometer),
             compass=(self.compass_t, self.compass),
             gps=(self.gps_t, self.gps),
+            baro=(self.baro_t, self.baro) if len(self.baro_t) else None,
         )
 
 
@@ -65,9 +68,14 @@ def synthetic_recording(seed: int = 0, **overrides: Any) -> SyntheticRecording:
     ``gps_rate``, ``gyro_rate_noise_density``, ``gyro_rate_random_walk_density``,
     ``initial_bias`` (3), ``initial_bias_sigma``, ``inclinometer_sigma``, ``compass_sigma``,
     ``accel_noise_density``, ``accel_bias`` (3), ``gps_sigma``, ``gps_vertical_sigma``;
+    a barometer with ``baro_rate`` > 0 [Hz] (none by default, as in the paper's suite):
+    ``baro_sigma``, ``baro_offset`` (its zero below the start), ``baro_drift_rate`` [m/s],
+    ``baro_bias_random_walk`` [m/√s], ``baro_ground_effect`` (how low it reads at the ground
+    in the downwash), ``baro_ground_effect_height`` (where that ends) and
+    ``ground_clearance`` (the start's height above the ground);
     ``trajectory`` ("lively", the default; or accelerated flight: "turn_30", "turn_45",
     "accelerate_decelerate", "pull_up", "climb_out"; "manoeuvring", attitude swung at up to
-    75°/s), ``inclinometer_model`` ("gravity", the
+    75°/s; "hover", a hover holding its spot), ``inclinometer_model`` ("gravity", the
     paper's ideal sensor; "specific_force", a physical one, level in a coordinated turn) and
     ``inclinometer_lag`` [s] (the native ``SyntheticScenario``'s fields; unknown ones are an
     error that lists them)."""

@@ -69,6 +69,8 @@ pub struct CoupledFilter<T: Real = f64> {
     position_config: PositionConfig,
     /// NIS thresholds per [`Aiding`].
     gates: [T; 4],
+    /// Whether GPS position fixes its height too (not while the barometer is the reference).
+    gps_vertical: bool,
     attitude: Option<NominalAttitude<T>>,
     position: Option<NominalPosition<T>>,
     /// Covariance of `x`; the `δv, δp, δb_a` rows and columns are zero until the first fix.
@@ -120,6 +122,7 @@ impl<T: Real> CoupledFilter<T> {
         let p = attitude.gate_probability;
         let q = position.gate_probability;
         Ok(Self {
+            gps_vertical: true,
             gates: [
                 T::of(sensor_gate(attitude.inclinometer_gate, p, 2)),
                 T::of(sensor_gate(attitude.compass_gate, p, 1)),
@@ -546,6 +549,56 @@ impl<T: Real> CoupledFilter<T> {
         report
     }
 
+    /// The down position and its variance at `t`: the prior of a barometer update; `None`
+    /// before the first fix or while a reset waits for the next.
+    pub fn height_prior(&mut self, t: f64) -> Option<crate::baro::HeightPrior<T>> {
+        self.advance_to(t);
+        self.flush_covariance();
+        let n = self
+            .position
+            .as_ref()
+            .filter(|_| self.awaiting_reset.is_none())?;
+        Some(crate::baro::HeightPrior {
+            down: n.position.z,
+            variance: self.p[(P + 2, P + 2)],
+        })
+    }
+
+    /// A scalar measurement of the down position (the barometer's, docs/EQUATIONS.md B3):
+    /// innovation `y` [m], noise `r` [m²], NIS threshold `gate`; after [`Self::height_prior`]
+    /// at the same time. The attitude is corrected through the position's correlations as by
+    /// GPS, and frozen alike while its sensors are contested.
+    pub fn update_down(&mut self, y: T, r: T, gate: T) -> UpdateReport {
+        self.correct(
+            true,
+            P + 2,
+            &SVector::<T, 1>::new(y),
+            &SVector::<T, 1>::new(r),
+            gate,
+        )
+    }
+
+    /// Moves the down position by `d` [m], its covariance unchanged (the barometer's bias
+    /// refined: the height it holds moves with it, crate::baro B4b).
+    pub fn shift_down(&mut self, d: T) {
+        if let Some(n) = self.position.as_mut() {
+            n.position.z += d;
+        }
+    }
+
+    /// Adds `variance` [m²] to the down position's (the barometer's bias, when it stops being
+    /// the height reference: its error stays in the height).
+    pub fn inflate_down(&mut self, variance: T) {
+        self.flush_covariance();
+        self.p[(P + 2, P + 2)] += variance;
+    }
+
+    /// Whether GPS position fixes the height as well as north and east (the default); off
+    /// while the barometer is the height reference (`crate::baro`).
+    pub fn set_gps_vertical(&mut self, on: bool) {
+        self.gps_vertical = on;
+    }
+
     /// Update with a direct measurement of the 3-block at `offset` (`H = [0 … I … 0]`).
     fn update_direct(
         &mut self,
@@ -554,7 +607,38 @@ impl<T: Real> CoupledFilter<T> {
         y: &Vector3<T>,
         r: &Vector3<T>,
     ) -> UpdateReport {
-        let h = Matrix3::identity();
+        let by_position = matches!(sensor, Aiding::Gps | Aiding::GpsVelocity);
+        let gate = self.gates[sensor as usize];
+        let report = if sensor == Aiding::Gps && !self.gps_vertical {
+            // North and east only: the barometer holds the height (crate::baro).
+            let c = &self.position_config;
+            let gate = T::of(sensor_gate(c.gps_gate, c.gate_probability, 2));
+            self.correct(
+                by_position,
+                offset,
+                &y.fixed_rows::<2>(0).into_owned(),
+                &r.fixed_rows::<2>(0).into_owned(),
+                gate,
+            )
+        } else {
+            self.correct(by_position, offset, y, r, gate)
+        };
+        self.counters(sensor).count(report.outcome);
+        report
+    }
+
+    /// The update of a direct measurement of the `M` states from `offset` with diagonal noise
+    /// `r`; `by_position` (GPS, the barometer): it corrects neither the attitude nor the
+    /// biases while the attitude sensors are being rejected.
+    fn correct<const M: usize>(
+        &mut self,
+        by_position: bool,
+        offset: usize,
+        y: &SVector<T, M>,
+        r: &SVector<T, M>,
+        gate: T,
+    ) -> UpdateReport {
+        let h = SMatrix::<T, M, M>::identity();
         // A clipped axis's bias is not learnt from the innovations it caused (as the cascade).
         let mut frozen = u32::from(core::mem::take(&mut self.clipped_since_update)) << BA;
         // While the inclinometers or the compass are being rejected the attitude is contested
@@ -567,16 +651,14 @@ impl<T: Real> CoupledFilter<T> {
         // (recovery_coupled.rs).
         let contested = self.rejected_since[Aiding::Inclinometer as usize].is_some()
             || self.rejected_since[Aiding::Compass as usize].is_some();
-        if contested && matches!(sensor, Aiding::Gps | Aiding::GpsVelocity) {
+        if contested && by_position {
             frozen |= (0b111 << TH) | (0b111 << BG) | (0b111 << BA);
         }
-        let gate = self.gates[sensor as usize];
         let correction =
             kalman::update_sequential_block_frozen(&mut self.p, &h, offset, r, y, gate, frozen);
         if let Some(dx) = correction.dx {
             self.inject(&dx);
         }
-        self.counters(sensor).count(correction.report.outcome);
         self.last_report = correction.report;
         correction.report
     }

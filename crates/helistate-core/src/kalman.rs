@@ -51,6 +51,10 @@ pub enum ResetKind {
     /// `inclinometer_reset_timeout`: roll and pitch kept, their covariance inflated to cover
     /// the residual (a reading that may hold an acceleration is no attitude to reset to).
     TiltInflated,
+    /// Barometer rejected continuously for `baro_reset_timeout`: its bias reset so that it
+    /// agrees with the estimated height (the state is kept: the barometer, not the height, is
+    /// what is in doubt).
+    BaroRejected,
 }
 
 impl ResetKind {
@@ -63,6 +67,7 @@ impl ResetKind {
             Self::ImuGap => "imu_gap",
             Self::FollowingAttitude => "following_attitude",
             Self::TiltInflated => "tilt_inflated",
+            Self::BaroRejected => "baro_rejected",
         }
     }
 }

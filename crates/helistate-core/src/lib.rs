@@ -19,6 +19,7 @@
 
 pub mod accel;
 pub mod attitude;
+pub mod baro;
 mod block;
 pub mod chi2;
 pub mod coupled;

@@ -197,6 +197,7 @@ pub fn stream_name(s: helistate_core::navigator::Stream) -> &'static str {
         Stream::Compass => "compass",
         Stream::Gps => "gps",
         Stream::GpsVelocity => "gps_velocity",
+        Stream::Baro => "baro",
     }
 }
 

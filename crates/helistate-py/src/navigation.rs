@@ -76,7 +76,7 @@ struct Buffers {
     position_covariance: Vec<f64>,
     dr_position: Vec<f64>,
     dr_velocity: Vec<f64>,
-    aiding: [AidingBuffers; 4],
+    aiding: [AidingBuffers; 5],
 }
 
 impl Buffers {
@@ -114,6 +114,7 @@ impl Buffers {
                 AidingBuffers::new(inputs.compass_t.len(), 1),
                 AidingBuffers::new(inputs.gps_t.len(), 3),
                 AidingBuffers::new(inputs.gps_velocity_t.len(), 3),
+                AidingBuffers::new(inputs.baro_t.len(), 1),
             ],
         }
     }
@@ -194,6 +195,7 @@ impl<const N: usize> NavigationSink<N> for Buffers {
             Stream::Compass => 1,
             Stream::Gps => 2,
             Stream::GpsVelocity => 3,
+            Stream::Baro => 4,
             Stream::Gyro | Stream::Accel => return,
         };
         self.aiding[slot].record(j, r);
@@ -207,7 +209,7 @@ impl<const N: usize> NavigationSink<N> for Buffers {
 /// Runs both filters and dead reckoning over a whole recording in one call. Streams may be
 /// empty (e.g. no accelerometer or GPS: attitude only).
 #[pyfunction]
-#[pyo3(signature = (gyro_t, gyro, accel_t, accel, inclinometer_t, inclinometer, compass_t, compass, gps_t, gps, gps_velocity_t, gps_velocity, config=None, full_covariance=false, accel_clipped=None))]
+#[pyo3(signature = (gyro_t, gyro, accel_t, accel, inclinometer_t, inclinometer, compass_t, compass, gps_t, gps, gps_velocity_t, gps_velocity, config=None, full_covariance=false, accel_clipped=None, baro_t=None, baro=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn run_navigation<'py>(
     py: Python<'py>,
@@ -226,6 +228,8 @@ pub fn run_navigation<'py>(
     config: Option<&Bound<'py, PyDict>>,
     full_covariance: bool,
     accel_clipped: Option<numpy::PyReadonlyArray1<'py, u8>>,
+    baro_t: Option<PyReadonlyArray1<'py, f64>>,
+    baro: Option<PyReadonlyArray1<'py, f64>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let cfg = navigator_config(config)?;
     let clipped = match accel_clipped.as_ref() {
@@ -250,6 +254,14 @@ pub fn run_navigation<'py>(
         gps: rows::<3>("gps", &gps)?,
         gps_velocity_t: vector("gps_velocity_t", &gps_velocity_t)?,
         gps_velocity: rows::<3>("gps_velocity", &gps_velocity)?,
+        baro_t: match baro_t.as_ref() {
+            Some(a) => vector("baro_t", a)?,
+            None => &[],
+        },
+        baro: match baro.as_ref() {
+            Some(a) => vector("baro", a)?,
+            None => &[],
+        },
     };
     let states = cfg.states();
     let mut out = Buffers::new(&inputs, states, full_covariance);
@@ -282,6 +294,7 @@ pub fn run_navigation<'py>(
                 ("compass", summary.compass),
                 ("gps", summary.gps),
                 ("gps_velocity", summary.gps_velocity),
+                ("baro", summary.baro),
             ],
         )?,
     )?;
@@ -309,10 +322,11 @@ pub fn run_navigation<'py>(
         d.set_item("dead_reckoning_position", matrix(py, out.dr_position, 3)?)?;
         d.set_item("dead_reckoning_velocity", matrix(py, out.dr_velocity, 3)?)?;
     }
-    let [incl, comp, gps_b, gpsv] = out.aiding;
+    let [incl, comp, gps_b, gpsv, baro_b] = out.aiding;
     d.set_item("inclinometer", incl.into_dict(py)?)?;
     d.set_item("compass", comp.into_dict(py)?)?;
     d.set_item("gps", gps_b.into_dict(py)?)?;
     d.set_item("gps_velocity", gpsv.into_dict(py)?)?;
+    d.set_item("baro", baro_b.into_dict(py)?)?;
     Ok(d)
 }

@@ -97,6 +97,12 @@ impl PyNavigator {
         with_nav!(&mut self.inner, n => n.gps_velocity(t, &array3(&velocity))).map_err(value_error)
     }
 
+    /// Barometric height [m] (above the barometer's own zero) stamped t; returns the sample's
+    /// index.
+    fn update_baro(&mut self, t: f64, height: f64) -> PyResult<u32> {
+        with_nav!(&mut self.inner, n => n.baro(t, Real::of(height))).map_err(value_error)
+    }
+
     /// Fuses everything still buffered (the end of a recording).
     fn flush(&mut self) -> PyResult<()> {
         with_nav!(&mut self.inner, n => n.flush()).map_err(value_error)
@@ -232,6 +238,7 @@ impl PyNavigator {
             ("compass", n.sensor_counters(Stream::Compass)),
             ("gps", n.sensor_counters(Stream::Gps)),
             ("gps_velocity", n.sensor_counters(Stream::GpsVelocity)),
+            ("baro", n.sensor_counters(Stream::Baro)),
         ]);
         counters_dict(py, &items)
     }

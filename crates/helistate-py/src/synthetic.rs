@@ -37,6 +37,8 @@ pub fn synthetic_recording<'py>(
     d.set_item("compass", array(py, rec.compass))?;
     d.set_item("gps_t", array(py, rec.gps_t))?;
     d.set_item("gps", matrix(py, rec.gps.into_flattened(), 3)?)?;
+    d.set_item("baro_t", array(py, rec.baro_t))?;
+    d.set_item("baro", array(py, rec.baro))?;
     d.set_item(
         "truth_quaternion",
         matrix(py, rec.truth_quaternion.into_flattened(), 4)?,

@@ -57,6 +57,10 @@ pub enum Trajectory {
     PullUp,
     /// A climb out of hover: 5 m/s up, 10 m/s forward.
     ClimbOut,
+    /// A hover: the height bobbing ±0.2 m every 8 s, the position wandering ±0.5 m and the
+    /// heading ±10°, as a hovering helicopter holds its spot (with `ground_clearance`, the
+    /// case of a hover in ground effect).
+    Hover,
     /// The attitude swung briskly (roll ±30° at 0.4 Hz, pitch ±20° at 0.25 Hz, yaw ±90° at
     /// 0.03 Hz: up to 75°/s, as a multirotor or a helicopter flies a pattern) over a tenth of
     /// [`Manoeuvre::lively`]'s translation: the flight of the logged-IMU-rate study.
@@ -189,6 +193,21 @@ impl Manoeuvre {
                         s(0.0, 0.0, 0.0, 0.0, v),
                         constant(0.0),
                         s(amplitude, 1.0 / period, FRAC_PI_2, -50.0 - amplitude, 0.0),
+                    ],
+                }
+            }
+            Trajectory::Hover => {
+                let d = std::f64::consts::PI / 180.0;
+                Self {
+                    euler: [
+                        s(2.0 * d, 0.2, 0.0, 0.0, 0.0),
+                        s(2.0 * d, 0.15, 1.0, 0.0, 0.0),
+                        s(10.0 * d, 0.02, 0.0, 0.0, 0.0),
+                    ],
+                    position: [
+                        s(0.5, 0.05, FRAC_PI_2, -0.5, 0.0),
+                        s(0.5, 0.035, FRAC_PI_2, -0.5, 0.0),
+                        s(0.2, 0.125, FRAC_PI_2, -0.2, 0.0),
                     ],
                 }
             }

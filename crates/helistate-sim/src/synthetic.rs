@@ -2,7 +2,7 @@
 
 use crate::error::{FieldError, check_non_negative, check_positive, check_range};
 use crate::kinematic::{Manoeuvre, Trajectory};
-use crate::sensors::{Gyro, Noise};
+use crate::sensors::{Barometer, Gyro, Noise};
 use helistate_core::paper;
 use helistate_core::rotation::{to_xyzw, wrap_angle};
 use helistate_core::tilt::{InclinometerModel, tilt_of};
@@ -57,6 +57,22 @@ pub struct SyntheticScenario {
     pub gps_sigma: f64,
     /// GPS vertical position noise [m].
     pub gps_vertical_sigma: f64,
+    /// Barometer rate [Hz] (0: no barometer, as in the paper's suite).
+    pub baro_rate: f64,
+    /// Barometer white noise [m].
+    pub baro_sigma: f64,
+    /// Height of the barometer's zero below the start [m].
+    pub baro_offset: f64,
+    /// Barometer drift as it warms [m/s].
+    pub baro_drift_rate: f64,
+    /// Barometer bias random walk [m/√s].
+    pub baro_bias_random_walk: f64,
+    /// How low the barometer reads at the ground in the rotor's downwash [m].
+    pub baro_ground_effect: f64,
+    /// Height above the ground where the downwash error ends [m].
+    pub baro_ground_effect_height: f64,
+    /// Height of the start above the ground [m] (the trajectory's heights are about the start).
+    pub ground_clearance: f64,
 }
 
 impl SyntheticScenario {
@@ -87,6 +103,14 @@ impl SyntheticScenario {
             gps_rate: paper::GPS_RATE,
             gps_sigma: paper::GPS_SIGMA,
             gps_vertical_sigma: paper::GPS_SIGMA,
+            baro_rate: 0.0,
+            baro_sigma: 0.3,
+            baro_offset: 25.0,
+            baro_drift_rate: 0.005,
+            baro_bias_random_walk: 0.02,
+            baro_ground_effect: 1.5,
+            baro_ground_effect_height: 2.0,
+            ground_clearance: 1000.0,
         }
     }
 
@@ -113,9 +137,17 @@ impl SyntheticScenario {
             ("accel_noise_density", self.accel_noise_density),
             ("gps_sigma", self.gps_sigma),
             ("gps_vertical_sigma", self.gps_vertical_sigma),
+            ("baro_rate", self.baro_rate),
+            ("baro_sigma", self.baro_sigma),
+            ("baro_bias_random_walk", self.baro_bias_random_walk),
+            ("baro_ground_effect", self.baro_ground_effect),
+            ("baro_ground_effect_height", self.baro_ground_effect_height),
+            ("ground_clearance", self.ground_clearance),
         ] {
             check_non_negative(field, v)?;
         }
+        check_range("baro_offset", self.baro_offset, -1e4, 1e4)?;
+        check_range("baro_drift_rate", self.baro_drift_rate, -10.0, 10.0)?;
         for (field, a) in [
             ("initial_bias", self.initial_bias),
             ("accel_bias", self.accel_bias),
@@ -173,6 +205,10 @@ pub struct SyntheticRecording {
     pub truth_position: Vec<[f64; 3]>,
     /// True velocity at each gyro time, NED [m/s].
     pub truth_velocity: Vec<[f64; 3]>,
+    /// Barometer timestamps [s].
+    pub baro_t: Vec<f64>,
+    /// Barometric height [m], above the barometer's zero.
+    pub baro: Vec<f64>,
 }
 
 /// Sample times `k / rate` for `k = 0, 1, …` up to `duration`; computed by division so that
@@ -232,6 +268,27 @@ pub fn synthetic_recording(scenario: &SyntheticScenario, seed: u64) -> Synthetic
         );
         rec.gps_t.push(t);
         rec.gps.push((r + n).into());
+    }
+    if scenario.baro_rate > 0.0 {
+        // Its own stream: a barometer added leaves every other sensor's noise unchanged.
+        let mut baro_noise = Noise::new(seed ^ 0x0BA2_0BA2_0BA2_0BA2);
+        let s = scenario;
+        let mut baro = Barometer::new(
+            s.baro_sigma,
+            s.baro_offset,
+            s.baro_drift_rate,
+            s.baro_bias_random_walk,
+            s.baro_ground_effect,
+            s.baro_ground_effect_height,
+        );
+        let start = m.translation(0.0).0.z;
+        for t in sample_times(s.baro_rate, s.duration) {
+            let height = -m.translation(t).0.z;
+            let above_ground = s.ground_clearance + height + start;
+            rec.baro_t.push(t);
+            rec.baro
+                .push(baro.sample(&mut baro_noise, t, height, above_ground));
+        }
     }
     let mut sensed = PhysicalInclinometer::new(m, scenario.inclinometer_lag);
     for t in sample_times(scenario.inclinometer_rate, scenario.duration) {

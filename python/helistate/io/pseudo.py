@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 
 from helistate import _native, rotations
 from helistate._arrays import FloatArray
+from helistate.io.baro import baro_height
 from helistate.io.flightlog import FlightLog
 from helistate.io.magcal import fit_calibration
 from helistate.io.magnetic import (
@@ -50,6 +51,8 @@ class PseudoConfig:
     #: (:func:`helistate.io.magnetic.log_declination`).
     declination_deg: float | None = None
     use_gps_velocity: bool = False
+    #: Fuse the log's barometer (its static pressure as ISA height, :mod:`helistate.io.baro`).
+    use_baro: bool = True
     #: Fit hard and soft iron to the log's magnetometer and use it where the fit is good
     #: (:func:`helistate.io.magcal.fit_calibration`).
     calibrate_magnetometer: bool = True
@@ -202,7 +205,9 @@ def pseudo_measurements_reported(
     gps_vel = None
     if c.use_gps_velocity and log.gps_velocity is not None:
         gps_vel = (log.gps_t, log.gps_velocity)
+    baro = baro_height(log.baro) if c.use_baro else None
     sensors = SensorLog(
+        baro=baro,
         gyro=(log.imu_t, log.gyro),
         accel=(log.imu_t, log.accel),
         accel_clipped=log.accel_clipped,

@@ -38,15 +38,20 @@ pub struct NavigationInputs<'a> {
     pub gps_velocity_t: &'a [f64],
     /// GPS velocity, NED [m/s].
     pub gps_velocity: &'a [[f64; 3]],
+    /// Barometer timestamps [s].
+    pub baro_t: &'a [f64],
+    /// Barometric height [m], above the barometer's own zero.
+    pub baro: &'a [f64],
 }
 
-const STREAMS: [Stream; 6] = [
+const STREAMS: [Stream; 7] = [
     Stream::Gyro,
     Stream::Accel,
     Stream::Inclinometer,
     Stream::Compass,
     Stream::Gps,
     Stream::GpsVelocity,
+    Stream::Baro,
 ];
 
 impl NavigationInputs<'_> {
@@ -58,6 +63,7 @@ impl NavigationInputs<'_> {
             Stream::Compass => self.compass_t,
             Stream::Gps => self.gps_t,
             Stream::GpsVelocity => self.gps_velocity_t,
+            Stream::Baro => self.baro_t,
         }
     }
 
@@ -92,7 +98,8 @@ impl NavigationInputs<'_> {
             "gps_velocity",
             self.gps_velocity_t,
             self.gps_velocity,
-        )
+        )?;
+        validate_stream("baro_t", "baro", self.baro_t, self.baro.as_chunks::<1>().0)
     }
 }
 
@@ -190,6 +197,8 @@ pub struct NavigationSummary {
     pub gps: SensorCounters,
     /// GPS velocity counters.
     pub gps_velocity: SensorCounters,
+    /// Barometer counters.
+    pub baro: SensorCounters,
     /// Forced releases, lost events, resets, IMU gaps.
     pub health: NavigatorHealth,
 }
@@ -197,7 +206,7 @@ pub struct NavigationSummary {
 /// Runs both filters and dead reckoning over a whole recording.
 ///
 /// Samples are fed in order of their time stamps (ties: gyro, accelerometer, inclinometers,
-/// compass, GPS, GPS velocity); each aiding sample is fused at its time of validity (stamp
+/// compass, GPS, GPS velocity, barometer); each aiding sample is fused at its time of validity (stamp
 /// minus its delay), met by interpolating the gyro rate and holding the acceleration. One
 /// output row per gyro sample, after every sample stamped up to its time has arrived; the
 /// rest is fused at the end and reported through the sink.
@@ -219,7 +228,7 @@ pub fn run_as<const N: usize, T: Real>(
 ) -> Result<NavigationSummary> {
     inputs.validate()?;
     let mut nav = Navigator::<N, T>::new(config)?;
-    let mut next = [0usize; 6];
+    let mut next = [0usize; STREAMS.len()];
     let n_gyro = inputs.gyro_t.len();
     let mut summary = NavigationSummary {
         first_attitude: n_gyro,
@@ -228,7 +237,7 @@ pub fn run_as<const N: usize, T: Real>(
     };
     let mut pending_row: Option<usize> = None;
     // Time of each stream's next sample (+∞ once exhausted); validated finite above.
-    let mut heads = [f64::INFINITY; 6];
+    let mut heads = [f64::INFINITY; STREAMS.len()];
     for s in STREAMS {
         heads[s as usize] = inputs.times(s).first().copied().unwrap_or(f64::INFINITY);
     }
@@ -236,7 +245,7 @@ pub fn run_as<const N: usize, T: Real>(
         // Head of the merge: earliest time, ties broken by stream order (strict < keeps the
         // first stream among equal times).
         let mut best = 0;
-        for i in 1..6 {
+        for i in 1..STREAMS.len() {
             if heads[i] < heads[best] {
                 best = i;
             }
@@ -286,6 +295,9 @@ pub fn run_as<const N: usize, T: Real>(
                 nav.gps_velocity(t, &array3(&inputs.gps_velocity[j]))
                     .map_err(at)?;
             }
+            Stream::Baro => {
+                nav.baro(t, T::of(inputs.baro[j])).map_err(at)?;
+            }
         }
         drain(&mut nav, sink);
     }
@@ -295,6 +307,7 @@ pub fn run_as<const N: usize, T: Real>(
     summary.compass = nav.sensor_counters(Stream::Compass);
     summary.gps = nav.sensor_counters(Stream::Gps);
     summary.gps_velocity = nav.sensor_counters(Stream::GpsVelocity);
+    summary.baro = nav.sensor_counters(Stream::Baro);
     summary.health = *nav.health();
     Ok(summary)
 }

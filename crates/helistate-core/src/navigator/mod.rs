@@ -20,6 +20,7 @@ pub mod output;
 pub mod schema;
 
 use crate::attitude::{AttitudeConfig, AttitudeFilter, NominalAttitude};
+use crate::baro::BaroHeight;
 use crate::block;
 use crate::coupled::CoupledFilter;
 use crate::error::{
@@ -53,6 +54,8 @@ pub const DEFAULT_LATE_TOLERANCE: f64 = 0.02;
 /// takes observations up to 100 ms older than its horizon): beyond it a sample is fused at a
 /// state it no longer describes.
 pub const MAX_LATE_TOLERANCE: f64 = 0.1;
+/// Aiding streams: inclinometers, compass, GPS position and velocity, barometer.
+const AIDING_STREAMS: usize = 5;
 /// Default IMU ring capacity (samples per stream): 0.64 s of delay at 200 Hz.
 pub const DEFAULT_IMU_CAPACITY: usize = 128;
 
@@ -68,6 +71,8 @@ pub struct SensorDelays {
     pub compass: f64,
     /// Inclinometers.
     pub inclinometer: f64,
+    /// Barometer.
+    pub baro: f64,
 }
 
 impl SensorDelays {
@@ -77,6 +82,7 @@ impl SensorDelays {
             .max(self.gps_velocity)
             .max(self.compass)
             .max(self.inclinometer)
+            .max(self.baro)
     }
 
     /// Checks each delay: `0 <= delay <= MAX_DELAY`.
@@ -86,6 +92,7 @@ impl SensorDelays {
             ("gps_velocity_delay", self.gps_velocity),
             ("compass_delay", self.compass),
             ("inclinometer_delay", self.inclinometer),
+            ("baro_delay", self.baro),
         ] {
             non_negative(field, d)?;
             if d > MAX_DELAY {
@@ -107,6 +114,7 @@ impl SensorDelays {
             Stream::GpsVelocity => self.gps_velocity,
             Stream::Compass => self.compass,
             Stream::Inclinometer => self.inclinometer,
+            Stream::Baro => self.baro,
             Stream::Gyro | Stream::Accel => 0.0,
         }
     }
@@ -268,6 +276,8 @@ pub enum Stream {
     Gps,
     /// GPS velocity.
     GpsVelocity,
+    /// Barometric height.
+    Baro,
 }
 
 /// Something the navigator did that the caller should know of, in the order it happened.
@@ -319,6 +329,24 @@ pub struct FlushedHorizon<const N: usize, T: Real = f64> {
     pub attitude: Option<(NominalAttitude<T>, Matrix6<T>)>,
     /// Position, velocity and accelerometer bias, with the covariance of `[δr, δu, …]`.
     pub position: Option<(NominalPosition<T>, SMatrix<T, N, N>)>,
+}
+
+/// A barometer sample to `baro` against the filter's height `prior` (`None`: before the
+/// filters have a height to compare with, counted as such), fused by `update`.
+fn fuse_baro<T: Real>(
+    baro: &mut BaroHeight<T>,
+    p: &Pending<T>,
+    prior: Option<crate::baro::HeightPrior<T>>,
+    c: &crate::position::PositionConfig,
+    update: impl FnOnce(T, T, T) -> UpdateReport,
+) -> UpdateReport {
+    match prior {
+        Some(prior) => baro.fuse(p.t, p.value[0], prior, c, update),
+        None => {
+            baro.counters.count(UpdateOutcome::NotInitialised);
+            UpdateReport::unprocessed(UpdateOutcome::NotInitialised, 1)
+        }
+    }
 }
 
 /// The `[δθ, δb_g]` marginal of the coupled filter's covariance.
@@ -445,14 +473,16 @@ pub struct Navigator<
     /// An aiding sample came more than `max_imu_gap` after the last gyro sample: the filters
     /// wait for the IMU to resume and do not fuse meanwhile.
     in_gap: bool,
-    indices: [u32; 4],
+    indices: [u32; AIDING_STREAMS],
     /// Per aiding stream, the latest time of validity given to the filters: a late sample
     /// older than it would be fused out of its stream's order, and is refused instead.
-    fused_validity: [f64; 4],
+    fused_validity: [f64; AIDING_STREAMS],
     predictor: Predictor<B, T>,
     health: NavigatorHealth,
     /// With [`InclinometerModel::SpecificForce`]: the kinematic acceleration, the sensor's lag
     /// and the uncompensated rule (`crate::tilt`).
+    /// The barometer's bias and counters (one unit for both structures).
+    baro: BaroHeight<T>,
     tilt: Option<TiltCompensation<T>>,
 }
 
@@ -524,8 +554,9 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             last_released_gyro: None,
             last_released_accel: None,
             in_gap: false,
-            indices: [0; 4],
-            fused_validity: [f64::NEG_INFINITY; 4],
+            indices: [0; AIDING_STREAMS],
+            fused_validity: [f64::NEG_INFINITY; AIDING_STREAMS],
+            baro: BaroHeight::default(),
             predictor: Predictor::new(config.max_imu_gap),
             health: NavigatorHealth::default(),
             tilt: (config.attitude.inclinometer_model == InclinometerModel::SpecificForce).then(
@@ -618,13 +649,28 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
     /// jitter when `adaptive_accel_noise` is on); for the coupled filter the marginal of
     /// `[δp, δv, δb_a]` in that order.
     pub fn position_covariance(&self) -> SMatrix<T, N, N> {
-        match coupled!(self) {
+        let p = match coupled!(self) {
             Some(c) => position_marginal(c.covariance()),
             None if self.position.config().adaptive_accel_noise => {
                 self.position.output_covariance()
             }
             None => *self.position.covariance(),
+        };
+        self.with_baro_bias(p)
+    }
+
+    /// `p` with the barometer's bias variance added to the down position's while the
+    /// barometer holds the height (crate::baro, B6).
+    fn with_baro_bias(&self, mut p: SMatrix<T, N, N>) -> SMatrix<T, N, N> {
+        if N > 2 {
+            p[(2, 2)] += self.baro.height_variance(self.released);
         }
+        p
+    }
+
+    /// The barometer's bias estimate and counters (crate::baro).
+    pub fn baro_height(&self) -> &BaroHeight<T> {
+        &self.baro
     }
 
     /// The counters of one aiding stream (zero for the IMU streams).
@@ -638,6 +684,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             (None, Stream::Compass) => self.attitude.compass_counters,
             (None, Stream::Gps) => self.position.gps_counters,
             (None, Stream::GpsVelocity) => self.position.gps_velocity_counters,
+            (_, Stream::Baro) => self.baro.counters,
             (_, Stream::Gyro | Stream::Accel) => SensorCounters::default(),
         }
     }
@@ -653,6 +700,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             (None, Stream::Inclinometer) => self.attitude.rejected_since()[0],
             (None, Stream::Compass) => self.attitude.rejected_since()[1],
             (None, Stream::Gps) => self.position.gps_rejected_since(),
+            (_, Stream::Baro) => self.baro.rejected_since(),
             _ => None,
         }
     }
@@ -668,7 +716,9 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             let p = c.covariance();
             return FlushedHorizon {
                 attitude: c.attitude().map(|a| (*a, attitude_marginal(p))),
-                position: c.position().map(|n| (*n, position_marginal(p))),
+                position: c
+                    .position()
+                    .map(|n| (*n, self.with_baro_bias(position_marginal(p)))),
             };
         }
         let mut attitude = self.attitude.clone();
@@ -681,7 +731,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
                 .map(|a| (*a, attitude.output_covariance())),
             position: position
                 .nominal()
-                .map(|p| (*p, position.output_covariance())),
+                .map(|p| (*p, self.with_baro_bias(position.output_covariance()))),
         }
     }
 
@@ -935,6 +985,13 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
         self.aiding_sample(Stream::GpsVelocity, "gps_velocity.t", t, *velocity)
     }
 
+    /// Barometric height [m] (above the barometer's own zero, which need not be known)
+    /// stamped `t`; returns the sample's index.
+    pub fn baro(&mut self, t: f64, height: T) -> Result<u32> {
+        finite("baro.height", height.to_f64())?;
+        self.aiding_sample(Stream::Baro, "baro.t", t, [height, T::zero(), T::zero()])
+    }
+
     /// Releases everything still buffered (the end of a recording).
     pub fn flush(&mut self) -> Result<()> {
         self.release(f64::INFINITY)?;
@@ -1006,6 +1063,9 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
     }
 
     fn counters(&mut self, stream: Stream) -> &mut SensorCounters {
+        if stream == Stream::Baro {
+            return &mut self.baro.counters;
+        }
         if let Some(c) = coupled_mut!(self) {
             return match stream {
                 Stream::Inclinometer => &mut c.inclinometer_counters,
@@ -1026,7 +1086,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
     fn refuse(&mut self, p: &Pending<T>, outcome: UpdateOutcome) {
         let dof = match p.stream {
             Stream::Inclinometer => 2,
-            Stream::Compass => 1,
+            Stream::Compass | Stream::Baro => 1,
             _ => 3,
         };
         self.counters(p.stream).count(outcome);
@@ -1229,6 +1289,9 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             let fix = Vector3::new(p.value[0], p.value[1], p.value[2]);
             tilt.fix(p.t, &fix, T::of(variance));
         }
+        if matches!(p.stream, Stream::Gps | Stream::Baro) {
+            self.sync_height_reference(p.t);
+        }
         if coupled!(self).is_some() {
             return self.fuse_coupled(p);
         }
@@ -1264,6 +1327,17 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
                 }
                 Some(q) => self.position.update_gps_velocity(p.t, &p.value, &q)?,
             },
+            Stream::Baro => {
+                let prior = self
+                    .attitude
+                    .quaternion()
+                    .and_then(|q| self.position.height_prior(p.t, &q));
+                let c = *self.position.config();
+                let position = &mut self.position;
+                fuse_baro(&mut self.baro, p, prior, &c, |y, r, gate| {
+                    position.update_down(y, r, gate)
+                })
+            }
             Stream::Gyro | Stream::Accel => return Ok(()),
         };
         self.emit(Event::Fused {
@@ -1273,6 +1347,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             report,
         });
         let attitude_aiding = matches!(p.stream, Stream::Inclinometer | Stream::Compass);
+        self.teach_baro(p, &report);
         if report.outcome == UpdateOutcome::Accepted && self.tilt.is_some() {
             let velocity = self
                 .position
@@ -1296,6 +1371,8 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             UpdateOutcome::Reset => {
                 let last = if attitude_aiding {
                     self.attitude.last_reset()
+                } else if p.stream == Stream::Baro {
+                    self.baro.last_reset()
                 } else {
                     self.position.last_reset()
                 };
@@ -1308,6 +1385,10 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
                         ResetKind::CompassRejected | ResetKind::InclinometerRejected
                     ) {
                         self.position.request_reset(ResetKind::FollowingAttitude);
+                    }
+                    if matches!(p.stream, Stream::Gps | Stream::GpsVelocity) {
+                        // The height moved to GPS's: the barometer's bias is of the old one.
+                        self.baro.forget_bias();
                     }
                 }
                 self.predictor.invalidate();
@@ -1364,13 +1445,27 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             Stream::Compass => c.update_compass(p.t, p.value[0])?,
             Stream::Gps => c.update_gps(p.t, &p.value)?,
             Stream::GpsVelocity => c.update_gps_velocity(p.t, &p.value)?,
+            Stream::Baro => {
+                let prior = c.height_prior(p.t);
+                fuse_baro(
+                    &mut self.baro,
+                    p,
+                    prior,
+                    self.position.config(),
+                    |y, r, gate| c.update_down(y, r, gate),
+                )
+            }
             Stream::Gyro | Stream::Accel => return Ok(()),
         };
         let velocity = c
             .position()
             .filter(|_| self.tilt.is_some() && p.stream == Stream::Gps)
             .map(|n| (n.velocity, block::get3(c.covariance(), 3, 3)));
-        let after = (c.attitude().copied(), c.position().copied(), c.last_reset());
+        let last_reset = c.last_reset();
+        self.teach_baro(p, &report);
+        let after = coupled!(self).map_or((None, None, None), |c| {
+            (c.attitude().copied(), c.position().copied(), last_reset)
+        });
         if report.outcome == UpdateOutcome::Accepted {
             self.velocity_observed(p, velocity);
         }
@@ -1388,9 +1483,17 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
                 }
             }
             UpdateOutcome::Reset => {
-                if let Some((kind, t)) = after.2 {
+                let last = if p.stream == Stream::Baro {
+                    self.baro.last_reset()
+                } else {
+                    after.2
+                };
+                if let Some((kind, t)) = last {
                     self.health.resets += 1;
                     self.emit(Event::Reset { kind, t });
+                    if matches!(p.stream, Stream::Gps | Stream::GpsVelocity) {
+                        self.baro.forget_bias();
+                    }
                 }
                 self.predictor.invalidate();
             }
@@ -1435,6 +1538,39 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
                     .inclinometer_counters
                     .count(UpdateOutcome::NotUsed);
                 Ok(UpdateReport::unprocessed(UpdateOutcome::NotUsed, 2))
+            }
+        }
+    }
+
+    /// Which sensor holds the height at `t` (crate::baro): while the barometer does, GPS
+    /// height reaches the filter through the barometer's bias only (B4); when it stops, the
+    /// bias's variance moves into the filter's height (B6).
+    fn sync_height_reference(&mut self, t: f64) {
+        let left = self.baro.left_reference(t);
+        let vertical = !self.baro.is_reference(t);
+        self.position.set_gps_vertical(vertical);
+        if let Some(var) = left {
+            self.position.inflate_down(var);
+        }
+        if let Some(c) = coupled_mut!(self) {
+            c.set_gps_vertical(vertical);
+            if let Some(var) = left {
+                c.inflate_down(var);
+            }
+        }
+    }
+
+    /// An accepted GPS fix teaches the barometer's bias its height (crate::baro, B4); while
+    /// the barometer is the reference the height moves with the bias (B4b).
+    fn teach_baro(&mut self, p: &Pending<T>, report: &UpdateReport) {
+        if p.stream != Stream::Gps || report.outcome != UpdateOutcome::Accepted {
+            return;
+        }
+        let c = *self.position.config();
+        if let Some(d) = self.baro.gps_height(p.t, p.value[2], &c) {
+            self.position.shift_down(d);
+            if let Some(c) = coupled_mut!(self) {
+                c.shift_down(d);
             }
         }
     }

@@ -108,6 +108,22 @@ pub struct EstimatorFields {
     /// Uncompensated (no velocity aiding), a specific-force reading is used only while the
     /// accelerometer's norm is within this of g [m/s²].
     pub inclinometer_accel_gate: f64,
+    /// Barometric height noise [m].
+    pub baro_sigma: f64,
+    /// The barometer's gate as a NIS threshold (0: from `gate_probability`; inf: none).
+    pub baro_gate: f64,
+    /// Random walk of the barometer's bias [m/√s].
+    pub baro_bias_random_walk: f64,
+    /// Below this height above the start [m], a barometer reading low by up to the dead zone
+    /// is taken as rotor downwash, not height (0: never).
+    pub baro_ground_effect_height: f64,
+    /// That dead zone [m].
+    pub baro_ground_effect_deadzone: f64,
+    /// The barometer's bias resets to the estimated height after this long of unbroken
+    /// rejection [s] (0: never).
+    pub baro_reset_timeout: f64,
+    /// Barometer delay [s].
+    pub baro_delay: f64,
     /// "cascade" (the paper's attitude filter, then position filter) or "coupled" (one
     /// 15-state filter; `estimate_accel_bias` and `attitude_coupling_time` do not apply).
     pub structure: Structure,
@@ -167,6 +183,13 @@ impl From<NavigatorConfig> for EstimatorFields {
             inclinometer_model: a.inclinometer_model,
             inclinometer_lag: a.inclinometer_lag,
             inclinometer_accel_gate: a.inclinometer_accel_gate,
+            baro_sigma: p.baro_sigma,
+            baro_gate: p.baro_gate,
+            baro_bias_random_walk: p.baro_bias_random_walk,
+            baro_ground_effect_height: p.baro_ground_effect_height,
+            baro_ground_effect_deadzone: p.baro_ground_effect_deadzone,
+            baro_reset_timeout: p.baro_reset_timeout,
+            baro_delay: d.baro,
             structure: c.structure,
             scalar: c.scalar,
         }
@@ -223,12 +246,19 @@ impl TryFrom<EstimatorFields> for NavigatorConfig {
                 clipped_accel_sigma: f.clipped_accel_sigma,
                 adaptive_accel_noise: f.adaptive_accel_noise,
                 vibration_cutoff: f.vibration_cutoff,
+                baro_sigma: f.baro_sigma,
+                baro_gate: f.baro_gate,
+                baro_bias_random_walk: f.baro_bias_random_walk,
+                baro_ground_effect_height: f.baro_ground_effect_height,
+                baro_ground_effect_deadzone: f.baro_ground_effect_deadzone,
+                baro_reset_timeout: f.baro_reset_timeout,
             },
             delays: SensorDelays {
                 gps: f.gps_delay,
                 gps_velocity: f.gps_velocity_delay,
                 compass: f.compass_delay,
                 inclinometer: f.inclinometer_delay,
+                baro: f.baro_delay,
             },
             max_imu_gap: f.max_imu_gap,
             late_tolerance: f.late_tolerance,

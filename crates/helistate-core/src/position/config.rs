@@ -58,11 +58,45 @@ pub struct PositionConfig {
     /// High-pass cut-off [Hz] of that measurement: acceleration faster than this is taken as
     /// vibration (default [`crate::vibration::DEFAULT_VIBRATION_CUTOFF`], 1 Hz).
     pub vibration_cutoff: f64,
+    /// Barometric height noise [m] (docs/EQUATIONS.md B1).
+    pub baro_sigma: f64,
+    /// The barometer's gate, a NIS threshold (0: the `gate_probability` quantile for 1 degree
+    /// of freedom; `inf`: no gate).
+    pub baro_gate: f64,
+    /// Random walk of the barometer's bias [m/√s] (its drift with temperature and weather,
+    /// B2).
+    pub baro_bias_random_walk: f64,
+    /// Below this height above the start [m] the vehicle is taken to be in its own downwash,
+    /// which raises the static pressure and makes the barometer read low (0: never): a reading
+    /// lower than the estimate by up to `baro_ground_effect_deadzone` is then taken as no
+    /// information (PX4 EKF2's ground-effect dead zone, B3).
+    pub baro_ground_effect_height: f64,
+    /// The dead zone [m] of a reading below the estimate in ground effect.
+    pub baro_ground_effect_deadzone: f64,
+    /// After the barometer has been rejected continuously for this long [s], its bias is reset
+    /// to agree with the estimated height (0: never).
+    pub baro_reset_timeout: f64,
 }
 
 /// Default [`PositionConfig::max_specific_force`]: ±32 g, beyond the ±16–24 g of common
 /// navigation MEMS accelerometers (a sensor cannot report more than its range).
 pub const DEFAULT_MAX_SPECIFIC_FORCE: f64 = 32.0 * 9.80665;
+
+/// Default [`PositionConfig::baro_sigma`] [m]: a MEMS barometer's height noise at 10–50 Hz
+/// (MS5611: 0.1–0.3 m RMS in still air; airframe and propwash pressure noise add to it).
+pub const DEFAULT_BARO_SIGMA: f64 = 0.5;
+
+/// Default [`PositionConfig::baro_bias_random_walk`] [m/√s]: 1 m over 7 minutes, the order of
+/// a barometer's drift as it warms up and as the weather moves (2 hPa/h is 17 m/h).
+pub const DEFAULT_BARO_BIAS_RANDOM_WALK: f64 = 0.05;
+
+/// Default [`PositionConfig::baro_ground_effect_height`] [m]: ground effect reaches about one
+/// rotor diameter up (Cheeseman & Bennett 1955); 2 m covers small helicopters and drones.
+pub const DEFAULT_BARO_GROUND_EFFECT_HEIGHT: f64 = 2.0;
+
+/// Default [`PositionConfig::baro_ground_effect_deadzone`] [m], PX4 EKF2's `EKF2_GND_EFF_DZ`
+/// (4 m).
+pub const DEFAULT_BARO_GROUND_EFFECT_DEADZONE: f64 = 4.0;
 
 /// Shortest positive [`PositionConfig::attitude_coupling_time`] [s]: a faster Gauss–Markov
 /// model would inject `G P_θ Gᵀ · 2/τ` of process noise, unbounded as τ → 0.
@@ -117,6 +151,12 @@ impl PositionConfig {
             clipped_accel_sigma: super::CLIPPED_ACCEL_SIGMA,
             adaptive_accel_noise: false,
             vibration_cutoff: crate::vibration::DEFAULT_VIBRATION_CUTOFF,
+            baro_sigma: DEFAULT_BARO_SIGMA,
+            baro_gate: 0.0,
+            baro_bias_random_walk: DEFAULT_BARO_BIAS_RANDOM_WALK,
+            baro_ground_effect_height: DEFAULT_BARO_GROUND_EFFECT_HEIGHT,
+            baro_ground_effect_deadzone: DEFAULT_BARO_GROUND_EFFECT_DEADZONE,
+            baro_reset_timeout: 5.0,
         }
     }
 
@@ -188,6 +228,37 @@ impl PositionConfig {
             self.gps_velocity_gate,
             self.gate_probability,
         )?;
+        within(
+            "baro_sigma",
+            self.baro_sigma,
+            f64::MIN_POSITIVE,
+            1e4,
+            metres,
+        )?;
+        gate_threshold("baro_gate", self.baro_gate, self.gate_probability)?;
+        within(
+            "baro_bias_random_walk",
+            self.baro_bias_random_walk,
+            0.0,
+            100.0,
+            "0 <= density <= 100 m/√s",
+        )?;
+        let height = "0 <= height <= 10000 m";
+        within(
+            "baro_ground_effect_height",
+            self.baro_ground_effect_height,
+            0.0,
+            1e4,
+            height,
+        )?;
+        within(
+            "baro_ground_effect_deadzone",
+            self.baro_ground_effect_deadzone,
+            0.0,
+            1e4,
+            height,
+        )?;
+        non_negative("baro_reset_timeout", self.baro_reset_timeout)?;
         let tau = non_negative("attitude_coupling_time", self.attitude_coupling_time)?;
         if tau > 0.0 {
             within(

@@ -61,6 +61,8 @@ pub struct PositionFilter<const N: usize, T: Real = f64> {
     config: PositionConfig,
     /// NIS thresholds of the GPS position and velocity gates.
     gates: [T; 2],
+    /// Whether GPS position fixes its height too (not while the barometer is the reference).
+    gps_vertical: bool,
     nominal: Option<NominalPosition<T>>,
     p: SMatrix<T, N, N>,
     /// Last accelerometer sample before initialisation: time and NED acceleration.
@@ -133,6 +135,7 @@ impl<const N: usize, T: Real> PositionFilter<N, T> {
                     3,
                 )),
             ],
+            gps_vertical: true,
             config,
             nominal: None,
             p: SMatrix::zeros(),
@@ -472,6 +475,51 @@ impl<const N: usize, T: Real> PositionFilter<N, T> {
         self.update_direct(Direct::Velocity, t, velocity, q)
     }
 
+    /// Moves the down position by `d` [m], its covariance unchanged (the barometer's bias
+    /// refined: the height it holds moves with it, crate::baro B4b).
+    pub fn shift_down(&mut self, d: T) {
+        if let Some(n) = self.nominal.as_mut() {
+            n.position.z += d;
+        }
+    }
+
+    /// Adds `variance` [m²] to the down position's (the barometer's bias, when it stops being
+    /// the height reference: its error stays in the height).
+    pub fn inflate_down(&mut self, variance: T) {
+        self.flush_covariance();
+        self.p[(2, 2)] += variance;
+    }
+
+    /// Whether GPS position fixes the height as well as north and east (the default); off
+    /// while the barometer is the height reference (`crate::baro`).
+    pub fn set_gps_vertical(&mut self, on: bool) {
+        self.gps_vertical = on;
+    }
+
+    /// The down position and its variance at `t` (the state carried there with the attitude
+    /// `q`): the prior of a barometer update; `None` before the first fix or while a reset
+    /// waits for the next.
+    pub fn height_prior(&mut self, t: f64, q: &Quat<T>) -> Option<crate::baro::HeightPrior<T>> {
+        self.advance_to(t, q);
+        let n = self
+            .nominal
+            .as_ref()
+            .filter(|_| self.awaiting_reset.is_none())?;
+        Some(crate::baro::HeightPrior {
+            down: n.position.z,
+            variance: self.p[(2, 2)],
+        })
+    }
+
+    /// A scalar measurement of the down position (the barometer's, docs/EQUATIONS.md B3):
+    /// innovation `y` [m], noise `r` [m²] (the vibration jitter of the height is added, as to
+    /// GPS), NIS threshold `gate`; after [`Self::height_prior`] at the same time.
+    pub fn update_down(&mut self, y: T, r: T, gate: T) -> UpdateReport {
+        let (_, jitter_r) = self.vibration_jitter();
+        let r = SVector::<T, 1>::new(r + jitter_r[(2, 2)]);
+        self.update_block(2, &SVector::<T, 1>::new(y), &r, gate)
+    }
+
     /// A direct measurement of the position or velocity block: `H = [0 … I … 0]`.
     fn update_direct(
         &mut self,
@@ -506,7 +554,20 @@ impl<const N: usize, T: Real> PositionFilter<N, T> {
                         Matrix3::identity() * T::of(s * s) + jitter_v
                     }
                 };
-                let report = self.update_block(offset, &y, &noise, self.gates[kind as usize]);
+                let report = if kind == Direct::Position && !self.gps_vertical {
+                    // North and east only: the barometer holds the height (crate::baro).
+                    let c = &self.config;
+                    let gate = T::of(sensor_gate(c.gps_gate, c.gate_probability, 2));
+                    let r = noise.diagonal();
+                    self.update_block(
+                        0,
+                        &y.fixed_rows::<2>(0).into_owned(),
+                        &r.fixed_rows::<2>(0).into_owned(),
+                        gate,
+                    )
+                } else {
+                    self.update_block(offset, &y, &noise.diagonal(), self.gates[kind as usize])
+                };
                 self.counters(kind).count(report.outcome);
                 match kind {
                     Direct::Position => self.gps_recovery(t, z, report),
@@ -668,30 +729,23 @@ impl<const N: usize, T: Real> PositionFilter<N, T> {
     }
 
     /// Update with a direct measurement of the 3-vector block starting at state `offset`.
-    fn update_block(
+    fn update_block<const M: usize>(
         &mut self,
         offset: usize,
-        y: &Vector3<T>,
-        r: &Matrix3<T>,
+        y: &SVector<T, M>,
+        r: &SVector<T, M>,
         gate: T,
     ) -> UpdateReport {
         // GPS noise is diagonal: the sequential form of the same update, `H = [0 … I … 0]`.
-        let h = Matrix3::identity();
+        let h = SMatrix::<T, M, M>::identity();
         // A clipped axis's reading is the range, not the force: its bias is not learnt from
         // the innovations it caused (PX4 EKF2 inhibits the bias of a clipping axis alike).
         let frozen = match self.layout.bias() {
             Some(b) => u32::from(core::mem::take(&mut self.clipped_since_update)) << b,
             None => 0,
         };
-        let correction = kalman::update_sequential_block_frozen(
-            &mut self.p,
-            &h,
-            offset,
-            &r.diagonal(),
-            y,
-            gate,
-            frozen,
-        );
+        let correction =
+            kalman::update_sequential_block_frozen(&mut self.p, &h, offset, r, y, gate, frozen);
         if let (Some(dx), Some(nominal)) = (correction.dx, self.nominal.as_mut()) {
             inject(&self.layout, nominal, &dx);
         }
