@@ -36,7 +36,7 @@ def test_estimate_shapes_and_accuracy(rec: helistate.SyntheticRecording) -> None
     assert np.mean(np.abs(att) < est.attitude_3sigma) > 0.99
     gps_nis = est.gps.nis[1:]
     assert abs(np.mean(gps_nis) - 3.0) < 0.3  # 3 dof, 600 samples: σ(mean) ≈ 0.1
-    assert set(est.nis) == {"inclinometer", "compass", "gps", "gps_velocity"}
+    assert set(est.nis) == {"inclinometer", "compass", "gps", "gps_velocity", "baro"}
 
 
 def test_decoupled_and_bias_variants_run(rec: helistate.SyntheticRecording) -> None:

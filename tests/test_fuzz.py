@@ -84,6 +84,7 @@ def sensor_logs(draw: st.DrawFn) -> SensorLog:
             "compass": 1.0,
             "gps": 5.0,
             "gps_velocity": 2.0,
+            "baro": 50.0,
         }[name]
         if draw(st.booleans()):
             values = np.array(draw(st.lists(nasty_floats, min_size=n * max(cols, 1))))

@@ -76,9 +76,10 @@ def test_replay_fuses_gps_at_the_delay_the_log_says() -> None:
     given = replay(log, gps_delay=0.0)
     assert given.metrics["delays"]["gps_source"] == "given (--gps-delay)"
     # No delay: the covariance is the row's, or one that steps at most ¾ of its 10 ms period
-    # plus one IMU interval (205 Hz) earlier. Measured: 46 % of rows exact, lag ≤ 7.4 ms.
+    # plus one IMU interval (205 Hz) earlier. Measured: 39 % of rows exact (every aiding
+    # sample, the barometer's too, meets the covariance at its own time), lag ≤ 7.4 ms.
     lag0 = given.estimate.t - given.estimate.covariance_t
-    assert np.all(lag0 >= 0) and lag0.max() <= 0.0075 + 0.005 and np.mean(lag0 == 0) > 0.4
+    assert np.all(lag0 >= 0) and lag0.max() <= 0.0075 + 0.005 and np.mean(lag0 == 0) > 0.35
 
 
 def test_sitl_log_against_ground_truth() -> None:

@@ -41,7 +41,7 @@ def test_csv_rows_may_come_in_any_order(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("body", "match"),
     [
-        ("stream,t,v0,v1,v2\nbaro,0,1,,\n", r":2: unknown stream 'baro'"),
+        ("stream,t,v0,v1,v2\nsonar,0,1,,\n", r":2: unknown stream 'sonar'"),
         ("stream,t,v0,v1,v2\ngyro,0,1,x,0\n", r":2: not a number"),
         ("stream,t,v0,v1,v2\ngyro,0,1\n", r":2: gyro needs 3 value"),
         ("t,x\n", "expected header"),

@@ -157,7 +157,7 @@ def run_log(path: Path) -> dict[str, Any]:
     pitch RMS against the autopilot, horizontal position against it, the mean NIS per dof of
     each aiding sensor, and the coupled filter's final accelerometer bias."""
     from helistate.io import read_log
-    from helistate.replay import replay
+    from helistate.replay import MIN_NIS_SAMPLES, replay
 
     log = read_log(path)
     out: dict[str, Any] = {"duration_s": log.duration}
@@ -171,7 +171,11 @@ def run_log(path: Path) -> dict[str, Any]:
                 "roll_rms_deg": m["attitude_deg"]["roll"]["rms"],
                 "pitch_rms_deg": m["attitude_deg"]["pitch"]["rms"],
                 "horizontal_rms_m": None if position is None else position["horizontal_rms_m"],
-                "nis_per_dof": {k: v["nis_mean"] / v["dof"] for k, v in r.metrics["nis"].items()},
+                "nis_per_dof": {
+                    k: v["nis_mean"] / v["dof"]
+                    for k, v in r.metrics["nis"].items()
+                    if v["with_nis"] >= MIN_NIS_SAMPLES
+                },
                 "accel_bias": None
                 if r.estimate.accel_bias is None
                 else [float(b) for b in r.estimate.accel_bias[-1]],

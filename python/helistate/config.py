@@ -133,20 +133,20 @@ class EstimatorConfig:
         baro_sigma: barometric height noise [m].
         baro_bias_random_walk: random walk of the barometer's bias [m/√s]; the bias is
             estimated beside the filter (PX4 EKF2's design), set by the first reading.
-        baro_ground_effect_height, baro_ground_effect_deadzone: below that height above the
-            start [m], a reading lower than the estimate by up to the dead zone [m] is taken
-            as rotor downwash, not height (0 height: never).
+        baro_ground_effect_height: below this height above the start [m] the barometer is
+            not used: rotor downwash makes it read low by an amount it cannot tell from its
+            bias, and GPS holds the height (0: never).
         baro_reset_timeout: the bias resets to the estimated height after this long of
             unbroken rejection [s] (0 never resets).
         baro_delay: a reading stamped t describes the vehicle at t − baro_delay [s].
 
     Gates:
         gate_probability: probability inside every aiding sensor's χ² gate (1.0: no gate).
-        inclinometer_gate, compass_gate, gps_gate, gps_velocity_gate, baro_gate: that sensor's own gate
-            as a NIS threshold, as PX4 EKF2 gives each aiding source its own (0, the default:
-            the ``gate_probability`` quantile for its degrees of freedom; ``math.inf``: no
-            gate). Covariance matching in :func:`helistate.replay` sets them so that matched
-            noise never tightens a gate.
+        inclinometer_gate, compass_gate, gps_gate, gps_velocity_gate, baro_gate: that sensor's
+            own gate as a NIS threshold, as PX4 EKF2 gives each aiding source its own (0, the
+            default: the ``gate_probability`` quantile for its degrees of freedom;
+            ``math.inf``: no gate). Covariance matching in :func:`helistate.replay` sets
+            them so that matched noise never tightens a gate.
     """
 
     gyro_rate_noise_density: float = _PAPER["gyro_rate_noise_density"]
@@ -195,7 +195,6 @@ class EstimatorConfig:
     baro_gate: float = _PAPER["baro_gate"]
     baro_bias_random_walk: float = _PAPER["baro_bias_random_walk"]
     baro_ground_effect_height: float = _PAPER["baro_ground_effect_height"]
-    baro_ground_effect_deadzone: float = _PAPER["baro_ground_effect_deadzone"]
     baro_reset_timeout: float = _PAPER["baro_reset_timeout"]
     baro_delay: float = _PAPER["baro_delay"]
     structure: Structure = _PAPER["structure"]

@@ -111,7 +111,13 @@ class Resets:
 
 
 #: The aiding sensors, in the native order, with their degrees of freedom.
-AIDING_DOF: dict[str, int] = {"inclinometer": 2, "compass": 1, "gps": 3, "gps_velocity": 3, "baro": 1}
+AIDING_DOF: dict[str, int] = {
+    "inclinometer": 2,
+    "compass": 1,
+    "gps": 3,
+    "gps_velocity": 3,
+    "baro": 1,
+}
 
 
 def run_native(
@@ -181,7 +187,7 @@ class Estimate:
         structure is "coupled".
     dead_reckoning_position, dead_reckoning_velocity : (N, 3) arrays or None
         Accelerometer integration alone from the filter's first state.
-    inclinometer, compass, gps, gps_velocity : AidingResult
+    inclinometer, compass, gps, gps_velocity, baro : AidingResult
         Per-sample outcome of each aiding stream (innovation, its σ, NIS, status).
     first_index : int
         Index of the first row in the input's gyro stream.

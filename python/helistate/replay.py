@@ -119,7 +119,7 @@ def position_difference(
 MIN_NIS_SAMPLES = 10
 
 
-def nis_statistics(est: Estimate) -> dict[str, dict[str, float]]:
+def nis_statistics(est: Estimate) -> dict[str, dict[str, Any]]:
     """Per aiding sensor: samples, fraction accepted, fraction rejected, mean NIS and its dof."""
     out = {}
     for name, dof in AIDING_DOF.items():
@@ -135,7 +135,8 @@ def nis_statistics(est: Estimate) -> dict[str, dict[str, float]]:
             "with_nis": len(nis),
             "accepted_fraction": float(np.mean(r.accepted)),
             "rejected_fraction": float(np.mean(r.rejected)),
-            "nis_mean": float(np.mean(nis)) if len(nis) else float("nan"),
+            # None, not NaN, without innovations (a barometer in ground effect): JSON's null.
+            "nis_mean": float(np.mean(nis)) if len(nis) else None,
             "dof": dof,
         }
     return out
@@ -340,7 +341,7 @@ def attitude_over_log(attitude_only: Estimate, full: Estimate, cfg: EstimatorCon
 
 def matched_noise(
     cfg: EstimatorConfig,
-    nis: dict[str, dict[str, float]],
+    nis: dict[str, dict[str, Any]],
     damping: dict[str, float] | None = None,
 ) -> tuple[EstimatorConfig, dict[str, float]]:
     """One step of innovation-based covariance matching (Mehra 1970; Mohamed & Schwarz 1999,
@@ -582,6 +583,8 @@ def replay(
             # not proportional to its σ: a sensor whose step overshot has its next halved,
             # as a bisection.
             for name, x in nis.items():
+                if x["with_nis"] < MIN_NIS_SAMPLES:
+                    continue
                 now = float(np.log(max(x["nis_mean"], 1e-300) / x["dof"]))
                 if side.get(name, 0.0) * now < 0:
                     damping[name] = 0.5 * damping.get(name, 1.0)

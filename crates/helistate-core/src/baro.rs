@@ -12,8 +12,12 @@
 //! the filter's covariance at all). The estimate's height error is then the filter's plus the
 //! bias's, independent of each other: the reported down variance is their sum (B6).
 //! Near the ground the rotor's downwash raises the static pressure and the barometer reads
-//! low: there a reading below the estimate by up to a dead zone carries no information, and
-//! the bias learns nothing (EKF2's `EKF2_GND_EFF_DZ`, B3b). A barometer rejected for its
+//! low, by an amount it cannot tell from its bias: below a height above the start it is not
+//! used and its bias learns nothing, and GPS holds the height (B3b). PX4 EKF2 fuses such
+//! readings one-sidedly instead, through a dead zone (`EKF2_GND_EFF_DZ`), because there the
+//! barometer is often the only height; here GPS is the height then, so the dead zone's
+//! one-sided information is given up for a statistic that stays the barometer's (its NIS
+//! otherwise mixes the downwash in). A barometer rejected for its
 //! timeout has its bias reset to the estimate (B5); while it is rejected, GPS height is fused
 //! again.
 
@@ -144,27 +148,20 @@ impl<T: Real> BaroHeight<T> {
         let reach = c.baro_ground_effect_height;
         let in_ground_effect = reach > 0.0 && ground - prior.down < T::of(reach);
         self.last_reading = Some((t, height, in_ground_effect));
-        let Some((b, var_b)) = self.bias_at(t) else {
+        let Some((b, _)) = self.bias_at(t) else {
             self.start(t, height, prior, noise);
             return self.count(UpdateReport::unprocessed(UpdateOutcome::NotInitialised, 1));
         };
-        // As the reference the bias's error is reported beside the filter's (B6); otherwise
-        // (in ground effect) it is the reading's, as PX4 EKF2 takes a biased source (B3).
-        let r = if in_ground_effect {
-            noise + var_b
-        } else {
-            noise
-        };
-        // B1/B3: the bias-corrected reading as a down position, its innovation.
-        let mut y = -(height - b) - prior.down;
-        if in_ground_effect && y > T::zero() {
-            // B3b: a reading below the estimate (downwash raises the pressure) by up to the
-            // dead zone says nothing; beyond it, only the excess does.
-            let dz = T::of(c.baro_ground_effect_deadzone);
-            y = if y > dz { y - dz } else { T::zero() };
+        if in_ground_effect {
+            // B3b: downwash raises the static pressure, by an amount the barometer cannot tell
+            // from its bias: not used (GPS holds the height), and it teaches the bias nothing.
+            return self.count(UpdateReport::unprocessed(UpdateOutcome::NotUsed, 1));
         }
+        // B1/B3: the bias-corrected reading as a down position, its innovation; as the
+        // reference, the bias's error is reported beside the filter's (B6).
+        let y = -(height - b) - prior.down;
         let gate = T::of(kalman::sensor_gate(c.baro_gate, c.gate_probability, 1));
-        let report = update(y, r, gate);
+        let report = update(y, noise, gate);
         if report.outcome == UpdateOutcome::Accepted {
             self.last_accepted = Some(t);
         }
@@ -217,12 +214,12 @@ impl<T: Real> BaroHeight<T> {
 mod tests {
     use super::*;
 
+    /// Started in the air: no ground effect.
     fn config() -> PositionConfig {
         PositionConfig {
             baro_sigma: 0.5,
             baro_bias_random_walk: 0.0,
-            baro_ground_effect_height: 2.0,
-            baro_ground_effect_deadzone: 4.0,
+            baro_ground_effect_height: 0.0,
             ..PositionConfig::paper()
         }
     }
@@ -249,10 +246,6 @@ mod tests {
             down: -10.0,
             variance: 0.01,
         };
-        let c = PositionConfig {
-            baro_ground_effect_height: 0.0,
-            ..c
-        };
         // The barometer's zero is 100 m below the start: it reads 110 m at 10 m up.
         let first = baro.fuse(0.0, 110.0, prior, &c, |_, _, _| unreachable!());
         assert_eq!(first.outcome, UpdateOutcome::NotInitialised);
@@ -275,10 +268,8 @@ mod tests {
 
     #[test]
     fn gps_fixes_teach_the_bias_and_the_reference_reports_its_variance() {
-        // Started in the air: no ground effect.
         let c = PositionConfig {
             gps_vertical_sigma: 3.0,
-            baro_ground_effect_height: 0.0,
             ..config()
         };
         let mut baro = BaroHeight::<f64>::default();
@@ -314,39 +305,44 @@ mod tests {
     }
 
     #[test]
-    fn in_ground_effect_a_low_reading_within_the_dead_zone_says_nothing() {
-        let c = config();
+    fn in_ground_effect_the_barometer_is_not_used_and_learns_nothing() {
+        let c = PositionConfig {
+            baro_ground_effect_height: 2.0,
+            ..config()
+        };
         let mut baro = BaroHeight::<f64>::default();
         let ground = HeightPrior {
             down: 0.0,
             variance: 0.01,
         };
         baro.fuse(0.0, 50.0, ground, &c, |_, _, _| unreachable!());
-        let mut seen = None;
-        // 1 m up, in ground effect: reads 1.5 m low (downwash), inside the 4 m dead zone.
+        // 1 m up, in ground effect: it reads 1.5 m low (downwash), or high: neither is used.
         let hover = HeightPrior {
             down: -1.0,
             ..ground
         };
-        baro.fuse(0.1, 49.5, hover, &c, accept(&mut seen));
-        assert_eq!(seen.unwrap().0, 0.0);
-        // Reading high is height information even in ground effect.
-        baro.fuse(0.2, 52.0, hover, &c, accept(&mut seen));
-        assert!((seen.unwrap().0 + 1.0).abs() < 1e-12);
-        // Beyond the dead zone, the excess is used.
-        baro.fuse(0.3, 45.0, hover, &c, accept(&mut seen));
-        assert!((seen.unwrap().0 - 2.0).abs() < 1e-12);
-        // In ground effect a fix teaches the bias nothing.
+        for (t, h) in [(0.1, 49.5), (0.2, 52.0)] {
+            let unused = baro.fuse(t, h, hover, &c, |_, _, _| unreachable!());
+            assert_eq!(unused.outcome, UpdateOutcome::NotUsed);
+        }
+        assert_eq!(baro.counters.skipped, 3, "the first reading and these two");
+        assert!(
+            !baro.is_reference(0.2),
+            "GPS holds the height in ground effect"
+        );
+        // A fix teaches the bias nothing there.
         let before = baro.bias();
-        baro.gps_height(0.31, -1.0, &c);
+        assert_eq!(baro.gps_height(0.21, -1.0, &c), None);
         assert_eq!(baro.bias(), before);
-        // Out of ground effect (3 m up) the low reading is used as it is.
+        // Out of ground effect (3 m up) a low reading is used as it is.
         let up = HeightPrior {
             down: -3.0,
             ..ground
         };
+        let mut seen = None;
         baro.fuse(0.4, 51.5, up, &c, accept(&mut seen));
         assert!((seen.unwrap().0 - 1.5).abs() < 1e-9, "{seen:?}");
+        assert!(baro.is_reference(0.4));
     }
 
     #[test]

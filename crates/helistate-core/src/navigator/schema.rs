@@ -114,11 +114,9 @@ pub struct EstimatorFields {
     pub baro_gate: f64,
     /// Random walk of the barometer's bias [m/√s].
     pub baro_bias_random_walk: f64,
-    /// Below this height above the start [m], a barometer reading low by up to the dead zone
-    /// is taken as rotor downwash, not height (0: never).
+    /// Below this height above the start [m] the barometer is not used: rotor downwash makes
+    /// it read low (0: never).
     pub baro_ground_effect_height: f64,
-    /// That dead zone [m].
-    pub baro_ground_effect_deadzone: f64,
     /// The barometer's bias resets to the estimated height after this long of unbroken
     /// rejection [s] (0: never).
     pub baro_reset_timeout: f64,
@@ -187,7 +185,6 @@ impl From<NavigatorConfig> for EstimatorFields {
             baro_gate: p.baro_gate,
             baro_bias_random_walk: p.baro_bias_random_walk,
             baro_ground_effect_height: p.baro_ground_effect_height,
-            baro_ground_effect_deadzone: p.baro_ground_effect_deadzone,
             baro_reset_timeout: p.baro_reset_timeout,
             baro_delay: d.baro,
             structure: c.structure,
@@ -250,7 +247,6 @@ impl TryFrom<EstimatorFields> for NavigatorConfig {
                 baro_gate: f.baro_gate,
                 baro_bias_random_walk: f.baro_bias_random_walk,
                 baro_ground_effect_height: f.baro_ground_effect_height,
-                baro_ground_effect_deadzone: f.baro_ground_effect_deadzone,
                 baro_reset_timeout: f.baro_reset_timeout,
             },
             delays: SensorDelays {

@@ -67,12 +67,10 @@ pub struct PositionConfig {
     /// B2).
     pub baro_bias_random_walk: f64,
     /// Below this height above the start [m] the vehicle is taken to be in its own downwash,
-    /// which raises the static pressure and makes the barometer read low (0: never): a reading
-    /// lower than the estimate by up to `baro_ground_effect_deadzone` is then taken as no
-    /// information (PX4 EKF2's ground-effect dead zone, B3).
+    /// which raises the static pressure and makes the barometer read low by an amount that
+    /// cannot be told from its bias: there the barometer is not used, and GPS holds the height
+    /// (B3b; 0: never).
     pub baro_ground_effect_height: f64,
-    /// The dead zone [m] of a reading below the estimate in ground effect.
-    pub baro_ground_effect_deadzone: f64,
     /// After the barometer has been rejected continuously for this long [s], its bias is reset
     /// to agree with the estimated height (0: never).
     pub baro_reset_timeout: f64,
@@ -93,10 +91,6 @@ pub const DEFAULT_BARO_BIAS_RANDOM_WALK: f64 = 0.05;
 /// Default [`PositionConfig::baro_ground_effect_height`] [m]: ground effect reaches about one
 /// rotor diameter up (Cheeseman & Bennett 1955); 2 m covers small helicopters and drones.
 pub const DEFAULT_BARO_GROUND_EFFECT_HEIGHT: f64 = 2.0;
-
-/// Default [`PositionConfig::baro_ground_effect_deadzone`] [m], PX4 EKF2's `EKF2_GND_EFF_DZ`
-/// (4 m).
-pub const DEFAULT_BARO_GROUND_EFFECT_DEADZONE: f64 = 4.0;
 
 /// Shortest positive [`PositionConfig::attitude_coupling_time`] [s]: a faster Gauss–Markov
 /// model would inject `G P_θ Gᵀ · 2/τ` of process noise, unbounded as τ → 0.
@@ -155,7 +149,6 @@ impl PositionConfig {
             baro_gate: 0.0,
             baro_bias_random_walk: DEFAULT_BARO_BIAS_RANDOM_WALK,
             baro_ground_effect_height: DEFAULT_BARO_GROUND_EFFECT_HEIGHT,
-            baro_ground_effect_deadzone: DEFAULT_BARO_GROUND_EFFECT_DEADZONE,
             baro_reset_timeout: 5.0,
         }
     }
@@ -247,13 +240,6 @@ impl PositionConfig {
         within(
             "baro_ground_effect_height",
             self.baro_ground_effect_height,
-            0.0,
-            1e4,
-            height,
-        )?;
-        within(
-            "baro_ground_effect_deadzone",
-            self.baro_ground_effect_deadzone,
             0.0,
             1e4,
             height,
