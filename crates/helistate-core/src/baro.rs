@@ -46,7 +46,9 @@ pub struct HeightPrior<T: Real = f64> {
 pub struct BaroHeight<T: Real = f64> {
     /// Bias `b̂` [m], its variance [m²] and the time it describes.
     bias: Option<(T, T, f64)>,
-    /// Down position of the ground: the filter's at the first reading.
+    /// The ground's reading: the first one (the vehicle starts on it). The barometer's own
+    /// height above it says when the vehicle is near the ground: to its noise, where the
+    /// filter's, from a first GPS fix of metres, would say so only to that fix's error.
     ground: Option<T>,
     /// The last reading: its time, height, and whether it was in ground effect.
     last_reading: Option<(f64, T, bool)>,
@@ -144,9 +146,9 @@ impl<T: Real> BaroHeight<T> {
     ) -> UpdateReport {
         self.walk = c.baro_bias_random_walk;
         let noise = T::of(c.baro_sigma * c.baro_sigma);
-        let ground = *self.ground.get_or_insert(prior.down);
+        let ground = *self.ground.get_or_insert(height);
         let reach = c.baro_ground_effect_height;
-        let in_ground_effect = reach > 0.0 && ground - prior.down < T::of(reach);
+        let in_ground_effect = reach > 0.0 && height - ground < T::of(reach);
         self.last_reading = Some((t, height, in_ground_effect));
         let Some((b, _)) = self.bias_at(t) else {
             self.start(t, height, prior, noise);
@@ -316,12 +318,13 @@ mod tests {
             variance: 0.01,
         };
         baro.fuse(0.0, 50.0, ground, &c, |_, _, _| unreachable!());
-        // 1 m up, in ground effect: it reads 1.5 m low (downwash), or high: neither is used.
+        // 1 m up, in ground effect: it reads 1.5 m low (downwash), or 0.9 m high: under 2 m
+        // above its first reading either way, neither is used.
         let hover = HeightPrior {
             down: -1.0,
             ..ground
         };
-        for (t, h) in [(0.1, 49.5), (0.2, 52.0)] {
+        for (t, h) in [(0.1, 49.5), (0.2, 51.9)] {
             let unused = baro.fuse(t, h, hover, &c, |_, _, _| unreachable!());
             assert_eq!(unused.outcome, UpdateOutcome::NotUsed);
         }
@@ -334,14 +337,14 @@ mod tests {
         let before = baro.bias();
         assert_eq!(baro.gps_height(0.21, -1.0, &c), None);
         assert_eq!(baro.bias(), before);
-        // Out of ground effect (3 m up) a low reading is used as it is.
+        // Out of ground effect (2.5 m above its first reading; 3 m by the estimate) it is used.
         let up = HeightPrior {
             down: -3.0,
             ..ground
         };
         let mut seen = None;
-        baro.fuse(0.4, 51.5, up, &c, accept(&mut seen));
-        assert!((seen.unwrap().0 - 1.5).abs() < 1e-9, "{seen:?}");
+        baro.fuse(0.4, 52.5, up, &c, accept(&mut seen));
+        assert!((seen.unwrap().0 - 0.5).abs() < 1e-9, "{seen:?}");
         assert!(baro.is_reference(0.4));
     }
 
