@@ -66,7 +66,9 @@ def summary(runs: list[dict]) -> str:
 
 
 def flight(seeds: int) -> None:
-    print("\n| structure | barometer | vertical RMS | mean z² | inside ±3σ |\n|---|---|---|---|---|")
+    print(
+        "\n| structure | barometer | vertical RMS | mean z² | inside ±3σ |\n|---|---|---|---|---|"
+    )
     for structure in ("cascade", "coupled"):
         for baro in (False, True):
             runs = [vertical(s, structure, baro, "lively") for s in range(seeds)]
@@ -109,7 +111,7 @@ def logs() -> None:
             continue
         try:
             log = read_log(path)
-        except Exception:  # noqa: BLE001 - a study over every file: unreadable ones are skipped
+        except ValueError:  # refused (damaged, IMU too slow): nothing to compare
             continue
         if log.baro is None or len(log.gps_t) == 0:
             continue
@@ -118,7 +120,7 @@ def logs() -> None:
         for use in (False, True):
             try:
                 r = replay(log, pseudo=PseudoConfig(use_baro=use))
-            except Exception:  # noqa: BLE001
+            except ValueError:
                 out = []
                 break
             position = r.metrics.get("vs_autopilot", {}).get("position")
