@@ -13,7 +13,7 @@ import helistate
 from helistate.io import read_log
 from helistate.io.baro import baro_height, pressure_height
 from helistate.io.pseudo import PseudoConfig
-from helistate.replay import replay
+from helistate.replay import log_baro_delay, replay
 from helistate.sensorlog import SensorLog
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -143,3 +143,17 @@ def test_a_sensor_log_with_a_barometer_round_trips_through_csv(tmp_path: Path) -
     assert len(log.baro[0]) == 101
     log.to_csv(tmp_path / "log.csv")
     assert SensorLog.from_csv(tmp_path / "log.csv") == log
+
+
+def test_the_replay_takes_the_barometer_delay_the_log_says_and_reports_what_it_did() -> None:
+    skapila = read_log(DATA / "external/skapila_sitl_copter_00000006.BIN")
+    assert log_baro_delay(skapila) == (0.06, "EK3_HGT_DELAY = 60 ms in the log")
+    small = read_log(DATA / "pyulog/sample_log_small.ulg")
+    assert log_baro_delay(small) == (0.0, "EKF2_BARO_DELAY = 0 ms in the log")
+    r = replay(skapila)
+    assert r.config.baro_delay == 0.06
+    b = r.metrics["barometer"]
+    assert b["source"] == "ArduPilot BARO" and b["delay_s"] == 0.06
+    assert b["readings"] == len(r.estimate.baro.t)
+    # Measured: 387 fused, the rest before GPS or within 2 m of the ground.
+    assert b["fused"] > 300 and b["not_used_in_ground_effect"] > 0, b

@@ -13,13 +13,14 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 /// Stream codes, in the merge's tie order.
-const STREAMS: [&str; 6] = [
+const STREAMS: [&str; 7] = [
     "gyro",
     "accel",
     "inclinometer",
     "compass",
     "gps",
     "gps_velocity",
+    "baro",
 ];
 
 struct Sample {
@@ -141,7 +142,7 @@ fn main() {
     for s in &samples {
         writeln!(out, "{:?},", s.t).unwrap();
     }
-    writeln!(out, "];\n/// Stream codes (0 gyro, 1 accel, 2 inclinometer, 3 compass, 4 gps, 5 gps_velocity).\npub static STREAMS: [u8; {n}] = [").unwrap();
+    writeln!(out, "];\n/// Stream codes (0 gyro, 1 accel, 2 inclinometer, 3 compass, 4 gps, 5 gps_velocity, 6 baro).\npub static STREAMS: [u8; {n}] = [").unwrap();
     for s in &samples {
         write!(out, "{},", s.stream).unwrap();
     }

@@ -418,6 +418,14 @@ def _replay_into(args: argparse.Namespace, out: Path) -> list[Path]:
     d = r.metrics["delays"]
     print(f"      filters: {r.metrics['configuration']['chosen']}", flush=True)
     print(f"      GPS delay {d['gps_s'] * 1e3:.0f} ms ({d['gps_source']})", flush=True)
+    b = r.metrics["barometer"]
+    if b is not None:
+        print(
+            f"      barometer ({b['source']}): {b['fused']} of {b['readings']} readings fused,"
+            f" {b['not_used_in_ground_effect']} left out near the ground; delay"
+            f" {b['delay_s'] * 1e3:.0f} ms ({b['delay_source']})",
+            flush=True,
+        )
     h = r.metrics["heading"]
     print(f"      declination {h['declination_deg']:.2f}° ({h['declination_source']})", flush=True)
     cal = h["calibration"]

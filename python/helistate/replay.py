@@ -178,6 +178,52 @@ def log_gps_delay(log: FlightLog) -> tuple[float, str]:
     return PX4_DEFAULT_GPS_DELAY, "no GPS delay parameter in the log: PX4's default, 110 ms"
 
 
+#: The barometer delays the autopilots assume when their log does not say: PX4's
+#: ``EKF2_BARO_DELAY`` (0 ms) and ArduPilot's ``EK3_HGT_DELAY`` (60 ms).
+PX4_DEFAULT_BARO_DELAY = 0.0
+ARDUPILOT_DEFAULT_BARO_DELAY = 0.06
+
+
+def _barometer_summary(
+    log: FlightLog, est: Estimate, delay: float, source: str
+) -> dict[str, Any] | None:
+    """What the replay did with the log's barometer: its record, its readings, how many the
+    filters fused and how many they left out near the ground, the delay it was fused at."""
+    if log.baro is None:
+        return None
+    status = est.baro.status
+    return {
+        "source": log.baro.source,
+        "readings": len(status),
+        "fused": int(np.sum(status == 1)),
+        "rejected": int(np.sum(status == 0)),
+        "not_used_in_ground_effect": int(np.sum(status == 6)),
+        "delay_s": delay,
+        "delay_source": source,
+    }
+
+
+def log_baro_delay(log: FlightLog) -> tuple[float, str]:
+    """The barometer delay [s] the autopilot that wrote ``log`` assumed, and where it came
+    from: PX4's ``EKF2_BARO_DELAY``, ArduPilot's ``EK3_HGT_DELAY`` (``EK2_HGT_DELAY``) [ms],
+    else that firmware's default; a ROS ``FluidPressure`` is stamped at its sample."""
+    p = log.parameters
+    if log.firmware == "ros":
+        return 0.0, "a ROS FluidPressure is stamped with its sample's time: no delay"
+    names, default, firmware = (
+        (("EK3_HGT_DELAY", "EK2_HGT_DELAY"), ARDUPILOT_DEFAULT_BARO_DELAY, "ArduPilot's")
+        if log.firmware == "ardupilot"
+        else (("EKF2_BARO_DELAY",), PX4_DEFAULT_BARO_DELAY, "PX4's")
+    )
+    for name in names:
+        if name in p:
+            return p[name] * 1e-3, f"{name} = {p[name]:g} ms in the log"
+    return (
+        default,
+        f"no barometer delay parameter in the log: {firmware} default, {default * 1e3:.0f} ms",
+    )
+
+
 @dataclass(frozen=True)
 class ReplayResult:
     """What a replay produced and how it compares.
@@ -521,7 +567,8 @@ def replay(
         delay, source = log_gps_delay(log)
     else:
         delay, source = float(gps_delay), "given (--gps-delay)"
-    cfg = dataclasses.replace(cfg, gps_delay=delay, gps_velocity_delay=delay)
+    baro_delay, baro_source = log_baro_delay(log)
+    cfg = dataclasses.replace(cfg, gps_delay=delay, gps_velocity_delay=delay, baro_delay=baro_delay)
     pseudo = pseudo or PseudoConfig()
     if cfg.inclinometer_model == "specific_force":
         pseudo = dataclasses.replace(pseudo, all_windows=True)
@@ -614,6 +661,7 @@ def replay(
         "nis": nis_statistics(est if est.position is not None else att),
         "has_position": est.position is not None,
         "delays": {"gps_s": delay, "gps_source": source},
+        "barometer": _barometer_summary(log, est, baro_delay, baro_source),
         "configuration": chosen,
         "adapted_noise": adapted,
         "heading": {

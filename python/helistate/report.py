@@ -334,6 +334,13 @@ def _what_was_read(metrics: Mapping[str, Any]) -> str:
             f"declination: {heading['declination_deg']:.2f}° "
             f"({html.escape(str(heading.get('declination_source', '')))})"
         )
+    baro = metrics.get("barometer")
+    if baro:
+        items.append(
+            f"barometer: {html.escape(baro['source'])}, {baro['fused']} of {baro['readings']}"
+            f" readings fused, {baro['not_used_in_ground_effect']} left out near the ground"
+            f" (delay {baro['delay_s'] * 1e3:.0f} ms: {html.escape(baro['delay_source'])})"
+        )
     if not items:
         return ""
     return "<p>Read from the log:</p><ul>" + "".join(f"<li>{i}</li>" for i in items) + "</ul>"

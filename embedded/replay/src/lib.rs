@@ -81,11 +81,12 @@ pub struct Outcome<T> {
 /// probability (computed on the host at build time; the core here has no `gate-quantiles`).
 pub fn config() -> NavigatorConfig {
     let mut c = NavigatorConfig::paper();
-    let ([a1, a2, _], [_, _, p3]) = (gates::ATTITUDE, gates::POSITION);
+    let ([a1, a2, _], [p1, _, p3]) = (gates::ATTITUDE, gates::POSITION);
     c.attitude.inclinometer_gate = a2;
     c.attitude.compass_gate = a1;
     c.position.gps_gate = p3;
     c.position.gps_velocity_gate = p3;
+    c.position.baro_gate = p1;
     c
 }
 
@@ -113,7 +114,8 @@ pub fn replay<T: Scalar>(
             2 => nav.inclinometers(t, v[0], v[1]).map(drop)?,
             3 => nav.compass(t, v[0]).map(drop)?,
             4 => nav.gps(t, v).map(drop)?,
-            _ => nav.gps_velocity(t, v).map(drop)?,
+            5 => nav.gps_velocity(t, v).map(drop)?,
+            _ => nav.baro(t, v[0]).map(drop)?,
         }
         // The events are the caller's to take; a firmware would act on them.
         while nav.next_event().is_some() {}
