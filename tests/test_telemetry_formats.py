@@ -14,6 +14,7 @@ import pytest
 
 from helistate import rotations
 from helistate.io import FlightLog, Instances, LogError, PseudoConfig, read_log
+from helistate.io.flightlog import Barometer
 from helistate.replay import ReplayResult, replay
 from helistate.synthetic import synthetic_flight_log, synthetic_recording
 
@@ -34,6 +35,9 @@ def direct() -> tuple[object, ReplayResult]:
     # sample's motion: a tie, not a difference of the formats.
     log = synthetic_flight_log(rec, imu_rate=40.0, origin=ORIGIN)
     log = dataclasses.replace(log, gps_t=log.gps_t + 0.005)
+    # The barometer the formats carry (every fourth IMU sample), so that both replays fuse it.
+    baro = Barometer(log.imu_t[::4], pressure(log)[::4], None, None, "synthetic")
+    log = dataclasses.replace(log, baro=baro)
     return log, replay(log)
 
 
@@ -104,8 +108,10 @@ def test_a_ros2_bag_replays_to_the_flights_estimate(tmp_path: Path, direct: tupl
     # NavSatFix is stamped at the fix: no delay, where the direct flight's log (ArduPilot's
     # parameters) assumed the u-blox driver's 120 ms; the same delay for the comparison.
     assert got.metrics["delays"]["gps_s"] == 0.0
+    assert got.metrics["barometer"]["delay_s"] == 0.0
     # float64 throughout, stamps in nanoseconds: measured 9.5e-14° and 1.6e-9 m.
-    assert_same_estimate(got, replay(log, gps_delay=0.0), attitude_deg=2e-13, position_m=4e-9)
+    same = replay(log, gps_delay=0.0, baro_delay=0.0)
+    assert_same_estimate(got, same, attitude_deg=2e-13, position_m=4e-9)
 
 
 def test_a_bare_mcap_file_replays_to_the_flights_estimate(tmp_path: Path, direct: tuple) -> None:
@@ -121,6 +127,7 @@ def test_a_bare_mcap_file_replays_to_the_flights_estimate(tmp_path: Path, direct
     with pytest.raises(LogError, match=r"topic '/nope' \(imu\): not in the bag"):
         read_log(bare, Instances(topics={"imu": "/nope"}))
     delay = want.metrics["delays"]["gps_s"]
+    baro_delay = want.metrics["barometer"]["delay_s"]
     # As the ROS 2 bag: measured 1.4e-13° and 1.7e-9 m.
-    got_estimate = replay(got, pseudo=NO_DECLINATION, gps_delay=delay)
+    got_estimate = replay(got, pseudo=NO_DECLINATION, gps_delay=delay, baro_delay=baro_delay)
     assert_same_estimate(got_estimate, want, attitude_deg=3e-13, position_m=4e-9)

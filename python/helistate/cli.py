@@ -412,6 +412,7 @@ def _replay_into(args: argparse.Namespace, out: Path) -> list[Path]:
         PseudoConfig(declination_deg=args.declination),
         settle=args.settle,
         gps_delay=args.gps_delay,
+        baro_delay=args.baro_delay,
         notch=Notch.parse(args.notch) if args.notch else None,
         adapt_noise=args.adapt_noise,
     )
@@ -870,6 +871,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--gps-delay",
         type=_non_negative,
         help="GPS delay [s] (default: the log's own, e.g. EKF2_GPS_DELAY or GPS_DELAY_MS)",
+    )
+    rp.add_argument(
+        "--baro-delay",
+        type=_non_negative,
+        help="barometer delay [s] (default: the log's own, EKF2_BARO_DELAY or EK3_HGT_DELAY)",
     )
     rp.add_argument(
         "--notch",

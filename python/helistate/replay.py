@@ -523,13 +523,15 @@ def replay(
     notch: Notch | None = None,
     adapt_noise: bool = False,
     refuse_slow_imu: bool = True,
+    baro_delay: float | None = None,
 ) -> ReplayResult:
     """Runs :func:`helistate.estimate` on the log's sensors (inclinometer and compass derived
     by :func:`pseudo_measurements`) and compares with the autopilot's estimate after
     ``settle`` seconds, and with ground truth if the log has it.
 
     GPS position and velocity are fused at their time of validity: ``gps_delay`` [s] if
-    given, else the delay the log's autopilot assumed (:func:`log_gps_delay`); headings are
+    given, else the delay the log's autopilot assumed (:func:`log_gps_delay`); the barometer
+    likewise (``baro_delay``, :func:`log_baro_delay`); headings are
     true with the declination of ``pseudo`` if given, else the one the autopilot used
     (:func:`helistate.io.magnetic.log_declination`), from the magnetometer calibrated against
     the log's own data where that fit is good (:func:`helistate.io.magcal.fit_calibration`).
@@ -567,7 +569,10 @@ def replay(
         delay, source = log_gps_delay(log)
     else:
         delay, source = float(gps_delay), "given (--gps-delay)"
-    baro_delay, baro_source = log_baro_delay(log)
+    if baro_delay is None:
+        baro_delay, baro_source = log_baro_delay(log)
+    else:
+        baro_delay, baro_source = float(baro_delay), "given"
     cfg = dataclasses.replace(cfg, gps_delay=delay, gps_velocity_delay=delay, baro_delay=baro_delay)
     pseudo = pseudo or PseudoConfig()
     if cfg.inclinometer_model == "specific_force":
