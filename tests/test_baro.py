@@ -157,3 +157,35 @@ def test_the_replay_takes_the_barometer_delay_the_log_says_and_reports_what_it_d
     assert b["readings"] == len(r.estimate.baro.t)
     # Measured: 387 fused, the rest before GPS or within 2 m of the ground.
     assert b["fused"] > 300 and b["not_used_in_ground_effect"] > 0, b
+
+
+@pytest.mark.parametrize("vehicle", ["a109", "xcell"])
+def test_both_helicopters_fly_with_a_barometer(vehicle: str) -> None:
+    # The paper's manoeuvre (15 s A109, 10 s X-Cell), GPS height 3 m noisy, the controller on
+    # the truth so that the estimate alone differs. Measured over seeds 0–2: vertical RMS
+    # 1.25 → 0.64 m (A109), 1.43 → 0.76 m (X-Cell): in so short a flight the bias keeps most
+    # of the first fixes' error, which GPS has had a few seconds to average.
+    from helistate.scenario import Scenario
+
+    rms = {}
+    for rate in (0.0, 20.0):
+        errors = []
+        for seed in range(3):
+            sc = Scenario.from_dict(
+                {
+                    "vehicle": vehicle,
+                    "sensors": {"gps": {"vertical_sigma": 3.0}, "baro": {"rate": rate}},
+                    "estimator": {
+                        "gps_vertical_sigma": 3.0,
+                        "baro_sigma": 0.3,
+                        "baro_ground_effect_height": 0.0,
+                    },
+                }
+            )
+            r = helistate.simulate(sc, "truth", seed)
+            assert len(r.sensors.baro[0]) == (0 if rate == 0 else round(sc.duration * rate) + 1)
+            assert r.estimate.position is not None
+            e = r.estimate.position[:, 2] - r.truth.position[:, 2]
+            errors.append(np.sqrt(np.nanmean(e**2)))
+        rms[rate] = np.mean(errors)
+    assert rms[20.0] < 0.7 * rms[0.0], rms

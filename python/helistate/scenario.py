@@ -43,6 +43,9 @@ Python object::
     outlier_sigmas = 0.0        # outlier size in noise standard deviations
     [sensors.gps]               # sigma, vertical_sigma, bias [m]
     ...
+    [sensors.baro]              # none unless rate > 0 (see BaroSpec)
+    rate = 20.0                 # Hz
+    sigma = 0.3                 # m; offset, drift_rate, bias_random_walk, ground effect
     [estimator]                 # an EstimatorConfig table (default: EstimatorConfig.paper())
 
 Keys a file leaves out keep :meth:`Scenario.paper`'s values for its vehicle; unknown keys
@@ -70,6 +73,7 @@ _INCLINOMETER: dict[str, Any] = _PAPER["sensors"]["inclinometer"]
 _SENSORS: dict[str, Any] = _PAPER["sensors"]
 _IMU, _COMPASS, _GPS = _SENSORS["imu"], _SENSORS["compass"], _SENSORS["gps"]
 _FAULTS, _COMMAND, _CONTROLLER = _GPS["faults"], _PAPER["command"], _PAPER["controller"]
+_BARO: dict[str, Any] = _SENSORS["baro"]
 
 
 def _t(v: Any) -> Any:
@@ -157,6 +161,24 @@ class GpsSpec:
 
 
 @dataclass(frozen=True)
+class BaroSpec:
+    """A barometer (none unless ``rate`` > 0 [Hz]): white noise ``sigma`` [m], its zero
+    ``offset`` [m] below the start, ``drift_rate`` [m/s] as it warms, ``bias_random_walk``
+    [m/√s], and the rotor downwash near the ground, which makes it read ``ground_effect`` [m]
+    low at the ground, nothing from ``ground_effect_height`` [m] up (about a rotor diameter),
+    the start ``ground_clearance`` [m] above the ground."""
+
+    rate: float = _BARO["rate"]
+    sigma: float = _BARO["sigma"]
+    offset: float = _BARO["offset"]
+    drift_rate: float = _BARO["drift_rate"]
+    bias_random_walk: float = _BARO["bias_random_walk"]
+    ground_effect: float = _BARO["ground_effect"]
+    ground_effect_height: float = _BARO["ground_effect_height"]
+    ground_clearance: float = _BARO["ground_clearance"]
+
+
+@dataclass(frozen=True)
 class SensorSuite:
     """The simulated sensors. The defaults are the paper's values, with a gyro bias of
     [0.5, −0.3, 0.2] °/s inside the filter's ±1 °/s prior, and physical inclinometers (the
@@ -167,6 +189,7 @@ class SensorSuite:
     compass: AidingSpec = AidingSpec()
     inclinometer: AidingSpec = AidingSpec(model=_INCLINOMETER["model"], lag=_INCLINOMETER["lag"])
     gps: GpsSpec = GpsSpec()
+    baro: BaroSpec = BaroSpec()
 
 
 @dataclass(frozen=True)

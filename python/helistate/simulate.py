@@ -143,7 +143,7 @@ class SimResult:
             for k in ("valid", "position", "velocity", "quaternion", "rates"):
                 arrays[f"{name}.{k}"] = getattr(track, k)
         arrays["imu_clipped"] = self.imu_clipped
-        for stream in ("gyro", "accel", "inclinometer", "compass", "gps"):
+        for stream in ("gyro", "accel", "inclinometer", "compass", "gps", "baro"):
             t, v = getattr(self.sensors, stream)
             arrays[f"sensors.{stream}_t"] = t
             arrays[f"sensors.{stream}"] = v
@@ -194,6 +194,7 @@ def simulate(
         inclinometer=(d["inclinometer_t"], d["inclinometer"]),
         compass=(d["compass_t"], d["compass"]),
         gps=(d["gps_t"], d["gps"]),
+        baro=(d["baro_t"], d["baro"]) if len(d["baro_t"]) else None,
     )
     return SimResult(
         scenario=sc,

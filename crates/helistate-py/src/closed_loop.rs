@@ -170,6 +170,8 @@ pub fn simulate_closed_loop<'py>(
     d.set_item("compass", array(py, s.compass.clone()))?;
     d.set_item("gps_t", array(py, s.gps_t.clone()))?;
     d.set_item("gps", matrix(py, flat(&s.gps), 3)?)?;
+    d.set_item("baro_t", array(py, s.baro_t.clone()))?;
+    d.set_item("baro", array(py, s.baro.clone()))?;
     d.set_item("fallbacks", out.fallbacks)?;
     d.set_item("frames", out.frames)?;
     let resets = PyDict::new(py);

@@ -125,6 +125,10 @@ pub struct SensorRecord {
     pub gps_t: Vec<f64>,
     /// GPS NED position [m].
     pub gps: Vec<[f64; 3]>,
+    /// Barometer times [s].
+    pub baro_t: Vec<f64>,
+    /// Barometric height [m], above the barometer's zero.
+    pub baro: Vec<f64>,
 }
 
 impl SensorRecord {
@@ -145,6 +149,10 @@ impl SensorRecord {
     pub(crate) fn push_gps(&mut self, t: f64, m: [f64; 3]) {
         self.gps_t.push(t);
         self.gps.push(m);
+    }
+    pub(crate) fn push_baro(&mut self, t: f64, h: f64) {
+        self.baro_t.push(t);
+        self.baro.push(h);
     }
 }
 

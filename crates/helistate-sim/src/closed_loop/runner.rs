@@ -233,6 +233,9 @@ fn run<const N: usize, T: Real>(
         steps(sc.sensors.inclinometer.rate),
         steps(sc.sensors.gps.rate),
     );
+    // A barometer only with a rate; none in the paper's suite.
+    let baro_n = (sc.sensors.baro.rate > 0.0).then(|| steps(sc.sensors.baro.rate));
+    let start_down = trim.state.position.z;
     let total = (sc.duration / dt).round() as usize;
     // Latencies in IMU periods (validated), and the truth of the last samples they reach back to.
     let rate = sc.sensors.imu.rate;
@@ -330,6 +333,12 @@ fn run<const N: usize, T: Real>(
             }
             held.gps = Some((t, m));
             raw.push_gps(t, m.into());
+        }
+        if baro_n.is_some_and(|n| k % n == 0) {
+            // The barometer has no transport delay: its reading is of the present.
+            let h = sensors.baro(&sc.sensors.baro, t, start_down - s.position.z);
+            nav.baro(t, T::of(h)).map_err(nav_err(t))?;
+            raw.push_baro(t, h);
         }
         while let Some(e) = nav.next_event() {
             if let Event::Reset { kind, t } = e {

@@ -5,7 +5,7 @@
 //! run is reproducible bit for bit from its seed.
 
 use crate::error::{FieldError, check_range, steps_per};
-use crate::sensors::{Gyro, Noise};
+use crate::sensors::{Barometer, Gyro, Noise};
 use crate::vibration::{Rotors, Vibration, VibrationSpec, clip};
 use helistate_core::paper;
 use helistate_core::rotation::wrap_angle;
@@ -144,6 +144,46 @@ pub struct GpsSpec {
     pub faults: Faults,
 }
 
+/// A barometer ([`crate::sensors::Barometer`]'s error model); none in the paper's suite.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BaroSpec {
+    /// Sample rate [Hz] (0: no barometer).
+    pub rate: f64,
+    /// White noise [m].
+    pub sigma: f64,
+    /// Height of its zero below the start [m].
+    pub offset: f64,
+    /// Drift as it warms [m/s].
+    pub drift_rate: f64,
+    /// Bias random walk [m/√s].
+    pub bias_random_walk: f64,
+    /// How low it reads at the ground in the rotor's downwash [m].
+    pub ground_effect: f64,
+    /// Height above the ground where the downwash error ends [m] (about a rotor diameter).
+    pub ground_effect_height: f64,
+    /// Height of the start above the ground [m].
+    pub ground_clearance: f64,
+}
+
+impl Default for BaroSpec {
+    /// No barometer; its errors, once given a rate, those of a MEMS barometer on a small
+    /// helicopter (0.3 m, its zero 25 m off, 5 mm/s of drift, 0.02 m/√s of walk, reading
+    /// 1.5 m low at the ground, nothing from 2 m up), the start far above the ground.
+    fn default() -> Self {
+        Self {
+            rate: 0.0,
+            sigma: 0.3,
+            offset: 25.0,
+            drift_rate: 0.005,
+            bias_random_walk: 0.02,
+            ground_effect: 1.5,
+            ground_effect_height: 2.0,
+            ground_clearance: 1000.0,
+        }
+    }
+}
+
 /// The whole suite.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -156,6 +196,8 @@ pub struct SensorSuite {
     pub inclinometer: AidingSpec,
     /// GPS position.
     pub gps: GpsSpec,
+    /// Barometer.
+    pub baro: BaroSpec,
 }
 
 impl SensorSuite {
@@ -240,6 +282,7 @@ impl SensorSuite {
                 latency: 0.0,
                 faults: Faults::default(),
             },
+            baro: BaroSpec::default(),
         }
     }
 
@@ -262,6 +305,8 @@ impl SensorSuite {
         s.gps.vertical_sigma = 0.0;
         s.gps.bias = [0.0; 3];
         s.gps.faults = Faults::default();
+        let b = &mut s.baro;
+        (b.sigma, b.drift_rate, b.bias_random_walk, b.ground_effect) = (0.0, 0.0, 0.0, 0.0);
         s
     }
 
@@ -356,7 +401,42 @@ impl SensorSuite {
             check_range(&format!("sensors.gps.bias[{k}]"), g.bias[k], -100.0, 100.0)?;
         }
         latency_steps("sensors.gps.latency", g.latency, self.imu.rate)?;
-        g.faults.validate("sensors.gps.faults")
+        g.faults.validate("sensors.gps.faults")?;
+        let b = &self.baro;
+        if b.rate != 0.0 {
+            let steps = steps_per("sensors.baro.rate", b.rate, dynamics_step)?;
+            if steps % imu_steps != 0 {
+                return Err(FieldError::new(
+                    "sensors.baro.rate",
+                    format!(
+                        "rate {} Hz must be a whole fraction of the IMU rate (or 0: none)",
+                        b.rate
+                    ),
+                ));
+            }
+        }
+        check_range("sensors.baro.sigma", b.sigma, 0.0, 100.0)?;
+        check_range("sensors.baro.offset", b.offset, -1e4, 1e4)?;
+        check_range("sensors.baro.drift_rate", b.drift_rate, -10.0, 10.0)?;
+        check_range(
+            "sensors.baro.bias_random_walk",
+            b.bias_random_walk,
+            0.0,
+            10.0,
+        )?;
+        check_range("sensors.baro.ground_effect", b.ground_effect, 0.0, 100.0)?;
+        check_range(
+            "sensors.baro.ground_effect_height",
+            b.ground_effect_height,
+            0.0,
+            1000.0,
+        )?;
+        check_range(
+            "sensors.baro.ground_clearance",
+            b.ground_clearance,
+            0.0,
+            1e5,
+        )
     }
 }
 
@@ -382,6 +462,8 @@ pub struct SensorState {
     compass_noise: Noise,
     inclinometer_noise: Noise,
     gps_noise: Noise,
+    baro: Barometer,
+    baro_noise: Noise,
     vibration: Option<Vibration>,
     last_imu: Option<f64>,
     /// A specific-force inclinometer's lagged force and the time of its last step.
@@ -407,6 +489,18 @@ impl SensorState {
             compass_noise: stream(3),
             inclinometer_noise: stream(4),
             gps_noise: stream(5),
+            baro: {
+                let b = &suite.baro;
+                Barometer::new(
+                    b.sigma,
+                    b.offset,
+                    b.drift_rate,
+                    b.bias_random_walk,
+                    b.ground_effect,
+                    b.ground_effect_height,
+                )
+            },
+            baro_noise: stream(7),
             vibration: suite
                 .imu
                 .vibration
@@ -491,6 +585,14 @@ impl SensorState {
         let np = g.normal() * spec.sigma + spec.faults.outlier(g, spec.sigma);
         (!spec.faults.dropped(t))
             .then(|| [wrap_angle(roll + spec.bias + nr), pitch + spec.bias + np])
+    }
+
+    /// Barometric height at `t` of a vehicle `height` [m] above the start (the ground
+    /// `spec.ground_clearance` below it).
+    pub fn baro(&mut self, spec: &BaroSpec, t: f64, height: f64) -> f64 {
+        let above_ground = spec.ground_clearance + height;
+        self.baro
+            .sample(&mut self.baro_noise, t, height, above_ground)
     }
 
     /// GPS position at `t`, or `None` in a dropout.
