@@ -10,7 +10,9 @@ Run: .venv/bin/python benchmarks/baro.py [--seeds 20]
    reading low in the downwash (1.5 m at the ground, nothing from 2 m up): vertical error
    with the ground-effect handling (the barometer not used below 2 m above the start) and
    without it.
-3. Every shared log with a barometer and GPS, replayed with and without it: vertical RMS
+3. Both helicopters in the closed loop (the paper's manoeuvre, the controller on the truth),
+   GPS height 3 m noisy, with and without the barometer.
+4. Every shared log with a barometer and GPS, replayed with and without it: vertical RMS
    difference from the autopilot's estimate, and the barometer's samples used.
 """
 
@@ -101,6 +103,35 @@ def ground_effect(seeds: int) -> None:
                 print(f"| {name} | {structure} | {label} | {summary(runs)} |")
 
 
+def closed_loop(seeds: int) -> None:
+    from helistate.scenario import Scenario
+
+    print("\n| vehicle | barometer | vertical RMS | mean z² |\n|---|---|---|---|")
+    for vehicle in ("a109", "xcell"):
+        for rate in (0.0, 20.0):
+            rms, z2 = [], []
+            for seed in range(seeds):
+                sc = Scenario.from_dict(
+                    {
+                        "vehicle": vehicle,
+                        "sensors": {"gps": {"vertical_sigma": 3.0}, "baro": {"rate": rate}},
+                        "estimator": {
+                            "gps_vertical_sigma": 3.0,
+                            "baro_sigma": 0.3,
+                            "baro_ground_effect_height": 0.0,
+                        },
+                    }
+                )
+                r = helistate.simulate(sc, "truth", seed)
+                e = r.estimate.position[:, 2] - r.truth.position[:, 2]
+                # No delays: the fusion horizon's σ (`sigma`) is the estimate's own.
+                z = e / r.sigma[:, 5]
+                rms.append(float(np.sqrt(np.nanmean(e**2))))
+                z2.append(float(np.nanmean(z**2)))
+            label = "20 Hz" if rate else "none"
+            print(f"| {vehicle} | {label} | {np.mean(rms):.3f} m | {np.mean(z2):.2f} |")
+
+
 def logs() -> None:
     print(
         "\n| log | barometer | used | vertical RMS vs the autopilot, without → with [m] |"
@@ -139,6 +170,7 @@ def main() -> None:
     args = ap.parse_args()
     flight(args.seeds)
     ground_effect(args.seeds)
+    closed_loop(args.seeds)
     logs()
 
 
