@@ -130,7 +130,7 @@ def test_a_logs_barometer_reaches_the_filter() -> None:
     assert heights is not None and len(heights[0]) == len(log.baro.t)
     r = replay(log)
     counters = r.estimate.counters["baro"]
-    # Measured: 1480 of its readings fused, the rest in ground effect or before GPS.
+    # Measured: 1474 of its 2383 readings fused, 567 in ground effect, the rest before GPS.
     assert counters["accepted"] > 1000, counters
     assert replay(log, pseudo=PseudoConfig(use_baro=False)).estimate.counters["baro"] == {
         k: 0 for k in counters

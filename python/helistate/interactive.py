@@ -16,7 +16,7 @@ from bokeh.resources import Resources
 
 from helistate import _native, rotations
 from helistate._arrays import FloatArray, every_kth
-from helistate.estimate import AidingResult
+from helistate.estimate import STATUS_RESET, AidingResult
 from helistate.replay import ReplayResult, aligned_reference_position, interpolate_quaternions
 
 #: Points drawn per line at most; longer series keep every k-th sample.
@@ -85,6 +85,11 @@ def _aiding(
     t = a.t - t0
     innov = a.innovation.reshape(len(t), -1) * scale
     sigma = a.innovation_sigma.reshape(len(t), -1) * scale
+    # Samples the filter did not process (before it started, or not used: a barometer near
+    # the ground) have no innovation: gaps, not zeros.
+    unprocessed = ~(a.accepted | a.rejected | (a.status == STATUS_RESET))
+    innov[unprocessed] = np.nan
+    sigma[unprocessed] = np.nan
     f = p.new(f"{name}: innovations with ±3σ (rejected ×)", f"innovation [{unit}]")
     for j in range(innov.shape[1]):
         palette = ("#1f77b4", "#ff7f0e", "#2ca02c")[j % 3]
@@ -175,6 +180,7 @@ def replay_plots(r: ReplayResult) -> tuple[str, str]:
     _aiding(p, "compass", aiding.compass, t0, 1, "deg", math.degrees(1.0))
     _aiding(p, "GPS position", aiding.gps, t0, 3, "m", 1.0)
     _aiding(p, "GPS velocity", aiding.gps_velocity, t0, 3, "m/s", 1.0)
+    _aiding(p, "barometer", aiding.baro, t0, 1, "m", 1.0)
     for f in p.figures:
         f.legend.click_policy = "hide"
     script, div = components(column(*p.figures, sizing_mode="stretch_width"))
