@@ -479,10 +479,10 @@ pub struct Navigator<
     fused_validity: [f64; AIDING_STREAMS],
     predictor: Predictor<B, T>,
     health: NavigatorHealth,
-    /// With [`InclinometerModel::SpecificForce`]: the kinematic acceleration, the sensor's lag
-    /// and the uncompensated rule (`crate::tilt`).
     /// The barometer's bias and counters (one unit for both structures).
     baro: BaroHeight<T>,
+    /// With [`InclinometerModel::SpecificForce`]: the kinematic acceleration, the sensor's lag
+    /// and the uncompensated rule (`crate::tilt`).
     tilt: Option<TiltCompensation<T>>,
 }
 
