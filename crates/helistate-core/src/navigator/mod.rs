@@ -1636,6 +1636,7 @@ mod features {
         c.attitude.compass_gate = 15.1;
         c.position.gps_gate = 21.1;
         c.position.gps_velocity_gate = 21.1;
+        c.position.baro_gate = 15.1;
         c
     }
 
@@ -1694,6 +1695,9 @@ mod features {
         let mut c = base;
         c.position.gps_velocity_gate = 0.0;
         check(&c, "gps_velocity_gate", "gate-quantiles", quantiles);
+        let mut c = base;
+        c.position.baro_gate = 0.0;
+        check(&c, "baro_gate", "gate-quantiles", quantiles);
     }
 
     #[test]
