@@ -57,7 +57,7 @@ pub struct BaroHeight<T: Real = f64> {
     /// Start of the current unbroken run of rejections.
     rejected_since: Option<f64>,
     last_reset: Option<(ResetKind, f64)>,
-    /// The bias's random walk [m/√s] (the configuration's, as last given).
+    /// The bias's random walk [m/√s].
     walk: f64,
     /// Whether it was the reference at the last [`Self::left_reference`].
     was_reference: bool,
@@ -66,6 +66,14 @@ pub struct BaroHeight<T: Real = f64> {
 }
 
 impl<T: Real> BaroHeight<T> {
+    /// A barometer whose bias walks `c.baro_bias_random_walk` [m/√s].
+    pub fn new(c: &PositionConfig) -> Self {
+        Self {
+            walk: c.baro_bias_random_walk,
+            ..Self::default()
+        }
+    }
+
     /// The bias estimate [m] and its standard deviation [m], once the first reading came.
     pub fn bias(&self) -> Option<(T, T)> {
         self.bias
@@ -144,7 +152,6 @@ impl<T: Real> BaroHeight<T> {
         c: &PositionConfig,
         update: impl FnOnce(T, T, T) -> UpdateReport,
     ) -> UpdateReport {
-        self.walk = c.baro_bias_random_walk;
         let noise = T::of(c.baro_sigma * c.baro_sigma);
         let ground = *self.ground.get_or_insert(height);
         let reach = c.baro_ground_effect_height;
@@ -243,7 +250,7 @@ mod tests {
     #[test]
     fn the_first_reading_sets_the_bias_and_the_next_is_its_height_difference() {
         let c = config();
-        let mut baro = BaroHeight::<f64>::default();
+        let mut baro = BaroHeight::<f64>::new(&c);
         let prior = HeightPrior {
             down: -10.0,
             variance: 0.01,
@@ -274,7 +281,7 @@ mod tests {
             gps_vertical_sigma: 3.0,
             ..config()
         };
-        let mut baro = BaroHeight::<f64>::default();
+        let mut baro = BaroHeight::<f64>::new(&c);
         // The filter started at a first fix 2 m off (σ 3 m): the bias takes its error.
         let prior = HeightPrior {
             down: -10.0,
@@ -312,7 +319,7 @@ mod tests {
             baro_ground_effect_height: 2.0,
             ..config()
         };
-        let mut baro = BaroHeight::<f64>::default();
+        let mut baro = BaroHeight::<f64>::new(&c);
         let ground = HeightPrior {
             down: 0.0,
             variance: 0.01,
@@ -351,7 +358,7 @@ mod tests {
     #[test]
     fn a_barometer_rejected_for_its_timeout_has_its_bias_reset_not_the_height() {
         let c = config();
-        let mut baro = BaroHeight::<f64>::default();
+        let mut baro = BaroHeight::<f64>::new(&c);
         let prior = HeightPrior {
             down: -20.0,
             variance: 0.01,

@@ -4,6 +4,7 @@ use nalgebra::Vector3;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
 
 /// Seeded source of Gaussian noise.
 #[derive(Debug, Clone)]
@@ -70,48 +71,65 @@ impl Gyro {
     }
 }
 
+/// A barometer's rate and errors ([`Barometer`]); none in the paper's suite.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BaroSpec {
+    /// Sample rate [Hz] (0: no barometer).
+    pub rate: f64,
+    /// White noise [m].
+    pub sigma: f64,
+    /// Height of its zero below the start [m].
+    pub offset: f64,
+    /// Drift as it warms [m/s].
+    pub drift_rate: f64,
+    /// Bias random walk [m/√s].
+    pub bias_random_walk: f64,
+    /// How low it reads at the ground in the rotor's downwash [m].
+    pub ground_effect: f64,
+    /// Height above the ground where the downwash error ends [m] (about a rotor diameter).
+    pub ground_effect_height: f64,
+    /// Height of the start above the ground [m].
+    pub ground_clearance: f64,
+}
+
+impl Default for BaroSpec {
+    /// No barometer; its errors, once given a rate, those of a MEMS barometer on a small
+    /// helicopter (0.3 m, its zero 25 m off, 5 mm/s of drift, 0.02 m/√s of walk, reading
+    /// 1.5 m low at the ground, nothing from 2 m up), the start far above the ground.
+    fn default() -> Self {
+        Self {
+            rate: 0.0,
+            sigma: 0.3,
+            offset: 25.0,
+            drift_rate: 0.005,
+            bias_random_walk: 0.02,
+            ground_effect: 1.5,
+            ground_effect_height: 2.0,
+            ground_clearance: 1000.0,
+        }
+    }
+}
+
 /// A barometer's error model (docs/DESIGN.md §3): the true height plus the barometer's own
 /// zero (`offset`), a drift as it warms (`drift_rate`), a bias random walk (weather and
 /// temperature), white noise, and the static-pressure rise of the rotor's downwash near the
 /// ground, which makes it read low: by `ground_effect` at the ground, tapering linearly to
 /// nothing at `ground_effect_height` (ground effect reaches about one rotor diameter up,
 /// Cheeseman & Bennett 1955; PX4 EKF2 allows 4 m of it by default, `EKF2_GND_EFF_DZ`).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Barometer {
-    /// White noise [m].
-    pub sigma: f64,
-    /// Height of the barometer's zero below the start [m].
-    pub offset: f64,
-    /// Linear drift [m/s].
-    pub drift_rate: f64,
-    /// Bias random walk [m/√s].
-    pub bias_random_walk: f64,
-    /// How low it reads at the ground in the rotor's downwash [m].
-    pub ground_effect: f64,
-    /// Height above the ground where the downwash error ends [m].
-    pub ground_effect_height: f64,
+    spec: BaroSpec,
     /// Current random-walk bias [m] and the time of the last reading.
     walk: f64,
     last: Option<f64>,
 }
 
 impl Barometer {
-    /// A barometer with these errors, its random walk at zero.
-    pub fn new(
-        sigma: f64,
-        offset: f64,
-        drift_rate: f64,
-        bias_random_walk: f64,
-        ground_effect: f64,
-        ground_effect_height: f64,
-    ) -> Self {
+    /// A barometer with the errors of `spec`, its random walk at zero.
+    pub fn new(spec: &BaroSpec) -> Self {
         Self {
-            sigma,
-            offset,
-            drift_rate,
-            bias_random_walk,
-            ground_effect,
-            ground_effect_height,
+            spec: spec.clone(),
             walk: 0.0,
             last: None,
         }
@@ -119,26 +137,28 @@ impl Barometer {
 
     /// The downwash error [m] at `above_ground` [m] (negative: it reads low).
     pub fn ground_effect_error(&self, above_ground: f64) -> f64 {
-        if self.ground_effect_height <= 0.0 {
+        let s = &self.spec;
+        if s.ground_effect_height <= 0.0 {
             return 0.0;
         }
-        let share = (1.0 - above_ground.max(0.0) / self.ground_effect_height).max(0.0);
-        -self.ground_effect * share
+        let share = (1.0 - above_ground.max(0.0) / s.ground_effect_height).max(0.0);
+        -s.ground_effect * share
     }
 
-    /// The reading at `t` of a vehicle at `height` [m] above the start and `above_ground` [m]
-    /// above the ground.
-    pub fn sample(&mut self, noise: &mut Noise, t: f64, height: f64, above_ground: f64) -> f64 {
+    /// The reading at `t` of a vehicle at `height` [m] above the start (`ground_clearance`
+    /// above the ground there).
+    pub fn sample(&mut self, noise: &mut Noise, t: f64, height: f64) -> f64 {
+        let s = &self.spec;
         if let Some(tl) = self.last {
             let dt = (t - tl).max(0.0);
-            self.walk += self.bias_random_walk * dt.sqrt() * noise.normal();
+            self.walk += s.bias_random_walk * dt.sqrt() * noise.normal();
         }
         self.last = Some(t);
         height
-            + self.offset
-            + self.drift_rate * t
+            + s.offset
+            + s.drift_rate * t
             + self.walk
-            + self.ground_effect_error(above_ground)
-            + self.sigma * noise.normal()
+            + self.ground_effect_error(s.ground_clearance + height)
+            + s.sigma * noise.normal()
     }
 }

@@ -2,7 +2,7 @@
 
 use crate::error::{FieldError, check_non_negative, check_positive, check_range};
 use crate::kinematic::{Manoeuvre, Trajectory};
-use crate::sensors::{Barometer, Gyro, Noise};
+use crate::sensors::{BaroSpec, Barometer, Gyro, Noise};
 use helistate_core::paper;
 use helistate_core::rotation::{to_xyzw, wrap_angle};
 use helistate_core::tilt::{InclinometerModel, tilt_of};
@@ -273,21 +273,21 @@ pub fn synthetic_recording(scenario: &SyntheticScenario, seed: u64) -> Synthetic
         // Its own stream: a barometer added leaves every other sensor's noise unchanged.
         let mut baro_noise = Noise::new(seed ^ 0x0BA2_0BA2_0BA2_0BA2);
         let s = scenario;
-        let mut baro = Barometer::new(
-            s.baro_sigma,
-            s.baro_offset,
-            s.baro_drift_rate,
-            s.baro_bias_random_walk,
-            s.baro_ground_effect,
-            s.baro_ground_effect_height,
-        );
+        let mut baro = Barometer::new(&BaroSpec {
+            rate: s.baro_rate,
+            sigma: s.baro_sigma,
+            offset: s.baro_offset,
+            drift_rate: s.baro_drift_rate,
+            bias_random_walk: s.baro_bias_random_walk,
+            ground_effect: s.baro_ground_effect,
+            ground_effect_height: s.baro_ground_effect_height,
+            ground_clearance: s.ground_clearance,
+        });
         let start = m.translation(0.0).0.z;
         for t in sample_times(s.baro_rate, s.duration) {
-            let height = -m.translation(t).0.z;
-            let above_ground = s.ground_clearance + height + start;
+            let height = start - m.translation(t).0.z;
             rec.baro_t.push(t);
-            rec.baro
-                .push(baro.sample(&mut baro_noise, t, height, above_ground));
+            rec.baro.push(baro.sample(&mut baro_noise, t, height));
         }
     }
     let mut sensed = PhysicalInclinometer::new(m, scenario.inclinometer_lag);

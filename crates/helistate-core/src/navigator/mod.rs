@@ -556,7 +556,7 @@ impl<const N: usize, T: Real, const B: usize, const A: usize, const E: usize>
             in_gap: false,
             indices: [0; AIDING_STREAMS],
             fused_validity: [f64::NEG_INFINITY; AIDING_STREAMS],
-            baro: BaroHeight::default(),
+            baro: BaroHeight::new(&config.position),
             predictor: Predictor::new(config.max_imu_gap),
             health: NavigatorHealth::default(),
             tilt: (config.attitude.inclinometer_model == InclinometerModel::SpecificForce).then(

@@ -336,7 +336,7 @@ fn run<const N: usize, T: Real>(
         }
         if baro_n.is_some_and(|n| k % n == 0) {
             // The barometer has no transport delay: its reading is of the present.
-            let h = sensors.baro(&sc.sensors.baro, t, start_down - s.position.z);
+            let h = sensors.baro(t, start_down - s.position.z);
             nav.baro(t, T::of(h)).map_err(nav_err(t))?;
             raw.push_baro(t, h);
         }

@@ -5,6 +5,7 @@
 //! run is reproducible bit for bit from its seed.
 
 use crate::error::{FieldError, check_range, steps_per};
+pub use crate::sensors::BaroSpec;
 use crate::sensors::{Barometer, Gyro, Noise};
 use crate::vibration::{Rotors, Vibration, VibrationSpec, clip};
 use helistate_core::paper;
@@ -142,46 +143,6 @@ pub struct GpsSpec {
     pub latency: f64,
     /// Dropouts and outliers.
     pub faults: Faults,
-}
-
-/// A barometer ([`crate::sensors::Barometer`]'s error model); none in the paper's suite.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct BaroSpec {
-    /// Sample rate [Hz] (0: no barometer).
-    pub rate: f64,
-    /// White noise [m].
-    pub sigma: f64,
-    /// Height of its zero below the start [m].
-    pub offset: f64,
-    /// Drift as it warms [m/s].
-    pub drift_rate: f64,
-    /// Bias random walk [m/√s].
-    pub bias_random_walk: f64,
-    /// How low it reads at the ground in the rotor's downwash [m].
-    pub ground_effect: f64,
-    /// Height above the ground where the downwash error ends [m] (about a rotor diameter).
-    pub ground_effect_height: f64,
-    /// Height of the start above the ground [m].
-    pub ground_clearance: f64,
-}
-
-impl Default for BaroSpec {
-    /// No barometer; its errors, once given a rate, those of a MEMS barometer on a small
-    /// helicopter (0.3 m, its zero 25 m off, 5 mm/s of drift, 0.02 m/√s of walk, reading
-    /// 1.5 m low at the ground, nothing from 2 m up), the start far above the ground.
-    fn default() -> Self {
-        Self {
-            rate: 0.0,
-            sigma: 0.3,
-            offset: 25.0,
-            drift_rate: 0.005,
-            bias_random_walk: 0.02,
-            ground_effect: 1.5,
-            ground_effect_height: 2.0,
-            ground_clearance: 1000.0,
-        }
-    }
 }
 
 /// The whole suite.
@@ -489,17 +450,7 @@ impl SensorState {
             compass_noise: stream(3),
             inclinometer_noise: stream(4),
             gps_noise: stream(5),
-            baro: {
-                let b = &suite.baro;
-                Barometer::new(
-                    b.sigma,
-                    b.offset,
-                    b.drift_rate,
-                    b.bias_random_walk,
-                    b.ground_effect,
-                    b.ground_effect_height,
-                )
-            },
+            baro: Barometer::new(&suite.baro),
             baro_noise: stream(7),
             vibration: suite
                 .imu
@@ -587,12 +538,9 @@ impl SensorState {
             .then(|| [wrap_angle(roll + spec.bias + nr), pitch + spec.bias + np])
     }
 
-    /// Barometric height at `t` of a vehicle `height` [m] above the start (the ground
-    /// `spec.ground_clearance` below it).
-    pub fn baro(&mut self, spec: &BaroSpec, t: f64, height: f64) -> f64 {
-        let above_ground = spec.ground_clearance + height;
-        self.baro
-            .sample(&mut self.baro_noise, t, height, above_ground)
+    /// Barometric height at `t` of a vehicle `height` [m] above the start.
+    pub fn baro(&mut self, t: f64, height: f64) -> f64 {
+        self.baro.sample(&mut self.baro_noise, t, height)
     }
 
     /// GPS position at `t`, or `None` in a dropout.
